@@ -1,0 +1,1 @@
+"""Grain templates (placeholder: being written)."""
