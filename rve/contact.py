@@ -1,0 +1,863 @@
+"""Contact: force laws and the narrow phase (thesis Eq. B.6-B.22).
+
+Two paths share one interface and one set of per-pair outputs:
+
+* level-set grains: node-to-surface in both directions (nodes of i against phi_j, nodes of j
+  against phi_i), penetration d = phi_j(m_a^i) (B.6), normal from grad phi (B.7), normal force
+  (B.8-B.9), Coulomb shear force with per-node history rotated into the current tangent plane
+  (B.12-B.15), moments (B.10-B.11, B.17-B.18), totals (B.19-B.22);
+* discs/spheres: one analytic contact per pair with the same force law.
+
+Force laws (``LAW_*``; the knob ``ContactLaw.law``):
+
+``linear``      per contact ``F_n = k_n delta`` (discs/spheres only; the classic DEM spring).
+``volumetric``  (default for level-set grains) a stiffness per unit boundary length (2D) or area
+                (3D), shared among the contacting nodes: node a carries ``k_n * w_a / 2`` where
+                ``w_a`` is the boundary measure it represents and 1/2 because both directions are
+                summed. The total normal force converges under node and grid refinement to
+                ``k_n * (overlap area | volume)``; the disc/sphere path uses the exact lens area /
+                volume, so the two agree (Feldfogel, Karapiperis, Andrade & Kammer, IJNME 2023,
+                show the per-node law below diverges with refinement).
+``node``        the thesis' original per-node stiffness ``k_n`` (B.8): kept for comparison; its
+                total stiffness grows with the number of nodes.
+
+Sign conventions: the pair normal ``n`` points from grain i to grain j; ``force`` is the total
+contact force on j (on i it is ``-force``); the branch vector is ``x_j + h S - x_i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from .levelset import OUTSIDE
+
+LAW_LINEAR = 0
+LAW_VOLUMETRIC = 1
+LAW_NODE = 2
+LAWS = {"linear": LAW_LINEAR, "volumetric": LAW_VOLUMETRIC, "node": LAW_NODE}
+KEYBASE = 1 << 29  # history key = direction * KEYBASE + node index
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Contact parameters (defaults in consistent units chosen by the scene).
+
+    law:          "linear" | "volumetric" | "node" (see module docstring).
+    kn, kt:       normal and tangential stiffness (linear: force/length; volumetric: force/length^2
+                  in 2D per unit thickness, force/length^3 in 3D; node: force/length per node).
+    mu:           Coulomb friction coefficient (>= 0).
+    restitution:  normal restitution coefficient in (0, 1]; 1 = no viscous damping. Exact for the
+                  linear law; for the others the damping ratio it implies is used per node.
+    """
+
+    law: str = "linear"
+    kn: float = 1.0e5
+    kt: float = 1.0e5
+    mu: float = 0.5
+    restitution: float = 1.0
+
+    def __post_init__(self):
+        if self.law not in LAWS:
+            raise ValueError(f"contact.law: {self.law!r}; allowed: {sorted(LAWS)}")
+        for name in ("kn", "kt"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"contact.{name}: {v!r}; allowed: a finite value > 0")
+        if not (np.isfinite(self.mu) and self.mu >= 0):
+            raise ValueError(f"contact.mu: {self.mu!r}; allowed: a finite value >= 0")
+        if not (0.0 < self.restitution <= 1.0):
+            raise ValueError(f"contact.restitution: {self.restitution!r}; allowed: 0 < e <= 1")
+
+    @property
+    def code(self) -> int:
+        return LAWS[self.law]
+
+    @property
+    def damping_ratio(self) -> float:
+        """zeta from the restitution coefficient: zeta = -ln e / sqrt(pi^2 + ln^2 e)."""
+        le = np.log(self.restitution)
+        return float(-le / np.sqrt(np.pi**2 + le * le))
+
+
+# ----------------------------------------------------------------------------------------------
+# small pure helpers
+
+
+@nb.njit(cache=True, inline="always")
+def _series(a, b):
+    return 2.0 * a * b / (a + b)
+
+
+@nb.njit(cache=True, inline="always")
+def _lens_area(r1, r2, d):
+    """Area of the intersection of two discs with radii r1, r2 at centre distance d."""
+    if d >= r1 + r2:
+        return 0.0
+    if d <= abs(r1 - r2):
+        rm = min(r1, r2)
+        return np.pi * rm * rm
+    d1 = (d * d - r2 * r2 + r1 * r1) / (2.0 * d)
+    d2 = d - d1
+    a1 = r1 * r1 * np.arccos(min(1.0, max(-1.0, d1 / r1))) - d1 * np.sqrt(max(0.0, r1 * r1 - d1 * d1))
+    a2 = r2 * r2 * np.arccos(min(1.0, max(-1.0, d2 / r2))) - d2 * np.sqrt(max(0.0, r2 * r2 - d2 * d2))
+    return a1 + a2
+
+
+@nb.njit(cache=True, inline="always")
+def _lens_volume(r1, r2, d):
+    """Volume of the intersection of two spheres."""
+    if d >= r1 + r2:
+        return 0.0
+    if d <= abs(r1 - r2):
+        rm = min(r1, r2)
+        return 4.0 / 3.0 * np.pi * rm**3
+    s = r1 + r2 - d
+    return np.pi * s * s * (d * d + 2.0 * d * r2 - 3.0 * r2 * r2 + 2.0 * d * r1 + 6.0 * r1 * r2 - 3.0 * r1 * r1) / (12.0 * d)
+
+
+@nb.njit(cache=True, inline="always")
+def _segment_area(r, delta):
+    """Area of a disc of radius r beyond a plane at depth delta (circular segment)."""
+    if delta <= 0.0:
+        return 0.0
+    if delta >= 2.0 * r:
+        return np.pi * r * r
+    c = (r - delta) / r
+    return r * r * np.arccos(c) - (r - delta) * np.sqrt(max(0.0, 2.0 * r * delta - delta * delta))
+
+
+@nb.njit(cache=True, inline="always")
+def _cap_volume(r, delta):
+    if delta <= 0.0:
+        return 0.0
+    if delta >= 2.0 * r:
+        return 4.0 / 3.0 * np.pi * r**3
+    return np.pi * delta * delta * (3.0 * r - delta) / 3.0
+
+
+@nb.njit(cache=True)
+def _disc_normal_force(law, kn, r1, r2, dist, dim):
+    """(normal force magnitude, normal stiffness dF/d delta) of two discs/spheres."""
+    delta = r1 + r2 - dist
+    if law == LAW_VOLUMETRIC:
+        if dim == 2:
+            f = kn * _lens_area(r1, r2, dist)
+            # dA/d delta = chord length of the lens
+            d1 = (dist * dist - r2 * r2 + r1 * r1) / (2.0 * dist)
+            k = kn * 2.0 * np.sqrt(max(0.0, r1 * r1 - d1 * d1))
+        else:
+            f = kn * _lens_volume(r1, r2, dist)
+            d1 = (dist * dist - r2 * r2 + r1 * r1) / (2.0 * dist)
+            k = kn * np.pi * max(0.0, r1 * r1 - d1 * d1)
+        return f, k
+    return kn * delta, kn
+
+
+@nb.njit(cache=True)
+def _wall_normal_force(law, kn, r, delta, dim):
+    if law == LAW_VOLUMETRIC:
+        if dim == 2:
+            return kn * _segment_area(r, delta), kn * 2.0 * np.sqrt(max(0.0, 2.0 * r * delta - delta * delta))
+        return kn * _cap_volume(r, delta), kn * np.pi * max(0.0, 2.0 * r * delta - delta * delta)
+    return kn * delta, kn
+
+
+@nb.njit(cache=True, inline="always")
+def _disc_energy(law, fn, delta, dim):
+    """Elastic energy of the normal spring: 1/2 F delta (linear); for the volumetric law
+    F ~ delta^(3/2) (2D) or delta^2 (3D) at small overlap, giving 2/5 F delta or 1/3 F delta."""
+    if law == LAW_VOLUMETRIC:
+        return fn * delta * (0.4 if dim == 2 else 1.0 / 3.0)
+    return 0.5 * fn * delta
+
+
+@nb.njit(cache=True, inline="always")
+def _find_old(keys, n_old, q, key):
+    """Advance the merge pointer q over sorted old keys; return (q, found)."""
+    while q < n_old and keys[q] < key:
+        q += 1
+    return q, (q < n_old and keys[q] == key)
+
+
+@nb.njit(cache=True, inline="always")
+def _bank_phi2(phi_flat, off, nx, ny, ox, oy, g, px, py):
+    x = (px - ox) / g
+    y = (py - oy) / g
+    if not (x >= 0.0 and y >= 0.0 and x <= nx - 1 and y <= ny - 1):
+        return OUTSIDE, 0.0, 0.0
+    i = min(int(x), nx - 2)
+    j = min(int(y), ny - 2)
+    x -= i
+    y -= j
+    b = off + i * ny + j
+    p00 = phi_flat[b]
+    p01 = phi_flat[b + 1]
+    p10 = phi_flat[b + ny]
+    p11 = phi_flat[b + ny + 1]
+    a0 = p00 + (p10 - p00) * x
+    a1 = p01 + (p11 - p01) * x
+    return a0 + (a1 - a0) * y, ((p10 - p00) * (1.0 - y) + (p11 - p01) * y) / g, (a1 - a0) / g
+
+
+@nb.njit(cache=True, inline="always")
+def _bank_phi3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, px, py, pz):
+    x = (px - ox) / g
+    y = (py - oy) / g
+    z = (pz - oz) / g
+    if not (x >= 0.0 and y >= 0.0 and z >= 0.0 and x <= nx - 1 and y <= ny - 1 and z <= nz - 1):
+        return OUTSIDE, 0.0, 0.0, 0.0
+    i = min(int(x), nx - 2)
+    j = min(int(y), ny - 2)
+    k = min(int(z), nz - 2)
+    x -= i
+    y -= j
+    z -= k
+    b = off + (i * ny + j) * nz + k
+    sy = nz
+    sx = ny * nz
+    c000 = phi_flat[b]
+    c001 = phi_flat[b + 1]
+    c010 = phi_flat[b + sy]
+    c011 = phi_flat[b + sy + 1]
+    c100 = phi_flat[b + sx]
+    c101 = phi_flat[b + sx + 1]
+    c110 = phi_flat[b + sx + sy]
+    c111 = phi_flat[b + sx + sy + 1]
+    c00 = c000 + (c100 - c000) * x
+    c10 = c010 + (c110 - c010) * x
+    c01 = c001 + (c101 - c001) * x
+    c11 = c011 + (c111 - c011) * x
+    c0 = c00 + (c10 - c00) * y
+    c1 = c01 + (c11 - c01) * y
+    dx0 = (c100 - c000) + ((c110 - c010) - (c100 - c000)) * y
+    dx1 = (c101 - c001) + ((c111 - c011) - (c101 - c001)) * y
+    return (c0 + (c1 - c0) * z, (dx0 + (dx1 - dx0) * z) / g,
+            ((c10 - c00) * (1.0 - z) + (c11 - c01) * z) / g, (c1 - c0) / g)
+
+
+# ----------------------------------------------------------------------------------------------
+# narrow phase, 2D
+
+
+@nb.njit(cache=True, parallel=True)
+def _pairs_2d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
+              is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
+              node_flat, node_w, node_off, node_cnt,
+              pi, pj, ps, h, L, law, zeta, dt,
+              old_n, old_key, old_ft, new_n, new_key, new_ft,
+              out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
+              out_dmax, overflow):
+    P = pi.shape[0]
+    cap = new_key.shape[1]
+    for p in nb.prange(P):
+        i = pi[p]
+        j = pj[p]
+        shx = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1]
+        shy = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1]
+        xi0 = pos[i, 0]
+        xi1 = pos[i, 1]
+        xj0 = pos[j, 0] + shx
+        xj1 = pos[j, 1] + shy
+        bx = xj0 - xi0
+        by = xj1 - xi1
+        dist = np.sqrt(bx * bx + by * by)
+        ti = tmpl[i]
+        tj = tmpl[j]
+        ri = t_radius[ti] * scale[i]
+        rj = t_radius[tj] * scale[j]
+        fjx = 0.0
+        fjy = 0.0
+        tqi = 0.0
+        tqj = 0.0
+        cpx = 0.0
+        cpy = 0.0
+        cw = 0.0
+        nrx = 0.0
+        nry = 0.0
+        ksum = 0.0
+        ktsum = 0.0
+        nc = 0
+        nsl = 0
+        en = 0.0
+        nn = 0
+        dmax = 0.0
+        if dist < ri + rj:
+            kn = _series(kn_g[i], kn_g[j])
+            kt = _series(kt_g[i], kt_g[j])
+            mu = min(mu_g[i], mu_g[j])
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            n_old = old_n[p]
+            q = 0
+            if is_disc[ti] and is_disc[tj]:
+                # ---------------------------------------------- analytic disc-disc contact
+                ri = disc_r[ti] * scale[i]
+                rj = disc_r[tj] * scale[j]
+                if dist < ri + rj and dist > 0.0:
+                    nx = bx / dist
+                    ny = by / dist
+                    delta = ri + rj - dist
+                    dmax = delta
+                    fn, ka = _disc_normal_force(law, kn, ri, rj, dist, 2)
+                    kta = kt if law != LAW_VOLUMETRIC else kt * ka / kn
+                    # contact point: middle of the overlap along the centre line
+                    c = ri - 0.5 * delta
+                    px = xi0 + c * nx
+                    py = xi1 + c * ny
+                    rix = px - xi0
+                    riy = py - xi1
+                    rjx = px - xj0
+                    rjy = py - xj1
+                    # velocity of j's material point relative to i's (B.12), with the affine field
+                    vrx = (vel[j, 0] - omg[j, 0] * rjy) - (vel[i, 0] - omg[i, 0] * riy) + L[0, 0] * bx + L[0, 1] * by
+                    vry = (vel[j, 1] + omg[j, 0] * rjx) - (vel[i, 1] + omg[i, 0] * rix) + L[1, 0] * bx + L[1, 1] * by
+                    vn = vrx * nx + vry * ny
+                    vtx = vrx - vn * nx
+                    vty = vry - vn * ny
+                    ftx = 0.0
+                    fty = 0.0
+                    q, found = _find_old(old_key[p], n_old, q, 0)
+                    if found:
+                        ox = old_ft[p, q, 0]
+                        oy = old_ft[p, q, 1]
+                        mag = np.sqrt(ox * ox + oy * oy)
+                        dn = ox * nx + oy * ny
+                        ftx = ox - dn * nx
+                        fty = oy - dn * ny
+                        m2 = np.sqrt(ftx * ftx + fty * fty)
+                        if m2 > 0.0:
+                            ftx *= mag / m2
+                            fty *= mag / m2
+                    # shear force on j (opposes relative tangential motion of j), B.13-B.14
+                    ftx -= kta * vtx * dt
+                    fty -= kta * vty * dt
+                    fnd = fn - 2.0 * zeta * np.sqrt(meff * ka) * vn
+                    if fnd < 0.0:
+                        fnd = 0.0
+                    ftm = np.sqrt(ftx * ftx + fty * fty)
+                    fmax = mu * fn
+                    sl = False
+                    if ftm > fmax:
+                        if ftm > 0.0:
+                            ftx *= fmax / ftm
+                            fty *= fmax / ftm
+                        sl = True
+                    new_key[p, 0] = 0
+                    new_ft[p, 0, 0] = ftx
+                    new_ft[p, 0, 1] = fty
+                    nn = 1
+                    fjx = fnd * nx + ftx
+                    fjy = fnd * ny + fty
+                    tqj = rjx * fjy - rjy * fjx
+                    tqi = -(rix * fjy - riy * fjx)
+                    cpx = px
+                    cpy = py
+                    cw = 1.0
+                    nrx = nx
+                    nry = ny
+                    ksum = ka
+                    nc = 1
+                    if sl:
+                        nsl = 1
+                    else:
+                        ktsum = kta
+                    en = _disc_energy(law, fn, delta, 2) + 0.5 * (ftx * ftx + fty * fty) / kta
+            else:
+                # ---------------------------------------------- level-set node-to-surface
+                for direction in range(2):
+                    if direction == 0:
+                        m = i
+                        s = j
+                        xm0 = xi0
+                        xm1 = xi1
+                        xs0 = xj0
+                        xs1 = xj1
+                    else:
+                        m = j
+                        s = i
+                        xm0 = xj0
+                        xm1 = xj1
+                        xs0 = xi0
+                        xs1 = xi1
+                    tm = tmpl[m]
+                    tsl = tmpl[s]
+                    scm = scale[m]
+                    scs = scale[s]
+                    rs = t_radius[tsl] * scs
+                    rs2 = rs * rs
+                    Rm00 = rot[m, 0, 0]
+                    Rm01 = rot[m, 0, 1]
+                    Rm10 = rot[m, 1, 0]
+                    Rm11 = rot[m, 1, 1]
+                    Rs00 = rot[s, 0, 0]
+                    Rs01 = rot[s, 0, 1]
+                    Rs10 = rot[s, 1, 0]
+                    Rs11 = rot[s, 1, 1]
+                    offs = phi_off[tsl]
+                    gnx = phi_shape[tsl, 0]
+                    gny = phi_shape[tsl, 1]
+                    gox = phi_origin[tsl, 0]
+                    goy = phi_origin[tsl, 1]
+                    gg = phi_spacing[tsl]
+                    noff = node_off[tm]
+                    ncnt = node_cnt[tm]
+                    wm = omg[m, 0]
+                    ws = omg[s, 0]
+                    vm0 = vel[m, 0]
+                    vm1 = vel[m, 1]
+                    vs0 = vel[s, 0]
+                    vs1 = vel[s, 1]
+                    bms0 = xm0 - xs0
+                    bms1 = xm1 - xs1
+                    lx0 = L[0, 0] * bms0 + L[0, 1] * bms1
+                    lx1 = L[1, 0] * bms0 + L[1, 1] * bms1
+                    for a in range(ncnt):
+                        n0 = node_flat[noff + a, 0] * scm
+                        n1 = node_flat[noff + a, 1] * scm
+                        px = xm0 + Rm00 * n0 + Rm01 * n1
+                        py = xm1 + Rm10 * n0 + Rm11 * n1
+                        dx = px - xs0
+                        dy = py - xs1
+                        if dx * dx + dy * dy > rs2:
+                            continue
+                        lxx = (Rs00 * dx + Rs10 * dy) / scs
+                        lyy = (Rs01 * dx + Rs11 * dy) / scs
+                        phi, gx, gy = _bank_phi2(phi_flat, offs, gnx, gny, gox, goy, gg, lxx, lyy)
+                        if phi >= 0.0:
+                            continue
+                        gn = np.sqrt(gx * gx + gy * gy)
+                        if gn == 0.0:
+                            continue
+                        depth = -phi * scs
+                        if depth > dmax:
+                            dmax = depth
+                        # slave's outward normal in the world frame (B.7)
+                        nwx = (Rs00 * gx + Rs01 * gy) / gn
+                        nwy = (Rs10 * gx + Rs11 * gy) / gn
+                        if law == LAW_NODE:
+                            ka = kn
+                            kta = kt
+                        else:
+                            wa = 0.5 * node_w[noff + a] * scm
+                            ka = kn * wa
+                            kta = kt * wa
+                        fn = ka * depth  # B.8, on the master along the slave's outward normal
+                        rmx = px - xm0
+                        rmy = py - xm1
+                        # relative velocity of the master's point to the slave's (B.12)
+                        vrx = (vm0 - wm * rmy) - (vs0 - ws * dy) + lx0
+                        vry = (vm1 + wm * rmx) - (vs1 + ws * dx) + lx1
+                        vn = vrx * nwx + vry * nwy
+                        vtx = vrx - vn * nwx
+                        vty = vry - vn * nwy
+                        key = direction * KEYBASE + a
+                        ftx = 0.0
+                        fty = 0.0
+                        q, found = _find_old(old_key[p], n_old, q, key)
+                        if found:
+                            ox = old_ft[p, q, 0]
+                            oy = old_ft[p, q, 1]
+                            mag = np.sqrt(ox * ox + oy * oy)
+                            dn = ox * nwx + oy * nwy
+                            ftx = ox - dn * nwx
+                            fty = oy - dn * nwy
+                            m2 = np.sqrt(ftx * ftx + fty * fty)
+                            if m2 > 0.0:
+                                ftx *= mag / m2
+                                fty *= mag / m2
+                        ftx -= kta * vtx * dt  # B.13-B.14
+                        fty -= kta * vty * dt
+                        ftm = np.sqrt(ftx * ftx + fty * fty)
+                        fmax = mu * fn
+                        sl = False
+                        if ftm > fmax:  # B.15
+                            if ftm > 0.0:
+                                ftx *= fmax / ftm
+                                fty *= fmax / ftm
+                            sl = True
+                        fnd = fn - 2.0 * zeta * np.sqrt(meff * ka) * vn
+                        if fnd < 0.0:
+                            fnd = 0.0
+                        if nn < cap:
+                            new_key[p, nn] = key
+                            new_ft[p, nn, 0] = ftx
+                            new_ft[p, nn, 1] = fty
+                        else:
+                            overflow[0] = 1
+                        nn += 1
+                        Fx = fnd * nwx + ftx  # on the master
+                        Fy = fnd * nwy + fty
+                        tm_ = rmx * Fy - rmy * Fx  # B.10, B.17
+                        ts_ = -(dx * Fy - dy * Fx)  # B.11, B.18
+                        if direction == 0:
+                            fjx -= Fx
+                            fjy -= Fy
+                            tqi += tm_
+                            tqj += ts_
+                            nrx -= ka * nwx
+                            nry -= ka * nwy
+                        else:
+                            fjx += Fx
+                            fjy += Fy
+                            tqj += tm_
+                            tqi += ts_
+                            nrx += ka * nwx
+                            nry += ka * nwy
+                        cpx += fn * px
+                        cpy += fn * py
+                        cw += fn
+                        ksum += ka
+                        nc += 1
+                        if sl:
+                            nsl += 1
+                        else:
+                            ktsum += kta
+                        en += 0.5 * ka * depth * depth + 0.5 * (ftx * ftx + fty * fty) / kta
+        new_n[p] = min(nn, cap)
+        out_f[p, 0] = fjx
+        out_f[p, 1] = fjy
+        out_ti[p, 0] = tqi
+        out_tj[p, 0] = tqj
+        if cw > 0.0:
+            out_cp[p, 0] = cpx / cw
+            out_cp[p, 1] = cpy / cw
+        else:
+            out_cp[p, 0] = 0.5 * (xi0 + xj0)
+            out_cp[p, 1] = 0.5 * (xi1 + xj1)
+        nrm = np.sqrt(nrx * nrx + nry * nry)
+        if nrm > 0.0:
+            out_nrm[p, 0] = nrx / nrm
+            out_nrm[p, 1] = nry / nrm
+        else:
+            out_nrm[p, 0] = 0.0
+            out_nrm[p, 1] = 0.0
+        out_kn[p] = ksum
+        out_kt[p] = ktsum
+        out_nc[p] = nc
+        out_nsl[p] = nsl
+        out_en[p] = en
+        out_dmax[p] = dmax
+
+
+# ----------------------------------------------------------------------------------------------
+# narrow phase, 3D
+
+
+@nb.njit(cache=True, inline="always")
+def _rotate_into_plane3(ox, oy, oz, nx, ny, nz):
+    """Shear history rotated into the plane normal to n, keeping its magnitude (B.14's Z)."""
+    mag = np.sqrt(ox * ox + oy * oy + oz * oz)
+    dn = ox * nx + oy * ny + oz * nz
+    tx = ox - dn * nx
+    ty = oy - dn * ny
+    tz = oz - dn * nz
+    m2 = np.sqrt(tx * tx + ty * ty + tz * tz)
+    if m2 > 0.0:
+        f = mag / m2
+        return tx * f, ty * f, tz * f
+    return 0.0, 0.0, 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
+              is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
+              node_flat, node_w, node_off, node_cnt,
+              pi, pj, ps, h, L, law, zeta, dt,
+              old_n, old_key, old_ft, new_n, new_key, new_ft,
+              out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
+              out_dmax, overflow):
+    P = pi.shape[0]
+    cap = new_key.shape[1]
+    for p in nb.prange(P):
+        i = pi[p]
+        j = pj[p]
+        sh = np.empty(3)
+        for a in range(3):
+            sh[a] = h[a, 0] * ps[p, 0] + h[a, 1] * ps[p, 1] + h[a, 2] * ps[p, 2]
+        xi = pos[i]
+        xj0 = pos[j, 0] + sh[0]
+        xj1 = pos[j, 1] + sh[1]
+        xj2 = pos[j, 2] + sh[2]
+        bx = xj0 - xi[0]
+        by = xj1 - xi[1]
+        bz = xj2 - xi[2]
+        dist = np.sqrt(bx * bx + by * by + bz * bz)
+        ti = tmpl[i]
+        tj = tmpl[j]
+        ri = t_radius[ti] * scale[i]
+        rj = t_radius[tj] * scale[j]
+        fj = np.zeros(3)
+        tqi = np.zeros(3)
+        tqj = np.zeros(3)
+        cp = np.zeros(3)
+        nr = np.zeros(3)
+        cw = 0.0
+        ksum = 0.0
+        ktsum = 0.0
+        nc = 0
+        nsl = 0
+        en = 0.0
+        nn = 0
+        dmax = 0.0
+        if dist < ri + rj:
+            kn = _series(kn_g[i], kn_g[j])
+            kt = _series(kt_g[i], kt_g[j])
+            mu = min(mu_g[i], mu_g[j])
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            n_old = old_n[p]
+            q = 0
+            if is_disc[ti] and is_disc[tj]:
+                ri = disc_r[ti] * scale[i]
+                rj = disc_r[tj] * scale[j]
+                if dist < ri + rj and dist > 0.0:
+                    nx = bx / dist
+                    ny = by / dist
+                    nz = bz / dist
+                    delta = ri + rj - dist
+                    dmax = delta
+                    fn, ka = _disc_normal_force(law, kn, ri, rj, dist, 3)
+                    kta = kt if law != LAW_VOLUMETRIC else kt * ka / kn
+                    c = ri - 0.5 * delta
+                    px = xi[0] + c * nx
+                    py = xi[1] + c * ny
+                    pz = xi[2] + c * nz
+                    rix = px - xi[0]
+                    riy = py - xi[1]
+                    riz = pz - xi[2]
+                    rjx = px - xj0
+                    rjy = py - xj1
+                    rjz = pz - xj2
+                    wi = omg[i]
+                    wj = omg[j]
+                    vrx = (vel[j, 0] + wj[1] * rjz - wj[2] * rjy) - (vel[i, 0] + wi[1] * riz - wi[2] * riy) + L[0, 0] * bx + L[0, 1] * by + L[0, 2] * bz
+                    vry = (vel[j, 1] + wj[2] * rjx - wj[0] * rjz) - (vel[i, 1] + wi[2] * rix - wi[0] * riz) + L[1, 0] * bx + L[1, 1] * by + L[1, 2] * bz
+                    vrz = (vel[j, 2] + wj[0] * rjy - wj[1] * rjx) - (vel[i, 2] + wi[0] * riy - wi[1] * rix) + L[2, 0] * bx + L[2, 1] * by + L[2, 2] * bz
+                    vn = vrx * nx + vry * ny + vrz * nz
+                    ftx = 0.0
+                    fty = 0.0
+                    ftz = 0.0
+                    q, found = _find_old(old_key[p], n_old, q, 0)
+                    if found:
+                        ftx, fty, ftz = _rotate_into_plane3(old_ft[p, q, 0], old_ft[p, q, 1], old_ft[p, q, 2], nx, ny, nz)
+                    ftx -= kta * (vrx - vn * nx) * dt
+                    fty -= kta * (vry - vn * ny) * dt
+                    ftz -= kta * (vrz - vn * nz) * dt
+                    ftm = np.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+                    fmax = mu * fn
+                    sl = False
+                    if ftm > fmax:
+                        if ftm > 0.0:
+                            ftx *= fmax / ftm
+                            fty *= fmax / ftm
+                            ftz *= fmax / ftm
+                        sl = True
+                    fnd = fn - 2.0 * zeta * np.sqrt(meff * ka) * vn
+                    if fnd < 0.0:
+                        fnd = 0.0
+                    new_key[p, 0] = 0
+                    new_ft[p, 0, 0] = ftx
+                    new_ft[p, 0, 1] = fty
+                    new_ft[p, 0, 2] = ftz
+                    nn = 1
+                    fj[0] = fnd * nx + ftx
+                    fj[1] = fnd * ny + fty
+                    fj[2] = fnd * nz + ftz
+                    tqj[0] = rjy * fj[2] - rjz * fj[1]
+                    tqj[1] = rjz * fj[0] - rjx * fj[2]
+                    tqj[2] = rjx * fj[1] - rjy * fj[0]
+                    tqi[0] = -(riy * fj[2] - riz * fj[1])
+                    tqi[1] = -(riz * fj[0] - rix * fj[2])
+                    tqi[2] = -(rix * fj[1] - riy * fj[0])
+                    cp[0] = px
+                    cp[1] = py
+                    cp[2] = pz
+                    cw = 1.0
+                    nr[0] = nx
+                    nr[1] = ny
+                    nr[2] = nz
+                    ksum = ka
+                    nc = 1
+                    if sl:
+                        nsl = 1
+                    else:
+                        ktsum = kta
+                    en = _disc_energy(law, fn, delta, 3) + 0.5 * (ftx * ftx + fty * fty + ftz * ftz) / kta
+            else:
+                for direction in range(2):
+                    if direction == 0:
+                        m = i
+                        s = j
+                        xm0 = xi[0]
+                        xm1 = xi[1]
+                        xm2 = xi[2]
+                        xs0 = xj0
+                        xs1 = xj1
+                        xs2 = xj2
+                    else:
+                        m = j
+                        s = i
+                        xm0 = xj0
+                        xm1 = xj1
+                        xm2 = xj2
+                        xs0 = xi[0]
+                        xs1 = xi[1]
+                        xs2 = xi[2]
+                    tm = tmpl[m]
+                    tsl = tmpl[s]
+                    scm = scale[m]
+                    scs = scale[s]
+                    rs = t_radius[tsl] * scs
+                    rs2 = rs * rs
+                    Rm = rot[m]
+                    Rs = rot[s]
+                    offs = phi_off[tsl]
+                    gnx = phi_shape[tsl, 0]
+                    gny = phi_shape[tsl, 1]
+                    gnz = phi_shape[tsl, 2]
+                    gox = phi_origin[tsl, 0]
+                    goy = phi_origin[tsl, 1]
+                    goz = phi_origin[tsl, 2]
+                    gg = phi_spacing[tsl]
+                    noff = node_off[tm]
+                    ncnt = node_cnt[tm]
+                    wm = omg[m]
+                    ws = omg[s]
+                    bms0 = xm0 - xs0
+                    bms1 = xm1 - xs1
+                    bms2 = xm2 - xs2
+                    lx0 = L[0, 0] * bms0 + L[0, 1] * bms1 + L[0, 2] * bms2
+                    lx1 = L[1, 0] * bms0 + L[1, 1] * bms1 + L[1, 2] * bms2
+                    lx2 = L[2, 0] * bms0 + L[2, 1] * bms1 + L[2, 2] * bms2
+                    # quick reject of the master's nodes: slave centre in master's frame
+                    for a in range(ncnt):
+                        n0 = node_flat[noff + a, 0] * scm
+                        n1 = node_flat[noff + a, 1] * scm
+                        n2 = node_flat[noff + a, 2] * scm
+                        px = xm0 + Rm[0, 0] * n0 + Rm[0, 1] * n1 + Rm[0, 2] * n2
+                        py = xm1 + Rm[1, 0] * n0 + Rm[1, 1] * n1 + Rm[1, 2] * n2
+                        pz = xm2 + Rm[2, 0] * n0 + Rm[2, 1] * n1 + Rm[2, 2] * n2
+                        dx = px - xs0
+                        dy = py - xs1
+                        dz = pz - xs2
+                        if dx * dx + dy * dy + dz * dz > rs2:
+                            continue
+                        lxx = (Rs[0, 0] * dx + Rs[1, 0] * dy + Rs[2, 0] * dz) / scs
+                        lyy = (Rs[0, 1] * dx + Rs[1, 1] * dy + Rs[2, 1] * dz) / scs
+                        lzz = (Rs[0, 2] * dx + Rs[1, 2] * dy + Rs[2, 2] * dz) / scs
+                        phi, gx, gy, gz = _bank_phi3(phi_flat, offs, gnx, gny, gnz, gox, goy, goz, gg, lxx, lyy, lzz)
+                        if phi >= 0.0:
+                            continue
+                        gn = np.sqrt(gx * gx + gy * gy + gz * gz)
+                        if gn == 0.0:
+                            continue
+                        depth = -phi * scs
+                        if depth > dmax:
+                            dmax = depth
+                        nwx = (Rs[0, 0] * gx + Rs[0, 1] * gy + Rs[0, 2] * gz) / gn
+                        nwy = (Rs[1, 0] * gx + Rs[1, 1] * gy + Rs[1, 2] * gz) / gn
+                        nwz = (Rs[2, 0] * gx + Rs[2, 1] * gy + Rs[2, 2] * gz) / gn
+                        if law == LAW_NODE:
+                            ka = kn
+                            kta = kt
+                        else:
+                            wa = 0.5 * node_w[noff + a] * scm * scm
+                            ka = kn * wa
+                            kta = kt * wa
+                        fn = ka * depth
+                        rmx = px - xm0
+                        rmy = py - xm1
+                        rmz = pz - xm2
+                        vrx = (vel[m, 0] + wm[1] * rmz - wm[2] * rmy) - (vel[s, 0] + ws[1] * dz - ws[2] * dy) + lx0
+                        vry = (vel[m, 1] + wm[2] * rmx - wm[0] * rmz) - (vel[s, 1] + ws[2] * dx - ws[0] * dz) + lx1
+                        vrz = (vel[m, 2] + wm[0] * rmy - wm[1] * rmx) - (vel[s, 2] + ws[0] * dy - ws[1] * dx) + lx2
+                        vn = vrx * nwx + vry * nwy + vrz * nwz
+                        key = direction * KEYBASE + a
+                        ftx = 0.0
+                        fty = 0.0
+                        ftz = 0.0
+                        q, found = _find_old(old_key[p], n_old, q, key)
+                        if found:
+                            ftx, fty, ftz = _rotate_into_plane3(old_ft[p, q, 0], old_ft[p, q, 1], old_ft[p, q, 2], nwx, nwy, nwz)
+                        ftx -= kta * (vrx - vn * nwx) * dt
+                        fty -= kta * (vry - vn * nwy) * dt
+                        ftz -= kta * (vrz - vn * nwz) * dt
+                        ftm = np.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+                        fmax = mu * fn
+                        sl = False
+                        if ftm > fmax:
+                            if ftm > 0.0:
+                                ftx *= fmax / ftm
+                                fty *= fmax / ftm
+                                ftz *= fmax / ftm
+                            sl = True
+                        fnd = fn - 2.0 * zeta * np.sqrt(meff * ka) * vn
+                        if fnd < 0.0:
+                            fnd = 0.0
+                        if nn < cap:
+                            new_key[p, nn] = key
+                            new_ft[p, nn, 0] = ftx
+                            new_ft[p, nn, 1] = fty
+                            new_ft[p, nn, 2] = ftz
+                        else:
+                            overflow[0] = 1
+                        nn += 1
+                        Fx = fnd * nwx + ftx
+                        Fy = fnd * nwy + fty
+                        Fz = fnd * nwz + ftz
+                        tmx = rmy * Fz - rmz * Fy
+                        tmy = rmz * Fx - rmx * Fz
+                        tmz = rmx * Fy - rmy * Fx
+                        tsx = -(dy * Fz - dz * Fy)
+                        tsy = -(dz * Fx - dx * Fz)
+                        tsz = -(dx * Fy - dy * Fx)
+                        sgn = -1.0 if direction == 0 else 1.0
+                        fj[0] += sgn * Fx
+                        fj[1] += sgn * Fy
+                        fj[2] += sgn * Fz
+                        nr[0] += sgn * ka * nwx
+                        nr[1] += sgn * ka * nwy
+                        nr[2] += sgn * ka * nwz
+                        if direction == 0:
+                            tqi[0] += tmx
+                            tqi[1] += tmy
+                            tqi[2] += tmz
+                            tqj[0] += tsx
+                            tqj[1] += tsy
+                            tqj[2] += tsz
+                        else:
+                            tqj[0] += tmx
+                            tqj[1] += tmy
+                            tqj[2] += tmz
+                            tqi[0] += tsx
+                            tqi[1] += tsy
+                            tqi[2] += tsz
+                        cp[0] += fn * px
+                        cp[1] += fn * py
+                        cp[2] += fn * pz
+                        cw += fn
+                        ksum += ka
+                        nc += 1
+                        if sl:
+                            nsl += 1
+                        else:
+                            ktsum += kta
+                        en += 0.5 * ka * depth * depth + 0.5 * (ftx * ftx + fty * fty + ftz * ftz) / kta
+        new_n[p] = min(nn, cap)
+        nrm = np.sqrt(nr[0] * nr[0] + nr[1] * nr[1] + nr[2] * nr[2])
+        for a in range(3):
+            out_f[p, a] = fj[a]
+            out_ti[p, a] = tqi[a]
+            out_tj[p, a] = tqj[a]
+            if cw > 0.0:
+                out_cp[p, a] = cp[a] / cw
+            else:
+                out_cp[p, a] = 0.5 * (pos[i, a] + pos[j, a] + sh[a])
+            out_nrm[p, a] = nr[a] / nrm if nrm > 0.0 else 0.0
+        out_kn[p] = ksum
+        out_kt[p] = ktsum
+        out_nc[p] = nc
+        out_nsl[p] = nsl
+        out_en[p] = en
+        out_dmax[p] = dmax

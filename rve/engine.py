@@ -1,0 +1,776 @@
+"""The LS-DEM engine: grains, neighbours, contact, integration, boundaries (thesis Appendix B).
+
+``Simulation`` wires the pure kernels of :mod:`rve.neighbors`, :mod:`rve.contact`,
+:mod:`rve.boundaries` and :mod:`rve.integrate` together; it holds no physics of its own.
+
+One step (leapfrog):
+  1. rebuild the Verlet list when grains or the cell have moved by more than half the skin
+     (periodic positions are wrapped then, and the shear history follows its pairs);
+  2. grain-pair and grain-wall contact forces (per-pair / per-grain buffers, race-free);
+  3. per-grain sums over a fixed CSR (deterministic order), body forces, damping;
+  4. integrate, move walls (prescribed or servo velocity), deform the cell (affine remap).
+
+Units are the scene's (SI unless a scene chooses another consistent set).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field, fields
+
+import numba as nb
+import numpy as np
+
+from . import contact as _c
+from .boundaries import PeriodicCell, Wall, _walls
+from .contact import ContactLaw
+from .integrate import _rotations_2d, _rotations_3d, _step_2d, _step_3d, critical_timestep
+from .neighbors import build_verlet, grain_pair_csr, pair_keys
+
+FORMAT_VERSION = 1
+
+
+class OverlapError(RuntimeError):
+    """Raised when an overlap exceeds the allowed bound (time step too large, loads too high)."""
+
+
+@dataclass(frozen=True, eq=False)
+class State:
+    """Per-grain state arrays (n grains; dim 2 or 3).
+
+    pos (n, dim) centroids; vel (n, dim) velocities (fluctuations about the cell's affine field);
+    orient (n, 1) angle in 2D or (n, 4) unit quaternion (scalar first) in 3D, body -> world;
+    omega (n, 1|3) angular velocity (world); angmom (n, 3) angular momentum (world; 3D only,
+    (n, 0) in 2D); template (n,) index into the bank; scale (n,) size factor of the template;
+    density (n,); kn, kt, mu (n,) per-grain contact parameters (pairs combine them: harmonic
+    mean of stiffnesses, min of frictions); dof_free (n, 3|6) bool, False = velocity prescribed.
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    orient: np.ndarray
+    omega: np.ndarray
+    angmom: np.ndarray
+    template: np.ndarray
+    scale: np.ndarray
+    density: np.ndarray
+    kn: np.ndarray
+    kt: np.ndarray
+    mu: np.ndarray
+    dof_free: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.pos.shape[0]
+
+    @property
+    def dim(self) -> int:
+        return self.pos.shape[1]
+
+    @classmethod
+    def create(cls, pos, template=None, scale=None, density=1.0, law: ContactLaw | None = None,
+               orient=None, vel=None, omega=None):
+        """A state at rest with every degree of freedom free; arrays copied."""
+        pos = np.array(pos, dtype=np.float64)
+        if pos.ndim != 2 or pos.shape[1] not in (2, 3):
+            raise ValueError(f"state.pos: shape {pos.shape}; allowed: (n, 2) or (n, 3)")
+        n, dim = pos.shape
+        law = law or ContactLaw()
+        rdim = 1 if dim == 2 else 3
+
+        def arr(v, shape, dtype=np.float64, name=""):
+            a = np.array(np.broadcast_to(np.asarray(v, dtype=dtype), shape), dtype=dtype)
+            return a
+
+        if orient is None:
+            orient = np.zeros((n, 1)) if dim == 2 else np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        orient = np.array(orient, dtype=np.float64).reshape(n, 1 if dim == 2 else 4)
+        if dim == 3:
+            nq = np.linalg.norm(orient, axis=1)
+            if not np.all(nq > 0):
+                raise ValueError("state.orient: zero quaternion; allowed: non-zero quaternions")
+            orient /= nq[:, None]
+        st = cls(
+            pos=pos,
+            vel=arr(0.0 if vel is None else vel, (n, dim)),
+            orient=orient,
+            omega=arr(0.0 if omega is None else omega, (n, rdim)),
+            angmom=np.zeros((n, 3 if dim == 3 else 0)),
+            template=arr(0 if template is None else template, (n,), np.int64),
+            scale=arr(1.0 if scale is None else scale, (n,)),
+            density=arr(density, (n,)),
+            kn=arr(law.kn, (n,)),
+            kt=arr(law.kt, (n,)),
+            mu=arr(law.mu, (n,)),
+            dof_free=np.ones((n, 3 if dim == 2 else 6), dtype=np.bool_),
+        )
+        for name in ("scale", "density", "kn", "kt"):
+            v = getattr(st, name)
+            if not np.all(np.isfinite(v) & (v > 0)):
+                raise ValueError(f"state.{name}: values {v[~(np.isfinite(v) & (v > 0))][:3]}; allowed: finite > 0")
+        if not np.all(np.isfinite(st.mu) & (st.mu >= 0)):
+            raise ValueError("state.mu: negative or non-finite values; allowed: finite >= 0")
+        return st
+
+    def copy(self) -> "State":
+        return State(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+
+@dataclass
+class ContactSet:
+    """Active grain-pair contacts after a force evaluation (one row per pair in contact).
+
+    i, j: grains; branch (m, dim) = x_j + h S - x_i; force (m, dim) on j (on i: -force);
+    normal (m, dim) from i to j; point (m, dim) force-weighted contact point; kn, kt (m,) normal
+    and non-sliding tangential stiffness sums; n_nodes, n_sliding (m,) node contacts.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    shift: np.ndarray
+    branch: np.ndarray
+    force: np.ndarray
+    normal: np.ndarray
+    point: np.ndarray
+    kn: np.ndarray
+    kt: np.ndarray
+    n_nodes: np.ndarray
+    n_sliding: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.i.shape[0]
+
+
+@nb.njit(cache=True, parallel=True)
+def _gather(n, offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque):
+    dim = out_f.shape[1]
+    rdim = out_ti.shape[1]
+    nw = wf.shape[1]
+    for g in nb.prange(n):
+        for a in range(dim):
+            force[g, a] = 0.0
+        for a in range(rdim):
+            torque[g, a] = 0.0
+        for k in range(offsets[g], offsets[g + 1]):
+            p = pidx[k]
+            if side[k] == 0:
+                for a in range(dim):
+                    force[g, a] -= out_f[p, a]
+                for a in range(rdim):
+                    torque[g, a] += out_ti[p, a]
+            else:
+                for a in range(dim):
+                    force[g, a] += out_f[p, a]
+                for a in range(rdim):
+                    torque[g, a] += out_tj[p, a]
+        for w in range(nw):
+            for a in range(dim):
+                force[g, a] += wf[g, w, a]
+            for a in range(rdim):
+                torque[g, a] += wt[g, w, a]
+
+
+class Simulation:
+    """An LS-DEM simulation of grains drawn from a template bank.
+
+    Knobs (named, with defaults):
+      dt            time step; None = ``dt_safety * critical_timestep()``. A dt above the critical
+                    step is refused with a message.
+      dt_safety     fraction of the critical step used when dt is None (0.2).
+      local_damping Cundall's alpha (0).  global_damping: c in F -= c m v [1/s] (0).
+      gravity       body acceleration (dim,) (0).
+      skin          Verlet skin; None = 0.1 x the smallest bounding radius.
+      max_overlap   largest overlap allowed, as a fraction of the smaller grain's bounding radius
+                    (0.25); beyond it the step stops with OverlapError.
+      overlap_ref   overlap (fraction of radius) at which the nonlinear laws' stiffness is taken
+                    for the time-step estimate (0.05).
+      rot_iterations fixed-point iterations of the 3D rotation update (3).
+    """
+
+    def __init__(self, bank, state: State, law: ContactLaw | None = None, cell: PeriodicCell | None = None,
+                 walls=(), dt=None, dt_safety=0.2, local_damping=0.0, global_damping=0.0, gravity=None,
+                 skin=None, max_overlap=0.25, overlap_ref=0.05, rot_iterations=3, pair_capacity=None,
+                 wall_capacity=None):
+        self.bank = bank
+        self.state = state
+        self.law = law or ContactLaw()
+        dim = state.dim
+        if bank.dim != dim:
+            raise ValueError(f"state.pos: dimension {dim} differs from the template bank's {bank.dim}")
+        nt = bank.radius.shape[0]
+        if state.n and (state.template.min() < 0 or state.template.max() >= nt):
+            raise ValueError(f"state.template: indices outside [0, {nt}) of the template bank")
+        only_discs = bool(np.all(bank.is_disc[np.unique(state.template)])) if state.n else True
+        if self.law.law == "linear" and not only_discs:
+            raise ValueError("contact.law: 'linear' is defined for discs/spheres only; allowed for "
+                             "level-set grains: 'volumetric' (convergent) or 'node' (thesis per-node)")
+        self.uses_levelsets = not only_discs
+        if not (0 <= local_damping < 1):
+            raise ValueError(f"local_damping: {local_damping!r}; allowed: 0 <= alpha < 1")
+        if not global_damping >= 0:
+            raise ValueError(f"global_damping: {global_damping!r}; allowed: >= 0")
+        if not (0 < max_overlap <= 1):
+            raise ValueError(f"max_overlap: {max_overlap!r}; allowed: 0 < value <= 1")
+        self.local_damping = float(local_damping)
+        self.global_damping = float(global_damping)
+        self.max_overlap = float(max_overlap)
+        self.overlap_ref = float(overlap_ref)
+        self.rot_iterations = int(rot_iterations)
+        self.gravity = np.zeros(3) if gravity is None else np.concatenate([np.asarray(gravity, float), np.zeros(3 - dim)])
+        if cell is None:
+            lo = state.pos.min(axis=0) if state.n else np.zeros(dim)
+            hi = state.pos.max(axis=0) if state.n else np.ones(dim)
+            cell = PeriodicCell(np.diag(np.maximum(hi - lo, 1.0) * 1.5 + 1e-12), periodic=(False,) * dim)
+        if cell.dim != dim:
+            raise ValueError(f"cell: dimension {cell.dim} differs from the grains' {dim}")
+        self.cell = cell
+        self.walls = list(walls)
+        for w in self.walls:
+            if w.point.shape != (dim,):
+                raise ValueError(f"wall {w.name!r}.point: dimension {w.point.shape} differs from {dim}")
+        self.time = 0.0
+        self.step_count = 0
+        self._update_mass()
+        rmin = float(np.min(self.radius)) if state.n else 1.0
+        self.skin = 0.1 * rmin if skin is None else float(skin)
+        if not self.skin > 0:
+            raise ValueError(f"skin: {skin!r}; allowed: > 0")
+        maxnodes = int(bank.node_count.max()) if self.uses_levelsets else 1
+        self.pair_capacity = int(pair_capacity or (1 if not self.uses_levelsets else max(8, maxnodes // 2)))
+        self.wall_capacity = int(wall_capacity or (1 if not self.uses_levelsets else max(8, maxnodes // 2)))
+        self.dt_critical = self.critical_timestep()
+        if dt is None:
+            if not (0 < dt_safety <= 1):
+                raise ValueError(f"dt_safety: {dt_safety!r}; allowed: 0 < value <= 1")
+            dt = dt_safety * self.dt_critical
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: {dt!r}; allowed: a finite value > 0")
+        if dt > self.dt_critical * (1 + 1e-12):
+            raise ValueError(f"dt: {dt:.6g} is above the critical time step {self.dt_critical:.6g} "
+                             f"({dt / self.dt_critical:.3g} x); allowed: dt <= dt_critical (use dt_safety, e.g. 0.2)")
+        self.dt = float(dt)
+        self._rot = np.zeros((state.n, dim, dim))
+        rdim = 1 if dim == 2 else 3
+        self.force = np.zeros((state.n, dim))
+        self.torque = np.zeros((state.n, rdim))
+        nw = len(self.walls)
+        self._whist = [self._wall_hist(nw), self._wall_hist(nw)]
+        self._wout = None
+        self._alloc_wall_out(nw)
+        self._pairs = None
+        self._hist = None
+        self._rebuild(first=True)
+        self._forces_valid = False
+
+    # ------------------------------------------------------------------ setup
+    def _update_mass(self):
+        b, st = self.bank, self.state
+        t = st.template
+        s = st.scale
+        dim = st.dim
+        self.mass = st.density * b.volume[t] * s**dim
+        self.radius = b.radius[t] * s
+        if dim == 2:
+            self.inertia = st.density * b.inertia[t, 0, 0] * s**4
+            self.inertia_inv = 1.0 / self.inertia
+            self._inertia_min = self.inertia
+        else:
+            self.inertia = st.density[:, None, None] * b.inertia[t] * (s**5)[:, None, None]
+            self.inertia_inv = np.ascontiguousarray(b.inertia_inv[t] / (st.density * s**5)[:, None, None])
+            self._inertia_min = np.linalg.eigvalsh(self.inertia)[:, 0] if st.n else np.ones(0)
+
+    def critical_timestep(self) -> float:
+        """Single-contact critical step (see :func:`rve.integrate.critical_timestep`).
+
+        The contact stiffness is that of the law at an overlap of ``overlap_ref`` x radius
+        (linear law: k_n; volumetric: k_n times the contact chord/area there; node law: k_n
+        times the number of nodes that overlap can touch, from both sides).
+        """
+        st, b = self.state, self.bank
+        if st.n == 0:
+            return np.inf
+        dim = st.dim
+        r = self.radius
+        kn = np.maximum(st.kn, st.kt)
+        delta = self.overlap_ref * r
+        if self.law.law == "linear":
+            k = kn
+        elif self.law.law == "volumetric":
+            # two equal spheres/discs of radius r at overlap delta: chord 2 sqrt(r delta), area pi r delta
+            reff = 0.5 * r
+            k = kn * (2.0 * np.sqrt(2 * reff * delta) if dim == 2 else np.pi * 2 * reff * delta)
+        else:
+            chord = 2.0 * np.sqrt(r * delta) if dim == 2 else np.pi * r * delta
+            meas = b.node_weight_flat.mean() * (st.scale if dim == 2 else st.scale**2) if b.node_weight_flat.size else r
+            k = kn * 2.0 * np.maximum(1.0, chord / meas)
+        # walls may be stiffer than the grains
+        for w in self.walls:
+            if w.kn is not None:
+                k = np.maximum(k, k * max(1.0, w.kn / float(np.min(st.kn))))
+        return critical_timestep(self.mass, self._inertia_min, r, k)
+
+    def _wall_hist(self, nw):
+        n, dim = self.state.n, self.state.dim
+        cap = getattr(self, "wall_capacity", 1)
+        return {"n": np.zeros((n, nw), np.int64), "key": np.zeros((n, nw, cap), np.int64),
+                "ft": np.zeros((n, nw, cap, dim))}
+
+    def _alloc_wall_out(self, nw):
+        n, dim = self.state.n, self.state.dim
+        rdim = 1 if dim == 2 else 3
+        self._wout = {"f": np.zeros((n, nw, dim)), "t": np.zeros((n, nw, rdim)), "kn": np.zeros((n, nw)),
+                      "nc": np.zeros((n, nw), np.int64), "nsl": np.zeros((n, nw), np.int64), "en": np.zeros((n, nw))}
+
+    def _alloc_pair_buffers(self, P):
+        dim = self.state.dim
+        rdim = 1 if dim == 2 else 3
+        cap = self.pair_capacity
+
+        def hist():
+            return {"n": np.zeros(P, np.int64), "key": np.zeros((P, cap), np.int64), "ft": np.zeros((P, cap, dim))}
+
+        out = {"f": np.zeros((P, dim)), "ti": np.zeros((P, rdim)), "tj": np.zeros((P, rdim)),
+               "cp": np.zeros((P, dim)), "nrm": np.zeros((P, dim)), "kn": np.zeros(P), "kt": np.zeros(P),
+               "nc": np.zeros(P, np.int64), "nsl": np.zeros(P, np.int64), "en": np.zeros(P), "dmax": np.zeros(P)}
+        return [hist(), hist()], out
+
+    def _wrap(self):
+        """Wrap positions into the cell along periodic axes; return the integer wraps W (n, 3)."""
+        st, cell = self.state, self.cell
+        dim = st.dim
+        W = np.zeros((st.n, 3), np.int64)
+        if not any(cell.periodic) or st.n == 0:
+            return W
+        s = st.pos @ np.linalg.inv(cell.h).T
+        for a in range(dim):
+            if cell.periodic[a]:
+                W[:, a] = np.floor(s[:, a]).astype(np.int64)
+        if np.any(W):
+            st.pos[:] -= W[:, :dim] @ cell.h.T
+        return W
+
+    def _rebuild(self, first=False):
+        st, cell = self.state, self.cell
+        W = self._wrap()
+        pi, pj, ps = build_verlet(st.pos, self.radius, cell.h, cell.periodic, self.skin)
+        P = pi.shape[0]
+        hists, out = self._alloc_pair_buffers(P)
+        if not first and self._pairs is not None and self._pairs[0].shape[0]:
+            opi, opj, ops = self._pairs
+            cur = self._hist[0]
+            # the old list's shifts seen after this wrap: S' = S + W_j - W_i
+            ops2 = (ops.astype(np.int64) + W[opj] - W[opi]).astype(np.int8)
+            okeys = pair_keys(opi, opj, ops2, st.n)
+            nkeys = pair_keys(pi, pj, ps, st.n)
+            order = np.argsort(okeys, kind="stable")
+            pos_ = np.searchsorted(okeys[order], nkeys)
+            pos_ = np.minimum(pos_, max(len(okeys) - 1, 0))
+            hit = okeys[order][pos_] == nkeys if len(okeys) else np.zeros(P, bool)
+            src = order[pos_[hit]]
+            cap = min(cur["key"].shape[1], self.pair_capacity)
+            hists[0]["n"][hit] = cur["n"][src]
+            hists[0]["key"][hit, :cap] = cur["key"][src, :cap]
+            hists[0]["ft"][hit, :cap] = cur["ft"][src, :cap]
+        self._pairs = (pi, pj, ps)
+        self._hist = hists
+        self._pout = out
+        self._csr = grain_pair_csr(pi, pj, st.n)
+        self._build_pos = st.pos.copy()
+        self._build_h = cell.h.copy()
+        self.n_rebuilds = getattr(self, "n_rebuilds", -1) + 1
+
+    def _needs_rebuild(self) -> bool:
+        st = self.state
+        if st.n == 0:
+            return False
+        F = self.cell.h @ np.linalg.inv(self._build_h)
+        disp = st.pos - self._build_pos @ F.T
+        dmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", disp, disp))))
+        cut = 2.0 * float(np.max(self.radius)) + self.skin
+        return 2.0 * dmax + np.linalg.norm(F - np.eye(st.dim), 2) * cut > self.skin
+
+    # ------------------------------------------------------------------ forces
+    def _rotations(self):
+        if self.state.dim == 2:
+            _rotations_2d(self.state.orient, self._rot)
+        else:
+            _rotations_3d(self.state.orient, self._rot)
+
+    def compute_forces(self):
+        """Contact forces and moments for the current configuration (does not advance time)."""
+        if self._needs_rebuild():
+            self._rebuild()
+        st, b = self.state, self.bank
+        dim = st.dim
+        self._rotations()
+        kern = _c._pairs_2d if dim == 2 else _c._pairs_3d
+        zeta = self.law.damping_ratio
+        law = self.law.code
+        while True:
+            old, new = self._hist
+            out = self._pout
+            overflow = np.zeros(1, np.int64)
+            if self._pairs[0].shape[0]:
+                kern(st.pos, st.vel, st.omega, self._rot, st.template, st.scale, self.mass, st.kn, st.kt, st.mu,
+                     b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset, b.phi_shape, b.phi_origin,
+                     b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count,
+                     self._pairs[0], self._pairs[1], self._pairs[2], self.cell.h, self.cell.L, law, zeta, self.dt,
+                     old["n"], old["key"], old["ft"], new["n"], new["key"], new["ft"],
+                     out["f"], out["ti"], out["tj"], out["cp"], out["nrm"], out["kn"], out["kt"], out["nc"],
+                     out["nsl"], out["en"], out["dmax"], overflow)
+            if overflow[0]:
+                self._grow_pair_capacity()
+                continue
+            break
+        nw = len(self.walls)
+        while nw:
+            wo, wn = self._whist
+            o = self._wout
+            overflow = np.zeros(1, np.int64)
+            wpt = np.array([w.point for w in self.walls])
+            wnrm = np.array([w.normal for w in self.walls])
+            wvel = np.array([w.velocity for w in self.walls])
+            wkn = np.array([w.kn if w.kn is not None else float(np.max(st.kn)) for w in self.walls])
+            wkt = np.array([w.kt if w.kt is not None else float(np.max(st.kt)) for w in self.walls])
+            wmu = np.array([w.mu for w in self.walls])
+            if dim == 2:
+                pad = np.zeros((nw, 1))
+                wnrm3 = np.hstack([wnrm, pad])
+            else:
+                wnrm3 = wnrm
+            _walls(st.pos, st.vel, st.omega, self._rot, st.template, st.scale, self.mass, st.kn, st.kt, st.mu,
+                   b.is_disc, b.disc_radius, b.radius, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count,
+                   wpt, wnrm3, np.hstack([wvel, np.zeros((nw, 1))]) if dim == 2 else wvel, wkn, wkt, wmu, law, zeta,
+                   self.dt, wo["n"], wo["key"], wo["ft"], wn["n"], wn["key"], wn["ft"],
+                   o["f"], o["t"], o["kn"], o["nc"], o["nsl"], o["en"], overflow)
+            if overflow[0]:
+                self._grow_wall_capacity()
+                continue
+            break
+        offsets, pidx, side = self._csr
+        _gather(st.n, offsets, pidx, side, self._pout["f"], self._pout["ti"], self._pout["tj"],
+                self._wout["f"], self._wout["t"], self.force, self.torque)
+        self._check_overlap()
+        self._forces_valid = True
+
+    def _check_overlap(self):
+        out = self._pout
+        if out["dmax"].size:
+            pi, pj, _ = self._pairs
+            rel = out["dmax"] / np.minimum(self.radius[pi], self.radius[pj])
+            k = int(np.argmax(rel))
+            if rel[k] > self.max_overlap:
+                raise OverlapError(
+                    f"overlap {out['dmax'][k]:.4g} between grains {pi[k]} and {pj[k]} is {rel[k]:.3g} of the "
+                    f"smaller bounding radius, above max_overlap={self.max_overlap}; allowed: overlaps below "
+                    "that bound (lower the load or the time step, raise the stiffness, or raise max_overlap)")
+
+    def _grow_pair_capacity(self):
+        self.pair_capacity *= 2
+        for h in self._hist:
+            P, cap = h["key"].shape
+            key = np.zeros((P, self.pair_capacity), np.int64)
+            ft = np.zeros((P, self.pair_capacity, h["ft"].shape[2]))
+            key[:, :cap] = h["key"]
+            ft[:, :cap] = h["ft"]
+            h["key"], h["ft"] = key, ft
+
+    def _grow_wall_capacity(self):
+        self.wall_capacity *= 2
+        for h in self._whist:
+            n, nw, cap = h["key"].shape
+            key = np.zeros((n, nw, self.wall_capacity), np.int64)
+            ft = np.zeros((n, nw, self.wall_capacity, h["ft"].shape[3]))
+            key[:, :, :cap] = h["key"]
+            ft[:, :, :cap] = h["ft"]
+            h["key"], h["ft"] = key, ft
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, n: int = 1):
+        """Advance n time steps."""
+        st = self.state
+        dim = st.dim
+        for _ in range(int(n)):
+            self.compute_forces()
+            # the buffers just written become the history of the next step
+            self._hist.reverse()
+            self._whist.reverse()
+            L = self.cell.L
+            if dim == 2:
+                _step_2d(st.pos, st.vel, st.orient, st.omega, self.force, self.torque, self.mass, self.inertia,
+                         st.dof_free, self.gravity, L, self.dt, self.local_damping, self.global_damping)
+            else:
+                _step_3d(st.pos, st.vel, st.orient, st.angmom, st.omega, self.force, self.torque, self.mass,
+                         self.inertia_inv, st.dof_free, self.gravity, L, self.dt, self.local_damping,
+                         self.global_damping, self.rot_iterations)
+            self._move_walls()
+            if np.any(L):
+                self.cell.h = self.cell.h + self.dt * (L @ self.cell.h)
+            self.time += self.dt
+            self.step_count += 1
+            self._forces_valid = False
+
+    def wall_forces(self) -> np.ndarray:
+        """Force (nw, dim) the grains exert on each wall (after the last force evaluation)."""
+        if not self.walls:
+            return np.zeros((0, self.state.dim))
+        return -self._wout["f"].sum(axis=0)
+
+    def _move_walls(self):
+        if not self.walls:
+            return
+        wf = self.wall_forces()
+        for k, w in enumerate(self.walls):
+            if w.target_force is not None:
+                # grains push the wall along -normal; the servo moves it to balance the target
+                push = -float(wf[k] @ w.normal)
+                w.velocity = -w.gain * (w.target_force - push) * w.normal
+            w.point = w.point + w.velocity * self.dt
+
+    # ------------------------------------------------------------------ angular momentum (3D)
+    def set_angular_velocity(self, omega):
+        """Set omega (n, 3) (3D) or (n, 1) (2D), and the angular momentum consistent with it."""
+        st = self.state
+        st.omega[:] = omega
+        if st.dim == 3:
+            self._rotations()
+            Iw = np.einsum("nij,njk,nlk->nil", self._rot, self.inertia, self._rot)
+            st.angmom[:] = np.einsum("nij,nj->ni", Iw, st.omega)
+
+    # ------------------------------------------------------------------ observables
+    def kinetic_energy(self, synchronized: bool = True) -> float:
+        """Kinetic energy (translation + rotation, fluctuating velocities).
+
+        The leapfrog keeps velocities at half steps; ``synchronized`` (default) first moves them
+        to the current whole step with half a step of the current forces, so that kinetic plus
+        elastic energy is conserved to O(dt^2) rather than O(dt).
+        """
+        st = self.state
+        vel, omg = st.vel, st.omega
+        if synchronized:
+            if not self._forces_valid:
+                self.compute_forces()
+            free = st.dof_free
+            dim = st.dim
+            vel = vel + 0.5 * self.dt * (self.force / self.mass[:, None] + self.gravity[:dim]) * free[:, :dim]
+            if dim == 2:
+                omg = omg + 0.5 * self.dt * self.torque / self.inertia[:, None] * free[:, 2:3]
+            else:
+                Lh = st.angmom + 0.5 * self.dt * self.torque * free[:, 3:6]
+                Iw_inv = np.einsum("nij,njk,nlk->nil", self._rot, self.inertia_inv, self._rot)
+                omg = np.einsum("nij,nj->ni", Iw_inv, Lh)
+                return 0.5 * float(np.sum(self.mass * np.einsum("ij,ij->i", vel, vel))) + \
+                    0.5 * float(np.sum(np.einsum("ij,ij->i", Lh, omg)))
+        e = 0.5 * float(np.sum(self.mass * np.einsum("ij,ij->i", vel, vel)))
+        if st.dim == 2:
+            e += 0.5 * float(np.sum(self.inertia * omg[:, 0] ** 2))
+        else:
+            e += 0.5 * float(np.sum(np.einsum("ij,ij->i", st.angmom, omg)))
+        return e
+
+    def elastic_energy(self) -> float:
+        """Energy stored in the contact springs (normal and tangential), pairs and walls."""
+        if not self._forces_valid:
+            self.compute_forces()
+        e = float(np.sum(self._pout["en"]))
+        if self.walls:
+            e += float(np.sum(self._wout["en"]))
+        return e
+
+    def contacts(self) -> ContactSet:
+        """The pairs in contact after the last force evaluation."""
+        if not self._forces_valid:
+            self.compute_forces()
+        pi, pj, ps = self._pairs
+        out = self._pout
+        m = out["nc"] > 0
+        dim = self.state.dim
+        shift = ps[m, :dim].astype(np.float64) @ self.cell.h.T
+        branch = self.state.pos[pj[m]] + shift - self.state.pos[pi[m]]
+        return ContactSet(i=pi[m], j=pj[m], shift=ps[m], branch=branch, force=out["f"][m].copy(),
+                          normal=out["nrm"][m].copy(), point=out["cp"][m].copy(), kn=out["kn"][m].copy(),
+                          kt=out["kt"][m].copy(), n_nodes=out["nc"][m].copy(), n_sliding=out["nsl"][m].copy())
+
+    def unbalanced_force_ratio(self) -> float:
+        """mean |net force on free grains| / mean |contact force| (0 at equilibrium)."""
+        if not self._forces_valid:
+            self.compute_forces()
+        c = self._pout
+        fm = np.linalg.norm(c["f"][c["nc"] > 0], axis=1)
+        if fm.size == 0:
+            return 0.0
+        free = np.all(self.state.dof_free[:, : self.state.dim], axis=1)
+        net = np.linalg.norm(self.force[free] + self.mass[free, None] * self.gravity[: self.state.dim], axis=1)
+        return float(net.mean() / fm.mean()) if free.any() else 0.0
+
+    # ------------------------------------------------------------------ snapshots and files
+    def snapshot(self) -> dict:
+        """Everything that defines the future of the run, copied (cheap: arrays only)."""
+        snap = {"state": self.state.copy(), "time": self.time, "step_count": self.step_count,
+                "h": self.cell.h.copy(), "L": self.cell.L.copy(), "dt": self.dt,
+                "pairs": tuple(a.copy() for a in self._pairs),
+                "hist": [{k: v.copy() for k, v in h.items()} for h in self._hist],
+                "whist": [{k: v.copy() for k, v in h.items()} for h in self._whist],
+                "build_pos": self._build_pos.copy(), "build_h": self._build_h.copy(),
+                "walls": [(w.point.copy(), w.velocity.copy(), w.target_force) for w in self.walls],
+                "pair_capacity": self.pair_capacity, "wall_capacity": self.wall_capacity}
+        return snap
+
+    def restore(self, snap: dict):
+        st = snap["state"]
+        for f in fields(State):
+            getattr(self.state, f.name)[...] = getattr(st, f.name)
+        self.time = snap["time"]
+        self.step_count = snap["step_count"]
+        self.cell.h = snap["h"].copy()
+        self.cell.L = snap["L"].copy()
+        self.dt = snap["dt"]
+        self.pair_capacity = snap["pair_capacity"]
+        self.wall_capacity = snap["wall_capacity"]
+        self._pairs = tuple(a.copy() for a in snap["pairs"])
+        self._hist = [{k: v.copy() for k, v in h.items()} for h in snap["hist"]]
+        self._whist = [{k: v.copy() for k, v in h.items()} for h in snap["whist"]]
+        _, self._pout = self._alloc_pair_buffers(self._pairs[0].shape[0])
+        self._csr = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
+        self._build_pos = snap["build_pos"].copy()
+        self._build_h = snap["build_h"].copy()
+        for w, (p, v, tf) in zip(self.walls, snap["walls"]):
+            w.point, w.velocity, w.target_force = p.copy(), v.copy(), tf
+        self._update_mass()
+        self._forces_valid = False
+
+    def save(self, path):
+        """Write the whole simulation (bank, state, history, knobs) to one .npz, atomically."""
+        snap = self.snapshot()
+        arrays = {f"state.{f.name}": getattr(snap["state"], f.name) for f in fields(State)}
+        for k in ("h", "L", "build_pos", "build_h"):
+            arrays[k] = snap[k]
+        for n, a in zip(("pi", "pj", "ps"), snap["pairs"]):
+            arrays[f"pairs.{n}"] = a
+        for s, h in enumerate(snap["hist"]):
+            for k, v in h.items():
+                arrays[f"hist{s}.{k}"] = v
+        for s, h in enumerate(snap["whist"]):
+            for k, v in h.items():
+                arrays[f"whist{s}.{k}"] = v
+        bank_fields = ("phi_flat", "phi_offset", "phi_shape", "phi_origin", "phi_spacing", "node_flat",
+                       "node_weight_flat", "node_offset", "node_count", "radius", "volume", "inertia",
+                       "inertia_inv", "is_disc", "disc_radius")
+        for k in bank_fields:
+            arrays[f"bank.{k}"] = getattr(self.bank, k)
+        meta = {
+            "format": "femdem-rve-simulation", "version": FORMAT_VERSION, "dim": self.state.dim,
+            "time": self.time, "step_count": self.step_count, "dt": self.dt,
+            "law": {f.name: getattr(self.law, f.name) for f in fields(ContactLaw)},
+            "periodic": list(self.cell.periodic),
+            "knobs": {"local_damping": self.local_damping, "global_damping": self.global_damping,
+                      "skin": self.skin, "max_overlap": self.max_overlap, "overlap_ref": self.overlap_ref,
+                      "rot_iterations": self.rot_iterations, "gravity": self.gravity[: self.state.dim].tolist()},
+            "pair_capacity": self.pair_capacity, "wall_capacity": self.wall_capacity,
+            "walls": [{"point": w.point.tolist(), "normal": w.normal.tolist(), "velocity": w.velocity.tolist(),
+                       "target_force": w.target_force, "gain": w.gain, "kn": w.kn, "kt": w.kt, "mu": w.mu,
+                       "name": w.name} for w in self.walls],
+        }
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+        atomic_savez(path, arrays)
+
+    @classmethod
+    def load(cls, path) -> "Simulation":
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(bytes(z["meta"]).decode())
+            if meta.get("format") != "femdem-rve-simulation":
+                raise ValueError(f"{path}: not a femdem simulation file")
+            if meta.get("version") != FORMAT_VERSION:
+                raise ValueError(f"{path}: format version {meta.get('version')}; allowed: {FORMAT_VERSION}")
+            data = {k: z[k] for k in z.files}
+        bank = PackedBank(dim=meta["dim"], **{k[5:]: v for k, v in data.items() if k.startswith("bank.")})
+        st = State(**{f.name: data[f"state.{f.name}"].copy() for f in fields(State)})
+        cell = PeriodicCell(data["h"], data["L"], tuple(meta["periodic"]))
+        walls = [Wall(np.array(w["point"]), np.array(w["normal"]), velocity=np.array(w["velocity"]),
+                      target_force=w["target_force"], gain=w["gain"], kn=w["kn"], kt=w["kt"], mu=w["mu"],
+                      name=w["name"]) for w in meta["walls"]]
+        k = meta["knobs"]
+        sim = cls(bank, st, ContactLaw(**meta["law"]), cell, walls, dt=meta["dt"], local_damping=k["local_damping"],
+                  global_damping=k["global_damping"], gravity=k["gravity"], skin=k["skin"],
+                  max_overlap=k["max_overlap"], overlap_ref=k["overlap_ref"], rot_iterations=k["rot_iterations"],
+                  pair_capacity=meta["pair_capacity"], wall_capacity=meta["wall_capacity"])
+        snap = {"state": st.copy(), "time": meta["time"], "step_count": meta["step_count"], "h": data["h"],
+                "L": data["L"], "dt": meta["dt"],
+                "pairs": (data["pairs.pi"], data["pairs.pj"], data["pairs.ps"]),
+                "hist": [{k2: data[f"hist{s}.{k2}"] for k2 in ("n", "key", "ft")} for s in range(2)],
+                "whist": [{k2: data[f"whist{s}.{k2}"] for k2 in ("n", "key", "ft")} for s in range(2)],
+                "build_pos": data["build_pos"], "build_h": data["build_h"],
+                "walls": [(w.point, w.velocity, w.target_force) for w in walls],
+                "pair_capacity": meta["pair_capacity"], "wall_capacity": meta["wall_capacity"]}
+        sim.restore(snap)
+        return sim
+
+
+@dataclass(frozen=True, eq=False)
+class PackedBank:
+    """A template bank restored from a file (the arrays only, no GrainTemplate objects)."""
+
+    dim: int
+    phi_flat: np.ndarray
+    phi_offset: np.ndarray
+    phi_shape: np.ndarray
+    phi_origin: np.ndarray
+    phi_spacing: np.ndarray
+    node_flat: np.ndarray
+    node_weight_flat: np.ndarray
+    node_offset: np.ndarray
+    node_count: np.ndarray
+    radius: np.ndarray
+    volume: np.ndarray
+    inertia: np.ndarray
+    inertia_inv: np.ndarray
+    is_disc: np.ndarray
+    disc_radius: np.ndarray
+    templates: tuple = field(default=())
+
+
+def disc_bank(radii, dim=2) -> PackedBank:
+    """A bank of exact discs (dim 2) or spheres (dim 3) of the given radii, with no level sets.
+
+    Grains of such a bank always take the analytic fast path; use :mod:`rve.template` for
+    level-set grains (including level-set discs).
+    """
+    r = np.atleast_1d(np.asarray(radii, dtype=np.float64))
+    if not np.all(r > 0):
+        raise ValueError(f"disc_bank.radii: {r}; allowed: > 0")
+    nt = r.shape[0]
+    if dim == 2:
+        vol = np.pi * r**2
+        inertia = np.zeros((nt, 3, 3))
+        inertia[:, 0, 0] = 0.5 * vol * r**2
+        inv = np.zeros((nt, 3, 3))
+        inv[:, 0, 0] = 1.0 / inertia[:, 0, 0]
+    else:
+        vol = 4.0 / 3.0 * np.pi * r**3
+        inertia = np.einsum("t,ij->tij", 0.4 * vol * r**2, np.eye(3))
+        inv = np.einsum("t,ij->tij", 1.0 / (0.4 * vol * r**2), np.eye(3))
+    return PackedBank(dim=dim, phi_flat=np.zeros(1), phi_offset=np.zeros(nt, np.int64),
+                      phi_shape=np.ones((nt, 3), np.int64) * 2, phi_origin=np.zeros((nt, 3)),
+                      phi_spacing=np.ones(nt), node_flat=np.zeros((1, dim)), node_weight_flat=np.zeros(1),
+                      node_offset=np.zeros(nt, np.int64), node_count=np.zeros(nt, np.int64), radius=r.copy(),
+                      volume=vol, inertia=inertia, inertia_inv=inv, is_disc=np.ones(nt, np.bool_),
+                      disc_radius=r.copy())
+
+
+def atomic_savez(path, arrays: dict):
+    """np.savez to a temporary file in the same folder, then os.replace: never a torn file."""
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp.npz")
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise

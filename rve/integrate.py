@@ -1,0 +1,217 @@
+"""Explicit time integration (thesis Section B.7) and the critical time step.
+
+Leapfrog (central differences): velocities live at half steps, positions at whole steps.
+
+* 2D: x and the rotation angle theta; omega_z += tau / I_zz dt.
+* 3D: orientation as a unit quaternion q (body -> world, scalar first). The angular momentum L
+  (world frame) is advanced by the torque; the angular velocity is
+  ``omega = R I_body^-1 R^T L``, which is correct for a full (non-spherical, non-diagonal)
+  body-frame inertia. The orientation is advanced with the rotation exp(omega_{1/2} dt), where the
+  half-step orientation that defines omega_{1/2} is found by a few fixed-point iterations (an
+  implicit midpoint rule for the free rigid body; second order, time-reversible).
+
+Periodic cells: velocities are fluctuations about the affine field ``L x``; positions move as
+``x <- (I + L dt) x + v dt``, the cell as ``h <- (I + L dt) h`` (the affine remap).
+
+Damping knobs (thesis Table 3.1 names them): Cundall local damping ``alpha`` (force components
+reduced by alpha |F| against the velocity) and mass-proportional global damping ``c`` [1/s]
+(``F -= c m v``).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def _damp(f, v, m, alpha, cglob):
+    f = f - cglob * m * v
+    if alpha > 0.0 and v != 0.0:
+        f -= alpha * abs(f) * np.sign(v)
+    return f
+
+
+@nb.njit(cache=True, parallel=True)
+def _step_2d(pos, vel, ang, omg, force, torque, mass, inertia, dof_free, gravity, L, dt, alpha, cglob):
+    """One leapfrog step in 2D. inertia: (n,) I_zz. dof_free: (n, 3) bool (x, y, theta)."""
+    n = pos.shape[0]
+    for g in nb.prange(n):
+        m = mass[g]
+        x0 = pos[g, 0]
+        x1 = pos[g, 1]
+        for a in range(2):
+            if dof_free[g, a]:
+                f = _damp(force[g, a] + gravity[a] * m, vel[g, a], m, alpha, cglob)
+                vel[g, a] += f / m * dt
+        if dof_free[g, 2]:
+            t = _damp(torque[g, 0], omg[g, 0], inertia[g], alpha, cglob)
+            omg[g, 0] += t / inertia[g] * dt
+        ang[g, 0] += omg[g, 0] * dt
+        pos[g, 0] = x0 + (vel[g, 0] + L[0, 0] * x0 + L[0, 1] * x1) * dt
+        pos[g, 1] = x1 + (vel[g, 1] + L[1, 0] * x0 + L[1, 1] * x1) * dt
+
+
+@nb.njit(cache=True, inline="always")
+def _quat_to_matrix(q0, q1, q2, q3, R):
+    R[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    R[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
+    R[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
+    R[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
+    R[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    R[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
+    R[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
+    R[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    R[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+
+
+@nb.njit(cache=True, inline="always")
+def _rotvec_quat(wx, wy, wz, t):
+    """Quaternion of the rotation by angle |w| t about w."""
+    a = np.sqrt(wx * wx + wy * wy + wz * wz) * t
+    if a < 1e-300:
+        return 1.0, 0.0, 0.0, 0.0
+    s = np.sin(0.5 * a) / (a / t)
+    return np.cos(0.5 * a), wx * s, wy * s, wz * s
+
+
+@nb.njit(cache=True, inline="always")
+def _qmul(a0, a1, a2, a3, b0, b1, b2, b3):
+    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+
+
+@nb.njit(cache=True, inline="always")
+def _omega_world(R, Ib_inv, Lx, Ly, Lz):
+    # omega = R Ib^-1 R^T L
+    b0 = R[0, 0] * Lx + R[1, 0] * Ly + R[2, 0] * Lz
+    b1 = R[0, 1] * Lx + R[1, 1] * Ly + R[2, 1] * Lz
+    b2 = R[0, 2] * Lx + R[1, 2] * Ly + R[2, 2] * Lz
+    c0 = Ib_inv[0, 0] * b0 + Ib_inv[0, 1] * b1 + Ib_inv[0, 2] * b2
+    c1 = Ib_inv[1, 0] * b0 + Ib_inv[1, 1] * b1 + Ib_inv[1, 2] * b2
+    c2 = Ib_inv[2, 0] * b0 + Ib_inv[2, 1] * b1 + Ib_inv[2, 2] * b2
+    return (R[0, 0] * c0 + R[0, 1] * c1 + R[0, 2] * c2,
+            R[1, 0] * c0 + R[1, 1] * c1 + R[1, 2] * c2,
+            R[2, 0] * c0 + R[2, 1] * c1 + R[2, 2] * c2)
+
+
+@nb.njit(cache=True, parallel=True)
+def _step_3d(pos, vel, quat, angmom, omg, force, torque, mass, inertia_inv, dof_free, gravity, L, dt,
+             alpha, cglob, n_iter):
+    """One leapfrog step in 3D. inertia_inv: (n, 3, 3) body-frame inverse inertia.
+
+    dof_free: (n, 6) bool (x, y, z, rx, ry, rz); a grain with any rotation locked has its whole
+    rotation locked (angular velocity prescribed).
+    """
+    n = pos.shape[0]
+    for g in nb.prange(n):
+        m = mass[g]
+        x = pos[g].copy()
+        for a in range(3):
+            if dof_free[g, a]:
+                f = _damp(force[g, a] + gravity[a] * m, vel[g, a], m, alpha, cglob)
+                vel[g, a] += f / m * dt
+        for a in range(3):
+            pos[g, a] = x[a] + (vel[g, a] + L[a, 0] * x[0] + L[a, 1] * x[1] + L[a, 2] * x[2]) * dt
+        R = np.empty((3, 3))
+        q0 = quat[g, 0]
+        q1 = quat[g, 1]
+        q2 = quat[g, 2]
+        q3 = quat[g, 3]
+        if dof_free[g, 3] and dof_free[g, 4] and dof_free[g, 5]:
+            for a in range(3):
+                # local damping acts on the torque against omega (at the last half step)
+                t = torque[g, a]
+                if alpha > 0.0 and omg[g, a] != 0.0:
+                    t -= alpha * abs(t) * np.sign(omg[g, a])
+                angmom[g, a] += t * dt
+            if cglob > 0.0:
+                # global damping on rotation: L -= c L dt (mass-proportional analogue)
+                for a in range(3):
+                    angmom[g, a] *= 1.0 - cglob * dt
+            Lx = angmom[g, 0]
+            Ly = angmom[g, 1]
+            Lz = angmom[g, 2]
+            h0, h1, h2, h3 = q0, q1, q2, q3
+            wx = 0.0
+            wy = 0.0
+            wz = 0.0
+            for it in range(n_iter):
+                _quat_to_matrix(h0, h1, h2, h3, R)
+                wx, wy, wz = _omega_world(R, inertia_inv[g], Lx, Ly, Lz)
+                d0, d1, d2, d3 = _rotvec_quat(wx, wy, wz, 0.5 * dt)
+                h0, h1, h2, h3 = _qmul(d0, d1, d2, d3, q0, q1, q2, q3)
+            omg[g, 0] = wx
+            omg[g, 1] = wy
+            omg[g, 2] = wz
+        else:
+            wx = omg[g, 0]
+            wy = omg[g, 1]
+            wz = omg[g, 2]
+        d0, d1, d2, d3 = _rotvec_quat(wx, wy, wz, dt)
+        r0, r1, r2, r3 = _qmul(d0, d1, d2, d3, q0, q1, q2, q3)
+        nq = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+        quat[g, 0] = r0 / nq
+        quat[g, 1] = r1 / nq
+        quat[g, 2] = r2 / nq
+        quat[g, 3] = r3 / nq
+
+
+@nb.njit(cache=True, parallel=True)
+def _rotations_2d(ang, rot):
+    for g in nb.prange(ang.shape[0]):
+        c = np.cos(ang[g, 0])
+        s = np.sin(ang[g, 0])
+        rot[g, 0, 0] = c
+        rot[g, 0, 1] = -s
+        rot[g, 1, 0] = s
+        rot[g, 1, 1] = c
+
+
+@nb.njit(cache=True, parallel=True)
+def _rotations_3d(quat, rot):
+    for g in nb.prange(quat.shape[0]):
+        _quat_to_matrix(quat[g, 0], quat[g, 1], quat[g, 2], quat[g, 3], rot[g])
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4), scalar first."""
+    q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
+    out = np.empty((q.shape[0], 3, 3))
+    _rotations_3d(q, out)
+    return out
+
+
+def matrix_to_quat(R) -> np.ndarray:
+    """Unit quaternion (scalar first) of a rotation matrix (3, 3)."""
+    R = np.asarray(R, dtype=np.float64)
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        k = int(np.argmax(np.diag(R)))
+        i, j = (k + 1) % 3, (k + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[k, k] - R[i, i] - R[j, j])
+        q = np.zeros(4)
+        q[0] = (R[j, i] - R[i, j]) / s
+        q[1 + k] = 0.25 * s
+        q[1 + i] = (R[i, k] + R[k, i]) / s
+        q[1 + j] = (R[j, k] + R[k, j]) / s
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
+
+
+def critical_timestep(mass, inertia_min, radius, k_eff) -> float:
+    """Single-contact stability limit of central differences, translation and rotation together.
+
+    A grain of mass m on a spring k oscillates at w = sqrt(k / m); the leapfrog is stable for
+    dt < 2 / w. A force at the bounding radius r also rotates the grain, adding m r^2 / I to the
+    effective compliance, so dt_crit = min_g 2 sqrt(m / (k (1 + m r^2 / I))). The caller applies a
+    safety factor (several simultaneous contacts stiffen a grain further).
+    """
+    mass = np.asarray(mass, dtype=np.float64)
+    rot = mass * np.asarray(radius) ** 2 / np.asarray(inertia_min)
+    return float(np.min(2.0 * np.sqrt(mass / (np.asarray(k_eff) * (1.0 + rot)))))
