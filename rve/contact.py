@@ -77,9 +77,37 @@ class ContactLaw:
 
     @property
     def damping_ratio(self) -> float:
-        """zeta from the restitution coefficient: zeta = -ln e / sqrt(pi^2 + ln^2 e)."""
-        le = np.log(self.restitution)
-        return float(-le / np.sqrt(np.pi**2 + le * le))
+        """Damping ratio zeta of the normal dashpot that gives the restitution coefficient.
+
+        The dashpot force never pulls (the total normal force is clipped at zero), so the contact
+        ends when k delta + c delta' = 0, before delta = 0. For that model Schwager & Poschel
+        (Phys. Rev. E 2007) give e(zeta) = exp(-zeta/sqrt(1-zeta^2) (pi - arctan(2 zeta
+        sqrt(1-zeta^2) / (1 - 2 zeta^2)))) (arctan on the branch continuous through
+        zeta = 1/sqrt 2); it is inverted here by bisection.
+        """
+        return _zeta_from_restitution(self.restitution)
+
+
+def _restitution_of_zeta(z: float) -> float:
+    if z <= 0.0:
+        return 1.0
+    if z >= 1.0:
+        return 0.0
+    s = np.sqrt(1.0 - z * z)
+    return float(np.exp(-z / s * (np.pi - np.arctan2(2.0 * z * s, 1.0 - 2.0 * z * z))))
+
+
+def _zeta_from_restitution(e: float) -> float:
+    if e >= 1.0:
+        return 0.0
+    lo, hi = 0.0, 1.0 - 1e-12
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _restitution_of_zeta(mid) > e:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 # ----------------------------------------------------------------------------------------------
