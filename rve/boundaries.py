@@ -225,3 +225,6 @@ class PeriodicCell:
     @property
     def volume(self) -> float:
         return float(np.linalg.det(self.h))
+
+
+_walls_serial = nb.njit(cache=True)(_walls.py_func)

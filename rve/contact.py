@@ -27,12 +27,14 @@ contact force on j (on i it is ``-force``); the branch vector is ``x_j + h S - x
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
 
-from .levelset import OUTSIDE
+from .template import _bank_interp2 as _bank_phi2
+from .template import _bank_interp3 as _bank_phi3
 
 LAW_LINEAR = 0
 LAW_VOLUMETRIC = 1
@@ -75,7 +77,7 @@ class ContactLaw:
     def code(self) -> int:
         return LAWS[self.law]
 
-    @property
+    @functools.cached_property
     def damping_ratio(self) -> float:
         """Damping ratio zeta of the normal dashpot that gives the restitution coefficient.
 
@@ -208,62 +210,6 @@ def _find_old(keys, n_old, q, key):
     while q < n_old and keys[q] < key:
         q += 1
     return q, (q < n_old and keys[q] == key)
-
-
-@nb.njit(cache=True, inline="always")
-def _bank_phi2(phi_flat, off, nx, ny, ox, oy, g, px, py):
-    x = (px - ox) / g
-    y = (py - oy) / g
-    if not (x >= 0.0 and y >= 0.0 and x <= nx - 1 and y <= ny - 1):
-        return OUTSIDE, 0.0, 0.0
-    i = min(int(x), nx - 2)
-    j = min(int(y), ny - 2)
-    x -= i
-    y -= j
-    b = off + i * ny + j
-    p00 = phi_flat[b]
-    p01 = phi_flat[b + 1]
-    p10 = phi_flat[b + ny]
-    p11 = phi_flat[b + ny + 1]
-    a0 = p00 + (p10 - p00) * x
-    a1 = p01 + (p11 - p01) * x
-    return a0 + (a1 - a0) * y, ((p10 - p00) * (1.0 - y) + (p11 - p01) * y) / g, (a1 - a0) / g
-
-
-@nb.njit(cache=True, inline="always")
-def _bank_phi3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, px, py, pz):
-    x = (px - ox) / g
-    y = (py - oy) / g
-    z = (pz - oz) / g
-    if not (x >= 0.0 and y >= 0.0 and z >= 0.0 and x <= nx - 1 and y <= ny - 1 and z <= nz - 1):
-        return OUTSIDE, 0.0, 0.0, 0.0
-    i = min(int(x), nx - 2)
-    j = min(int(y), ny - 2)
-    k = min(int(z), nz - 2)
-    x -= i
-    y -= j
-    z -= k
-    b = off + (i * ny + j) * nz + k
-    sy = nz
-    sx = ny * nz
-    c000 = phi_flat[b]
-    c001 = phi_flat[b + 1]
-    c010 = phi_flat[b + sy]
-    c011 = phi_flat[b + sy + 1]
-    c100 = phi_flat[b + sx]
-    c101 = phi_flat[b + sx + 1]
-    c110 = phi_flat[b + sx + sy]
-    c111 = phi_flat[b + sx + sy + 1]
-    c00 = c000 + (c100 - c000) * x
-    c10 = c010 + (c110 - c010) * x
-    c01 = c001 + (c101 - c001) * x
-    c11 = c011 + (c111 - c011) * x
-    c0 = c00 + (c10 - c00) * y
-    c1 = c01 + (c11 - c01) * y
-    dx0 = (c100 - c000) + ((c110 - c010) - (c100 - c000)) * y
-    dx1 = (c101 - c001) + ((c111 - c011) - (c101 - c001)) * y
-    return (c0 + (c1 - c0) * z, (dx0 + (dx1 - dx0) * z) / g,
-            ((c10 - c00) * (1.0 - z) + (c11 - c01) * z) / g, (c1 - c0) / g)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -889,3 +835,9 @@ def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
         out_nsl[p] = nsl
         out_en[p] = en
         out_dmax[p] = dmax
+
+
+# Serial twins of the kernels: for the small systems of an FE² Gauss point (a few hundred grains)
+# the thread-pool launch costs more than the work. Simulation picks one by grain count.
+_pairs_2d_serial = nb.njit(cache=True)(_pairs_2d.py_func)
+_pairs_3d_serial = nb.njit(cache=True)(_pairs_3d.py_func)

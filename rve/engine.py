@@ -24,9 +24,11 @@ import numba as nb
 import numpy as np
 
 from . import contact as _c
-from .boundaries import PeriodicCell, Wall, _walls
+from . import boundaries as _b
+from . import integrate as _i
+from .boundaries import PeriodicCell, Wall
 from .contact import ContactLaw
-from .integrate import _rotations_2d, _rotations_3d, _step_2d, _step_3d, critical_timestep
+from .integrate import critical_timestep
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
 
 FORMAT_VERSION = 1
@@ -144,7 +146,7 @@ class ContactSet:
         return self.i.shape[0]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _gather(n, offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque):
     dim = out_f.shape[1]
     rdim = out_ti.shape[1]
@@ -188,12 +190,15 @@ class Simulation:
       overlap_ref   overlap (fraction of radius) at which the nonlinear laws' stiffness is taken
                     for the time-step estimate (0.05).
       rot_iterations fixed-point iterations of the 3D rotation update (3).
+      parallel_threshold  grain count from which the threaded kernels are used (2000); below it
+                    the serial twins run (thread start-up costs more than a small system's work;
+                    under MPI set NUMBA_NUM_THREADS=1 anyway).
     """
 
     def __init__(self, bank, state: State, law: ContactLaw | None = None, cell: PeriodicCell | None = None,
                  walls=(), dt=None, dt_safety=0.2, local_damping=0.0, global_damping=0.0, gravity=None,
                  skin=None, max_overlap=0.25, overlap_ref=0.05, rot_iterations=3, pair_capacity=None,
-                 wall_capacity=None):
+                 wall_capacity=None, parallel_threshold=2000):
         self.bank = bank
         self.state = state
         self.law = law or ContactLaw()
@@ -233,14 +238,16 @@ class Simulation:
                 raise ValueError(f"wall {w.name!r}.point: dimension {w.point.shape} differs from {dim}")
         self.time = 0.0
         self.step_count = 0
+        self.parallel_threshold = int(parallel_threshold)
+        self._select_kernels()
         self._update_mass()
         rmin = float(np.min(self.radius)) if state.n else 1.0
         self.skin = 0.1 * rmin if skin is None else float(skin)
         if not self.skin > 0:
             raise ValueError(f"skin: {skin!r}; allowed: > 0")
-        maxnodes = int(bank.node_count.max()) if self.uses_levelsets else 1
-        self.pair_capacity = int(pair_capacity or (1 if not self.uses_levelsets else max(8, maxnodes // 2)))
-        self.wall_capacity = int(wall_capacity or (1 if not self.uses_levelsets else max(8, maxnodes // 2)))
+        # per-pair / per-grain-wall node-contact capacity: grown (doubled) on overflow
+        self.pair_capacity = int(pair_capacity or (1 if not self.uses_levelsets else 16))
+        self.wall_capacity = int(wall_capacity or (1 if not self.uses_levelsets else 16))
         self.dt_critical = self.critical_timestep()
         if dt is None:
             if not (0 < dt_safety <= 1):
@@ -266,6 +273,15 @@ class Simulation:
         self._forces_valid = False
 
     # ------------------------------------------------------------------ setup
+    def _select_kernels(self):
+        par = self.state.n >= self.parallel_threshold
+        d2 = self.state.dim == 2
+        sfx = "" if par else "_serial"
+        self._k_pairs = getattr(_c, ("_pairs_2d" if d2 else "_pairs_3d") + sfx)
+        self._k_step = getattr(_i, ("_step_2d" if d2 else "_step_3d") + sfx)
+        self._k_rot = getattr(_i, ("_rotations_2d" if d2 else "_rotations_3d") + sfx)
+        self._k_walls = getattr(_b, "_walls" + sfx)
+
     def _update_mass(self):
         b, st = self.bank, self.state
         t = st.template
@@ -378,26 +394,33 @@ class Simulation:
         self._hist = hists
         self._pout = out
         self._csr = grain_pair_csr(pi, pj, st.n)
-        self._build_pos = st.pos.copy()
-        self._build_h = cell.h.copy()
+        self._set_build_reference()
         self.n_rebuilds = getattr(self, "n_rebuilds", -1) + 1
+
+    def _set_build_reference(self):
+        self._build_pos = self.state.pos.copy()
+        self._build_h = self.cell.h.copy()
+        self._build_hinv = np.linalg.inv(self._build_h)
+        self._build_h_static = True
+        self._cutoff = 2.0 * float(np.max(self.radius)) + self.skin if self.state.n else self.skin
 
     def _needs_rebuild(self) -> bool:
         st = self.state
         if st.n == 0:
             return False
-        F = self.cell.h @ np.linalg.inv(self._build_h)
+        if self._build_h_static and not np.any(self.cell.L):
+            if np.array_equal(self.cell.h, self._build_h):
+                disp = st.pos - self._build_pos
+                return 2.0 * float(np.sqrt(np.max(np.einsum("ij,ij->i", disp, disp)))) > self.skin
+        F = self.cell.h @ self._build_hinv
         disp = st.pos - self._build_pos @ F.T
         dmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", disp, disp))))
-        cut = 2.0 * float(np.max(self.radius)) + self.skin
-        return 2.0 * dmax + np.linalg.norm(F - np.eye(st.dim), 2) * cut > self.skin
+        # Frobenius norm bounds the spectral norm of F - I
+        return 2.0 * dmax + float(np.sqrt(np.sum((F - np.eye(st.dim)) ** 2))) * self._cutoff > self.skin
 
     # ------------------------------------------------------------------ forces
     def _rotations(self):
-        if self.state.dim == 2:
-            _rotations_2d(self.state.orient, self._rot)
-        else:
-            _rotations_3d(self.state.orient, self._rot)
+        self._k_rot(self.state.orient, self._rot)
 
     def compute_forces(self):
         """Contact forces and moments for the current configuration (does not advance time)."""
@@ -406,7 +429,7 @@ class Simulation:
         st, b = self.state, self.bank
         dim = st.dim
         self._rotations()
-        kern = _c._pairs_2d if dim == 2 else _c._pairs_3d
+        kern = self._k_pairs
         zeta = self.law.damping_ratio
         law = self.law.code
         while True:
@@ -441,7 +464,7 @@ class Simulation:
                 wnrm3 = np.hstack([wnrm, pad])
             else:
                 wnrm3 = wnrm
-            _walls(st.pos, st.vel, st.omega, self._rot, st.template, st.scale, self.mass, st.kn, st.kt, st.mu,
+            self._k_walls(st.pos, st.vel, st.omega, self._rot, st.template, st.scale, self.mass, st.kn, st.kt, st.mu,
                    b.is_disc, b.disc_radius, b.radius, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count,
                    wpt, wnrm3, np.hstack([wvel, np.zeros((nw, 1))]) if dim == 2 else wvel, wkn, wkt, wmu, law, zeta,
                    self.dt, wo["n"], wo["key"], wo["ft"], wn["n"], wn["key"], wn["ft"],
@@ -500,12 +523,12 @@ class Simulation:
             self._whist.reverse()
             L = self.cell.L
             if dim == 2:
-                _step_2d(st.pos, st.vel, st.orient, st.omega, self.force, self.torque, self.mass, self.inertia,
-                         st.dof_free, self.gravity, L, self.dt, self.local_damping, self.global_damping)
+                self._k_step(st.pos, st.vel, st.orient, st.omega, self.force, self.torque, self.mass, self.inertia,
+                             st.dof_free, self.gravity, L, self.dt, self.local_damping, self.global_damping)
             else:
-                _step_3d(st.pos, st.vel, st.orient, st.angmom, st.omega, self.force, self.torque, self.mass,
-                         self.inertia_inv, st.dof_free, self.gravity, L, self.dt, self.local_damping,
-                         self.global_damping, self.rot_iterations)
+                self._k_step(st.pos, st.vel, st.orient, st.angmom, st.omega, self.force, self.torque, self.mass,
+                             self.inertia_inv, st.dof_free, self.gravity, L, self.dt, self.local_damping,
+                             self.global_damping, self.rot_iterations)
             self._move_walls()
             if np.any(L):
                 self.cell.h = self.cell.h + self.dt * (L @ self.cell.h)
@@ -527,7 +550,7 @@ class Simulation:
             if w.target_force is not None:
                 # grains push the wall along -normal; the servo moves it to balance the target
                 push = -float(wf[k] @ w.normal)
-                w.velocity = -w.gain * (w.target_force - push) * w.normal
+                w.velocity = w.gain * (w.target_force - push) * w.normal
             w.point = w.point + w.velocity * self.dt
 
     # ------------------------------------------------------------------ angular momentum (3D)
@@ -580,9 +603,13 @@ class Simulation:
             e += float(np.sum(self._wout["en"]))
         return e
 
-    def contacts(self) -> ContactSet:
-        """The pairs in contact after the last force evaluation."""
-        if not self._forces_valid:
+    def contacts(self, fresh: bool = True) -> ContactSet:
+        """The pairs in contact.
+
+        fresh=True evaluates forces for the current configuration if the last evaluation is
+        older; fresh=False returns those of the last evaluation (one step old after ``step``:
+        what a servo needs, at no cost)."""
+        if fresh and not self._forces_valid:
             self.compute_forces()
         pi, pj, ps = self._pairs
         out = self._pout
@@ -635,8 +662,11 @@ class Simulation:
         self._whist = [{k: v.copy() for k, v in h.items()} for h in snap["whist"]]
         _, self._pout = self._alloc_pair_buffers(self._pairs[0].shape[0])
         self._csr = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
+        self._update_mass()
+        self._set_build_reference()
         self._build_pos = snap["build_pos"].copy()
         self._build_h = snap["build_h"].copy()
+        self._build_hinv = np.linalg.inv(self._build_h)
         for w, (p, v, tf) in zip(self.walls, snap["walls"]):
             w.point, w.velocity, w.target_force = p.copy(), v.copy(), tf
         self._update_mass()

@@ -215,3 +215,9 @@ def critical_timestep(mass, inertia_min, radius, k_eff) -> float:
     mass = np.asarray(mass, dtype=np.float64)
     rot = mass * np.asarray(radius) ** 2 / np.asarray(inertia_min)
     return float(np.min(2.0 * np.sqrt(mass / (np.asarray(k_eff) * (1.0 + rot)))))
+
+
+_step_2d_serial = nb.njit(cache=True)(_step_2d.py_func)
+_step_3d_serial = nb.njit(cache=True)(_step_3d.py_func)
+_rotations_2d_serial = nb.njit(cache=True)(_rotations_2d.py_func)
+_rotations_3d_serial = nb.njit(cache=True)(_rotations_3d.py_func)

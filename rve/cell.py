@@ -1,0 +1,407 @@
+"""The representative volume element: a periodic (or wall-bounded) cell driven by strain.
+
+``Cell.deform(strain_increment)`` applies a macroscopic small-strain increment (Voigt, engineering
+shear; see :mod:`rve.homogenize`) through the cell's velocity gradient over a number of DEM steps,
+optionally relaxes to equilibrium, and returns a :class:`Response` with the homogenized stress
+(Eq. 2.1), a tangent and the quasi-static indicators. Components may instead be stress-controlled
+(mixed control): a servo on the cell's velocity gradient drives them to a target.
+
+This is what the FE² solver calls at each Gauss point: ``snapshot()`` / ``restore()`` go back to
+the last converged state exactly, ``save()`` / ``load()`` persist it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .boundaries import PeriodicCell, Wall
+from .engine import Simulation
+from .homogenize import (VOIGT, contact_stress, contact_tangent, invariants, n_voigt, strain_to_tensor,
+                         stress_asymmetry, stress_voigt_to_tensor, tensor_to_stress_voigt)
+
+TANGENTS = ("contact", "contact_all", "perturbation")
+
+
+@dataclass(frozen=True)
+class CellKnobs:
+    """Numerical knobs of a cell (named, with defaults).
+
+    steps_per_increment  DEM steps over which an increment is applied (200). Ignored when
+                         ``strain_rate`` is set.
+    strain_rate          if set, the number of steps is |de|_max / (strain_rate dt), at least
+                         ``min_steps``.
+    relax                after the increment, step with L = 0 until the unbalanced-force ratio is
+                         below ``unbalanced_tol`` (or ``max_relax_steps``) (False).
+    servo_gain           fraction of the stress error corrected per DEM step for stress-controlled
+                         components, divided by the current modulus estimate (0.2).
+    max_servo_strain_rate  cap on |L| from the servo (1/s) (None = none).
+    tangent              "contact" (contact stiffnesses, sliding contacts' tangential term
+                         dropped), "contact_all" (YADE's: sliding contacts counted) or
+                         "perturbation" (finite differences from the committed state) ("contact").
+    perturbation         strain of each finite-difference probe (1e-5).
+    """
+
+    steps_per_increment: int = 200
+    strain_rate: float | None = None
+    min_steps: int = 10
+    relax: bool = False
+    unbalanced_tol: float = 1e-2
+    max_relax_steps: int = 20000
+    relax_check_every: int = 50
+    servo_gain: float = 0.2
+    max_servo_strain_rate: float | None = None
+    tangent: str = "contact"
+    perturbation: float = 1e-5
+
+    def __post_init__(self):
+        if self.steps_per_increment < 1:
+            raise ValueError(f"steps_per_increment: {self.steps_per_increment}; allowed: >= 1")
+        if self.strain_rate is not None and not self.strain_rate > 0:
+            raise ValueError(f"strain_rate: {self.strain_rate}; allowed: > 0 or None")
+        if self.tangent not in TANGENTS:
+            raise ValueError(f"tangent: {self.tangent!r}; allowed: {TANGENTS}")
+        if not (0 < self.servo_gain < 1):
+            raise ValueError(f"servo_gain: {self.servo_gain}; allowed: 0 < gain < 1")
+        if not self.unbalanced_tol > 0:
+            raise ValueError(f"unbalanced_tol: {self.unbalanced_tol}; allowed: > 0")
+        if not self.perturbation > 0:
+            raise ValueError(f"perturbation: {self.perturbation}; allowed: > 0")
+
+
+@dataclass
+class Response:
+    """What a cell returns after an increment.
+
+    stress (nv,) symmetric part in Voigt order; stress_tensor (dim, dim) full tensor; asymmetry
+    |skew|/|sym|; tangent (nv, nv) or None; indicators: inertial_number, kinetic_to_elastic,
+    unbalanced_force; diagnostics: p, q, friction_angle, void_ratio, coordination, sliding_fraction,
+    n_contacts, ... ; steps: DEM steps taken.
+    """
+
+    stress: np.ndarray
+    stress_tensor: np.ndarray
+    asymmetry: float
+    tangent: np.ndarray | None
+    indicators: dict
+    diagnostics: dict
+    strain: np.ndarray
+    steps: int
+
+
+class Cell:
+    """A periodic RVE around a :class:`rve.engine.Simulation` (or a wall-bounded box).
+
+    mode "periodic": the simulation's cell must be periodic on every axis.
+    mode "box": the simulation has 2 dim axis-aligned frictionless walls (order: -x, +x, -y, +y
+    (, -z, +z)) that move to impose normal strains or servo normal stresses; shear components
+    must stay zero.
+    """
+
+    def __init__(self, sim: Simulation, knobs: CellKnobs | None = None, mode: str = "periodic"):
+        self.sim = sim
+        self.knobs = knobs or CellKnobs()
+        self.dim = sim.state.dim
+        self.nv = n_voigt(self.dim)
+        if mode not in ("periodic", "box"):
+            raise ValueError(f"cell mode: {mode!r}; allowed: 'periodic' or 'box'")
+        self.mode = mode
+        if mode == "periodic" and not all(sim.cell.periodic):
+            raise ValueError("cell mode 'periodic': the simulation's cell is not periodic on every axis")
+        if mode == "box" and len(sim.walls) != 2 * self.dim:
+            raise ValueError(f"cell mode 'box': needs {2 * self.dim} walls (-x, +x, -y, +y(, -z, +z)), "
+                             f"found {len(sim.walls)}")
+        self.strain = np.zeros(self.nv)  # accumulated macroscopic strain (engineering shear)
+        self._committed = None
+        self.history = []
+
+    # ---------------------------------------------------------------- geometry
+    def volume(self) -> float:
+        if self.mode == "periodic":
+            return self.sim.cell.volume
+        w = self.sim.walls
+        return float(np.prod([abs((w[2 * a + 1].point - w[2 * a].point)[a]) for a in range(self.dim)]))
+
+    def solid_volume(self) -> float:
+        st, b = self.sim.state, self.sim.bank
+        return float(np.sum(b.volume[st.template] * st.scale**self.dim))
+
+    def void_ratio(self) -> float:
+        vs = self.solid_volume()
+        return (self.volume() - vs) / vs
+
+    # ---------------------------------------------------------------- stress
+    def stress_tensor(self, fresh: bool = True) -> np.ndarray:
+        """Full homogenized stress (Eq. 2.1) from grain-grain contacts (and walls in box mode).
+
+        fresh=False uses the forces of the last step (no extra force evaluation)."""
+        c = self.sim.contacts(fresh)
+        s = contact_stress(c.branch, c.force, self.volume())
+        if self.mode == "box":
+            # wall contacts: branch from the grain centre to the contact point on the wall
+            o = self.sim._wout
+            pos = self.sim.state.pos
+            for k, w in enumerate(self.sim.walls):
+                f = o["f"][:, k, :]  # force on the grain by the wall
+                m = o["nc"][:, k] > 0
+                if not np.any(m):
+                    continue
+                # lever from the grain to the wall plane along the normal
+                gap = (pos[m] - w.point) @ w.normal
+                d = -gap[:, None] * w.normal[None, :]
+                # the wall acts on the grain: a "contact" with d from the grain to the wall, force on
+                # the wall = -f -> contributes -(1/V) d (x) (-f)
+                s += np.einsum("ci,cj->ij", d, f[m]) / self.volume()
+        return s
+
+    def wall_stress(self) -> np.ndarray:
+        """Box mode: normal stresses from the wall reactions (compression negative)."""
+        wf = self.sim.wall_forces()
+        out = np.zeros(self.dim)
+        V = self.volume()
+        for a in range(self.dim):
+            length = abs((self.sim.walls[2 * a + 1].point - self.sim.walls[2 * a].point)[a])
+            area = V / length
+            push = 0.5 * (-(wf[2 * a] @ self.sim.walls[2 * a].normal) - (wf[2 * a + 1] @ self.sim.walls[2 * a + 1].normal))
+            out[a] = -push / area
+        return out
+
+    def modulus_estimate(self) -> np.ndarray:
+        """Diagonal of the contact tangent, floored by the grains' own stiffness scale."""
+        c = self.sim.contacts(fresh=False)
+        D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
+        st = self.sim.state
+        r = float(np.mean(self.sim.radius))
+        k = float(np.mean(st.kn))
+        law = self.sim.law.law
+        keq = k if law == "linear" else k * r ** (self.dim - 1) * 0.1 if law == "volumetric" else k
+        floor = 0.05 * keq / r ** (self.dim - 2)
+        return np.maximum(np.diag(D), floor)
+
+    def _servo_model(self, mask, rate_e):
+        """Modulus estimates and the feed-forward rates of the stress-controlled components."""
+        c = self.sim.contacts(fresh=False)
+        D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
+        M = self.modulus_estimate()
+        Dm = D[np.ix_(mask, mask)] + np.diag(np.maximum(M[mask] - np.diag(D)[mask], 0.0))
+        ff = np.zeros(self.nv)
+        free = ~mask
+        if free.any():
+            ff[mask] = -np.linalg.solve(Dm, D[np.ix_(mask, free)] @ rate_e[free])
+        return M, ff
+
+    # ---------------------------------------------------------------- loading
+    def _n_steps(self, de) -> int:
+        k = self.knobs
+        if k.strain_rate is None:
+            return k.steps_per_increment
+        emax = float(np.max(np.abs(de))) if np.size(de) else 0.0
+        return max(k.min_steps, int(math.ceil(emax / (k.strain_rate * self.sim.dt))))
+
+    def deform(self, strain_increment=None, stress_target=None, steps=None, tangent=None) -> Response:
+        """Apply a strain increment (Voigt) with optional stress-controlled components.
+
+        stress_target: None or an array (nv,) with NaN for strain-controlled components and the
+        target stress (tension positive) for stress-controlled ones; the strain increment's
+        entries for those components are ignored. Returns the response at the end.
+        """
+        dim, nv = self.dim, self.nv
+        de = np.zeros(nv) if strain_increment is None else np.asarray(strain_increment, dtype=np.float64).copy()
+        if de.shape != (nv,):
+            raise ValueError(f"strain_increment: shape {de.shape}; allowed: ({nv},) Voigt")
+        if not np.all(np.isfinite(de)):
+            raise ValueError("strain_increment: contains NaN or inf")
+        mask = np.zeros(nv, bool)
+        target = np.zeros(nv)
+        if stress_target is not None:
+            t = np.asarray(stress_target, dtype=np.float64)
+            if t.shape != (nv,):
+                raise ValueError(f"stress_target: shape {t.shape}; allowed: ({nv},) with NaN where strain-controlled")
+            mask = np.isfinite(t)
+            target = np.where(mask, t, 0.0)
+            de[mask] = 0.0
+        if self.mode == "box" and np.any(de[dim:] != 0):
+            raise ValueError("cell mode 'box': shear strain increments must be 0 (walls are axis-aligned)")
+        n = int(steps) if steps is not None else self._n_steps(de)
+        dt = self.sim.dt
+        rate_e = de / (n * dt)
+        L0 = strain_to_tensor(de, dim) / (n * dt)
+        e_start = self.strain.copy()
+        ff = np.zeros(nv)
+        for s in range(n):
+            L = L0
+            if mask.any():
+                if s % 20 == 0:
+                    M, ff = self._servo_model(mask, rate_e)
+                sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
+                # feed-forward (hold the stress against the imposed strain rate, from the contact
+                # tangent) plus a proportional correction of the stress error
+                rate = ff + self.knobs.servo_gain * (target - sig) / M / dt
+                if self.knobs.max_servo_strain_rate is not None:
+                    rate = np.clip(rate, -self.knobs.max_servo_strain_rate, self.knobs.max_servo_strain_rate)
+                L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), dim)
+            self._apply_rate(L)
+            self.sim.step()
+            self.strain += _strain_of_rate(L, dt)
+        taken = n
+        if self.knobs.relax:
+            taken += self.relax()
+        return self.response(tangent=tangent, strain=self.strain - e_start, steps=taken)
+
+    def _apply_rate(self, L):
+        if self.mode == "periodic":
+            self.sim.cell.L = L
+        else:
+            for a in range(self.dim):
+                lo, hi = self.sim.walls[2 * a], self.sim.walls[2 * a + 1]
+                centre = 0.5 * (lo.point[a] + hi.point[a])
+                for w in (lo, hi):
+                    v = np.zeros(self.dim)
+                    v[a] = L[a, a] * (w.point[a] - centre)
+                    w.velocity = v
+                    w.target_force = None
+
+    def relax(self) -> int:
+        """Steps with a frozen cell until the unbalanced-force ratio is below the tolerance."""
+        self._apply_rate(np.zeros((self.dim, self.dim)))
+        k = self.knobs
+        taken = 0
+        while taken < k.max_relax_steps:
+            self.sim.step(k.relax_check_every)
+            taken += k.relax_check_every
+            if self.sim.unbalanced_force_ratio() < k.unbalanced_tol:
+                break
+        return taken
+
+    # ---------------------------------------------------------------- response
+    def response(self, tangent=None, strain=None, steps=0) -> Response:
+        sim = self.sim
+        c = sim.contacts()
+        V = self.volume()
+        sig = self.stress_tensor()
+        kind = tangent or self.knobs.tangent
+        if kind == "contact":
+            D = contact_tangent(c.branch, c.normal, c.kn, c.kt, V)
+        elif kind == "contact_all":
+            ratio = np.where(c.kn > 0, 1.0, 0.0) * (sim.state.kt[c.i] + sim.state.kt[c.j]) / (sim.state.kn[c.i] + sim.state.kn[c.j])
+            D = contact_tangent(c.branch, c.normal, c.kn, c.kn * ratio, V)
+        else:
+            D = None  # computed by perturbation_tangent() from the committed state
+        inv = invariants(sig)
+        ke = sim.kinetic_energy(synchronized=False)
+        ee = sim.elastic_energy()
+        st = sim.state
+        # inertial number I = gamma_dot d sqrt(rho / p)
+        rate = float(np.linalg.norm(sim.cell.L)) if self.mode == "periodic" else 0.0
+        dmean = 2.0 * float(np.mean(sim.radius))
+        rho = float(np.mean(st.density))
+        inertial = rate * dmean * math.sqrt(rho / inv["p"]) if inv["p"] > 0 else float("inf") if rate > 0 else 0.0
+        free = np.all(st.dof_free[:, : self.dim], axis=1)
+        # coordination: contacts per grain (each contact counted for both grains)
+        ncont = c.n
+        z = 2.0 * ncont / max(int(free.sum()), 1)
+        nodes = c.n_nodes.sum()
+        diag = {
+            "p": inv["p"], "q": inv["q"], "friction_angle": inv["friction_angle"],
+            "void_ratio": self.void_ratio(), "coordination": z, "n_contacts": ncont,
+            "sliding_fraction": float(c.n_sliding.sum() / nodes) if nodes else 0.0,
+        }
+        ind = {"inertial_number": inertial, "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
+               "unbalanced_force": sim.unbalanced_force_ratio(), "kinetic_energy": ke, "elastic_energy": ee}
+        return Response(stress=tensor_to_stress_voigt(sig), stress_tensor=sig, asymmetry=stress_asymmetry(sig),
+                        tangent=D, indicators=ind, diagnostics=diag,
+                        strain=np.zeros(self.nv) if strain is None else strain, steps=steps)
+
+    def perturbation_tangent(self, steps=None) -> np.ndarray:
+        """Finite-difference tangent from the current state: one probe per Voigt component.
+
+        The state is restored exactly after each probe (snapshot/restore)."""
+        snap = self.snapshot()
+        base = self.deform(np.zeros(self.nv), steps=steps, tangent="contact").stress
+        self.restore(snap)
+        D = np.empty((self.nv, self.nv))
+        h = self.knobs.perturbation
+        for b in range(self.nv):
+            e = np.zeros(self.nv)
+            e[b] = h
+            s = self.deform(e, steps=steps, tangent="contact").stress
+            D[:, b] = (s - base) / h
+            self.restore(snap)
+        return D
+
+    # ---------------------------------------------------------------- state
+    def snapshot(self) -> dict:
+        return {"sim": self.sim.snapshot(), "strain": self.strain.copy(),
+                "walls_target": [(w.target_force, w.gain) for w in self.sim.walls]}
+
+    def restore(self, snap: dict):
+        self.sim.restore(snap["sim"])
+        self.strain = snap["strain"].copy()
+        for w, (tf, g) in zip(self.sim.walls, snap["walls_target"]):
+            w.target_force, w.gain = tf, g
+
+    def commit(self):
+        self._committed = self.snapshot()
+
+    def rollback(self):
+        if self._committed is None:
+            raise RuntimeError("Cell.rollback: nothing committed yet")
+        self.restore(self._committed)
+
+    def save(self, path):
+        """The cell (simulation + cell knobs + accumulated strain) in one file, atomically."""
+        self.sim.save(path)
+        # the cell's own data travel in a side-car JSON written atomically after the simulation
+        meta = {"format": "femdem-rve-cell", "version": 1, "mode": self.mode, "strain": self.strain.tolist(),
+                "knobs": asdict(self.knobs)}
+        _atomic_text(str(path) + ".cell.json", json.dumps(meta))
+
+    @classmethod
+    def load(cls, path) -> "Cell":
+        with open(str(path) + ".cell.json") as f:
+            meta = json.load(f)
+        if meta.get("format") != "femdem-rve-cell" or meta.get("version") != 1:
+            raise ValueError(f"{path}.cell.json: not a version-1 femdem cell file")
+        sim = Simulation.load(path)
+        cell = cls(sim, CellKnobs(**meta["knobs"]), mode=meta["mode"])
+        cell.strain = np.array(meta["strain"])
+        return cell
+
+
+def _strain_of_rate(L, dt) -> np.ndarray:
+    from .homogenize import tensor_to_strain_voigt
+
+    return tensor_to_strain_voigt(L * dt)
+
+
+def _atomic_text(path, text):
+    import os
+    import tempfile
+
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def box_walls(lo, hi, kn=None, kt=None) -> list:
+    """The 2 dim frictionless walls of an axis-aligned box [lo, hi] (order -x, +x, -y, +y, ...)."""
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    dim = lo.shape[0]
+    walls = []
+    names = "xyz"
+    for a in range(dim):
+        n = np.zeros(dim)
+        n[a] = 1.0
+        walls.append(Wall(lo.copy(), n, mu=0.0, kn=kn, kt=kt, name=f"-{names[a]}"))
+        walls.append(Wall(hi.copy(), -n, mu=0.0, kn=kn, kt=kt, name=f"+{names[a]}"))
+    return walls
+
+
+__all__ = ["Cell", "CellKnobs", "Response", "box_walls", "VOIGT", "PeriodicCell"]
+_ = (stress_voigt_to_tensor, field)

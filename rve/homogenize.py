@@ -1,0 +1,124 @@
+"""Homogenization: stress from contacts and branch vectors (thesis Eq. 2.1), contact tangent.
+
+Conventions used throughout femdem:
+
+* Stress is tension-positive (continuum mechanics). The thesis writes Eq. 2.1 as
+  ``<sigma> = (1/V) sum_c d^c (x) f^c`` with compression positive; with ``f^c`` the force on the
+  grain j at the end of the branch vector ``d^c`` (from i to j) a compressive contact pushes j
+  along +d, so here ``sigma_ij = -(1/V) sum_c d_i f_j``.
+* Voigt order, 2D: (xx, yy, xy); 3D: (xx, yy, zz, yz, xz, xy). Strain vectors carry the
+  engineering shear strains (2 eps_xy, ...); stress vectors the tensor components.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+VOIGT = {2: [(0, 0), (1, 1), (0, 1)], 3: [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]}
+
+
+def n_voigt(dim: int) -> int:
+    return 3 if dim == 2 else 6
+
+
+def strain_to_tensor(e_voigt, dim: int) -> np.ndarray:
+    """Engineering-shear Voigt strain -> symmetric tensor."""
+    e = np.asarray(e_voigt, dtype=np.float64)
+    if e.shape != (n_voigt(dim),):
+        raise ValueError(f"strain increment: shape {e.shape}; allowed: ({n_voigt(dim)},) in Voigt order")
+    t = np.zeros((dim, dim))
+    for k, (a, b) in enumerate(VOIGT[dim]):
+        if a == b:
+            t[a, a] = e[k]
+        else:
+            t[a, b] = t[b, a] = 0.5 * e[k]
+    return t
+
+
+def tensor_to_stress_voigt(s) -> np.ndarray:
+    dim = s.shape[0]
+    sym = 0.5 * (s + s.T)
+    return np.array([sym[a, b] for a, b in VOIGT[dim]])
+
+
+def tensor_to_strain_voigt(e) -> np.ndarray:
+    dim = e.shape[0]
+    sym = 0.5 * (e + e.T)
+    return np.array([sym[a, b] * (1.0 if a == b else 2.0) for a, b in VOIGT[dim]])
+
+
+def stress_voigt_to_tensor(s, dim) -> np.ndarray:
+    t = np.zeros((dim, dim))
+    for k, (a, b) in enumerate(VOIGT[dim]):
+        t[a, b] = t[b, a] = s[k]
+    return t
+
+
+def contact_stress(branch, force, volume) -> np.ndarray:
+    """Full (possibly asymmetric) stress tensor -(1/V) sum d (x) f (Eq. 2.1, tension positive)."""
+    if branch.shape[0] == 0:
+        return np.zeros((branch.shape[1], branch.shape[1]))
+    return -np.einsum("ci,cj->ij", branch, force) / volume
+
+
+def stress_asymmetry(sigma) -> float:
+    """|skew(sigma)| / |sym(sigma)| (0 for a packing in rotational equilibrium)."""
+    sym = 0.5 * (sigma + sigma.T)
+    skw = 0.5 * (sigma - sigma.T)
+    ns = np.linalg.norm(sym)
+    return float(np.linalg.norm(skw) / ns) if ns > 0 else 0.0
+
+
+def contact_tangent(branch, normal, kn, kt, volume) -> np.ndarray:
+    """Voigt tangent (nv, nv) from contact stiffnesses under affine deformation.
+
+    For a uniform strain increment the relative displacement at a contact is ``de d``; the force
+    on j changes by ``-K de d`` with ``K = kn n (x) n + kt (I - n (x) n)``, so
+    ``C_ijkl = (1/V) sum_c d_i K_jk d_l``, symmetrized in (i, j) and (k, l). ``kt`` is what the
+    caller counts: the non-sliding tangential stiffness (default) or all of it (YADE's version).
+    Particle rotations and non-affine relaxation are ignored (an upper bound).
+    """
+    dim = branch.shape[1]
+    nv = n_voigt(dim)
+    if branch.shape[0] == 0:
+        return np.zeros((nv, nv))
+    eye = np.eye(dim)
+    K = kn[:, None, None] * np.einsum("ci,cj->cij", normal, normal) + kt[:, None, None] * (
+        eye[None] - np.einsum("ci,cj->cij", normal, normal))
+    C = np.einsum("ci,cjk,cl->ijkl", branch, K, branch) / volume
+    C = 0.25 * (C + C.transpose(1, 0, 2, 3) + C.transpose(0, 1, 3, 2) + C.transpose(1, 0, 3, 2))
+    idx = VOIGT[dim]
+    D = np.empty((nv, nv))
+    for a, (i, j) in enumerate(idx):
+        for b, (k, l) in enumerate(idx):
+            D[a, b] = C[i, j, k, l]  # engineering shear strain: C_ijkl eps_kl sums both (k,l),(l,k)
+    return D
+
+
+def fabric_tensor(normal) -> np.ndarray:
+    """Fabric tensor (1/Nc) sum n (x) n and its deviatoric anisotropy."""
+    if normal.shape[0] == 0:
+        return np.zeros((normal.shape[1], normal.shape[1]))
+    return np.einsum("ci,cj->ij", normal, normal) / normal.shape[0]
+
+
+def invariants(sigma) -> dict:
+    """Mean pressure p (compression positive), deviatoric q, principal stresses, mobilized friction.
+
+    2D: p = -(s1 + s2)/2, q = tau_max = (s_major - s_minor)/2 in compression terms, and
+    sin(Phi) = (L1 - L2)/(L1 + L2) (thesis Eq. 2.2) with L the compressive principal stresses.
+    3D: p = -tr/3, q = sqrt(3 J2), sin(Phi) = (L1 - L3)/(L1 + L3) (Mohr-Coulomb).
+    """
+    dim = sigma.shape[0]
+    sym = 0.5 * (sigma + sigma.T)
+    lam = np.sort(-np.linalg.eigvalsh(sym))[::-1]  # compressive principal stresses, largest first
+    p = float(lam.mean())
+    if dim == 2:
+        q = 0.5 * float(lam[0] - lam[-1])
+    else:
+        dev = sym - np.trace(sym) / 3 * np.eye(3)
+        q = float(np.sqrt(1.5 * np.sum(dev * dev)))
+    den = lam[0] + lam[-1]
+    sphi = float((lam[0] - lam[-1]) / den) if den > 0 else 0.0
+    phi = float(np.degrees(np.arcsin(np.clip(sphi, 0.0, 1.0))))
+    return {"p": p, "q": q, "principal": lam, "friction_angle": phi}

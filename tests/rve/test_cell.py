@@ -1,0 +1,162 @@
+"""The RVE cell: homogenized stress, tangents, control, snapshots (disc fast path, small sizes)."""
+
+import numpy as np
+import pytest
+
+from rve.boundaries import PeriodicCell
+from rve.cell import Cell, CellKnobs, box_walls
+from rve.contact import ContactLaw
+from rve.engine import Simulation, State, disc_bank
+from rve.homogenize import contact_stress, invariants
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+
+
+def hex_cell(nx=6, ny=4, r=0.5, squeeze=1e-4, kn=1e5, kt=5e4, mu=10.0):
+    """A periodic hexagonal packing of equal discs, compressed isotropically by `squeeze`."""
+    a = 2 * r * (1 - squeeze)
+    pos = []
+    for j in range(ny):
+        for i in range(nx):
+            pos.append([a * (i + 0.5 * (j % 2)), a * np.sqrt(3) / 2 * j])
+    pos = np.array(pos) + [0.1 * a, 0.1 * a]
+    h = np.diag([nx * a, ny * a * np.sqrt(3) / 2])
+    law = ContactLaw("linear", kn=kn, kt=kt, mu=mu)
+    st = State.create(pos, law=law)
+    sim = Simulation(disc_bank([r]), st, law, cell=PeriodicCell(h), dt_safety=0.1, local_damping=0.5)
+    return Cell(sim, CellKnobs(steps_per_increment=100, relax=True, unbalanced_tol=1e-6, max_relax_steps=2000))
+
+
+def test_hexagonal_packing_moduli_and_tangents():
+    """lambda = sqrt(3)/4 (kn - kt), mu = sqrt(3)/4 (kn + kt) for a hexagonal lattice of springs."""
+    kn, kt = 1e5, 5e4
+    cell = hex_cell(kn=kn, kt=kt)
+    lam = np.sqrt(3) / 4 * (kn - kt)
+    mu = np.sqrt(3) / 4 * (kn + kt)
+    C = np.array([[lam + 2 * mu, lam, 0], [lam, lam + 2 * mu, 0], [0, 0, mu]])
+    D_contact = cell.response(tangent="contact").tangent
+    D_pert = cell.perturbation_tangent(steps=50)
+    scale = np.abs(C).max()
+    assert np.allclose(D_contact, C, atol=0.01 * scale)
+    assert np.allclose(D_pert, C, atol=0.01 * scale)
+    assert np.allclose(D_pert, D_contact, atol=0.01 * scale)
+
+
+@pytest.fixture(scope="module")
+def packed():
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4, initial_solid_fraction=0.5)
+    cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
+    summary = consolidate(cell, 100.0, compaction_mu=0.1)
+    return cell, summary
+
+
+def test_isotropic_compression_reaches_target(packed):
+    cell, summary = packed
+    r = cell.response()
+    assert r.diagnostics["p"] == pytest.approx(100.0, rel=0.01)
+    assert np.all(np.abs(r.stress[:2] + 100.0) < 1.0)
+    assert r.asymmetry < 0.05
+    assert r.diagnostics["coordination"] > 3.0
+
+
+def test_snapshot_restore_is_bit_identical(packed):
+    cell, _ = packed
+    snap = cell.snapshot()
+    de = np.array([-1e-3, 5e-4, 2e-4])
+    r1 = cell.deform(de, steps=100)
+    cell.restore(snap)
+    r2 = cell.deform(de, steps=100)
+    assert np.array_equal(r1.stress, r2.stress)
+    assert np.array_equal(cell.sim.state.pos, cell.sim.state.pos)
+    cell.restore(snap)
+
+
+def test_save_load_round_trip(packed, tmp_path):
+    cell, _ = packed
+    snap = cell.snapshot()
+    cell.save(tmp_path / "cell.npz")
+    other = Cell.load(tmp_path / "cell.npz")
+    de = np.array([-1e-3, 0.0, 0.0])
+    a = cell.deform(de, steps=50)
+    b = other.deform(de, steps=50)
+    assert np.array_equal(a.stress, b.stress)
+    cell.restore(snap)
+
+
+def test_hill_mandel_work_equals_energy_change():
+    """Frictionless, undamped: sum of V sigma : D dt over the loading = change of E_el + E_kin."""
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.0)
+    spec = PackingSpec(n=50, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2, initial_solid_fraction=0.5)
+    cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
+    consolidate(cell, 50.0, compaction_mu=None)
+    sim = cell.sim
+    sim.local_damping = 0.0
+    e0 = sim.elastic_energy() + sim.kinetic_energy()
+    de = np.array([-2e-3, 1e-3, 1e-3])
+    n = 400
+    from rve.homogenize import strain_to_tensor
+
+    L = strain_to_tensor(de, 2) / (n * sim.dt)
+    work = 0.0
+    for _ in range(n):
+        sim.cell.L = L
+        sim.compute_forces()
+        sig = cell.stress_tensor()
+        V0 = cell.volume()
+        sim.step()
+        sig1 = cell.stress_tensor()
+        work += 0.5 * (V0 * np.sum(sig * L) + cell.volume() * np.sum(sig1 * L)) * sim.dt
+    sim.cell.L[:] = 0
+    e1 = sim.elastic_energy() + sim.kinetic_energy()
+    macro = V0 * np.sum(cell.stress_tensor() * strain_to_tensor(de, 2))
+    assert work == pytest.approx(e1 - e0, rel=0.02)
+    assert abs(macro) > 0  # the macroscopic work is not trivially zero
+    # macroscopic sigma : de over the increment (average of the end points) is close to the work
+    assert work == pytest.approx(macro, rel=0.5)
+
+
+def test_box_mode_contact_stress_equals_wall_reactions():
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.3, restitution=0.5)
+    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=5, initial_solid_fraction=0.5)
+    cell = generate(disc_bank([0.5]), spec, law, mode="box", local_damping=0.3)
+    consolidate(cell, 100.0, compaction_mu=0.1)
+    cell.sim.step(200)
+    sig = cell.stress_tensor()
+    walls = cell.wall_stress()
+    assert np.allclose(np.diag(sig), walls, rtol=0.02)
+    assert walls == pytest.approx([-100.0, -100.0], rel=0.05)
+
+
+def test_rigid_rotation_rotates_the_stress(packed):
+    cell, _ = packed
+    sim = cell.sim
+    sim.compute_forces()
+    sig = cell.stress_tensor()
+    t = 0.7
+    Q = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    st = sim.state.copy()
+    st.pos[:] = st.pos @ Q.T
+    st.vel[:] = 0.0
+    st.omega[:] = 0.0
+    st.orient[:] += t
+    rot = Simulation(sim.bank, st, sim.law, cell=PeriodicCell(Q @ sim.cell.h), dt=sim.dt)
+    base = Simulation(sim.bank, sim.state.copy(), sim.law, cell=PeriodicCell(sim.cell.h.copy()), dt=sim.dt)
+    base.state.vel[:] = 0.0
+    base.state.omega[:] = 0.0
+    c0, c1 = base.contacts(), rot.contacts()
+    s0 = contact_stress(c0.branch, c0.force, base.cell.volume)
+    s1 = contact_stress(c1.branch, c1.force, rot.cell.volume)
+    assert np.allclose(s1, Q @ s0 @ Q.T, atol=1e-9 * np.abs(s0).max())
+    assert invariants(s1)["p"] == pytest.approx(invariants(sig)["p"], rel=0.05)
+
+
+def test_mixed_control_holds_lateral_stress(packed):
+    """Drained biaxial: compress yy, hold sigma_xx at -100 with the servo."""
+    cell, _ = packed
+    snap = cell.snapshot()
+    target = np.array([-100.0, np.nan, np.nan])
+    for _ in range(5):
+        r = cell.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target, steps=400)
+    assert r.stress[0] == pytest.approx(-100.0, rel=0.05)
+    assert r.stress[1] < -110.0  # deviatoric loading happened
+    cell.restore(snap)
