@@ -1,0 +1,134 @@
+"""Macroscale meshes: built-in rectangles/boxes or files.
+
+- XDMF files are read by DOLFINx (``io.XDMFFile.read_mesh``);
+- gmsh ``.msh`` and every other meshio format: rank 0 reads the file with meshio, the cells go to
+  ``mesh.create_mesh`` (VTK -> DOLFINx vertex order) and DOLFINx partitions them.
+  :func:`convert_to_xdmf` writes such a mesh as XDMF (via DOLFINx; meshio's own XDMF writer needs
+  h5py, which cannot share a process with the HDF5 of the DOLFINx wheel).
+
+DOLFINx partitions the mesh over the communicator; everything downstream works on owned cells
+(``index_map(tdim).size_local``) so that results do not depend on the rank count.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ._fenics import MPI, dolfinx, io, mesh, ufl
+from .predicates import Geometry, Predicate
+from .scene import MeshSpec
+
+__all__ = ["build_mesh", "bounding_geometry", "locate_boundary_facets", "convert_to_xdmf",
+           "read_meshio_arrays"]
+
+_CELL_TYPES = {"triangle": mesh.CellType.triangle, "quadrilateral": mesh.CellType.quadrilateral,
+               "tetrahedron": mesh.CellType.tetrahedron, "hexahedron": mesh.CellType.hexahedron}
+_DIAG = {"left": mesh.DiagonalType.left, "right": mesh.DiagonalType.right,
+         "crossed": mesh.DiagonalType.crossed, "left/right": mesh.DiagonalType.left_right,
+         "right/left": mesh.DiagonalType.right_left}
+#: meshio cell block names accepted per dimension (linear cells only) and their DOLFINx type
+_MESHIO_CELLS = {2: ("triangle", "quad"), 3: ("tetra", "hexahedron")}
+_MESHIO_TO_DOLFINX = {"triangle": mesh.CellType.triangle, "quad": mesh.CellType.quadrilateral,
+                      "tetra": mesh.CellType.tetrahedron, "hexahedron": mesh.CellType.hexahedron}
+
+
+def read_meshio_arrays(path: str, dim: int) -> tuple[np.ndarray, np.ndarray, str]:
+    """Points (n, dim), cells (DOLFINx vertex order) and meshio cell type of the ``dim``-D cells
+    of a meshio-readable file (one linear cell type; lower-dimensional cells are dropped). Serial.
+    """
+    import meshio
+
+    m = meshio.read(path)
+    blocks = [c for c in m.cells if c.type in _MESHIO_CELLS[dim]]
+    types = sorted({c.type for c in blocks})
+    if len(types) != 1:
+        found = sorted({c.type for c in m.cells})
+        raise ValueError(f"expected exactly one {dim}D linear cell type "
+                         f"({' or '.join(_MESHIO_CELLS[dim])}), found {found}")
+    cells = np.vstack([c.data for c in blocks]).astype(np.int64)
+    pts = np.asarray(m.points[:, :dim], dtype=float)
+    used = np.unique(cells)
+    remap = -np.ones(pts.shape[0], dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    cells = remap[cells]
+    perm = np.asarray(dolfinx.cpp.io.perm_vtk(_MESHIO_TO_DOLFINX[types[0]], cells.shape[1]))
+    return np.ascontiguousarray(pts[used]), np.ascontiguousarray(cells[:, perm]), types[0]
+
+
+def _read_meshio(path: str, dim: int, comm):
+    err = None
+    data = (np.zeros((0, dim)), np.zeros((0, dim + 1), dtype=np.int64), "")
+    if comm.rank == 0:
+        try:
+            data = read_meshio_arrays(path, dim)
+        except Exception as e:  # noqa: BLE001 - reported on every rank below
+            err = f"{type(e).__name__}: {e}"
+    err, ncol, ctype = comm.bcast((err, data[1].shape[1], data[2]), root=0)
+    if err:
+        raise ValueError(f"mesh.path = {path!r}: could not read it with meshio: {err}")
+    pts, cells = data[0], data[1]
+    if comm.rank != 0:
+        pts = np.zeros((0, dim))
+        cells = np.zeros((0, ncol), dtype=np.int64)
+    import basix.ufl
+
+    cell_name = _MESHIO_TO_DOLFINX[ctype].name
+    domain = ufl.Mesh(basix.ufl.element("Lagrange", cell_name, 1, shape=(dim,)))
+    return mesh.create_mesh(comm, cells, domain, pts)
+
+
+def convert_to_xdmf(path: str, dim: int, out: str | None = None, comm=MPI.COMM_WORLD) -> str:
+    """Convert a meshio-readable mesh file to XDMF written by DOLFINx (collective).
+
+    Returns the XDMF path (``<stem>_femdem.xdmf`` next to the input unless ``out`` is given);
+    read it back with ``[mesh] kind = "file", path = ..., xdmf_mesh_name = "mesh"``.
+    """
+    msh = _read_meshio(path, dim, comm)
+    out = out or str(Path(path).with_name(Path(path).stem + "_femdem.xdmf"))
+    with io.XDMFFile(comm, out, "w") as f:
+        f.write_mesh(msh)
+    return out
+
+
+def build_mesh(spec: MeshSpec, comm=MPI.COMM_WORLD):
+    """Create the DOLFINx mesh described by ``spec`` on ``comm``."""
+    if spec.kind == "rectangle":
+        ct = _CELL_TYPES[spec.cell_type]
+        kw = {"diagonal": _DIAG[spec.diagonal]} if spec.cell_type == "triangle" else {}
+        return mesh.create_rectangle(comm, [np.array(spec.min), np.array(spec.max)],
+                                     list(spec.cells), cell_type=ct, **kw)
+    if spec.kind == "box":
+        return mesh.create_box(comm, [np.array(spec.min), np.array(spec.max)], list(spec.cells),
+                               cell_type=_CELL_TYPES[spec.cell_type])
+    path = spec.path
+    if path.lower().endswith(".xdmf"):
+        with io.XDMFFile(comm, path, "r") as f:
+            msh = f.read_mesh(name=spec.xdmf_mesh_name)
+    else:  # gmsh .msh and every other meshio format
+        msh = _read_meshio(path, spec.dim, comm)
+    if msh.geometry.dim != spec.dim or msh.topology.dim != spec.dim:
+        raise ValueError(f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
+                         f"topological dimension {msh.topology.dim}, geometric dimension "
+                         f"{msh.geometry.dim}")
+    return msh
+
+
+def bounding_geometry(msh, rel_tol: float) -> Geometry:
+    """Global bounding box (MPI reduction) and absolute tolerance."""
+    gdim = msh.geometry.dim
+    x = msh.geometry.x[:, :gdim]
+    lo = x.min(axis=0) if x.size else np.full(gdim, np.inf)
+    hi = x.max(axis=0) if x.size else np.full(gdim, -np.inf)
+    glo, ghi = np.empty(gdim), np.empty(gdim)
+    msh.comm.Allreduce(np.ascontiguousarray(lo, dtype=float), glo, op=MPI.MIN)
+    msh.comm.Allreduce(np.ascontiguousarray(hi, dtype=float), ghi, op=MPI.MAX)
+    return Geometry.from_bbox(glo, ghi, rel_tol)
+
+
+def locate_boundary_facets(msh, predicate: Predicate, geo: Geometry) -> np.ndarray:
+    """Local indices of exterior facets all of whose vertices satisfy ``predicate``."""
+    fdim = msh.topology.dim - 1
+    msh.topology.create_connectivity(fdim, msh.topology.dim)
+    return mesh.locate_entities_boundary(msh, fdim, lambda x: predicate(x, geo)).astype(np.int32)

@@ -1,0 +1,755 @@
+"""Macroscale FE² solver: small-strain quasi-static equilibrium with material-point models.
+
+Problem (plane strain in 2D, or 3D). Find u with u = g(lambda) on Gamma_D such that for all v,
+
+    R(u; v) = int_Omega sigma(eps(u)) : eps(v) dx - sum_k int_{Gamma_k} t_k(lambda) . v ds = 0,
+
+with ``sigma`` returned by the material-point model of each region at the Gauss points. In Voigt
+form (:mod:`femdem.voigt`) ``sigma : eps(v) = sigma_v . B v`` and the consistent Jacobian is
+
+    J(u; du, v) = int_Omega (D_q B du) . (B v) dx,       D_q = d sigma_v / d eps_v at the points.
+
+Stress ``sigma_q`` and tangent ``D_q`` live in quadrature spaces (``basix.ufl.quadrature_element``)
+whose points are exactly the integration points of ``dx`` (degree ``quadrature_degree``); the
+strain increment at the points is evaluated with ``fem.Expression(B (u - u_c), points)`` on the
+rank's owned cells only.
+
+Newton-Raphson per load (sub)step lambda_n -> lambda_{n+1} (u_c, models: last committed state):
+
+    u^0 = u_c;  solve  K du = R(u^k)  with du = u^k - g(lambda_{n+1}) on Gamma_D  (lifting);
+    u^{k+1} = u^k - du;  d_eps = B (u^{k+1} - u_c) -> model.update(d_eps) -> sigma_q, D_q.
+
+K is the tangent ``full`` (D_q of the iterate), ``modified`` (committed D_q, once per substep) or
+``initial`` (D_q of the initial state, factorized once). Converged when ||R_free|| <= max(atol,
+rtol F_ref); F_ref = max(||predictor residual||, ||f_int(u_c)||, ||f_ext||). Diverged on a
+non-finite stress/tangent/residual, ||R|| > divergence_factor F_ref, or max_iterations: every model
+``rollback()``s, the load increment is multiplied by ``cut_factor`` and retried; below
+``min_load_increment`` a checkpoint is written and :class:`ConvergenceError` raised. After a
+converged substep every model ``commit()``s and the increment grows by ``growth_factor``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._fenics import MPI, PETSc, fem, ufl
+from . import materials as _materials
+from .boundary import Boundary, ReactionProbe
+from .checkpoint import CheckpointError, flatten_state, load_checkpoint, save_checkpoint, \
+    unflatten_state
+from .materials.base import PointContext, Region, check_response
+from .meshing import bounding_geometry, build_mesh
+from .scene import Scene, SolverOptions, load_scene, scene_summary
+from .voigt import voigt_size
+
+import basix  # noqa: E402  (after _fenics, which prepares the PyPI wheel's libraries)
+import basix.ufl  # noqa: E402
+
+__all__ = ["FE2Solver", "RunResult", "ConvergenceError", "run_scene", "strain_voigt",
+           "default_quadrature_degree", "SolverOptions"]
+
+log = logging.getLogger("femdem.solver")
+
+
+class ConvergenceError(RuntimeError):
+    """A load step could not be completed even with the smallest allowed increment."""
+
+
+def strain_voigt(u, dim: int):
+    """UFL Voigt strain of ``u`` (engineering shear), ordering of :mod:`femdem.voigt`."""
+    e = ufl.sym(ufl.grad(u))
+    if dim == 2:
+        return ufl.as_vector([e[0, 0], e[1, 1], 2 * e[0, 1]])
+    return ufl.as_vector([e[0, 0], e[1, 1], e[2, 2], 2 * e[1, 2], 2 * e[0, 2], 2 * e[0, 1]])
+
+
+def default_quadrature_degree(degree: int, simplex: bool) -> int:
+    """2 (p - 1) on simplices (exact stiffness on affine cells), 2 p on quads/hexes."""
+    return 2 * (degree - 1) if simplex else 2 * degree
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_scene` returns.
+
+    ``history``: one dict per load step (step 0 is the initial state) with ``load_factor``,
+    ``u_<side>_<c>`` (mean displacement), ``F_<side>_<c>`` (reaction), ``substeps``,
+    ``iterations``, ``residuals`` (per substep, the residual norms of every iterate), ``t_material``
+    and ``t_fe`` (rank-max seconds), ``imbalance`` (max/mean of per-rank material time).
+    """
+
+    scene: str
+    history: list[dict]
+    columns: list[str]
+    output_dir: str | None = None
+    csv_path: str | None = None
+    plot_path: str | None = None
+    xdmf_path: str | None = None
+    checkpoint_dir: str | None = None
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([r[name] for r in self.history], dtype=float)
+
+    @property
+    def load_factors(self) -> np.ndarray:
+        return self.column("load_factor")
+
+    def reaction(self, side: str, component: str) -> np.ndarray:
+        return self.column(f"F_{side}_{component}")
+
+    def displacement(self, side: str, component: str) -> np.ndarray:
+        return self.column(f"u_{side}_{component}")
+
+
+@dataclass
+class _Attempt:
+    ok: bool
+    reason: str = ""
+    residuals: list = field(default_factory=list)
+    iterations: int = 0
+
+
+class FE2Solver:
+    """The macroscale solver of one scene on one communicator.
+
+    ``FE2Solver(scene, comm)`` builds the mesh, spaces, regions (creating their models through the
+    registry), BCs and forms; :meth:`run` does the load stepping. Models can be reached through
+    ``solver.regions[i].model``.
+    """
+
+    def __init__(self, scene: Scene, comm=None):
+        self.scene = scene
+        self.comm = comm if comm is not None else MPI.COMM_WORLD
+        self.opts: SolverOptions = scene.solver
+        t0 = time.perf_counter()
+        self.msh = build_mesh(scene.mesh, self.comm)
+        msh = self.msh
+        self.dim = dim = msh.geometry.dim
+        if msh.topology.dim != dim:
+            raise ValueError(f"mesh: topological dimension {msh.topology.dim} != geometric {dim}")
+        self.nv = nv = voigt_size(dim)
+        self.geo = bounding_geometry(msh, scene.mesh.tolerance)
+        tdim = msh.topology.dim
+        self.n_cells = msh.topology.index_map(tdim).size_local
+        self.owned_cells = np.arange(self.n_cells, dtype=np.int32)
+
+        # -- spaces ---------------------------------------------------------------------------
+        cell = msh.basix_cell()
+        simplex = cell in (basix.CellType.triangle, basix.CellType.tetrahedron)
+        self.qdeg = (self.opts.quadrature_degree if self.opts.quadrature_degree is not None
+                     else default_quadrature_degree(self.opts.degree, simplex))
+        pts, wts = basix.make_quadrature(cell, self.qdeg)
+        self.q_points, self.q_weights = pts, wts
+        self.nqp = nqp = pts.shape[0]
+        self.V = fem.functionspace(msh, ("Lagrange", self.opts.degree, (dim,)))
+        qe_s = basix.ufl.quadrature_element(cell, value_shape=(nv,), points=pts, weights=wts)
+        qe_t = basix.ufl.quadrature_element(cell, value_shape=(nv, nv), points=pts, weights=wts)
+        self.Qs = fem.functionspace(msh, qe_s)
+        self.Qt = fem.functionspace(msh, qe_t)
+        self.u = fem.Function(self.V, name="displacement")
+        self.u_c = fem.Function(self.V, name="u_committed")
+        self.du = fem.Function(self.V, name="du")
+        self.sig = fem.Function(self.Qs, name="stress_q")
+        self.C = fem.Function(self.Qt, name="tangent_q")
+        self.C_mat = fem.Function(self.Qt, name="tangent_matrix_q")
+        self.q_blocks = self.Qs.dofmap.list[: self.n_cells].astype(np.int64)   # (cells, nqp)
+        if not np.array_equal(self.q_blocks, self.Qt.dofmap.list[: self.n_cells]):
+            raise RuntimeError("stress and tangent quadrature spaces number points differently")
+        if self.q_blocks.size and self.q_blocks.max() >= self.Qs.dofmap.index_map.size_local:
+            raise RuntimeError("owned cells reference ghost quadrature points")
+
+        # -- Gauss point geometry (owned cells) ----------------------------------------------
+        x_expr = fem.Expression(ufl.SpatialCoordinate(msh), pts)
+        j_expr = fem.Expression(abs(ufl.JacobianDeterminant(msh)), pts)
+        xq = x_expr.eval(msh, self.owned_cells).reshape(self.n_cells, nqp, dim)
+        detj = j_expr.eval(msh, self.owned_cells).reshape(self.n_cells, nqp)
+        self.qp_weights = detj * wts[None, :]                        # (cells, nqp)
+        self.cell_volume = self.qp_weights.sum(axis=1)
+        self.qp_coords = np.zeros((self.n_cells, nqp, 3))
+        self.qp_coords[:, :, :dim] = xq
+        self._deps_expr = fem.Expression(strain_voigt(self.du, dim), pts)
+        self._eps_expr = fem.Expression(strain_voigt(self.u, dim), pts)
+
+        # -- regions and models ---------------------------------------------------------------
+        self.regions = self._build_regions()
+
+        # -- boundary conditions, forms, linear algebra ---------------------------------------
+        self.boundary = Boundary(self.V, scene.bcs, self.geo)
+        self.bcs = self.boundary.bcs
+        v = ufl.TestFunction(self.V)
+        w = ufl.TrialFunction(self.V)
+        md = {"quadrature_degree": self.qdeg, "quadrature_scheme": "default"}
+        dxq = ufl.Measure("dx", domain=msh, metadata=md)
+        self.L_int = fem.form(ufl.inner(self.sig, strain_voigt(v, dim)) * dxq)
+        self.a_form = fem.form(
+            ufl.inner(ufl.dot(self.C_mat, strain_voigt(w, dim)), strain_voigt(v, dim)) * dxq)
+        self.A = fem.petsc.create_matrix(self.a_form)
+        self.f_int = fem.petsc.create_vector(self.V)
+        self.f_ext = fem.petsc.create_vector(self.V)
+        self.R = fem.petsc.create_vector(self.V)
+        self.b = fem.petsc.create_vector(self.V)
+        self.lift = fem.petsc.create_vector(self.V)
+        self.dx_vec = fem.petsc.create_vector(self.V)
+        self.free = self.boundary.free_mask()
+        self.ksp = self._make_ksp()
+        self.n_owned_dofs = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
+
+        self.probes = [ReactionProbe(self.V, s, self.geo) for s in scene.output.reactions]
+        self.columns = ["step", "load_factor"]
+        for p in self.probes:
+            for c in p.components:
+                self.columns += [f"u_{p.side}_{c}", f"F_{p.side}_{c}"]
+        self.columns += ["substeps", "iterations", "t_material", "t_fe", "imbalance"]
+
+        # -- state ------------------------------------------------------------------------------
+        self.lam = 0.0            # committed load factor
+        self.step = 0             # completed load steps
+        self.sub = None           # current load-increment magnitude (None: the step's nominal)
+        self.sig_c = self.sig.x.array.copy()
+        self.C_c = self.C.x.array.copy()
+        self.C_0 = self.C.x.array.copy()
+        self.history: list[dict] = []
+        self._initialized = False
+        self.t_setup = time.perf_counter() - t0
+
+    # ---------------------------------------------------------------------------------------
+    # setup helpers
+    # ---------------------------------------------------------------------------------------
+    def _build_regions(self) -> list[Region]:
+        msh, nqp = self.msh, self.nqp
+        tdim = msh.topology.dim
+        from ._fenics import mesh as _mesh
+
+        mids = _mesh.compute_midpoints(msh, tdim, self.owned_cells)   # (cells, 3)
+        owner = -np.ones(self.n_cells, dtype=np.int64)
+        regions: list[Region] = []
+        for k, rs in enumerate(self.scene.regions):
+            mask = np.asarray(rs.where(mids.T, self.geo), dtype=bool) & (owner < 0)
+            owner[mask] = k
+        missing = int(np.count_nonzero(owner < 0))
+        missing_total = self.comm.allreduce(missing)
+        if missing_total:
+            ex = mids[owner < 0][0].tolist() if missing else None
+            exs = [e for e in self.comm.allgather(ex) if e is not None]
+            raise ValueError(f"regions: {missing_total} cells belong to no region (e.g. the cell "
+                             f"at {exs[0]}); add a last region with where = {{type = \"all\"}}")
+        orig = np.asarray(msh.topology.original_cell_index[: self.n_cells], dtype=np.int64)
+        for k, rs in enumerate(self.scene.regions):
+            cells = np.flatnonzero(owner == k).astype(np.int32)
+            mat = self.scene.materials[rs.material]
+            reg = Region(rs.name, rs.where, rs.material, dict(mat.params), mat.model)
+            reg.cells = cells
+            reg.point_blocks = self.q_blocks[cells].ravel()
+            reg.local_points = (cells[:, None].astype(np.int64) * nqp
+                                + np.arange(nqp)[None, :]).ravel()
+            gids = (orig[cells][:, None] * nqp + np.arange(nqp)[None, :]).ravel()
+            ctx = PointContext(rs.name, self.qp_coords[cells].reshape(-1, 3),
+                               self.qp_weights[cells].ravel(), gids, self.comm, nqp)
+            reg.model = _materials.create(mat.model, self.dim, reg.n_points, mat.params, ctx)
+            if int(getattr(reg.model, "n_points", reg.n_points)) != reg.n_points:
+                raise ValueError(f"region {rs.name!r}: model {mat.model!r} reports n_points = "
+                                 f"{reg.model.n_points}, expected {reg.n_points}")
+            regions.append(reg)
+        counts = self.comm.allreduce(np.array([r.n_points for r in regions], dtype=np.int64))
+        for r, n in zip(regions, counts):
+            if n == 0:
+                raise ValueError(f"regions: region {r.name!r} contains no cell midpoint; check "
+                                 f"its `where` predicate ({r.predicate.describe()})")
+        return regions
+
+    def _make_ksp(self):
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setOperators(self.A)
+        prefix = f"femdem_fe2_{id(self)}_"
+        ksp.setOptionsPrefix(prefix)
+        opts = PETSc.Options()
+        defaults = {"ksp_type": "preonly", "pc_type": "lu"}
+        if PETSc.Sys.hasExternalPackage("mumps"):
+            defaults["pc_factor_mat_solver_type"] = "mumps"
+        elif self.comm.size > 1 and PETSc.Sys.hasExternalPackage("superlu_dist"):
+            defaults["pc_factor_mat_solver_type"] = "superlu_dist"
+        user = dict(self.opts.petsc_options)
+        for k, val in {**defaults, **user}.items():
+            opts[prefix + k] = val if not isinstance(val, bool) else ("true" if val else "false")
+        ksp.setFromOptions()
+        for k in {**defaults, **user}:
+            del opts[prefix + k]
+        return ksp
+
+    # ---------------------------------------------------------------------------------------
+    # linear algebra pieces
+    # ---------------------------------------------------------------------------------------
+    def _assemble_matrix(self):
+        self.A.zeroEntries()
+        fem.petsc.assemble_matrix(self.A, self.a_form, bcs=self.bcs)
+        self.A.assemble()
+
+    def _assemble_residual(self):
+        """R <- f_int(sig) - f_ext (owned entries)."""
+        with self.f_int.localForm() as lf:
+            lf.set(0.0)
+        fem.petsc.assemble_vector(self.f_int, self.L_int)
+        self.f_int.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self.f_int.copy(self.R)
+        if self.boundary.has_neumann:
+            self.R.axpy(-1.0, self.f_ext)
+
+    def _norm_free(self, vec) -> float:
+        a = vec.array_r[: self.n_owned_dofs][self.free]
+        return math.sqrt(self.comm.allreduce(float(a @ a)))
+
+    def _rhs(self, with_lifting: bool):
+        """b <- R with the BC rows set to u - g (lifted on the first iterate)."""
+        self.R.copy(self.b)
+        if with_lifting:
+            with self.lift.localForm() as lf:
+                lf.set(0.0)
+            fem.petsc.apply_lifting(self.lift, [self.a_form], bcs=[self.bcs],
+                                    x0=[self.u.x.petsc_vec], alpha=-1.0)
+            self.lift.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            self.b.axpy(1.0, self.lift)
+        fem.petsc.set_bc(self.b, self.bcs, x0=self.u.x.petsc_vec, alpha=-1.0)
+
+    # ---------------------------------------------------------------------------------------
+    # material points
+    # ---------------------------------------------------------------------------------------
+    def _update_models(self, deps: np.ndarray) -> tuple[bool, str]:
+        """deps (cells*nqp, nv) for the owned points; writes sig and C. Returns (finite, who)."""
+        nv = self.nv
+        sig = self.sig.x.array.reshape(-1, nv)
+        C = self.C.x.array.reshape(-1, nv * nv)
+        bad = []
+        for r in self.regions:
+            s, c = r.model.update(np.ascontiguousarray(deps[r.local_points]))
+            s, c, fin = check_response(r.name, s, c, r.n_points, nv)
+            if not fin:
+                bad.append(r.name)
+            sig[r.point_blocks] = s
+            C[r.point_blocks] = c.reshape(r.n_points, nv * nv)
+        return not bad, ",".join(bad)
+
+    def _initial_state(self):
+        """Stress/tangent of the committed state of freshly created models (update(0))."""
+        zeros = np.zeros((self.n_cells * self.nqp, self.nv))
+        ok, who = self._update_models(zeros)
+        for r in self.regions:
+            r.model.rollback()
+        if not self.comm.allreduce(ok, op=MPI.LAND):
+            raise ValueError(f"the initial state of the material models is not finite "
+                             f"(regions: {who or 'on another rank'})")
+        self.sig.x.scatter_forward()
+        self.C.x.scatter_forward()
+        self.sig_c = self.sig.x.array.copy()
+        self.C_c = self.C.x.array.copy()
+        self.C_0 = self.C.x.array.copy()
+
+    def _restore_committed(self):
+        self.u.x.array[:] = self.u_c.x.array
+        self.sig.x.array[:] = self.sig_c
+        self.C.x.array[:] = self.C_c
+
+    # ---------------------------------------------------------------------------------------
+    # one load increment
+    # ---------------------------------------------------------------------------------------
+    def _attempt(self, lam_new: float, timers: dict) -> _Attempt:
+        o = self.opts
+        tf = time.perf_counter()
+        self.boundary.set_load(lam_new)
+        if self.boundary.has_neumann:
+            self.boundary.assemble_external(self.f_ext)
+        self._restore_committed()
+        if o.tangent == "full" or o.tangent == "modified":
+            self.C_mat.x.array[:] = self.C_c
+            self._assemble_matrix()
+        self._assemble_residual()
+        self._rhs(with_lifting=True)
+        r0 = self._norm_free(self.b)
+        f_ref = max(r0, self.f_int.norm(), self.f_ext.norm() if self.boundary.has_neumann else 0.0)
+        tol = max(o.atol, o.rtol * f_ref)
+        res = [r0]
+        growing = 0
+        timers["fe"] += time.perf_counter() - tf
+        for k in range(1, o.max_iterations + 1):
+            tf = time.perf_counter()
+            self.ksp.solve(self.b, self.dx_vec)
+            reason = self.ksp.getConvergedReason()
+            if reason < 0:
+                timers["fe"] += time.perf_counter() - tf
+                return _Attempt(False, f"linear solver failed (KSP reason {reason})", res, k)
+            self.u.x.petsc_vec.axpy(-1.0, self.dx_vec)
+            self.u.x.scatter_forward()
+            self.du.x.array[:] = self.u.x.array - self.u_c.x.array
+            deps = self._deps_expr.eval(self.msh, self.owned_cells).reshape(-1, self.nv)
+            timers["fe"] += time.perf_counter() - tf
+            tm = time.perf_counter()
+            ok, who = self._update_models(deps)
+            timers["material"] += time.perf_counter() - tm
+            ok = self.comm.allreduce(ok, op=MPI.LAND)
+            if not ok:
+                return _Attempt(False, "non-finite stress or tangent from the material model"
+                                f"{' of region(s) ' + who if who else ' (on another rank)'}",
+                                res, k)
+            tf = time.perf_counter()
+            self._assemble_residual()
+            r = self._norm_free(self.R)
+            res.append(r)
+            if not math.isfinite(r):
+                timers["fe"] += time.perf_counter() - tf
+                return _Attempt(False, "non-finite residual", res, k)
+            if r <= tol:
+                timers["fe"] += time.perf_counter() - tf
+                return _Attempt(True, "", res, k)
+            if r > o.divergence_factor * f_ref:
+                timers["fe"] += time.perf_counter() - tf
+                return _Attempt(False, f"residual growth (|R| = {r:.3e} > divergence_factor x "
+                                f"F_ref = {o.divergence_factor * f_ref:.3e})", res, k)
+            growing = growing + 1 if r > res[-2] else 0
+            if growing >= o.growth_limit:
+                timers["fe"] += time.perf_counter() - tf
+                return _Attempt(False, f"residual grew in {growing} consecutive iterations "
+                                f"(growth_limit; |R| = {r:.3e}, tolerance {tol:.3e})", res, k)
+            if o.tangent == "full":
+                self.C_mat.x.array[:] = self.C.x.array
+                self._assemble_matrix()
+            self._rhs(with_lifting=False)
+            timers["fe"] += time.perf_counter() - tf
+        return _Attempt(False, f"no convergence in max_iterations = {o.max_iterations} "
+                        f"(|R| = {res[-1]:.3e}, tolerance {tol:.3e})", res, o.max_iterations)
+
+    def _commit(self):
+        for r in self.regions:
+            r.model.commit()
+        self.u_c.x.array[:] = self.u.x.array
+        self.sig_c = self.sig.x.array.copy()
+        self.C_c = self.C.x.array.copy()
+
+    def _rollback(self):
+        for r in self.regions:
+            r.model.rollback()
+        self._restore_committed()
+
+    def _load_step(self, lam_target: float, timers: dict) -> dict:
+        """Advance the committed state from self.lam to lam_target (with cuts). Returns stats."""
+        o = self.opts
+        nominal = abs(lam_target - self.lam)
+        sub = nominal if self.sub is None else min(self.sub, nominal)
+        substeps = iterations = 0
+        residuals = []
+        failures = []
+        while True:
+            remaining = lam_target - self.lam
+            if abs(remaining) <= 1e-14 * max(1.0, abs(lam_target)):
+                break
+            last = abs(remaining) <= sub * (1.0 + 1e-12)
+            lam_new = lam_target if last else self.lam + math.copysign(sub, remaining)
+            att = self._attempt(lam_new, timers)
+            iterations += att.iterations
+            if att.ok:
+                tm = time.perf_counter()
+                self._commit()
+                timers["material"] += time.perf_counter() - tm
+                self.lam = lam_new
+                substeps += 1
+                residuals.append(att.residuals)
+                sub = sub * o.growth_factor
+                self.sub = sub
+                continue
+            failures.append((self.lam, lam_new, att.reason, att.residuals))
+            tm = time.perf_counter()
+            self._rollback()
+            timers["material"] += time.perf_counter() - tm
+            new_sub = sub * o.cut_factor
+            if self.comm.rank == 0:
+                log.info("step %d: increment %.3g -> %.3g failed (%s); cutting to %.3g",
+                         self.step + 1, self.lam, lam_new, att.reason, new_sub)
+            if new_sub < o.min_load_increment:
+                ck = self._failure_checkpoint()
+                lines = "\n".join(f"  {a:.6g} -> {b:.6g}: {why}; residuals {_short(rr)}"
+                                  for a, b, why, rr in failures[-3:])
+                raise ConvergenceError(
+                    f"load step {self.step + 1} (load factor {self.lam:.6g} -> {lam_target:.6g}) "
+                    f"did not converge: the increment would drop to {new_sub:.3g} < "
+                    f"solver.min_load_increment = {o.min_load_increment:g}. Last attempts:\n"
+                    f"{lines}\nCommitted state (load factor {self.lam:.6g}) saved to {ck}; "
+                    f"change the solver knobs and run with restart=True to continue.")
+            sub = new_sub
+            self.sub = sub
+        return {"substeps": substeps, "iterations": iterations, "residuals": residuals,
+                "cuts": len(failures)}
+
+    # ---------------------------------------------------------------------------------------
+    # measurements and outputs
+    # ---------------------------------------------------------------------------------------
+    def _record(self, stats: dict, timers: dict) -> dict:
+        row: dict[str, Any] = {"step": self.step, "load_factor": self.lam}
+        for p in self.probes:
+            forces, disps = p.measure(self.R, self.u)
+            for c, f, d in zip(p.components, forces, disps):
+                row[f"u_{p.side}_{c}"] = d
+                row[f"F_{p.side}_{c}"] = f
+        tmat = self.comm.allgather(timers["material"])
+        tfe = self.comm.allreduce(timers["fe"], op=MPI.MAX)
+        mean = sum(tmat) / len(tmat)
+        row.update({"substeps": stats.get("substeps", 0), "iterations": stats.get("iterations", 0),
+                    "cuts": stats.get("cuts", 0), "residuals": stats.get("residuals", []),
+                    "t_material": max(tmat), "t_fe": tfe,
+                    "imbalance": (max(tmat) / mean) if mean > 0 else 1.0})
+        return row
+
+    def _cell_fields(self):
+        """Voigt cell averages of stress and strain and the diagnostics, owned cells."""
+        nv, nc, nqp = self.nv, self.n_cells, self.nqp
+        w = self.qp_weights
+        vol = np.where(self.cell_volume > 0, self.cell_volume, 1.0)
+        sq = self.sig.x.array.reshape(-1, nv)[self.q_blocks]            # (cells, nqp, nv)
+        stress = np.einsum("cq,cqv->cv", w, sq) / vol[:, None]
+        eq = self._eps_expr.eval(self.msh, self.owned_cells).reshape(nc, nqp, nv)
+        strain = np.einsum("cq,cqv->cv", w, eq) / vol[:, None]
+        local: dict[str, np.ndarray] = {}
+        for r in self.regions:
+            d = r.model.diagnostics() or {}
+            for key, val in d.items():
+                val = np.asarray(val, dtype=float).reshape(-1)
+                if val.size != r.n_points:
+                    raise ValueError(f"region {r.name!r}: diagnostics()[{key!r}] has {val.size}"
+                                     f" values, expected {r.n_points}")
+                arr = local.setdefault(key, np.full(nc * nqp, np.nan))
+                arr[r.local_points] = val
+        names = sorted(set().union(*self.comm.allgather(sorted(local))))
+        diags = {}
+        for key in names:
+            arr = local.get(key, np.full(nc * nqp, np.nan)).reshape(nc, nqp)
+            diags[key] = np.einsum("cq,cq->c", w, arr) / vol
+        return stress, strain, diags
+
+    # ---------------------------------------------------------------------------------------
+    # checkpoints
+    # ---------------------------------------------------------------------------------------
+    @property
+    def checkpoint_dir(self) -> str:
+        c = self.scene.checkpoint
+        return c.dir if c.dir else os.path.join(self.scene.output.dir, "checkpoints")
+
+    def _layout(self) -> dict[str, np.ndarray]:
+        n = self.V.dofmap.index_map.size_local
+        return {"layout::dof_coords": self.V.tabulate_dof_coordinates()[:n].copy(),
+                "layout::cell_ids": np.asarray(
+                    self.msh.topology.original_cell_index[: self.n_cells], dtype=np.int64),
+                "layout::region_points": np.array([r.n_points for r in self.regions])}
+
+    def save_checkpoint(self, tag: str | None = None) -> str:
+        """Write the committed state (collective). Returns the folder."""
+        arrays = self._layout()
+        arrays["u"] = self.u_c.x.array[: self.n_owned_dofs].copy()
+        nq = self.Qs.dofmap.index_map.size_local
+        arrays["sig_c"] = self.sig_c.reshape(-1, self.nv)[:nq].copy()
+        arrays["C_c"] = self.C_c.reshape(-1, self.nv ** 2)[:nq].copy()
+        arrays["C_0"] = self.C_0.reshape(-1, self.nv ** 2)[:nq].copy()
+        for r in self.regions:
+            for k, v in flatten_state(r.model.state_dict() or {}).items():
+                arrays[f"model::{r.name}::{k}"] = v
+        meta = {"step": self.step, "lam": self.lam, "sub": self.sub,
+                "history": _jsonable(self.history), "scene": self.scene.name,
+                "regions": [r.name for r in self.regions], "version": 1}
+        tag = tag or f"step{self.step:07d}"
+        save_checkpoint(self.checkpoint_dir, tag, arrays, meta, self.comm,
+                        keep=self.scene.checkpoint.keep)
+        return self.checkpoint_dir
+
+    def _failure_checkpoint(self) -> str:
+        try:
+            return self.save_checkpoint(tag=f"step{self.step:07d}_partial")
+        except Exception as e:  # noqa: BLE001 - the convergence error is the one to report
+            return f"(checkpoint failed: {e})"
+
+    def load_checkpoint(self) -> None:
+        arrays, meta = load_checkpoint(self.checkpoint_dir, self.comm)
+        mine = self._layout()
+        ok = all(k in arrays and arrays[k].shape == v.shape and np.allclose(arrays[k], v,
+                 rtol=0, atol=1e-12 * (1 + np.abs(v).max(initial=0)))
+                 for k, v in mine.items())
+        if not self.comm.allreduce(ok, op=MPI.LAND):
+            raise CheckpointError(f"checkpoint in {self.checkpoint_dir!r} was written for a "
+                                  f"different mesh, partition or region layout")
+        n = self.n_owned_dofs
+        self.u_c.x.array[:n] = arrays["u"]
+        self.u_c.x.scatter_forward()
+        self.u.x.array[:] = self.u_c.x.array
+        nq = self.Qs.dofmap.index_map.size_local
+        for name in ("sig_c", "C_c", "C_0"):
+            width = self.nv if name == "sig_c" else self.nv ** 2
+            fn = self.sig if name == "sig_c" else self.C
+            full = fn.x.array.copy().reshape(-1, width)
+            full[:nq] = arrays[name]
+            setattr(self, name, full.ravel())
+        for r in self.regions:
+            pre = f"model::{r.name}::"
+            state = unflatten_state({k[len(pre):]: v for k, v in arrays.items()
+                                     if k.startswith(pre)})
+            r.model.load_state_dict(state)
+        self.sig.x.array[:] = self.sig_c
+        self.C.x.array[:] = self.C_c
+        self.step = int(meta["step"])
+        self.lam = float(meta["lam"])
+        self.sub = meta["sub"]
+        self.history = meta["history"]
+        self._initialized = True
+
+    # ---------------------------------------------------------------------------------------
+    # driver
+    # ---------------------------------------------------------------------------------------
+    def run(self, restart: bool = False, progress: bool = True) -> RunResult:
+        sc = self.scene
+        out = sc.output
+        rank0 = self.comm.rank == 0
+        factors = list(sc.load.factors)
+        n_steps = len(factors)
+        if restart:
+            self.load_checkpoint()
+        elif not self._initialized:
+            self._initial_state()
+            self._initialized = True
+        if self.opts.tangent == "initial":
+            self.C_mat.x.array[:] = self.C_0
+            self._assemble_matrix()
+        if rank0:
+            os.makedirs(out.dir, exist_ok=True)
+            log.info("%s", scene_summary(sc))
+        self.comm.barrier()
+        writer = None
+        xdmf_path = None
+        if out.fields:
+            from .output import FieldWriter
+
+            name = "fields.xdmf" if self.step == 0 else f"fields_from_step{self.step:05d}.xdmf"
+            xdmf_path = os.path.join(out.dir, name)
+            writer = FieldWriter(xdmf_path, self.u)
+        csv_path = os.path.join(out.dir, "reactions.csv") if out.csv else None
+
+        if not self.history:       # the initial state as step 0
+            self.boundary.set_load(self.lam)
+            if self.boundary.has_neumann:
+                self.boundary.assemble_external(self.f_ext)
+            self._assemble_residual()
+            self.history.append(self._record({}, {"material": 0.0, "fe": 0.0}))
+        if writer is not None:
+            self._write_fields(writer)
+
+        bar = None
+        if progress and rank0:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n_steps, initial=self.step, desc=f"fe2 {sc.name}", unit="step")
+        try:
+            while self.step < n_steps:
+                target = factors[self.step]
+                timers = {"material": 0.0, "fe": 0.0}
+                tw = time.perf_counter()
+                stats = self._load_step(target, timers)
+                self.step += 1
+                row = self._record(stats, timers)
+                row["t_wall"] = self.comm.allreduce(time.perf_counter() - tw, op=MPI.MAX)
+                self.history.append(row)
+                if writer is not None and (self.step % out.fields_every == 0
+                                           or self.step == n_steps):
+                    self._write_fields(writer)
+                if rank0 and csv_path:
+                    from .output import write_csv
+
+                    write_csv(csv_path, self.columns, self.history)
+                if sc.checkpoint.every and self.step % sc.checkpoint.every == 0:
+                    self.save_checkpoint()
+                if rank0:
+                    line = (f"step {self.step}/{n_steps} lambda={self.lam:.4g} substeps="
+                            f"{row['substeps']} cuts={row['cuts']} its={row['iterations']} "
+                            f"t_material={row['t_material']:.3g}s t_fe={row['t_fe']:.3g}s "
+                            f"imbalance={row['imbalance']:.2f}")
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix_str(f"its={row['iterations']} "
+                                            f"mat={row['t_material']:.2g}s "
+                                            f"fe={row['t_fe']:.2g}s imb={row['imbalance']:.2f}")
+                        if out.log_steps:
+                            bar.write(line)
+                    elif out.log_steps:
+                        log.info("%s", line)
+        finally:
+            if bar is not None:
+                bar.close()
+            if writer is not None:
+                writer.close()
+        plot_path = None
+        if rank0 and csv_path:
+            from .output import write_csv
+
+            write_csv(csv_path, self.columns, self.history)
+        if out.plot and out.plot_x and out.plot_y:
+            plot_path = os.path.join(out.dir, "reactions.png")
+            if rank0:
+                from .output import plot_reactions
+
+                plot_reactions(plot_path, self.history, out.plot_x, out.plot_y, sc.name)
+        self.comm.barrier()
+        return RunResult(sc.name, self.history, self.columns, out.dir, csv_path, plot_path,
+                         xdmf_path, self.checkpoint_dir if sc.checkpoint.every else None)
+
+    def _write_fields(self, writer):
+        stress, strain, diags = self._cell_fields()
+        writer.write(self.lam, stress, strain, diags)
+
+
+def _short(res: list) -> str:
+    vals = [f"{x:.2e}" for x in res]
+    return ", ".join(vals if len(vals) <= 8 else vals[:3] + ["..."] + vals[-4:])
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    return obj
+
+
+def run_scene(scene: str | os.PathLike | dict | Scene, restart: bool = False,
+              progress: bool = True, comm=None) -> RunResult:
+    """Validate ``scene`` (TOML path, dict or :class:`Scene`), solve it, return the history.
+
+    Collective over ``comm`` (default ``MPI.COMM_WORLD``), so it runs unchanged under
+    ``mpiexec -n N python -c "from femdem.solver import run_scene; run_scene('s.toml')"``.
+    ``restart=True`` continues from the latest checkpoint of the scene.
+    """
+    sc = scene if isinstance(scene, Scene) else load_scene(scene)
+    solver = FE2Solver(sc, comm)
+    return solver.run(restart=restart, progress=progress)
+
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m femdem.solver SCENE.toml [--restart] [--no-progress]`` (also under mpiexec)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m femdem.solver", description=__doc__.split("\n")[0])
+    ap.add_argument("scene", help="scene TOML file")
+    ap.add_argument("--restart", action="store_true", help="continue from the latest checkpoint")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    if MPI.COMM_WORLD.rank == 0:
+        logging.basicConfig(level=logging.INFO, format="%(message)s")
+    res = run_scene(args.scene, restart=args.restart, progress=not args.no_progress)
+    if MPI.COMM_WORLD.rank == 0:
+        print(f"{res.scene}: {len(res.history) - 1} steps; CSV {res.csv_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
