@@ -12,16 +12,17 @@ the last converged state exactly, ``save()`` / ``load()`` persist it.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from .boundaries import PeriodicCell, Wall
 from .engine import Simulation
 from .homogenize import (VOIGT, contact_stress, contact_tangent, invariants, n_voigt, strain_to_tensor,
-                         stress_asymmetry, stress_voigt_to_tensor, tensor_to_stress_voigt)
+                         stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
 TANGENTS = ("contact", "contact_all", "perturbation")
 
@@ -343,6 +344,21 @@ class Cell:
         for w, (tf, g) in zip(self.sim.walls, snap["walls_target"]):
             w.target_force, w.gain = tf, g
 
+    def clone(self) -> "Cell":
+        """An independent copy sharing the (immutable) template bank."""
+        memo = {id(self.sim.bank): self.sim.bank}
+        return copy.deepcopy(self, memo)
+
+    def state_arrays(self) -> dict:
+        """Flat dict of numpy arrays: the simulation snapshot plus the accumulated strain."""
+        d = self.sim.state_arrays()
+        d["cell.strain"] = self.strain.copy()
+        return d
+
+    def load_state_arrays(self, d: dict):
+        self.sim.load_state_arrays(d)
+        self.strain = np.array(d["cell.strain"])
+
     def commit(self):
         self._committed = self.snapshot()
 
@@ -372,8 +388,6 @@ class Cell:
 
 
 def _strain_of_rate(L, dt) -> np.ndarray:
-    from .homogenize import tensor_to_strain_voigt
-
     return tensor_to_strain_voigt(L * dt)
 
 
@@ -404,4 +418,3 @@ def box_walls(lo, hi, kn=None, kt=None) -> list:
 
 
 __all__ = ["Cell", "CellKnobs", "Response", "box_walls", "VOIGT", "PeriodicCell"]
-_ = (stress_voigt_to_tensor, field)

@@ -672,8 +672,8 @@ class Simulation:
         self._update_mass()
         self._forces_valid = False
 
-    def save(self, path):
-        """Write the whole simulation (bank, state, history, knobs) to one .npz, atomically."""
+    def state_arrays(self) -> dict:
+        """The snapshot as a flat dict of numpy arrays (for checkpoints of many cells)."""
         snap = self.snapshot()
         arrays = {f"state.{f.name}": getattr(snap["state"], f.name) for f in fields(State)}
         for k in ("h", "L", "build_pos", "build_h"):
@@ -686,6 +686,33 @@ class Simulation:
         for s, h in enumerate(snap["whist"]):
             for k, v in h.items():
                 arrays[f"whist{s}.{k}"] = v
+        arrays["scalars"] = np.array([snap["time"], snap["step_count"], snap["dt"], snap["pair_capacity"],
+                                      snap["wall_capacity"]], dtype=np.float64)
+        walls = snap["walls"]
+        dim = self.state.dim
+        arrays["walls.point"] = np.array([w[0] for w in walls]).reshape(len(walls), dim)
+        arrays["walls.velocity"] = np.array([w[1] for w in walls]).reshape(len(walls), dim)
+        arrays["walls.target"] = np.array([np.nan if w[2] is None else w[2] for w in walls], dtype=np.float64)
+        return arrays
+
+    def load_state_arrays(self, data: dict):
+        """Inverse of :meth:`state_arrays` (same grains and walls)."""
+        sc = np.asarray(data["scalars"])
+        snap = {"state": State(**{f.name: np.array(data[f"state.{f.name}"]) for f in fields(State)}),
+                "time": float(sc[0]), "step_count": int(sc[1]), "dt": float(sc[2]),
+                "pair_capacity": int(sc[3]), "wall_capacity": int(sc[4]),
+                "h": np.array(data["h"]), "L": np.array(data["L"]),
+                "pairs": (np.array(data["pairs.pi"]), np.array(data["pairs.pj"]), np.array(data["pairs.ps"])),
+                "hist": [{k: np.array(data[f"hist{s}.{k}"]) for k in ("n", "key", "ft")} for s in range(2)],
+                "whist": [{k: np.array(data[f"whist{s}.{k}"]) for k in ("n", "key", "ft")} for s in range(2)],
+                "build_pos": np.array(data["build_pos"]), "build_h": np.array(data["build_h"]),
+                "walls": [(np.array(p), np.array(v), None if not np.isfinite(t) else float(t))
+                          for p, v, t in zip(data["walls.point"], data["walls.velocity"], data["walls.target"])]}
+        self.restore(snap)
+
+    def save(self, path):
+        """Write the whole simulation (bank, state, history, knobs) to one .npz, atomically."""
+        arrays = self.state_arrays()
         bank_fields = ("phi_flat", "phi_offset", "phi_shape", "phi_origin", "phi_spacing", "node_flat",
                        "node_weight_flat", "node_offset", "node_count", "radius", "volume", "inertia",
                        "inertia_inv", "is_disc", "disc_radius")
@@ -693,13 +720,12 @@ class Simulation:
             arrays[f"bank.{k}"] = getattr(self.bank, k)
         meta = {
             "format": "femdem-rve-simulation", "version": FORMAT_VERSION, "dim": self.state.dim,
-            "time": self.time, "step_count": self.step_count, "dt": self.dt,
             "law": {f.name: getattr(self.law, f.name) for f in fields(ContactLaw)},
             "periodic": list(self.cell.periodic),
             "knobs": {"local_damping": self.local_damping, "global_damping": self.global_damping,
                       "skin": self.skin, "max_overlap": self.max_overlap, "overlap_ref": self.overlap_ref,
-                      "rot_iterations": self.rot_iterations, "gravity": self.gravity[: self.state.dim].tolist()},
-            "pair_capacity": self.pair_capacity, "wall_capacity": self.wall_capacity,
+                      "rot_iterations": self.rot_iterations, "gravity": self.gravity[: self.state.dim].tolist(),
+                      "parallel_threshold": self.parallel_threshold},
             "walls": [{"point": w.point.tolist(), "normal": w.normal.tolist(), "velocity": w.velocity.tolist(),
                        "target_force": w.target_force, "gain": w.gain, "kn": w.kn, "kt": w.kt, "mu": w.mu,
                        "name": w.name} for w in self.walls],
@@ -723,19 +749,12 @@ class Simulation:
                       target_force=w["target_force"], gain=w["gain"], kn=w["kn"], kt=w["kt"], mu=w["mu"],
                       name=w["name"]) for w in meta["walls"]]
         k = meta["knobs"]
-        sim = cls(bank, st, ContactLaw(**meta["law"]), cell, walls, dt=meta["dt"], local_damping=k["local_damping"],
+        sc = data["scalars"]
+        sim = cls(bank, st, ContactLaw(**meta["law"]), cell, walls, dt=float(sc[2]), local_damping=k["local_damping"],
                   global_damping=k["global_damping"], gravity=k["gravity"], skin=k["skin"],
                   max_overlap=k["max_overlap"], overlap_ref=k["overlap_ref"], rot_iterations=k["rot_iterations"],
-                  pair_capacity=meta["pair_capacity"], wall_capacity=meta["wall_capacity"])
-        snap = {"state": st.copy(), "time": meta["time"], "step_count": meta["step_count"], "h": data["h"],
-                "L": data["L"], "dt": meta["dt"],
-                "pairs": (data["pairs.pi"], data["pairs.pj"], data["pairs.ps"]),
-                "hist": [{k2: data[f"hist{s}.{k2}"] for k2 in ("n", "key", "ft")} for s in range(2)],
-                "whist": [{k2: data[f"whist{s}.{k2}"] for k2 in ("n", "key", "ft")} for s in range(2)],
-                "build_pos": data["build_pos"], "build_h": data["build_h"],
-                "walls": [(w.point, w.velocity, w.target_force) for w in walls],
-                "pair_capacity": meta["pair_capacity"], "wall_capacity": meta["wall_capacity"]}
-        sim.restore(snap)
+                  pair_capacity=int(sc[3]), wall_capacity=int(sc[4]), parallel_threshold=k["parallel_threshold"])
+        sim.load_state_arrays(data)
         return sim
 
 

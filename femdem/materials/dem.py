@@ -1,0 +1,243 @@
+"""The ``dem`` material-point model: one LS-DEM RVE (:class:`rve.cell.Cell`) per Gauss point.
+
+Each of the region's owned points gets its own periodic cell, started from a consolidated
+packing. ``update(de)`` restores the point's committed cell (if a trial is pending), applies the
+strain increment through the cell's velocity gradient and returns the homogenized stress
+(thesis Eq. 2.1) and the selected tangent; ``commit()`` keeps the trial cells, ``rollback()``
+drops them. Every RVE is a deterministic function of its packing seed and the strain path, so
+results do not depend on the number of MPI ranks.
+
+Packings: ``variation = "none"`` consolidates one packing per rank (seed ``seed``) and copies it
+to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
+``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
+can also come from a file written by :meth:`rve.cell.Cell.save` (``packing_file``), or from a
+clone library (``grains = "library"``, ``library = path``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..voigt import voigt_size
+from .base import Param, PointContext
+
+__all__ = ["DEMModel"]
+
+
+def _pos(v):
+    return None if v > 0 else "a value > 0"
+
+
+def _nonneg(v):
+    return None if v >= 0 else "a value >= 0"
+
+
+def _frac(v):
+    return None if 0 <= v < 1 else "a value in [0, 1)"
+
+
+class DEMModel:
+    """FE² material-point model backed by DEM RVEs (see module docstring)."""
+
+    PARAMS = (
+        Param("n_grains", "int", default=64, check=lambda v: None if v >= 4 else "at least 4 grains",
+              doc="grains per RVE"),
+        Param("grains", "str", default="disc", choices=("disc", "ellipse", "polygon", "library"),
+              doc="grain shape: exact discs/spheres (fast path), level-set ellipses/ellipsoids, "
+                  "rounded polygons/polyhedra, or clones from a library"),
+        Param("aspect_ratio", "float", default=0.7, check=lambda v: None if 0.2 <= v <= 1 else "in [0.2, 1]",
+              doc="minor/major axis of ellipse grains"),
+        Param("library", "str", default="", doc="clone-library file (grains = 'library')"),
+        Param("cells_across", "int", default=24, check=lambda v: None if v >= 4 else ">= 4",
+              doc="level-set grid cells across a grain"),
+        Param("d_min", "float", default=0.8, check=_pos, doc="smallest grain diameter"),
+        Param("d_max", "float", default=1.2, check=_pos, doc="largest grain diameter"),
+        Param("density", "float", default=2650.0, check=_pos, doc="grain density"),
+        Param("kn", "float", default=1.0e7, check=_pos, doc="normal contact stiffness"),
+        Param("kt", "float", default=1.0e7, check=_pos, doc="tangential contact stiffness"),
+        Param("mu", "float", default=0.5, check=_nonneg, doc="interparticle friction"),
+        Param("restitution", "float", default=0.5, check=lambda v: None if 0 < v <= 1 else "in (0, 1]",
+              doc="normal restitution coefficient"),
+        Param("pressure", "float", default=1.0e5, check=_pos,
+              doc="consolidation pressure (compression positive): the RVEs' initial stress"),
+        Param("compaction_mu", "float", default=0.1, check=_nonneg,
+              doc="friction while consolidating (low = dense)"),
+        Param("local_damping", "float", default=0.3, check=_frac, doc="Cundall local damping"),
+        Param("dt_safety", "float", default=0.2, check=lambda v: None if 0 < v <= 1 else "in (0, 1]",
+              doc="time step as a fraction of the critical one"),
+        Param("steps_per_increment", "int", default=100, check=lambda v: None if v >= 1 else ">= 1",
+              doc="DEM steps per strain increment"),
+        Param("relax", "bool", default=False, doc="relax each RVE to equilibrium after an increment"),
+        Param("unbalanced_tol", "float", default=0.02, check=_pos, doc="relaxation tolerance"),
+        Param("tangent", "str", default="contact", choices=("contact", "contact_all", "perturbation"),
+              doc="RVE tangent"),
+        Param("variation", "str", default="none", choices=("none", "seed"),
+              doc="'none': one packing copied to every point; 'seed': a packing per point"),
+        Param("seed", "int", default=0, doc="packing seed"),
+        Param("packing_file", "str", default="", doc="start every RVE from this saved cell"),
+        Param("diagnostics", "any", default=(), doc="extra rve.diagnostics names per point"),
+    )
+
+    def __init__(self, dim: int, n_points: int, context: PointContext | None = None, **params):
+        from rve.cell import Cell, CellKnobs
+
+        self.dim = int(dim)
+        self.n_points = int(n_points)
+        self.nv = voigt_size(self.dim)
+        self.params = dict(params)
+        self.context = context or PointContext.empty()
+        p = self.params
+        if p["d_min"] > p["d_max"]:
+            raise ValueError(f"d_min: {p['d_min']} > d_max {p['d_max']}; allowed: d_min <= d_max")
+        self.knobs = CellKnobs(steps_per_increment=p["steps_per_increment"], relax=p["relax"],
+                               unbalanced_tol=p["unbalanced_tol"], tangent=p["tangent"])
+        t0 = time.perf_counter()
+        self.cells: list[Cell] = []
+        if self.n_points:
+            if p["packing_file"]:
+                base = Cell.load(p["packing_file"])
+                base.knobs = self.knobs
+                self.cells = [base.clone() for _ in range(self.n_points)]
+            elif p["variation"] == "none":
+                base = self._consolidated(p["seed"])
+                self.cells = [base.clone() for _ in range(self.n_points)]
+            else:
+                gids = np.asarray(self.context.global_ids, dtype=np.int64)
+                self.cells = [self._consolidated(p["seed"] + int(g)) for g in gids]
+        self.setup_seconds = time.perf_counter() - t0
+        for c in self.cells:
+            c.commit()
+        self._trial = np.zeros(self.n_points, dtype=bool)
+        self._committed_resp = [c.response() for c in self.cells]
+        self._trial_resp = list(self._committed_resp)
+        self.dem_steps = 0
+        self.rve_updates = 0
+        self._tracker = None
+        if p["diagnostics"]:
+            from rve.diagnostics import DiagnosticsTracker
+
+            self._trackers = [DiagnosticsTracker(list(p["diagnostics"]), self.dim) for _ in self.cells]
+        else:
+            self._trackers = []
+
+    # -------------------------------------------------------------- packing
+    def _bank(self):
+        from rve.engine import disc_bank
+        from rve.template import GrainTemplate, pack_templates
+
+        p = self.params
+        if p["grains"] == "disc":
+            return disc_bank([0.5], dim=self.dim)
+        if p["grains"] == "library":
+            from rve.clonelib import load_library
+
+            lib = load_library(p["library"])
+            levelsets = lib[0] if isinstance(lib, tuple) else lib.levelsets
+            return pack_templates([GrainTemplate.from_levelset(ls) for ls in levelsets])
+        from rve import shapes
+
+        ca = p["cells_across"]
+        if p["grains"] == "ellipse":
+            ls = shapes.ellipse(0.5, 0.5 * p["aspect_ratio"], cells_across=ca) if self.dim == 2 else \
+                shapes.ellipsoid(0.5, 0.5 * p["aspect_ratio"], 0.5 * p["aspect_ratio"], cells_across=ca)
+        else:
+            if self.dim == 2:
+                ls = shapes.rounded_polygon((6, 0.4), corner_radius=0.1, cells_across=ca)
+            else:
+                v = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) * 0.35
+                ls = shapes.rounded_polyhedron(v, corner_radius=0.12, cells_across=ca)
+        return pack_templates([GrainTemplate.from_levelset(ls)])
+
+    def _consolidated(self, seed: int):
+        from rve.contact import ContactLaw
+        from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+
+        p = self.params
+        law = ContactLaw("linear" if p["grains"] == "disc" else "volumetric", kn=p["kn"], kt=p["kt"],
+                         mu=p["mu"], restitution=p["restitution"])
+        spec = PackingSpec(n=p["n_grains"], sizes=SizeDistribution("uniform", low=p["d_min"], high=p["d_max"]),
+                           seed=seed, initial_solid_fraction=0.45 if self.dim == 2 else 0.3)
+        cell = generate(self._bank(), spec, law, density=p["density"], dt_safety=p["dt_safety"],
+                        local_damping=p["local_damping"])
+        consolidate(cell, p["pressure"], compaction_mu=p["compaction_mu"])
+        cell.knobs = self.knobs
+        cell.strain[:] = 0.0
+        return cell
+
+    # -------------------------------------------------------------- contract
+    def update(self, strain_increment):
+        de = np.asarray(strain_increment, dtype=float)
+        if de.shape != (self.n_points, self.nv):
+            raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
+        stress = np.empty((self.n_points, self.nv))
+        tangent = np.empty((self.n_points, self.nv, self.nv))
+        for k, cell in enumerate(self.cells):
+            if not np.any(de[k]):
+                if self._trial[k]:
+                    cell.rollback()
+                    self._trial[k] = False
+                r = self._committed_resp[k]
+            else:
+                if self._trial[k]:
+                    cell.rollback()
+                r = cell.deform(de[k])
+                if r.tangent is None:  # perturbation tangent from the committed state
+                    snap = cell.snapshot()
+                    cell.rollback()
+                    r.tangent = cell.perturbation_tangent()
+                    cell.restore(snap)
+                self._trial[k] = True
+                self.dem_steps += r.steps
+                self.rve_updates += 1
+            self._trial_resp[k] = r
+            stress[k] = r.stress
+            tangent[k] = r.tangent if r.tangent is not None else self._committed_tangent(k)
+        return stress, tangent
+
+    def _committed_tangent(self, k):
+        r = self.cells[k].response(tangent="contact")
+        return r.tangent
+
+    def commit(self):
+        for k, cell in enumerate(self.cells):
+            if self._trial[k]:
+                cell.commit()
+                self._committed_resp[k] = self._trial_resp[k]
+                self._trial[k] = False
+        for t, cell in zip(self._trackers, self.cells):
+            t.evaluate(cell)
+
+    def rollback(self):
+        for k, cell in enumerate(self.cells):
+            if self._trial[k]:
+                cell.rollback()
+                self._trial[k] = False
+
+    def state_dict(self):
+        out = {}
+        for k, cell in enumerate(self.cells):
+            if self._trial[k]:
+                raise RuntimeError("DEMModel.state_dict: a trial is pending; commit or roll back first")
+            out[f"p{k}"] = cell.state_arrays()
+        return out
+
+    def load_state_dict(self, d):
+        if len(d) != self.n_points:
+            raise ValueError(f"state has {len(d)} points, expected {self.n_points}")
+        for k, cell in enumerate(self.cells):
+            cell.load_state_arrays(d[f"p{k}"])
+            cell.commit()
+            self._committed_resp[k] = cell.response()
+            self._trial[k] = False
+
+    def diagnostics(self):
+        keys = ("void_ratio", "coordination", "friction_angle", "sliding_fraction", "p", "q")
+        out = {("rve_" + k): np.array([r.diagnostics[k] for r in self._committed_resp], dtype=float)
+               for k in keys}
+        out["rve_unbalanced"] = np.array([r.indicators["unbalanced_force"] for r in self._committed_resp])
+        for t_idx, t in enumerate(self._trackers):
+            for name, v in getattr(t, "last", {}).items():
+                out.setdefault("rve_" + name, np.full(self.n_points, np.nan))[t_idx] = v
+        return out

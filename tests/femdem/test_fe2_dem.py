@@ -1,0 +1,63 @@
+"""The `dem` material-point model inside the FE² solver."""
+
+import numpy as np
+import pytest
+
+from femdem.materials import create, validate
+from femdem.materials.base import PointContext
+from femdem.solver import run_scene
+
+DEM = {"n_grains": 24, "kn": 1e6, "kt": 1e6, "mu": 0.5, "pressure": 1e4, "density": 1000.0,
+       "steps_per_increment": 40, "d_min": 0.8, "d_max": 1.2}
+
+
+def affine_scene(tmp_path, eps_xx=-2e-3, steps=3, cells=(1, 1)):
+    return {
+        "scene": {"name": "dem_affine"},
+        "mesh": {"kind": "rectangle", "min": [0.0, 0.0], "max": [1.0, 1.0], "cells": list(cells),
+                 "cell_type": "quadrilateral"},
+        "materials": {"sand": {"model": "dem", **DEM}},
+        "bcs": [{"type": "affine", "gradient": [[eps_xx, 0.0], [0.0, 0.0]]}],
+        "load": {"steps": steps, "final": 1.0},
+        "solver": {"degree": 1, "quadrature_degree": 1, "rtol": 1e-6, "max_iterations": 8},
+        "output": {"dir": str(tmp_path / "out"), "fields": False, "plot": False, "reactions": ["right"]},
+    }
+
+
+def test_dem_model_contract_commit_and_rollback():
+    params = validate("dem", DEM, "materials.sand")
+    m = create("dem", 2, 2, params, PointContext.empty())
+    s0, t0 = m.update(np.zeros((2, 3)))
+    assert np.all(s0[:, :2] < 0)  # consolidated: compressive
+    assert s0[0, 0] == pytest.approx(-1e4, rel=0.03)
+    de = np.tile([-1e-3, 0.0, 0.0], (2, 1))
+    s1, t1 = m.update(de)
+    m.rollback()
+    s2, _ = m.update(de)
+    assert np.array_equal(s1, s2)  # a trial after rollback repeats exactly
+    m.commit()
+    sd = m.state_dict()
+    s3, _ = m.update(de)
+    m.load_state_dict(sd)
+    s4, _ = m.update(de)
+    assert np.array_equal(s3, s4)
+    assert np.all(np.linalg.eigvalsh(0.5 * (t1 + np.transpose(t1, (0, 2, 1)))) > 0)
+
+
+def test_one_element_reproduces_the_standalone_rve(tmp_path):
+    """Homogeneous strain: every Gauss point follows the standalone RVE's stress path."""
+    steps = 3
+    res = run_scene(affine_scene(tmp_path, steps=steps), progress=False)
+    # the standalone cell: same packing, same increments
+    params = validate("dem", DEM, "materials.sand")
+    m = create("dem", 2, 1, params, PointContext.empty())
+    cell = m.cells[0]
+    path = []
+    for _ in range(steps):
+        r = cell.deform(np.array([-2e-3 / steps, 0.0, 0.0]))
+        path.append(r.stress[0])
+    fe = res.column("sigma_xx") if "sigma_xx" in res.columns else None
+    # reactions: F_x on the right side = sigma_xx * height (unit thickness)
+    F = res.reaction("right", "x")[1:]
+    assert np.allclose(F, path, rtol=0.01)
+    assert fe is None or np.allclose(fe[1:], path, rtol=0.01)
