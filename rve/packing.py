@@ -183,7 +183,7 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
     target = np.full(nv, np.nan)
     target[:dim] = -pressure
     if cell.mode == "periodic":
-        target[dim:] = np.nan  # shear strain-controlled at zero
+        target[dim:] = 0.0  # shear stresses servo-controlled to zero: an isotropic start
     steps = 0
     phase = 0
     done = False
