@@ -223,7 +223,7 @@ def _pairs_2d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
               pi, pj, ps, h, L, law, zeta, dt,
               old_n, old_key, old_ft, new_n, new_key, new_ft,
               out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
-              out_dmax, overflow):
+              out_dmax, out_nchk, overflow):
     P = pi.shape[0]
     cap = new_key.shape[1]
     for p in nb.prange(P):
@@ -257,6 +257,7 @@ def _pairs_2d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
         nsl = 0
         en = 0.0
         nn = 0
+        nchk = 0
         dmax = 0.0
         if dist < ri + rj:
             kn = _series(kn_g[i], kn_g[j])
@@ -387,17 +388,25 @@ def _pairs_2d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
                     bms1 = xm1 - xs1
                     lx0 = L[0, 0] * bms0 + L[0, 1] * bms1
                     lx1 = L[1, 0] * bms0 + L[1, 1] * bms1
+                    # the slave's bounding circle in the master's unscaled body frame: nodes
+                    # outside it are rejected before any transformation
+                    cx = (Rm00 * (xs0 - xm0) + Rm10 * (xs1 - xm1)) / scm
+                    cy = (Rm01 * (xs0 - xm0) + Rm11 * (xs1 - xm1)) / scm
+                    rsb2 = rs2 / (scm * scm)
                     for a in range(ncnt):
-                        n0 = node_flat[noff + a, 0] * scm
-                        n1 = node_flat[noff + a, 1] * scm
+                        b0 = node_flat[noff + a, 0]
+                        b1 = node_flat[noff + a, 1]
+                        if (b0 - cx) * (b0 - cx) + (b1 - cy) * (b1 - cy) > rsb2:
+                            continue
+                        n0 = b0 * scm
+                        n1 = b1 * scm
                         px = xm0 + Rm00 * n0 + Rm01 * n1
                         py = xm1 + Rm10 * n0 + Rm11 * n1
                         dx = px - xs0
                         dy = py - xs1
-                        if dx * dx + dy * dy > rs2:
-                            continue
                         lxx = (Rs00 * dx + Rs10 * dy) / scs
                         lyy = (Rs01 * dx + Rs11 * dy) / scs
+                        nchk += 1
                         phi, gx, gy = _bank_phi2(phi_flat, offs, gnx, gny, gox, goy, gg, lxx, lyy)
                         if phi >= 0.0:
                             continue
@@ -513,6 +522,7 @@ def _pairs_2d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
         out_nsl[p] = nsl
         out_en[p] = en
         out_dmax[p] = dmax
+        out_nchk[p] = nchk
 
 
 # ----------------------------------------------------------------------------------------------
@@ -541,19 +551,19 @@ def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
               pi, pj, ps, h, L, law, zeta, dt,
               old_n, old_key, old_ft, new_n, new_key, new_ft,
               out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
-              out_dmax, overflow):
+              out_dmax, out_nchk, overflow):
     P = pi.shape[0]
     cap = new_key.shape[1]
     for p in nb.prange(P):
         i = pi[p]
         j = pj[p]
-        sh = np.empty(3)
-        for a in range(3):
-            sh[a] = h[a, 0] * ps[p, 0] + h[a, 1] * ps[p, 1] + h[a, 2] * ps[p, 2]
+        sh0 = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1] + h[0, 2] * ps[p, 2]
+        sh1 = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1] + h[1, 2] * ps[p, 2]
+        sh2 = h[2, 0] * ps[p, 0] + h[2, 1] * ps[p, 1] + h[2, 2] * ps[p, 2]
         xi = pos[i]
-        xj0 = pos[j, 0] + sh[0]
-        xj1 = pos[j, 1] + sh[1]
-        xj2 = pos[j, 2] + sh[2]
+        xj0 = pos[j, 0] + sh0
+        xj1 = pos[j, 1] + sh1
+        xj2 = pos[j, 2] + sh2
         bx = xj0 - xi[0]
         by = xj1 - xi[1]
         bz = xj2 - xi[2]
@@ -562,11 +572,19 @@ def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
         tj = tmpl[j]
         ri = t_radius[ti] * scale[i]
         rj = t_radius[tj] * scale[j]
-        fj = np.zeros(3)
-        tqi = np.zeros(3)
-        tqj = np.zeros(3)
-        cp = np.zeros(3)
-        nr = np.zeros(3)
+        # accumulate straight into this pair's output rows (no allocation per pair)
+        fj = out_f[p]
+        tqi = out_ti[p]
+        tqj = out_tj[p]
+        cp = out_cp[p]
+        nr = out_nrm[p]
+        for a in range(3):
+            fj[a] = 0.0
+            tqi[a] = 0.0
+            tqj[a] = 0.0
+            cp[a] = 0.0
+            nr[a] = 0.0
+        nchk = 0
         cw = 0.0
         ksum = 0.0
         ktsum = 0.0
@@ -704,22 +722,34 @@ def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
                     lx0 = L[0, 0] * bms0 + L[0, 1] * bms1 + L[0, 2] * bms2
                     lx1 = L[1, 0] * bms0 + L[1, 1] * bms1 + L[1, 2] * bms2
                     lx2 = L[2, 0] * bms0 + L[2, 1] * bms1 + L[2, 2] * bms2
-                    # quick reject of the master's nodes: slave centre in master's frame
+                    # quick reject of the master's nodes against the slave's bounding sphere,
+                    # in the master's unscaled body frame (no transformation per rejected node)
+                    ex = xs0 - xm0
+                    ey = xs1 - xm1
+                    ez = xs2 - xm2
+                    cx = (Rm[0, 0] * ex + Rm[1, 0] * ey + Rm[2, 0] * ez) / scm
+                    cy = (Rm[0, 1] * ex + Rm[1, 1] * ey + Rm[2, 1] * ez) / scm
+                    cz = (Rm[0, 2] * ex + Rm[1, 2] * ey + Rm[2, 2] * ez) / scm
+                    rsb2 = rs2 / (scm * scm)
                     for a in range(ncnt):
-                        n0 = node_flat[noff + a, 0] * scm
-                        n1 = node_flat[noff + a, 1] * scm
-                        n2 = node_flat[noff + a, 2] * scm
+                        b0 = node_flat[noff + a, 0]
+                        b1 = node_flat[noff + a, 1]
+                        b2 = node_flat[noff + a, 2]
+                        if (b0 - cx) * (b0 - cx) + (b1 - cy) * (b1 - cy) + (b2 - cz) * (b2 - cz) > rsb2:
+                            continue
+                        n0 = b0 * scm
+                        n1 = b1 * scm
+                        n2 = b2 * scm
                         px = xm0 + Rm[0, 0] * n0 + Rm[0, 1] * n1 + Rm[0, 2] * n2
                         py = xm1 + Rm[1, 0] * n0 + Rm[1, 1] * n1 + Rm[1, 2] * n2
                         pz = xm2 + Rm[2, 0] * n0 + Rm[2, 1] * n1 + Rm[2, 2] * n2
                         dx = px - xs0
                         dy = py - xs1
                         dz = pz - xs2
-                        if dx * dx + dy * dy + dz * dz > rs2:
-                            continue
                         lxx = (Rs[0, 0] * dx + Rs[1, 0] * dy + Rs[2, 0] * dz) / scs
                         lyy = (Rs[0, 1] * dx + Rs[1, 1] * dy + Rs[2, 1] * dz) / scs
                         lzz = (Rs[0, 2] * dx + Rs[1, 2] * dy + Rs[2, 2] * dz) / scs
+                        nchk += 1
                         phi, gx, gy, gz = _bank_phi3(phi_flat, offs, gnx, gny, gnz, gox, goy, goz, gg, lxx, lyy, lzz)
                         if phi >= 0.0:
                             continue
@@ -821,14 +851,14 @@ def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
         new_n[p] = min(nn, cap)
         nrm = np.sqrt(nr[0] * nr[0] + nr[1] * nr[1] + nr[2] * nr[2])
         for a in range(3):
-            out_f[p, a] = fj[a]
-            out_ti[p, a] = tqi[a]
-            out_tj[p, a] = tqj[a]
             if cw > 0.0:
-                out_cp[p, a] = cp[a] / cw
-            else:
-                out_cp[p, a] = 0.5 * (pos[i, a] + pos[j, a] + sh[a])
-            out_nrm[p, a] = nr[a] / nrm if nrm > 0.0 else 0.0
+                cp[a] = cp[a] / cw
+            nr[a] = nr[a] / nrm if nrm > 0.0 else 0.0
+        if cw == 0.0:
+            cp[0] = 0.5 * (xi[0] + xj0)
+            cp[1] = 0.5 * (xi[1] + xj1)
+            cp[2] = 0.5 * (xi[2] + xj2)
+        out_nchk[p] = nchk
         out_kn[p] = ksum
         out_kt[p] = ktsum
         out_nc[p] = nc

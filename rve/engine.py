@@ -350,7 +350,8 @@ class Simulation:
 
         out = {"f": np.zeros((P, dim)), "ti": np.zeros((P, rdim)), "tj": np.zeros((P, rdim)),
                "cp": np.zeros((P, dim)), "nrm": np.zeros((P, dim)), "kn": np.zeros(P), "kt": np.zeros(P),
-               "nc": np.zeros(P, np.int64), "nsl": np.zeros(P, np.int64), "en": np.zeros(P), "dmax": np.zeros(P)}
+               "nc": np.zeros(P, np.int64), "nsl": np.zeros(P, np.int64), "en": np.zeros(P), "dmax": np.zeros(P),
+               "nchk": np.zeros(P, np.int64)}
         return [hist(), hist()], out
 
     def _wrap(self):
@@ -443,7 +444,7 @@ class Simulation:
                      self._pairs[0], self._pairs[1], self._pairs[2], self.cell.h, self.cell.L, law, zeta, self.dt,
                      old["n"], old["key"], old["ft"], new["n"], new["key"], new["ft"],
                      out["f"], out["ti"], out["tj"], out["cp"], out["nrm"], out["kn"], out["kt"], out["nc"],
-                     out["nsl"], out["en"], out["dmax"], overflow)
+                     out["nsl"], out["en"], out["dmax"], out["nchk"], overflow)
             if overflow[0]:
                 self._grow_pair_capacity()
                 continue
@@ -528,7 +529,7 @@ class Simulation:
             else:
                 self._k_step(st.pos, st.vel, st.orient, st.angmom, st.omega, self.force, self.torque, self.mass,
                              self.inertia_inv, st.dof_free, self.gravity, L, self.dt, self.local_damping,
-                             self.global_damping, self.rot_iterations)
+                             self.global_damping, self.rot_iterations, self._rot)
             self._move_walls()
             if np.any(L):
                 self.cell.h = self.cell.h + self.dt * (L @ self.cell.h)
@@ -620,6 +621,10 @@ class Simulation:
         return ContactSet(i=pi[m], j=pj[m], shift=ps[m], branch=branch, force=out["f"][m].copy(),
                           normal=out["nrm"][m].copy(), point=out["cp"][m].copy(), kn=out["kn"][m].copy(),
                           kt=out["kt"][m].copy(), n_nodes=out["nc"][m].copy(), n_sliding=out["nsl"][m].copy())
+
+    def node_checks(self) -> int:
+        """Level-set evaluations (node-in-grid checks) in the last force evaluation."""
+        return int(self._pout["nchk"].sum())
 
     def unbalanced_force_ratio(self) -> float:
         """mean |net force on free grains| / mean |contact force| (0 at equilibrium)."""

@@ -99,23 +99,25 @@ def _omega_world(R, Ib_inv, Lx, Ly, Lz):
 
 @nb.njit(cache=True, parallel=True)
 def _step_3d(pos, vel, quat, angmom, omg, force, torque, mass, inertia_inv, dof_free, gravity, L, dt,
-             alpha, cglob, n_iter):
+             alpha, cglob, n_iter, scratch):
     """One leapfrog step in 3D. inertia_inv: (n, 3, 3) body-frame inverse inertia.
 
     dof_free: (n, 6) bool (x, y, z, rx, ry, rz); a grain with any rotation locked has its whole
-    rotation locked (angular velocity prescribed).
+    rotation locked (angular velocity prescribed). scratch: (n, 3, 3) work space (overwritten).
     """
     n = pos.shape[0]
     for g in nb.prange(n):
         m = mass[g]
-        x = pos[g].copy()
+        x0 = pos[g, 0]
+        x1 = pos[g, 1]
+        x2 = pos[g, 2]
         for a in range(3):
             if dof_free[g, a]:
                 f = _damp(force[g, a] + gravity[a] * m, vel[g, a], m, alpha, cglob)
                 vel[g, a] += f / m * dt
         for a in range(3):
-            pos[g, a] = x[a] + (vel[g, a] + L[a, 0] * x[0] + L[a, 1] * x[1] + L[a, 2] * x[2]) * dt
-        R = np.empty((3, 3))
+            pos[g, a] += (vel[g, a] + L[a, 0] * x0 + L[a, 1] * x1 + L[a, 2] * x2) * dt
+        R = scratch[g]
         q0 = quat[g, 0]
         q1 = quat[g, 1]
         q2 = quat[g, 2]
