@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
+from ._jit import serial_twin
+
 from .contact import LAW_NODE, LAW_VOLUMETRIC, _rotate_into_plane3, _wall_normal_force, _disc_energy
 
 
@@ -227,4 +229,4 @@ class PeriodicCell:
         return float(np.linalg.det(self.h))
 
 
-_walls_serial = nb.njit(cache=True)(_walls.py_func)
+_walls_serial = serial_twin(_walls, "_walls_serial")

@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from ._jit import serial_twin
+
 from .template import _bank_interp2 as _bank_phi2
 from .template import _bank_interp3 as _bank_phi3
 
@@ -869,5 +871,5 @@ def _pairs_3d(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g,
 
 # Serial twins of the kernels: for the small systems of an FE² Gauss point (a few hundred grains)
 # the thread-pool launch costs more than the work. Simulation picks one by grain count.
-_pairs_2d_serial = nb.njit(cache=True)(_pairs_2d.py_func)
-_pairs_3d_serial = nb.njit(cache=True)(_pairs_3d.py_func)
+_pairs_2d_serial = serial_twin(_pairs_2d, "_pairs_2d_serial")
+_pairs_3d_serial = serial_twin(_pairs_3d, "_pairs_3d_serial")

@@ -23,6 +23,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ._jit import serial_twin
+
 
 @nb.njit(cache=True, inline="always")
 def _damp(f, v, m, alpha, cglob):
@@ -219,7 +221,7 @@ def critical_timestep(mass, inertia_min, radius, k_eff) -> float:
     return float(np.min(2.0 * np.sqrt(mass / (np.asarray(k_eff) * (1.0 + rot)))))
 
 
-_step_2d_serial = nb.njit(cache=True)(_step_2d.py_func)
-_step_3d_serial = nb.njit(cache=True)(_step_3d.py_func)
-_rotations_2d_serial = nb.njit(cache=True)(_rotations_2d.py_func)
-_rotations_3d_serial = nb.njit(cache=True)(_rotations_3d.py_func)
+_step_2d_serial = serial_twin(_step_2d, "_step_2d_serial")
+_step_3d_serial = serial_twin(_step_3d, "_step_3d_serial")
+_rotations_2d_serial = serial_twin(_rotations_2d, "_rotations_2d_serial")
+_rotations_3d_serial = serial_twin(_rotations_3d, "_rotations_3d_serial")
