@@ -7,6 +7,13 @@ strain increment through the cell's velocity gradient and returns the homogenize
 drops them. Every RVE is a deterministic function of its packing seed and the strain path, so
 results do not depend on the number of MPI ranks.
 
+Adaptive option (``adaptive_strain`` > 0): a point whose strain since its last DEM run stays
+below that bound, and whose mobilized friction angle is below ``adaptive_friction_ratio`` x the
+largest it has reached, is advanced with its committed tangent, sigma = sigma_c + D_c de,
+without running DEM. The strain is kept as pending and applied to the cell at its next DEM run,
+so the RVE never loses strain; the error of the linear prediction is bounded by the change of
+the tangent over ``adaptive_strain`` (docs/tradeoffs.md measures it).
+
 Packings: ``variation = "none"`` consolidates one packing per rank (seed ``seed``) and copies it
 to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
 ``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
@@ -78,6 +85,13 @@ class DEMModel:
         Param("seed", "int", default=0, doc="packing seed"),
         Param("packing_file", "str", default="", doc="start every RVE from this saved cell"),
         Param("diagnostics", "any", default=(), doc="extra rve.diagnostics names per point"),
+        Param("adaptive_strain", "float", default=0.0, check=_nonneg,
+              doc="adaptive option: a point whose pending strain (max |component|) stays below this "
+                  "and whose mobilized friction is below adaptive_friction_ratio x its peak so far "
+                  "is advanced with its committed tangent instead of DEM (0 = off)"),
+        Param("adaptive_friction_ratio", "float", default=0.6,
+              check=lambda v: None if 0 < v <= 1 else "in (0, 1]",
+              doc="how far from failure a point must be to be advanced by its tangent"),
     )
 
     def __init__(self, dim: int, n_points: int, context: PointContext | None = None, **params):
@@ -114,6 +128,12 @@ class DEMModel:
         self._trial_resp = list(self._committed_resp)
         self.dem_steps = 0
         self.rve_updates = 0
+        self.tangent_updates = 0
+        # adaptive option: strain applied by the tangent since the cell last ran (not yet seen by it)
+        self.pending = np.zeros((self.n_points, self.nv))
+        self._trial_pending = self.pending.copy()
+        self._trial_predicted = np.zeros(self.n_points, dtype=bool)
+        self._peak_phi = np.array([max(r.diagnostics["friction_angle"], 1e-12) for r in self._committed_resp])
         self._tracker = None
         if p["diagnostics"]:
             from rve.diagnostics import DiagnosticsTracker
@@ -173,16 +193,31 @@ class DEMModel:
             raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
         stress = np.empty((self.n_points, self.nv))
         tangent = np.empty((self.n_points, self.nv, self.nv))
+        adapt = self.params["adaptive_strain"]
         for k, cell in enumerate(self.cells):
-            if not np.any(de[k]):
+            total = self.pending[k] + de[k]
+            self._trial_predicted[k] = False
+            if not np.any(total):
                 if self._trial[k]:
                     cell.rollback()
                     self._trial[k] = False
                 r = self._committed_resp[k]
+            elif adapt > 0 and np.max(np.abs(total)) < adapt and self._far_from_failure(k):
+                # advanced by the committed tangent; the cell sees the strain at its next DEM run
+                if self._trial[k]:
+                    cell.rollback()
+                    self._trial[k] = False
+                rc = self._committed_resp[k]
+                stress[k] = rc.stress + rc.tangent @ total
+                tangent[k] = rc.tangent
+                self._trial_pending[k] = total
+                self._trial_predicted[k] = True
+                self.tangent_updates += 1
+                continue
             else:
                 if self._trial[k]:
                     cell.rollback()
-                r = cell.deform(de[k])
+                r = cell.deform(total)
                 if r.tangent is None:  # perturbation tangent from the committed state
                     snap = cell.snapshot()
                     cell.rollback()
@@ -196,20 +231,31 @@ class DEMModel:
             tangent[k] = r.tangent if r.tangent is not None else self._committed_tangent(k)
         return stress, tangent
 
+    def _far_from_failure(self, k) -> bool:
+        r = self._committed_resp[k]
+        return r.diagnostics["friction_angle"] < self.params["adaptive_friction_ratio"] * self._peak_phi[k] \
+            or r.diagnostics["friction_angle"] < 1.0
+
     def _committed_tangent(self, k):
         r = self.cells[k].response(tangent="contact")
         return r.tangent
 
     def commit(self):
         for k, cell in enumerate(self.cells):
-            if self._trial[k]:
+            if self._trial_predicted[k]:
+                self.pending[k] = self._trial_pending[k]
+                self._trial_predicted[k] = False
+            elif self._trial[k]:
                 cell.commit()
                 self._committed_resp[k] = self._trial_resp[k]
                 self._trial[k] = False
+                self.pending[k] = 0.0
+                self._peak_phi[k] = max(self._peak_phi[k], self._trial_resp[k].diagnostics["friction_angle"])
         for t, cell in zip(self._trackers, self.cells):
             t.evaluate(cell)
 
     def rollback(self):
+        self._trial_predicted[:] = False
         for k, cell in enumerate(self.cells):
             if self._trial[k]:
                 cell.rollback()
@@ -221,11 +267,17 @@ class DEMModel:
             if self._trial[k]:
                 raise RuntimeError("DEMModel.state_dict: a trial is pending; commit or roll back first")
             out[f"p{k}"] = cell.state_arrays()
+        out["pending"] = self.pending.copy()
+        out["peak_phi"] = self._peak_phi.copy()
         return out
 
     def load_state_dict(self, d):
-        if len(d) != self.n_points:
-            raise ValueError(f"state has {len(d)} points, expected {self.n_points}")
+        npts = len([k for k in d if k.startswith("p") and k[1:].isdigit()])
+        if npts != self.n_points:
+            raise ValueError(f"state has {npts} points, expected {self.n_points}")
+        self.pending = np.array(d["pending"]).reshape(self.n_points, self.nv)
+        self._peak_phi = np.array(d["peak_phi"]).reshape(self.n_points)
+        self._trial_predicted[:] = False
         for k, cell in enumerate(self.cells):
             cell.load_state_arrays(d[f"p{k}"])
             cell.commit()

@@ -61,3 +61,36 @@ def test_one_element_reproduces_the_standalone_rve(tmp_path):
     F = res.reaction("right", "x")[1:]
     assert np.allclose(F, path, rtol=0.01)
     assert fe is None or np.allclose(fe[1:], path, rtol=0.01)
+
+
+def test_dem_restart_equals_uninterrupted_run(tmp_path):
+    import copy
+
+    base = affine_scene(tmp_path, steps=4, cells=(1, 1))
+    base["checkpoint"] = {"every": 2}
+    full = run_scene(copy.deepcopy(base), progress=False)
+    # crash after step 2: rerun with only 2 steps (same checkpoints), then restart to 4
+    part = copy.deepcopy(base)
+    part["output"]["dir"] = str(tmp_path / "restart")
+    part["load"] = {"factors": [0.25, 0.5]}
+    run_scene(part, progress=False)
+    part["load"] = {"factors": [0.25, 0.5, 0.75, 1.0]}
+    res = run_scene(part, restart=True, progress=False)
+    assert np.array_equal(res.reaction("right", "x"), full.reaction("right", "x"))
+
+
+def test_adaptive_option_saves_dem_updates_and_stays_close():
+    """Small increments far from failure are advanced by the tangent; the strain is not lost."""
+    params = validate("dem", {**DEM, "adaptive_strain": 5e-4}, "materials.sand")
+    ref = validate("dem", DEM, "materials.sand")
+    ma = create("dem", 2, 1, params, PointContext.empty())
+    mr = create("dem", 2, 1, ref, PointContext.empty())
+    de = np.array([[-1e-4, 0.0, 0.0]])
+    for _ in range(8):
+        sa, _ = ma.update(de)
+        ma.commit()
+        sr, _ = mr.update(de)
+        mr.commit()
+    assert ma.tangent_updates > 0 and ma.rve_updates < mr.rve_updates
+    # after the cell catches up, the adaptive stress is close to the full DEM one
+    assert np.allclose(sa, sr, rtol=0.1, atol=0.05 * np.abs(sr).max())
