@@ -33,6 +33,12 @@ from .base import Param, PointContext
 __all__ = ["DEMModel"]
 
 
+def _min_op():
+    from mpi4py import MPI
+
+    return MPI.MIN
+
+
 def _pos(v):
     return None if v > 0 else "a value > 0"
 
@@ -85,6 +91,12 @@ class DEMModel:
         Param("seed", "int", default=0, doc="packing seed"),
         Param("packing_file", "str", default="", doc="start every RVE from this saved cell"),
         Param("diagnostics", "any", default=(), doc="extra rve.diagnostics names per point"),
+        Param("snapshot_points", "any", default=(),
+              doc="points [[x, y(, z)], ...]: the RVE at the Gauss point nearest to each is written "
+                  "as VTU grain snapshots (ParaView) after every snapshot_every-th commit"),
+        Param("snapshot_every", "int", default=1, check=lambda v: None if v >= 1 else ">= 1",
+              doc="commits between RVE snapshots"),
+        Param("snapshot_dir", "str", default="results/rve_snapshots", doc="folder of the RVE snapshots"),
         Param("adaptive_strain", "float", default=0.0, check=_nonneg,
               doc="adaptive option: a point whose pending strain (max |component|) stays below this "
                   "and whose mobilized friction is below adaptive_friction_ratio x its peak so far "
@@ -134,13 +146,53 @@ class DEMModel:
         self._trial_pending = self.pending.copy()
         self._trial_predicted = np.zeros(self.n_points, dtype=bool)
         self._peak_phi = np.array([max(r.diagnostics["friction_angle"], 1e-12) for r in self._committed_resp])
-        self._tracker = None
+        self._commits = 0
+        self._snap = self._snapshot_owners()
         if p["diagnostics"]:
             from rve.diagnostics import DiagnosticsTracker
 
             self._trackers = [DiagnosticsTracker(list(p["diagnostics"]), self.dim) for _ in self.cells]
         else:
             self._trackers = []
+
+    # -------------------------------------------------------------- snapshots
+    def _snapshot_owners(self) -> list:
+        """(local point, tag) for every named point whose nearest Gauss point is on this rank.
+
+        The nearest point over all ranks wins; ties go to the smaller global id, so the choice
+        does not depend on the partition."""
+        pts = self.params["snapshot_points"]
+        if not pts:
+            return []
+        comm = self.context.comm
+        out = []
+        coords = np.asarray(self.context.coords, dtype=float).reshape(-1, 3)
+        gids = np.asarray(self.context.global_ids, dtype=np.int64)
+        for t, p in enumerate(pts):
+            p3 = np.zeros(3)
+            p3[: len(p)] = p
+            if coords.shape[0] and coords.shape[0] == self.n_points:
+                d = np.linalg.norm(coords - p3, axis=1)
+                k = int(np.lexsort((gids, d))[0])
+                key = (float(d[k]), int(gids[k]))
+            else:
+                k, key = -1, (np.inf, -1)
+            best = comm.allreduce(key, op=_min_op()) if comm is not None else key
+            if k >= 0 and key == best:
+                out.append((k, f"p{t}_gp{gids[k]}"))
+        return out
+
+    def _write_snapshots(self):
+        if not self._snap or self._commits % self.params["snapshot_every"]:
+            return
+        import os
+
+        from rve.vtk import write_grains_vtu
+
+        os.makedirs(self.params["snapshot_dir"], exist_ok=True)
+        for k, tag in self._snap:
+            write_grains_vtu(os.path.join(self.params["snapshot_dir"], f"rve_{tag}_{self._commits:05d}.vtu"),
+                             self.cells[k].sim)
 
     # -------------------------------------------------------------- packing
     def _bank(self):
@@ -253,6 +305,8 @@ class DEMModel:
                 self._peak_phi[k] = max(self._peak_phi[k], self._trial_resp[k].diagnostics["friction_angle"])
         for t, cell in zip(self._trackers, self.cells):
             t.evaluate(cell)
+        self._commits += 1
+        self._write_snapshots()
 
     def rollback(self):
         self._trial_predicted[:] = False

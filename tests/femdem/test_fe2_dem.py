@@ -94,3 +94,18 @@ def test_adaptive_option_saves_dem_updates_and_stays_close():
     assert ma.tangent_updates > 0 and ma.rve_updates < mr.rve_updates
     # after the cell catches up, the adaptive stress is close to the full DEM one
     assert np.allclose(sa, sr, rtol=0.1, atol=0.05 * np.abs(sr).max())
+
+
+def test_rve_snapshots_at_named_points(tmp_path):
+    import glob
+
+    import meshio
+
+    scene = affine_scene(tmp_path, steps=2, cells=(2, 1))
+    snap_dir = tmp_path / "snaps"
+    scene["materials"]["sand"].update({"snapshot_points": [[0.1, 0.5]], "snapshot_dir": str(snap_dir)})
+    run_scene(scene, progress=False)
+    files = sorted(glob.glob(str(snap_dir / "rve_p0_*.vtu")))
+    assert len(files) == 2  # one per committed load step, for the one named point
+    m = meshio.read(files[-1])
+    assert m.points.shape[0] > 0 and len(m.cells) > 0
