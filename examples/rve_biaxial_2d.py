@@ -1,0 +1,112 @@
+"""Drained biaxial compression of a periodic RVE of polydisperse discs (2D, plane strain).
+
+The standalone-RVE counterpart of what every Gauss point of an FE² run does. A periodic cell of
+polydisperse discs (the thesis' Chapter 2 grading: mean diameter 0.6 mm, +/- 66.74 %, mu = 0.5)
+is packed at random, consolidated isotropically to p = 100 kPa with low friction (mu = 0.1 while
+compressing: a dense sample), and then compressed along y with the lateral stress sigma_xx held
+at the confining pressure by the cell's stress servo (drained biaxial test). The scene is
+``scenes/rve_biaxial_2d.toml``; ``setup()`` reads it, ``run()`` executes it with
+:func:`rve.runner.run_rve_scene` (CSV, PNG plots, VTU snapshots, checkpoints under
+``results/``).
+
+What to expect: a dense disc packing reaches its peak stress ratio within a few per cent of
+axial strain, dilates (volumetric strain turns negative, i.e. the sample expands) and softens
+toward a critical-state friction angle. Frictional discs cannot interlock the way angular grains
+do, so their strength is modest: with mu = 0.5 the literature (and the thesis' Chapter 2) gives
+peak mobilized friction angles of about 20-30 degrees.
+
+**The documented number**: the peak mobilized friction angle phi_peak = max over the shear stage
+of asin((s1 - s2) / (s1 + s2)) (thesis Eq. 2.2). Measured here: 26.7 degrees at the full size
+(400 discs, 10 % axial strain, seed 0; the stress ratio then hovers around q/p ~ 0.37, i.e.
+~22 degrees), 32.8 degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; seeds
+0-5 gave 23-36 degrees: 40 discs of a 5:1 grading are far from a representative volume).
+``tests/rve/test_scene.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
+servo held sigma_xx within 15 % of the confining pressure (measured: 12 % at the smoke size,
+3 % at the full size).
+
+Run it:  ``python examples/rve_biaxial_2d.py`` (plots at the end), or ``FEMDEM_SMOKE=1 python
+examples/rve_biaxial_2d.py`` for the tiny size, or ``femdem rve scenes/rve_biaxial_2d.toml``.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+
+SCENE = Path(__file__).resolve().parent.parent / "scenes" / "rve_biaxial_2d.toml"
+
+
+def _smoke(smoke) -> bool:
+    if smoke is None:
+        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    return bool(smoke)
+
+
+def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
+    """The scene as a dict (``scenes/rve_biaxial_2d.toml``, shrunk at the smoke size)."""
+    with open(SCENE, "rb") as fh:
+        scene = tomllib.load(fh)
+    scene["rve"]["name"] = "rve_biaxial_2d"
+    if _smoke(smoke):
+        scene["grains"]["n"] = 40
+        scene["cell"]["steps_per_increment"] = 400
+        scene["path"][0].update(strain=0.04, increments=10)
+        scene["output"].update(vtu_every=0, dir="results/rve_biaxial_2d_smoke")
+    if out_dir is not None:
+        scene["output"]["dir"] = out_dir
+    return scene
+
+
+def run(scene: dict | None = None, progress: bool = False) -> dict:
+    """Run the scene; return the result and the documented number."""
+    from rve.runner import run_rve_scene
+
+    res = run_rve_scene(scene or setup(), progress=progress)
+    shear = res.stage_rows("shear")
+    confining = res.scene.path[0].confining
+    return {
+        "result": res,
+        "axial_strain": res["axial_strain"],
+        "q_over_p": res["q_over_p"],
+        "volumetric_strain": res["volumetric_strain"],
+        "friction_angle": res["friction_angle"],
+        "peak_friction_angle": float(res["friction_angle"][shear].max()),
+        "lateral_stress_error": float(abs(-res["s_xx"][shear] / confining - 1.0).max()),
+    }
+
+
+def plot(out: dict, show: bool = True, path: str | None = None):
+    """Stress ratio, volumetric strain and mobilized friction angle against the axial strain."""
+    import matplotlib.pyplot as plt
+
+    ea = 100 * out["axial_strain"]
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    ax[0].plot(ea, out["q_over_p"], ".-")
+    ax[0].set_ylabel("q / p")
+    ax[1].plot(ea, 100 * out["volumetric_strain"], ".-")
+    ax[1].set_ylabel("volumetric strain (%), compression +")
+    ax[2].plot(ea, out["friction_angle"], ".-")
+    ax[2].axhline(out["peak_friction_angle"], color="0.6", ls="--", lw=0.8)
+    ax[2].set_ylabel("mobilized friction angle (deg)")
+    for a in ax:
+        a.set_xlabel("axial strain (%)")
+        a.grid(alpha=0.3)
+    fig.suptitle(f"2D drained biaxial, {out['result'].packing['n']} discs: "
+                 f"peak friction angle {out['peak_friction_angle']:.1f} deg")
+    fig.tight_layout()
+    if path:
+        fig.savefig(path)
+    if show:
+        plt.show()
+    return fig
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # a checkout, not installed
+    o = run(setup(), progress=True)
+    print(f"peak mobilized friction angle: {o['peak_friction_angle']:.2f} deg; "
+          f"max lateral stress error {100 * o['lateral_stress_error']:.1f} %; output in {o['result'].out_dir}")
+    plot(o, path=os.path.join(o["result"].out_dir, "summary.png"))

@@ -1,0 +1,122 @@
+"""The `femdem` console script (femdem.cli): subcommands, exit codes, messages."""
+
+import importlib.util
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TINY_TOML = """\
+[rve]
+dim = 2
+seed = 2
+name = "cli_tiny"
+
+[grains]
+n = 30
+sizes = { kind = "uniform", low = 0.8e-3, high = 1.2e-3 }
+
+[cell]
+steps_per_increment = 100
+
+[[path]]
+kind = "biaxial"
+strain = 0.004
+increments = 2
+
+[output]
+plots = false
+"""
+
+
+def femdem(*args, cwd=ROOT):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
+    return subprocess.run([sys.executable, "-m", "femdem.cli", *map(str, args)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_rve_on_a_tiny_scene(tmp_path):
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY_TOML)
+    out = tmp_path / "out"
+    r = femdem("rve", scene, "--out", out, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "cli_tiny: 30 grains, 1 stages, 2 increments" in r.stdout
+    assert (out / "rve.csv").read_text().count("\n") == 1 + 1 + 2
+    assert (out / "vtu" / "grains.pvd").exists() and (out / "checkpoints" / "stage_00_stage0.npz").exists()
+    # and continue from the last checkpoint: nothing left to do, the same rows
+    again = femdem("rve", scene, "--out", out, "--no-progress", "--restart")
+    assert again.returncode == 0, again.stderr
+    assert (out / "rve.csv").read_text().count("\n") == 4
+
+
+def test_bad_scene_exits_2_with_the_message(tmp_path):
+    scene = tmp_path / "bad.toml"
+    scene.write_text(TINY_TOML.replace('kind = "biaxial"', 'kind = "oedometer"'))
+    r = femdem("rve", scene, "--no-progress")
+    assert r.returncode == 2
+    assert "path[0].kind = 'oedometer'; allowed: one of 'isotropic', 'biaxial'" in r.stderr
+    assert "Traceback" not in r.stderr
+    missing = femdem("rve", tmp_path / "nope.toml")
+    assert missing.returncode == 2 and "allowed: an existing TOML file" in missing.stderr
+
+
+def test_run_validates_the_fe2_scene_first(tmp_path):
+    """`femdem run` rejects a bad FE² scene with its message (pure-Python validation, exit 2)."""
+    if importlib.util.find_spec("femdem.scene") is None:
+        pytest.skip("femdem.scene not available")
+    from femdem.cli import main
+
+    scene = tmp_path / "bad_fe2.toml"
+    scene.write_text((ROOT / "scenes" / "fe2_biaxial_elastic.toml").read_text()
+                     .replace('kind = "rectangle"', 'kind = "blob"'))
+    assert main(["run", str(scene), "--no-progress"]) == 2
+
+
+def test_version_and_help():
+    r = femdem("version")
+    assert r.returncode == 0 and r.stdout.startswith("femdem 0.1.0")
+    h = femdem("--help")
+    for sub in ("rve", "run", "demo", "clone", "morphology", "version"):
+        assert sub in h.stdout
+    assert femdem("nonsense").returncode == 2
+
+
+def _labels(path):
+    yy, xx = np.mgrid[0:90, 0:40]
+    lab = np.zeros((90, 40), np.int32)
+    for k, (cy, a, b) in enumerate([(15, 11, 7), (45, 10, 8), (75, 12, 6)]):
+        lab[((yy - cy) / a) ** 2 + ((xx - 20) / b) ** 2 <= 1] = k + 1
+    np.save(path, lab)
+    return path
+
+
+def test_morphology_and_clone(tmp_path, capsys):
+    pytest.importorskip("rve.morphology")
+    pytest.importorskip("rve.parents")
+    from femdem.cli import main
+
+    lab = _labels(tmp_path / "labels.npy")
+    assert main(["morphology", str(lab), "--csv", str(tmp_path / "m.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "3 grains (2D, labels)" in out and "roundness" in out
+    assert (tmp_path / "m.csv").read_text().count("\n") == 4
+    assert main(["morphology", str(tmp_path / "none.npy")]) == 2
+
+    pytest.importorskip("rve.cloning")
+    pytest.importorskip("rve.clonelib")
+    lib = tmp_path / "lib.h5"
+    assert main(["clone", str(lab), "--n", "2", "--out", str(lib), "--no-progress", "--seed", "1"]) == 0
+    from rve.scene import read_library
+
+    grains = read_library(lib)
+    assert len(grains) == 2 and grains[0].dim == 2
+    assert main(["morphology", str(lib)]) == 0
+    assert "2 grains (2D, library)" in capsys.readouterr().out
