@@ -232,7 +232,15 @@ class Cell:
         L0 = strain_to_tensor(de, dim) / (n * dt)
         e_start = self.strain.copy()
         ff = np.zeros(nv)
-        for s in range(n):
+        if not mask.any():
+            # pure strain control: one rate for the whole increment, stepped in one go
+            self._apply_rate(L0)
+            self.sim.step(n)
+            self.strain += n * _strain_of_rate(L0, dt)
+            n_loop = 0
+        else:
+            n_loop = n
+        for s in range(n_loop):
             L = L0
             if mask.any():
                 if s % 20 == 0:

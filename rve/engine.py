@@ -28,7 +28,9 @@ from . import boundaries as _b
 from . import integrate as _i
 from .boundaries import PeriodicCell, Wall
 from .contact import ContactLaw
-from .integrate import critical_timestep
+from .contact import _pairs_2d_serial, _pairs_3d_serial
+from .integrate import (_rotations_2d_serial, _rotations_3d_serial, _step_2d_serial, _step_3d_serial,
+                        critical_timestep)
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
 
 FORMAT_VERSION = 1
@@ -175,6 +177,126 @@ def _gather(n, offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque
                 torque[g, a] += wt[g, w, a]
 
 
+STATUS_DONE = 0
+STATUS_REBUILD = 1
+STATUS_OVERFLOW = 2
+STATUS_OVERLAP = 3
+
+
+@nb.njit(cache=True)
+def _must_rebuild(pos, build_pos, h, build_hinv, skin, cutoff):
+    n, dim = pos.shape
+    F = h @ build_hinv
+    frob = 0.0
+    for a in range(dim):
+        for b in range(dim):
+            d = F[a, b] - (1.0 if a == b else 0.0)
+            frob += d * d
+    dmax2 = 0.0
+    for g in range(n):
+        s = 0.0
+        for a in range(dim):
+            x = 0.0
+            for b in range(dim):
+                x += F[a, b] * build_pos[g, b]
+            d = pos[g, a] - x
+            s += d * d
+        if s > dmax2:
+            dmax2 = s
+    return 2.0 * np.sqrt(dmax2) + np.sqrt(frob) * cutoff > skin
+
+
+@nb.njit(cache=True)
+def _overlap_exceeded(dmax, pi, pj, radius, bound):
+    for p in range(dmax.shape[0]):
+        if dmax[p] > bound * min(radius[pi[p]], radius[pj[p]]):
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _advance_cell(h, L, dt):
+    dim = h.shape[0]
+    Lh = L @ h
+    for a in range(dim):
+        for b in range(dim):
+            h[a, b] += dt * Lh[a, b]
+
+
+@nb.njit(cache=True)
+def _chunk_2d(nsteps, pos, vel, ang, omg, rot, tmpl, scale, mass, inertia, kn_g, kt_g, mu_g,
+              is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
+              node_flat, node_w, node_off, node_cnt, pi, pj, ps, h, L, law, zeta, dt,
+              hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
+              out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en, out_dmax, out_nchk,
+              offsets, pidx, side, wf, wt, force, torque, dof_free, gravity, alpha, cglob,
+              build_pos, build_hinv, skin, cutoff, radius, max_overlap, moving_cell):
+    """Up to nsteps fused leapfrog steps (serial, no walls). Returns (steps done, status)."""
+    overflow = np.zeros(1, np.int64)
+    for k in range(nsteps):
+        if _must_rebuild(pos, build_pos, h, build_hinv, skin, cutoff):
+            return k, STATUS_REBUILD
+        _rotations_2d_serial(ang, rot)
+        if k % 2 == 0:
+            _pairs_2d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
+                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
+                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
+                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
+                             out_dmax, out_nchk, overflow)
+        else:
+            _pairs_2d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
+                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
+                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hB_n, hB_key, hB_ft, hA_n, hA_key, hA_ft,
+                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
+                             out_dmax, out_nchk, overflow)
+        if overflow[0]:
+            return k, STATUS_OVERFLOW
+        _gather(pos.shape[0], offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque)
+        if _overlap_exceeded(out_dmax, pi, pj, radius, max_overlap):
+            return k, STATUS_OVERLAP
+        _step_2d_serial(pos, vel, ang, omg, force, torque, mass, inertia, dof_free, gravity, L, dt, alpha, cglob)
+        if moving_cell:
+            _advance_cell(h, L, dt)
+    return nsteps, STATUS_DONE
+
+
+@nb.njit(cache=True)
+def _chunk_3d(nsteps, pos, vel, quat, angmom, omg, rot, tmpl, scale, mass, inertia_inv, kn_g, kt_g, mu_g,
+              is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
+              node_flat, node_w, node_off, node_cnt, pi, pj, ps, h, L, law, zeta, dt,
+              hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
+              out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en, out_dmax, out_nchk,
+              offsets, pidx, side, wf, wt, force, torque, dof_free, gravity, alpha, cglob, n_iter,
+              build_pos, build_hinv, skin, cutoff, radius, max_overlap, moving_cell):
+    overflow = np.zeros(1, np.int64)
+    for k in range(nsteps):
+        if _must_rebuild(pos, build_pos, h, build_hinv, skin, cutoff):
+            return k, STATUS_REBUILD
+        _rotations_3d_serial(quat, rot)
+        if k % 2 == 0:
+            _pairs_3d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
+                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
+                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
+                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
+                             out_dmax, out_nchk, overflow)
+        else:
+            _pairs_3d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
+                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
+                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hB_n, hB_key, hB_ft, hA_n, hA_key, hA_ft,
+                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
+                             out_dmax, out_nchk, overflow)
+        if overflow[0]:
+            return k, STATUS_OVERFLOW
+        _gather(pos.shape[0], offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque)
+        if _overlap_exceeded(out_dmax, pi, pj, radius, max_overlap):
+            return k, STATUS_OVERLAP
+        _step_3d_serial(pos, vel, quat, angmom, omg, force, torque, mass, inertia_inv, dof_free, gravity, L, dt,
+                        alpha, cglob, n_iter, rot)
+        if moving_cell:
+            _advance_cell(h, L, dt)
+    return nsteps, STATUS_DONE
+
+
 class Simulation:
     """An LS-DEM simulation of grains drawn from a template bank.
 
@@ -193,12 +315,13 @@ class Simulation:
       parallel_threshold  grain count from which the threaded kernels are used (2000); below it
                     the serial twins run (thread start-up costs more than a small system's work;
                     under MPI set NUMBA_NUM_THREADS=1 anyway).
+      fused         run small wall-free systems in compiled chunks of steps (True).
     """
 
     def __init__(self, bank, state: State, law: ContactLaw | None = None, cell: PeriodicCell | None = None,
                  walls=(), dt=None, dt_safety=0.2, local_damping=0.0, global_damping=0.0, gravity=None,
                  skin=None, max_overlap=0.25, overlap_ref=0.05, rot_iterations=3, pair_capacity=None,
-                 wall_capacity=None, parallel_threshold=2000):
+                 wall_capacity=None, parallel_threshold=2000, fused=True):
         self.bank = bank
         self.state = state
         self.law = law or ContactLaw()
@@ -239,6 +362,7 @@ class Simulation:
         self.time = 0.0
         self.step_count = 0
         self.parallel_threshold = int(parallel_threshold)
+        self.fused = bool(fused)
         self._select_kernels()
         self._update_mass()
         rmin = float(np.min(self.radius)) if state.n else 1.0
@@ -514,10 +638,18 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1):
-        """Advance n time steps."""
+        """Advance n time steps.
+
+        Small systems without walls (serial kernels) take the fused path: whole chunks of steps
+        in one compiled call (no Python per step), leaving it only to rebuild the neighbour list,
+        to grow the contact buffers or to report an overlap."""
+        n = int(n)
+        if self.fused and not self.walls and self.state.n < self.parallel_threshold and n > 0:
+            self._step_fused(n)
+            return
         st = self.state
         dim = st.dim
-        for _ in range(int(n)):
+        for _ in range(n):
             self.compute_forces()
             # the buffers just written become the history of the next step
             self._hist.reverse()
@@ -536,6 +668,51 @@ class Simulation:
             self.time += self.dt
             self.step_count += 1
             self._forces_valid = False
+
+    def _step_fused(self, n: int):
+        st, b = self.state, self.bank
+        zeta = self.law.damping_ratio
+        law = self.law.code
+        moving = bool(np.any(self.cell.L))
+        self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
+        self.cell.L = np.ascontiguousarray(self.cell.L, dtype=np.float64)
+        wf = np.zeros((st.n, 0, st.dim))
+        wt = np.zeros((st.n, 0, self.torque.shape[1]))
+        remaining = n
+        while remaining > 0:
+            if self._needs_rebuild():
+                self._rebuild()
+            A, B = self._hist
+            out = self._pout
+            offsets, pidx, side = self._csr
+            pi, pj, ps = self._pairs
+            common_pre = (st.template, st.scale, self.mass)
+            args_mid = (st.kn, st.kt, st.mu, b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset,
+                        b.phi_shape, b.phi_origin, b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset,
+                        b.node_count, pi, pj, ps, self.cell.h, self.cell.L, law, zeta, self.dt,
+                        A["n"], A["key"], A["ft"], B["n"], B["key"], B["ft"],
+                        out["f"], out["ti"], out["tj"], out["cp"], out["nrm"], out["kn"], out["kt"], out["nc"],
+                        out["nsl"], out["en"], out["dmax"], out["nchk"], offsets, pidx, side, wf, wt,
+                        self.force, self.torque, st.dof_free, self.gravity, self.local_damping, self.global_damping)
+            tail = (self._build_pos, self._build_hinv, self.skin, self._cutoff, self.radius, self.max_overlap, moving)
+            if st.dim == 2:
+                done, status = _chunk_2d(remaining, st.pos, st.vel, st.orient, st.omega, self._rot, *common_pre,
+                                         self.inertia, *args_mid, *tail)
+            else:
+                done, status = _chunk_3d(remaining, st.pos, st.vel, st.orient, st.angmom, st.omega, self._rot,
+                                         *common_pre, self.inertia_inv, *args_mid, self.rot_iterations, *tail)
+            if done % 2 == 1:
+                self._hist.reverse()
+            self.time += done * self.dt
+            self.step_count += done
+            remaining -= done
+            self._forces_valid = False
+            if status == STATUS_REBUILD:
+                self._rebuild()
+            elif status == STATUS_OVERFLOW:
+                self._grow_pair_capacity()
+            elif status == STATUS_OVERLAP:
+                self.compute_forces()  # raises OverlapError with the details
 
     def wall_forces(self) -> np.ndarray:
         """Force (nw, dim) the grains exert on each wall (after the last force evaluation)."""

@@ -13,6 +13,7 @@ Everything is seeded.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -163,17 +164,21 @@ def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="period
 
 
 def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, tol=0.01, max_steps=400000,
-                check_every=200, unbalanced_tol=0.02, progress=None) -> dict:
+                check_every=200, unbalanced_tol=0.02, progress=None, servo_gain=0.1) -> dict:
     """Isotropic compression to ``pressure`` (compression positive) under servo control.
 
     Every grain uses ``compaction_mu`` while compressing (None = keep the working friction);
     the working friction comes back before a final stress-controlled relaxation at the target.
     Done when every normal stress is within ``tol`` of the target and the unbalanced-force ratio
-    is below ``unbalanced_tol``. Returns a summary (steps, p, void ratio).
+    is below ``unbalanced_tol``. ``servo_gain`` replaces the cell's gain while consolidating
+    (0.1: the cell's 0.2 can oscillate on small, widely graded packings). In box mode the walls'
+    reactions are what must reach the target. Returns a summary (steps, p, void ratio).
     """
     if not pressure > 0:
         raise ValueError(f"consolidate.pressure: {pressure}; allowed: > 0 (compression positive)")
     sim = cell.sim
+    knobs_work = cell.knobs
+    cell.knobs = dataclasses.replace(cell.knobs, servo_gain=servo_gain)
     mu_work = sim.state.mu.copy()
     if compaction_mu is not None:
         if compaction_mu < 0:
@@ -195,7 +200,7 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
             sim.step(check_every)
         steps += check_every
         r = cell.response()
-        sig = r.stress[:dim]
+        sig = r.stress[:dim] if cell.mode == "periodic" else cell.wall_stress()
         err = np.max(np.abs(sig + pressure)) / pressure
         if progress is not None:
             progress(steps, r)
@@ -207,6 +212,7 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
             done = True
             break
     sim.state.mu[:] = mu_work
+    cell.knobs = knobs_work
     if cell.mode == "periodic":
         sim.cell.L[:] = 0.0
     else:
@@ -222,7 +228,7 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
             "stress": r.stress, "coordination": r.diagnostics["coordination"]}
 
 
-def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
+def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.01):
     """Box mode: force-controlled walls pushing with pressure x face area."""
     sim = cell.sim
     V = cell.volume()
