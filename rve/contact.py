@@ -35,8 +35,8 @@ import numpy as np
 
 from ._jit import serial_twin
 
-from .template import _bank_interp2 as _bank_phi2
-from .template import _bank_interp3 as _bank_phi3
+from .levelset import _bank_interp2 as _bank_phi2
+from .levelset import _bank_interp3 as _bank_phi3
 
 LAW_LINEAR = 0
 LAW_VOLUMETRIC = 1

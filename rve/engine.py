@@ -29,6 +29,7 @@ from . import integrate as _i
 from .boundaries import PeriodicCell, Wall
 from .contact import ContactLaw
 from .contact import _pairs_2d_serial, _pairs_3d_serial
+from .template import TemplateBank
 from .integrate import (_rotations_2d_serial, _rotations_3d_serial, _step_2d_serial, _step_3d_serial,
                         critical_timestep)
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
@@ -924,7 +925,7 @@ class Simulation:
             if meta.get("version") != FORMAT_VERSION:
                 raise ValueError(f"{path}: format version {meta.get('version')}; allowed: {FORMAT_VERSION}")
             data = {k: z[k] for k in z.files}
-        bank = PackedBank(dim=meta["dim"], **{k[5:]: v for k, v in data.items() if k.startswith("bank.")})
+        bank = TemplateBank(dim=meta["dim"], templates=(), **{k[5:]: v for k, v in data.items() if k.startswith("bank.")})
         st = State(**{f.name: data[f"state.{f.name}"].copy() for f in fields(State)})
         cell = PeriodicCell(data["h"], data["L"], tuple(meta["periodic"]))
         walls = [Wall(np.array(w["point"]), np.array(w["normal"]), velocity=np.array(w["velocity"]),
@@ -940,30 +941,7 @@ class Simulation:
         return sim
 
 
-@dataclass(frozen=True, eq=False)
-class PackedBank:
-    """A template bank restored from a file (the arrays only, no GrainTemplate objects)."""
-
-    dim: int
-    phi_flat: np.ndarray
-    phi_offset: np.ndarray
-    phi_shape: np.ndarray
-    phi_origin: np.ndarray
-    phi_spacing: np.ndarray
-    node_flat: np.ndarray
-    node_weight_flat: np.ndarray
-    node_offset: np.ndarray
-    node_count: np.ndarray
-    radius: np.ndarray
-    volume: np.ndarray
-    inertia: np.ndarray
-    inertia_inv: np.ndarray
-    is_disc: np.ndarray
-    disc_radius: np.ndarray
-    templates: tuple = field(default=())
-
-
-def disc_bank(radii, dim=2) -> PackedBank:
+def disc_bank(radii, dim=2) -> TemplateBank:
     """A bank of exact discs (dim 2) or spheres (dim 3) of the given radii, with no level sets.
 
     Grains of such a bank always take the analytic fast path; use :mod:`rve.template` for
@@ -983,7 +961,7 @@ def disc_bank(radii, dim=2) -> PackedBank:
         vol = 4.0 / 3.0 * np.pi * r**3
         inertia = np.einsum("t,ij->tij", 0.4 * vol * r**2, np.eye(3))
         inv = np.einsum("t,ij->tij", 1.0 / (0.4 * vol * r**2), np.eye(3))
-    return PackedBank(dim=dim, phi_flat=np.zeros(1), phi_offset=np.zeros(nt, np.int64),
+    return TemplateBank(dim=dim, templates=(), phi_flat=np.zeros(1), phi_offset=np.zeros(nt, np.int64),
                       phi_shape=np.ones((nt, 3), np.int64) * 2, phi_origin=np.zeros((nt, 3)),
                       phi_spacing=np.ones(nt), node_flat=np.zeros((1, dim)), node_weight_flat=np.zeros(1),
                       node_offset=np.zeros(nt, np.int64), node_count=np.zeros(nt, np.int64), radius=r.copy(),

@@ -5,7 +5,10 @@ A grid value ``phi[i, j(, k)]`` sits at ``origin + spacing * (i, j(, k))`` in th
 frame. Outside the grid the interpolants return ``OUTSIDE`` (a large positive value) and a zero
 gradient, so points there never register contact.
 
-Kernels first (numba, arrays and scalars only), the validated public API after them.
+Kernels first (numba, arrays and scalars only), the validated public API after them. The
+kernels read a grid raveled in C order at an offset, so that the same code serves one level set
+(``LevelSet.evaluate``) and the flat template bank of the contact kernels
+(:class:`rve.template.TemplateBank`).
 Construction from analytic shapes and images lives in :mod:`rve.shapes`.
 """
 
@@ -20,36 +23,42 @@ OUTSIDE = 1.0e30
 
 
 @nb.njit(cache=True, inline="always")
-def _interp2(phi, ox, oy, g, px, py):
-    """phi, dphi/dx, dphi/dy at (px, py) by bilinear interpolation (Eq. B.1-B.2 in 2D)."""
-    nx, ny = phi.shape
+def _bank_interp2(phi_flat, off, nx, ny, ox, oy, g, px, py):
+    """phi, dphi/dx, dphi/dy of the 2D template stored at phi_flat[off:off + nx*ny] (C order,
+    index i*ny + j) at body-frame point (px, py): bilinear interpolation, Eq. B.1-B.2.
+
+    Outside the grid (OUTSIDE, 0, 0).
+    """
     x = (px - ox) / g
     y = (py - oy) / g
+    ig = 1.0 / g  # hoisted out of the caller's loop once inlined
     if not (x >= 0.0 and y >= 0.0 and x <= nx - 1 and y <= ny - 1):
         return OUTSIDE, 0.0, 0.0
     i = min(int(x), nx - 2)
     j = min(int(y), ny - 2)
     x -= i
     y -= j
-    p00 = phi[i, j]
-    p10 = phi[i + 1, j]
-    p01 = phi[i, j + 1]
-    p11 = phi[i + 1, j + 1]
+    b0 = off + i * ny + j
+    p00 = phi_flat[b0]
+    p01 = phi_flat[b0 + 1]
+    p10 = phi_flat[b0 + ny]
+    p11 = phi_flat[b0 + ny + 1]
     a = p00 + (p10 - p00) * x
     b = p01 + (p11 - p01) * x
     val = a + (b - a) * y
-    gx = ((p10 - p00) * (1.0 - y) + (p11 - p01) * y) / g
-    gy = (b - a) / g
+    gx = ((p10 - p00) * (1.0 - y) + (p11 - p01) * y) * ig
+    gy = (b - a) * ig
     return val, gx, gy
 
 
 @nb.njit(cache=True, inline="always")
-def _interp3(phi, ox, oy, oz, g, px, py, pz):
-    """phi and its gradient at (px, py, pz) by trilinear interpolation (Eq. B.1-B.2)."""
-    nx, ny, nz = phi.shape
+def _bank_interp3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, px, py, pz):
+    """phi and grad phi of the 3D template at phi_flat[off:] (index (i*ny + j)*nz + k) at
+    (px, py, pz): trilinear interpolation, Eq. B.1-B.2; outside the grid (OUTSIDE, 0, 0, 0)."""
     x = (px - ox) / g
     y = (py - oy) / g
     z = (pz - oz) / g
+    ig = 1.0 / g
     if not (x >= 0.0 and y >= 0.0 and z >= 0.0 and x <= nx - 1 and y <= ny - 1 and z <= nz - 1):
         return OUTSIDE, 0.0, 0.0, 0.0
     i = min(int(x), nx - 2)
@@ -58,53 +67,54 @@ def _interp3(phi, ox, oy, oz, g, px, py, pz):
     x -= i
     y -= j
     z -= k
-    c000 = phi[i, j, k]
-    c100 = phi[i + 1, j, k]
-    c010 = phi[i, j + 1, k]
-    c110 = phi[i + 1, j + 1, k]
-    c001 = phi[i, j, k + 1]
-    c101 = phi[i + 1, j, k + 1]
-    c011 = phi[i, j + 1, k + 1]
-    c111 = phi[i + 1, j + 1, k + 1]
-    # interpolate along x
+    sx = ny * nz
+    b0 = off + (i * ny + j) * nz + k
+    c000 = phi_flat[b0]
+    c001 = phi_flat[b0 + 1]
+    c010 = phi_flat[b0 + nz]
+    c011 = phi_flat[b0 + nz + 1]
+    c100 = phi_flat[b0 + sx]
+    c101 = phi_flat[b0 + sx + 1]
+    c110 = phi_flat[b0 + sx + nz]
+    c111 = phi_flat[b0 + sx + nz + 1]
     c00 = c000 + (c100 - c000) * x
     c10 = c010 + (c110 - c010) * x
     c01 = c001 + (c101 - c001) * x
     c11 = c011 + (c111 - c011) * x
-    # along y
     c0 = c00 + (c10 - c00) * y
     c1 = c01 + (c11 - c01) * y
     val = c0 + (c1 - c0) * z
-    # gradient
     dx00 = c100 - c000
     dx10 = c110 - c010
     dx01 = c101 - c001
     dx11 = c111 - c011
     dx0 = dx00 + (dx10 - dx00) * y
     dx1 = dx01 + (dx11 - dx01) * y
-    gx = (dx0 + (dx1 - dx0) * z) / g
-    gy = ((c10 - c00) * (1.0 - z) + (c11 - c01) * z) / g
-    gz = (c1 - c0) / g
+    gx = (dx0 + (dx1 - dx0) * z) * ig
+    gy = ((c10 - c00) * (1.0 - z) + (c11 - c01) * z) * ig
+    gz = (c1 - c0) * ig
     return val, gx, gy, gz
 
 
 @nb.njit(cache=True)
-def _eval2(phi, ox, oy, g, pts, out_val, out_grad):
+def _bank_eval2(phi_flat, off, nx, ny, ox, oy, g, pts, out_val, out_grad):
     for n in range(pts.shape[0]):
-        v, gx, gy = _interp2(phi, ox, oy, g, pts[n, 0], pts[n, 1])
+        v, gx, gy = _bank_interp2(phi_flat, off, nx, ny, ox, oy, g, pts[n, 0], pts[n, 1])
         out_val[n] = v
         out_grad[n, 0] = gx
         out_grad[n, 1] = gy
 
 
 @nb.njit(cache=True)
-def _eval3(phi, ox, oy, oz, g, pts, out_val, out_grad):
+def _bank_eval3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, pts, out_val, out_grad):
     for n in range(pts.shape[0]):
-        v, gx, gy, gz = _interp3(phi, ox, oy, oz, g, pts[n, 0], pts[n, 1], pts[n, 2])
+        v, gx, gy, gz = _bank_interp3(phi_flat, off, nx, ny, nz, ox, oy, oz, g,
+                                      pts[n, 0], pts[n, 1], pts[n, 2])
         out_val[n] = v
         out_grad[n, 0] = gx
         out_grad[n, 1] = gy
         out_grad[n, 2] = gz
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,10 +170,13 @@ class LevelSet:
         val = np.empty(pts.shape[0])
         grad = np.empty((pts.shape[0], self.dim))
         o = self.origin
+        flat = self.phi.reshape(-1)  # C-contiguous: a view; the same kernels as the template bank
         if self.dim == 2:
-            _eval2(self.phi, o[0], o[1], self.spacing, pts, val, grad)
+            nx, ny = self.phi.shape
+            _bank_eval2(flat, 0, nx, ny, o[0], o[1], self.spacing, pts, val, grad)
         else:
-            _eval3(self.phi, o[0], o[1], o[2], self.spacing, pts, val, grad)
+            nx, ny, nz = self.phi.shape
+            _bank_eval3(flat, 0, nx, ny, nz, o[0], o[1], o[2], self.spacing, pts, val, grad)
         return val, grad
 
     def astype(self, dtype) -> "LevelSet":

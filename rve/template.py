@@ -58,7 +58,7 @@ from scipy.spatial import cKDTree
 from skimage import measure
 
 from . import shapes
-from .levelset import OUTSIDE, LevelSet
+from .levelset import OUTSIDE, LevelSet, _bank_eval2, _bank_eval3, _bank_interp2, _bank_interp3  # noqa: F401
 
 __all__ = [
     "GrainTemplate",
@@ -80,101 +80,6 @@ HEAVISIDE_EPS_CELLS = 1.5
 # --------------------------------------------------------------------------------------------
 # kernels
 # --------------------------------------------------------------------------------------------
-
-
-@nb.njit(cache=True, inline="always")
-def _bank_interp2(phi_flat, off, nx, ny, ox, oy, g, px, py):
-    """phi, dphi/dx, dphi/dy of the 2D template stored at phi_flat[off:off + nx*ny] (C order,
-    index i*ny + j) at body-frame point (px, py): bilinear interpolation, Eq. B.1-B.2.
-
-    Same arithmetic as :func:`rve.levelset._interp2`; outside the grid (OUTSIDE, 0, 0).
-    """
-    x = (px - ox) / g
-    y = (py - oy) / g
-    ig = 1.0 / g  # hoisted out of the caller's loop once inlined
-    if not (x >= 0.0 and y >= 0.0 and x <= nx - 1 and y <= ny - 1):
-        return OUTSIDE, 0.0, 0.0
-    i = min(int(x), nx - 2)
-    j = min(int(y), ny - 2)
-    x -= i
-    y -= j
-    b0 = off + i * ny + j
-    p00 = phi_flat[b0]
-    p01 = phi_flat[b0 + 1]
-    p10 = phi_flat[b0 + ny]
-    p11 = phi_flat[b0 + ny + 1]
-    a = p00 + (p10 - p00) * x
-    b = p01 + (p11 - p01) * x
-    val = a + (b - a) * y
-    gx = ((p10 - p00) * (1.0 - y) + (p11 - p01) * y) * ig
-    gy = (b - a) * ig
-    return val, gx, gy
-
-
-@nb.njit(cache=True, inline="always")
-def _bank_interp3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, px, py, pz):
-    """phi and grad phi of the 3D template at phi_flat[off:] (index (i*ny + j)*nz + k) at
-    (px, py, pz): trilinear interpolation, Eq. B.1-B.2; same arithmetic as
-    :func:`rve.levelset._interp3`; outside the grid (OUTSIDE, 0, 0, 0)."""
-    x = (px - ox) / g
-    y = (py - oy) / g
-    z = (pz - oz) / g
-    ig = 1.0 / g
-    if not (x >= 0.0 and y >= 0.0 and z >= 0.0 and x <= nx - 1 and y <= ny - 1 and z <= nz - 1):
-        return OUTSIDE, 0.0, 0.0, 0.0
-    i = min(int(x), nx - 2)
-    j = min(int(y), ny - 2)
-    k = min(int(z), nz - 2)
-    x -= i
-    y -= j
-    z -= k
-    sx = ny * nz
-    b0 = off + (i * ny + j) * nz + k
-    c000 = phi_flat[b0]
-    c001 = phi_flat[b0 + 1]
-    c010 = phi_flat[b0 + nz]
-    c011 = phi_flat[b0 + nz + 1]
-    c100 = phi_flat[b0 + sx]
-    c101 = phi_flat[b0 + sx + 1]
-    c110 = phi_flat[b0 + sx + nz]
-    c111 = phi_flat[b0 + sx + nz + 1]
-    c00 = c000 + (c100 - c000) * x
-    c10 = c010 + (c110 - c010) * x
-    c01 = c001 + (c101 - c001) * x
-    c11 = c011 + (c111 - c011) * x
-    c0 = c00 + (c10 - c00) * y
-    c1 = c01 + (c11 - c01) * y
-    val = c0 + (c1 - c0) * z
-    dx00 = c100 - c000
-    dx10 = c110 - c010
-    dx01 = c101 - c001
-    dx11 = c111 - c011
-    dx0 = dx00 + (dx10 - dx00) * y
-    dx1 = dx01 + (dx11 - dx01) * y
-    gx = (dx0 + (dx1 - dx0) * z) * ig
-    gy = ((c10 - c00) * (1.0 - z) + (c11 - c01) * z) * ig
-    gz = (c1 - c0) * ig
-    return val, gx, gy, gz
-
-
-@nb.njit(cache=True)
-def _bank_eval2(phi_flat, off, nx, ny, ox, oy, g, pts, out_val, out_grad):
-    for n in range(pts.shape[0]):
-        v, gx, gy = _bank_interp2(phi_flat, off, nx, ny, ox, oy, g, pts[n, 0], pts[n, 1])
-        out_val[n] = v
-        out_grad[n, 0] = gx
-        out_grad[n, 1] = gy
-
-
-@nb.njit(cache=True)
-def _bank_eval3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, pts, out_val, out_grad):
-    for n in range(pts.shape[0]):
-        v, gx, gy, gz = _bank_interp3(phi_flat, off, nx, ny, nz, ox, oy, oz, g,
-                                      pts[n, 0], pts[n, 1], pts[n, 2])
-        out_val[n] = v
-        out_grad[n, 0] = gx
-        out_grad[n, 1] = gy
-        out_grad[n, 2] = gz
 
 
 @nb.njit(cache=True)

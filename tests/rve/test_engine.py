@@ -1,11 +1,13 @@
 """Engine physics on the disc/sphere fast path: collisions, energy, friction, periodicity, files."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from rve.boundaries import PeriodicCell, Wall
 from rve.contact import ContactLaw
-from rve.engine import OverlapError, PackedBank, Simulation, State, disc_bank
+from rve.engine import OverlapError, Simulation, State, disc_bank
 from rve.integrate import matrix_to_quat, quat_to_matrix
 
 
@@ -130,10 +132,8 @@ def test_torque_free_asymmetric_top_conserves_energy_and_angular_momentum():
     if np.linalg.det(Q) < 0:
         Q[:, 0] *= -1
     Ib = Q @ Ip @ Q.T
-    base = disc_bank([1.0], dim=3)
-    bank = PackedBank(**{**{f: getattr(base, f) for f in base.__dataclass_fields__ if f != "templates"},
-                         "inertia": Ib[None] / 1.0, "inertia_inv": np.linalg.inv(Ib)[None],
-                         "volume": np.array([1.0])})
+    bank = dataclasses.replace(disc_bank([1.0], dim=3), inertia=Ib[None], inertia_inv=np.linalg.inv(Ib)[None],
+                               volume=np.array([1.0]))
     law = ContactLaw("linear", kn=1.0, kt=1.0, mu=0.0)
     st = State.create(np.zeros((1, 3)), law=law, density=1.0)
     sim = Simulation(bank, st, law, dt=1e-3)
