@@ -1,0 +1,536 @@
+"""Parent grains: real segmented grains from images, synthetic parents, and chart shapes.
+
+Three sources of grain level sets for the morphology studies (thesis Ch. 3) and the cloning
+algorithm (Ch. 4):
+
+* :func:`load_labels` / :func:`read_labels`: one :class:`~rve.levelset.LevelSet` per label of a
+  segmented 2D image or 3D voxel volume (``.npy``, ``.npz``, ``.tif``/``.tiff``). The signed
+  distance comes from two Euclidean distance transforms with the half-voxel correction (the
+  surface sits half-way between an inside and an outside voxel centre), optionally smoothed.
+* :func:`synthetic_parents`: **synthetic** stand-ins for real grains (angular fragments), built in
+  a way that shares nothing with the cloning model of :mod:`rve.cloning` (which works on radial
+  fields): the convex hull of a few random points, randomly elongated and flattened, randomly
+  rotated, then rounded by a Minkowski offset (``phi = d(x, hull) - r``, exact), with a
+  log-normal size. They are for tests and examples; they are not real grains.
+* :func:`chart_shape`: a 2D shape of prescribed sphericity and roundness (for the thesis'
+  sphericity-roundness chart, Fig. 3.6): a stretched regular polygon rounded by a Minkowski
+  offset. For a convex core with inscribed radius r_i0 and circumscribed radius r_c0 rounded by
+  r_c, ``r_in = r_i0 + r_c``, ``r_cir = r_c0 + r_c`` and every corner has radius r_c, so
+  ``R = r_c / (r_i0 + r_c)`` and ``S = (r_i0 + r_c) / (r_c0 + r_c)``: the core needs sphericity
+  ``s0 = S (1 - R) / (1 - S R)``, found by stretching.
+
+Signed distance to a convex polytope (:func:`convex_sdf`, exact, numba): the largest facet-plane
+distance inside, the distance to the nearest hull facet outside. Its Minkowski rounding by r is
+exactly ``convex_sdf - r``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba as nb
+import numpy as np
+from scipy import ndimage, optimize
+from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
+
+from rve.levelset import LevelSet
+
+__all__ = [
+    "convex_sdf",
+    "convex_levelset",
+    "chart_shape",
+    "synthetic_parents",
+    "read_labels",
+    "mask_to_levelset",
+    "load_labels",
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# signed distance to a convex polytope and its Minkowski rounding
+# ----------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def _seg_dist2(px, py, ax, ay, bx, by):
+    ex = bx - ax
+    ey = by - ay
+    ll = ex * ex + ey * ey
+    t = 0.0
+    if ll > 0.0:
+        t = ((px - ax) * ex + (py - ay) * ey) / ll
+        t = min(1.0, max(0.0, t))
+    dx = px - ax - t * ex
+    dy = py - ay - t * ey
+    return dx * dx + dy * dy
+
+
+@nb.njit(cache=True, inline="always")
+def _dot3(ax, ay, az, bx, by, bz):
+    return ax * bx + ay * by + az * bz
+
+
+@nb.njit(cache=True)
+def _tri_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Squared distance from p to triangle abc (closest point by Voronoi regions, Ericson 5.1.5),
+    scalars only (no allocation)."""
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    acx, acy, acz = cx - ax, cy - ay, cz - az
+    d1 = _dot3(abx, aby, abz, px - ax, py - ay, pz - az)
+    d2 = _dot3(acx, acy, acz, px - ax, py - ay, pz - az)
+    if d1 <= 0.0 and d2 <= 0.0:
+        qx, qy, qz = ax, ay, az
+    else:
+        d3 = _dot3(abx, aby, abz, px - bx, py - by, pz - bz)
+        d4 = _dot3(acx, acy, acz, px - bx, py - by, pz - bz)
+        vc = d1 * d4 - d3 * d2
+        d5 = _dot3(abx, aby, abz, px - cx, py - cy, pz - cz)
+        d6 = _dot3(acx, acy, acz, px - cx, py - cy, pz - cz)
+        vb = d5 * d2 - d1 * d6
+        va = d3 * d6 - d5 * d4
+        if d3 >= 0.0 and d4 <= d3:
+            qx, qy, qz = bx, by, bz
+        elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+            t = d1 / (d1 - d3)
+            qx, qy, qz = ax + t * abx, ay + t * aby, az + t * abz
+        elif d6 >= 0.0 and d5 <= d6:
+            qx, qy, qz = cx, cy, cz
+        elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+            t = d2 / (d2 - d6)
+            qx, qy, qz = ax + t * acx, ay + t * acy, az + t * acz
+        elif va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+            t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+            qx, qy, qz = bx + t * (cx - bx), by + t * (cy - by), bz + t * (cz - bz)
+        else:
+            den = 1.0 / (va + vb + vc)
+            v = vb * den
+            w = vc * den
+            qx, qy, qz = ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w
+    return (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
+
+
+@nb.njit(cache=True)
+def _convex_sdf_kernel(pts, normals, offsets, verts, simplices, out):
+    """Exact signed distance to the convex polytope {x : normals.x + offsets <= 0}: the largest
+    plane distance inside, the distance to the nearest facet (segment / triangle) outside."""
+    n, dim = pts.shape
+    for i in range(n):
+        best = -1.0e300
+        for f in range(normals.shape[0]):
+            v = offsets[f]
+            for k in range(dim):
+                v += normals[f, k] * pts[i, k]
+            if v > best:
+                best = v
+        if best <= 0.0:
+            out[i] = best
+            continue
+        d2 = 1.0e300
+        for f in range(simplices.shape[0]):
+            if dim == 2:
+                a = simplices[f, 0]
+                b = simplices[f, 1]
+                q = _seg_dist2(pts[i, 0], pts[i, 1], verts[a, 0], verts[a, 1], verts[b, 0], verts[b, 1])
+            else:
+                a = simplices[f, 0]
+                b = simplices[f, 1]
+                c = simplices[f, 2]
+                q = _tri_dist2(
+                    pts[i, 0], pts[i, 1], pts[i, 2],
+                    verts[a, 0], verts[a, 1], verts[a, 2],
+                    verts[b, 0], verts[b, 1], verts[b, 2],
+                    verts[c, 0], verts[c, 1], verts[c, 2],
+                )
+            if q < d2:
+                d2 = q
+        out[i] = np.sqrt(d2)
+
+
+def convex_sdf(vertices, points) -> np.ndarray:
+    """Exact signed distance from points (n, dim) to the convex hull of vertices (m, dim),
+    dim 2 or 3: the largest facet-plane distance inside, the distance to the nearest facet
+    (segment / triangle of the hull) outside."""
+    v = np.asarray(vertices, dtype=np.float64)
+    if v.ndim != 2 or v.shape[1] not in (2, 3) or len(v) < v.shape[1] + 1:
+        raise ValueError(f"vertices: shape {v.shape}; allowed: (m >= dim + 1, 2 or 3)")
+    p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, v.shape[1]))
+    hull = ConvexHull(v)
+    out = np.empty(len(p))
+    _convex_sdf_kernel(
+        p,
+        np.ascontiguousarray(hull.equations[:, :-1]),
+        np.ascontiguousarray(hull.equations[:, -1]),
+        np.ascontiguousarray(v),
+        np.ascontiguousarray(hull.simplices.astype(np.int64)),
+        out,
+    )
+    return out
+
+
+def _grid_for(points_extent_lo, points_extent_hi, spacing, margin):
+    lo = np.asarray(points_extent_lo) - margin * spacing
+    hi = np.asarray(points_extent_hi) + margin * spacing
+    n = np.ceil((hi - lo) / spacing).astype(int) + 1
+    axes = [lo[a] + spacing * np.arange(n[a]) for a in range(len(lo))]
+    return lo, n, axes
+
+
+def convex_levelset(vertices, rounding: float = 0.0, *, spacing: float, margin: int = 3) -> LevelSet:
+    """LevelSet of the convex hull of vertices rounded by a Minkowski offset ``rounding`` (>= 0)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    r = float(rounding)
+    if not (np.isfinite(r) and r >= 0):
+        raise ValueError(f"rounding: {rounding!r}; allowed: a finite value >= 0")
+    g = float(spacing)
+    if not (np.isfinite(g) and g > 0):
+        raise ValueError(f"spacing: {spacing!r}; allowed: a finite value > 0")
+    if int(margin) != margin or margin < 1:
+        raise ValueError(f"margin: {margin!r}; allowed: an integer >= 1")
+    lo, n, axes = _grid_for(v.min(axis=0) - r, v.max(axis=0) + r, g, margin)
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, v.shape[1])
+    phi = convex_sdf(v, pts).reshape(tuple(n)) - r
+    return LevelSet(phi, lo, g)
+
+
+# ----------------------------------------------------------------------------------------------
+# shapes of prescribed sphericity and roundness (2D chart)
+# ----------------------------------------------------------------------------------------------
+
+
+def _core_polygon(n_sides: int, stretch: float) -> np.ndarray:
+    t = 2 * np.pi * np.arange(n_sides) / n_sides
+    return np.column_stack([stretch * np.cos(t), np.sin(t)])
+
+
+def _polygon_inscribed(v: np.ndarray) -> float:
+    eq = ConvexHull(v).equations  # n.x + d <= 0 inside, |n| = 1
+    # max t s.t. n.x + d + t <= 0
+    res = optimize.linprog(
+        c=[0.0, 0.0, -1.0],
+        A_ub=np.column_stack([eq[:, :2], np.ones(len(eq))]),
+        b_ub=-eq[:, 2],
+        bounds=[(None, None), (None, None), (0, None)],
+        method="highs",
+    )
+    return float(res.x[2])
+
+
+def _core_sphericity(n_sides: int, stretch: float) -> float:
+    from rve.morphology import min_enclosing_ball
+
+    v = _core_polygon(n_sides, stretch)
+    return _polygon_inscribed(v) / min_enclosing_ball(v)[1]
+
+
+def chart_shape(
+    sphericity: float,
+    roundness: float,
+    *,
+    size: float = 1.0,
+    n_sides: int = 6,
+    cells_across: int = 48,
+    min_corner_cells: float = 4.0,
+    spacing: float | None = None,
+    margin: int = 3,
+) -> LevelSet:
+    """A 2D grain with sphericity S (Eq. 3.1) and roundness R (Cho et al.) as prescribed.
+
+    A regular ``n_sides``-gon (more sides are used if it is not round enough for the target)
+    stretched along x until its sphericity is ``s0 = S (1 - R) / (1 - S R)``, rounded by the
+    Minkowski offset that makes every corner radius ``R r_in``; R = 1 gives a stadium (a segment
+    rounded), S = R = 1 a disc. ``size`` is the circumscribed diameter. The grid spacing is
+    ``size / cells_across`` or finer so that the corner radius spans ``min_corner_cells`` cells
+    (``spacing`` overrides both). Exact signed distance.
+    """
+    s, r = float(sphericity), float(roundness)
+    if not (0.0 < s <= 1.0):
+        raise ValueError(f"sphericity: {sphericity!r}; allowed: 0 < S <= 1")
+    if not (0.0 < r <= 1.0):
+        raise ValueError(f"roundness: {roundness!r}; allowed: 0 < R <= 1")
+    if not (np.isfinite(size) and size > 0):
+        raise ValueError(f"size: {size!r}; allowed: a finite value > 0")
+    if int(n_sides) != n_sides or n_sides < 3:
+        raise ValueError(f"n_sides: {n_sides!r}; allowed: an integer >= 3")
+    if int(cells_across) != cells_across or cells_across < 8:
+        raise ValueError(f"cells_across: {cells_across!r}; allowed: an integer >= 8")
+    if r == 1.0 and s < 1.0:
+        # stadium: segment of half-length l rounded by rc: S = rc / (l + rc)
+        rc = 1.0
+        half = rc * (1.0 / s - 1.0)
+        core = np.array([[-half, -1e-9], [half, -1e-9], [half, 1e-9], [-half, 1e-9]])
+        r_cir = half + rc
+    elif r == 1.0:
+        core = np.array([[-1e-9, -1e-9], [1e-9, -1e-9], [1e-9, 1e-9], [-1e-9, 1e-9]])
+        rc, r_cir = 1.0, 1.0
+    else:
+        s0 = s * (1.0 - r) / (1.0 - s * r)
+        n = int(n_sides)
+        while np.cos(np.pi / n) < s0 * (1 + 1e-6):
+            n += 1
+            if n > 2000:
+                raise ValueError(f"sphericity: {sphericity!r} with roundness {roundness!r} is out of reach")
+        lo, hi = 1.0, 2.0
+        while _core_sphericity(n, hi) > s0:
+            hi *= 2.0
+        stretch = 1.0 if abs(_core_sphericity(n, 1.0) - s0) < 1e-12 else optimize.brentq(
+            lambda lam: _core_sphericity(n, lam) - s0, lo, hi, xtol=1e-12
+        )
+        core = _core_polygon(n, stretch)
+        from rve.morphology import min_enclosing_ball
+
+        ri0 = _polygon_inscribed(core)
+        rc = r * ri0 / (1.0 - r)
+        r_cir = min_enclosing_ball(core)[1] + rc
+    scale = 0.5 * float(size) / r_cir
+    core = core * scale
+    rc *= scale
+    g = float(size) / cells_across
+    if r < 1.0:
+        g = min(g, rc / float(min_corner_cells))
+    if spacing is not None:
+        g = float(spacing)
+    return convex_levelset(core, rc, spacing=g, margin=margin)
+
+
+# ----------------------------------------------------------------------------------------------
+# synthetic parents (angular fragments)
+# ----------------------------------------------------------------------------------------------
+
+
+def _rng(seed):
+    return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+
+
+def synthetic_parents(
+    n: int,
+    *,
+    dim: int = 2,
+    seed=0,
+    size: float = 1.0,
+    size_cv: float = 0.2,
+    n_points: tuple[int, int] = (6, 14),
+    elongation: tuple[float, float] = (0.45, 1.0),
+    flatness: tuple[float, float] = (0.5, 1.0),
+    rounding: tuple[float, float] = (0.1, 0.6),
+    cells_across: int = 24,
+    margin: int = 3,
+    return_info: bool = False,
+):
+    """``n`` SYNTHETIC angular grains (not real ones), seeded and deterministic.
+
+    Each grain: the convex hull of k ~ U{n_points} random points in the unit ball, the axes scaled
+    by (1, e, e f) with e ~ U(elongation) and (3D) f ~ U(flatness), a uniformly random rotation,
+    then a Minkowski offset by ``rho * (half the smallest extent of the core)`` with
+    rho ~ U(rounding), and scaled so that its largest extent is D ~ lognormal with mean ``size``
+    and coefficient of variation ``size_cv``. Grid spacing: the smallest extent / ``cells_across``.
+    Returned in world coordinates with the hull centre near the origin.
+    ``return_info=True`` also returns, per grain, a dict with the core hull ``vertices`` and the
+    ``rounding`` radius: every corner (vertex and, in 3D, edge) of the grain has that radius, so
+    its Cho roundness is ``rounding / r_in`` where all corners are sharp enough to count.
+    """
+    if int(n) != n or n < 1:
+        raise ValueError(f"n: {n!r}; allowed: an integer >= 1")
+    if dim not in (2, 3):
+        raise ValueError(f"dim: {dim!r}; allowed: 2 or 3")
+    if not (np.isfinite(size) and size > 0):
+        raise ValueError(f"size: {size!r}; allowed: a finite value > 0")
+    if not (np.isfinite(size_cv) and size_cv >= 0):
+        raise ValueError(f"size_cv: {size_cv!r}; allowed: a finite value >= 0")
+    for name, rng_ in (("elongation", elongation), ("flatness", flatness), ("rounding", rounding)):
+        lo, hi = rng_
+        if not (0 < lo <= hi <= (1.0 if name != "rounding" else 5.0)):
+            raise ValueError(f"{name}: {rng_!r}; allowed: (lo, hi) with 0 < lo <= hi <= 1")
+    k0, k1 = n_points
+    if not (dim + 1 <= k0 <= k1):
+        raise ValueError(f"n_points: {n_points!r}; allowed: (lo, hi) with {dim + 1} <= lo <= hi")
+    if int(cells_across) != cells_across or cells_across < 6:
+        raise ValueError(f"cells_across: {cells_across!r}; allowed: an integer >= 6")
+    rng = _rng(seed)
+    info = []
+    sig = np.sqrt(np.log1p(size_cv**2))
+    mu = np.log(size) - 0.5 * sig**2
+    out = []
+    while len(out) < n:
+        k = int(rng.integers(k0, k1 + 1))
+        x = rng.normal(size=(k, dim))
+        x *= (rng.random(k) ** (1.0 / dim) / np.linalg.norm(x, axis=1))[:, None]
+        e = rng.uniform(*elongation)
+        scale = np.array([1.0, e] if dim == 2 else [1.0, e, e * rng.uniform(*flatness)])
+        x = x * scale
+        if dim == 2:
+            t = rng.uniform(0, 2 * np.pi)
+            rot = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        else:
+            rot = Rotation.random(random_state=rng).as_matrix()
+        x = x @ rot.T
+        try:
+            hull = ConvexHull(x)
+        except Exception:
+            continue
+        hv = x[hull.vertices]
+        hv = hv - hv.mean(axis=0)
+        w, vec = np.linalg.eigh(np.cov(hv.T))
+        proj = hv @ vec
+        ext = proj.max(axis=0) - proj.min(axis=0)
+        if ext.min() < 1e-3:
+            continue
+        rc = rng.uniform(*rounding) * 0.5 * ext.min()
+        d = np.exp(mu + sig * rng.normal())
+        s = d / (ext.max() + 2 * rc)
+        g = s * (ext.min() + 2 * rc) / cells_across
+        out.append(convex_levelset(hv * s, rc * s, spacing=g, margin=margin))
+        info.append({"vertices": hv * s, "rounding": rc * s})
+    return (out, info) if return_info else out
+
+
+# ----------------------------------------------------------------------------------------------
+# real grains from labelled images / voxel volumes
+# ----------------------------------------------------------------------------------------------
+
+
+def read_labels(path, *, key: str | None = None) -> np.ndarray:
+    """A labelled 2D image or 3D volume from .npy, .npz (``key`` or the only/first array) or
+    .tif/.tiff (tifffile if installed, else scikit-image's reader)."""
+    p = os.fspath(path)
+    ext = os.path.splitext(p)[1].lower()
+    if not os.path.exists(p):
+        raise ValueError(f"path: {p!r} does not exist")
+    if ext == ".npy":
+        arr = np.load(p, allow_pickle=False)
+    elif ext == ".npz":
+        with np.load(p, allow_pickle=False) as z:
+            names = list(z.keys())
+            if key is None:
+                if not names:
+                    raise ValueError(f"path: {p!r} holds no array")
+                key = names[0]
+            if key not in names:
+                raise ValueError(f"key: {key!r} not in {p!r}; allowed: {names}")
+            arr = z[key]
+    elif ext in (".tif", ".tiff"):
+        try:
+            import tifffile
+
+            arr = tifffile.imread(p)
+        except ImportError:
+            try:
+                from skimage import io
+
+                arr = io.imread(p)
+            except Exception as exc:  # pragma: no cover - depends on the installed plugins
+                raise ValueError(
+                    f"path: {p!r}: TIFF needs the 'tifffile' package (pip install tifffile) "
+                    f"or a scikit-image TIFF plugin ({exc})"
+                ) from exc
+    else:
+        raise ValueError(f"path: {p!r}: extension {ext!r}; allowed: .npy, .npz, .tif, .tiff")
+    arr = np.asarray(arr)
+    if arr.ndim not in (2, 3):
+        raise ValueError(f"path: {p!r}: array ndim {arr.ndim}; allowed: 2 (image) or 3 (volume)")
+    if not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool):
+        if not np.all(arr == np.round(arr)):
+            raise ValueError(f"path: {p!r}: dtype {arr.dtype} with non-integer values; allowed: integer labels")
+        arr = arr.astype(np.int64)
+    return arr
+
+
+def _own_mask_to_phi(mask: np.ndarray, spacing: float, smooth: float) -> np.ndarray:
+    inside = mask.astype(bool)
+    d_out = ndimage.distance_transform_edt(~inside)  # outside voxels: distance to nearest inside
+    d_in = ndimage.distance_transform_edt(inside)  # inside voxels: distance to nearest outside
+    phi = np.where(inside, -(d_in - 0.5), d_out - 0.5) * spacing
+    if smooth > 0:
+        phi = ndimage.gaussian_filter(phi, smooth, mode="nearest")
+    return phi
+
+
+def mask_to_levelset(mask, spacing: float = 1.0, *, origin=None, margin: int = 3, smooth: float = 1.0) -> LevelSet:
+    """LevelSet of a binary mask (2D or 3D): EDT signed distance with the half-voxel correction.
+
+    ``phi = (EDT_outside - 1/2)`` outside and ``(1/2 - EDT_inside)`` inside, times ``spacing``,
+    so the zero level lies on the voxel faces. The mask is padded by ``margin`` empty voxels;
+    voxel (i, j(, k)) of the mask sits at ``origin + spacing * (i, j(, k))`` (origin default 0).
+    ``smooth``: Gaussian width in voxels that softens the staircase before curvature
+    measurements (0: the raw corrected EDT).
+    Uses :func:`rve.shapes.from_image` / :func:`rve.shapes.from_voxels` (same conventions; they
+    re-initialize after smoothing) when that module provides them, else the implementation here
+    (Gaussian-smoothed EDT, not re-initialized).
+    """
+    m = np.asarray(mask).astype(bool)
+    if m.ndim not in (2, 3):
+        raise ValueError(f"mask: ndim {m.ndim}; allowed: 2 or 3")
+    if not m.any():
+        raise ValueError("mask: empty (no True voxel)")
+    g = float(spacing)
+    if not (np.isfinite(g) and g > 0):
+        raise ValueError(f"spacing: {spacing!r}; allowed: a finite value > 0")
+    if int(margin) != margin or margin < 1:
+        raise ValueError(f"margin: {margin!r}; allowed: an integer >= 1")
+    sm = float(smooth)
+    if not (np.isfinite(sm) and sm >= 0):
+        raise ValueError(f"smooth: {smooth!r}; allowed: a finite value >= 0 (voxels)")
+    o = np.zeros(m.ndim) if origin is None else np.asarray(origin, dtype=np.float64)
+    try:  # the project's image pipeline, when present (looked up at call time)
+        from rve import shapes as _shapes
+
+        fn = _shapes.from_image if m.ndim == 2 else _shapes.from_voxels
+    except (ImportError, AttributeError):
+        fn = None
+    if fn is not None:
+        return fn(m, g, o, sm, margin=int(margin))
+    padded = np.pad(m, int(margin))
+    phi = _own_mask_to_phi(padded, g, sm)
+    return LevelSet(phi, o - margin * g, g)
+
+
+def load_labels(
+    source,
+    spacing: float = 1.0,
+    *,
+    labels=None,
+    key: str | None = None,
+    background: int = 0,
+    min_voxels: int = 8,
+    margin: int = 3,
+    smooth: float = 1.0,
+) -> dict[int, LevelSet]:
+    """One LevelSet per label of a segmented image/volume (array or path, see :func:`read_labels`).
+
+    Each grain is cropped to its bounding box plus ``margin`` voxels; its grid keeps the image
+    coordinates (voxel (i, j, k) of the image at ``spacing * (i, j, k)``). Labels with fewer than
+    ``min_voxels`` voxels are skipped. Returns {label: LevelSet} in increasing label order.
+    """
+    arr = read_labels(source, key=key) if isinstance(source, (str, os.PathLike)) else np.asarray(source)
+    if arr.ndim not in (2, 3):
+        raise ValueError(f"source: ndim {arr.ndim}; allowed: 2 (image) or 3 (volume)")
+    if not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool):
+        raise ValueError(f"source: dtype {arr.dtype}; allowed: integer labels")
+    arr = arr.astype(np.int64)
+    if int(min_voxels) != min_voxels or min_voxels < 1:
+        raise ValueError(f"min_voxels: {min_voxels!r}; allowed: an integer >= 1")
+    present = np.unique(arr)
+    present = present[present != background]
+    if labels is None:
+        want = present
+    else:
+        want = np.asarray(list(labels), dtype=np.int64)
+        missing = set(want.tolist()) - set(present.tolist())
+        if missing:
+            raise ValueError(f"labels: {sorted(missing)} not in the image; present: {present.tolist()[:20]}")
+    out: dict[int, LevelSet] = {}
+    relab = np.zeros(arr.shape, dtype=np.int64)
+    # find_objects needs 1..n labels
+    idx = {int(v): i + 1 for i, v in enumerate(want)}
+    sel = np.isin(arr, want)
+    relab[sel] = np.vectorize(idx.get, otypes=[np.int64])(arr[sel]) if sel.any() else 0
+    boxes = ndimage.find_objects(relab)
+    for lab, box in zip(want, boxes):
+        if box is None:
+            continue
+        crop = relab[box] == idx[int(lab)]
+        if crop.sum() < min_voxels:
+            continue
+        origin = np.array([s.start for s in box], dtype=np.float64) * spacing
+        out[int(lab)] = mask_to_levelset(crop, spacing, origin=origin, margin=margin, smooth=smooth)
+    return out
