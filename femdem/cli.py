@@ -124,10 +124,10 @@ def cmd_demo(args) -> int:
 
 
 def _read_grains(path: str, spacing: float):
-    """Level sets of a clone library (HDF5, rve.clonelib) or of a labelled image / volume."""
-    import h5py
+    """Level sets of a clone library (rve.clonelib .npz) or of a labelled image / volume."""
+    from rve.clonelib import is_library
 
-    if h5py.is_hdf5(path):
+    if is_library(path):
         from rve.clonelib import load_library
 
         return list(load_library(path).levelsets), "library"
@@ -144,7 +144,7 @@ def cmd_clone(args) -> int:
         return EXIT_MISSING
     if not os.path.isfile(args.parents):
         _err(f"PARENTS = {args.parents!r}: no such file; allowed: a labelled image / volume (.npy, .npz, "
-             ".tif) or a clone library (.h5)")
+             ".tif) or a clone library (.npz)")
         return EXIT_SCENE
     try:
         parents, kind = _read_grains(args.parents, args.spacing)
@@ -176,7 +176,7 @@ def cmd_morphology(args) -> int:
         return EXIT_MISSING
     if not os.path.isfile(args.file):
         _err(f"FILE = {args.file!r}: no such file; allowed: a labelled image / volume (.npy, .npz, .tif) "
-             "or a clone library (.h5)")
+             "or a clone library (.npz)")
         return EXIT_SCENE
     try:
         grains, kind = _read_grains(args.file, args.spacing)
@@ -263,9 +263,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("clone", help="clone grains from parents into a grain library")
-    p.add_argument("parents", help="labelled image / volume (.npy, .npz, .tif) or a clone library (.h5)")
+    p.add_argument("parents", help="labelled image / volume (.npy, .npz, .tif) or a clone library (.npz)")
     p.add_argument("--n", type=int, required=True, help="number of clones")
-    p.add_argument("--out", required=True, help="clone library to write (HDF5, rve.clonelib; e.g. lib.h5)")
+    p.add_argument("--out", required=True, help="clone library to write (rve.clonelib .npz; e.g. lib.npz)")
     p.add_argument("--method", choices=("thesis", "pca"), default="thesis", help="cloning method (thesis)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument("--spacing", type=float, default=1.0, help="voxel size of the parents' image (1.0)")
@@ -273,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_clone)
 
     p = sub.add_parser("morphology", help="morphological descriptors of the grains in a file")
-    p.add_argument("file", help="labelled image / volume (.npy, .npz, .tif) or a clone library (.h5)")
+    p.add_argument("file", help="labelled image / volume (.npy, .npz, .tif) or a clone library (.npz)")
     p.add_argument("--spacing", type=float, default=1.0, help="voxel size (1.0)")
     p.add_argument("--csv", default=None, help="also write the table to this CSV file")
     p.set_defaults(func=cmd_morphology)

@@ -50,7 +50,7 @@ Schema (defaults in parentheses)
     image           2/3  ``file`` (.npy / .npz binary or labelled mask, relative to the scene
                          file), ``key`` (.npz array), ``label`` (all non-zero voxels),
                          ``spacing`` (1), ``smooth`` (1.5 voxels)
-    library         2/3  ``file``: a clone library (:mod:`rve.clonelib`, HDF5) as ``femdem
+    library         2/3  ``file``: a clone library (:mod:`rve.clonelib`, .npz) as ``femdem
                          clone`` writes it; ``count`` (all): the first ``count`` grains, each a
                          template with an equal share of ``fraction``
     ==============  ==== ===========================================================
@@ -344,28 +344,27 @@ class RVEScene:
 
 
 # ------------------------------------------------------------------------------------------------
-# clone libraries (rve.clonelib, HDF5: written by `femdem clone`, read by shape = "library")
+# clone libraries (rve.clonelib .npz: written by `femdem clone`, read by shape = "library")
 # ------------------------------------------------------------------------------------------------
 def library_info(path) -> dict:
-    """Format, version, dim and count of a clone library, from its HDF5 attributes only."""
+    """Format, version, dim and count of a clone library, from its header only."""
+    import json
+
     try:
         from .clonelib import FORMAT, VERSION
     except ImportError as exc:
         raise ValueError(f"rve.clonelib is not available in this installation ({exc})") from None
-    import h5py
-
     try:
-        with h5py.File(path, "r") as f:
-            a = dict(f.attrs)
-    except OSError as exc:
-        raise ValueError(f"not an HDF5 clone library ({exc})") from None
+        with np.load(path, allow_pickle=False) as z:
+            a = json.loads(bytes(z["meta"]).decode())
+    except (OSError, ValueError, KeyError) as exc:
+        raise ValueError(f"not a clone library (.npz) ({exc})") from None
     fmt = a.get("format")
-    fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
     if fmt != FORMAT:
         raise ValueError(f"format {fmt!r}, not {FORMAT!r}")
     version = int(a.get("version", -1))
-    if not 1 <= version <= VERSION:
-        raise ValueError(f"clone-library version {version}; this reader supports 1..{VERSION}")
+    if version != VERSION:
+        raise ValueError(f"clone-library version {version}; this reader supports {VERSION}")
     return {"format": fmt, "version": version, "dim": int(a["dim"]), "count": int(a["count"])}
 
 

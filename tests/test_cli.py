@@ -112,7 +112,7 @@ def test_morphology_and_clone(tmp_path, capsys):
 
     pytest.importorskip("rve.cloning")
     pytest.importorskip("rve.clonelib")
-    lib = tmp_path / "lib.h5"
+    lib = tmp_path / "lib.npz"
     assert main(["clone", str(lab), "--n", "2", "--out", str(lib), "--no-progress", "--seed", "1"]) == 0
     from rve.scene import read_library
 

@@ -206,8 +206,10 @@ class DEMModel:
             from rve.clonelib import load_library
 
             lib = load_library(p["library"])
-            levelsets = lib[0] if isinstance(lib, tuple) else lib.levelsets
-            return pack_templates([GrainTemplate.from_levelset(ls) for ls in levelsets])
+            if lib.levelsets[0].dim != self.dim:
+                raise ValueError(f"library: {p['library']!r} holds {lib.levelsets[0].dim}D grains; "
+                                 f"allowed: {self.dim}D grains for this {self.dim}D mesh")
+            return pack_templates(lib.templates)
         from rve import shapes
 
         ca = p["cells_across"]
@@ -230,7 +232,8 @@ class DEMModel:
         law = ContactLaw("linear" if p["grains"] == "disc" else "volumetric", kn=p["kn"], kt=p["kt"],
                          mu=p["mu"], restitution=p["restitution"])
         spec = PackingSpec(n=p["n_grains"], sizes=SizeDistribution("uniform", low=p["d_min"], high=p["d_max"]),
-                           seed=seed, initial_solid_fraction=0.45 if self.dim == 2 else 0.3)
+                           seed=seed, initial_solid_fraction=(0.45 if self.dim == 2 else 0.3) * (
+                               1.0 if p["grains"] == "disc" else 0.55))  # bounding circles of non-round grains
         cell = generate(self._bank(), spec, law, density=p["density"], dt_safety=p["dt_safety"],
                         local_damping=p["local_damping"])
         consolidate(cell, p["pressure"], compaction_mu=p["compaction_mu"])

@@ -109,3 +109,18 @@ def test_rve_snapshots_at_named_points(tmp_path):
     assert len(files) == 2  # one per committed load step, for the one named point
     m = meshio.read(files[-1])
     assert m.points.shape[0] > 0 and len(m.cells) > 0
+
+
+def test_fe2_with_rves_of_clones(tmp_path):
+    """The design card end to end: clones (from synthetic parents) populate the Gauss-point RVEs."""
+    from rve import clonelib, cloning, parents
+
+    par = parents.synthetic_parents(12, dim=2, seed=3)
+    cs = cloning.clone(par, 4, method="pca", seed=5)
+    lib = clonelib.save_clones(tmp_path / "clones.npz", cs)
+    scene = affine_scene(tmp_path, steps=2, cells=(1, 1))
+    scene["materials"]["sand"] = {"model": "dem", **DEM, "grains": "library", "library": str(lib),
+                                  "n_grains": 16, "kn": 1e8, "kt": 1e8, "steps_per_increment": 30}
+    res = run_scene(scene, progress=False)
+    F = res.reaction("right", "x")
+    assert np.all(np.isfinite(F)) and F[-1] < F[0] < 0  # compressed further along x

@@ -173,7 +173,7 @@ def test_template_bank_from_every_2d_source(tmp_path):
     yy, xx = np.mgrid[0:40, 0:40]
     np.save(tmp_path / "grain.npy", ((xx - 20) / 14.0) ** 2 + ((yy - 20) / 9.0) ** 2 <= 1)
     clonelib = pytest.importorskip("rve.clonelib")
-    lib = clonelib.save_library(tmp_path / "lib.h5", [shapes.ellipse(1.0, 0.7, cells_across=16),
+    lib = clonelib.save_library(tmp_path / "lib.npz", [shapes.ellipse(1.0, 0.7, cells_across=16),
                                                       shapes.superellipse(1.0, 0.8, 4.0, cells_across=16)])
     kw = {"cells_across": 16}
     sc = load_rve_scene({"grains": {"templates": [
