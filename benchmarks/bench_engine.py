@@ -69,8 +69,8 @@ def case(kind, n, seed=0):
     # prescribed (slow, random) velocities: the lattice keeps its contact network, so every step
     # does the full contact work at a fixed coordination, and the integrator still runs
     st.dof_free[:] = False
-    sim = Simulation(bank, st, law, cell=PeriodicCell(np.diag(side)), dt_safety=0.2, max_overlap=1.0,
-                     parallel_threshold=1)
+    # default kernel choice: serial fused chunks below 2000 grains, threaded kernels above
+    sim = Simulation(bank, st, law, cell=PeriodicCell(np.diag(side)), dt_safety=0.2, max_overlap=1.0)
     return sim, bank
 
 
@@ -79,10 +79,12 @@ def measure(kind, n, min_seconds=2.0):
     sim.step(2)  # compile / warm up, first Verlet list
     steps, t0 = 0, time.perf_counter()
     checks = 0
+    chunk = 1
     while time.perf_counter() - t0 < min_seconds or steps < 3:
-        sim.step(1)
-        checks += sim.node_checks()
-        steps += 1
+        sim.step(chunk)
+        checks += sim.node_checks() * chunk  # the network is fixed: every step checks the same nodes
+        steps += chunk
+        chunk = min(2 * chunk, 64)
     dt = time.perf_counter() - t0
     c = sim.contacts()
     z = 2 * c.n / sim.state.n

@@ -142,7 +142,14 @@ def _step_3d(pos, vel, quat, angmom, omg, force, torque, mass, inertia_inv, dof_
             wx = 0.0
             wy = 0.0
             wz = 0.0
-            for it in range(n_iter):
+            Ii = inertia_inv[g]
+            iso = (Ii[0, 1] == 0.0 and Ii[0, 2] == 0.0 and Ii[1, 2] == 0.0 and Ii[1, 0] == 0.0
+                   and Ii[2, 0] == 0.0 and Ii[2, 1] == 0.0 and Ii[0, 0] == Ii[1, 1] and Ii[1, 1] == Ii[2, 2])
+            if iso:  # spherical inertia: omega = L / I whatever the orientation
+                wx = Ii[0, 0] * Lx
+                wy = Ii[0, 0] * Ly
+                wz = Ii[0, 0] * Lz
+            for it in range(0 if iso else n_iter):
                 _quat_to_matrix(h0, h1, h2, h3, R)
                 wx, wy, wz = _omega_world(R, inertia_inv[g], Lx, Ly, Lz)
                 d0, d1, d2, d3 = _rotvec_quat(wx, wy, wz, 0.5 * dt)
