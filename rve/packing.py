@@ -228,7 +228,7 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
             "stress": r.stress, "coordination": r.diagnostics["coordination"]}
 
 
-def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.01):
+def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
     """Box mode: force-controlled walls pushing with pressure x face area."""
     sim = cell.sim
     V = cell.volume()

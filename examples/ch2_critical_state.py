@@ -1,0 +1,195 @@
+"""Critical state and micro-kinematics (thesis Figs. 2.12, 2.14, 2.15; Eq. 2.8-2.12, App. A).
+
+The Chapter 2 sample (polydisperse discs, mean diameter 0.6, +/-66.74 %, k_n = k_t = 7.5e4,
+isotropic pressure 100; a periodic cell, or the thesis' wall-bounded box with
+``FEMDEM_CH2_MODE=box``) is sheared in drained biaxial compression far into
+the critical-state regime for mu = 0.1, 0.5 and 0.9 (the same consolidated grains for each).
+After every increment the tracker evaluates, besides friction and porosity:
+
+* a closed-connected boundary (CCB) of the contact graph (``rve.ccb``: the outer loop of the
+  contacting grains in the central 80 % of the periodic cell, or of the whole box -- the role the
+  thesis gives to its boundary belt), its strain rate (Eq. 2.8) against the applied one;
+* the dilation angle from the CCB (Eq. 2.10) beside the macro one from the applied strain
+  (Eq. 2.9);
+* the critical-state criterion (Eq. 2.11-2.12): sum |d| u_t_dot against sum |d| delta_dot u_r
+  over the CCB; their difference is V eps_v_dot, so they converge as the volume stops changing
+  (u_t_dot -> its rotational part: the tangential motion on the chain comes from branch rotation);
+* the percentage of sliding contacts and the sliding / rolling / rotation split of all contacts
+  (Fig. 2.13, Table 2.2).
+
+The critical-state onset (green line in the plots) is ``detect_critical_state``: a window of
+equivalent strain over which the friction angle no longer drifts and the volume no longer
+changes. Fig. 2.15's fluctuating velocity field (Reynolds decomposition with space averaging) is
+drawn from the grain displacements over two late increments of the mu = 0.5 test.
+
+The thesis reports sliding percentages at critical state of about 22 %, 4 % and 2 % for
+mu = 0.1, 0.5, 0.9, and concludes that below ~10 % sliding the residual strength no longer
+depends on mu.
+
+**The documented number**: sliding percentage at critical state for mu = 0.1 minus that for
+mu = 0.9 (percentage points; the thesis' is ~20). Full size (1438 discs, 25 % axial strain, two
+tests at a time on 2 cores, 4-6 minutes depending on the machine's other load): 31.4 (36.3 %,
+10.4 %, 4.9 % for mu = 0.1, 0.5, 0.9); see docs/diagnostics.md. The smoke run
+(``FEMDEM_SMOKE=1``: 100 discs, 5 % axial strain) asserts SMOKE_RANGE (a positive difference).
+
+Run it: ``python examples/ch2_critical_state.py [out_dir]`` (writes ch2_critical_state.png and
+ch2_fluctuations.png).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+try:
+    import rve  # noqa: F401
+except ImportError:  # a checkout without `pip install -e .`
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from rve import diagnostics as D
+from rve.packing import chapter2_recipe
+
+NAMES = D.CHAPTER2_NAMES + D.CHAPTER2_CCB_NAMES
+SMOKE_RANGE = (5.0, 80.0)  # sliding % at critical state, mu min minus mu max, smoke size (34.4 when written)
+_BASE: dict = {}
+MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
+
+
+def setup(smoke: bool | None = None) -> dict:
+    if smoke is None:
+        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    if smoke:
+        return {"n": 100, "mus": (0.1, 0.9), "axial_strain": 0.05, "increments": 10, "strain_rate": 0.05,
+                "pressure": 100.0, "mode": MODE, "seed": 1, "hold_steps": 500, "workers": 1, "field_mu": 0.9}
+    return {"n": 1438, "mus": (0.1, 0.5, 0.9), "axial_strain": 0.25, "increments": 100, "strain_rate": 0.02,
+            "pressure": 100.0, "mode": MODE, "seed": 0, "hold_steps": 2000, "workers": 2, "field_mu": 0.5}
+
+
+def _shear(mu: float) -> dict:
+    cfg, cell = _BASE["cfg"], _BASE["cell"]
+    cell.restore(_BASE["snap"])
+    cell.sim.state.mu[:] = mu
+    p = cfg["pressure"]
+    cell.deform(np.zeros(3), stress_target=np.array([-p, np.nan, np.nan]), steps=cfg["hold_steps"])
+    n = cfg["increments"]
+    rec = (int(0.85 * n), int(0.95 * n)) if mu == cfg["field_mu"] else ()
+    t = time.perf_counter()
+    s = D.run_biaxial(cell, p, cfg["axial_strain"], n, strain_rate=cfg["strain_rate"], names=NAMES,
+                      record_fields=rec)
+    s.pop("tracker")
+    summ = D.summarize_test(s)
+    es = s["equivalent_strain"]
+    cs = summ["strain_at_cs"]
+    after = es >= cs if np.isfinite(cs) else es >= es[int(0.75 * es.shape[0])]
+    for k in ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static",
+              "cs_criterion_residual", "ccb_rate_error", "coordination", "mechanical_coordination"):
+        summ[k + "_cs"] = float(np.nanmean(s[k][after]))
+    summ["mu"] = mu
+    summ["seconds"] = time.perf_counter() - t
+    return {"summary": summ, "series": s}
+
+
+def run(cfg: dict) -> dict:
+    t0 = time.perf_counter()
+    cell, consolidation = chapter2_recipe(n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"],
+                                          mu=0.5)
+    _BASE.update({"cfg": cfg, "cell": cell, "snap": cell.snapshot()})
+    t1 = time.perf_counter()
+    tests = D.parallel_map(_shear, cfg["mus"], cfg["workers"])
+    t2 = time.perf_counter()
+    rows = [t["summary"] for t in tests]
+    return {"number": rows[0]["sliding_cs"] - rows[-1]["sliding_cs"], "rows": rows,
+            "series": [t["series"] for t in tests], "config": cfg, "consolidation": consolidation,
+            "seconds": {"consolidation": t1 - t0, "tests": t2 - t1}}
+
+
+def save(out: dict, d: str, name: str):
+    """The summary numbers (JSON) and the series (npz) of a run, for the docs' tables."""
+    import json
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items() if k not in ("series", "fields", "tracker")}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, (np.floating, np.integer, np.bool_)):
+            return v.item()
+        return v if isinstance(v, (int, float, str, bool, type(None))) else str(v)
+
+    with open(os.path.join(d, name + ".json"), "w") as f:
+        json.dump(clean({k: v for k, v in out.items() if k != "series"}), f, indent=1)
+    series = out["series"] if isinstance(out["series"], list) else [out["series"]]
+    arrays = {f"{k}_{i}": v for i, s in enumerate(series) for k, v in s.items() if isinstance(v, np.ndarray)}
+    np.savez_compressed(os.path.join(d, name + ".npz"), **arrays)
+
+
+def plot(out: dict, path: str, path_fields: str | None = None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows, series = out["rows"], out["series"]
+    m = len(rows)
+    fig, axs = plt.subplots(5, m, figsize=(4.2 * m, 14), squeeze=False)
+    for c, (r, s) in enumerate(zip(rows, series)):
+        es = s["equivalent_strain"]
+        cs = r["strain_at_cs"]
+        a = axs[0, c]
+        a.plot(es, s["friction_angle"], label="Phi")
+        a.plot(es, D.moving_average(s["dilation_angle_micro"], 3), label="psi (CCB, Eq. 2.10)")
+        a.plot(es, D.moving_average(s["dilation_angle_macro"], 3), "--", lw=0.8, label="psi (applied strain, Eq. 2.9)")
+        a.set_title(f"mu = {r['mu']}")
+        a.set_ylabel("angle [deg]")
+        axs[1, c].plot(es, s["porosity"])
+        axs[1, c].set_ylabel("porosity")
+        axs[2, c].plot(es, D.moving_average(s["cs_sum_d_ut_rate"], 3), "b", label="sum |d| u_t_dot")
+        axs[2, c].plot(es, D.moving_average(s["cs_sum_d_ddelta_ur"], 3), "r", label="sum |d| delta_dot u_r")
+        axs[2, c].set_ylabel("Eq. 2.11-2.12")
+        axs[3, c].plot(es, s["sliding_percentage"])
+        axs[3, c].set_ylabel("sliding contacts [%]")
+        for k, lab in (("percentage_rolling", "rolling"), ("percentage_rotation", "rotation"),
+                       ("percentage_sliding", "sliding")):
+            axs[4, c].plot(es, s[k], label=lab)
+        axs[4, c].set_ylabel("mechanisms [%] (Fig. 2.13)")
+        for a in axs[:, c]:
+            if np.isfinite(cs):
+                a.axvline(cs, color="g", lw=1)
+            a.set_xlabel("equivalent strain eps_s")
+        for a in (axs[0, c], axs[2, c], axs[4, c]):
+            a.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    if path_fields:
+        fl = [(r, s) for r, s in zip(rows, series) if s.get("fields")]
+        if fl:
+            r, s = fl[0]
+            keys = sorted(s["fields"])
+            fig, axs = plt.subplots(1, len(keys), figsize=(7 * len(keys), 6), squeeze=False)
+            for a, k in zip(axs[0], keys):
+                f = s["fields"][k]
+                vel = f["dx"] / f["dt"]
+                fluct, _ = D.fluctuating_velocity(f["pos"], vel, mode="strips", bins=8, weights=f["radius"] ** 2)
+                D.plot_fluctuating_velocity(a, f["pos"], fluct, radius=f["radius"],
+                                            title=f"mu = {r['mu']}, increment {k + 1}, eps_s = "
+                                                  f"{s['equivalent_strain'][k + 1]:.3f}")
+            fig.tight_layout()
+            fig.savefig(path_fields, dpi=110)
+
+
+if __name__ == "__main__":
+    cfg = setup()
+    out = run(cfg)
+    for r in out["rows"]:
+        print(f"mu={r['mu']}: Phi_peak {r['phi_peak']:.2f}, Phi_cv {r['phi_cv']:.2f}, psi_max {r['psi_max']:.2f}, "
+              f"CS onset eps_s {r['strain_at_cs']:.3f} (found {r['cs_found']}), sliding at CS {r['sliding_cs']:.2f} % "
+              f"(max {r['sliding_max']:.2f} %), rolling {r['percentage_rolling_cs']:.1f} %, rotation "
+              f"{r['percentage_rotation_cs']:.1f} %, Eq. 2.12 residual {r['cs_criterion_residual_cs']:.3f}, "
+              f"CCB rate error {r['ccb_rate_error_cs']:.3f}, e_cs {r['e_cs']:.4f}, {r['seconds']:.0f} s")
+    print(f"sliding at CS, mu min - mu max: {out['number']:.2f} percentage points")
+    print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
+    d = sys.argv[1] if len(sys.argv) > 1 else "."
+    save(out, d, "ch2_critical_state")
+    plot(out, os.path.join(d, "ch2_critical_state.png"), os.path.join(d, "ch2_fluctuations.png"))

@@ -1,0 +1,143 @@
+"""Peak strength and its micromechanical conditions (thesis Figs. 2.4-2.6, Eq. 2.2-2.5).
+
+The thesis' first Chapter 2 example: 1438 polydisperse discs (mean diameter 0.6, +/-66.74 %),
+inter-particle friction mu = 0.5, k_n = k_t = 7.5e4, in a box with frictionless walls,
+consolidated isotropically to 100 units of pressure, then compressed along y while the lateral
+stress is held at 100 (a drained biaxial test). It finds Phi_peak = 29.25 deg at ~3.56 % axial
+strain and shows that at the peak
+
+* the mobilized friction angle Phi (Eq. 2.2) is at its maximum, hence (Eq. 2.3) p and tau_max
+  are too, and so (Eq. 2.4-2.5) are the contact sums sum f_r, sum |f_t|, sum |f_1|, sum |f_2|;
+* past the peak sum |f_2| (vertical) falls faster than sum |f_1| ("buckling" of force chains).
+
+Here the same recipe (``rve.packing.chapter2_recipe``: linear springs, explicit leapfrog DEM
+with local damping 0.3; the thesis used implicit contact dynamics) is run in a periodic cell (the
+RVE of FE²; ``FEMDEM_CH2_MODE=box`` runs the thesis' wall-bounded container instead) with the
+diagnostics ``friction_angle``, ``stress_contacts`` (p and tau_max from the contact frames, the
+expressions after Eq. 2.3), ``peak_sums`` (Eq. 2.5 with rates) and ``peak``.
+
+**The documented number**: the peak friction angle Phi_peak. Full size (1438 discs, 12 % axial
+strain at an axial strain rate of 0.02 per unit time, inertial number ~1e-3, periodic cell):
+Phi_peak = 27.2 deg at 1.75 % axial strain (thesis: 29.25 deg at 3.56 %; our box: 29.4 deg at
+1.5 %), with all four Eq. 2.5 sums peaking within 0.25 % axial strain of it and sum |f_2| losing
+28 % of its maximum by the end against 7 % for sum |f_1|; about 45 s on 2 cores, consolidation
+included (see docs/diagnostics.md). At smoke size (``FEMDEM_SMOKE=1``: 100 discs) the test
+asserts SMOKE_RANGE.
+
+Run it: ``python examples/ch2_peak_strength.py [out_dir]`` (writes ch2_peak_strength.png).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+try:
+    import rve  # noqa: F401
+except ImportError:  # a checkout without `pip install -e .`
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from rve import diagnostics as D
+from rve.packing import chapter2_recipe
+
+NAMES = ("friction_angle", "stress_contacts", "peak_sums", "peak", "sliding", "strain", "void_ratio")
+MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
+SMOKE_RANGE = (20.0, 45.0)  # Phi_peak [deg] of the 100-disc smoke run (33.7 when written)
+
+
+def setup(smoke: bool | None = None) -> dict:
+    if smoke is None:
+        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    if smoke:
+        return {"n": 100, "axial_strain": 0.04, "increments": 8, "strain_rate": 0.05, "mu": 0.5, "pressure": 100.0,
+                "mode": MODE, "seed": 1}
+    return {"n": 1438, "axial_strain": 0.12, "increments": 48, "strain_rate": 0.02, "mu": 0.5, "pressure": 100.0,
+            "mode": MODE, "seed": 0}
+
+
+def run(cfg: dict) -> dict:
+    t0 = time.perf_counter()
+    # the sample: consolidated isotropically (frictionless while compressing: a dense packing)
+    cell, consolidation = chapter2_recipe(n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"],
+                                          mu=cfg["mu"])
+    t1 = time.perf_counter()
+    # the drained biaxial test, diagnostics after each increment
+    s = D.run_biaxial(cell, cfg["pressure"], cfg["axial_strain"], cfg["increments"], strain_rate=cfg["strain_rate"],
+                      names=NAMES)
+    t2 = time.perf_counter()
+    ax = 100.0 * s["axial_strain"]
+    kp = int(np.argmax(s["friction_angle"]))
+    sums = {k: float(ax[int(np.argmax(s[k]))]) for k in ("sum_fr", "sum_ft", "sum_f1", "sum_f2")}
+    # post-peak decay of the horizontal and vertical force sums (relative to their maxima)
+    decay = {k: float(s[k][-1] / np.max(s[k])) for k in ("sum_f1", "sum_f2")}
+    return {"number": float(s["friction_angle"][kp]), "axial_strain_at_peak_percent": float(ax[kp]),
+            "sum_peaks_axial_percent": sums, "final_over_max": decay, "series": s, "config": cfg,
+            "consolidation": consolidation, "seconds": {"consolidation": t1 - t0, "test": t2 - t1}}
+
+
+def save(out: dict, d: str, name: str):
+    """The summary numbers (JSON) and the series (npz) of a run, for the docs' tables."""
+    import json
+
+    def clean(v):
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items() if k not in ("series", "fields", "tracker")}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, (np.floating, np.integer, np.bool_)):
+            return v.item()
+        return v if isinstance(v, (int, float, str, bool, type(None))) else str(v)
+
+    with open(os.path.join(d, name + ".json"), "w") as f:
+        json.dump(clean({k: v for k, v in out.items() if k != "series"}), f, indent=1)
+    series = out["series"] if isinstance(out["series"], list) else [out["series"]]
+    arrays = {f"{k}_{i}": v for i, s in enumerate(series) for k, v in s.items() if isinstance(v, np.ndarray)}
+    np.savez_compressed(os.path.join(d, name + ".npz"), **arrays)
+
+
+def plot(out: dict, path: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = out["series"]
+    ax = 100.0 * s["axial_strain"]
+    xp = out["axial_strain_at_peak_percent"]
+    fig, axs = plt.subplots(2, 3, figsize=(13, 7))
+    axs[0, 0].plot(ax, s["friction_angle"], label="Eq. 2.2 (principal stresses)")
+    axs[0, 0].plot(ax, s["friction_angle_contacts"], "--", label="contact frames (after Eq. 2.3)")
+    axs[0, 0].set_ylabel("mobilized friction angle [deg]")
+    axs[0, 0].set_title(f"Fig. 2.4: Phi_peak = {out['number']:.2f} deg at {xp:.2f} %")
+    axs[0, 0].legend(fontsize="small")
+    panels = ((axs[0, 1], "sum_fr", "sum f_r (Fig. 2.5 left)"), (axs[0, 2], "sum_ft", "sum |f_t| (Fig. 2.5 right)"),
+              (axs[1, 0], "sum_f1", "sum |f_1| (Fig. 2.6 left)"), (axs[1, 1], "sum_f2", "sum |f_2| (Fig. 2.6 right)"))
+    for a, k, lab in panels:
+        a.plot(ax, s[k])
+        a.plot([xp], [s[k][int(np.argmax(s['friction_angle']))]], "o", mfc="r", mec="k")
+        a.set_ylabel(lab)
+    axs[1, 2].plot(ax, s["p_contacts"], label="p")
+    axs[1, 2].plot(ax, s["tau_max_contacts"], label="tau_max")
+    axs[1, 2].set_ylabel("contact-frame invariants (Eq. 2.3)")
+    axs[1, 2].legend(fontsize="small")
+    for a in axs.flat:
+        a.set_xlabel("axial strain [%]")
+        a.axvline(xp, color="r", lw=0.5)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    cfg = setup()
+    out = run(cfg)
+    print(f"{cfg['n']} discs: Phi_peak = {out['number']:.2f} deg at {out['axial_strain_at_peak_percent']:.2f} % axial "
+          f"strain (thesis 29.25 deg at 3.56 %)")
+    print("axial strain [%] at the maximum of each Eq. 2.5 sum:",
+          {k: round(v, 2) for k, v in out["sum_peaks_axial_percent"].items()})
+    print("final / maximum:", {k: round(v, 3) for k, v in out["final_over_max"].items()})
+    print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
+    d = sys.argv[1] if len(sys.argv) > 1 else "."
+    save(out, d, "ch2_peak_strength")
+    plot(out, os.path.join(d, "ch2_peak_strength.png"))
