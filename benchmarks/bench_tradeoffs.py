@@ -1,0 +1,625 @@
+"""Speed against accuracy: one knob at a time around a resolution-converged reference.
+
+RVE part (standalone periodic cell): level-set ellipses (aspect 0.7, diameters 0.8-1.2, volumetric
+law kn = 1e6, mu = 0.5, density 1), consolidated at p = 100 with compaction friction 0.05 (dense),
+then a drained biaxial test: axial strain increments of 2e-3 with the lateral stress held at -p by
+the cell's servo. Each setting changes ONE knob of the reference and is compared with the
+reference run of the same packing seed:
+
+    peak friction angle       max of the mobilized friction angle over the test       [deg]
+    residual friction angle   mean over the last 30 % of the increments               [deg]
+    q/p curve error           RMS over the increments of (q/p - q/p_ref), in % of max q/p_ref
+    void ratio                at the end of the test (absolute difference)
+
+and the cost: CPU seconds of the loading (time.process_time) and of the set-up (template, packing,
+consolidation), DEM steps, RVE updates (increments), the memory an RVE holds (state arrays of
+Cell.snapshot + the template bank, KB) and the peak of Python allocations while building the
+templates and the packing (tracemalloc, MB). Tangents: contact / contact_all / perturbation with
+fewer DEM steps, against the perturbation tangent of the reference (Frobenius error).
+
+FE² part (femdem.solver with the ``dem`` model: scenes/fe2_demo.toml, the biaxial specimen with a weak
+band): macro mesh, load step, Newton tolerance, RVE tangent and RVE relaxation, against the finest run; error =
+max over the reference's load factors of |F_top - F_ref| / (F_ref(end) - F_ref(0)) (the reaction
+curve interpolated linearly in the load factor); cost = CPU s, Newton iterations, step cuts, RVE updates,
+DEM steps, the RVE states' memory (Cell.snapshot arrays) and the process's peak RSS so far
+(resource.getrusage; monotone over the whole benchmark, an upper bound).
+
+    python benchmarks/bench_tradeoffs.py --quick            # ~1-2 min: fewer settings, 1 seed
+    python benchmarks/bench_tradeoffs.py                    # ~8-10 min: every setting, 3 seeds
+    python benchmarks/bench_tradeoffs.py --write            # also rewrite the generated part of
+                                                            # docs/tradeoffs.md and docs/img/*.png
+
+Prints markdown tables with the machine and settings. One core (NUMBA_NUM_THREADS=1: the RVEs
+are small, the serial kernels run anyway).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import resource
+import sys
+import time
+import tracemalloc
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.join(HERE, "..")
+sys.path.insert(0, ROOT)
+os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
+
+import numpy as np  # noqa: E402
+
+from rve import shapes  # noqa: E402
+from rve.cell import CellKnobs  # noqa: E402
+from rve.contact import ContactLaw  # noqa: E402
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate  # noqa: E402
+from rve.engine import OverlapError  # noqa: E402
+from rve.presets import PRESETS  # noqa: E402
+from rve.template import GrainTemplate, pack_templates  # noqa: E402
+
+P = 100.0
+DE = 2e-3
+
+# the reference: every knob at its finest value (quick mode: the same but 32 grains, 200 steps)
+REF = {"n_grains": 64, "max_node_spacing_fraction": 0.04, "cells_across": 40, "levelset_dtype": "float64",
+       "dt_safety": 0.1, "steps_per_increment": 400, "relax": False, "unbalanced_tol": 0.01}
+REF_QUICK = {**REF, "n_grains": 32, "steps_per_increment": 200}
+
+SWEEPS = {
+    "n_grains": [16, 32, 64, 128],
+    # 0.02 is left out: 2 of 3 of its packings took 28k-121k steps to consolidate and then failed
+    # at once under shear (docs/tradeoffs.md, "Findings")
+    "max_node_spacing_fraction": [0.16, 0.08, 0.04],
+    "cells_across": [12, 24, 40, 80],
+    "levelset_dtype": ["float32", "float64"],
+    # at the reference's strain rate in time: steps per increment x 0.1 / dt_safety
+    "dt_safety": [0.4, 0.2, 0.1, 0.05],
+    "steps_per_increment": [25, 50, 100, 200, 400, 800],
+    # relaxation to equilibrium after each increment instead of slow loading: 50 steps/increment
+    "unbalanced_tol": [0.1, 0.01],
+}
+SWEEPS_QUICK = {
+    "n_grains": [16, 32, 64],
+    "max_node_spacing_fraction": [0.16, 0.08, 0.04],
+    "cells_across": [12, 24, 40],
+    "levelset_dtype": ["float32", "float64"],
+    "dt_safety": [0.4, 0.2, 0.1],
+    "steps_per_increment": [25, 50, 100, 200],
+    "unbalanced_tol": [0.1, 0.01],
+}
+RELAX_STEPS = 50
+# knobs that change the packing (and so the set-up); the others reuse the reference packing
+PACKING_KNOBS = ("n_grains", "max_node_spacing_fraction", "cells_across", "levelset_dtype", "dt_safety")
+
+
+# ------------------------------------------------------------------------------------------------
+# RVE biaxial test
+# ------------------------------------------------------------------------------------------------
+
+
+def _bank(knobs):
+    ls = shapes.ellipse(0.5, 0.35, cells_across=int(knobs["cells_across"]))
+    tpl = GrainTemplate.from_levelset(ls, max_node_spacing_fraction=float(knobs["max_node_spacing_fraction"]))
+    if knobs["levelset_dtype"] == "float32":
+        tpl = tpl.with_dtype(np.float32)
+    return pack_templates([tpl]), tpl
+
+
+def _nbytes(obj) -> int:
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    if isinstance(obj, dict):
+        return sum(_nbytes(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return sum(_nbytes(v) for v in obj)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return sum(_nbytes(getattr(obj, f.name)) for f in dataclasses.fields(obj))
+    return 0
+
+
+def gain_scale(knobs) -> float:
+    """Consolidation servo gain factor: 0.1 (packing.consolidate's) at dt_safety >= 0.2, scaled down
+    with dt below it so that the gain per unit time stays the same."""
+    return min(1.0, float(knobs["dt_safety"]) / 0.2)
+
+
+def lateral_gain(knobs) -> float:
+    """Servo gain of the drained test's lateral stress: 0.1 per step at dt_safety >= 0.1, scaled
+    with dt below. The cell's default 0.2 overshoots to tension in the first increment of some
+    packings (sigma_xx = +14 for a target of -100: friction angle 90 deg; docs/tradeoffs.md)."""
+    return 0.1 * min(1.0, float(knobs["dt_safety"]) / 0.1)
+
+
+def packing(knobs, seed, cache):
+    """Consolidated cell (a snapshot is cached per packing-relevant knobs and seed)."""
+    key = (tuple(knobs[k] for k in PACKING_KNOBS), seed)
+    if key not in cache:
+        t0 = time.process_time()
+        tracemalloc.start()
+        bank, tpl = _bank(knobs)
+        law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+        spec = PackingSpec(n=int(knobs["n_grains"]), sizes=SizeDistribution("uniform", low=0.8, high=1.2),
+                           seed=seed, initial_solid_fraction=0.35)
+        cell = generate(bank, spec, law, dt_safety=float(knobs["dt_safety"]), local_damping=0.3)
+        peak_mb = tracemalloc.get_traced_memory()[1] / 1e6
+        tracemalloc.stop()
+        # the servo's gain is per DEM step: scaled with dt below the default so that its gain per
+        # unit time stays that of dt_safety = 0.2 (else it oscillates: tests/rve/test_extremes.py)
+        summary = consolidate(cell, P, compaction_mu=0.05, servo_gain=0.1 * gain_scale(knobs))
+        cell.strain[:] = 0.0
+        mem_kb = (_nbytes(cell.snapshot()) + _nbytes(bank)) / 1e3
+        cache[key] = {"cell": cell, "snap": cell.snapshot(), "setup_cpu": time.process_time() - t0,
+                      "setup_steps": summary["steps"], "e0": summary["void_ratio"], "peak_mb": peak_mb,
+                      "mem_kb": mem_kb, "nodes": tpl.n_nodes, "phi_kb": bank.phi_flat.nbytes / 1e3}
+    pk = cache[key]
+    pk["cell"].restore(pk["snap"])
+    return pk
+
+
+def biaxial(knobs, seed, n_inc, cache, jitter=0.0):
+    """The biaxial test of one setting; jitter: displace every grain by jitter x d at random
+    first (jitter = 1e-9 measures the chaotic sensitivity of the packing: the error floor)."""
+    pk = packing(knobs, seed, cache)
+    cell = pk["cell"]
+    if jitter:
+        rng = np.random.default_rng(1000 + seed)
+        cell.sim.state.pos[:] += jitter * rng.normal(size=cell.sim.state.pos.shape)
+    relax = bool(knobs["relax"])
+    # relaxation: zero-strain increments under the same stress target until the unbalanced-force
+    # ratio is below the tolerance (CellKnobs.relax would drop the lateral stress target while
+    # relaxing: tests/rve/test_extremes.py::test_relaxation_keeps_the_controlled_stress)
+    cell.knobs = CellKnobs(steps_per_increment=int(knobs["steps_per_increment"]), servo_gain=lateral_gain(knobs))
+    tol = float(knobs["unbalanced_tol"])
+    target = np.array([-P, np.nan, np.nan])
+    eps, qp, phi, e, inertial, steps = [], [], [], [], [], 0
+    t0 = time.process_time()
+    for k in range(n_inc):
+        r = cell.deform(np.array([0.0, -DE, 0.0]), stress_target=target)
+        steps += r.steps
+        inertial.append(r.indicators["inertial_number"])
+        relaxed = 0
+        while relax and r.indicators["unbalanced_force"] > tol and relaxed < 20000:
+            r = cell.deform(np.zeros(3), stress_target=target, steps=RELAX_STEPS)
+            relaxed += RELAX_STEPS
+        steps += relaxed
+        eps.append(DE * (k + 1))
+        qp.append(r.diagnostics["q"] / r.diagnostics["p"])
+        phi.append(r.diagnostics["friction_angle"])
+        e.append(r.diagnostics["void_ratio"])
+    cpu = time.process_time() - t0
+    phi = np.array(phi)
+    tail = max(1, int(round(0.3 * n_inc)))
+    return {"eps": np.array(eps), "qp": np.array(qp), "phi": phi, "phi_peak": float(phi.max()),
+            "phi_res": float(phi[-tail:].mean()), "e_end": float(e[-1]), "e0": pk["e0"], "cpu": cpu,
+            "steps": steps, "updates": n_inc, "setup_cpu": pk["setup_cpu"], "setup_steps": pk["setup_steps"],
+            "mem_kb": pk["mem_kb"], "peak_mb": pk["peak_mb"], "nodes": pk["nodes"], "phi_kb": pk["phi_kb"],
+            "inertial": float(np.median(inertial))}
+
+
+def compare(run, ref):
+    scale = float(np.max(ref["qp"]))
+    return {"d_peak": abs(run["phi_peak"] - ref["phi_peak"]), "d_res": abs(run["phi_res"] - ref["phi_res"]),
+            "curve": 100.0 * float(np.sqrt(np.mean((run["qp"] - ref["qp"]) ** 2))) / scale,
+            "d_e": abs(run["e_end"] - ref["e_end"])}
+
+
+JITTER = 1e-6
+
+
+def summarize(runs, refs) -> dict:
+    """Errors of a setting over the seeds: biases |mean(setting) - mean(reference)| of peak and
+    residual friction angles and final void ratio; the q/p curve error is the mean over seeds of
+    the paired RMS difference; costs are means."""
+    row = {}
+    for key, name in (("phi_peak", "d_peak"), ("phi_res", "d_res"), ("e_end", "d_e")):
+        row[name] = abs(float(np.mean([r[key] for r in runs])) - float(np.mean([r[key] for r in refs])))
+    row["curve"] = float(np.mean([compare(r, f)["curve"] for r, f in zip(runs, refs)]))
+    for name in ("phi_peak", "phi_res", "e_end", "cpu", "steps", "updates", "setup_cpu", "mem_kb",
+                 "peak_mb", "inertial", "nodes", "phi_kb"):
+        row[name] = float(np.mean([r[name] for r in runs]))
+    row["phi_peak_sd"] = float(np.std([r["phi_peak"] for r in runs])) if len(runs) > 1 else float("nan")
+    return row
+
+
+def setting(ref, knob, value):
+    k = dict(ref)
+    if knob == "unbalanced_tol":
+        k["relax"] = True
+        k["steps_per_increment"] = RELAX_STEPS
+    k[knob] = value
+    if knob == "dt_safety":  # the same strain rate in time: fewer steps with a larger step
+        k["steps_per_increment"] = max(1, int(round(ref["steps_per_increment"] * ref["dt_safety"] / value)))
+    return k
+
+
+def rve_sweeps(quick, seeds, n_inc, log):
+    ref_knobs = REF_QUICK if quick else REF
+    sweeps = SWEEPS_QUICK if quick else SWEEPS
+    cache = {}
+    for dtype in ("float64", "float32"):  # warm-up: compile (or load) the kernels before measuring
+        biaxial({**ref_knobs, "n_grains": 8, "cells_across": 12, "levelset_dtype": dtype, "steps_per_increment": 5},
+                0, 1, {})
+    refs = {}
+    for s in seeds:
+        refs[s] = biaxial(ref_knobs, s, n_inc, cache)
+        log(f"reference seed {s}: peak {refs[s]['phi_peak']:.2f} res {refs[s]['phi_res']:.2f} "
+            f"cpu {refs[s]['cpu']:.1f}s")
+    rows = []
+    for knob, values in sweeps.items():
+        for v in values:
+            k = setting(ref_knobs, knob, v)
+            runs = [refs[s] if k == ref_knobs else biaxial(k, s, n_inc, cache) for s in seeds]
+            row = summarize(runs, [refs[s] for s in seeds])
+            row.update({"knob": knob, "value": v, "is_ref": k == ref_knobs})
+            rows.append(row)
+            log(f"{knob}={v}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
+                f"cpu {row['cpu']:.1f}s")
+    # error floor: the reference with every grain displaced by JITTER x d before loading. A
+    # small RVE is chaotic: any change of any knob moves its trajectory at least this much.
+    floor = summarize([biaxial(ref_knobs, s, n_inc, cache, jitter=JITTER) for s in seeds],
+                      [refs[s] for s in seeds])
+    if len(seeds) > 1:
+        floor["seed_sd"] = float(np.std([refs[s]["phi_peak"] for s in seeds]))
+    log(f"floor: d_peak {floor['d_peak']:.2f} d_res {floor['d_res']:.2f} curve {floor['curve']:.1f}%")
+    tangents = tangent_table(ref_knobs, seeds[0], n_inc, cache, quick)
+    presets = []
+    for name in PRESETS:
+        pk = {k: PRESETS[name][k] for k in REF}
+        try:
+            runs = [biaxial(pk, s, n_inc, cache) for s in seeds]
+        except (RuntimeError, OverlapError) as e:  # a preset that fails is a finding, not a crash
+            log(f"preset {name} failed: {e}")
+            presets.append({"knob": "preset", "value": name, "failed": str(e).splitlines()[0][:120]})
+            continue
+        row = summarize(runs, [refs[s] for s in seeds])
+        row.update({"knob": "preset", "value": name, "is_ref": False})
+        presets.append(row)
+        log(f"preset {name}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
+            f"cpu {row['cpu']:.1f}s")
+    return ref_knobs, refs, rows, floor, tangents, presets
+
+
+def tangent_table(ref_knobs, seed, n_inc, cache, quick):
+    """Tangents at the start, near the peak and at the end of the reference test, against a
+    careful perturbation tangent (probe 1e-4, twice the reference's steps per probe)."""
+    pk = packing(ref_knobs, seed, cache)
+    cell = pk["cell"]
+    n_ref = int(ref_knobs["steps_per_increment"])
+    kn = dict(steps_per_increment=n_ref, servo_gain=lateral_gain(ref_knobs))
+    cell.knobs = CellKnobs(**kn)
+    target = np.array([-P, np.nan, np.nan])
+    stops = {"start": 0, "peak": max(1, n_inc // 5), "end": n_inc}
+    kinds = [("contact", None, None), ("contact_all", None, None), ("perturbation", 1e-5, n_ref),
+             ("perturbation", 1e-4, n_ref // 4), ("perturbation", 5e-5, 2 * n_ref)]
+    if quick:
+        kinds = kinds[:4]
+    names = [k if h is None else f"{k} (probe {h:g}, {st} steps)" for k, h, st in kinds]
+    rows = {n: {"err": [], "cpu": []} for n in names}
+    done = 0
+    for where, inc in stops.items():
+        while done < inc:
+            cell.deform(np.array([0.0, -DE, 0.0]), stress_target=target)
+            done += 1
+        cell.knobs = CellKnobs(**kn, perturbation=1e-4)
+        D_ref = cell.perturbation_tangent(steps=2 * n_ref)
+        for (k, h, st), name in zip(kinds, names):
+            cell.knobs = CellKnobs(**kn, perturbation=h or 1e-5)
+            t0 = time.process_time()
+            D = cell.perturbation_tangent(steps=st) if k == "perturbation" else cell.response(tangent=k).tangent
+            rows[name]["cpu"].append(time.process_time() - t0)
+            rows[name]["err"].append(100.0 * np.linalg.norm(D - D_ref) / np.linalg.norm(D_ref))
+        cell.knobs = CellKnobs(**kn)
+    return {"stops": list(stops), "rows": rows, "ref": f"perturbation (probe 1e-4, {2 * n_ref} steps)"}
+
+
+# ------------------------------------------------------------------------------------------------
+# FE²
+# ------------------------------------------------------------------------------------------------
+
+
+# the reference is the finest setting that fits the time budget; one step beyond it in mesh and
+# load step checks the reference's own error
+# Newton's rtol 2e-2 in the reference: 1e-2 is at the RVEs' stress noise near the peak (it fails on
+# some meshes: the tables show it)
+FE2_REF = {"cells": [4, 8], "steps": 20, "rtol": 2e-2, "tangent": "contact", "relax": True}
+FE2_REF_QUICK = {"cells": [3, 6], "steps": 10, "rtol": 2e-2, "tangent": "contact", "relax": True}
+FE2_SWEEPS = {"cells": [[1, 2], [2, 4], [3, 6], [4, 8]], "steps": [2, 5, 10, 20, 40],
+              "rtol": [1e-1, 5e-2, 2e-2, 1e-2], "tangent": ["contact", "contact_all", "perturbation"],
+              "relax": [False, True]}
+FE2_SWEEPS_QUICK = {"cells": [[1, 2], [2, 4], [3, 6]], "steps": [2, 5, 10], "rtol": [1e-1, 2e-2, 1e-2],
+                    "tangent": ["contact", "contact_all"], "relax": [False, True]}
+
+
+def fe2_scene(knobs, quick, out_dir):
+    sys.path.insert(0, os.path.join(ROOT, "examples"))
+    import fe2_demo
+
+    sc = fe2_demo.setup(smoke=False, out_dir=out_dir)
+    sc["mesh"]["cells"] = list(knobs["cells"])
+    sc["load"]["steps"] = int(knobs["steps"])
+    sc["load"]["final"] = 1.0
+    sc["solver"]["rtol"] = float(knobs["rtol"])
+    sc["checkpoint"]["every"] = 0
+    sc["output"].update({"fields": False, "plot": False, "csv": False})
+    for m in sc["materials"].values():
+        m["tangent"] = knobs["tangent"]
+        m["relax"] = bool(knobs["relax"])  # the demo's RVEs relax to unbalanced_tol = 0.005
+        if quick:
+            m["n_grains"] = 16
+    return sc
+
+
+def fe2_run(knobs, quick, out_dir):
+    from femdem.scene import load_scene
+    from femdem.solver import FE2Solver
+
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
+    t0 = time.process_time()
+    try:
+        s = FE2Solver(load_scene(fe2_scene(knobs, quick, out_dir)))
+        res = s.run(progress=False)
+    except Exception as e:  # a setting that does not converge is a measurement too
+        return {"failed": f"{type(e).__name__}: {str(e).splitlines()[0][:80]}", "cpu": time.process_time() - t0}
+    cpu = time.process_time() - t0
+    lam = res.load_factors
+    F = -res.reaction("top", "y")
+    models = [r.model for r in s.regions]
+    return {"lam": lam, "F": F, "cpu": cpu, "its": int(sum(h.get("iterations", 0) for h in res.history)),
+            "cuts": int(sum(h.get("cuts", 0) for h in res.history)),
+            "updates": int(sum(getattr(m, "rve_updates", 0) for m in models)),
+            "steps": int(sum(getattr(m, "dem_steps", 0) for m in models)),
+            "rves": int(sum(getattr(m, "n_points", 0) for m in models)),
+            "rve_mb": sum(_nbytes(c.snapshot()) for m in models for c in getattr(m, "cells", [])) / 1e6,
+            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3, "rss0_mb": rss0}
+
+
+def fe2_error(run, ref):
+    if "failed" in run:
+        return float("nan")
+    F = np.interp(ref["lam"], run["lam"], run["F"])
+    return 100.0 * float(np.max(np.abs(F - ref["F"]))) / float(ref["F"][-1] - ref["F"][0])
+
+
+def fe2_sweeps(quick, out_dir, log):
+    ref_knobs = FE2_REF_QUICK if quick else FE2_REF
+    sweeps = FE2_SWEEPS_QUICK if quick else FE2_SWEEPS
+    ref = fe2_run(ref_knobs, quick, out_dir)
+    if "failed" in ref:
+        raise RuntimeError(f"FE² reference failed: {ref['failed']}")
+    log(f"FE² reference: cpu {ref['cpu']:.1f}s its {ref['its']}")
+    rows = []
+    for knob, values in sweeps.items():
+        for v in values:
+            k = {**ref_knobs, knob: v}
+            run = ref if k == ref_knobs else fe2_run(k, quick, out_dir)
+            row = {"knob": knob, "value": v, "is_ref": k == ref_knobs, "err": fe2_error(run, ref), **run}
+            rows.append(row)
+            log(f"FE² {knob}={v}: err {row['err']:.2f}% cpu {row['cpu']:.1f}s")
+    return ref_knobs, ref, rows
+
+
+# ------------------------------------------------------------------------------------------------
+# output
+# ------------------------------------------------------------------------------------------------
+
+
+def machine() -> str:
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    return (f"{cpu}, {os.cpu_count()} logical cores (load average {load:.1f} when started), "
+            f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
+            f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS')}")
+
+
+def fmt(v, nd=2):
+    if isinstance(v, str):
+        return v
+    if isinstance(v, (list, tuple)):
+        return "x".join(str(x) for x in v)
+    if v != v:  # nan
+        return "-"
+    if isinstance(v, float) and (abs(v) >= 1e4 or (0 < abs(v) < 1e-2)):
+        return f"{v:.2g}"
+    return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+
+
+def rve_row(r) -> str:
+    if "failed" in r:
+        return f"| {r['knob']} | {fmt(r['value'])} | failed: {r['failed']} |" + " - |" * 11
+    v = fmt(r["value"]) + (" (ref)" if r["is_ref"] else "")
+    if r["knob"] == "unbalanced_tol":
+        v = f"relax to {fmt(r['value'])}, {RELAX_STEPS} steps/inc"
+    if r["knob"] == "dt_safety" and not r["is_ref"]:
+        v += f" ({int(round(r['steps'] / r['updates']))} steps/inc)"
+    pk = fmt(r["phi_peak"]) + (f" +- {r['phi_peak_sd']:.2f}" if r["phi_peak_sd"] == r["phi_peak_sd"] else "")
+    return (f"| {r['knob']} | {v} | {pk} | {fmt(r['d_peak'])} | {fmt(r['d_res'])} | {fmt(r['curve'], 1)} | "
+            f"{fmt(r['d_e'], 3)} | {fmt(r['cpu'])} | {int(r['steps'])} | {int(r['updates'])} | "
+            f"{fmt(r['inertial'], 4)} | {fmt(r['setup_cpu'])} | {fmt(r['mem_kb'], 0)} | {fmt(r['peak_mb'], 1)} |")
+
+
+def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=()) -> str:
+    r0 = refs[seeds[0]]
+    lines = [f"Reference: {ref_knobs}; {n_inc} increments of {DE:g} axial strain ({n_inc * DE:.0%}), "
+             f"lateral stress held at -{P:g}; seeds {list(seeds)}. d peak, d residual, d void ratio: "
+             f"|mean over seeds (setting) - mean (reference)|; q/p curve error: mean over seeds of the RMS "
+             f"difference to the reference of the same packing. Reference values (seed {seeds[0]}): peak friction angle "
+             f"{r0['phi_peak']:.2f} deg, residual {r0['phi_res']:.2f} deg, void ratio {r0['e0']:.3f} -> "
+             f"{r0['e_end']:.3f}.", ""]
+    f = floor
+    lines += [f"**Error floor** (the reference with every grain displaced by {JITTER:g} d before loading: the "
+              f"RVE is chaotic, any change of any knob moves the trajectory at least this much): peak "
+              f"{f['d_peak']:.2f} deg, residual {f['d_res']:.2f} deg, q/p curve {f['curve']:.1f} %, void ratio "
+              f"{f['d_e']:.3f}" + (f"; seed-to-seed scatter of the peak angle (sd) {f['seed_sd']:.2f} deg"
+                                   if "seed_sd" in f else "") + ". Errors at or below it are noise, not the knob.", ""]
+    head = ("| knob | value | peak phi [deg] | d peak [deg] | d residual [deg] | q/p curve err [%] | d void ratio "
+            "| CPU load [s] | DEM steps | RVE updates | inertial no. | CPU set-up [s] | RVE mem [KB] | "
+            "peak set-up [MB] |")
+    lines += [head, "|" + "---|" * (head.count("|") - 1)]
+    lines += [rve_row(r) for r in rows]
+    if presets:
+        lines += ["", "Presets (rve/presets.py) through the same test, against the same reference:", "",
+                  head, "|" + "---|" * (head.count("|") - 1)] + [rve_row(r) for r in presets]
+    lines += ["", f"Tangents at {', '.join(tangents['stops'])} of the reference test (seed {seeds[0]}), against the "
+              f"{tangents['ref']} tangent (the default perturbation probe is 1e-5):", "",
+              "| tangent | Frobenius error [%] (" + ", ".join(tangents["stops"]) + ") | CPU per evaluation [s] |",
+              "|---|---|---|"]
+    for name, d in tangents["rows"].items():
+        lines.append(f"| {name} | " + ", ".join(f"{e:.0f}" for e in d["err"]) + f" | {np.mean(d['cpu']):.2g} |")
+    return "\n".join(lines)
+
+
+def fe2_tables(ref_knobs, ref, rows, quick) -> str:
+    lines = [f"Scene scenes/fe2_demo.toml (P1 triangles, top platen 1.2 % axial strain, sides at 10 kPa, weak "
+             f"band){' with 16-grain RVEs' if quick else ''}; reference {ref_knobs}: {ref['rves']} RVEs, top force "
+             f"{ref['F'][0]:.0f} -> {ref['F'][-1]:.0f} N/m.", "",
+             "| knob | value | reaction curve err [%] | CPU [s] | Newton its | cuts | RVE updates | DEM steps | "
+             "RVE states [MB] | process peak RSS [MB] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        v = fmt(r["value"]) + (" (ref)" if r["is_ref"] else "")
+        if "failed" in r:
+            lines.append(f"| {r['knob']} | {v} | failed: {r['failed']} | {fmt(r['cpu'])} | - | - | - | - | - | - |")
+            continue
+        lines.append(f"| {r['knob']} | {v} | {fmt(r['err'])} | {fmt(r['cpu'])} | {r['its']} | {r['cuts']} | "
+                     f"{r['updates']} | {r['steps']} | {fmt(r['rve_mb'], 1)} | {fmt(r['rss_mb'], 0)} |")
+    return "\n".join(lines)
+
+
+def pareto(points):
+    """Indices of the non-dominated (cost, error) points (lower is better for both)."""
+    idx = []
+    for i, (c, e) in enumerate(points):
+        if not any((c2 <= c and e2 <= e) and (c2 < c or e2 < e) for j, (c2, e2) in enumerate(points) if j != i):
+            idx.append(i)
+    return sorted(idx, key=lambda i: points[i][0])
+
+
+def plots(rows, fe2_rows, img_dir) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(img_dir, exist_ok=True)
+    out = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, key, label in ((axes[0], "curve", "q/p curve error [% of peak q/p]"),
+                           (axes[1], "d_peak", "peak friction angle error [deg]")):
+        pts = []
+        for knob in dict.fromkeys(r["knob"] for r in rows):
+            rs = [r for r in rows if r["knob"] == knob]
+            cost = [r["cpu"] + (r["setup_cpu"] if knob in PACKING_KNOBS else 0.0) for r in rs]
+            err = [max(r[key], 1e-3) for r in rs]
+            ax.plot(cost, err, "o-", label=knob, alpha=0.8)
+            for c, e, r in zip(cost, err, rs):
+                ax.annotate(fmt(r["value"]), (c, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            pts += list(zip(cost, err))
+        front = pareto(pts)
+        ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=1, label="Pareto front")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("CPU seconds (loading; + set-up for packing knobs)")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("RVE biaxial test: error against cost, one knob at a time")
+    fig.tight_layout()
+    p = os.path.join(img_dir, "tradeoffs_rve.png")
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    out.append(p)
+    if fe2_rows:
+        fig, ax = plt.subplots(1, 1, figsize=(6, 4.2))
+        pts = []
+        for knob in dict.fromkeys(r["knob"] for r in fe2_rows):
+            rs = [r for r in fe2_rows if r["knob"] == knob and "failed" not in r]
+            cost = [r["cpu"] for r in rs]
+            err = [max(r["err"], 1e-3) for r in rs]
+            ax.plot(cost, err, "s-", label=knob)
+            for c, e, r in zip(cost, err, rs):
+                ax.annotate(fmt(r["value"]), (c, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            pts += list(zip(cost, err))
+        front = pareto(pts)
+        ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=1, label="Pareto front")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("CPU seconds")
+        ax.set_ylabel("reaction curve error [%]")
+        ax.set_title("FE² (scenes/fe2_demo.toml): error against cost")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        p = os.path.join(img_dir, "tradeoffs_fe2.png")
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        out.append(p)
+    return out
+
+
+BEGIN = "<!-- BEGIN bench_tradeoffs (generated by benchmarks/bench_tradeoffs.py --write; do not edit) -->"
+END = "<!-- END bench_tradeoffs -->"
+
+
+def write_doc(path, generated):
+    text = open(path).read() if os.path.exists(path) else f"# Trade-offs\n\n{BEGIN}\n{END}\n"
+    if BEGIN not in text or END not in text:
+        text += f"\n{BEGIN}\n{END}\n"
+    a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
+    with open(path, "w") as f:
+        f.write(text[:a] + "\n" + generated + "\n" + text[b:])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer settings, one seed (~2 min)")
+    ap.add_argument("--seeds", type=int, default=None, help="packing seeds (default 3, quick 1)")
+    ap.add_argument("--increments", type=int, default=None, help="biaxial increments (default 30, quick 25)")
+    ap.add_argument("--no-fe2", action="store_true", help="skip the FE² part")
+    ap.add_argument("--write", action="store_true", help="rewrite docs/tradeoffs.md's tables and docs/img/*.png")
+    ap.add_argument("--out", default="/tmp/femdem_bench_tradeoffs", help="folder for FE² outputs")
+    a = ap.parse_args(argv)
+    seeds = list(range(a.seeds if a.seeds else (1 if a.quick else 3)))
+    n_inc = a.increments or (25 if a.quick else 30)
+    t_start = time.time()
+
+    def log(msg):
+        print(f"[{time.time() - t_start:6.1f}s] {msg}", file=sys.stderr, flush=True)
+
+    header = (f"Machine: {machine()}. Mode: {'--quick' if a.quick else 'full'}; "
+              f"run {time.strftime('%Y-%m-%d')}.")
+    ref_knobs, refs, rows, floor, tangents, presets = rve_sweeps(a.quick, seeds, n_inc, log)
+    parts = [header, "", "### RVE: drained biaxial test, one knob at a time", "",
+             rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets)]
+    fe2_rows = []
+    if not a.no_fe2:
+        fref_knobs, fref, fe2_rows = fe2_sweeps(a.quick, a.out, log)
+        parts += ["", "### FE²: macro mesh, load step, Newton tolerance, RVE tangent, RVE relaxation", "",
+                  fe2_tables(fref_knobs, fref, fe2_rows, a.quick)]
+    parts += ["", f"Total wall time {time.time() - t_start:.0f} s."]
+    text = "\n".join(parts)
+    print(text)
+    if a.write:
+        imgs = plots(rows, fe2_rows, os.path.join(ROOT, "docs", "img"))
+        text += "\n\n" + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)
+        write_doc(os.path.join(ROOT, "docs", "tradeoffs.md"), text)
+        log(f"wrote docs/tradeoffs.md and {', '.join(imgs)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,612 @@
+"""Numerical stability at the extremes of every knob a user can turn (small sizes, < 2 min).
+
+Each case of the matrix either stays *physical* or stops with a *clear error*:
+
+physical   no NaN/inf in positions, velocities or stress; the energy stays bounded by the work
+           put in (E_kin + E_el <= E_0 + W_ext, W_ext = sum V sigma : L dt integrated step by
+           step: friction, dashpots and damping only dissipate); the stress is finite;
+clear      ValueError (bad knob) or rve.engine.OverlapError (an overlap beyond ``max_overlap``),
+error      whose message names the parameter (``dt``, ``max_overlap``, ``cells_across``, ...).
+
+The measured safe envelope is summarized in docs/tradeoffs.md ("Safe envelope").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rve import shapes
+from rve.boundaries import PeriodicCell
+from rve.cell import Cell, CellKnobs
+from rve.contact import ContactLaw
+from rve.engine import OverlapError, Simulation, State, disc_bank
+from rve.homogenize import strain_to_tensor
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+from rve.template import GrainTemplate, pack_templates
+
+P0 = 100.0  # reference confinement (consistent units; kn = 1e5 -> overlaps ~ 0.1 % of d)
+KN = 1.0e5
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+
+
+def packed_discs(n=16, mu=0.5, kn=KN, kt=None, pressure=P0, seed=1, per_grain_kn=None, **sim_kw):
+    """A consolidated periodic packing of polydisperse discs (linear law)."""
+    law = ContactLaw("linear", kn=kn, kt=kn if kt is None else kt, mu=mu, restitution=0.5)
+    spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
+                       initial_solid_fraction=0.5)
+    sim_kw.setdefault("local_damping", 0.3)
+    cell = generate(disc_bank([0.5]), spec, law, **sim_kw)
+    if per_grain_kn is not None:
+        cell = rebuild(cell, kn=per_grain_kn, **sim_kw)
+    summary = consolidate(cell, pressure, compaction_mu=0.1)
+    return cell, summary
+
+
+def rebuild(cell, mu=None, kn=None, kt=None, **sim_kw):
+    """The same grains in a new Simulation (new knobs, critical step recomputed, no history)."""
+    sim = cell.sim
+    st = sim.state.copy()
+    for name, v in (("mu", mu), ("kn", kn), ("kt", kt)):
+        if v is not None:
+            getattr(st, name)[:] = v
+    sim_kw.setdefault("local_damping", sim.local_damping)
+    new = Simulation(sim.bank, st, sim.law, cell=PeriodicCell(sim.cell.h.copy()), **sim_kw)
+    return Cell(new, cell.knobs)
+
+
+def energy(sim):
+    return sim.kinetic_energy() + sim.elastic_energy()
+
+
+def drive(cell, de, n_steps, check_every=10):
+    """Impose the strain increment ``de`` (Voigt) over ``n_steps`` steps through the cell's
+    velocity gradient, integrating the external work V sigma : L dt step by step (trapezoid).
+
+    Returns a dict: E0, E (final), W (work in), worst (max over checks of E - E0 - W, as a
+    fraction of max(W, E0)), stress (final Voigt), finite (bool)."""
+    sim = cell.sim
+    L = strain_to_tensor(np.asarray(de, float), sim.state.dim) / (n_steps * sim.dt)
+    sim.cell.L = np.zeros_like(L)
+    e0 = energy(sim)
+    w = 0.0
+    worst = -np.inf
+    sig0 = cell.stress_tensor()
+    v0 = cell.volume()
+    for k in range(n_steps):
+        sim.cell.L = L
+        sim.step()
+        sim.compute_forces()
+        sig1, v1 = cell.stress_tensor(), cell.volume()
+        w += 0.5 * (v0 * np.sum(sig0 * L) + v1 * np.sum(sig1 * L)) * sim.dt
+        sig0, v0 = sig1, v1
+        if (k + 1) % check_every == 0 or k + 1 == n_steps:
+            worst = max(worst, energy(sim) - e0 - w)
+    sim.cell.L = np.zeros_like(L)
+    st = sim.state
+    finite = bool(np.all(np.isfinite(st.pos)) and np.all(np.isfinite(st.vel)) and np.all(np.isfinite(st.omega))
+                  and np.all(np.isfinite(sig0)))
+    return {"E0": e0, "E": energy(sim), "W": w, "worst": worst / max(abs(w), e0, 1e-300),
+            "stress": sig0, "finite": finite}
+
+
+def assert_physical(out, tol=0.02):
+    assert out["finite"], "NaN or inf in the state or the stress"
+    assert out["worst"] <= tol, (f"energy exceeds the work put in by {out['worst']:.3g} of the work "
+                                 f"(E0 {out['E0']:.4g}, E {out['E']:.4g}, W {out['W']:.4g})")
+    assert np.all(np.abs(out["stress"]) < 1e6 * P0)
+
+
+def physical_or_clear_error(fn, names=("max_overlap",)):
+    """Run fn(); it must return a physical result or raise OverlapError/ValueError naming one
+    of ``names``. Returns ("ok", out) or ("error", message)."""
+    try:
+        out = fn()
+    except (OverlapError, ValueError) as e:
+        msg = str(e)
+        assert any(n in msg for n in names), f"error does not name {names}: {msg}"
+        return "error", msg
+    assert_physical(out)
+    return "ok", out
+
+
+BIAXIAL = np.array([0.006, -0.02, 0.004])  # compress y by 2 %, x expands 0.6 %, some shear (strain control)
+
+
+@pytest.fixture(scope="module")
+def discs():
+    cell, summary = packed_discs()
+    return cell, summary
+
+
+# --------------------------------------------------------------------------------------------
+# friction, stiffness ratio, stiffness contrast
+# --------------------------------------------------------------------------------------------
+
+
+DT_BUG = pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="BUG rve/engine.py Simulation.critical_timestep / rve/integrate.critical_timestep: the "
+           "single-contact estimate (grain on a fixed support) is accepted up to dt_safety = 1, but in a "
+           "packing (z ~ 4 contacts, two free grains per contact, tangential springs turning the grains) "
+           "the leapfrog is unstable from ~0.45 x: at 0.6 x the energy grows beyond the work put in "
+           "without any error (OverlapError only comes once overlaps reach max_overlap)")
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5, 100.0])
+@pytest.mark.parametrize("dt_safety", [0.01, 0.2, 0.4, 0.6, 1.0])
+def test_friction_and_time_step_matrix(discs, mu, dt_safety, request):
+    """Friction 0 .. 100 x time step 0.01 .. 1 x critical, at the same strain rate: physical up
+    to 0.4 x; beyond, physical or OverlapError (the latter for mu = 100 from 0.5 x, for all at
+    1 x)."""
+    if dt_safety == 0.6 and mu < 1:
+        request.applymarker(DT_BUG)
+    cell, _ = discs
+    c = rebuild(cell, mu=mu, dt_safety=dt_safety)
+    n = int(round(200 * 0.2 / dt_safety))
+    kind, out = physical_or_clear_error(lambda: drive(c, BIAXIAL, n))
+    if dt_safety <= 0.4:
+        assert kind == "ok", out  # inside the safe envelope: always physical
+
+
+@pytest.fixture(scope="module")
+def ellipses():
+    return packed_ellipses(0.5)
+
+
+@pytest.mark.parametrize("mu", [0.0, 100.0])
+@pytest.mark.parametrize("dt_safety", [0.2, 0.4, 0.7, 1.0])
+def test_levelset_friction_and_time_step_matrix(ellipses, mu, dt_safety, request):
+    """The same matrix for level-set ellipses (aspect 0.5, volumetric law)."""
+    if dt_safety == 0.7 and mu == 0.0:
+        request.applymarker(DT_BUG)
+    cell, _ = ellipses
+    c = rebuild(cell, mu=mu, dt_safety=dt_safety)
+    kind, out = physical_or_clear_error(lambda: drive(c, BIAXIAL, int(round(200 * 0.2 / dt_safety))))
+    if dt_safety <= 0.4:
+        assert kind == "ok", out
+    if dt_safety == 1.0:
+        assert kind == "error"
+
+
+@pytest.mark.parametrize("mu", [0.5, 100.0])
+@pytest.mark.parametrize("ratio", [0.1, 1.0, 10.0])
+def test_normal_to_tangential_stiffness_ratio(discs, ratio, mu):
+    """kn/kt from 0.1 to 10, sliding and sticking, at the edge of the envelope (0.4 x): the
+    critical step accounts for the stiffer of the two."""
+    cell, _ = discs
+    c = rebuild(cell, mu=mu, kt=KN / ratio, dt_safety=0.4)
+    assert_physical(drive(c, BIAXIAL, 100))
+
+
+def isotropic_servo(cell, pressure, steps=2000, tol=0.02):
+    """Servo the normal stresses to -pressure (shear to 0); returns the last response."""
+    target = np.array([-pressure, -pressure, 0.0])
+    for _ in range(steps // 200):
+        r = cell.deform(None, stress_target=target, steps=200)
+        if abs(r.diagnostics["p"] / pressure - 1) < tol and r.indicators["unbalanced_force"] < 0.05:
+            break
+    return r
+
+
+CONTRAST = np.where(np.arange(16) % 2 == 0, KN, KN / 1000.0)  # every other grain 1000x softer
+
+
+def test_stiffness_contrast_between_grains(discs):
+    """Per-grain kn differing by 1000x (pairs take the harmonic mean): servo to a pressure the
+    soft grains carry (overlaps ~ 1 % of d), then shearing, stays physical."""
+    cell, _ = discs
+    c = rebuild(cell, kn=CONTRAST, kt=CONTRAST, dt_safety=0.2)
+    r = isotropic_servo(c, P0 / 100)
+    assert r.diagnostics["p"] == pytest.approx(P0 / 100, rel=0.05)
+    assert_physical(drive(c, BIAXIAL, 200))
+
+
+def test_stiffness_contrast_overloaded_soft_grains_stop_clearly(discs):
+    """The same contrast at 10x the pressure the soft grains can carry: overlaps pass
+    max_overlap and the run stops with OverlapError."""
+    cell, _ = discs
+    c = rebuild(cell, kn=CONTRAST, kt=CONTRAST, dt_safety=0.2)
+    with pytest.raises(OverlapError, match="max_overlap"):
+        isotropic_servo(c, P0 * 10, steps=4000, tol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------
+# time step limits
+# --------------------------------------------------------------------------------------------
+
+
+def test_time_step_above_critical_is_refused(discs):
+    cell, _ = discs
+    crit = cell.sim.dt_critical
+    with pytest.raises(ValueError, match=r"^dt: .*critical"):
+        rebuild(cell, dt=1.01 * crit)
+    rebuild(cell, dt=crit)  # exactly critical: accepted
+
+
+SERVO_DT_BUG = ("BUG rve/cell.py Cell.deform (servo), used by rve/packing.consolidate: the servo corrects "
+                "gain x (stress error) / M per DEM STEP, so per unit of physical time its gain grows as 1/dt; "
+                "lowering dt_safety from 0.2 to 0.05 makes the loop oscillate: 10 level-set ellipses stall at "
+                "p ~ 2 (target 100) with an unbalanced-force ratio ~3 for 20000 steps (16 ellipses fail "
+                "already at 0.1), 16 discs at 0.01 never settle (p jumps between 0 and 600 with 1-2 "
+                "contacts: the cell shrinks at 2e-3 per step, 100 x faster in time than at 0.2). Fix: divide by max(dt, 0.2 dt_critical) instead of dt, i.e. a gain per "
+                "0.2 dt_critical (unchanged at the default dt_safety, constant in time below it)")
+
+
+def small_dt_consolidation(shape, dt_safety, servo_gain=0.1, max_steps=None):
+    """Consolidation at a small time step; max_steps None = 2 x what the scaled gain needs
+    (measured: ellipses at 0.05: 9000 steps, discs at 0.01: 29600)."""
+    if shape == "ellipse":
+        bank = pack_templates([GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=24))])
+        law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+        n, phi0 = 10, 0.35
+    else:
+        bank, law, n, phi0 = disc_bank([0.5]), ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5), 16, 0.5
+    spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=phi0)
+    cell = generate(bank, spec, law, dt_safety=dt_safety, local_damping=0.3)
+    if max_steps is None:
+        max_steps = 20000 if shape == "ellipse" else 60000
+    return consolidate(cell, P0, compaction_mu=0.05, max_steps=max_steps, servo_gain=servo_gain)
+
+
+SMALL_DT = [("ellipse", 0.05), ("disc", 0.01)]
+
+
+@pytest.mark.xfail(strict=True, raises=RuntimeError, reason=SERVO_DT_BUG)
+@pytest.mark.parametrize("shape,dt_safety", SMALL_DT)
+def test_consolidation_at_a_small_time_step(shape, dt_safety):
+    assert small_dt_consolidation(shape, dt_safety)["p"] == pytest.approx(P0, rel=0.02)
+
+
+@pytest.mark.parametrize("shape,dt_safety", SMALL_DT)
+def test_consolidation_at_a_small_time_step_with_the_gain_scaled_by_dt(shape, dt_safety):
+    """The workaround: servo_gain x dt_safety / 0.2 keeps the gain per unit time of the default."""
+    summary = small_dt_consolidation(shape, dt_safety, servo_gain=0.1 * dt_safety / 0.2)
+    assert summary["p"] == pytest.approx(P0, rel=0.02)
+
+
+def test_disc_consolidation_at_the_critical_time_step():
+    """dt = dt_critical while consolidating: physical or OverlapError (measured: OverlapError)."""
+    try:
+        small_dt_consolidation("disc", 1.0)
+    except OverlapError as e:
+        assert "max_overlap" in str(e)
+
+
+@pytest.mark.parametrize("kw,name", [({"dt": float("nan")}, "dt"), ({"dt": -1e-4}, "dt"),
+                                     ({"dt_safety": 0.0}, "dt_safety"), ({"dt_safety": 1.5}, "dt_safety"),
+                                     ({"max_overlap": 0.0}, "max_overlap"), ({"max_overlap": 2.0}, "max_overlap"),
+                                     ({"local_damping": 1.0}, "local_damping")])
+def test_bad_engine_knobs_are_refused(discs, kw, name):
+    cell, _ = discs
+    with pytest.raises(ValueError, match=name):
+        rebuild(cell, **kw)
+
+
+# --------------------------------------------------------------------------------------------
+# confinement
+# --------------------------------------------------------------------------------------------
+
+
+def capped(cell, per_step=1e-3):
+    """The cell with its servo's strain per step capped (CellKnobs.max_servo_strain_rate)."""
+    cell.knobs = CellKnobs(max_servo_strain_rate=per_step / cell.sim.dt)
+    return cell
+
+
+@pytest.mark.parametrize("pressure", [P0 * 1e-3, P0 * 1e-2, P0, P0 * 10])
+def test_confinement_from_nearly_zero_to_high(discs, pressure):
+    """Servo the consolidated packing to p from 1e-3 x to 10 x the reference (overlaps from
+    1e-6 d to 1 % of d) with the default knobs, then shear it: physical."""
+    cell, _ = discs
+    c = rebuild(cell, dt_safety=0.2)
+    r = isotropic_servo(c, pressure)
+    assert r.diagnostics["p"] == pytest.approx(pressure, rel=0.05)
+    assert_physical(drive(c, BIAXIAL, 200))
+
+
+@pytest.mark.parametrize("pressure", [P0 * 20, P0 * 50])
+def test_high_confinement_with_capped_servo(discs, pressure):
+    """20 x and 50 x (overlaps up to ~0.2 r): reached once the servo's strain per step is capped
+    at 1e-3, then sheared physically (or stopped by max_overlap while shearing)."""
+    cell, _ = discs
+    c = capped(rebuild(cell, dt_safety=0.2))
+    r = isotropic_servo(c, pressure)
+    assert r.diagnostics["p"] == pytest.approx(pressure, rel=0.05)
+    physical_or_clear_error(lambda: drive(c, BIAXIAL, 200))
+
+
+def test_zero_confinement_granular_gas_stays_physical(discs):
+    """Expanded until no contact is left (p = 0), then sheared: a granular gas, stress 0."""
+    cell, _ = discs
+    c = rebuild(cell, dt_safety=0.2)
+    c.deform(np.array([0.05, 0.05, 0.0]), steps=200)
+    assert c.response().diagnostics["n_contacts"] == 0
+    out = drive(c, BIAXIAL, 200)
+    assert_physical(out)
+    assert np.abs(out["stress"]).max() < 1e-3 * P0
+
+
+def loose_discs():
+    law = ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=1,
+                       initial_solid_fraction=0.5)
+    return generate(disc_bank([0.5]), spec, law, local_damping=0.3)
+
+
+@pytest.mark.parametrize("pressure", [P0 * 100, P0 * 1000])
+@pytest.mark.parametrize("start", ["consolidated", "loose"])
+def test_confinement_beyond_the_overlap_bound_stops_clearly(discs, pressure, start):
+    """p d / kn ~ 0.1 .. 1: the contact forces need overlaps beyond max_overlap = 0.25 r; with
+    the servo capped the cell compresses until OverlapError naming max_overlap."""
+    if start == "loose":
+        c = capped(loose_discs())
+        with pytest.raises(OverlapError, match="max_overlap"):
+            consolidate(c, pressure, compaction_mu=0.1, max_steps=20000)
+    else:
+        c = capped(rebuild(discs[0], dt_safety=0.2))
+        with pytest.raises(OverlapError, match="max_overlap"):
+            isotropic_servo(c, pressure, steps=20000, tol=1e-9)
+
+
+SERVO_BUG = ("BUG rve/cell.py Cell.deform (servo): the strain per step gain (target - sig) / M is unbounded "
+             "when CellKnobs.max_servo_strain_rate is None: a target far from the current stress makes "
+             "|L| dt ~ 1 in one step; 20 x P0 from a consolidated packing overshoots to an OverlapError "
+             "at the first step (reachable with a cap), 500 x P0 from a loose packing collapses h "
+             "(LinAlgError 'Singular matrix'), 1000 x flips h every step (stress 0, RuntimeError after "
+             "max_steps); (1000 x P0 from a consolidated packing even ends in MemoryError after ~100 s: "
+             "not run here)")
+
+
+@pytest.mark.xfail(strict=True, raises=OverlapError, reason=SERVO_BUG)
+def test_default_servo_reaches_20x_pressure(discs):
+    c = rebuild(discs[0], dt_safety=0.2)
+    r = isotropic_servo(c, P0 * 20)
+    assert r.diagnostics["p"] == pytest.approx(P0 * 20, rel=0.05)
+
+
+@pytest.mark.xfail(strict=True, raises=(AssertionError, np.linalg.LinAlgError), reason=SERVO_BUG)
+@pytest.mark.parametrize("pressure", [P0 * 500, P0 * 1000])
+def test_default_servo_beyond_the_overlap_bound_stops_clearly(pressure):
+    try:
+        consolidate(loose_discs(), pressure, compaction_mu=0.1, max_steps=4000)
+    except OverlapError as e:
+        assert "max_overlap" in str(e)
+    except RuntimeError as e:
+        raise AssertionError(f"not an OverlapError: {e}") from e
+    else:
+        raise AssertionError("no error at an overlap beyond the bound")
+
+
+# --------------------------------------------------------------------------------------------
+# shapes and grids
+# --------------------------------------------------------------------------------------------
+
+
+def packed_ellipses(aspect, cells_across=None, n=10, node_fraction=0.08, seed=2, pressure=P0, max_steps=20000):
+    """Consolidated level-set ellipses (semi-axes 0.5 d, 0.5 aspect d), volumetric law.
+
+    cells_across None: max(24, 8 / aspect), i.e. at least 8 cells across the minor axis (fewer
+    make the contact forces of thin grains non-conservative: see test_thin_grains_need_8_cells)."""
+    if cells_across is None:
+        cells_across = max(24, int(np.ceil(8 / aspect)))
+    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.5 * aspect, cells_across=cells_across),
+                                      max_node_spacing_fraction=node_fraction)
+    law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+    # bounding circles must fit at the start: solid fraction ~ aspect x 0.45
+    spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
+                       initial_solid_fraction=0.45 * aspect)
+    cell = generate(pack_templates([tpl]), spec, law, local_damping=0.3)
+    summary = consolidate(cell, pressure, compaction_mu=0.1, max_steps=max_steps)
+    return cell, summary
+
+
+@pytest.mark.parametrize("aspect", [1.0, 0.5, 0.2])
+def test_aspect_ratio_down_to_0p2(aspect):
+    cell, summary = packed_ellipses(aspect)
+    assert summary["p"] == pytest.approx(P0, rel=0.02)
+    assert_physical(drive(cell, BIAXIAL, 200))
+
+
+@pytest.mark.parametrize("cells_across,drift", [(24, None), (40, 0.02)])
+def test_thin_grains_need_8_cells_across_the_minor_axis(cells_across, drift):
+    """Frictionless, undamped, elastic 0.2 ellipses at rest in a jammed packing: the energy must
+    stay constant. With 8 cells across the minor axis (40 across) it does within 2 %; with 4.8
+    (24) the bilinear level set's forces are not conservative and the energy drifts by ~10 %
+    in 5000 steps (consolidation then stalls at an unbalanced-force ratio ~0.05-0.25)."""
+    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.1, cells_across=cells_across))
+    law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=10, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2,
+                       initial_solid_fraction=0.09)
+    cell = generate(pack_templates([tpl]), spec, law, local_damping=0.3)
+    try:
+        consolidate(cell, P0, compaction_mu=0.1, max_steps=6000)
+    except RuntimeError:
+        assert drift is None  # only the coarse grid may stall
+    elastic = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.0, restitution=1.0)
+    st = cell.sim.state.copy()
+    st.mu[:] = 0.0
+    sim = Simulation(cell.sim.bank, st, elastic, cell=PeriodicCell(cell.sim.cell.h.copy()))
+    e0 = energy(sim)
+    worst = 0.0
+    for _ in range(10):
+        sim.step(500)
+        worst = max(worst, abs(energy(sim) / e0 - 1))
+    if drift is None:
+        assert worst > 0.03  # documents the limit: if this starts to hold, update docs/tradeoffs.md
+    else:
+        assert worst < drift
+
+
+def test_elongated_grains_need_a_dilute_start():
+    """Aspect 0.2 at the discs' initial solid fraction: the bounding circles cannot be placed;
+    the error says what to change."""
+    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.1, cells_across=24))
+    law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5)
+    spec = PackingSpec(n=10, seed=2, initial_solid_fraction=0.45)
+    with pytest.raises(RuntimeError, match="initial_solid_fraction"):
+        generate(pack_templates([tpl]), spec, law)
+
+
+@pytest.mark.parametrize("shape", ["disc", "ellipse"])
+@pytest.mark.parametrize("cells_across", [4, 8, 30, 100])
+def test_grid_resolution_collision(shape, cells_across):
+    """Frictionless elastic off-centre collision of two level-set grains on grids of 4 to 100
+    cells across: mass properties close to exact, energy within 5 % throughout, no NaN."""
+    ls = shapes.disc(0.5, cells_across=cells_across) if shape == "disc" else \
+        shapes.ellipse(0.5, 0.25, cells_across=cells_across)
+    tpl = GrainTemplate.from_levelset(ls)
+    exact = np.pi * 0.25 * (1.0 if shape == "disc" else 0.5)
+    assert tpl.volume == pytest.approx(exact, rel=0.03 if cells_across < 8 else 0.005)
+    law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.0, restitution=1.0)
+    st = State.create([[0.0, 0.0], [1.1, 0.15]], law=law, orient=[[0.2], [1.0]])
+    st.vel[0, 0], st.vel[1, 0] = 1.0, -1.0
+    sim = Simulation(pack_templates([tpl]), st, law, dt_safety=0.1)
+    e0, v0 = energy(sim), st.vel.copy()
+    worst = 0.0
+    for _ in range(200):  # 2000 steps: the collision is over after ~1300
+        sim.step(10)
+        worst = max(worst, abs(energy(sim) / e0 - 1))
+    assert np.abs(st.vel - v0).max() > 0.3  # they did collide
+    assert np.all(np.isfinite(st.pos)) and np.all(np.isfinite(st.vel))
+    assert worst < 0.05
+
+
+@pytest.mark.parametrize("cells_across", [4, 100])
+def test_grid_resolution_packing(cells_across):
+    """A packing of ellipses on the coarsest and the finest grid: consolidates (the coarse grid's
+    contact noise settles more slowly) and shears physically."""
+    cell, summary = packed_ellipses(0.5, cells_across=cells_across, max_steps=20000)
+    assert summary["p"] == pytest.approx(P0, rel=0.02)
+    assert_physical(drive(cell, BIAXIAL, 200))
+
+
+@pytest.mark.parametrize("cells_across", [3, 2.5])
+def test_grid_too_coarse_is_refused(cells_across):
+    with pytest.raises(ValueError, match="cells_across"):
+        shapes.ellipse(0.5, 0.25, cells_across=cells_across)
+
+
+# --------------------------------------------------------------------------------------------
+# strain increments on a Cell and load reversal
+# --------------------------------------------------------------------------------------------
+
+
+def test_tiny_strain_increment_is_linear():
+    """1e-9 on a relaxed hexagonal lattice: the stress change is C : de within 1 % (no round-off
+    floor), and the same as 1e-6 scaled."""
+    from test_cell import hex_cell
+
+    cell = hex_cell()
+    cell.knobs = CellKnobs(steps_per_increment=100)
+    D = cell.response(tangent="contact").tangent
+    s0 = cell.response().stress
+    snap = cell.snapshot()
+    de = np.array([1.0, -0.5, 0.3])
+    ds = {}
+    for h in (1e-9, 1e-6):
+        ds[h] = cell.deform(h * de).stress - s0
+        cell.restore(snap)
+        assert np.linalg.norm(ds[h] - h * D @ de) < 0.01 * np.linalg.norm(h * D @ de)
+    assert np.allclose(ds[1e-9] * 1e3, ds[1e-6], rtol=1e-3, atol=1e-3 * np.abs(ds[1e-6]).max())
+
+
+@pytest.mark.parametrize("de", [1e-9, 1e-1, -1e-1])
+@pytest.mark.parametrize("steps", [20, 200])
+def test_strain_increment_extremes_on_a_cell(discs, de, steps):
+    """One increment of 1e-9 or 1e-1 (compression or extension) in 20 or 200 steps."""
+    cell, _ = discs
+    c = rebuild(cell, dt_safety=0.2)
+    c.knobs = CellKnobs(steps_per_increment=steps)
+    snap = c.snapshot()
+    s_still = c.deform(np.zeros(3)).stress  # the residual dynamics of the packing alone
+    c.restore(snap)
+    try:
+        r = c.deform(-de * np.array([0.5, 1.0, 0.0]))  # de > 0: compression
+    except OverlapError as e:
+        assert "max_overlap" in str(e)
+        return
+    assert np.all(np.isfinite(r.stress)) and np.all(np.isfinite(c.sim.state.pos))
+    if abs(de) < 1e-6:
+        # against the same steps without strain: a change of order E de, far below 1e-3 p
+        assert np.abs(r.stress - s_still).max() < 1e-3 * P0
+    elif de > 0:
+        assert -r.stress[1] > 10 * P0  # 10 % compression: a much higher stress (no OverlapError)
+    else:
+        assert np.abs(r.stress).max() < 0.5 * P0  # 10 % extension: the contacts open
+
+
+def test_strain_increment_nan_is_refused(discs):
+    cell, _ = discs
+    with pytest.raises(ValueError, match="strain_increment"):
+        cell.deform(np.array([np.nan, 0.0, 0.0]))
+
+
+@pytest.mark.parametrize("grains", ["disc", "ellipse"])
+def test_load_reversal(discs, grains):
+    """Biaxial compression by 1 % (lateral stress held), then extension back by 1 %: the stress
+    goes back towards the start at once, no NaN; and in strain control a closed cycle dissipates
+    (work in >= energy stored)."""
+    if grains == "disc":
+        cell = rebuild(discs[0], dt_safety=0.2)
+    else:
+        cell, _ = packed_ellipses(0.6, n=10)
+    cell.knobs = CellKnobs(steps_per_increment=100)
+    snap = cell.snapshot()
+    s0 = cell.response().stress
+    target = np.array([-P0, np.nan, np.nan])
+    for _ in range(10):
+        r = cell.deform(np.array([0.0, -1e-3, 0.0]), stress_target=target)
+    peak = r.stress
+    r = cell.deform(np.array([0.0, 1e-3, 0.0]), stress_target=target)
+    assert r.stress[1] > peak[1] + 0.1 * (s0[1] - peak[1])  # the first unloading step unloads
+    for _ in range(9):
+        r = cell.deform(np.array([0.0, 1e-3, 0.0]), stress_target=target)
+    assert np.all(np.isfinite(r.stress))
+    assert peak[1] < s0[1] - 0.5 * P0  # the compression loaded it
+    assert np.linalg.norm(r.stress - s0) < 0.5 * np.linalg.norm(peak - s0)
+    cell.restore(snap)
+    e0 = energy(cell.sim)
+    a = drive(cell, np.array([0.005, -0.01, 0.0]), 300)
+    b = drive(cell, np.array([-0.005, 0.01, 0.0]), 300)
+    assert_physical(a)
+    assert_physical(b)
+    assert energy(cell.sim) - e0 <= a["W"] + b["W"] + 1e-9
+
+
+RELAX_BUG = ("BUG rve/cell.py Cell.relax (called by Cell.deform when CellKnobs.relax): it freezes the cell "
+             "(L = 0) and drops the stress targets, so under mixed control the stress-controlled components "
+             "drift while relaxing: in a drained biaxial test with 50 steps per increment the lateral stress "
+             "goes from -100 to -200 within 10 increments (peak friction angle biased by ~7 deg, "
+             "docs/tradeoffs.md). Fix: pass mask/target from deform into relax and keep the servo running "
+             "on the controlled components (the same rate update as in deform, with the strain-controlled "
+             "rates 0), stopping when the unbalanced-force ratio is below tolerance AND the controlled "
+             "stresses are within tolerance of their targets")
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=RELAX_BUG)
+def test_relaxation_keeps_the_controlled_stress(discs):
+    c = rebuild(discs[0], dt_safety=0.2)
+    c.knobs = CellKnobs(steps_per_increment=50, relax=True, unbalanced_tol=0.01)
+    target = np.array([-P0, np.nan, np.nan])
+    for _ in range(10):
+        r = c.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target)
+    assert r.stress[0] == pytest.approx(-P0, rel=0.05)
+
+
+def test_relaxation_by_servo_increments_keeps_the_controlled_stress(discs):
+    """The workaround: relax with zero strain increments under the same stress target."""
+    c = rebuild(discs[0], dt_safety=0.2)
+    c.knobs = CellKnobs(steps_per_increment=50)
+    target = np.array([-P0, np.nan, np.nan])
+    for _ in range(10):
+        r = c.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target)
+        for _ in range(40):
+            if r.indicators["unbalanced_force"] < 0.01:
+                break
+            r = c.deform(np.zeros(3), stress_target=target, steps=50)
+    assert r.stress[0] == pytest.approx(-P0, rel=0.05)
