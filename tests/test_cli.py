@@ -1,6 +1,5 @@
 """The `femdem` console script (femdem.cli): subcommands, exit codes, messages."""
 
-import importlib.util
 import os
 import subprocess
 import sys
@@ -70,8 +69,6 @@ def test_bad_scene_exits_2_with_the_message(tmp_path):
 
 def test_run_validates_the_fe2_scene_first(tmp_path):
     """`femdem run` rejects a bad FE² scene with its message (pure-Python validation, exit 2)."""
-    if importlib.util.find_spec("femdem.scene") is None:
-        pytest.skip("femdem.scene not available")
     from femdem.cli import main
 
     scene = tmp_path / "bad_fe2.toml"
@@ -99,8 +96,6 @@ def _labels(path):
 
 
 def test_morphology_and_clone(tmp_path, capsys):
-    pytest.importorskip("rve.morphology")
-    pytest.importorskip("rve.parents")
     from femdem.cli import main
 
     lab = _labels(tmp_path / "labels.npy")
@@ -110,8 +105,6 @@ def test_morphology_and_clone(tmp_path, capsys):
     assert (tmp_path / "m.csv").read_text().count("\n") == 4
     assert main(["morphology", str(tmp_path / "none.npy")]) == 2
 
-    pytest.importorskip("rve.cloning")
-    pytest.importorskip("rve.clonelib")
     lib = tmp_path / "lib.npz"
     assert main(["clone", str(lab), "--n", "2", "--out", str(lib), "--no-progress", "--seed", "1"]) == 0
     from rve.scene import read_library

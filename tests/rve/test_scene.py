@@ -172,7 +172,7 @@ def test_template_bank_from_every_2d_source(tmp_path):
 
     yy, xx = np.mgrid[0:40, 0:40]
     np.save(tmp_path / "grain.npy", ((xx - 20) / 14.0) ** 2 + ((yy - 20) / 9.0) ** 2 <= 1)
-    clonelib = pytest.importorskip("rve.clonelib")
+    from rve import clonelib
     lib = clonelib.save_library(tmp_path / "lib.npz", [shapes.ellipse(1.0, 0.7, cells_across=16),
                                                       shapes.superellipse(1.0, 0.8, 4.0, cells_across=16)])
     kw = {"cells_across": 16}
@@ -209,8 +209,7 @@ def test_three_d_polyhedron_template():
 # ------------------------------------------------------------------------------------------------
 # end to end
 # ------------------------------------------------------------------------------------------------
-HAS_DIAGNOSTICS = importlib.util.find_spec("rve.diagnostics") is not None
-DIAGNOSTICS = ["void_ratio", "fabric", "peak", "dilation_angle"] if HAS_DIAGNOSTICS else []
+DIAGNOSTICS = ["void_ratio", "fabric", "peak", "dilation_angle"]
 
 TINY = {
     "rve": {"dim": 2, "seed": 3, "name": "tiny", "units": "SI"},
@@ -259,12 +258,12 @@ def test_tiny_scene_runs_end_to_end(tiny_run):
     assert np.all(res["void_ratio"] > 0) and np.all(res["coordination"] > 0)
     pr = res.stage_rows("probe")
     assert res["e_xy"][pr][-1] - res["e_xy"][sh][-1] == pytest.approx(0.002, rel=1e-9)
-    if HAS_DIAGNOSTICS:  # tracker outputs as columns; a key that repeats a base column is prefixed
-        for col in ("diag_void_ratio", "porosity", "fabric_anisotropy", "friction_angle_peak",
-                    "dilation_angle_macro", "dilation_angle_micro"):
-            assert col in rows[0], col
-        assert np.allclose(res["diag_void_ratio"], res["void_ratio"], rtol=1e-9)
-        assert np.isnan(res["dilation_angle_macro"][0]) and np.all(np.isfinite(res["dilation_angle_macro"][1:]))
+    # tracker outputs as columns; a key that repeats a base column is prefixed
+    for col in ("diag_void_ratio", "porosity", "fabric_anisotropy", "friction_angle_peak",
+                "dilation_angle_macro", "dilation_angle_micro"):
+        assert col in rows[0], col
+    assert np.allclose(res["diag_void_ratio"], res["void_ratio"], rtol=1e-9)
+    assert np.isnan(res["dilation_angle_macro"][0]) and np.all(np.isfinite(res["dilation_angle_macro"][1:]))
     # plots
     assert sorted(Path(p).name for p in res.plots) == ["friction_angle.png", "stress_strain.png",
                                                        "volumetric_strain.png"]
@@ -317,9 +316,9 @@ def test_restart_from_a_stage_checkpoint(tiny_run, tmp_path):
     assert np.array_equal(again["s_xx"], res["s_xx"][4:])
     assert np.array_equal(again["friction_angle"], res["friction_angle"][4:])
     assert np.array_equal(again.cell.sim.state.pos, res.cell.sim.state.pos)
-    if HAS_DIAGNOSTICS:  # the tracker's state travels with the checkpoint
-        for col in ("dilation_angle_macro", "fabric_anisotropy", "friction_angle_peak"):
-            assert np.array_equal(again[col], res[col][4:], equal_nan=True), col
+    # the tracker's state travels with the checkpoint
+    for col in ("dilation_angle_macro", "fabric_anisotropy", "friction_angle_peak"):
+        assert np.array_equal(again[col], res[col][4:], equal_nan=True), col
     # a clean restart keeps the earlier rows
     shutil.copy(ck / "stage_00_iso.progress.json", ck / "progress.json")
     shutil.copy(Path(res.out_dir) / "rve.csv", out / "rve.csv")
