@@ -266,19 +266,27 @@ def rve_sweeps(quick, seeds, n_inc, log):
     log(f"floor: d_peak {floor['d_peak']:.2f} d_res {floor['d_res']:.2f} curve {floor['curve']:.1f}%")
     tangents = tangent_table(ref_knobs, seeds[0], n_inc, cache, quick)
     presets = []
+    # the presets are what users cite: more seeds (5) for them in the full mode
+    pseeds = list(seeds) if quick else list(range(max(5, len(seeds))))
+    for s in pseeds:
+        if s not in refs:
+            refs[s] = biaxial(ref_knobs, s, n_inc, cache)
     for name in PRESETS:
         pk = {k: PRESETS[name][k] for k in REF}
         try:
-            runs = [biaxial(pk, s, n_inc, cache) for s in seeds]
+            runs = [biaxial(pk, s, n_inc, cache) for s in pseeds]
         except (RuntimeError, OverlapError) as e:  # a preset that fails is a finding, not a crash
             log(f"preset {name} failed: {e}")
             presets.append({"knob": "preset", "value": name, "failed": str(e).splitlines()[0][:120]})
             continue
-        row = summarize(runs, [refs[s] for s in seeds])
-        row.update({"knob": "preset", "value": name, "is_ref": False})
+        row = summarize(runs, [refs[s] for s in pseeds])
+        row.update({"knob": "preset", "value": name, "is_ref": False, "n_seeds": len(pseeds)})
         presets.append(row)
         log(f"preset {name}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
             f"cpu {row['cpu']:.1f}s")
+    ref_all = summarize([refs[s] for s in pseeds], [refs[s] for s in pseeds])
+    ref_all.update({"knob": "reference", "value": f"{len(pseeds)} seeds", "is_ref": True})
+    presets.insert(0, ref_all)
     return ref_knobs, refs, rows, floor, tangents, presets
 
 
@@ -473,7 +481,9 @@ def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=())
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
     lines += [rve_row(r) for r in rows]
     if presets:
-        lines += ["", "Presets (rve/presets.py) through the same test, against the same reference:", "",
+        n_p = presets[-1].get("n_seeds", len(seeds))
+        lines += ["", f"Presets (rve/presets.py) through the same test, against the same reference, over {n_p} "
+                  "seeds:", "",
                   head, "|" + "---|" * (head.count("|") - 1)] + [rve_row(r) for r in presets]
     lines += ["", f"Tangents at {', '.join(tangents['stops'])} of the reference test (seed {seeds[0]}), against the "
               f"{tangents['ref']} tangent (the default perturbation probe is 1e-5):", "",
@@ -509,7 +519,7 @@ def pareto(points):
     return sorted(idx, key=lambda i: points[i][0])
 
 
-def plots(rows, fe2_rows, img_dir) -> list:
+def plots(rows, fe2_rows, img_dir, presets=()) -> list:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -531,9 +541,15 @@ def plots(rows, fe2_rows, img_dir) -> list:
             pts += list(zip(cost, err))
         front = pareto(pts)
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=1, label="Pareto front")
+        for r in presets:
+            if "failed" in r or r["knob"] != "preset":
+                continue
+            c, e = r["cpu"] + r["setup_cpu"], max(r[key], 1e-3)
+            ax.plot([c], [e], "*", ms=14, color="k")
+            ax.annotate(f"preset {r['value']}", (c, e), fontsize=8, xytext=(5, -10), textcoords="offset points")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("CPU seconds (loading; + set-up for packing knobs)")
+        ax.set_xlabel("CPU seconds (loading; + set-up for packing knobs and presets)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7)
@@ -614,7 +630,7 @@ def main(argv=None) -> int:
     text = "\n".join(parts)
     print(text)
     if a.write:
-        imgs = plots(rows, fe2_rows, os.path.join(ROOT, "docs", "img"))
+        imgs = plots(rows, fe2_rows, os.path.join(ROOT, "docs", "img"), presets)
         text += "\n\n" + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)
         write_doc(os.path.join(ROOT, "docs", "tradeoffs.md"), text)
         log(f"wrote docs/tradeoffs.md and {', '.join(imgs)}")

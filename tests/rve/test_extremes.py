@@ -34,15 +34,13 @@ KN = 1.0e5
 # --------------------------------------------------------------------------------------------
 
 
-def packed_discs(n=16, mu=0.5, kn=KN, kt=None, pressure=P0, seed=1, per_grain_kn=None, **sim_kw):
+def packed_discs(n=16, mu=0.5, kn=KN, kt=None, pressure=P0, seed=1, **sim_kw):
     """A consolidated periodic packing of polydisperse discs (linear law)."""
     law = ContactLaw("linear", kn=kn, kt=kn if kt is None else kt, mu=mu, restitution=0.5)
     spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
                        initial_solid_fraction=0.5)
     sim_kw.setdefault("local_damping", 0.3)
     cell = generate(disc_bank([0.5]), spec, law, **sim_kw)
-    if per_grain_kn is not None:
-        cell = rebuild(cell, kn=per_grain_kn, **sim_kw)
     summary = consolidate(cell, pressure, compaction_mu=0.1)
     return cell, summary
 
@@ -151,6 +149,8 @@ def test_friction_and_time_step_matrix(discs, mu, dt_safety, request):
     kind, out = physical_or_clear_error(lambda: drive(c, BIAXIAL, n))
     if dt_safety <= 0.4:
         assert kind == "ok", out  # inside the safe envelope: always physical
+    if dt_safety == 1.0:
+        assert kind == "error"  # measured: OverlapError for every friction
 
 
 @pytest.fixture(scope="module")
@@ -233,8 +233,9 @@ SERVO_DT_BUG = ("BUG rve/cell.py Cell.deform (servo), used by rve/packing.consol
                 "lowering dt_safety from 0.2 to 0.05 makes the loop oscillate: 10 level-set ellipses stall at "
                 "p ~ 2 (target 100) with an unbalanced-force ratio ~3 for 20000 steps (16 ellipses fail "
                 "already at 0.1), 16 discs at 0.01 never settle (p jumps between 0 and 600 with 1-2 "
-                "contacts: the cell shrinks at 2e-3 per step, 100 x faster in time than at 0.2). Fix: divide by max(dt, 0.2 dt_critical) instead of dt, i.e. a gain per "
-                "0.2 dt_critical (unchanged at the default dt_safety, constant in time below it)")
+                "contacts: the cell shrinks at 2e-3 per step, 100 x faster in time than at 0.2). Fix: in "
+                "the rate update divide by max(dt, 0.2 dt_critical) instead of dt, i.e. a gain per 0.2 "
+                "dt_critical (unchanged at the default dt_safety, constant in time below it)")
 
 
 def small_dt_consolidation(shape, dt_safety, servo_gain=0.1, max_steps=None):
@@ -272,9 +273,11 @@ def test_consolidation_at_a_small_time_step_with_the_gain_scaled_by_dt(shape, dt
 def test_disc_consolidation_at_the_critical_time_step():
     """dt = dt_critical while consolidating: physical or OverlapError (measured: OverlapError)."""
     try:
-        small_dt_consolidation("disc", 1.0)
+        summary = small_dt_consolidation("disc", 1.0)
     except OverlapError as e:
         assert "max_overlap" in str(e)
+    else:
+        assert summary["p"] == pytest.approx(P0, rel=0.02)
 
 
 @pytest.mark.parametrize("kw,name", [({"dt": float("nan")}, "dt"), ({"dt": -1e-4}, "dt"),
