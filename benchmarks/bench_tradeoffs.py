@@ -133,8 +133,17 @@ def lateral_gain(knobs) -> float:
     return 0.1 * min(1.0, float(knobs["dt_safety"]) / 0.1)
 
 
-def packing(knobs, seed, cache):
-    """Consolidated cell (a snapshot is cached per packing-relevant knobs and seed)."""
+def packing(knobs, seed, cache, paired=False):
+    """Consolidated cell (a snapshot is cached per packing-relevant knobs and seed).
+
+    paired=False: generated and consolidated from scratch with these knobs (what a user pays).
+    paired=True: the reference packing of this seed with the grains' template and time step
+    replaced, re-equilibrated under the same isotropic stress: the same sample, so that the
+    error measures the knob and not the packing (a new template or time step makes
+    consolidation produce another sample, which differs by the seed-to-seed scatter). Such runs
+    are compared with the reference knobs taken through the same transplant (it resets the
+    contacts' shear history, which alone lowers the peak by ~3 deg). The cost columns always
+    come from the from-scratch packing."""
     key = (tuple(knobs[k] for k in PACKING_KNOBS), seed)
     if key not in cache:
         t0 = time.process_time()
@@ -153,16 +162,41 @@ def packing(knobs, seed, cache):
         mem_kb = (_nbytes(cell.snapshot()) + _nbytes(bank)) / 1e3
         cache[key] = {"cell": cell, "snap": cell.snapshot(), "setup_cpu": time.process_time() - t0,
                       "setup_steps": summary["steps"], "e0": summary["void_ratio"], "peak_mb": peak_mb,
-                      "mem_kb": mem_kb, "nodes": tpl.n_nodes, "phi_kb": bank.phi_flat.nbytes / 1e3}
+                      "mem_kb": mem_kb, "nodes": tpl.n_nodes, "phi_kb": bank.phi_flat.nbytes / 1e3,
+                      "bank": bank}
     pk = cache[key]
+    if paired and cache.get("ref_knobs") is not None and knobs["n_grains"] == cache["ref_knobs"]["n_grains"]:
+        pkey = ("paired",) + key
+        if pkey not in cache:
+            ref = packing(cache["ref_knobs"], seed, cache)
+            rc = ref["cell"]
+            from rve.boundaries import PeriodicCell
+            from rve.cell import Cell
+            from rve.engine import Simulation
+
+            st = rc.sim.state.copy()
+            st.vel[:] = 0.0
+            st.omega[:] = 0.0
+            sim = Simulation(pk["bank"], st, rc.sim.law, cell=PeriodicCell(rc.sim.cell.h.copy()),
+                             dt_safety=float(knobs["dt_safety"]), local_damping=0.3)
+            cell = Cell(sim, CellKnobs(servo_gain=0.1 * gain_scale(knobs)))
+            target = np.array([-P, -P, 0.0])
+            for _ in range(100):
+                r = cell.deform(np.zeros(3), stress_target=target, steps=200)
+                if abs(r.diagnostics["p"] / P - 1) < 0.01 and r.indicators["unbalanced_force"] < 0.02:
+                    break
+            cell.strain[:] = 0.0
+            cache[pkey] = {**pk, "cell": cell, "snap": cell.snapshot(), "e0": r.diagnostics["void_ratio"]}
+        pk = cache[pkey]
     pk["cell"].restore(pk["snap"])
     return pk
 
 
-def biaxial(knobs, seed, n_inc, cache, jitter=0.0):
+def biaxial(knobs, seed, n_inc, cache, jitter=0.0, paired=False):
     """The biaxial test of one setting; jitter: displace every grain by jitter x d at random
-    first (jitter = 1e-9 measures the chaotic sensitivity of the packing: the error floor)."""
-    pk = packing(knobs, seed, cache)
+    first (jitter = 1e-6 measures the chaotic sensitivity of the packing: the error floor);
+    paired: start from the reference packing (see :func:`packing`)."""
+    pk = packing(knobs, seed, cache, paired=paired)
     cell = pk["cell"]
     if jitter:
         rng = np.random.default_rng(1000 + seed)
@@ -238,7 +272,7 @@ def setting(ref, knob, value):
 def rve_sweeps(quick, seeds, n_inc, log):
     ref_knobs = REF_QUICK if quick else REF
     sweeps = SWEEPS_QUICK if quick else SWEEPS
-    cache = {}
+    cache = {"ref_knobs": ref_knobs}
     for dtype in ("float64", "float32"):  # warm-up: compile (or load) the kernels before measuring
         biaxial({**ref_knobs, "n_grains": 8, "cells_across": 12, "levelset_dtype": dtype, "steps_per_increment": 5},
                 0, 1, {})
@@ -248,11 +282,16 @@ def rve_sweeps(quick, seeds, n_inc, log):
         log(f"reference seed {s}: peak {refs[s]['phi_peak']:.2f} res {refs[s]['phi_res']:.2f} "
             f"cpu {refs[s]['cpu']:.1f}s")
     rows = []
+    prefs = {}  # the reference through the transplant of paired runs
     for knob, values in sweeps.items():
         for v in values:
             k = setting(ref_knobs, knob, v)
-            runs = [refs[s] if k == ref_knobs else biaxial(k, s, n_inc, cache) for s in seeds]
-            row = summarize(runs, [refs[s] for s in seeds])
+            paired = knob in PACKING_KNOBS and knob != "n_grains"
+            if paired and not prefs:
+                prefs.update({s: biaxial(ref_knobs, s, n_inc, cache, paired=True) for s in seeds})
+            base = prefs if paired else refs
+            runs = [base[s] if k == ref_knobs else biaxial(k, s, n_inc, cache, paired=paired) for s in seeds]
+            row = summarize(runs, [base[s] for s in seeds])
             row.update({"knob": knob, "value": v, "is_ref": k == ref_knobs})
             rows.append(row)
             log(f"{knob}={v}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
@@ -399,6 +438,7 @@ def fe2_sweeps(quick, out_dir, log):
         raise RuntimeError(f"FE² reference failed: {ref['failed']}")
     log(f"FE² reference: cpu {ref['cpu']:.1f}s its {ref['its']}")
     rows = []
+    prefs = {}  # the reference through the transplant of paired runs
     for knob, values in sweeps.items():
         for v in values:
             k = {**ref_knobs, knob: v}
@@ -466,7 +506,11 @@ def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=())
     lines = [f"Reference: {ref_knobs}; {n_inc} increments of {DE:g} axial strain ({n_inc * DE:.0%}), "
              f"lateral stress held at -{P:g}; seeds {list(seeds)}. d peak, d residual, d void ratio: "
              f"|mean over seeds (setting) - mean (reference)|; q/p curve error: mean over seeds of the RMS "
-             f"difference to the reference of the same packing. Reference values (seed {seeds[0]}): peak friction angle "
+             f"difference to the reference of the same packing. Knobs of the grains and the time step (node "
+             f"spacing, grid, dtype, dt_safety) start from the reference packing with the template or time step "
+             f"replaced and re-equilibrated, and are compared with the reference knobs through the same "
+             f"transplant (the same sample; their set-up cost is that of a packing from scratch); n_grains is "
+             f"a new sample. Reference values (seed {seeds[0]}): peak friction angle "
              f"{r0['phi_peak']:.2f} deg, residual {r0['phi_res']:.2f} deg, void ratio {r0['e0']:.3f} -> "
              f"{r0['e_end']:.3f}.", ""]
     f = floor
@@ -519,63 +563,73 @@ def pareto(points):
     return sorted(idx, key=lambda i: points[i][0])
 
 
-def plots(rows, fe2_rows, img_dir, presets=()) -> list:
+def plots(rows, fe2_rows, img_dir, presets=(), floor=None) -> list:
+    """Pareto plots (the reference itself, error 0, is left out; the error floor is a line)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     os.makedirs(img_dir, exist_ok=True)
     out = []
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.6))
     for ax, key, label in ((axes[0], "curve", "q/p curve error [% of peak q/p]"),
                            (axes[1], "d_peak", "peak friction angle error [deg]")):
         pts = []
         for knob in dict.fromkeys(r["knob"] for r in rows):
-            rs = [r for r in rows if r["knob"] == knob]
+            rs = [r for r in rows if r["knob"] == knob and not r["is_ref"]]
             cost = [r["cpu"] + (r["setup_cpu"] if knob in PACKING_KNOBS else 0.0) for r in rs]
-            err = [max(r[key], 1e-3) for r in rs]
+            err = [max(r[key], 1e-2) for r in rs]
             ax.plot(cost, err, "o-", label=knob, alpha=0.8)
             for c, e, r in zip(cost, err, rs):
                 ax.annotate(fmt(r["value"]), (c, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
             pts += list(zip(cost, err))
         front = pareto(pts)
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=1, label="Pareto front")
+        if floor:
+            ax.axhline(max(floor[key], 1e-2), color="grey", lw=1, ls=":", label=f"error floor ({JITTER:g} d jitter)")
         for r in presets:
             if "failed" in r or r["knob"] != "preset":
                 continue
-            c, e = r["cpu"] + r["setup_cpu"], max(r[key], 1e-3)
+            c, e = r["cpu"] + r["setup_cpu"], max(r[key], 1e-2)
             ax.plot([c], [e], "*", ms=14, color="k")
             ax.annotate(f"preset {r['value']}", (c, e), fontsize=8, xytext=(5, -10), textcoords="offset points")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("CPU seconds (loading; + set-up for packing knobs and presets)")
         ax.set_ylabel(label)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7)
-    fig.suptitle("RVE biaxial test: error against cost, one knob at a time")
+    fig.suptitle("RVE biaxial test: error against cost, one knob at a time (reference left out)")
     fig.tight_layout()
     p = os.path.join(img_dir, "tradeoffs_rve.png")
     fig.savefig(p, dpi=110)
     plt.close(fig)
     out.append(p)
     if fe2_rows:
-        fig, ax = plt.subplots(1, 1, figsize=(6, 4.2))
+        fig, ax = plt.subplots(1, 1, figsize=(6.5, 4.6))
         pts = []
         for knob in dict.fromkeys(r["knob"] for r in fe2_rows):
-            rs = [r for r in fe2_rows if r["knob"] == knob and "failed" not in r]
+            rs = [r for r in fe2_rows if r["knob"] == knob and "failed" not in r and not r["is_ref"]]
             cost = [r["cpu"] for r in rs]
-            err = [max(r["err"], 1e-3) for r in rs]
+            err = [max(r["err"], 1e-2) for r in rs]
             ax.plot(cost, err, "s-", label=knob)
             for c, e, r in zip(cost, err, rs):
                 ax.annotate(fmt(r["value"]), (c, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
             pts += list(zip(cost, err))
         front = pareto(pts)
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=1, label="Pareto front")
+        ref = next(r for r in fe2_rows if r["is_ref"])
+        ax.axvline(ref["cpu"], color="grey", lw=1, ls=":", label="reference's cost")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("CPU seconds")
         ax.set_ylabel("reaction curve error [%]")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title("FE² (scenes/fe2_demo.toml): error against cost")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
@@ -607,8 +661,18 @@ def main(argv=None) -> int:
     ap.add_argument("--increments", type=int, default=None, help="biaxial increments (default 30, quick 25)")
     ap.add_argument("--no-fe2", action="store_true", help="skip the FE² part")
     ap.add_argument("--write", action="store_true", help="rewrite docs/tradeoffs.md's tables and docs/img/*.png")
-    ap.add_argument("--out", default="/tmp/femdem_bench_tradeoffs", help="folder for FE² outputs")
+    ap.add_argument("--out", default="/tmp/femdem_bench_tradeoffs", help="folder for FE² outputs and results.json")
+    ap.add_argument("--replot", metavar="JSON", help="only redo docs/tradeoffs.md and the plots from a results.json")
     a = ap.parse_args(argv)
+    if a.replot:
+        import json
+
+        with open(a.replot) as f:
+            d = json.load(f)
+        imgs = plots(d["rows"], d["fe2_rows"], os.path.join(ROOT, "docs", "img"), d["presets"], d["floor"])
+        text = d["text"] + "\n\n" + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)
+        write_doc(os.path.join(ROOT, "docs", "tradeoffs.md"), text)
+        return 0
     seeds = list(range(a.seeds if a.seeds else (1 if a.quick else 3)))
     n_inc = a.increments or (25 if a.quick else 30)
     t_start = time.time()
@@ -629,8 +693,15 @@ def main(argv=None) -> int:
     parts += ["", f"Total wall time {time.time() - t_start:.0f} s."]
     text = "\n".join(parts)
     print(text)
+    import json
+
+    os.makedirs(a.out, exist_ok=True)
+    keep = lambda rs: [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rs]  # noqa: E731
+    with open(os.path.join(a.out, "results.json"), "w") as f:
+        json.dump({"rows": keep(rows), "fe2_rows": keep(fe2_rows), "presets": keep(presets), "floor": floor,
+                   "text": text}, f, default=float)
     if a.write:
-        imgs = plots(rows, fe2_rows, os.path.join(ROOT, "docs", "img"), presets)
+        imgs = plots(rows, fe2_rows, os.path.join(ROOT, "docs", "img"), presets, floor)
         text += "\n\n" + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)
         write_doc(os.path.join(ROOT, "docs", "tradeoffs.md"), text)
         log(f"wrote docs/tradeoffs.md and {', '.join(imgs)}")

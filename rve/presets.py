@@ -1,0 +1,183 @@
+"""Presets: named sets of numerical knobs that trade speed for accuracy.
+
+Every value comes from the measurements of ``benchmarks/bench_tradeoffs.py`` (tables in
+docs/tradeoffs.md): one knob at a time around a resolution-converged reference, a drained biaxial
+test of level-set ellipses (aspect 0.7) and the FE² demo scene. ``PRESET_NOTES`` states, for each
+preset, the error and the cost measured there; the stability limits come from
+tests/rve/test_extremes.py (the "Safe envelope" of docs/tradeoffs.md).
+
+    >>> from rve.presets import apply_preset
+    >>> knobs = apply_preset("balanced", {"n_grains": 100})
+
+Knobs (names follow the ``dem`` material-point model's parameters where it has them):
+
+``n_grains``                   grains per RVE                                  (int >= 4)
+``cells_across``               level-set grid cells across a grain             (int >= 4)
+``max_node_spacing_fraction``  surface-node spacing / equivalent diameter      (0 < f <= 0.5)
+``levelset_dtype``             "float64" or "float32" (half the grid memory)
+``dt_safety``                  time step / critical step                       (0 < f <= 1;
+                               > 0.4 is outside the measured safe envelope and warns)
+``steps_per_increment``        DEM steps per strain increment                  (int >= 1)
+``relax``                      relax to equilibrium after each increment       (bool)
+``unbalanced_tol``             relaxation tolerance (unbalanced-force ratio)   (> 0)
+``tangent``                    "contact", "contact_all" or "perturbation"
+``newton_rtol``                FE² Newton relative tolerance ([solver] rtol)   (0 < r < 1)
+
+This module only computes dictionaries; scenes and the CLI map them onto their fields.
+"""
+
+from __future__ import annotations
+
+import copy
+import numbers
+import warnings
+
+__all__ = ["PRESETS", "PRESET_NOTES", "KNOBS", "SAFE_DT_SAFETY", "apply_preset", "check_knob"]
+
+#: largest dt_safety inside the measured envelope (tests/rve/test_extremes.py: physical for every
+#: friction 0..100 and kn/kt 0.1..10 up to 0.4; from ~0.45 the energy can grow without an error)
+SAFE_DT_SAFETY = 0.4
+
+
+def _int_at_least(lo):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
+            return f"an integer >= {lo}"
+        return None
+    return check
+
+
+def _real_in(lo, hi, lo_open=True, hi_open=False):
+    def check(v):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or v != v:
+            return f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        ok_lo = v > lo if lo_open else v >= lo
+        ok_hi = v < hi if hi_open else v <= hi
+        if not (ok_lo and ok_hi):
+            return f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        return None
+    return check
+
+
+def _choice(*allowed):
+    def check(v):
+        return None if isinstance(v, str) and v in allowed else f"one of {allowed}"
+    return check
+
+
+def _bool(v):
+    return None if isinstance(v, bool) else "True or False"
+
+
+#: knob name -> validator (returns None if the value is allowed, else what is allowed)
+KNOBS = {
+    "n_grains": _int_at_least(4),
+    "cells_across": _int_at_least(4),
+    "max_node_spacing_fraction": _real_in(0.0, 0.5),
+    "levelset_dtype": _choice("float64", "float32"),
+    "dt_safety": _real_in(0.0, 1.0),
+    "steps_per_increment": _int_at_least(1),
+    "relax": _bool,
+    "unbalanced_tol": _real_in(0.0, 1.0),
+    "tangent": _choice("contact", "contact_all", "perturbation"),
+    "newton_rtol": _real_in(0.0, 1.0, hi_open=True),
+}
+
+PRESETS = {
+    # a quick look: qualitative curves, ~10x cheaper per RVE update than "accurate"
+    "fast": {
+        "n_grains": 32,
+        "cells_across": 24,
+        "max_node_spacing_fraction": 0.08,
+        "levelset_dtype": "float32",
+        "dt_safety": 0.3,
+        "steps_per_increment": 50,
+        "relax": False,
+        "unbalanced_tol": 0.1,
+        "tangent": "contact",
+        "newton_rtol": 5e-2,
+    },
+    # the default for production runs: errors near the RVE's own sample-to-sample scatter
+    "balanced": {
+        "n_grains": 64,
+        "cells_across": 24,
+        "max_node_spacing_fraction": 0.08,
+        "levelset_dtype": "float64",
+        "dt_safety": 0.2,
+        "steps_per_increment": 100,
+        "relax": False,
+        "unbalanced_tol": 0.02,
+        "tangent": "contact",
+        "newton_rtol": 2e-2,
+    },
+    # the benchmark's reference (grains x2): for convergence checks and published numbers
+    "accurate": {
+        "n_grains": 128,
+        "cells_across": 40,
+        "max_node_spacing_fraction": 0.04,
+        "levelset_dtype": "float64",
+        "dt_safety": 0.1,
+        "steps_per_increment": 400,
+        "relax": False,
+        "unbalanced_tol": 0.01,
+        "tangent": "contact",
+        "newton_rtol": 2e-2,
+    },
+}
+
+#: measured error and cost of each preset (docs/tradeoffs.md; CPU seconds on the benchmark machine)
+PRESET_NOTES = {
+    "fast": {
+        "error": "peak friction angle 40.2 +- 2.4 deg against the reference's 43.8 +- 1.9 deg (5 packings; "
+                 "< 1 deg of it from the grain-scale knobs, the rest packing scatter), residual -0.6 deg, q/p "
+                 "curve 11.9 %; FE2 with newton_rtol 5e-2: reaction curve 5.4 %",
+        "cost": "CPU 0.22 s loading + 0.71 s set-up per 6 % biaxial strain (reference 2.74 + 1.79 s), 1500 DEM "
+                "steps (8x fewer), 84 KB per RVE; FE2 Newton at rtol 5e-2: 0.65x the CPU of 2e-2",
+    },
+    "balanced": {
+        "error": "peak friction angle 39.0 +- 3.5 deg against 43.8 +- 1.9 deg (5 packings), residual -1.2 deg, "
+                 "q/p curve 10.6 %; FE2 at newton_rtol 2e-2 is the FE2 reference (its own load-step noise "
+                 "~1.5 %)",
+        "cost": "CPU 0.55 s loading + 1.13 s set-up per 6 % biaxial strain, 3000 DEM steps (4x fewer), "
+                "163 KB per RVE",
+    },
+    "accurate": {
+        "error": "peak friction angle 39.8 +- 1.5 deg against the 64-grain reference's 43.8 +- 1.9 deg "
+                 "(5 packings; the RVE-size effect, smallest scatter), residual -0.9 deg, q/p curve 10.1 %",
+        "cost": "CPU 4.34 s loading + 3.54 s set-up per 6 % biaxial strain (1.6x and 2x the reference), "
+                "12000 DEM steps, 329 KB per RVE",
+    },
+}
+
+
+def check_knob(name, value):
+    """Raise ValueError naming the knob if it is unknown or its value is not allowed."""
+    if name not in KNOBS:
+        raise ValueError(f"preset knob {name!r}: unknown; allowed: {sorted(KNOBS)}")
+    why = KNOBS[name](value)
+    if why is not None:
+        raise ValueError(f"preset knob {name!r}: {value!r}; allowed: {why}")
+    if name == "dt_safety" and value > SAFE_DT_SAFETY:
+        warnings.warn(f"dt_safety = {value!r} is above {SAFE_DT_SAFETY}, outside the measured safe envelope "
+                      "(docs/tradeoffs.md): the energy can grow without an error", UserWarning, stacklevel=3)
+
+
+def apply_preset(name: str, overrides: dict | None = None) -> dict:
+    """The knobs of preset ``name`` with ``overrides`` applied (a new dict; nothing is shared).
+
+    Unknown preset, unknown knob or a value outside its range: ValueError naming it.
+    """
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ValueError(f"preset {name!r}: unknown; allowed: {sorted(PRESETS)}")
+    if overrides is None:
+        overrides = {}
+    if not isinstance(overrides, dict):
+        raise ValueError(f"preset overrides: {type(overrides).__name__}; allowed: a dict of knob -> value")
+    knobs = copy.deepcopy(PRESETS[name])
+    for k, v in overrides.items():
+        check_knob(k, v)
+        knobs[k] = v
+    if knobs["tangent"] == "perturbation" and knobs["steps_per_increment"] < 50:
+        warnings.warn("tangent = 'perturbation' with fewer than 50 steps per probe: the probe's error "
+                      "exceeds 20 % (docs/tradeoffs.md)", UserWarning, stacklevel=2)
+    return knobs

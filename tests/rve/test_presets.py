@@ -1,0 +1,115 @@
+"""Presets (rve.presets): contents, ordering, validation, and that every preset runs."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from rve import shapes
+from rve.cell import CellKnobs
+from rve.contact import ContactLaw
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+from rve.presets import KNOBS, PRESET_NOTES, PRESETS, SAFE_DT_SAFETY, apply_preset, check_knob
+from rve.template import GrainTemplate, pack_templates
+
+NAMES = ("fast", "balanced", "accurate")
+
+
+def test_three_presets_with_every_knob():
+    assert tuple(PRESETS) == NAMES
+    for name in NAMES:
+        assert set(PRESETS[name]) == set(KNOBS), name
+        for k, v in PRESETS[name].items():
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                check_knob(k, v)  # valid, and inside the safe envelope (no warning)
+        assert PRESETS[name]["dt_safety"] <= SAFE_DT_SAFETY
+
+
+def test_presets_are_ordered_from_fast_to_accurate():
+    f, b, a = (PRESETS[n] for n in NAMES)
+    for k in ("n_grains", "cells_across", "steps_per_increment"):
+        assert f[k] <= b[k] <= a[k], k
+    for k in ("max_node_spacing_fraction", "dt_safety", "newton_rtol"):
+        assert f[k] >= b[k] >= a[k], k
+    assert [f["levelset_dtype"], a["levelset_dtype"]] == ["float32", "float64"]
+
+
+def test_every_preset_states_its_measured_error_and_cost():
+    for name in NAMES:
+        note = PRESET_NOTES[name]
+        assert note["error"] and note["cost"], name
+        assert "deg" in note["error"] and "%" in note["error"]
+        assert "CPU" in note["cost"]
+
+
+def test_apply_preset_returns_a_copy_with_overrides():
+    k = apply_preset("balanced", {"n_grains": 100, "tangent": "perturbation"})
+    assert k["n_grains"] == 100 and k["tangent"] == "perturbation"
+    assert PRESETS["balanced"]["n_grains"] == 64 and PRESETS["balanced"]["tangent"] == "contact"
+    k["dt_safety"] = 0.01
+    assert PRESETS["balanced"]["dt_safety"] == 0.2
+    assert apply_preset("fast") == PRESETS["fast"]
+    assert apply_preset("fast", {}) is not PRESETS["fast"]
+
+
+@pytest.mark.parametrize("name", ["quick", "", None, "Fast"])
+def test_unknown_preset_is_named(name):
+    with pytest.raises(ValueError, match=rf"preset {name!r}: unknown; allowed: \['accurate', 'balanced', 'fast'\]"):
+        apply_preset(name)
+
+
+def test_unknown_knob_is_named():
+    with pytest.raises(ValueError, match="preset knob 'n_grain': unknown; allowed: .*'n_grains'"):
+        apply_preset("fast", {"n_grain": 10})
+
+
+@pytest.mark.parametrize("knob,value", [("n_grains", 3), ("n_grains", 10.0), ("n_grains", True),
+                                        ("cells_across", 2), ("dt_safety", 0.0), ("dt_safety", 1.5),
+                                        ("dt_safety", float("nan")), ("levelset_dtype", "float16"),
+                                        ("relax", 1), ("tangent", "secant"), ("newton_rtol", 1.0),
+                                        ("max_node_spacing_fraction", 0.0), ("unbalanced_tol", -0.1),
+                                        ("steps_per_increment", 0)])
+def test_bad_values_are_refused_naming_the_knob(knob, value):
+    with pytest.raises(ValueError, match=rf"preset knob {knob!r}: .*allowed"):
+        apply_preset("balanced", {knob: value})
+
+
+def test_overrides_must_be_a_dict():
+    with pytest.raises(ValueError, match="overrides"):
+        apply_preset("fast", [("n_grains", 8)])
+
+
+def test_time_step_outside_the_envelope_warns():
+    with pytest.warns(UserWarning, match="safe envelope"):
+        k = apply_preset("fast", {"dt_safety": 0.7})
+    assert k["dt_safety"] == 0.7
+
+
+def test_perturbation_tangent_with_few_steps_warns():
+    with pytest.warns(UserWarning, match="perturbation"):
+        apply_preset("fast", {"tangent": "perturbation", "steps_per_increment": 25})
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_preset_runs_an_rve(name):
+    """The preset's knobs drive a small level-set RVE (8 grains) through consolidation and two
+    strain-controlled compression increments (what an FE² Gauss point does): finite stress."""
+    k = apply_preset(name, {"n_grains": 8})
+    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
+                                      max_node_spacing_fraction=k["max_node_spacing_fraction"])
+    if k["levelset_dtype"] == "float32":
+        tpl = tpl.with_dtype(np.float32)
+    law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=k["n_grains"], sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0,
+                       initial_solid_fraction=0.35)
+    cell = generate(pack_templates([tpl]), spec, law, dt_safety=k["dt_safety"], local_damping=0.3)
+    scale = min(1.0, k["dt_safety"] / 0.2)  # servo gain per unit time kept (docs/tradeoffs.md)
+    consolidate(cell, 100.0, compaction_mu=0.05, servo_gain=0.1 * scale)
+    cell.knobs = CellKnobs(steps_per_increment=k["steps_per_increment"], relax=k["relax"],
+                           unbalanced_tol=k["unbalanced_tol"], tangent=k["tangent"], servo_gain=0.2 * scale)
+    for _ in range(2):
+        r = cell.deform(np.array([0.0, -2e-3, 0.0]))
+    assert np.all(np.isfinite(r.stress)) and r.stress[1] < 0
+    if k["tangent"] != "perturbation":
+        assert np.all(np.isfinite(r.tangent))
