@@ -184,6 +184,23 @@ class SolverOptions:
             writing a checkpoint). 1e-6.
         petsc_options: options of the linear solver (prefix-free PETSc option names). Default
             direct LU (MUMPS when PETSc has it).
+        noise_rtol: noise-floor tolerance for material models whose stress carries noise (DEM
+            RVEs: a chaotic packing answers neighbouring strains with stresses that differ by
+            more than round-off, so Newton stalls at a floor instead of converging). 0 (off) or
+            >= rtol. When an attempt stalls (see stagnation_ratio) or fails by growth or
+            max_iterations, but its best iterate reached ||R|| <= noise_rtol F_ref, that iterate
+            is re-evaluated (the models are deterministic) and accepted. Such substeps are
+            counted in the ``noise_substeps`` column: they are accepted at the looser tolerance,
+            never reported as converged at rtol. Default 0.
+        stagnation_ratio: with noise_rtol > 0, an iterate whose residual is above
+            stagnation_ratio x the previous one (Newton no longer contracts) ends the attempt as
+            stalled, once the best iterate is inside the noise tolerance. In (0, 1]. 0.7.
+        line_search: backtracking line search from the second Newton iterate on: a correction
+            that does not lower ||R|| is halved (each halving is one more model update). False.
+        line_search_max: most halvings per iterate (0-20). 4.
+        max_strain_correction: trust region: from the second Newton iterate on, a correction
+            that would change some Gauss point's strain (any Voigt component) by more than this
+            is scaled down to it. 0 (off).
     """
 
     degree: int = 1
@@ -198,6 +215,11 @@ class SolverOptions:
     growth_factor: float = 2.0
     min_load_increment: float = 1e-6
     petsc_options: dict = field(default_factory=dict)
+    noise_rtol: float = 0.0
+    stagnation_ratio: float = 0.7
+    line_search: bool = False
+    line_search_max: int = 4
+    max_strain_correction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -427,6 +449,13 @@ def _solver(t: Table | None) -> SolverOptions:
                    exclusive_max=True)
     grow = t.number("growth_factor", 2.0, minimum=1.0)
     mininc = t.number("min_load_increment", 1e-6, minimum=0.0, exclusive_min=True)
+    noise = t.number("noise_rtol", 0.0, minimum=0.0, maximum=1.0, exclusive_max=True)
+    if 0.0 < noise < rtol:
+        raise fail(t.field("noise_rtol"), noise, f"0 (off) or >= {t.field('rtol')} = {rtol:g}")
+    stag = t.number("stagnation_ratio", 0.7, minimum=0.0, maximum=1.0, exclusive_min=True)
+    ls = t.boolean("line_search", False)
+    lsmax = t.integer("line_search_max", 4, minimum=0, maximum=20)
+    trust = t.number("max_strain_correction", 0.0, minimum=0.0)
     popt = {}
     pt = t.table("petsc", None)
     if pt is not None:
@@ -438,7 +467,7 @@ def _solver(t: Table | None) -> SolverOptions:
         pt.done()
     t.done()
     return SolverOptions(degree, qd, tangent, atol, rtol, maxit, divf, glim, cut, grow, mininc,
-                         popt)
+                         popt, noise, stag, ls, lsmax, trust)
 
 
 def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:

@@ -26,6 +26,22 @@ non-finite stress/tangent/residual, ||R|| > divergence_factor F_ref, or max_iter
 ``rollback()``s, the load increment is multiplied by ``cut_factor`` and retried; below
 ``min_load_increment`` a checkpoint is written and :class:`ConvergenceError` raised. After a
 converged substep every model ``commit()``s and the increment grows by ``growth_factor``.
+
+Noise floor (``noise_rtol`` > 0). A DEM RVE's stress is a deterministic but non-smooth function of
+its strain increment (a small packing rearranges chaotically), so past the peak Newton stalls at
+a residual floor of order (stress noise / stress) F_ref instead of converging. When an attempt
+stalls (an iterate above ``stagnation_ratio`` x its predecessor) or fails by growth or the
+iteration limit, but its best iterate had ||R|| <= noise_rtol F_ref, the models are re-evaluated
+at that iterate (same input, same output) and the substep is accepted. It is counted in the
+``noise_substeps`` column, and ``residual_ratio`` records the worst accepted ||R|| / F_ref of
+the step: a step accepted at the noise floor is never reported as converged at ``rtol``.
+
+Line search (``line_search = true``): from the second iterate on, a correction that does not lower
+||R|| is halved up to ``line_search_max`` times (each halving costs one model update). It guards
+against tangents that are too soft in some direction (sliding contacts dropped at the peak).
+Trust region (``max_strain_correction`` > 0): from the second iterate on, a correction that would
+change some point's strain by more than that is scaled down to it (``trust_cuts`` column), so one
+bad tangent cannot throw an RVE far from its committed state.
 """
 
 from __future__ import annotations
@@ -114,6 +130,8 @@ class _Attempt:
     reason: str = ""
     residuals: list = field(default_factory=list)
     iterations: int = 0
+    noise: bool = False       # accepted at the noise floor (noise_rtol), not at rtol
+    ratio: float = 0.0        # final |R| / F_ref
 
 
 class FE2Solver:
@@ -206,12 +224,15 @@ class FE2Solver:
         for p in self.probes:
             for c in p.components:
                 self.columns += [f"u_{p.side}_{c}", f"F_{p.side}_{c}"]
-        self.columns += ["substeps", "iterations", "t_material", "t_fe", "imbalance"]
+        self.columns += ["substeps", "iterations", "backtracks", "trust_cuts", "noise_substeps",
+                         "residual_ratio", "t_material", "t_fe", "imbalance"]
 
         # -- state ------------------------------------------------------------------------------
         self.lam = 0.0            # committed load factor
         self.step = 0             # completed load steps
         self.sub = None           # current load-increment magnitude (None: the step's nominal)
+        self.backtracks = 0       # line-search halvings so far (this run)
+        self.trust_cuts = 0       # corrections shortened by max_strain_correction (this run)
         self.sig_c = self.sig.x.array.copy()
         self.C_c = self.C.x.array.copy()
         self.C_0 = self.C.x.array.copy()
@@ -330,7 +351,8 @@ class FE2Solver:
             s, c = r.model.update(np.ascontiguousarray(deps[r.local_points]))
             s, c, fin = check_response(r.name, s, c, r.n_points, nv)
             if not fin:
-                bad.append(r.name)
+                why = getattr(r.model, "last_error", "")
+                bad.append(f"{r.name} ({why})" if why else r.name)
             sig[r.point_blocks] = s
             C[r.point_blocks] = c.reshape(r.n_points, nv * nv)
         return not bad, ",".join(bad)
@@ -365,6 +387,7 @@ class FE2Solver:
         if self.boundary.has_neumann:
             self.boundary.assemble_external(self.f_ext)
         self._restore_committed()
+        self._last_deps = np.zeros((self.n_cells * self.nqp, self.nv))
         if o.tangent == "full" or o.tangent == "modified":
             self.C_mat.x.array[:] = self.C_c
             self._assemble_matrix()
@@ -373,55 +396,129 @@ class FE2Solver:
         r0 = self._norm_free(self.b)
         f_ref = max(r0, self.f_int.norm(), self.f_ext.norm() if self.boundary.has_neumann else 0.0)
         tol = max(o.atol, o.rtol * f_ref)
+        noise_tol = max(tol, o.noise_rtol * f_ref) if o.noise_rtol > 0 else tol
         res = [r0]
+        best = (math.inf, None)          # (|R|, u) of the best iterate, for the noise floor
         growing = 0
         timers["fe"] += time.perf_counter() - tf
+
+        def fail(reason, k):
+            if best[0] <= noise_tol and o.noise_rtol > 0:
+                return self._accept_best(best, noise_tol, f_ref, res, k, reason, timers)
+            return _Attempt(False, reason, res, k, ratio=res[-1] / f_ref if f_ref > 0 else 0.0)
+
         for k in range(1, o.max_iterations + 1):
             tf = time.perf_counter()
             self.ksp.solve(self.b, self.dx_vec)
             reason = self.ksp.getConvergedReason()
             if reason < 0:
                 timers["fe"] += time.perf_counter() - tf
-                return _Attempt(False, f"linear solver failed (KSP reason {reason})", res, k)
+                return fail(f"linear solver failed (KSP reason {reason})", k)
+            u_prev = self.u.x.array.copy() if k > 1 else None
             self.u.x.petsc_vec.axpy(-1.0, self.dx_vec)
             self.u.x.scatter_forward()
-            self.du.x.array[:] = self.u.x.array - self.u_c.x.array
-            deps = self._deps_expr.eval(self.msh, self.owned_cells).reshape(-1, self.nv)
+            alpha = 1.0
+            if u_prev is not None and o.max_strain_correction > 0:
+                # trust region: no point's strain may change by more than max_strain_correction
+                # in one correction (from the second iterate on: the first one carries the
+                # Dirichlet lifting, which must be applied whole)
+                d = self._strain_increments() - self._last_deps
+                big = self.comm.allreduce(float(np.max(np.abs(d), initial=0.0)), op=MPI.MAX)
+                if big > o.max_strain_correction:
+                    alpha = o.max_strain_correction / big
+                    self.u.x.array[:] = u_prev
+                    self.u.x.petsc_vec.axpy(-alpha, self.dx_vec)
+                    self.u.x.scatter_forward()
+                    self.trust_cuts += 1
             timers["fe"] += time.perf_counter() - tf
-            tm = time.perf_counter()
-            ok, who = self._update_models(deps)
-            timers["material"] += time.perf_counter() - tm
-            ok = self.comm.allreduce(ok, op=MPI.LAND)
+            ok, who = self._evaluate(timers)
+            r = self._norm_free(self.R) if ok else math.inf
+            # backtracking line search (from the second iterate on, as above)
+            back = 0
+            if not o.line_search:
+                u_prev = None
+            while u_prev is not None and not (r < res[-1]) and back < o.line_search_max:
+                alpha *= 0.5
+                back += 1
+                self.u.x.array[:] = u_prev
+                self.u.x.petsc_vec.axpy(-alpha, self.dx_vec)
+                self.u.x.scatter_forward()
+                ok, who = self._evaluate(timers)
+                r = self._norm_free(self.R) if ok else math.inf
+            self.backtracks += back
             if not ok:
-                return _Attempt(False, "non-finite stress or tangent from the material model"
-                                f"{' of region(s) ' + who if who else ' (on another rank)'}",
-                                res, k)
+                return fail("non-finite stress or tangent from the material model"
+                            f"{' of region(s) ' + who if who else ' (on another rank)'}", k)
             tf = time.perf_counter()
-            self._assemble_residual()
-            r = self._norm_free(self.R)
             res.append(r)
             if not math.isfinite(r):
                 timers["fe"] += time.perf_counter() - tf
-                return _Attempt(False, "non-finite residual", res, k)
+                return fail("non-finite residual", k)
+            if r < best[0]:
+                best = (r, self.u.x.array.copy())
             if r <= tol:
                 timers["fe"] += time.perf_counter() - tf
-                return _Attempt(True, "", res, k)
+                return _Attempt(True, "", res, k, ratio=r / f_ref if f_ref > 0 else 0.0)
             if r > o.divergence_factor * f_ref:
                 timers["fe"] += time.perf_counter() - tf
-                return _Attempt(False, f"residual growth (|R| = {r:.3e} > divergence_factor x "
-                                f"F_ref = {o.divergence_factor * f_ref:.3e})", res, k)
+                return fail(f"residual growth (|R| = {r:.3e} > divergence_factor x "
+                            f"F_ref = {o.divergence_factor * f_ref:.3e})", k)
+            if o.noise_rtol > 0 and best[0] <= noise_tol and r > o.stagnation_ratio * res[-2]:
+                timers["fe"] += time.perf_counter() - tf
+                return fail(f"stalled (|R| = {r:.3e} > stagnation_ratio x previous)", k)
             growing = growing + 1 if r > res[-2] else 0
             if growing >= o.growth_limit:
                 timers["fe"] += time.perf_counter() - tf
-                return _Attempt(False, f"residual grew in {growing} consecutive iterations "
-                                f"(growth_limit; |R| = {r:.3e}, tolerance {tol:.3e})", res, k)
+                return fail(f"residual grew in {growing} consecutive iterations "
+                            f"(growth_limit; |R| = {r:.3e}, tolerance {tol:.3e})", k)
             if o.tangent == "full":
                 self.C_mat.x.array[:] = self.C.x.array
                 self._assemble_matrix()
             self._rhs(with_lifting=False)
             timers["fe"] += time.perf_counter() - tf
-        return _Attempt(False, f"no convergence in max_iterations = {o.max_iterations} "
-                        f"(|R| = {res[-1]:.3e}, tolerance {tol:.3e})", res, o.max_iterations)
+        return fail(f"no convergence in max_iterations = {o.max_iterations} "
+                    f"(|R| = {res[-1]:.3e}, tolerance {tol:.3e})", o.max_iterations)
+
+    def _strain_increments(self) -> np.ndarray:
+        """B (u - u_c) at the owned Gauss points, (points, nv)."""
+        self.du.x.array[:] = self.u.x.array - self.u_c.x.array
+        return self._deps_expr.eval(self.msh, self.owned_cells).reshape(-1, self.nv)
+
+    def _evaluate(self, timers: dict) -> tuple[bool, str]:
+        """Strain increment of the current iterate -> models -> residual (self.R)."""
+        tf = time.perf_counter()
+        deps = self._strain_increments()
+        self._last_deps = deps
+        timers["fe"] += time.perf_counter() - tf
+        tm = time.perf_counter()
+        ok, who = self._update_models(deps)
+        timers["material"] += time.perf_counter() - tm
+        ok = self.comm.allreduce(ok, op=MPI.LAND)
+        if ok:
+            tf = time.perf_counter()
+            self._assemble_residual()
+            timers["fe"] += time.perf_counter() - tf
+        return ok, who
+
+    def _accept_best(self, best, noise_tol, f_ref, res, k, why, timers) -> _Attempt:
+        """Noise floor: re-evaluate the best iterate (deterministic models) and accept it."""
+        r_best, u_best = best
+        if u_best is not self.u.x.array and not np.array_equal(u_best, self.u.x.array):
+            self.u.x.array[:] = u_best
+            ok, _ = self._evaluate(timers)
+            r = self._norm_free(self.R) if ok else math.inf
+            k += 1
+            if not (r <= noise_tol):
+                return _Attempt(False, f"{why}; the best iterate (|R| = {r_best:.3e}) re-evaluated "
+                                f"to |R| = {r:.3e} > noise tolerance {noise_tol:.3e}", res + [r], k,
+                                ratio=r / f_ref if f_ref > 0 else 0.0)
+            res = res + [r]
+        else:
+            r = r_best
+        if self.comm.rank == 0:
+            log.info("step %d: accepted at the noise floor (|R|/F_ref = %.3g; %s)",
+                     self.step + 1, r / f_ref if f_ref > 0 else 0.0, why)
+        return _Attempt(True, why, res, k, noise=True, ratio=r / f_ref if f_ref > 0 else 0.0)
 
     def _commit(self):
         for r in self.regions:
@@ -440,7 +537,9 @@ class FE2Solver:
         o = self.opts
         nominal = abs(lam_target - self.lam)
         sub = nominal if self.sub is None else min(self.sub, nominal)
-        substeps = iterations = 0
+        substeps = iterations = noisy = 0
+        back0, trust0 = self.backtracks, self.trust_cuts
+        worst = 0.0
         residuals = []
         failures = []
         while True:
@@ -457,6 +556,8 @@ class FE2Solver:
                 timers["material"] += time.perf_counter() - tm
                 self.lam = lam_new
                 substeps += 1
+                noisy += int(att.noise)
+                worst = max(worst, att.ratio)
                 residuals.append(att.residuals)
                 sub = sub * o.growth_factor
                 self.sub = sub
@@ -482,7 +583,8 @@ class FE2Solver:
             sub = new_sub
             self.sub = sub
         return {"substeps": substeps, "iterations": iterations, "residuals": residuals,
-                "cuts": len(failures)}
+                "cuts": len(failures), "noise_substeps": noisy, "residual_ratio": worst,
+                "backtracks": self.backtracks - back0, "trust_cuts": self.trust_cuts - trust0}
 
     # ---------------------------------------------------------------------------------------
     # measurements and outputs
@@ -499,6 +601,10 @@ class FE2Solver:
         mean = sum(tmat) / len(tmat)
         row.update({"substeps": stats.get("substeps", 0), "iterations": stats.get("iterations", 0),
                     "cuts": stats.get("cuts", 0), "residuals": stats.get("residuals", []),
+                    "noise_substeps": stats.get("noise_substeps", 0),
+                    "backtracks": stats.get("backtracks", 0),
+                    "trust_cuts": stats.get("trust_cuts", 0),
+                    "residual_ratio": stats.get("residual_ratio", 0.0),
                     "t_material": max(tmat), "t_fe": tfe,
                     "imbalance": (max(tmat) / mean) if mean > 0 else 1.0})
         return row

@@ -17,6 +17,10 @@ import numba as nb
 import numpy as np
 
 
+class CellTooSmallError(ValueError):
+    """A periodic cell deformed so far that it is no wider than the contact cutoff."""
+
+
 @nb.njit(cache=True)
 def _bin_of(s, nb_axis, periodic):
     """Integer bin index along one axis for a fractional coordinate s."""
@@ -149,7 +153,7 @@ def bins_for_cell(h: np.ndarray, periodic, cutoff: float) -> np.ndarray:
             face = np.linalg.norm(np.cross(others[0], others[1]))
         width = vol / face
         if periodic[a] and width <= cutoff:
-            raise ValueError(
+            raise CellTooSmallError(
                 f"periodic cell: width {width:.6g} along axis {a} is not larger than the contact "
                 f"cutoff {cutoff:.6g} (2 x largest bounding radius + skin); allowed: a cell wider "
                 "than the cutoff (use more grains or a smaller skin)"

@@ -104,6 +104,20 @@ class DEMModel:
         Param("adaptive_friction_ratio", "float", default=0.6,
               check=lambda v: None if 0 < v <= 1 else "in (0, 1]",
               doc="how far from failure a point must be to be advanced by its tangent"),
+        Param("max_inertial_number", "float", default=1e-3,
+              check=lambda v: None if 0 < v < 1 else "in (0, 1)",
+              doc="quasi-static bound: an increment is applied over at least as many DEM steps as "
+                  "keep the inertial number I = rate d sqrt(rho / p) below this (large Newton "
+                  "iterates otherwise hit the packing like an impact)"),
+        Param("tangent_update", "str", default="none", choices=("none", "broyden"),
+              doc="'broyden': per point, a rank-1 secant (Broyden) correction of the tangent after "
+                  "every RVE run, from the change of strain and stress since the previous run, "
+                  "kept across steps; it makes the tangent agree with the RVE along the strains "
+                  "Newton explores (the contact tangent is an affine bound and stays stiff at the "
+                  "peak, where Newton then stalls)"),
+        Param("broyden_min_strain", "float", default=1e-7, check=_pos,
+              doc="smallest strain change (max |component|) used for a Broyden correction: below "
+                  "it the RVE's dynamic noise would dominate the secant"),
     )
 
     def __init__(self, dim: int, n_points: int, context: PointContext | None = None, **params):
@@ -139,6 +153,7 @@ class DEMModel:
         self._committed_resp = [c.response() for c in self.cells]
         self._trial_resp = list(self._committed_resp)
         self.dem_steps = 0
+        self.last_error = ""      # the last RVE failure (an OverlapError answered with NaN)
         self.rve_updates = 0
         self.tangent_updates = 0
         # adaptive option: strain applied by the tangent since the cell last ran (not yet seen by it)
@@ -147,6 +162,16 @@ class DEMModel:
         self._trial_predicted = np.zeros(self.n_points, dtype=bool)
         self._peak_phi = np.array([max(r.diagnostics["friction_angle"], 1e-12) for r in self._committed_resp])
         self._commits = 0
+        # Broyden secant tangents: committed matrices and the last (strain, stress) pair seen in
+        # the current step (strain measured from the committed state)
+        self._broyden = p["tangent_update"] == "broyden"
+        if self._broyden:
+            self._B_c = np.array([r.tangent for r in self._committed_resp], dtype=float).reshape(
+                self.n_points, self.nv, self.nv)
+            self._B = self._B_c.copy()
+            self._last_de = np.zeros((self.n_points, self.nv))
+            self._last_sig = np.array([r.stress for r in self._committed_resp], dtype=float).reshape(
+                self.n_points, self.nv)
         self._snap = self._snapshot_owners()
         if p["diagnostics"]:
             from rve.diagnostics import DiagnosticsTracker
@@ -243,6 +268,9 @@ class DEMModel:
 
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
+        from rve.engine import OverlapError
+        from rve.neighbors import CellTooSmallError
+
         de = np.asarray(strain_increment, dtype=float)
         if de.shape != (self.n_points, self.nv):
             raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
@@ -272,19 +300,55 @@ class DEMModel:
             else:
                 if self._trial[k]:
                     cell.rollback()
-                r = cell.deform(total)
+                try:
+                    r = cell.deform(total, steps=self._steps_for(k, total))
+                except (OverlapError, CellTooSmallError) as err:
+                    # an iterate too large for the packing: a non-finite answer makes the solver
+                    # cut the step (the cell is restored by rollback)
+                    self._trial[k] = True
+                    self.last_error = f"point {k}: {err}"
+                    stress[k] = np.nan
+                    tangent[k] = np.nan
+                    continue
+                self.dem_steps += r.steps
                 if r.tangent is None:  # perturbation tangent from the committed state
                     snap = cell.snapshot()
                     cell.rollback()
-                    r.tangent = cell.perturbation_tangent()
+                    r.tangent, probe_steps = cell.perturbation_tangent(return_steps=True)
+                    self.dem_steps += probe_steps  # the probes are DEM work too
                     cell.restore(snap)
                 self._trial[k] = True
-                self.dem_steps += r.steps
                 self.rve_updates += 1
             self._trial_resp[k] = r
             stress[k] = r.stress
             tangent[k] = r.tangent if r.tangent is not None else self._committed_tangent(k)
+            if self._broyden:
+                tangent[k] = self._secant(k, total, stress[k])
         return stress, tangent
+
+    def _steps_for(self, k, de) -> int:
+        """DEM steps for the increment de: steps_per_increment, or more where the inertial
+        number I = (|de|_max / (n dt)) d_mean sqrt(rho / p) would exceed max_inertial_number."""
+        p = self.params
+        sim = self.cells[k].sim
+        pc = self._committed_resp[k].diagnostics["p"]
+        n = p["steps_per_increment"]
+        if pc > 0:
+            dmean = 2.0 * float(np.mean(sim.radius))
+            rho = float(np.mean(sim.state.density))
+            need = float(np.max(np.abs(de))) * dmean * np.sqrt(rho / pc) / (p["max_inertial_number"] * sim.dt)
+            n = max(n, int(np.ceil(need)))
+        return n
+
+    def _secant(self, k, de, sig):
+        """Broyden's rank-1 update of point k's tangent with the last strain/stress change."""
+        s = de - self._last_de[k]
+        if np.max(np.abs(s)) >= self.params["broyden_min_strain"]:
+            B = self._B[k]
+            B += np.outer(sig - self._last_sig[k] - B @ s, s) / (s @ s)
+            self._last_de[k] = de
+            self._last_sig[k] = sig
+        return self._B[k].copy()
 
     def _far_from_failure(self, k) -> bool:
         r = self._committed_resp[k]
@@ -306,6 +370,10 @@ class DEMModel:
                 self._trial[k] = False
                 self.pending[k] = 0.0
                 self._peak_phi[k] = max(self._peak_phi[k], self._trial_resp[k].diagnostics["friction_angle"])
+        if self._broyden:
+            self._B_c[:] = self._B
+            self._last_de[:] = 0.0
+            self._last_sig[:] = [r.stress for r in self._committed_resp]
         for t, cell in zip(self._trackers, self.cells):
             t.evaluate(cell)
         self._commits += 1
@@ -313,6 +381,10 @@ class DEMModel:
 
     def rollback(self):
         self._trial_predicted[:] = False
+        if self._broyden:
+            self._B[:] = self._B_c
+            self._last_de[:] = 0.0
+            self._last_sig[:] = [r.stress for r in self._committed_resp]
         for k, cell in enumerate(self.cells):
             if self._trial[k]:
                 cell.rollback()
@@ -326,6 +398,8 @@ class DEMModel:
             out[f"p{k}"] = cell.state_arrays()
         out["pending"] = self.pending.copy()
         out["peak_phi"] = self._peak_phi.copy()
+        if self._broyden:
+            out["broyden"] = self._B_c.copy()
         return out
 
     def load_state_dict(self, d):
@@ -340,6 +414,13 @@ class DEMModel:
             cell.commit()
             self._committed_resp[k] = cell.response()
             self._trial[k] = False
+        if self._broyden:
+            if "broyden" not in d:
+                raise ValueError("state has no 'broyden' tangents but tangent_update = 'broyden'")
+            self._B_c = np.array(d["broyden"], dtype=float).reshape(self.n_points, self.nv, self.nv)
+            self._B = self._B_c.copy()
+            self._last_de[:] = 0.0
+            self._last_sig[:] = [r.stress for r in self._committed_resp]
 
     def diagnostics(self):
         keys = ("void_ratio", "coordination", "friction_angle", "sliding_fraction", "p", "q")
