@@ -54,7 +54,8 @@ def cmd_rve(args) -> int:
     from rve.runner import run_rve_scene
 
     try:
-        res = run_rve_scene(args.scene, out_dir=args.out, progress=not args.no_progress, restart=args.restart)
+        res = run_rve_scene(args.scene, out_dir=args.out, progress=not args.no_progress, restart=args.restart,
+                            preset=args.preset)
     except RuntimeError as exc:  # the run failed (consolidation not reached, overlap, ...): say why
         if os.environ.get("FEMDEM_TRACEBACK"):
             raise
@@ -76,14 +77,15 @@ def cmd_run(args) -> int:
     except ImportError as exc:  # pragma: no cover
         _err(f"femdem.scene is not available ({exc})")
         return EXIT_MISSING
-    load_scene(args.scene)  # validation first: pure Python, no DOLFINx needed
+    load_scene(args.scene, preset=args.preset)  # validation first: pure Python, no DOLFINx needed
     try:
         from femdem.solver import run_scene
     except ImportError as exc:
         _err(f"`femdem run` needs the FE² solver and DOLFINx ({exc}); install them with "
              "`pip install femdem[fem]` (or conda-forge dolfinx >= 0.10)")
         return EXIT_MISSING
-    res = run_scene(args.scene, restart=args.restart, progress=not args.no_progress)
+    res = run_scene(args.scene, restart=args.restart, progress=not args.no_progress,
+                    preset=args.preset)
     csv = getattr(res, "csv_path", None)
     steps = len(getattr(res, "history", [])) - 1
     print(f"{getattr(res, 'scene', args.scene)}: {steps} load steps" + (f"; CSV {csv}" if csv else ""))
@@ -246,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("rve", help="run a standalone RVE test scene (TOML)")
     p.add_argument("scene", help="RVE scene TOML file (schema: rve.scene)")
+    p.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+                   help="numerical preset (docs/tradeoffs.md) for the knobs the scene leaves unset")
     p.add_argument("--out", default=None, help="output folder (default: the scene's output.dir)")
     p.add_argument("--restart", action="store_true", help="continue from the last stage checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -253,6 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run an FE² scene (needs DOLFINx)")
     p.add_argument("scene", help="FE² scene TOML file (schema: femdem.scene)")
+    p.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+                   help="numerical preset (docs/tradeoffs.md) for the knobs the scene leaves unset")
     p.add_argument("--restart", action="store_true", help="continue from the latest checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)

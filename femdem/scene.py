@@ -7,7 +7,8 @@ what is allowed. Unknown keys are errors. Pure Python: no DOLFINx.
 
 Schema (defaults in parentheses; see ``scenes/fe2_*.toml`` for complete examples)::
 
-    [scene]            name ("scene" or the file stem), description ("")
+    [scene]            name ("scene" or the file stem), description (""), preset (none; fast,
+                       balanced or accurate: fills dem knobs and solver.rtol left unset)
     [mesh]             kind = "rectangle" | "box" | "file"
                        rectangle/box: min, max (lists of dim numbers), cells (dim ints >= 1),
                                       cell_type ("triangle" 2D / "tetrahedron" 3D; also
@@ -520,11 +521,63 @@ def _checkpoint(t: Table | None) -> CheckpointSpec:
     return CheckpointSpec(every, d, keep)
 
 
-def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None) -> Scene:
+#: preset knobs (rve.presets) that are parameters of the ``dem`` material-point model
+DEM_PRESET_KNOBS = ("n_grains", "cells_across", "dt_safety", "steps_per_increment", "relax",
+                    "unbalanced_tol", "tangent")
+
+
+def expand_presets(data: dict, preset: str | None = None) -> dict:
+    """Fill knobs from a named preset (rve.presets: fast, balanced, accurate); a new dict.
+
+    The preset comes from ``preset`` (the CLI's ``--preset``, which wins), else from
+    ``scene.preset``; a ``dem`` material may name its own with ``preset = "..."``. A preset only
+    fills what the scene leaves unset: every knob can still be set by hand. It sets the ``dem``
+    knobs of DEM_PRESET_KNOBS and ``solver.rtol`` (the preset's newton_rtol); its level-set knobs
+    (node spacing, float32 grids) apply to RVE scenes (femdem rve), not to FE² materials.
+    """
+    import copy
+
+    from rve.presets import PRESETS, apply_preset
+
+    out = copy.deepcopy(data)
+    meta = out.get("scene") if isinstance(out.get("scene"), dict) else None
+    scene_preset = meta.pop("preset", None) if meta is not None else None
+    if preset is not None:
+        scene_preset = preset
+    where = "--preset" if preset is not None else "scene.preset"
+    if scene_preset is not None and scene_preset not in PRESETS:
+        raise fail(where, scene_preset, f"one of {sorted(PRESETS)}")
+    mats = out.get("materials")
+    if isinstance(mats, dict):
+        for mname, m in mats.items():
+            if not isinstance(m, dict):
+                continue
+            own = m.pop("preset", None)
+            if own is not None and own not in PRESETS:
+                raise fail(f"materials.{mname}.preset", own, f"one of {sorted(PRESETS)}")
+            name = own if own is not None else scene_preset
+            if name is None or m.get("model") != "dem":
+                if own is not None and m.get("model") != "dem":
+                    raise fail(f"materials.{mname}.preset", own, "a preset on a 'dem' material only")
+                continue
+            knobs = apply_preset(name)
+            for k in DEM_PRESET_KNOBS:
+                m.setdefault(k, knobs[k])
+    if scene_preset is not None:
+        solver = out.setdefault("solver", {})
+        if isinstance(solver, dict):
+            solver.setdefault("rtol", apply_preset(scene_preset)["newton_rtol"])
+    return out
+
+
+def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
+               preset: str | None = None) -> Scene:
     """Read and validate a scene from a TOML path or a dict (same structure).
 
     Relative mesh paths are resolved against ``base_dir`` (default: the TOML file's folder, or
-    the working directory for a dict). Raises :class:`SceneError` on the first bad field.
+    the working directory for a dict). ``preset`` (fast, balanced, accurate) fills the knobs the
+    scene leaves unset (see :func:`expand_presets`). Raises :class:`SceneError` on the first bad
+    field.
     """
     if isinstance(source, (str, os.PathLike)):
         p = Path(source)
@@ -543,6 +596,7 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None) ->
     else:
         raise SceneError(f"scene = {type(source).__name__}: expected a TOML path or a dict")
 
+    data = expand_presets(data, preset)
     top = Table(data, "")
     meta = top.table("scene", None)
     if meta is not None:

@@ -827,14 +827,20 @@ def _jsonable(obj):
 
 
 def run_scene(scene: str | os.PathLike | dict | Scene, restart: bool = False,
-              progress: bool = True, comm=None) -> RunResult:
+              progress: bool = True, comm=None, preset: str | None = None) -> RunResult:
     """Validate ``scene`` (TOML path, dict or :class:`Scene`), solve it, return the history.
 
     Collective over ``comm`` (default ``MPI.COMM_WORLD``), so it runs unchanged under
     ``mpiexec -n N python -c "from femdem.solver import run_scene; run_scene('s.toml')"``.
-    ``restart=True`` continues from the latest checkpoint of the scene.
+    ``restart=True`` continues from the latest checkpoint of the scene. ``preset`` (fast,
+    balanced, accurate) fills the knobs the scene leaves unset (femdem.scene.expand_presets).
     """
-    sc = scene if isinstance(scene, Scene) else load_scene(scene)
+    if isinstance(scene, Scene):
+        if preset is not None:
+            raise ValueError("preset: give it with a TOML path or dict, not an already built Scene")
+        sc = scene
+    else:
+        sc = load_scene(scene, preset=preset)
     solver = FE2Solver(sc, comm)
     return solver.run(restart=restart, progress=progress)
 

@@ -335,7 +335,8 @@ def _release_shear(cell, pk) -> int:
 # ------------------------------------------------------------------------------------------------
 # the run
 # ------------------------------------------------------------------------------------------------
-def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = False) -> RunResult:
+def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = False,
+                  preset: str | None = None) -> RunResult:
     """Validate and run a standalone RVE scene (TOML path, dict or :class:`RVEScene`).
 
     out_dir overrides ``output.dir``. restart=True continues from the last checkpoint in
@@ -348,7 +349,7 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
     from .packing import consolidate, generate
 
     t_start = time.perf_counter()
-    sc = scene if isinstance(scene, RVEScene) else load_rve_scene(scene)
+    sc = scene if isinstance(scene, RVEScene) else load_rve_scene(scene, preset=preset)
     out = os.path.abspath(out_dir or sc.output.dir)
     ck_dir = os.path.join(out, "checkpoints")
     vtu_dir = os.path.join(out, "vtu")

@@ -25,7 +25,9 @@ Schema (defaults in parentheses)
 ``[rve]``
     dim (2) | 2 or 3;  mode ("periodic") | "periodic" (periodic cell, any strain path) or "box"
     (2 dim frictionless walls: normal components only); seed (0) for the packing;
-    name (file stem, or "rve"); description (""); units ("SI", a label).
+    name (file stem, or "rve"); description (""); units ("SI", a label); preset (none; fast,
+    balanced or accurate from :mod:`rve.presets`: fills the knobs left unset, see
+    :func:`expand_rve_preset`).
 ``[grains]``
     n (100) grains; density (2650);
     sizes (``{kind = "uniform", low = 0.8e-3, high = 1.2e-3}``) equivalent diameters:
@@ -410,8 +412,53 @@ def read_mask(path: str, key: str | None = None, label: int | None = None) -> np
 # ------------------------------------------------------------------------------------------------
 # parsing
 # ------------------------------------------------------------------------------------------------
-def load_rve_scene(scene, base_dir=None) -> RVEScene:
+def expand_rve_preset(data: dict, preset: str | None = None) -> dict:
+    """Fill the knobs a scene leaves unset from a named preset (:mod:`rve.presets`); a new dict.
+
+    ``preset`` (the CLI's ``--preset``) wins over ``rve.preset``. Mapping: n_grains ->
+    grains.n; cells_across and max_node_spacing_fraction -> every level-set template's
+    cells_across and node_spacing_fraction; dt_safety -> engine.dt_safety (unless engine.dt is
+    given); steps_per_increment, relax, unbalanced_tol, tangent -> [cell]. The FE² knob
+    newton_rtol and levelset_dtype (float32 grids are a library option) do not apply here.
+    """
+    import copy
+
+    from .presets import PRESETS, apply_preset
+
+    out = copy.deepcopy(data)
+    rv = out.get("rve") if isinstance(out.get("rve"), dict) else None
+    name = rv.pop("preset", None) if rv is not None else None
+    where = "rve.preset"
+    if preset is not None:
+        name, where = preset, "--preset"
+    if name is None:
+        return out
+    if name not in PRESETS:
+        raise _fail(where, name, f"one of {sorted(PRESETS)}")
+    k = apply_preset(name)
+    grains = out.setdefault("grains", {})
+    if isinstance(grains, dict):
+        grains.setdefault("n", k["n_grains"])
+        for tpl in grains.get("templates", []) or []:
+            if isinstance(tpl, dict) and (tpl.get("shape") not in ("disc", "sphere", "library", "image", None)
+                                          or tpl.get("levelset")):
+                tpl.setdefault("cells_across", k["cells_across"])
+                tpl.setdefault("node_spacing_fraction", k["max_node_spacing_fraction"])
+    eng = out.setdefault("engine", {})
+    if isinstance(eng, dict) and "dt" not in eng:
+        eng.setdefault("dt_safety", k["dt_safety"])
+    cell = out.setdefault("cell", {})
+    if isinstance(cell, dict):
+        for key in ("steps_per_increment", "relax", "unbalanced_tol", "tangent"):
+            cell.setdefault(key, k[key])
+    return out
+
+
+def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
     """Validate a scene: a TOML path, or a dict of the same structure. Raises :class:`SceneError`.
+
+    ``preset`` (fast, balanced, accurate) fills the knobs the scene leaves unset
+    (:func:`expand_rve_preset`; also ``rve.preset`` in the scene).
 
     Relative ``file`` paths of templates are taken from the scene file's folder (a dict: from
     ``base_dir`` or the working directory); ``output.dir`` from the working directory.
@@ -435,6 +482,7 @@ def load_rve_scene(scene, base_dir=None) -> RVEScene:
         default_name = "rve"
     else:
         raise SceneError(f"scene = {_show(scene)}; allowed: a TOML file path or a dict")
+    data = expand_rve_preset(data, preset)
     top = _Table(data, "")
     unknown = [k for k in data if k not in SECTIONS]
     if unknown:
