@@ -1,0 +1,71 @@
+"""The dem model's adaptive option: DEM work saved against the error it introduces.
+
+Runs the FE² demo scene (scenes/fe2_demo.toml, 36 RVEs) with ``adaptive_strain`` = 0 (every
+point runs DEM at every Newton iterate: the reference) and with larger bounds, and prints a table:
+RVE updates, tangent-only updates, DEM steps, CPU seconds, and the error of the platen-force curve
+(max |F - F_ref| / max |F_ref - F_0| over the load steps).
+
+    python benchmarks/bench_adaptive.py [--bounds 0 2e-4 5e-4 1e-3] [--steps 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+import tomllib
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SCENE = os.path.join(HERE, "..", "scenes", "fe2_demo.toml")
+
+
+def run(bound: float, steps: int, out: str) -> dict:
+    from femdem.solver import FE2Solver
+    from femdem.scene import load_scene
+
+    with open(SCENE, "rb") as f:
+        d = tomllib.load(f)
+    d["load"]["steps"] = steps
+    d["checkpoint"]["every"] = 0
+    d["output"].update({"dir": out, "fields": False, "plot": False})
+    for m in d["materials"].values():
+        m["adaptive_strain"] = bound
+    sol = FE2Solver(load_scene(d))
+    t0 = time.process_time()
+    res = sol.run(progress=False)
+    cpu = time.process_time() - t0
+    models = [r.model for r in sol.regions]
+    return {"bound": bound, "F": -res.reaction("top", "y"), "cpu": cpu,
+            "dem_steps": sum(m.dem_steps for m in models),
+            "rve_updates": sum(m.rve_updates for m in models),
+            "tangent_updates": sum(m.tangent_updates for m in models),
+            "iterations": int(sum(h.get("iterations", 0) for h in res.history))}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bounds", type=float, nargs="+", default=[0.0, 2e-4, 5e-4, 1e-3])
+    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--out", default="/tmp/femdem_bench_adaptive")
+    a = ap.parse_args(argv)
+    rows = [run(b, a.steps, os.path.join(a.out, f"b{b:g}")) for b in a.bounds]
+    ref = rows[0]
+    span = np.max(np.abs(ref["F"] - ref["F"][0]))
+    print(f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {a.steps} load steps to 1.2 % "
+          f"axial strain); machine: {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}")
+    print("| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s | force-curve error |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        err = np.max(np.abs(r["F"] - ref["F"])) / span if span > 0 else 0.0
+        print(f"| {r['bound']:g} | {r['iterations']} | {r['rve_updates']} | {r['tangent_updates']} | "
+              f"{r['dem_steps']} | {r['cpu']:.1f} | {100 * err:.2f} % |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
