@@ -20,7 +20,7 @@ from ._fenics import MPI, dolfinx, io, mesh, ufl
 from .predicates import Geometry, Predicate
 from .scene import MeshSpec
 
-__all__ = ["build_mesh", "bounding_geometry", "locate_boundary_facets", "convert_to_xdmf",
+__all__ = ["build_mesh", "check_mesh", "bounding_geometry", "locate_boundary_facets", "convert_to_xdmf",
            "read_meshio_arrays"]
 
 _CELL_TYPES = {"triangle": mesh.CellType.triangle, "quadrilateral": mesh.CellType.quadrilateral,
@@ -112,7 +112,87 @@ def build_mesh(spec: MeshSpec, comm=MPI.COMM_WORLD):
         raise ValueError(f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
                          f"topological dimension {msh.topology.dim}, geometric dimension "
                          f"{msh.geometry.dim}")
+    check_mesh(msh, f"mesh.path = {spec.path!r}")
     return msh
+
+
+#: corners of each cell type (DOLFINx vertex order) and, per corner, the two (2D) or three (3D)
+#: (from, to) vertex pairs along the reference axes: the columns of the Jacobian there
+_CORNER_EDGES = {
+    "triangle": [((0, 1), (0, 2))],
+    "tetrahedron": [((0, 1), (0, 2), (0, 3))],
+    "quadrilateral": [((0, 1), (0, 2)), ((0, 1), (1, 3)), ((2, 3), (0, 2)), ((2, 3), (1, 3))],
+    "hexahedron": [(((c & 6), (c & 6) | 1), ((c & 5), (c & 5) | 2), ((c & 3), (c & 3) | 4)) for c in range(8)],
+}
+_MEASURE = {2: "area", 3: "volume"}
+
+
+def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: float = 1e-9):
+    """Refuse a mesh whose cells are degenerate, inverted inside, or overlapping (collective).
+
+    DOLFINx integrates with |det J|, so such meshes otherwise solve silently wrong (or reach the
+    linear solver with a singular matrix). For every owned cell the Jacobian determinant is
+    evaluated at each corner (simplices: once; for bilinear quads det J is bilinear, so its
+    corners bound it):
+
+    - |det J| <= rel_tol x diameter^dim at a corner: zero area/volume (collapsed cell);
+    - det J changing sign between corners: a non-convex or self-intersecting quad/hex;
+    - the cells' total |area| exceeding the area the boundary encloses (the integral of
+      x n_x over the exterior facets) by more than overlap_tol: cells overlap (a tangled mesh).
+
+    Cells may be oriented either way (clockwise cells are fine). Raises ValueError naming
+    ``source``, the cell (input index) and what is allowed, on every rank.
+    """
+    tdim, gdim = msh.topology.dim, msh.geometry.dim
+    name = msh.topology.cell_type.name
+    comm = msh.comm
+    bad = None
+    if name in _CORNER_EDGES and tdim == gdim:
+        n_owned = msh.topology.index_map(tdim).size_local
+        nverts = {"triangle": 3, "tetrahedron": 4, "quadrilateral": 4, "hexahedron": 8}[name]
+        P = msh.geometry.x[:, :gdim][msh.geometry.dofmaps[0][:n_owned, :nverts]]  # (cells, corners, gdim)
+        dets = np.stack([np.linalg.det(np.stack([P[:, b] - P[:, a] for a, b in corner], axis=2))
+                         for corner in _CORNER_EDGES[name]], axis=1)  # (cells, corners)
+        diam2 = np.max([np.sum((P[:, a] - P[:, b]) ** 2, axis=1) for a in range(nverts) for b in range(a)], axis=0)
+        tiny = np.abs(dets) <= rel_tol * diam2[:, None] ** (tdim / 2.0)
+        mixed = (np.max(dets, axis=1) > 0) & (np.min(dets, axis=1) < 0)
+        orig = np.asarray(msh.topology.original_cell_index[:n_owned], dtype=np.int64)
+        kinds = [(tiny.any(axis=1), "zero"), (mixed, "mixed")]
+        cand = []
+        for m, kind in kinds:
+            if m.any():
+                k = int(np.argmin(np.where(m, orig, np.iinfo(np.int64).max)))
+                cand.append((int(orig[k]), kind, float(np.min(np.abs(dets[k]))), float(np.sqrt(diam2[k])),
+                             P[k].mean(axis=0).tolist()))
+        if cand:
+            bad = min(cand)
+    found = [b for b in comm.allgather(bad) if b is not None]
+    if found:
+        cell, kind, det, diam, mid = min(found)
+        where = f"cell {cell} (0-based, in the order of the input; midpoint {np.round(mid, 6).tolist()})"
+        if kind == "zero":
+            raise ValueError(f"{source}: {where} has zero {_MEASURE[tdim]} (|det J| = {det:.3g} at a corner, "
+                             f"diameter {diam:.3g}); allowed: cells with |det J| > {rel_tol:g} x diameter^{tdim} "
+                             "at every corner (remove collapsed cells or duplicate nodes)")
+        raise ValueError(f"{source}: {where} is not convex (det J changes sign between its corners: "
+                         f"a re-entrant or self-intersecting {name}); allowed: convex cells, det J of one "
+                         "sign throughout each cell")
+    # overlapping cells: the total |measure| against the measure the boundary encloses
+    x = ufl.SpatialCoordinate(msh)
+    n = ufl.FacetNormal(msh)
+    # x_0 - x0 with x0 the smallest x_0: the same integral (the normals sum to 0), less cancellation
+    xg = msh.geometry.x[:, 0]
+    x0 = comm.allreduce(float(xg.min()) if xg.size else np.inf, op=MPI.MIN)
+    md = {"quadrature_degree": 2}
+    fem = dolfinx.fem
+    total = comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=msh, metadata=md))), op=MPI.SUM)
+    enclosed = comm.allreduce(fem.assemble_scalar(fem.form((x[0] - x0) * n[0] * ufl.ds(domain=msh, metadata=md))),
+                              op=MPI.SUM)
+    if abs(total - enclosed) > overlap_tol * abs(enclosed):
+        raise ValueError(f"{source}: cells overlap (tangled mesh: the cells' total {_MEASURE[tdim]} {total:.10g} "
+                         f"differs from the {enclosed:.10g} the boundary encloses, relative "
+                         f"{abs(total - enclosed) / abs(enclosed):.3g}); allowed: cells that tile the domain "
+                         f"without overlapping (relative difference <= {overlap_tol:g})")
 
 
 def bounding_geometry(msh, rel_tol: float) -> Geometry:

@@ -26,6 +26,9 @@ from .homogenize import (VOIGT, contact_stress, contact_tangent, invariants, n_v
 
 TANGENTS = ("contact", "contact_all", "perturbation")
 
+#: the servo's reference time is max(dt, SERVO_TIME_FRACTION x dt_critical) (Cell.servo_time)
+SERVO_TIME_FRACTION = 0.2
+
 
 @dataclass(frozen=True)
 class CellKnobs:
@@ -35,11 +38,22 @@ class CellKnobs:
                          ``strain_rate`` is set.
     strain_rate          if set, the number of steps is |de|_max / (strain_rate dt), at least
                          ``min_steps``.
-    relax                after the increment, step with L = 0 until the unbalanced-force ratio is
-                         below ``unbalanced_tol`` (or ``max_relax_steps``) (False).
-    servo_gain           fraction of the stress error corrected per DEM step for stress-controlled
-                         components, divided by the current modulus estimate (0.2).
-    max_servo_strain_rate  cap on |L| from the servo (1/s) (None = none).
+    relax                after the increment, step until the unbalanced-force ratio is below
+                         ``unbalanced_tol`` (or ``max_relax_steps``): strain-controlled components
+                         frozen (L = 0), stress-controlled ones still servoed to their targets
+                         until they are within ``unbalanced_tol`` of them too (False).
+    servo_gain           fraction of the stress error corrected per servo time for stress-controlled
+                         components, divided by the current modulus estimate (0.2). The servo time
+                         is max(dt, 0.2 dt_critical) (:meth:`Cell.servo_time`): one DEM step at the
+                         default time step, so that below it the servo's strain rate per unit time
+                         does not depend on dt.
+    max_servo_strain_rate  cap on |L| from the servo (1/s) (None: ``max_servo_strain`` per servo
+                         time).
+    max_servo_strain     the default cap: largest servo strain per servo time (3e-2). A target far
+                         from the current stress otherwise asks for 0.3-2 per step (an
+                         OverlapError at once, a collapsed or flipped cell); ordinary runs ask
+                         for <= 0.028 (consolidation at k_n / p = 100: 0.02; the first increment
+                         of a drained test at servo_gain 0.2: 0.028) and are not affected.
     tangent              "contact" (contact stiffnesses, sliding contacts' tangential term
                          dropped), "contact_all" (YADE's: sliding contacts counted) or
                          "perturbation" (finite differences from the committed state) ("contact").
@@ -55,6 +69,7 @@ class CellKnobs:
     relax_check_every: int = 50
     servo_gain: float = 0.2
     max_servo_strain_rate: float | None = None
+    max_servo_strain: float = 3e-2
     tangent: str = "contact"
     perturbation: float = 1e-5
 
@@ -67,6 +82,11 @@ class CellKnobs:
             raise ValueError(f"tangent: {self.tangent!r}; allowed: {TANGENTS}")
         if not (0 < self.servo_gain < 1):
             raise ValueError(f"servo_gain: {self.servo_gain}; allowed: 0 < gain < 1")
+        if self.max_servo_strain_rate is not None and not self.max_servo_strain_rate > 0:
+            raise ValueError(f"max_servo_strain_rate: {self.max_servo_strain_rate}; allowed: > 0 or None")
+        if not (0 < self.max_servo_strain < 0.5):
+            raise ValueError(f"max_servo_strain: {self.max_servo_strain}; allowed: 0 < value < 0.5 (strain per servo "
+                             "time)")
         if not self.unbalanced_tol > 0:
             raise ValueError(f"unbalanced_tol: {self.unbalanced_tol}; allowed: > 0")
         if not self.perturbation > 0:
@@ -202,6 +222,57 @@ class Cell:
         emax = float(np.max(np.abs(de))) if np.size(de) else 0.0
         return max(k.min_steps, int(math.ceil(emax / (k.strain_rate * self.sim.dt))))
 
+    def servo_time(self) -> float:
+        """The time over which the servo corrects ``servo_gain`` of the stress error:
+        max(dt, SERVO_TIME_FRACTION x dt_critical). At the default time step (0.2 dt_critical)
+        and above it is one DEM step, as before; below it the servo's strain rate per unit time
+        stays that of the default step instead of growing as 1 / dt."""
+        return max(self.sim.dt, SERVO_TIME_FRACTION * self.sim.dt_critical)
+
+    def servo_rate_cap(self) -> float:
+        """Largest |servo strain rate| (1/s): ``max_servo_strain_rate``, or ``max_servo_strain``
+        per servo time."""
+        k = self.knobs
+        return k.max_servo_strain_rate if k.max_servo_strain_rate is not None else k.max_servo_strain / self.servo_time()
+
+    def _target(self, stress_target):
+        """(mask, target) of a Voigt stress target with NaN where strain-controlled."""
+        nv = self.nv
+        if stress_target is None:
+            return np.zeros(nv, bool), np.zeros(nv)
+        t = np.asarray(stress_target, dtype=np.float64)
+        if t.shape != (nv,):
+            raise ValueError(f"stress_target: shape {t.shape}; allowed: ({nv},) with NaN where strain-controlled")
+        mask = np.isfinite(t)
+        return mask, np.where(mask, t, 0.0)
+
+    def _servo_steps(self, n, L0, mask, target, rate_e):
+        """n DEM steps with the strain-controlled velocity gradient L0 and the servo on the
+        stress-controlled components (mask): feed-forward (hold the stress against the imposed
+        strain rate, from the contact tangent) plus servo_gain x (target - stress) / modulus per
+        servo time, capped at servo_rate_cap()."""
+        dim, dt = self.dim, self.sim.dt
+        tau = self.servo_time()
+        cap = self.servo_rate_cap()
+        for s in range(n):
+            if s % 20 == 0:
+                M, ff = self._servo_model(mask, rate_e)
+            sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
+            rate = np.clip(ff + self.knobs.servo_gain * (target - sig) / M / tau, -cap, cap)
+            L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), dim)
+            self._apply_rate(L)
+            self.sim.step()
+            self.strain += _strain_of_rate(L, dt)
+
+    def stress_error(self, mask, target) -> float:
+        """Largest |stress - target| of the stress-controlled components, relative to the
+        largest |target| (or the mean pressure where the targets are 0)."""
+        if not np.any(mask):
+            return 0.0
+        sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
+        scale = max(float(np.max(np.abs(target[mask]))), abs(float(np.mean(sig[: self.dim]))), 1e-300)
+        return float(np.max(np.abs(sig[mask] - target[mask]))) / scale
+
     def deform(self, strain_increment=None, stress_target=None, steps=None, tangent=None) -> Response:
         """Apply a strain increment (Voigt) with optional stress-controlled components.
 
@@ -215,15 +286,8 @@ class Cell:
             raise ValueError(f"strain_increment: shape {de.shape}; allowed: ({nv},) Voigt")
         if not np.all(np.isfinite(de)):
             raise ValueError("strain_increment: contains NaN or inf")
-        mask = np.zeros(nv, bool)
-        target = np.zeros(nv)
-        if stress_target is not None:
-            t = np.asarray(stress_target, dtype=np.float64)
-            if t.shape != (nv,):
-                raise ValueError(f"stress_target: shape {t.shape}; allowed: ({nv},) with NaN where strain-controlled")
-            mask = np.isfinite(t)
-            target = np.where(mask, t, 0.0)
-            de[mask] = 0.0
+        mask, target = self._target(stress_target)
+        de[mask] = 0.0
         if self.mode == "box" and np.any(de[dim:] != 0):
             raise ValueError("cell mode 'box': shear strain increments must be 0 (walls are axis-aligned)")
         n = int(steps) if steps is not None else self._n_steps(de)
@@ -231,37 +295,25 @@ class Cell:
         rate_e = de / (n * dt)
         L0 = strain_to_tensor(de, dim) / (n * dt)
         e_start = self.strain.copy()
-        ff = np.zeros(nv)
         if not mask.any():
             # pure strain control: one rate for the whole increment, stepped in one go
             self._apply_rate(L0)
             self.sim.step(n)
             self.strain += n * _strain_of_rate(L0, dt)
-            n_loop = 0
         else:
-            n_loop = n
-        for s in range(n_loop):
-            L = L0
-            if mask.any():
-                if s % 20 == 0:
-                    M, ff = self._servo_model(mask, rate_e)
-                sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
-                # feed-forward (hold the stress against the imposed strain rate, from the contact
-                # tangent) plus a proportional correction of the stress error
-                rate = ff + self.knobs.servo_gain * (target - sig) / M / dt
-                if self.knobs.max_servo_strain_rate is not None:
-                    rate = np.clip(rate, -self.knobs.max_servo_strain_rate, self.knobs.max_servo_strain_rate)
-                L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), dim)
-            self._apply_rate(L)
-            self.sim.step()
-            self.strain += _strain_of_rate(L, dt)
+            self._servo_steps(n, L0, mask, target, rate_e)
         taken = n
         if self.knobs.relax:
-            taken += self.relax()
+            taken += self.relax(stress_target)
         return self.response(tangent=tangent, strain=self.strain - e_start, steps=taken)
 
     def _apply_rate(self, L):
         if self.mode == "periodic":
+            a = float(np.abs(L).max()) * self.sim.dt
+            # I + L dt keeps every direction's sense (x . F x > 0, so det(h) stays > 0) for sure when
+            # a < 1 / dim (Gershgorin on its symmetric part); beyond, the exact test
+            if a >= 1.0 / self.dim or not np.isfinite(a):
+                self._check_one_step(L)
             self.sim.cell.L = L
         else:
             for a in range(self.dim):
@@ -273,15 +325,36 @@ class Cell:
                     w.velocity = v
                     w.target_force = None
 
-    def relax(self) -> int:
-        """Steps with a frozen cell until the unbalanced-force ratio is below the tolerance."""
-        self._apply_rate(np.zeros((self.dim, self.dim)))
+    def _check_one_step(self, L):
+        F = np.eye(self.dim) + self.sim.dt * L  # the cell's deformation over one step
+        stretch = float(np.linalg.eigvalsh(0.5 * (F + F.T))[0]) if np.all(np.isfinite(F)) else float("nan")
+        if not stretch > 0:  # some direction reversed: det(h) <= 0, or h flipped through 0
+            raise ValueError(f"velocity gradient: one step would turn the periodic cell inside out "
+                             f"(det(I + L dt) = {np.linalg.det(F):.4g}, smallest stretch {stretch:.4g} <= 0, "
+                             f"|L| dt = {np.abs(L).max() * self.sim.dt:.3g}); allowed: a strain per step well "
+                             "below 1 (more steps per strain_increment, or a lower max_servo_strain_rate / "
+                             "max_servo_strain)")
+
+    def relax(self, stress_target=None) -> int:
+        """Step until the unbalanced-force ratio is below ``unbalanced_tol`` (or
+        ``max_relax_steps``); returns the steps taken.
+
+        Strain-controlled components are frozen (L = 0). Under mixed control (``stress_target``
+        as in :meth:`deform`) the stress-controlled components stay servoed to their targets,
+        and relaxation also waits until they are within ``unbalanced_tol`` of them
+        (:meth:`stress_error`)."""
+        mask, target = self._target(stress_target)
+        zero = np.zeros((self.dim, self.dim))
+        self._apply_rate(zero)
         k = self.knobs
         taken = 0
         while taken < k.max_relax_steps:
-            self.sim.step(k.relax_check_every)
+            if mask.any():
+                self._servo_steps(k.relax_check_every, zero, mask, target, np.zeros(self.nv))
+            else:
+                self.sim.step(k.relax_check_every)
             taken += k.relax_check_every
-            if self.sim.unbalanced_force_ratio() < k.unbalanced_tol:
+            if self.sim.unbalanced_force_ratio() < k.unbalanced_tol and self.stress_error(mask, target) < k.unbalanced_tol:
                 break
         return taken
 
@@ -324,22 +397,26 @@ class Cell:
                         tangent=D, indicators=ind, diagnostics=diag,
                         strain=np.zeros(self.nv) if strain is None else strain, steps=steps)
 
-    def perturbation_tangent(self, steps=None) -> np.ndarray:
-        """Finite-difference tangent from the current state: one probe per Voigt component.
+    def perturbation_tangent(self, steps=None, return_steps=False):
+        """Finite-difference tangent from the current state: one probe per Voigt component
+        (plus a probe at zero strain as the base).
 
-        The state is restored exactly after each probe (snapshot/restore)."""
+        The state is restored exactly after each probe (snapshot/restore). With
+        ``return_steps`` the result is (D, DEM steps the probes took)."""
         snap = self.snapshot()
-        base = self.deform(np.zeros(self.nv), steps=steps, tangent="contact").stress
+        r = self.deform(np.zeros(self.nv), steps=steps, tangent="contact")
+        base, taken = r.stress, r.steps
         self.restore(snap)
         D = np.empty((self.nv, self.nv))
         h = self.knobs.perturbation
         for b in range(self.nv):
             e = np.zeros(self.nv)
             e[b] = h
-            s = self.deform(e, steps=steps, tangent="contact").stress
-            D[:, b] = (s - base) / h
+            r = self.deform(e, steps=steps, tangent="contact")
+            D[:, b] = (r.stress - base) / h
+            taken += r.steps
             self.restore(snap)
-        return D
+        return (D, taken) if return_steps else D
 
     # ---------------------------------------------------------------- state
     def snapshot(self) -> dict:

@@ -16,6 +16,7 @@ Units are the scene's (SI unless a scene chooses another consistent set).
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field, fields
@@ -31,7 +32,7 @@ from .contact import ContactLaw
 from .contact import _pairs_2d_serial, _pairs_3d_serial
 from .template import TemplateBank
 from .integrate import (_rotations_2d_serial, _rotations_3d_serial, _step_2d_serial, _step_3d_serial,
-                        critical_timestep)
+                        critical_timestep, stable_timestep)
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
 
 FORMAT_VERSION = 1
@@ -302,9 +303,12 @@ class Simulation:
     """An LS-DEM simulation of grains drawn from a template bank.
 
     Knobs (named, with defaults):
-      dt            time step; None = ``dt_safety * critical_timestep()``. A dt above the critical
-                    step is refused with a message.
-      dt_safety     fraction of the critical step used when dt is None (0.2).
+      dt            time step; None = ``dt_safety * critical_timestep()``. A dt above the packing
+                    stability limit ``dt_stable`` is refused with a message.
+      dt_safety     fraction of the (single-contact) critical step used when dt is None (0.2);
+                    allowed up to ``max_dt_safety = dt_stable / dt_critical`` (2D discs, local
+                    damping 0.3, restitution 0.5: 0.31; 3D: 0.259; see
+                    :func:`rve.integrate.stable_timestep`).
       local_damping Cundall's alpha (0).  global_damping: c in F -= c m v [1/s] (0).
       gravity       body acceleration (dim,) (0).
       skin          Verlet skin; None = 0.1 x the smallest bounding radius.
@@ -374,15 +378,26 @@ class Simulation:
         self.pair_capacity = int(pair_capacity or (1 if not self.uses_levelsets else 16))
         self.wall_capacity = int(wall_capacity or (1 if not self.uses_levelsets else 16))
         self.dt_critical = self.critical_timestep()
+        self.dt_stable = stable_timestep(self.dt_critical, dim, local_damping=self.local_damping,
+                                         damping_ratio=self.law.damping_ratio, global_damping=self.global_damping)
+        # the largest dt_safety inside the packing stability limit (rounded down: a round value to quote)
+        self.max_dt_safety = math.floor(1000.0 * self.dt_stable / self.dt_critical) / 1000.0 \
+            if np.isfinite(self.dt_critical) else 1.0
         if dt is None:
-            if not (0 < dt_safety <= 1):
-                raise ValueError(f"dt_safety: {dt_safety!r}; allowed: 0 < value <= 1")
+            if not (np.isfinite(dt_safety) and 0 < dt_safety <= self.max_dt_safety):
+                raise ValueError(f"dt_safety: {dt_safety!r}; allowed: 0 < value <= {self.max_dt_safety:g}, the "
+                                 f"packing stability limit dt_stable / dt_critical for {dim}D grains with "
+                                 f"local_damping {self.local_damping:g}, restitution {self.law.restitution:g} "
+                                 f"and global_damping {self.global_damping:g} (above it the time integration "
+                                 "can gain energy without any error; docs/tradeoffs.md, 'Safe envelope')")
             dt = dt_safety * self.dt_critical
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt: {dt!r}; allowed: a finite value > 0")
-        if dt > self.dt_critical * (1 + 1e-12):
-            raise ValueError(f"dt: {dt:.6g} is above the critical time step {self.dt_critical:.6g} "
-                             f"({dt / self.dt_critical:.3g} x); allowed: dt <= dt_critical (use dt_safety, e.g. 0.2)")
+        if dt > self.dt_stable * (1 + 1e-12):
+            raise ValueError(f"dt: {dt:.6g} is above the packing stability limit dt_stable = {self.dt_stable:.6g} "
+                             f"({self.dt_stable / self.dt_critical:.3g} x the critical time step "
+                             f"{self.dt_critical:.6g} of a single contact; dt is {dt / self.dt_critical:.3g} x); "
+                             f"allowed: dt <= dt_stable (or dt_safety <= {self.max_dt_safety:g})")
         self.dt = float(dt)
         self._rot = np.zeros((state.n, dim, dim))
         rdim = 1 if dim == 2 else 3
@@ -424,15 +439,30 @@ class Simulation:
             self._inertia_min = np.linalg.eigvalsh(self.inertia)[:, 0] if st.n else np.ones(0)
 
     def critical_timestep(self) -> float:
-        """Single-contact critical step (see :func:`rve.integrate.critical_timestep`).
+        """Single-contact critical step (see :func:`rve.integrate.critical_timestep`), with the
+        stiffness of :meth:`contact_stiffness`."""
+        if self.state.n == 0:
+            return np.inf
+        return critical_timestep(self.mass, self._inertia_min, self.radius, self.contact_stiffness())
+
+    def stable_timestep(self) -> float:
+        """Packing stability limit (see :func:`rve.integrate.stable_timestep`): the densest
+        packing's contacts per grain, the integrator's local and global damping and the normal
+        dashpot of the contact law."""
+        if self.state.n == 0:
+            return np.inf
+        return stable_timestep(self.critical_timestep(), self.state.dim, local_damping=self.local_damping,
+                               damping_ratio=self.law.damping_ratio, global_damping=self.global_damping)
+
+    def contact_stiffness(self) -> np.ndarray:
+        """Per-grain contact stiffness for the time-step limits.
 
         The contact stiffness is that of the law at an overlap of ``overlap_ref`` x radius
         (linear law: k_n; volumetric: k_n times the contact chord/area there; node law: k_n
-        times the number of nodes that overlap can touch, from both sides).
+        times the number of nodes that overlap can touch, from both sides), the larger of the
+        normal and tangential ones, and the walls' where they are stiffer.
         """
         st, b = self.state, self.bank
-        if st.n == 0:
-            return np.inf
         dim = st.dim
         r = self.radius
         kn = np.maximum(st.kn, st.kt)
@@ -451,7 +481,7 @@ class Simulation:
         for w in self.walls:
             if w.kn is not None:
                 k = np.maximum(k, k * max(1.0, w.kn / float(np.min(st.kn))))
-        return critical_timestep(self.mass, self._inertia_min, r, k)
+        return k
 
     def _wall_hist(self, nw):
         n, dim = self.state.n, self.state.dim

@@ -220,12 +220,65 @@ def critical_timestep(mass, inertia_min, radius, k_eff) -> float:
 
     A grain of mass m on a spring k oscillates at w = sqrt(k / m); the leapfrog is stable for
     dt < 2 / w. A force at the bounding radius r also rotates the grain, adding m r^2 / I to the
-    effective compliance, so dt_crit = min_g 2 sqrt(m / (k (1 + m r^2 / I))). The caller applies a
-    safety factor (several simultaneous contacts stiffen a grain further).
+    effective compliance, so dt_crit = min_g 2 sqrt(m / (k (1 + m r^2 / I))). In a packing the
+    limit is lower (several contacts per grain, both sides free, damping): see
+    :func:`stable_timestep`.
     """
     mass = np.asarray(mass, dtype=np.float64)
     rot = mass * np.asarray(radius) ** 2 / np.asarray(inertia_min)
     return float(np.min(2.0 * np.sqrt(mass / (np.asarray(k_eff) * (1.0 + rot)))))
+
+
+#: contacts per grain assumed by :func:`stable_timestep`: the kissing number of equal discs
+#: (hexagonal lattice) and spheres (face-centred cubic lattice), the densest arrangements
+Z_MAX = {2: 6, 3: 12}
+
+
+def _explicit_damped_limit(w, zeta):
+    """dt limit of the leapfrog for x'' = -w^2 x - 2 zeta w v with the velocity a half step old."""
+    return 2.0 * (np.sqrt(1.0 + zeta * zeta) - zeta) / w
+
+
+def stable_timestep(dt_critical, dim, local_damping=0.0, damping_ratio=0.0, global_damping=0.0, z=None) -> float:
+    """Packing stability limit of the leapfrog, from the single-contact ``dt_critical``
+    (:func:`critical_timestep`): ``z`` contacts per grain (default Z_MAX[dim]), both sides free,
+    every contact sticking, with the integrator's damping.
+
+    Two families of modes bound the largest frequency of a packing. With w_s = 2 / dt_critical
+    the single-contact frequency, for equal discs (spheres) with k_n = k_t = k and inertia
+    I = j m r^2 (j = 1/2 discs, 2/5 spheres), each exact for the densest lattice (checked
+    against the eigenvalues of its mass-scaled stiffness):
+
+    - rotation: neighbours turning in the same sense shear every contact by (r_i + r_j) theta
+      (the gear mode): w_t^2 = 2 z kappa k r^2 / I = w_s^2 2 z kappa / (1 + j), kappa = 1 (2D),
+      2/3 (3D: the mean of |axis x normal|^2). Hexagonal discs: w_t^2 = 24 k / m; fcc spheres:
+      40 k / m.
+    - translation along the normals: w_n^2 = (2 z / dim) k / m = w_s^2 2 z j / (dim (1 + j))
+      (hexagonal: 6 k / m; fcc: 8 k / m); the normal dashpot's damping ratio zeta (from the
+      restitution, defined on one pair, w_pair^2 = 2 k / m) is sqrt(z / dim) times larger there.
+
+    Damping lowers the limit. Velocity-proportional forces act with the half-step velocity:
+    dt < 2 (sqrt(1 + zeta^2) - zeta) / w. Cundall's local damping amplifies a decelerating force
+    by (1 + alpha): w -> w sqrt(1 + alpha), zeta -> zeta sqrt(1 + alpha). Global damping
+    (F -= c m v) adds c / (2 w) to zeta. The result is the smaller of the two families.
+
+    For the densest lattices this is the measured onset of instability (tests/rve/test_extremes.py);
+    random packings (fewer contacts, sliding) and non-round grains (contacts inside the bounding
+    radius; the disc ratio is applied to their own dt_critical) have a margin (1.3x for random
+    discs; > 2x for the level-set ellipses measured). Relative to dt_critical, undamped:
+    0.354 (2D), 0.296 (3D); local damping 0.3, restitution 0.5: 0.310 (2D), 0.259 (3D).
+    """
+    if not np.isfinite(dt_critical):
+        return float(dt_critical)
+    z = Z_MAX[dim] if z is None else z
+    kappa, j = (1.0, 0.5) if dim == 2 else (2.0 / 3.0, 0.4)
+    w_s = 2.0 / dt_critical
+    w_t = w_s * np.sqrt(2.0 * z * kappa / (1.0 + j))
+    w_n = w_s * np.sqrt(2.0 * z * j / (dim * (1.0 + j)))
+    s = np.sqrt(1.0 + local_damping)
+    zeta_t = s * global_damping / (2.0 * w_t)
+    zeta_n = s * (damping_ratio * np.sqrt(z / dim) + global_damping / (2.0 * w_n))
+    return float(min(_explicit_damped_limit(s * w_t, zeta_t), _explicit_damped_limit(s * w_n, zeta_n)))
 
 
 _step_2d_serial = serial_twin(_step_2d, "_step_2d_serial")

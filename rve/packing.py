@@ -229,18 +229,22 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
 
 
 def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
-    """Box mode: force-controlled walls pushing with pressure x face area."""
+    """Box mode: force-controlled walls pushing with pressure x face area.
+
+    The wall gain is per servo time (Cell.servo_time: max(dt, 0.2 dt_critical)), as the cell's
+    stress servo: below the default time step the walls' speed does not grow as 1 / dt."""
     sim = cell.sim
     V = cell.volume()
     M = float(np.max(cell.modulus_estimate()))
+    tau = cell.servo_time()
     for a in range(cell.dim):
         lo, hi = sim.walls[2 * a], sim.walls[2 * a + 1]
         length = abs(hi.point[a] - lo.point[a])
         area = V / length
         for w in (lo, hi):
             w.target_force = pressure * area
-            # velocity per unit force error: a fraction of the length per step at a stress error M
-            w.gain = gain_fraction * length / (M * area * sim.dt)
+            # velocity per unit force error: a fraction of the length per servo time at a stress error M
+            w.gain = gain_fraction * length / (M * area * tau)
 
 
 def chapter2_recipe(n=1438, mode="box", seed=0, pressure=100.0, mu=0.5, kn=7.5e4, kt=7.5e4, density=1.0,

@@ -151,17 +151,6 @@ def test_p2_on_thin_triangles(tmp_path):
     assert eu < tolerance(1e4) and es < tolerance(1e4)
 
 
-MESH_CHECK_BUG = (
-    "BUG femdem/meshing.py build_mesh: file meshes are not checked. A zero-area triangle reaches PETSc "
-    "(KSPSolve 'error code 76', nothing names the mesh); a tangled mesh (a node moved across its "
-    "neighbours' edges: cells overlap) solves silently with a wrong answer (patch test off by 14 % in u, "
-    "79 % in stress), and so does a mesh of non-convex quads (det J changes sign inside a cell: 0.6 % in u, "
-    "61 % in stress), as DOLFINx integrates with |det J|. Fix: after building, check det J at every "
-    "cell's vertices (simplices: once) for sign changes and |det J| > tol h^2 (ValueError 'mesh: cell k "
-    "... zero area / not convex'), and that sum |cell area| equals the area enclosed by the boundary, "
-    "assemble(x[0] n[0] ds) (ValueError 'mesh: cells overlap')")
-
-
 def _collapse(pts, m):
     i = np.flatnonzero(m)[0]
     pts[i, :2] += [0.5, 1.0 / 3.0]  # onto a neighbour: two zero-area triangles
@@ -172,11 +161,50 @@ def _tangle(pts, m):
     pts[i, :2] += [0.8, 0.5]  # across its neighbours' edges: overlapping cells
 
 
-@pytest.mark.xfail(strict=True, reason=MESH_CHECK_BUG)
-@pytest.mark.parametrize("move,cell", [(_collapse, "triangle"), (_tangle, "triangle"), (_zigzag(0.2), "quad")],
+@pytest.mark.parametrize("move,cell,what", [(_collapse, "triangle", "zero area"), (_tangle, "triangle", "cells overlap"),
+                                             (_zigzag(0.2), "quad", "not convex")],
                          ids=["zero_area", "tangled", "nonconvex_quads"])
-def test_degenerate_tangled_or_nonconvex_mesh_is_refused(tmp_path, move, cell):
+def test_degenerate_tangled_or_nonconvex_mesh_is_refused(tmp_path, move, cell, what):
+    """Without the check (femdem.meshing.check_mesh) a zero-area triangle reached PETSc ("error
+    code 76", nothing named the mesh), and a tangled mesh or non-convex quads solved silently
+    wrong (patch test off by 14 % / 79 % and 0.6 % / 61 % in u / stress): DOLFINx integrates with
+    |det J|. Now build_mesh refuses them before any work, naming the file and the cell."""
     path = tmp_path / "bad.msh"
-    grid_mesh(path, XS, YS, cell=cell, move=move)
-    with pytest.raises(ValueError, match="mesh"):
+    pts, cells = grid_mesh(path, XS, YS, cell=cell, move=move)
+    if cell == "triangle":
+        a = signed_areas(pts, cells)
+        assert np.any(a <= 0) and np.any(a > 0)  # the mesh is bad: collapsed or inverted cells among good ones
+    with pytest.raises(ValueError, match=rf"^mesh\.path = .*bad\.msh.*{what}.*allowed") as err:
         patch_errors({"kind": "file", "path": str(path), "dim": 2}, tmp_path)
+    if what != "cells overlap":
+        assert "cell " in str(err.value)  # names the cell
+
+
+def test_dem_steps_count_the_perturbation_probes(monkeypatch):
+    """``dem_steps`` is the DEM work of the updates: with tangent = "perturbation" the finite-
+    difference probes (nv + 1 runs from the committed state) count too. Every DEM step taken
+    during the update is counted by wrapping Simulation.step."""
+    from femdem.materials import create, validate
+    from femdem.materials.base import PointContext
+    from rve.engine import Simulation
+
+    params = {"n_grains": 12, "kn": 1e6, "kt": 1e6, "mu": 0.5, "pressure": 1e4, "density": 1000.0,
+              "steps_per_increment": 20}
+    taken = {}
+    for tangent in ("contact", "perturbation"):
+        m = create("dem", 2, 1, validate("dem", {**params, "tangent": tangent}, "materials.sand"),
+                   PointContext.empty())
+        counted = [0]
+        step = Simulation.step
+
+        def counting(self, n=1, _step=step):
+            counted[0] += int(n)
+            return _step(self, n)
+
+        monkeypatch.setattr(Simulation, "step", counting)
+        m.update(np.array([[-1e-4, 0.0, 0.0]]))
+        monkeypatch.setattr(Simulation, "step", step)
+        assert m.dem_steps == counted[0] > 0
+        taken[tangent] = m.dem_steps
+    # the probes: one at zero strain plus one per Voigt component, each at least the increment's steps
+    assert taken["perturbation"] >= taken["contact"] + 4 * params["steps_per_increment"]

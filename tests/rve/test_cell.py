@@ -160,3 +160,15 @@ def test_mixed_control_holds_lateral_stress(packed):
     assert r.stress[0] == pytest.approx(-100.0, rel=0.05)
     assert r.stress[1] < -110.0  # deviatoric loading happened
     cell.restore(snap)
+
+
+def test_perturbation_tangent_reports_the_steps_of_its_probes(packed):
+    """One probe at zero strain plus one per Voigt component, each of ``steps`` DEM steps; the
+    tangent itself does not depend on asking for the count (FE² counts these steps as work)."""
+    cell, _ = packed
+    snap = cell.snapshot()
+    D = cell.perturbation_tangent(steps=20)
+    D2, taken = cell.perturbation_tangent(steps=20, return_steps=True)
+    assert taken == (cell.nv + 1) * 20
+    assert np.array_equal(D, D2)
+    assert np.array_equal(cell.sim.state.pos, snap["sim"]["state"].pos)  # state restored

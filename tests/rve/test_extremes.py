@@ -6,7 +6,7 @@ physical   no NaN/inf in positions, velocities or stress; the energy stays bound
            put in (E_kin + E_el <= E_0 + W_ext, W_ext = sum V sigma : L dt integrated step by
            step: friction, dashpots and damping only dissipate); the stress is finite;
 clear      ValueError (bad knob) or rve.engine.OverlapError (an overlap beyond ``max_overlap``),
-error      whose message names the parameter (``dt``, ``max_overlap``, ``cells_across``, ...).
+error      whose message names the parameter (``dt``, ``dt_safety``, ``max_overlap``, ``cells_across``, ...).
 
 The measured safe envelope is summarized in docs/tradeoffs.md ("Safe envelope").
 """
@@ -126,31 +126,99 @@ def discs():
 # --------------------------------------------------------------------------------------------
 
 
-DT_BUG = pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="BUG rve/engine.py Simulation.critical_timestep / rve/integrate.critical_timestep: the "
-           "single-contact estimate (grain on a fixed support) is accepted up to dt_safety = 1, but in a "
-           "packing (z ~ 4 contacts, two free grains per contact, tangential springs turning the grains) "
-           "the leapfrog is unstable from ~0.45 x: at 0.6 x the energy grows beyond the work put in "
-           "without any error (OverlapError only comes once overlaps reach max_overlap)")
+def limit_of(cell, **kw):
+    """The largest dt_safety the engine accepts for these grains and knobs (its packing
+    stability limit dt_stable / dt_critical, rve.integrate.stable_timestep)."""
+    return rebuild(cell, dt_safety=0.01, **kw).sim.max_dt_safety
+
+
+def refused_or_physical(cell, dt_safety, mu, n_at_02=200):
+    """Above the limit: refused at construction (ValueError naming dt_safety); at or below it:
+    physical under BIAXIAL at the same strain rate in time. Returns the limit."""
+    limit = limit_of(cell, mu=mu)
+    f = limit if dt_safety == "limit" else dt_safety
+    if f > limit:
+        with pytest.raises(ValueError, match=r"^dt_safety: .*allowed: 0 < value <= .*stability limit"):
+            rebuild(cell, mu=mu, dt_safety=f)
+    else:
+        c = rebuild(cell, mu=mu, dt_safety=f)
+        assert_physical(drive(c, BIAXIAL, int(round(n_at_02 * 0.2 / f))))
+    return limit
 
 
 @pytest.mark.parametrize("mu", [0.0, 0.5, 100.0])
-@pytest.mark.parametrize("dt_safety", [0.01, 0.2, 0.4, 0.6, 1.0])
-def test_friction_and_time_step_matrix(discs, mu, dt_safety, request):
+@pytest.mark.parametrize("dt_safety", [0.01, 0.2, 0.3, "limit", 0.4, 0.6, 1.0])
+def test_friction_and_time_step_matrix(discs, mu, dt_safety):
     """Friction 0 .. 100 x time step 0.01 .. 1 x critical, at the same strain rate: physical up
-    to 0.4 x; beyond, physical or OverlapError (the latter for mu = 100 from 0.5 x, for all at
-    1 x)."""
-    if dt_safety == 0.6 and mu < 1:
-        request.applymarker(DT_BUG)
-    cell, _ = discs
-    c = rebuild(cell, mu=mu, dt_safety=dt_safety)
-    n = int(round(200 * 0.2 / dt_safety))
-    kind, out = physical_or_clear_error(lambda: drive(c, BIAXIAL, n))
-    if dt_safety <= 0.4:
-        assert kind == "ok", out  # inside the safe envelope: always physical
-    if dt_safety == 1.0:
-        assert kind == "error"  # measured: OverlapError for every friction
+    to the packing stability limit (0.31 x dt_critical with local damping 0.3, restitution 0.5);
+    refused above it. Before the limit existed, 0.5-0.6 x gained energy without any error
+    (random discs: from 0.42 x at mu = 100, 0.5 x at mu = 0.5, 0.55 x at mu = 0)."""
+    limit = refused_or_physical(discs[0], dt_safety, mu)
+    assert 0.3 <= limit < 0.4  # the defaults (0.2) and the fast preset (0.3) are inside
+
+
+@pytest.fixture(scope="module")
+def hex_lattice():
+    """36 equal discs in a hexagonal lattice (6 contacts each, the densest packing), squeezed by
+    1e-3 and relaxed with sticking contacts."""
+    from test_cell import hex_cell
+
+    c = hex_cell(nx=6, ny=6, squeeze=1e-3, kn=KN, kt=KN, mu=100.0)
+    c.relax()
+    return c
+
+
+def lattice_growth(base, ratio, mu, damping, restitution, fcc=False, steps=3000):
+    """Kinetic energy after ``steps`` steps at ratio x dt_stable over its start (a perturbation of
+    1e-6 in every velocity component, 2e-6 in every angular one); inf for an OverlapError."""
+    law = ContactLaw("linear", kn=KN, kt=KN, mu=mu, restitution=restitution)
+    if fcc:
+        st = State.create(base["pos"], law=law)
+        sim = Simulation(disc_bank([0.5], dim=3), st, law, cell=PeriodicCell(base["h"]), dt_safety=0.01,
+                         local_damping=damping)
+    else:
+        st = base.sim.state.copy()
+        st.mu[:] = mu
+        sim = Simulation(base.sim.bank, st, law, cell=PeriodicCell(base.sim.cell.h.copy()), dt_safety=0.01,
+                         local_damping=damping)
+    sim.dt = ratio * sim.dt_stable  # past the constructor's check
+    rng = np.random.default_rng(0)
+    st.vel[:] += 1e-6 * rng.normal(size=st.vel.shape)
+    sim.set_angular_velocity(st.omega + 2e-6 * rng.normal(size=st.omega.shape))
+    k0 = sim.kinetic_energy(synchronized=False)
+    try:
+        sim.step(steps)
+    except OverlapError:
+        return np.inf
+    return sim.kinetic_energy(synchronized=False) / k0
+
+
+# (mu, local damping, restitution, the ratio to dt_stable at which it is surely unstable)
+ONSETS = [(0.5, 0.3, 0.5, 1.02), (0.0, 0.0, 0.1, 1.02), (0.0, 0.7, 0.1, 1.05), (100.0, 0.3, 0.5, 1.3)]
+
+
+@pytest.mark.parametrize("mu,damping,restitution,above", ONSETS)
+def test_stability_limit_is_the_densest_packing_onset(hex_lattice, mu, damping, restitution, above):
+    """dt_stable is not a safety factor but the onset of instability of the densest packing:
+    the hexagonal lattice is stable at 0.98 x dt_stable (its perturbation decays or stays) and
+    blows up by 1.05 x (x 1e10 in 3000 steps), for the rotational (gear) modes of contacts that
+    stick until they slide (mu = 0.5) as for the normal modes with a strong dashpot (restitution
+    0.1), undamped or with local damping 0.7. Contacts that never slide (mu = 100) go unstable
+    a little later (measured: 1.05-1.2 x), through overlaps (OverlapError)."""
+    assert lattice_growth(hex_lattice, 0.98, mu, damping, restitution) < 1.0
+    assert lattice_growth(hex_lattice, above, mu, damping, restitution) > 1e6
+
+
+@pytest.mark.parametrize("mu,damping,restitution,above", [ONSETS[0], ONSETS[1], ONSETS[3]])
+def test_stability_limit_is_the_densest_packing_onset_3d(mu, damping, restitution, above):
+    """The same for 32 spheres in a face-centred cubic lattice (12 contacts each)."""
+    a = 1.0 - 1e-3
+    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]) * np.sqrt(2) * a
+    pos = np.array([np.array([i, j, k]) * np.sqrt(2) * a + b for i in range(2) for j in range(2) for k in range(2)
+                    for b in basis]) + 0.1
+    base = {"pos": pos, "h": np.eye(3) * 2 * np.sqrt(2) * a}
+    assert lattice_growth(base, 0.98, mu, damping, restitution, fcc=True) < 1.0
+    assert lattice_growth(base, above, mu, damping, restitution, fcc=True) > 1e6
 
 
 @pytest.fixture(scope="module")
@@ -159,28 +227,21 @@ def ellipses():
 
 
 @pytest.mark.parametrize("mu", [0.0, 100.0])
-@pytest.mark.parametrize("dt_safety", [0.2, 0.4, 0.7, 1.0])
-def test_levelset_friction_and_time_step_matrix(ellipses, mu, dt_safety, request):
-    """The same matrix for level-set ellipses (aspect 0.5, volumetric law)."""
-    if dt_safety == 0.7 and mu == 0.0:
-        request.applymarker(DT_BUG)
-    cell, _ = ellipses
-    c = rebuild(cell, mu=mu, dt_safety=dt_safety)
-    kind, out = physical_or_clear_error(lambda: drive(c, BIAXIAL, int(round(200 * 0.2 / dt_safety))))
-    if dt_safety <= 0.4:
-        assert kind == "ok", out
-    if dt_safety == 1.0:
-        assert kind == "error"
+@pytest.mark.parametrize("dt_safety", [0.2, "limit", 0.4, 0.7, 1.0])
+def test_levelset_friction_and_time_step_matrix(ellipses, mu, dt_safety):
+    """The same matrix for level-set ellipses (aspect 0.5, volumetric law; 0.7 x used to gain
+    energy at mu = 0)."""
+    refused_or_physical(ellipses[0], dt_safety, mu)
 
 
 @pytest.mark.parametrize("mu", [0.5, 100.0])
 @pytest.mark.parametrize("ratio", [0.1, 1.0, 10.0])
 def test_normal_to_tangential_stiffness_ratio(discs, ratio, mu):
-    """kn/kt from 0.1 to 10, sliding and sticking, at the edge of the envelope (0.4 x): the
-    critical step accounts for the stiffer of the two."""
+    """kn/kt from 0.1 to 10, sliding and sticking, at the edge of the envelope (the stability
+    limit): the critical step accounts for the stiffer of the two."""
     cell, _ = discs
-    c = rebuild(cell, mu=mu, kt=KN / ratio, dt_safety=0.4)
-    assert_physical(drive(c, BIAXIAL, 100))
+    c = rebuild(cell, mu=mu, kt=KN / ratio, dt_safety=limit_of(cell, mu=mu, kt=KN / ratio))
+    assert_physical(drive(c, BIAXIAL, 130))
 
 
 def isotropic_servo(cell, pressure, steps=2000, tol=0.02):
@@ -220,27 +281,19 @@ def test_stiffness_contrast_overloaded_soft_grains_stop_clearly(discs):
 # --------------------------------------------------------------------------------------------
 
 
-def test_time_step_above_critical_is_refused(discs):
+def test_time_step_above_the_stability_limit_is_refused(discs):
     cell, _ = discs
-    crit = cell.sim.dt_critical
-    with pytest.raises(ValueError, match=r"^dt: .*critical"):
-        rebuild(cell, dt=1.01 * crit)
-    rebuild(cell, dt=crit)  # exactly critical: accepted
-
-
-SERVO_DT_BUG = ("BUG rve/cell.py Cell.deform (servo), used by rve/packing.consolidate: the servo corrects "
-                "gain x (stress error) / M per DEM STEP, so per unit of physical time its gain grows as 1/dt; "
-                "lowering dt_safety from 0.2 to 0.05 makes the loop oscillate: 10 level-set ellipses stall at "
-                "p ~ 2 (target 100) with an unbalanced-force ratio ~3 for 20000 steps (16 ellipses fail "
-                "already at 0.1), 16 discs at 0.01 never settle (p jumps between 0 and 600 with 1-2 "
-                "contacts: the cell shrinks at 2e-3 per step, 100 x faster in time than at 0.2). Fix: in "
-                "the rate update divide by max(dt, 0.2 dt_critical) instead of dt, i.e. a gain per 0.2 "
-                "dt_critical (unchanged at the default dt_safety, constant in time below it)")
+    sim = cell.sim
+    assert sim.dt_stable < 0.4 * sim.dt_critical
+    for dt in (1.01 * sim.dt_stable, sim.dt_critical):
+        with pytest.raises(ValueError, match=r"^dt: .*stability limit.*critical time step.*allowed"):
+            rebuild(cell, dt=dt)
+    assert rebuild(cell, dt=sim.dt_stable).sim.dt == sim.dt_stable  # exactly at the limit: accepted
 
 
 def small_dt_consolidation(shape, dt_safety, servo_gain=0.1, max_steps=None):
-    """Consolidation at a small time step; max_steps None = 2 x what the scaled gain needs
-    (measured: ellipses at 0.05: 9000 steps, discs at 0.01: 29600)."""
+    """Consolidation at a small time step; max_steps None = ~2 x what it needs (measured:
+    ellipses at 0.05: 9000 steps, discs at 0.01: 29600)."""
     if shape == "ellipse":
         bank = pack_templates([GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=24))])
         law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
@@ -257,31 +310,47 @@ def small_dt_consolidation(shape, dt_safety, servo_gain=0.1, max_steps=None):
 SMALL_DT = [("ellipse", 0.05), ("disc", 0.01)]
 
 
-@pytest.mark.xfail(strict=True, raises=RuntimeError, reason=SERVO_DT_BUG)
 @pytest.mark.parametrize("shape,dt_safety", SMALL_DT)
 def test_consolidation_at_a_small_time_step(shape, dt_safety):
+    """The servo's gain is per servo time max(dt, 0.2 dt_critical), not per DEM step. Per step it
+    grew as 1 / dt in time: at 0.05 x 10 ellipses stalled at p ~ 2 (target 100) for 20000 steps,
+    at 0.01 x 16 discs never settled (p jumping between 0 and 600 with 1-2 contacts)."""
     assert small_dt_consolidation(shape, dt_safety)["p"] == pytest.approx(P0, rel=0.02)
 
 
-@pytest.mark.parametrize("shape,dt_safety", SMALL_DT)
-def test_consolidation_at_a_small_time_step_with_the_gain_scaled_by_dt(shape, dt_safety):
-    """The workaround: servo_gain x dt_safety / 0.2 keeps the gain per unit time of the default."""
-    summary = small_dt_consolidation(shape, dt_safety, servo_gain=0.1 * dt_safety / 0.2)
-    assert summary["p"] == pytest.approx(P0, rel=0.02)
+def test_servo_strain_rate_does_not_depend_on_the_time_step(discs):
+    """The same packing and stress error: the servo's velocity gradient (strain rate in time) is
+    the same at every dt_safety up to 0.2; above, the gain stays per step (the strain per step
+    is that of 0.2)."""
+    cell, _ = discs
+    target = np.array([-1.01 * P0, -1.01 * P0, 0.0])  # a small error: below the servo's cap
+    rates = {}
+    for f in (0.01, 0.05, 0.2, 0.3):
+        c = rebuild(cell, dt_safety=f)
+        c.sim.compute_forces()
+        c.deform(None, stress_target=target, steps=1)
+        rates[f] = c.sim.cell.L.copy()
+    assert np.abs(rates[0.2]).max() * c.sim.dt < c.knobs.max_servo_strain  # not capped
+    tol = 1e-3 * np.abs(rates[0.2]).max()  # the first step's new tangential forces differ by k_t v dt
+    for f in (0.01, 0.05):  # per DEM step this was 20 x and 4 x the rate at 0.2
+        assert np.allclose(rates[f], rates[0.2], rtol=0, atol=tol)
+    assert np.allclose(rates[0.3] * 0.3, rates[0.2] * 0.2, rtol=0, atol=0.3 * tol)
 
 
-def test_disc_consolidation_at_the_critical_time_step():
-    """dt = dt_critical while consolidating: physical or OverlapError (measured: OverlapError)."""
-    try:
-        summary = small_dt_consolidation("disc", 1.0)
-    except OverlapError as e:
-        assert "max_overlap" in str(e)
-    else:
-        assert summary["p"] == pytest.approx(P0, rel=0.02)
+def test_disc_consolidation_at_the_stability_limit():
+    """dt at the stability limit while consolidating: reaches the target; dt_critical (which
+    used to overshoot to an OverlapError) is refused naming dt_safety."""
+    law = ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.5)
+    limit = generate(disc_bank([0.5]), spec, law, local_damping=0.3).sim.max_dt_safety
+    assert small_dt_consolidation("disc", limit)["p"] == pytest.approx(P0, rel=0.02)
+    with pytest.raises(ValueError, match="dt_safety"):
+        small_dt_consolidation("disc", 1.0)
 
 
 @pytest.mark.parametrize("kw,name", [({"dt": float("nan")}, "dt"), ({"dt": -1e-4}, "dt"),
                                      ({"dt_safety": 0.0}, "dt_safety"), ({"dt_safety": 1.5}, "dt_safety"),
+                                     ({"dt_safety": 0.5}, "dt_safety"), ({"dt_safety": float("nan")}, "dt_safety"),
                                      ({"max_overlap": 0.0}, "max_overlap"), ({"max_overlap": 2.0}, "max_overlap"),
                                      ({"local_damping": 1.0}, "local_damping")])
 def test_bad_engine_knobs_are_refused(discs, kw, name):
@@ -356,33 +425,40 @@ def test_confinement_beyond_the_overlap_bound_stops_clearly(discs, pressure, sta
             isotropic_servo(c, pressure, steps=20000, tol=1e-9)
 
 
-SERVO_BUG = ("BUG rve/cell.py Cell.deform (servo): the strain per step gain (target - sig) / M is unbounded "
-             "when CellKnobs.max_servo_strain_rate is None: a target far from the current stress makes "
-             "|L| dt ~ 1 in one step; 20 x P0 from a consolidated packing overshoots to an OverlapError "
-             "at the first step (reachable with a cap), 500 x P0 from a loose packing collapses h "
-             "(LinAlgError 'Singular matrix'), 1000 x flips h every step (stress 0, RuntimeError after "
-             "max_steps); (1000 x P0 from a consolidated packing even ends in MemoryError after ~100 s: "
-             "not run here)")
-
-
-@pytest.mark.xfail(strict=True, raises=OverlapError, reason=SERVO_BUG)
 def test_default_servo_reaches_20x_pressure(discs):
+    """The default servo caps its strain per servo time (CellKnobs.max_servo_strain, 3e-2).
+    Unbounded, (target - sig) / M gave |L| dt ~ 1 in one step when the target was far from the
+    stress: 20 x P0 from a consolidated packing overshot to an OverlapError at the first step."""
     c = rebuild(discs[0], dt_safety=0.2)
+    assert c.knobs.max_servo_strain_rate is None
     r = isotropic_servo(c, P0 * 20)
     assert r.diagnostics["p"] == pytest.approx(P0 * 20, rel=0.05)
 
 
-@pytest.mark.xfail(strict=True, raises=(AssertionError, np.linalg.LinAlgError), reason=SERVO_BUG)
 @pytest.mark.parametrize("pressure", [P0 * 500, P0 * 1000])
 def test_default_servo_beyond_the_overlap_bound_stops_clearly(pressure):
-    try:
+    """Unbounded, 500 x P0 from a loose packing collapsed h (LinAlgError 'Singular matrix') and
+    1000 x flipped it every step (stress 0, RuntimeError after max_steps)."""
+    with pytest.raises(OverlapError, match="max_overlap"):
         consolidate(loose_discs(), pressure, compaction_mu=0.1, max_steps=4000)
-    except OverlapError as e:
-        assert "max_overlap" in str(e)
-    except RuntimeError as e:
-        raise AssertionError(f"not an OverlapError: {e}") from e
-    else:
-        raise AssertionError("no error at an overlap beyond the bound")
+
+
+def test_servo_that_would_invert_the_cell_is_refused():
+    """With the cap lifted (explicitly) the servo may ask for a strain of order 1 per step: the
+    step that would reverse the cell (det(h) <= 0, or h flipped through 0 as a 2D isotropic
+    strain of -180 per step does with det > 0) is refused, naming the cause."""
+    c = loose_discs()
+    c.knobs = CellKnobs(servo_gain=0.9, max_servo_strain_rate=1e9)
+    with pytest.raises(ValueError, match=r"inside out.*det\(I \+ L dt\).*allowed"):
+        for _ in range(20):
+            c.deform(None, stress_target=np.array([-P0 * 1e4, -P0 * 1e4, 0.0]), steps=10)
+    assert np.linalg.det(c.sim.cell.h) > 0
+
+
+def test_strain_increment_that_would_invert_the_cell_is_refused(discs):
+    c = rebuild(discs[0], dt_safety=0.2)
+    with pytest.raises(ValueError, match=r"inside out.*det\(I \+ L dt\).*strain_increment"):
+        c.deform(np.array([-1.5, 0.0, 0.0]), steps=1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -581,18 +657,10 @@ def test_load_reversal(discs, grains):
     assert energy(cell.sim) - e0 <= a["W"] + b["W"] + 1e-9
 
 
-RELAX_BUG = ("BUG rve/cell.py Cell.relax (called by Cell.deform when CellKnobs.relax): it freezes the cell "
-             "(L = 0) and drops the stress targets, so under mixed control the stress-controlled components "
-             "drift while relaxing: in a drained biaxial test with 50 steps per increment the lateral stress "
-             "goes from -100 to -200 within 10 increments (peak friction angle biased by ~7 deg, "
-             "docs/tradeoffs.md). Fix: pass mask/target from deform into relax and keep the servo running "
-             "on the controlled components (the same rate update as in deform, with the strain-controlled "
-             "rates 0), stopping when the unbalanced-force ratio is below tolerance AND the controlled "
-             "stresses are within tolerance of their targets")
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=RELAX_BUG)
 def test_relaxation_keeps_the_controlled_stress(discs):
+    """CellKnobs.relax under mixed control keeps servoing the stress-controlled components (it
+    used to freeze the cell and drop the targets: the lateral stress went from -100 to -200
+    within 10 increments of a drained biaxial test, biasing the peak friction angle by ~7 deg)."""
     c = rebuild(discs[0], dt_safety=0.2)
     c.knobs = CellKnobs(steps_per_increment=50, relax=True, unbalanced_tol=0.01)
     target = np.array([-P0, np.nan, np.nan])
