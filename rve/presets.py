@@ -16,7 +16,7 @@ Knobs (names follow the ``dem`` material-point model's parameters where it has t
 ``max_node_spacing_fraction``  surface-node spacing / equivalent diameter      (0 < f <= 0.5)
 ``levelset_dtype``             "float64" or "float32" (half the grid memory)
 ``dt_safety``                  time step / critical step                       (0 < f <= 1;
-                               > 0.4 is outside the measured safe envelope and warns)
+                               > 0.25 warns: the engine refuses 0.31 in 2D, 0.26 in 3D)
 ``steps_per_increment``        DEM steps per strain increment                  (int >= 1)
 ``relax``                      relax to equilibrium after each increment       (bool)
 ``unbalanced_tol``             relaxation tolerance (unbalanced-force ratio)   (> 0)
@@ -34,9 +34,10 @@ import warnings
 
 __all__ = ["PRESETS", "PRESET_NOTES", "KNOBS", "SAFE_DT_SAFETY", "apply_preset", "check_knob"]
 
-#: largest dt_safety inside the measured envelope (tests/rve/test_extremes.py: physical for every
-#: friction 0..100 and kn/kt 0.1..10 up to 0.4; from ~0.45 the energy can grow without an error)
-SAFE_DT_SAFETY = 0.4
+#: largest dt_safety accepted in 2D and 3D at the default damping (local 0.3, restitution 0.5):
+#: rve.integrate.stable_timestep gives 0.310 (2D) and 0.259 (3D) of the single-contact step for the
+#: densest packings, and the engine refuses more (docs/tradeoffs.md, "Safe envelope")
+SAFE_DT_SAFETY = 0.25
 
 
 def _int_at_least(lo):
@@ -90,7 +91,7 @@ PRESETS = {
         "cells_across": 24,
         "max_node_spacing_fraction": 0.08,
         "levelset_dtype": "float32",
-        "dt_safety": 0.3,
+        "dt_safety": 0.25,
         "steps_per_increment": 50,
         "relax": False,
         "unbalanced_tol": 0.1,
