@@ -239,13 +239,17 @@ def load_library(path) -> CloneLibrary:
     return CloneLibrary(levelsets=lss, descriptors=descs, meta=head.get("meta", {}), version=version, templates=temps)
 
 
-def save_clones(path, clones, *, dtype=None, extra_meta: dict | None = None) -> str:
+def save_clones(path, clones, *, dtype=None, extra_meta: dict | None = None, template_kw: dict | None = None) -> str:
     """Save a :class:`rve.cloning.CloneSet`: its level sets, descriptors and generating settings
-    (method, knobs, seed, mesh), plus the target / embryo roundness and polishing rounds."""
+    (method, knobs, seed, mesh), plus the target / embryo roundness and polishing rounds.
+    template_kw: passed to ``GrainTemplate.from_levelset`` (e.g. ``max_node_spacing_fraction``
+    = 0.2 for fewer surface nodes than the default 0.08 d) and recorded in the meta."""
     meta = dict(clones.meta())
     meta["target_roundness"] = np.asarray(clones.target_roundness).tolist()
     meta["embryo_roundness"] = np.asarray(clones.embryo_roundness).tolist()
     meta["polish_rounds"] = np.asarray(clones.polish_rounds).tolist()
     if extra_meta:
         meta.update(extra_meta)
-    return save_library(path, clones.levelsets, clones.descriptors, meta, dtype=dtype)
+    if template_kw:
+        meta["template_kw"] = dict(template_kw)
+    return save_library(path, clones.levelsets, clones.descriptors, meta, dtype=dtype, template_kw=template_kw)

@@ -78,6 +78,7 @@ Kolmogorov-Smirnov statistics; :func:`plot_histograms` (Figs. 4.9-4.12) and :fun
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 
@@ -99,6 +100,7 @@ __all__ = [
     "polish",
     "PolishResult",
     "clone",
+    "select_clones",
     "mutation_report",
     "plot_histograms",
     "plot_gallery",
@@ -714,6 +716,53 @@ class CloneSet:
     def meta(self) -> dict:
         """Generating settings for a clone library."""
         return {"method": self.method, "knobs": self.knobs.to_dict(), "seed": self.seed, "mesh": self.mesh.name}
+
+    @property
+    def elongation(self) -> np.ndarray:
+        """(n,) elongation L / S of each clone (1 / aspect ratio; 1 = isometric)."""
+        return np.array([1.0 / d.aspect_ratio for d in self.descriptors])
+
+    def subset(self, indices) -> "CloneSet":
+        """The clones at ``indices`` (in that order), with their histories."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if idx.size and (idx.min() < -len(self) or idx.max() >= len(self)):
+            raise ValueError(f"indices: {indices!r}; allowed: integers in [0, {len(self)})")
+        return dataclasses.replace(
+            self,
+            levelsets=tuple(self.levelsets[i] for i in idx),
+            descriptors=tuple(self.descriptors[i] for i in idx),
+            target_roundness=np.asarray(self.target_roundness)[idx],
+            embryo_roundness=np.asarray(self.embryo_roundness)[idx],
+            polish_rounds=np.asarray(self.polish_rounds)[idx],
+        )
+
+
+def select_clones(clones: CloneSet, *, max_elongation: float | None = None, count: int | None = None) -> CloneSet:
+    """Clones kept for a packing: those with elongation L / S <= ``max_elongation`` (None: all), the
+    first ``count`` of them (None: all), in generation order.
+
+    Very elongated clones need large bounding spheres (a low initial solid fraction, many
+    neighbours per grain) and many surface nodes; an RVE that must stay cheap leaves them out. The
+    kept set no longer has the parents' elongation statistics: compare it with a mutation report.
+    """
+    if not isinstance(clones, CloneSet):
+        raise ValueError(f"clones: {type(clones).__name__}; allowed: a CloneSet")
+    if max_elongation is not None and not (np.isfinite(max_elongation) and max_elongation >= 1.0):
+        raise ValueError(f"max_elongation: {max_elongation!r}; allowed: None or a finite value >= 1 (L / S)")
+    if count is not None and (isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1):
+        raise ValueError(f"count: {count!r}; allowed: None or an integer >= 1")
+    keep = np.arange(len(clones))
+    if max_elongation is not None:
+        keep = keep[clones.elongation <= max_elongation]
+    if count is not None:
+        if keep.size < count:
+            raise ValueError(f"count: {count}; only {keep.size} of {len(clones)} clones have elongation <= "
+                             f"{max_elongation}; allowed: more clones, a larger max_elongation or a smaller count")
+        keep = keep[:count]
+    if keep.size == 0:
+        raise ValueError(f"max_elongation: {max_elongation}; no clone qualifies (smallest elongation "
+                         f"{clones.elongation.min():.3g})")
+    return clones.subset(keep)
 
 
 def clone(

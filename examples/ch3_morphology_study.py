@@ -1,0 +1,287 @@
+"""Grain morphology and the critical state (thesis Chapter 3, Sec. 3.4, Figs. 3.7-3.9 / 4.2-4.4).
+
+The thesis takes 2D grains placed on the sphericity-roundness chart of Cho et al. (Fig. 3.6),
+brings a sample of each to critical state under the pressures 8.7, 21.7, 43.5, 87, 174, 348 and
+696 kPa, fits the critical state line (CSL) e = Gamma - lambda log10(p / p_ref) through the
+critical states (Gamma at p_ref = 1.78 Pa, "close enough to the e axis"), and plots the three
+critical-state parameters lambda, Gamma and the critical-state friction angle Phi_cs against the
+regularity rho = (S + R) / 2. Its finding: **all three decrease as the regularity grows**, for
+idealized as for real grains. For the idealized grains, from rho = 0.2 to 0.9: lambda 0.038 ->
+0.025, Gamma 0.43 -> 0.36, Phi_cs 27 -> 16 degrees.
+
+Here (idealized grains only; no scans of the real ones are at hand):
+
+1. each shape is :func:`rve.parents.chart_shape` (a stretched regular polygon rounded by a
+   Minkowski offset: prescribed S and R, exact signed distance); S, R and rho are then measured on
+   the level set with :mod:`rve.morphology` (Eq. 3.1, Cho et al.'s roundness) and those are the
+   values plotted;
+2. one periodic 2D sample per shape (equivalent diameters uniform in 0.7-1.3, so discs do not
+   crystallize; the volumetric contact law of LS-DEM, k_n = 1000 p_ref / d, mu = 0.5) is
+   generated and consolidated isotropically to p_ref = 100 with compaction friction 0.1;
+3. for each pressure of the thesis' list scaled so that 87 kPa maps to 100 scene units
+   (:func:`rve.diagnostics.csl_pressures`), the sample is re-consolidated to that pressure and
+   sheared in drained biaxial compression (:func:`rve.diagnostics.run_biaxial`, lateral stress
+   held) far into the critical state; the strain rate is scaled with sqrt(p) so that the
+   inertial number I = rate d sqrt(rho_s / p) is the same (1e-3 at full size) at every pressure;
+4. the critical state (p_cs, e_cs, Phi_cs) of each test is read by
+   :func:`rve.diagnostics.summarize_test` (critical-state window, or the last quarter of the test),
+   the CSL is fitted by :func:`rve.diagnostics.fit_csl`; Phi_cs of a shape is the mean over its
+   pressures; Gamma is given at the thesis' reference (1.78 Pa scaled, 2.05e-3 scene units) and,
+   better conditioned, as e_cs at p = 100 (``e_100``);
+5. lambda, Gamma and Phi_cs are fitted linearly against rho; the trend check is the sign of the
+   three slopes (and of the difference between the least and the most regular shape).
+
+**The documented number**: ``phi_cs_drop``, Phi_cs of the least regular shape minus that of the
+most regular one (degrees; the thesis' idealized grains: about 27 - 16 = 11 over rho 0.2-0.9).
+Full size (6 shapes, 7 pressures, 256 grains, 30 % axial strain; about 40 minutes on one core):
+see docs/morphology.md for the table (phi_cs_drop = 14.7 degrees when written). Smoke size
+(``FEMDEM_SMOKE=1``: the least and most regular shapes, 2 pressures, 40 grains, 12 % axial
+strain, about 20 s): ``tests/rve/test_ch3_study.py`` asserts SMOKE_RANGE.
+
+Run it: ``python examples/ch3_morphology_study.py [out_dir]`` (writes ch3_morphology_study.png
+and .json), or ``FEMDEM_SMOKE=1 python examples/ch3_morphology_study.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+try:
+    import rve  # noqa: F401
+except ImportError:  # a checkout without `pip install -e .`
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from rve import diagnostics as D
+from rve import morphology as M
+from rve.contact import ContactLaw
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+from rve.parents import chart_shape
+from rve.template import GrainTemplate, pack_templates
+
+SMOKE_RANGE = (4.0, 40.0)  # phi_cs_drop [deg] at the smoke size (see the module docstring)
+P_REF = 100.0  # scene pressure that stands for 87 kPa
+THESIS_P_REF = 1.78e-3 * P_REF / 87.0  # the thesis' 1.78 Pa, scaled like the pressures
+# the thesis' idealized grains, Sec. 3.4: (rho, lambda, Gamma, Phi_cs) at the ends of its fits
+THESIS_IDEAL = {"rho": (0.2, 0.9), "lambda": (0.038, 0.025), "Gamma": (0.43, 0.36), "Phi_cs": (27.0, 16.0)}
+# (sphericity, roundness) targets across the chart, regularity 0.3 ... 1.0
+FULL_SHAPES = ((0.5, 0.1), (0.7, 0.3), (0.5, 0.7), (0.9, 0.5), (0.9, 0.9), (1.0, 1.0))
+SMOKE_SHAPES = ((0.5, 0.1), (1.0, 1.0))
+_BASE: dict = {}  # shape index -> (cell, snapshot at p_ref); filled before forking workers
+
+
+def setup(smoke: bool | None = None) -> dict:
+    if smoke is None:
+        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    common = {"p_ref": P_REF, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 3000.0, "d_low": 0.7,
+              "d_high": 1.3, "initial_solid_fraction": 0.2, "cells_across": 32, "local_damping": 0.3, "seed": 0,
+              "reconsolidation_gain": 0.01, "consolidation_tol": 0.02, "unbalanced_tol": 0.1}
+    if smoke:
+        return {**common, "shapes": SMOKE_SHAPES, "pressures": (50.0, 200.0), "n": 80, "axial_strain": 0.20,
+                "increments": 20, "inertial_number": 4e-3, "workers": 1}
+    return {**common, "shapes": FULL_SHAPES, "pressures": D.csl_pressures(P_REF), "n": 200, "axial_strain": 0.25,
+            "increments": 50, "inertial_number": 2e-3, "workers": int(os.environ.get("FEMDEM_WORKERS", "1"))}
+
+
+def grain(sphericity: float, roundness: float, cells_across: int):
+    """The chart shape, its template (body frame, nodes at 0.08 d) and its measured descriptors."""
+    ls = chart_shape(sphericity, roundness, cells_across=cells_across)
+    desc = M.describe(ls)
+    return ls, GrainTemplate.from_levelset(ls, name=f"S{sphericity}_R{roundness}"), desc
+
+
+def _law(cfg) -> ContactLaw:
+    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
+    kn = cfg["stiffness_ratio"] * cfg["p_ref"] / d_mean  # volumetric law: force / length^2 (2D)
+    return ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
+
+
+def _consolidate(cell, p, cfg, servo_gain=0.1) -> dict:
+    out = consolidate(cell, p, compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
+                      unbalanced_tol=cfg["unbalanced_tol"], max_steps=600000, servo_gain=servo_gain)
+    cell.strain[:] = 0.0
+    return out
+
+
+def prepare(cfg: dict, k: int, template) -> dict:
+    """Generate and consolidate shape k's sample at p_ref; keep it (and a snapshot) in _BASE."""
+    spec = PackingSpec(n=cfg["n"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+                       seed=cfg["seed"], initial_solid_fraction=cfg["initial_solid_fraction"], aspect=(1.0, 1.0))
+    cell = generate(pack_templates([template]), spec, _law(cfg), mode="periodic", local_damping=cfg["local_damping"])
+    t = time.perf_counter()
+    summ = _consolidate(cell, cfg["p_ref"], cfg)
+    summ["seconds"] = time.perf_counter() - t
+    _BASE[k] = (cell, cell.snapshot())
+    return summ
+
+
+def _one_test(job) -> dict:
+    """Shape k at pressure p: re-consolidate from the p_ref state, shear to critical state."""
+    k, p, cfg = job
+    cell, snap = _BASE[k]
+    cell.restore(snap)
+    t = time.perf_counter()
+    if abs(p - cfg["p_ref"]) > 1e-9 * cfg["p_ref"]:
+        _consolidate(cell, p, cfg, servo_gain=cfg["reconsolidation_gain"])  # jammed: a gentler servo
+    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
+    rate = cfg["inertial_number"] / d_mean * math.sqrt(p / 1.0)  # density 1: I = rate d sqrt(1 / p)
+    s = D.run_biaxial(cell, p, cfg["axial_strain"], cfg["increments"], strain_rate=rate,
+                      names=("friction_angle", "strain", "void_ratio"))
+    summ = D.summarize_test(s)
+    summ.update(pressure=p, seconds=time.perf_counter() - t, steps=int(round(s["time"][-1] / cell.sim.dt)))
+    if cfg.get("verbose"):
+        print(f"  shape {k} p {p:.4g}: p_cs {summ['p_cs']:.4g} e_cs {summ['e_cs']:.4f} Phi_cs {summ['phi_cv']:.2f} "
+              f"(CS found {summ['cs_found']}), {summ['steps']} steps, {summ['seconds']:.0f} s", flush=True)
+    return {"summary": summ, "series": {k2: v for k2, v in s.items() if isinstance(v, np.ndarray)}}
+
+
+def _linear(x, y) -> dict:
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    slope, icpt = np.polyfit(x, y, 1)
+    res = y - (slope * x + icpt)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    return {"slope": float(slope), "intercept": float(icpt), "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0}
+
+
+def run(cfg: dict) -> dict:
+    t0 = time.perf_counter()
+    shapes = []
+    for k, (s_t, r_t) in enumerate(cfg["shapes"]):
+        ls, tmpl, desc = grain(s_t, r_t, cfg["cells_across"])
+        cons = prepare(cfg, k, tmpl)
+        shapes.append({"target": (s_t, r_t), "sphericity": desc.sphericity, "roundness": desc.roundness,
+                       "regularity": desc.regularity, "aspect_ratio": desc.aspect_ratio, "nodes": tmpl.n_nodes,
+                       "levelset": ls, "consolidation": cons})
+    t1 = time.perf_counter()
+    jobs = [(k, float(p), cfg) for k in range(len(shapes)) for p in cfg["pressures"]]
+    tests = D.parallel_map(_one_test, jobs, cfg["workers"])
+    t2 = time.perf_counter()
+    rows = []
+    for k, sh in enumerate(shapes):
+        mine = [t for (kk, _, _), t in zip(jobs, tests) if kk == k]
+        summ = [t["summary"] for t in mine]
+        pcs = np.array([s["p_cs"] for s in summ])
+        ecs = np.array([s["e_cs"] for s in summ])
+        phis = np.array([s["phi_cv"] for s in summ])
+        fit = D.fit_csl(pcs, ecs, THESIS_P_REF)
+        e100 = fit["Gamma"] - fit["lambda"] * math.log10(P_REF / THESIS_P_REF)
+        rows.append({"S_target": sh["target"][0], "R_target": sh["target"][1], "S": sh["sphericity"],
+                     "R": sh["roundness"], "rho": sh["regularity"], "aspect_ratio": sh["aspect_ratio"],
+                     "nodes": sh["nodes"], "lambda": fit["lambda"], "Gamma": fit["Gamma"], "e_100": e100,
+                     "csl_r2": fit["r2"], "Phi_cs": float(np.mean(phis)), "Phi_cs_std": float(np.std(phis)),
+                     "p_cs": pcs, "e_cs": ecs, "phi_cs_each": phis,
+                     "cs_found": np.array([s["cs_found"] for s in summ]),
+                     "e0_ref": sh["consolidation"]["void_ratio"],
+                     "seconds": sh["consolidation"]["seconds"] + sum(s["seconds"] for s in summ)})
+    order = np.argsort([r["rho"] for r in rows])
+    rows = [rows[i] for i in order]
+    rho = [r["rho"] for r in rows]
+    trend = {q: _linear(rho, [r[q] for r in rows]) for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
+    ends = {q: rows[-1][q] - rows[0][q] for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
+    return {"number": rows[0]["Phi_cs"] - rows[-1]["Phi_cs"], "rows": rows, "trend": trend,
+            "most_minus_least_regular": ends,
+            "decreasing": {q: trend[q]["slope"] < 0 for q in trend},
+            "series": [t["series"] for t in tests], "jobs": [(k, p) for k, p, _ in jobs],
+            "levelsets": [shapes[i]["levelset"] for i in order], "config": cfg,
+            "seconds": {"shapes_and_consolidation": t1 - t0, "tests": t2 - t1, "total": t2 - t0}}
+
+
+def save(out: dict, path: str):
+    """The numbers of a run as JSON (for docs/morphology.md)."""
+    def clean(v):
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, (np.floating, np.integer, np.bool_)):
+            return v.item()
+        return v if isinstance(v, (int, float, str, bool, type(None))) else str(v)
+
+    keep = {k: v for k, v in out.items() if k not in ("series", "levelsets")}
+    with open(path, "w") as f:
+        json.dump(clean(keep), f, indent=1)
+
+
+def table(out: dict) -> str:
+    lines = ["| S | R | rho | lambda | Gamma (p_ref 1.78 Pa) | e_cs at p = 100 | Phi_cs [deg] | CSL R^2 |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in out["rows"]:
+        lines.append(f"| {r['S']:.2f} | {r['R']:.2f} | {r['rho']:.2f} | {r['lambda']:.4f} | {r['Gamma']:.3f} | "
+                     f"{r['e_100']:.3f} | {r['Phi_cs']:.1f} +/- {r['Phi_cs_std']:.1f} | {r['csl_r2']:.2f} |")
+    tr = out["trend"]
+    lines.append("")
+    lines.append("slopes against rho: " + ", ".join(f"{q} {tr[q]['slope']:+.4g} (R^2 {tr[q]['r2']:.2f})" for q in tr))
+    return "\n".join(lines)
+
+
+def plot(out: dict, path: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = out["rows"]
+    rho = np.array([r["rho"] for r in rows])
+    fig, axs = plt.subplots(2, 3, figsize=(14, 8.5))
+    for a, q, lab in ((axs[0, 0], "lambda", "CSL slope lambda"), (axs[0, 1], "Gamma", "CSL intercept Gamma (1.78 Pa)"),
+                      (axs[0, 2], "Phi_cs", "Phi_cs [deg]")):
+        y = np.array([r[q] for r in rows])
+        a.plot(rho, y, "o", label="this study (idealized, chart shapes)")
+        t = out["trend"][q]
+        xx = np.array([rho.min(), rho.max()])
+        a.plot(xx, t["slope"] * xx + t["intercept"], "-", label=f"fit: slope {t['slope']:+.3g}, R^2 {t['r2']:.2f}")
+        th = THESIS_IDEAL
+        a.plot(th["rho"], th[q], "k--", lw=1, label="thesis, idealized (Sec. 3.4 end points)")
+        a.set_xlabel("regularity rho = (S + R) / 2")
+        a.set_ylabel(lab)
+        a.legend(fontsize="x-small")
+    a = axs[1, 0]
+    for r in rows:
+        pp = np.geomspace(r["p_cs"].min(), r["p_cs"].max(), 20)
+        line = a.semilogx(r["p_cs"], r["e_cs"], "o")[0]
+        a.semilogx(pp, r["Gamma"] - r["lambda"] * np.log10(pp / THESIS_P_REF), "-", color=line.get_color(),
+                   label=f"rho {r['rho']:.2f}: lambda {r['lambda']:.3f}")
+    a.set_xlabel("p at critical state")
+    a.set_ylabel("e at critical state")
+    a.legend(fontsize="x-small")
+    a = axs[1, 1]
+    for (k, p), s in zip(out["jobs"], out["series"]):
+        if abs(p - P_REF) < 1e-6:
+            a.plot(s["equivalent_strain"], s["friction_angle"], lw=0.8, label=f"shape {k}")
+    a.set_xlabel("equivalent strain")
+    a.set_ylabel("mobilized friction angle at p = 100 [deg]")
+    a.legend(fontsize="x-small")
+    a = axs[1, 2]
+    for i, (r, ls) in enumerate(zip(rows, out["levelsets"])):
+        from skimage import measure
+
+        for c in measure.find_contours(np.asarray(ls.phi), 0.0):
+            xy = ls.origin + ls.spacing * c
+            xy = (xy - xy.mean(axis=0)) / (xy.max() - xy.min())
+            a.plot(xy[:, 0] + 1.2 * i, xy[:, 1], "k-", lw=1)
+        a.text(1.2 * i, -0.75, f"S {r['S']:.2f}\nR {r['R']:.2f}\nrho {r['rho']:.2f}", ha="center", fontsize=7)
+    a.set_aspect("equal")
+    a.axis("off")
+    fig.suptitle(f"Chapter 3: critical-state parameters against regularity ({out['config']['n']} grains per sample)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    cfg = {**setup(), "verbose": True}
+    out = run(cfg)
+    print(table(out))
+    print("decreasing with rho:", out["decreasing"])
+    print("most minus least regular:", {k: round(v, 4) for k, v in out["most_minus_least_regular"].items()})
+    print(f"phi_cs_drop (least minus most regular): {out['number']:.2f} deg")
+    print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
+    d = sys.argv[1] if len(sys.argv) > 1 else "."
+    os.makedirs(d, exist_ok=True)
+    save(out, os.path.join(d, "ch3_morphology_study.json"))
+    plot(out, os.path.join(d, "ch3_morphology_study.png"))
