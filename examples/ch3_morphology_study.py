@@ -16,13 +16,17 @@ Here (idealized grains only; no scans of the real ones are at hand):
    the level set with :mod:`rve.morphology` (Eq. 3.1, Cho et al.'s roundness) and those are the
    values plotted;
 2. one periodic 2D sample per shape (equivalent diameters uniform in 0.7-1.3, so discs do not
-   crystallize; the volumetric contact law of LS-DEM, k_n = 1000 p_ref / d, mu = 0.5) is
-   generated and consolidated isotropically to p_ref = 100 with compaction friction 0.1;
+   crystallize; the volumetric contact law of LS-DEM, k_n = k_t = 3000 p_ref / d, mu = 0.5) is
+   generated and consolidated isotropically to p_ref = 100 with compaction friction 0.1 (stress
+   within 2 %, unbalanced-force ratio below 0.1: angular grains at k_n / p = 3000 jitter about
+   0.05 and never reach the engine's default 0.02);
 3. for each pressure of the thesis' list scaled so that 87 kPa maps to 100 scene units
    (:func:`rve.diagnostics.csl_pressures`), the sample is re-consolidated to that pressure and
    sheared in drained biaxial compression (:func:`rve.diagnostics.run_biaxial`, lateral stress
    held) far into the critical state; the strain rate is scaled with sqrt(p) so that the
-   inertial number I = rate d sqrt(rho_s / p) is the same (1e-3 at full size) at every pressure;
+   inertial number I = rate d sqrt(rho_s / p) is the same (2e-3 at full size) at every pressure
+   (this is why the sweep is written out here rather than through
+   :func:`rve.diagnostics.critical_state_line`, which shears every pressure at one rate);
 4. the critical state (p_cs, e_cs, Phi_cs) of each test is read by
    :func:`rve.diagnostics.summarize_test` (critical-state window, or the last quarter of the test),
    the CSL is fitted by :func:`rve.diagnostics.fit_csl`; Phi_cs of a shape is the mean over its
@@ -33,10 +37,13 @@ Here (idealized grains only; no scans of the real ones are at hand):
 
 **The documented number**: ``phi_cs_drop``, Phi_cs of the least regular shape minus that of the
 most regular one (degrees; the thesis' idealized grains: about 27 - 16 = 11 over rho 0.2-0.9).
-Full size (6 shapes, 7 pressures, 256 grains, 30 % axial strain; about 40 minutes on one core):
-see docs/morphology.md for the table (phi_cs_drop = 14.7 degrees when written). Smoke size
-(``FEMDEM_SMOKE=1``: the least and most regular shapes, 2 pressures, 40 grains, 12 % axial
-strain, about 20 s): ``tests/rve/test_ch3_study.py`` asserts SMOKE_RANGE.
+Full size (6 shapes, 7 pressures, 200 grains, 25 % axial strain, 42 tests; 590 s on one core):
+phi_cs_drop = 14.9 degrees (31.0 at rho 0.31 -> 16.1 for the disc), and all three parameters
+decrease with rho (linear-fit slopes: lambda -0.027, Gamma -0.17, Phi_cs -21 degrees per unit
+rho); the table is in docs/morphology.md. Smoke size (``FEMDEM_SMOKE=1``: the least and most
+regular shapes, 2 pressures, 80 grains, 20 % axial strain, about 11 s): 21.3 degrees when
+written; ``tests/rve/test_ch3_study.py`` asserts SMOKE_RANGE. The smoke size does not resolve
+lambda (two pressures; its sign flips between seeds).
 
 Run it: ``python examples/ch3_morphology_study.py [out_dir]`` (writes ch3_morphology_study.png
 and .json), or ``FEMDEM_SMOKE=1 python examples/ch3_morphology_study.py``.
@@ -169,7 +176,7 @@ def run(cfg: dict) -> dict:
         phis = np.array([s["phi_cv"] for s in summ])
         fit = D.fit_csl(pcs, ecs, THESIS_P_REF)
         e100 = fit["Gamma"] - fit["lambda"] * math.log10(P_REF / THESIS_P_REF)
-        rows.append({"S_target": sh["target"][0], "R_target": sh["target"][1], "S": sh["sphericity"],
+        rows.append({"shape": k, "S_target": sh["target"][0], "R_target": sh["target"][1], "S": sh["sphericity"],
                      "R": sh["roundness"], "rho": sh["regularity"], "aspect_ratio": sh["aspect_ratio"],
                      "nodes": sh["nodes"], "lambda": fit["lambda"], "Gamma": fit["Gamma"], "e_100": e100,
                      "csl_r2": fit["r2"], "Phi_cs": float(np.mean(phis)), "Phi_cs_std": float(np.std(phis)),
@@ -251,21 +258,25 @@ def plot(out: dict, path: str):
     a.set_ylabel("e at critical state")
     a.legend(fontsize="x-small")
     a = axs[1, 1]
+    rho_of = {r["shape"]: r["rho"] for r in rows}
+    p_show = min({p for _, p in out["jobs"]}, key=lambda p: abs(math.log(p / P_REF)))
     for (k, p), s in zip(out["jobs"], out["series"]):
-        if abs(p - P_REF) < 1e-6:
-            a.plot(s["equivalent_strain"], s["friction_angle"], lw=0.8, label=f"shape {k}")
+        if p == p_show:
+            a.plot(s["equivalent_strain"], s["friction_angle"], lw=0.8, label=f"rho {rho_of[k]:.2f}")
     a.set_xlabel("equivalent strain")
-    a.set_ylabel("mobilized friction angle at p = 100 [deg]")
-    a.legend(fontsize="x-small")
+    a.set_ylabel(f"mobilized friction angle, lateral stress {p_show:.3g} [deg]")
+    if a.lines:
+        a.legend(fontsize="x-small")
     a = axs[1, 2]
-    for i, (r, ls) in enumerate(zip(rows, out["levelsets"])):
-        from skimage import measure
+    from skimage import measure
 
+    for i, (r, ls) in enumerate(zip(rows, out["levelsets"])):
         for c in measure.find_contours(np.asarray(ls.phi), 0.0):
             xy = ls.origin + ls.spacing * c
-            xy = (xy - xy.mean(axis=0)) / (xy.max() - xy.min())
-            a.plot(xy[:, 0] + 1.2 * i, xy[:, 1], "k-", lw=1)
-        a.text(1.2 * i, -0.75, f"S {r['S']:.2f}\nR {r['R']:.2f}\nrho {r['rho']:.2f}", ha="center", fontsize=7)
+            xy = (xy - 0.5 * (xy.max(axis=0) + xy.min(axis=0))) / np.ptp(xy, axis=0).max()
+            a.plot(xy[:, 0] + 1.25 * (i % 3), xy[:, 1] - 1.6 * (i // 3), "k-", lw=1)
+        a.text(1.25 * (i % 3), -0.62 - 1.6 * (i // 3), f"S {r['S']:.2f}, R {r['R']:.2f}\nrho {r['rho']:.2f}",
+               ha="center", va="top", fontsize=7)
     a.set_aspect("equal")
     a.axis("off")
     fig.suptitle(f"Chapter 3: critical-state parameters against regularity ({out['config']['n']} grains per sample)")

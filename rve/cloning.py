@@ -43,18 +43,31 @@ Method ``"pca"`` (improved; keeps the correlations)
 The thesis samples each gene independently (aspect ratio, size, each mesh point), so the
 correlations between them are lost: e.g. a large minimum dimension drawn with a small aspect
 ratio gives an oversized grain (the thesis' 19 % diameter spread error). Here whole radius
-fields are sampled jointly. ``f_p(m) = log R_p(m)`` holds the size (its mean is ``log`` of a
-length) and the normalised shape together; its principal components are split into the leading
-``k`` that explain ``pca_variance`` of the variance and a residual:
+fields are sampled jointly, through a linear model of ``f_p(m) = log R_p(m)``,
+``f = mean + Z basis + residual``. Two versions (knob ``pca_model``; default "v2" in 3D, "v1" in
+2D, where v1 already meets the goals):
 
-* the k PC scores of a clone are drawn *jointly* by a variance-preserving smoothed bootstrap in PC
-  space (a kernel density sampler): a random parent's score vector plus Gaussian noise of
-  ``pca_bandwidth`` times each component's standard deviation, shrunk by ``1/sqrt(1 + h^2)`` so
-  that the covariance is kept. Sizes, elongations and radii stay jointly distributed; a clone
-  equals no parent (h > 0);
-* the residual (small-scale roughness) is sampled independently per mesh point, normal with the
-  residual's standard deviation there, truncated at ``truncation`` (knob 3) - the thesis'
-  development step applied to what PCA leaves out (a factor-analysis model overall).
+* **v1**: PCA of f itself, size (the mean of f is ``log`` of a length) and normalised shape
+  together; the leading ``k`` components explain ``pca_variance`` (0.95) of the variance.
+* **v2**: the size ``s_p = mean_m f_p(m)`` is split off first and the PCA runs on the shape
+  ``f_p - s_p`` (``pca_variance`` 0.8 of the shape variance); Z = [s - mean s, shape scores].
+  In v1 the size dominates the variance, so that in 3D two components (size and one elongation
+  mode) carried 95 % of it and everything else became white residual.
+
+In both, the scores Z of a clone are drawn *jointly* by a variance-preserving smoothed bootstrap
+(a kernel density sampler): a parent's score vector plus Gaussian noise of ``pca_bandwidth``
+times each component's standard deviation, shrunk by ``1/sqrt(1 + h^2)`` so that the covariance
+is kept. Sizes, elongations and radii stay jointly distributed; a clone equals no parent (h > 0).
+v1 picks the parents at random; v2 picks each parent equally often (a balanced bootstrap; the
+roundness targets too), which removes the picks' sampling noise from the clone means.
+The residual (small-scale roughness) is sampled independently per mesh point, normal with the
+residual's standard deviation there, truncated at ``truncation`` (knob 3) - the thesis'
+development step applied to what PCA leaves out (a factor-analysis model overall). This
+roughness is what lets the roundness matching reach low roundness targets (polishing only
+raises roundness; the radial representation alone rounds the corners), but it biases the
+measured proportions: 3D clones came out about 8 % too elongated. v2 therefore stretches each
+developed clone along its principal axes (volume kept) until its principal dimensions have the
+proportions of its smooth part (the sampled components without the residual).
 
 The finer default mesh in 3D (48 x (24 + poles)) lets the development resolve corners. The
 roundness matching is the thesis' sorted assignment, with two changes: each polishing round
@@ -64,8 +77,8 @@ two states, keeping the one closest to the target. Roundness targets are drawn b
 bootstrap instead of from a histogram.
 
 The seven knobs of Sec. 4.4 are the fields of :class:`CloningKnobs` (with ``max_rounds``,
-``interpolation``, ``pca_variance``, ``pca_bandwidth`` and ``dtype`` as further, non-thesis,
-settings).
+``interpolation``, ``pca_model``, ``pca_variance``, ``pca_bandwidth`` and ``dtype`` as further,
+non-thesis, settings).
 Everything is seeded by a ``numpy.random.Generator`` and deterministic.
 
 Mutation report (Sec. 4.4, :func:`mutation_report`): relative errors of mean and standard deviation
@@ -109,6 +122,8 @@ __all__ = [
 METHODS = ("thesis", "pca")
 _EMBRYO_BYTES = 512 * 2**20  # embryos kept between development and polishing; beyond, rebuilt
 INTERPOLATIONS = ("linear", "cubic")
+PCA_MODELS = ("v1", "v2")
+PCA_VARIANCE_DEFAULT = {"v1": 0.95, "v2": 0.8}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -135,9 +150,13 @@ class CloningKnobs:
 
     Not thesis knobs: ``max_rounds`` (60) cap on matching rounds; ``interpolation`` ("linear")
     of the radial surface between mesh points, in angle ("linear" | "cubic");
-    ``pca_variance`` (0.95) share of the variance of log R carried by the jointly sampled
-    principal components (method "pca"); ``pca_bandwidth`` (0.3) kernel width of the PC-score
-    sampler in standard deviations; ``dtype`` ("float64" | "float32") of the stored level sets.
+    ``pca_model`` (None: "v2" in 3D, "v1" in 2D) the model of method "pca" (see the module
+    docstring): "v1" PCA of log R (size and shape together), random bootstrap picks; "v2" the size
+    split off before the PCA, balanced bootstrap picks, proportions restored after the residual;
+    ``pca_variance`` (None: 0.95 for "v1", 0.8 for "v2") share of the variance (v1: of log R; v2:
+    of its shape part) carried by the jointly sampled principal components; ``pca_bandwidth``
+    (0.3) kernel width of the PC-score sampler in standard deviations; ``dtype`` ("float64" |
+    "float32") of the stored level sets.
     """
 
     cells_across: int = 24
@@ -149,8 +168,9 @@ class CloningKnobs:
     polish_iterations: int = 2
     max_rounds: int = 60
     interpolation: str = "linear"
-    pca_variance: float = 0.95
+    pca_variance: float | None = None
     pca_bandwidth: float = 0.3
+    pca_model: str | None = None
     dtype: str = "float64"
 
     def __post_init__(self):
@@ -177,11 +197,14 @@ class CloningKnobs:
         if self.interpolation not in INTERPOLATIONS:
             raise ValueError(f"CloningKnobs.interpolation: {self.interpolation!r}; allowed: {INTERPOLATIONS}")
         pv = self.pca_variance
-        if isinstance(pv, bool) or not isinstance(pv, (int, float, np.floating)) or not (0.0 < pv <= 1.0):
-            raise ValueError(f"CloningKnobs.pca_variance: {pv!r}; allowed: 0 < pca_variance <= 1")
+        if pv is not None and (isinstance(pv, bool) or not isinstance(pv, (int, float, np.floating))
+                               or not (0.0 < pv <= 1.0)):
+            raise ValueError(f"CloningKnobs.pca_variance: {pv!r}; allowed: None or 0 < pca_variance <= 1")
         hb = self.pca_bandwidth
         if isinstance(hb, bool) or not isinstance(hb, (int, float, np.floating)) or not (np.isfinite(hb) and hb >= 0):
             raise ValueError(f"CloningKnobs.pca_bandwidth: {hb!r}; allowed: a finite value >= 0")
+        if self.pca_model is not None and self.pca_model not in PCA_MODELS:
+            raise ValueError(f"CloningKnobs.pca_model: {self.pca_model!r}; allowed: None or one of {PCA_MODELS}")
         if self.dtype not in ("float64", "float32"):
             raise ValueError(f"CloningKnobs.dtype: {self.dtype!r}; allowed: 'float64' or 'float32'")
 
@@ -195,6 +218,14 @@ class CloningKnobs:
         if m.dim != dim:
             raise ValueError(f"CloningKnobs.mesh: {m.name} is {m.dim}D; the parents are {dim}D")
         return m
+
+    def pca_model_for(self, dim: int) -> str:
+        """The PCA model used for grains of dimension dim: ``pca_model``, else "v2" in 3D, "v1" in 2D."""
+        return self.pca_model if self.pca_model is not None else ("v2" if dim == 3 else "v1")
+
+    def pca_variance_for(self, model: str) -> float:
+        """``pca_variance``, else the model's default (v1 0.95, v2 0.8)."""
+        return float(self.pca_variance) if self.pca_variance is not None else PCA_VARIANCE_DEFAULT[model]
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -334,15 +365,18 @@ def _sample_histogram(values: np.ndarray, n: int, rng: np.random.Generator, bins
     return out[:n]
 
 
-def _sample_smooth_bootstrap(values: np.ndarray, n: int, rng: np.random.Generator, clip=True) -> np.ndarray:
-    """Variance-preserving smoothed bootstrap (Silverman bandwidth), clipped to the data range."""
+def _sample_smooth_bootstrap(values: np.ndarray, n: int, rng: np.random.Generator, clip=True,
+                             balanced=False) -> np.ndarray:
+    """Variance-preserving smoothed bootstrap (Silverman bandwidth), clipped to the data range;
+    ``balanced``: every value is picked equally often (up to the remainder of n / len)."""
     v = np.asarray(values, dtype=np.float64)
     m, s = v.mean(), v.std()
     if s <= 0 or len(v) < 2:
         return np.full(n, m)
     iqr = np.subtract(*np.percentile(v, [75, 25]))
     h = 0.9 * min(s, iqr / 1.34 if iqr > 0 else s) * len(v) ** (-0.2)
-    x = v[rng.integers(0, len(v), n)] + h * rng.normal(size=n)
+    pick = _balanced_picks(len(v), n, rng) if balanced else rng.integers(0, len(v), n)
+    x = v[pick] + h * rng.normal(size=n)
     x = m + (x - m) / np.sqrt(1.0 + (h / s) ** 2)
     return np.clip(x, v.min(), v.max()) if clip else x
 
@@ -372,35 +406,98 @@ def _develop_thesis(dna: MorphologicalDNA, n: int, knobs: CloningKnobs, rng) -> 
     return embryo * np.maximum(1.0 + sig * z, 0.05)
 
 
-def _pca(dna: MorphologicalDNA, variance: float):
-    """PCA of the log radius fields: mean (M,), components (k, M), scores (n, k), residual
-    standard deviation per mesh point (M,) of the components left out."""
+def _balanced_picks(n_items: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n indices into n_items, each used floor(n / n_items) or one more times, in random order (a
+    balanced bootstrap: the picked set's means are those of the items up to the remainder)."""
+    rounds = -(-n // n_items)
+    idx = np.concatenate([rng.permutation(n_items) for _ in range(rounds)])[:n]
+    return rng.permutation(idx)
+
+
+def _pca(dna: MorphologicalDNA, variance: float, size: str = "separate"):
+    """Linear model of the log radius fields f = log R (n, M): ``f = mean + Z @ basis + resid``.
+
+    size "separate": the log geometric-mean radius s_p = mean_m f_p(m) (the size) is split off,
+    and PCA runs on the shape g_p = f_p - s_p only, keeping the leading k components that carry
+    ``variance`` of the shape variance; Z = [s - mean s, shape scores] (n, 1 + k), basis =
+    [ones; components]. size "joint": PCA of f itself (size and shape together), Z = scores.
+    Returns mean (M,), basis (k', M), Z (n, k') and the residual fields (n, M) left out.
+    """
     f = np.log(dna.radius)
-    mu = f.mean(axis=0)
-    _, s, vt = np.linalg.svd(f - mu, full_matrices=False)
-    ev = s**2
+    if size == "separate":
+        s = f.mean(axis=1)
+        g = f - s[:, None]
+    else:
+        s = None
+        g = f
+    mu = g.mean(axis=0)
+    _, sv, vt = np.linalg.svd(g - mu, full_matrices=False)
+    ev = sv**2
     tot = float(ev.sum())
     if tot <= 0:
-        return mu, vt[:0], np.zeros((dna.n, 0)), np.zeros_like(mu)
-    k = int(np.searchsorted(np.cumsum(ev) / tot, variance - 1e-12) + 1)
-    k = min(k, int(np.sum(s > 1e-12 * s.max())))
+        k = 0
+    else:
+        k = int(np.searchsorted(np.cumsum(ev) / tot, variance - 1e-12) + 1)
+        k = min(k, int(np.sum(sv > 1e-12 * sv.max())))
     comps = vt[:k]
-    scores = (f - mu) @ comps.T
-    resid = (f - mu) - scores @ comps
-    return mu, comps, scores, resid.std(axis=0, ddof=1)
+    scores = (g - mu) @ comps.T
+    resid = (g - mu) - scores @ comps
+    if s is None:
+        return mu, comps, scores, resid
+    basis = np.vstack([np.ones((1, f.shape[1])), comps])
+    return mu + s.mean(), basis, np.column_stack([s - s.mean(), scores]), resid
 
 
-def _develop_pca(dna: MorphologicalDNA, n: int, knobs: CloningKnobs, rng) -> np.ndarray:
-    """Joint sampling of log radius fields: leading principal components (scores by smoothed
-    bootstrap, per component) + independent residual per mesh point. (n, M)."""
-    mu, comps, scores, sres = _pca(dna, knobs.pca_variance)
-    k = comps.shape[0]
+def _develop_pca(dna: MorphologicalDNA, n: int, knobs: CloningKnobs, rng, smooth_too: bool = False):
+    """Joint sampling of log radius fields (see :func:`_pca`): the scores by a variance-preserving
+    smoothed bootstrap (model "v2": balanced picks), plus a residual of independent normal noise
+    per mesh point with the residual's standard deviation there. (n, M); with ``smooth_too`` also
+    the fields without the residual."""
+    model = knobs.pca_model_for(dna.dim)
+    mu, basis, Z, resid = _pca(dna, knobs.pca_variance_for(model), "separate" if model == "v2" else "joint")
+    k = basis.shape[0]
     h = knobs.pca_bandwidth
-    pick = rng.integers(0, dna.n, n)
-    sd = scores.std(axis=0)
-    samp = (scores[pick] + h * sd[None, :] * rng.normal(size=(n, k))) / np.sqrt(1.0 + h * h)
+    pick = _balanced_picks(dna.n, n, rng) if model == "v2" else rng.integers(0, dna.n, n)
+    sd = Z.std(axis=0)
+    samp = (Z[pick] + h * sd[None, :] * rng.normal(size=(n, k))) / np.sqrt(1.0 + h * h)
+    sres = resid.std(axis=0, ddof=1)
     noise = sres[None, :] * _truncated_normal((n, len(mu)), knobs.truncation, rng)
-    return np.exp(mu[None, :] + samp @ comps + noise)
+    smooth = mu[None, :] + samp @ basis
+    if smooth_too:
+        return np.exp(smooth + noise), np.exp(smooth)
+    return np.exp(smooth + noise)
+
+
+def _stretched_field(values: np.ndarray, mesh: RadialMesh, T: np.ndarray, interpolation: str) -> np.ndarray:
+    """Radius field, on the same mesh, of the star-shaped surface R(direction) mapped by the
+    symmetric linear map T (x -> T x): R'(d) = R(u) / |T^-1 d|, u = T^-1 d / |T^-1 d|."""
+    d = mesh.directions()
+    q = d @ np.linalg.inv(T).T
+    nq = np.linalg.norm(q, axis=1)
+    return _RadialSurface(mesh, values, interpolation).at_points(q) / nq
+
+
+def _restore_proportions(embryo: LevelSet, values: np.ndarray, smooth: np.ndarray, mesh: RadialMesh,
+                         knobs: CloningKnobs) -> tuple[LevelSet, np.ndarray]:
+    """Stretch a developed clone (its radius field ``values``) along its principal axes so that
+    its principal dimensions have the proportions of its smooth part (``smooth``: the sampled
+    principal components without the residual); the volume-preserving stretch keeps the size.
+    The per-point residual roughens the surface and biases the measured proportions (3D clones
+    came out about 8 % too elongated); the smooth part's are unbiased. Returns (level set, field).
+    """
+    ls_s = radial_levelset(smooth, mesh, cells_across=knobs.cells_across, interpolation=knobs.interpolation)
+    dims_s = morph.principal_dimensions(ls_s)
+    morph.clear_cache(ls_s)
+    _, axes = morph.principal_frame(embryo)
+    dims = morph.principal_dimensions(embryo)
+    c = dims_s / dims
+    c = c / np.exp(np.mean(np.log(c)))
+    if np.max(np.abs(c - 1.0)) < 1e-3:
+        return embryo, values
+    T = axes @ np.diag(c) @ axes.T
+    v = _stretched_field(values, mesh, T, knobs.interpolation)
+    morph.clear_cache(embryo)
+    return radial_levelset(v, mesh, cells_across=knobs.cells_across, interpolation=knobs.interpolation), v
 
 
 # ----------------------------------------------------------------------------------------------
@@ -804,11 +901,18 @@ def clone(
     seed_rec = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
-    fields_ = _develop_thesis(dna, n, knobs, rng) if method == "thesis" else _develop_pca(dna, n, knobs, rng)
+    smooth = None
+    v2 = method == "pca" and knobs.pca_model_for(dna.dim) == "v2"
+    if method == "thesis":
+        fields_ = _develop_thesis(dna, n, knobs, rng)
+    elif v2:
+        fields_, smooth = _develop_pca(dna, n, knobs, rng, smooth_too=True)
+    else:
+        fields_ = _develop_pca(dna, n, knobs, rng)
     if method == "thesis":
         targets = _sample_histogram(dna.roundness, n, rng)
     else:
-        targets = np.clip(_sample_smooth_bootstrap(dna.roundness, n, rng), 0.0, 1.0)
+        targets = np.clip(_sample_smooth_bootstrap(dna.roundness, n, rng, balanced=v2), 0.0, 1.0)
 
     it = range(n)
     if progress:
@@ -821,6 +925,8 @@ def clone(
     embryos, r_emb, kept = [], np.empty(n), 0
     for i in it:
         e = embryo(i)
+        if smooth is not None:
+            e, fields_[i] = _restore_proportions(e, fields_[i], smooth[i], dna.mesh, knobs)
         r_emb[i] = morph.roundness(e, n_points=knobs.roundness_points)
         kept += e.phi.nbytes
         embryos.append(e if kept <= _EMBRYO_BYTES else None)  # beyond the budget: rebuilt later

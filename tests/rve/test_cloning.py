@@ -301,6 +301,8 @@ def test_cloning_bad_inputs(dna2d, parents2d):
         (dict(interpolation="spline"), "interpolation"),
         (dict(pca_variance=0.0), "pca_variance"),
         (dict(pca_bandwidth=-1.0), "pca_bandwidth"),
+        (dict(pca_model="v3"), "pca_model"),
+        (dict(pca_variance=1.5), "pca_variance"),
         (dict(dtype="float16"), "dtype"),
     ]:
         with pytest.raises(ValueError, match=name):
@@ -320,8 +322,45 @@ def test_cloning_bad_inputs(dna2d, parents2d):
 
 
 def test_knobs_dict_round_trip():
-    k = C.CloningKnobs(cells_across=30, mesh=M.RadialMesh(3, 32, 16), truncation=2.0, attack=0.3)
+    k = C.CloningKnobs(cells_across=30, mesh=M.RadialMesh(3, 32, 16), truncation=2.0, attack=0.3,
+                       pca_model="v2", pca_variance=0.9)
     assert C.CloningKnobs.from_dict(k.to_dict()) == k
+
+
+@pytest.mark.parametrize("size", ["separate", "joint"])
+def test_pca_model_reconstructs_the_parents(dna2d, size):
+    """mean + Z basis + residual is every parent's log radius field exactly; with "separate" the
+    first score is the parent's mean log radius (its size) and the shape components are
+    orthogonal to it."""
+    mu, basis, Z, resid = C._pca(dna2d, 0.9, size)
+    f = np.log(dna2d.radius)
+    assert np.allclose(mu + Z @ basis + resid, f, atol=1e-10)
+    if size == "separate":
+        s = f.mean(axis=1)
+        assert np.allclose(Z[:, 0], s - s.mean())
+        assert np.allclose(basis[0], 1.0) and np.allclose(basis[1:].sum(axis=1), 0.0, atol=1e-10)
+
+
+def test_pca_model_defaults_by_dimension():
+    k = C.CloningKnobs()
+    assert k.pca_model_for(2) == "v1" and k.pca_model_for(3) == "v2"
+    assert k.pca_variance_for("v1") == 0.95 and k.pca_variance_for("v2") == 0.8
+    assert C.CloningKnobs(pca_model="v1").pca_model_for(3) == "v1"
+    assert C.CloningKnobs(pca_variance=0.9).pca_variance_for("v2") == 0.9
+
+
+def test_pca_v2_clones_2d_are_valid(dna2d):
+    cs = C.clone(dna2d, 6, method="pca", knobs=C.CloningKnobs(cells_across=20, pca_model="v2"), seed=4)
+    assert len(cs) == 6
+    for d in cs.descriptors:
+        assert np.isfinite(d.aspect_ratio) and 0 < d.roundness <= 1
+
+
+def test_balanced_picks_use_every_parent_equally():
+    rng = np.random.default_rng(0)
+    idx = C._balanced_picks(7, 23, rng)
+    counts = np.bincount(idx, minlength=7)
+    assert idx.shape == (23,) and counts.min() == 3 and counts.max() == 4
 
 
 # ----------------------------------------------------------------------------------------------
@@ -406,3 +445,15 @@ def test_example_cloning_synthetic_smoke():
     res = mod.run(mod.setup(smoke=True))
     assert res["aspect_ratio_mean_error_pca"] < 0.08
     assert res["pca"]["report"].n_clones == 40
+
+
+def test_stretched_field_maps_an_ellipsoid_to_an_ellipsoid():
+    """The proportion correction of PCA clones: x -> T x of a star-shaped radius field."""
+    mesh = M.RadialMesh(3, 48, 24)
+    d = mesh.directions()
+    semi = np.array([1.0, 0.7, 0.5])
+    c = np.array([1.2, 1.0, 1 / 1.2])
+    got = C._stretched_field(C._ellipsoid_radius(d, semi), mesh, np.diag(c), "cubic")
+    want = C._ellipsoid_radius(d, semi * c)
+    assert np.max(np.abs(got / want - 1)) < 0.01
+    assert np.allclose(C._stretched_field(want, mesh, np.eye(3), "linear"), want)

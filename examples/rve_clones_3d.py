@@ -1,0 +1,238 @@
+"""A 3D RVE of cloned grains: clone, store in a clone library, pack, consolidate, shear.
+
+The thesis' Chapter 4 clones grains so that an RVE is "limited only by the user's computational
+power". This example runs that whole chain in 3D at a size one core can afford:
+
+1. SYNTHETIC parents (:func:`rve.parents.synthetic_parents`: rounded convex fragments, moderately
+   elongated and flattened) - no scans of real grains are at hand;
+2. PCA clones of them (:func:`rve.cloning.clone`, method "pca"), of which those with elongation
+   L / S <= ``max_elongation`` are kept (:func:`rve.cloning.select_clones`): very elongated
+   grains need large bounding spheres (a lower solid fraction to place them, many neighbours) and
+   many surface nodes;
+3. a clone library (:func:`rve.clonelib.save_clones`, .npz v2) whose grain templates carry surface
+   nodes at ``node_spacing`` x the equivalent diameter (the cost knob: 0.08 d, the default below
+   the thesis' d/10, gives 800-3300 nodes per clone at these shapes; 0.15 d about 490, 0.2 d about
+   280), read back with :func:`rve.clonelib.load_library` as ``femdem`` and ``rve.scene`` do;
+4. a periodic packing drawn from the library's templates (:func:`rve.packing.generate`, random
+   sequential addition by bounding spheres at a low initial solid fraction, equivalent diameters
+   uniform in 0.8-1.2), consolidated isotropically to p = 100 with compaction friction 0.1
+   (:func:`rve.packing.consolidate`), the volumetric contact law (k_n = k_t = 1000 p / d, mu = 0.5);
+5. drained triaxial compression along z: the axial strain is imposed, both lateral stresses are
+   servo-held at the confining pressure, the shear strains stay zero; strain rate such that the
+   inertial number is 1e-3.
+
+Consolidation speed. With the servo gain that ``consolidate`` uses by default (0.1), these
+packings do not settle (measured with the clones of cloning model v1, which this example used
+first): the cell servo overshoots (probably its modulus estimate from the contact tangent is too
+low for the face-to-face contacts of faceted clones), the pressure stalls at a quarter of the
+target and the unbalanced-force ratio stays above 1 (40 clones at 450 nodes: not converged after
+100000 steps, 5 minutes). ``consolidation_gain`` = 0.01 converges in about 2000 steps (3 s).
+
+**The documented number**: ``phi_peak``, the peak mobilized friction angle (Mohr-Coulomb,
+sin phi = (s1 - s3) / (s1 + s3)) over the shear. Full size (24 parents, 32 clones of which 12 with
+L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 % axial strain;
+about 100 s on one core: 2600 consolidation steps, 24360 shear steps): phi_peak = 39.9 degrees
+(36.6 at the end), void ratio 0.42 and coordination 8.8 after consolidation, net dilation of
+1.8 % at the end, lateral stresses within 3.4 %. Smoke size (``FEMDEM_SMOKE=1``: 12 parents,
+16 clones, 6 kept, 16 grains, 280 nodes at 0.2 d, 3 % axial strain; 15 s): 22.9 degrees, still
+rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after
+consolidation within 2 % of the target, finite stresses and lateral stresses within 10 %. The
+kept clones are not the parents' population: the filter removes the most elongated third (see the
+mutation report the example prints).
+
+Run it: ``python examples/rve_clones_3d.py [out_dir]`` (writes the library, a JSON summary and
+rve_clones_3d.png), or ``FEMDEM_SMOKE=1 python examples/rve_clones_3d.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+try:
+    import rve  # noqa: F401
+except ImportError:  # a checkout without `pip install -e .`
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from rve.cloning import CloningKnobs, clone, extract_dna, mutation_report, select_clones
+from rve.clonelib import load_library, save_clones
+from rve.contact import ContactLaw
+from rve.homogenize import invariants
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+from rve.parents import synthetic_parents
+from rve.template import pack_templates
+
+SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
+
+
+def _smoke(smoke) -> bool:
+    if smoke is None:
+        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    return bool(smoke)
+
+
+def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
+    small = _smoke(smoke)
+    common = {"pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 1000.0, "d_low": 0.8,
+              "d_high": 1.2, "initial_solid_fraction": 0.1, "max_elongation": 2.2, "local_damping": 0.3,
+              "consolidation_gain": 0.01, "shear_gain": 0.02, "consolidation_tol": 0.02, "unbalanced_tol": 0.05,
+              "inertial_number": 1e-3, "cells_across": 12, "seed": 0,
+              "parents_kw": {"size": 1.0, "size_cv": 0.2, "elongation": (0.6, 1.0), "flatness": (0.6, 1.0),
+                             "rounding": (0.3, 0.8)}}
+    if small:
+        cfg = {**common, "n_parents": 12, "n_clones": 16, "n_templates": 6, "node_spacing": 0.2, "n_grains": 16,
+               "axial_strain": 0.03, "increments": 6}
+    else:
+        cfg = {**common, "n_parents": 24, "n_clones": 32, "n_templates": 12, "node_spacing": 0.15, "n_grains": 64,
+               "axial_strain": 0.20, "increments": 40}
+    cfg["out_dir"] = out_dir or ("results/rve_clones_3d" + ("_smoke" if small else ""))
+    return cfg
+
+
+def make_library(cfg: dict) -> dict:
+    """Parents -> PCA clones -> elongation filter -> clone library on disk -> loaded back."""
+    t = time.perf_counter()
+    parents = synthetic_parents(cfg["n_parents"], dim=3, seed=cfg["seed"], cells_across=cfg["cells_across"],
+                                **cfg["parents_kw"])
+    knobs = CloningKnobs(cells_across=cfg["cells_across"])
+    dna = extract_dna(parents, mesh=knobs.mesh_for(3, "pca"))
+    clones = clone(dna, cfg["n_clones"], method="pca", knobs=knobs, seed=cfg["seed"] + 1)
+    kept = select_clones(clones, max_elongation=cfg["max_elongation"], count=cfg["n_templates"])
+    os.makedirs(cfg["out_dir"], exist_ok=True)
+    path = os.path.join(cfg["out_dir"], "clones_3d.npz")
+    save_clones(path, kept, template_kw={"max_node_spacing_fraction": cfg["node_spacing"]},
+                extra_meta={"max_elongation": cfg["max_elongation"], "parents": "synthetic_parents"})
+    lib = load_library(path)
+    return {"path": path, "library": lib, "dna": dna, "clones": clones, "kept": kept,
+            "report_all": mutation_report(dna, clones), "report_kept": mutation_report(dna, kept),
+            "nodes": np.array([tp.n_nodes for tp in lib.templates]), "seconds": time.perf_counter() - t}
+
+
+def make_cell(cfg: dict, lib):
+    """A periodic packing of the library's templates, consolidated to the confining pressure."""
+    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
+    kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean  # volumetric law, 3D: force / length^3
+    law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
+    spec = PackingSpec(n=cfg["n_grains"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+                       seed=cfg["seed"], initial_solid_fraction=cfg["initial_solid_fraction"])
+    cell = generate(pack_templates(lib.templates), spec, law, mode="periodic", local_damping=cfg["local_damping"])
+    t = time.perf_counter()
+    summ = consolidate(cell, cfg["pressure"], compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
+                       unbalanced_tol=cfg["unbalanced_tol"], servo_gain=cfg["consolidation_gain"])
+    summ["seconds"] = time.perf_counter() - t
+    cell.strain[:] = 0.0
+    cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])  # the lateral stress servo
+    return cell, summ
+
+
+def triaxial(cell, cfg: dict) -> dict:
+    """Drained triaxial compression along z at constant lateral stress (periodic cell)."""
+    p = cfg["pressure"]
+    n = cfg["increments"]
+    de_ax = cfg["axial_strain"] / n
+    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
+    rate = cfg["inertial_number"] / d_mean * math.sqrt(p / 1.0)  # density 1
+    steps = max(1, int(math.ceil(de_ax / (rate * cell.sim.dt))))
+    de = np.zeros(6)
+    de[2] = -de_ax
+    target = np.full(6, np.nan)
+    target[:2] = -p
+    rows = {"axial_strain": [], "volumetric_strain": [], "s_xx": [], "s_yy": [], "s_zz": [], "p": [], "q": [],
+            "friction_angle": [], "void_ratio": [], "coordination": []}
+
+    def record(r):
+        s = r.stress_tensor
+        inv = invariants(s)
+        rows["axial_strain"].append(-cell.strain[2])
+        rows["volumetric_strain"].append(-float(np.sum(cell.strain[:3])))
+        for k, ij in (("s_xx", 0), ("s_yy", 1), ("s_zz", 2)):
+            rows[k].append(float(s[ij, ij]))
+        rows["p"].append(inv["p"])
+        rows["q"].append(inv["q"])
+        rows["friction_angle"].append(inv["friction_angle"])
+        rows["void_ratio"].append(r.diagnostics["void_ratio"])
+        rows["coordination"].append(r.diagnostics["coordination"])
+
+    t = time.perf_counter()
+    record(cell.response())
+    for _ in range(n):
+        record(cell.deform(de, stress_target=target, steps=steps))
+    out = {k: np.asarray(v, float) for k, v in rows.items()}
+    out["steps"] = steps * n
+    out["seconds"] = time.perf_counter() - t
+    return out
+
+
+def run(cfg: dict | None = None) -> dict:
+    cfg = setup() if cfg is None else cfg
+    t0 = time.perf_counter()
+    lib = make_library(cfg)
+    cell, cons = make_cell(cfg, lib["library"])
+    shear = triaxial(cell, cfg)
+    lateral = np.stack([shear["s_xx"], shear["s_yy"]])
+    return {"config": cfg, "library": lib, "consolidation": cons, "shear": shear, "cell": cell,
+            "phi_peak": float(np.max(shear["friction_angle"])),
+            "lateral_stress_error": float(np.max(np.abs(-lateral / cfg["pressure"] - 1.0))),
+            "seconds": {"library": lib["seconds"], "consolidation": cons["seconds"], "shear": shear["seconds"],
+                        "total": time.perf_counter() - t0}}
+
+
+def summary(out: dict) -> dict:
+    lib, cons, sh = out["library"], out["consolidation"], out["shear"]
+    rk = lib["report_kept"].rows
+    return {"templates": len(lib["library"].templates), "clones_generated": len(lib["clones"]),
+            "elongation_kept_max": float(lib["kept"].elongation.max()),
+            "elongation_all": lib["clones"].elongation.round(3).tolist(),
+            "nodes_mean": float(lib["nodes"].mean()), "nodes_max": int(lib["nodes"].max()),
+            "grains": out["config"]["n_grains"], "consolidation_steps": cons["steps"], "p_consolidated": cons["p"],
+            "void_ratio_consolidated": cons["void_ratio"], "coordination_consolidated": cons["coordination"],
+            "shear_steps": sh["steps"], "phi_peak": out["phi_peak"], "phi_end": float(sh["friction_angle"][-1]),
+            "volumetric_strain_end": float(sh["volumetric_strain"][-1]),
+            "lateral_stress_error": out["lateral_stress_error"],
+            "aspect_ratio_mean_error_kept": rk["aspect_ratio"]["mean_error"],
+            "aspect_ratio_mean_error_all": lib["report_all"].rows["aspect_ratio"]["mean_error"],
+            "seconds": out["seconds"]}
+
+
+def plot(out: dict, path: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sh = out["shear"]
+    ea = 100 * sh["axial_strain"]
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    ax[0].plot(ea, sh["q"] / sh["p"], ".-")
+    ax[0].set_ylabel("q / p")
+    ax[1].plot(ea, 100 * sh["volumetric_strain"], ".-")
+    ax[1].set_ylabel("volumetric strain (%), compression +")
+    ax[2].plot(ea, sh["friction_angle"], ".-")
+    ax[2].axhline(out["phi_peak"], color="0.6", ls="--", lw=0.8)
+    ax[2].set_ylabel("mobilized friction angle (deg)")
+    for a in ax:
+        a.set_xlabel("axial strain (%)")
+        a.grid(alpha=0.3)
+    cfg = out["config"]
+    fig.suptitle(f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
+                 f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
+                 f"peak friction angle {out['phi_peak']:.1f} deg")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    cfg = setup(out_dir=sys.argv[1] if len(sys.argv) > 1 else None)
+    out = run(cfg)
+    s = summary(out)
+    print(out["library"]["report_kept"].table())
+    for k, v in s.items():
+        print(f"{k}: {v}")
+    with open(os.path.join(cfg["out_dir"], "rve_clones_3d.json"), "w") as f:
+        json.dump(s, f, indent=1, default=float)
+    plot(out, os.path.join(cfg["out_dir"], "rve_clones_3d.png"))

@@ -1,0 +1,73 @@
+"""A 3D RVE of PCA clones (examples/rve_clones_3d.py) at its smoke size, and the clone selection.
+
+Clones -> elongation filter -> clone library (.npz) with coarse surface nodes -> periodic packing
+-> isotropic consolidation -> short drained triaxial compression.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rve.cloning import CloningKnobs, clone, select_clones
+from rve.parents import synthetic_parents
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("rve_clones_3d", ROOT / "examples" / "rve_clones_3d.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    ex = _example()
+    cfg = ex.setup(smoke=True, out_dir=str(tmp_path_factory.mktemp("clones3d")))
+    return ex, cfg, ex.run(cfg)
+
+
+def test_library_holds_the_filtered_clones_with_coarse_nodes(smoke):
+    _, cfg, out = smoke
+    lib = out["library"]
+    assert Path(lib["path"]).exists()
+    assert len(lib["library"].templates) == cfg["n_templates"]
+    assert np.all(lib["kept"].elongation <= cfg["max_elongation"])
+    assert lib["library"].meta["template_kw"] == {"max_node_spacing_fraction": cfg["node_spacing"]}
+    # coarse nodes: a few hundred per grain, not the thousands of the 0.08 d default
+    assert 50 < lib["nodes"].max() < 600
+
+
+def test_consolidated_then_sheared_with_physical_strength(smoke):
+    ex, cfg, out = smoke
+    cons, sh = out["consolidation"], out["shear"]
+    assert cons["p"] > 0 and abs(cons["p"] / cfg["pressure"] - 1) < cfg["consolidation_tol"] + 1e-9
+    assert cons["coordination"] > 3
+    for k in ("s_xx", "s_yy", "s_zz", "p", "q"):
+        assert np.all(np.isfinite(sh[k])), k
+    assert np.all(sh["p"] > 0)
+    assert out["lateral_stress_error"] < 0.1
+    assert sh["s_zz"][-1] < sh["s_xx"][-1]  # compression along z is the major stress
+    lo, hi = ex.SMOKE_RANGE
+    assert lo <= out["phi_peak"] <= hi, out["phi_peak"]
+
+
+def test_select_clones_filters_and_reports():
+    parents = synthetic_parents(6, dim=2, seed=3, cells_across=16)
+    cs = clone(parents, 8, method="pca", knobs=CloningKnobs(cells_across=16), seed=0)
+    el = cs.elongation
+    lim = float(np.median(el))
+    sel = select_clones(cs, max_elongation=lim)
+    assert len(sel) == int(np.sum(el <= lim)) and np.all(sel.elongation <= lim)
+    assert sel.levelsets[0] is cs.levelsets[int(np.argmax(el <= lim))]
+    two = select_clones(cs, count=2)
+    assert len(two) == 2 and two.polish_rounds.shape == (2,)
+    with pytest.raises(ValueError, match="max_elongation"):
+        select_clones(cs, max_elongation=0.5)
+    with pytest.raises(ValueError, match="count"):
+        select_clones(cs, max_elongation=float(el.min()), count=len(cs))
