@@ -199,9 +199,10 @@ class SolverOptions:
         line_search: backtracking line search from the second Newton iterate on: a correction
             that does not lower ||R|| is halved (each halving is one more model update). False.
         line_search_max: most halvings per iterate (0-20). 4.
-        max_strain_correction: trust region: from the second Newton iterate on, a correction
-            that would change some Gauss point's strain (any Voigt component) by more than this
-            is scaled down to it. 0 (off).
+        max_strain_correction: trust region: a Newton correction that would change some Gauss
+            point's strain (any Voigt component) by more than this is scaled down to it; on the
+            first iterate only the part correcting the committed out-of-balance force (the
+            Dirichlet lifting is applied whole). 0 (off).
     """
 
     degree: int = 1

@@ -39,9 +39,10 @@ the step: a step accepted at the noise floor is never reported as converged at `
 Line search (``line_search = true``): from the second iterate on, a correction that does not lower
 ||R|| is halved up to ``line_search_max`` times (each halving costs one model update). It guards
 against tangents that are too soft in some direction (sliding contacts dropped at the peak).
-Trust region (``max_strain_correction`` > 0): from the second iterate on, a correction that would
-change some point's strain by more than that is scaled down to it (``trust_cuts`` column), so one
-bad tangent cannot throw an RVE far from its committed state.
+Trust region (``max_strain_correction`` > 0): a correction that would change some point's strain
+by more than that is scaled down to it (``trust_cuts`` column), so one bad tangent cannot throw
+an RVE far from its committed state. On the first iterate only the part that corrects the
+committed out-of-balance force is scaled; the Dirichlet lifting is applied whole.
 """
 
 from __future__ import annotations
@@ -233,6 +234,7 @@ class FE2Solver:
         self.sub = None           # current load-increment magnitude (None: the step's nominal)
         self.backtracks = 0       # line-search halvings so far (this run)
         self.trust_cuts = 0       # corrections shortened by max_strain_correction (this run)
+        self._bR = self._dxR = None  # work vectors of the first-iterate trust region
         self.sig_c = self.sig.x.array.copy()
         self.C_c = self.C.x.array.copy()
         self.C_0 = self.C.x.array.copy()
@@ -415,13 +417,14 @@ class FE2Solver:
                 timers["fe"] += time.perf_counter() - tf
                 return fail(f"linear solver failed (KSP reason {reason})", k)
             u_prev = self.u.x.array.copy() if k > 1 else None
+            if k == 1 and o.max_strain_correction > 0:
+                self._limit_first_correction()
             self.u.x.petsc_vec.axpy(-1.0, self.dx_vec)
             self.u.x.scatter_forward()
             alpha = 1.0
             if u_prev is not None and o.max_strain_correction > 0:
                 # trust region: no point's strain may change by more than max_strain_correction
-                # in one correction (from the second iterate on: the first one carries the
-                # Dirichlet lifting, which must be applied whole)
+                # in one correction (the first iterate: _limit_first_correction)
                 d = self._strain_increments() - self._last_deps
                 big = self.comm.allreduce(float(np.max(np.abs(d), initial=0.0)), op=MPI.MAX)
                 if big > o.max_strain_correction:
@@ -478,6 +481,31 @@ class FE2Solver:
             timers["fe"] += time.perf_counter() - tf
         return fail(f"no convergence in max_iterations = {o.max_iterations} "
                     f"(|R| = {res[-1]:.3e}, tolerance {tol:.3e})", o.max_iterations)
+
+    def _limit_first_correction(self):
+        """Trust region for the first iterate, whose correction dx = dx_L + dx_R carries the
+        Dirichlet lifting dx_L (applied whole: the BCs must hold) and the correction dx_R of the
+        committed state's out-of-balance force (scaled so that no point's strain changes by more
+        than max_strain_correction). Rewrites self.dx_vec; u is the committed u on entry."""
+        o = self.opts
+        if self._bR is None:
+            self._bR = self.b.duplicate()
+            self._dxR = self.dx_vec.duplicate()
+        self.R.copy(self._bR)
+        fem.petsc.set_bc(self._bR, self.bcs, x0=self.u.x.petsc_vec, alpha=0.0)
+        self.ksp.solve(self._bR, self._dxR)
+        if self.ksp.getConvergedReason() < 0:
+            return
+        u0 = self.u.x.array.copy()
+        self.u.x.petsc_vec.axpy(-1.0, self._dxR)
+        self.u.x.scatter_forward()
+        d = self._strain_increments()
+        self.u.x.array[:] = u0
+        big = self.comm.allreduce(float(np.max(np.abs(d), initial=0.0)), op=MPI.MAX)
+        if big > o.max_strain_correction:
+            # dx <- dx - (1 - alpha) dx_R
+            self.dx_vec.axpy(-(1.0 - o.max_strain_correction / big), self._dxR)
+            self.trust_cuts += 1
 
     def _strain_increments(self) -> np.ndarray:
         """B (u - u_c) at the owned Gauss points, (points, nv)."""

@@ -122,3 +122,15 @@ def test_an_rve_that_cannot_take_an_iterate_answers_nan_and_recovers():
     m.rollback()
     s, t = m.update(np.array([[0.0, -1e-5, 0.0]]))
     assert np.isfinite(s).all() and np.isfinite(t).all()
+
+
+def test_trust_region_never_scales_the_dirichlet_lifting(tmp_path):
+    """With a committed out-of-balance force (noise floor) the first correction is limited too,
+    but the prescribed platen displacement is still met exactly at every step."""
+    sc = _scene(tmp_path, ("noisy_test", {"eta": 1e-3}), steps=3, rtol=1e-9, max_iterations=30,
+                noise_rtol=2e-2, max_strain_correction=1e-3)
+    res = run_scene(sc, progress=False)
+    assert sum(h["trust_cuts"] for h in res.history[1:]) > 0
+    for k, h in enumerate(res.history[1:], start=1):
+        assert h["u_top_y"] == pytest.approx(-0.08 * k / 3, rel=1e-12)
+        assert h["residual_ratio"] <= 2e-2
