@@ -1,0 +1,85 @@
+"""Full-size FE² biaxial test in which a shear band forms (scenes/fe2_biaxial_band.toml).
+
+In the spirit of Guo & Zhao (2014): a 5 cm x 10 cm plane-strain specimen on 8 x 16 bilinear
+quadrilaterals (4 Gauss points each: 512 RVEs of 32 discs), smooth platens, a constant confining
+pressure of 10 kPa, and one small region of lower-friction grains on the left edge as the
+imperfection. The RVE tangent is corrected by secants (``tangent_update = "broyden"``) and every
+Newton correction is bounded by a trust region (``max_strain_correction``); without them Newton
+stalls at the peak. See docs/performance.md for the full run (tens of minutes on one core).
+
+The documented number is the localization index: the largest cell shear strain
+gamma = sqrt(((e_xx - e_yy)/2)^2 + e_xy^2) over its median at the last step. About 1 in a uniform
+specimen; 8.3 one step past the peak of the full run (3.8 % against 0.45 %). At smoke size
+(FEMDEM_SMOKE=1: 2 x 4 elements, 16-grain RVEs, 3 load steps to 0.6 %, pre-peak) the test asserts
+only that the index is finite and >= 1 and that the platen force rises above the confinement.
+
+    python examples/fe2_biaxial_band.py              # the full run, then tools/plot_band.py
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tomllib
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SCENE = os.path.join(HERE, "..", "scenes", "fe2_biaxial_band.toml")
+
+
+def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
+    """The scene as a dict (smoke size when FEMDEM_SMOKE=1 or smoke=True)."""
+    smoke = os.environ.get("FEMDEM_SMOKE") == "1" if smoke is None else smoke
+    with open(SCENE, "rb") as f:
+        scene = tomllib.load(f)
+    if smoke:
+        scene["mesh"]["cells"] = [2, 4]
+        scene["load"]["steps"] = 3
+        scene["load"]["final"] = 0.1
+        for m in scene["materials"].values():
+            m["n_grains"] = 16
+            m["steps_per_increment"] = 30
+        scene["regions"][0]["where"]["radius"] = 0.02
+        scene["checkpoint"]["every"] = 0
+        scene["output"]["fields"] = False
+    if out_dir is not None:
+        scene["output"]["dir"] = out_dir
+    return scene
+
+
+def localization_index(strain_voigt: np.ndarray) -> float:
+    """max / median of the cells' maximum in-plane shear strain (Voigt xx, yy, engineering xy)."""
+    e = np.asarray(strain_voigt, dtype=float)
+    gam = np.sqrt(((e[:, 0] - e[:, 1]) / 2) ** 2 + (e[:, 2] / 2) ** 2)
+    med = float(np.median(gam))
+    return float(gam.max() / med) if med > 0 else float("inf")
+
+
+def run(scene: dict, progress: bool = True) -> dict:
+    from femdem.scene import load_scene
+    from femdem.solver import FE2Solver
+
+    solver = FE2Solver(load_scene(scene))
+    res = solver.run(progress=progress)
+    _, strain, _ = solver._cell_fields()
+    F = -res.reaction("top", "y")
+    width = scene["mesh"]["max"][0] - scene["mesh"]["min"][0]
+    p_conf = scene["materials"]["sand"]["pressure"]
+    s1 = F / width
+    ratio = (s1 - p_conf) / (s1 + p_conf)
+    return {"result": res, "F": F, "stress_ratio": ratio,
+            "peak_stress_ratio": float(np.max(ratio)),
+            "localization_index": localization_index(strain)}
+
+
+def main(argv=None) -> int:
+    out = run(setup())
+    print(f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}; localization index "
+          f"{out['localization_index']:.2f}; fields in {out['result'].output_dir} "
+          "(python tools/plot_band.py DIR draws the band)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
