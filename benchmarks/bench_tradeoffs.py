@@ -28,6 +28,8 @@ DEM steps, the RVE states' memory (Cell.snapshot arrays) and the process's peak 
     python benchmarks/bench_tradeoffs.py                    # ~8-10 min: every setting, 3 seeds
     python benchmarks/bench_tradeoffs.py --write            # also rewrite the generated part of
                                                             # docs/tradeoffs.md and docs/img/*.png
+    python benchmarks/bench_tradeoffs.py --knob dt_safety   # one RVE sweep only (its rows and their
+                                                            # reference; no floor, tangents, presets, FE²)
 
 Prints markdown tables with the machine and settings. One core (NUMBA_NUM_THREADS=1: the RVEs
 are small, the serial kernels run anyway).
@@ -37,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import platform
 import resource
@@ -57,11 +60,29 @@ from rve.cell import CellKnobs  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
 from rve.packing import PackingSpec, SizeDistribution, consolidate, generate  # noqa: E402
 from rve.engine import OverlapError  # noqa: E402
+from rve.integrate import stable_timestep  # noqa: E402
 from rve.presets import PRESETS  # noqa: E402
 from rve.template import GrainTemplate, pack_templates  # noqa: E402
 
 P = 100.0
 DE = 2e-3
+LOCAL_DAMPING = 0.3
+LAW = dict(kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+# servo gains, per servo time max(dt, 0.2 dt_crit) (rve.cell.Cell.servo_time): at and below the default
+# time step the servo's rate per unit time does not depend on dt, so they are NOT scaled with dt_safety
+# (they were, by hand, before the cell did it: that would now slow the servo twice below 0.2).
+# Consolidation: packing.consolidate's default. Lateral stress of the drained test: the cell's default,
+# 0.2 per 0.2 dt_crit, which is the 0.1 per step at the reference's 0.1 dt_crit that the tables used
+# before (the same servo for the reference and every row at dt_safety <= 0.2; at 0.3 it is 2/3 of
+# that per unit time, as for any user). The cell's 0.2 per step at dt 0.1 dt_crit (twice the rate)
+# overshot to tension in the first increment of some packings (sigma_xx = +14 for a target of -100:
+# friction angle 90 deg; docs/tradeoffs.md).
+CONSOLIDATION_GAIN = 0.1
+LATERAL_GAIN = 0.2
+# the largest dt_safety the engine accepts for these grains (rve.engine.Simulation.max_dt_safety:
+# the packing stability limit dt_stable / dt_critical, rounded down to 0.001): 0.31 in 2D
+MAX_DT_SAFETY = math.floor(1000.0 * stable_timestep(
+    1.0, 2, local_damping=LOCAL_DAMPING, damping_ratio=ContactLaw("volumetric", **LAW).damping_ratio)) / 1000.0
 
 # the reference: every knob at its finest value (quick mode: the same but 32 grains, 200 steps)
 REF = {"n_grains": 64, "max_node_spacing_fraction": 0.04, "cells_across": 40, "levelset_dtype": "float64",
@@ -75,8 +96,9 @@ SWEEPS = {
     "max_node_spacing_fraction": [0.16, 0.08, 0.04],
     "cells_across": [12, 24, 40, 80],
     "levelset_dtype": ["float32", "float64"],
-    # at the reference's strain rate in time: steps per increment x 0.1 / dt_safety
-    "dt_safety": [0.4, 0.2, 0.1, 0.05],
+    # at the reference's strain rate in time: steps per increment x 0.1 / dt_safety; 0.3 is the
+    # largest round value below the engine's limit MAX_DT_SAFETY (0.31; values above it are skipped)
+    "dt_safety": [0.3, 0.2, 0.1, 0.05],
     "steps_per_increment": [25, 50, 100, 200, 400, 800],
     # relaxation to equilibrium after each increment instead of slow loading: 50 steps/increment
     "unbalanced_tol": [0.1, 0.01],
@@ -86,7 +108,7 @@ SWEEPS_QUICK = {
     "max_node_spacing_fraction": [0.16, 0.08, 0.04],
     "cells_across": [12, 24, 40],
     "levelset_dtype": ["float32", "float64"],
-    "dt_safety": [0.4, 0.2, 0.1],
+    "dt_safety": [0.3, 0.2, 0.1],
     "steps_per_increment": [25, 50, 100, 200],
     "unbalanced_tol": [0.1, 0.01],
 }
@@ -120,19 +142,6 @@ def _nbytes(obj) -> int:
     return 0
 
 
-def gain_scale(knobs) -> float:
-    """Consolidation servo gain factor: 0.1 (packing.consolidate's) at dt_safety >= 0.2, scaled down
-    with dt below it so that the gain per unit time stays the same."""
-    return min(1.0, float(knobs["dt_safety"]) / 0.2)
-
-
-def lateral_gain(knobs) -> float:
-    """Servo gain of the drained test's lateral stress: 0.1 per step at dt_safety >= 0.1, scaled
-    with dt below. The cell's default 0.2 overshoots to tension in the first increment of some
-    packings (sigma_xx = +14 for a target of -100: friction angle 90 deg; docs/tradeoffs.md)."""
-    return 0.1 * min(1.0, float(knobs["dt_safety"]) / 0.1)
-
-
 def packing(knobs, seed, cache, paired=False):
     """Consolidated cell (a snapshot is cached per packing-relevant knobs and seed).
 
@@ -149,15 +158,13 @@ def packing(knobs, seed, cache, paired=False):
         t0 = time.process_time()
         tracemalloc.start()
         bank, tpl = _bank(knobs)
-        law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
+        law = ContactLaw("volumetric", **LAW)
         spec = PackingSpec(n=int(knobs["n_grains"]), sizes=SizeDistribution("uniform", low=0.8, high=1.2),
                            seed=seed, initial_solid_fraction=0.35)
-        cell = generate(bank, spec, law, dt_safety=float(knobs["dt_safety"]), local_damping=0.3)
+        cell = generate(bank, spec, law, dt_safety=float(knobs["dt_safety"]), local_damping=LOCAL_DAMPING)
         peak_mb = tracemalloc.get_traced_memory()[1] / 1e6
         tracemalloc.stop()
-        # the servo's gain is per DEM step: scaled with dt below the default so that its gain per
-        # unit time stays that of dt_safety = 0.2 (else it oscillates: tests/rve/test_extremes.py)
-        summary = consolidate(cell, P, compaction_mu=0.05, servo_gain=0.1 * gain_scale(knobs))
+        summary = consolidate(cell, P, compaction_mu=0.05, servo_gain=CONSOLIDATION_GAIN)
         cell.strain[:] = 0.0
         mem_kb = (_nbytes(cell.snapshot()) + _nbytes(bank)) / 1e3
         cache[key] = {"cell": cell, "snap": cell.snapshot(), "setup_cpu": time.process_time() - t0,
@@ -178,8 +185,8 @@ def packing(knobs, seed, cache, paired=False):
             st.vel[:] = 0.0
             st.omega[:] = 0.0
             sim = Simulation(pk["bank"], st, rc.sim.law, cell=PeriodicCell(rc.sim.cell.h.copy()),
-                             dt_safety=float(knobs["dt_safety"]), local_damping=0.3)
-            cell = Cell(sim, CellKnobs(servo_gain=0.1 * gain_scale(knobs)))
+                             dt_safety=float(knobs["dt_safety"]), local_damping=LOCAL_DAMPING)
+            cell = Cell(sim, CellKnobs(servo_gain=CONSOLIDATION_GAIN))
             target = np.array([-P, -P, 0.0])
             for _ in range(100):
                 r = cell.deform(np.zeros(3), stress_target=target, steps=200)
@@ -205,7 +212,7 @@ def biaxial(knobs, seed, n_inc, cache, jitter=0.0, paired=False):
     # relaxation: zero-strain increments under the same stress target until the unbalanced-force
     # ratio is below the tolerance (CellKnobs.relax would drop the lateral stress target while
     # relaxing: tests/rve/test_extremes.py::test_relaxation_keeps_the_controlled_stress)
-    cell.knobs = CellKnobs(steps_per_increment=int(knobs["steps_per_increment"]), servo_gain=lateral_gain(knobs))
+    cell.knobs = CellKnobs(steps_per_increment=int(knobs["steps_per_increment"]), servo_gain=LATERAL_GAIN)
     tol = float(knobs["unbalanced_tol"])
     target = np.array([-P, np.nan, np.nan])
     eps, qp, phi, e, inertial, steps = [], [], [], [], [], 0
@@ -269,9 +276,13 @@ def setting(ref, knob, value):
     return k
 
 
-def rve_sweeps(quick, seeds, n_inc, log):
+def rve_sweeps(quick, seeds, n_inc, log, only=None):
+    """Every sweep, or only the knobs named in ``only`` (their rows and their reference; then no
+    error floor, tangents or presets: those are None / empty)."""
     ref_knobs = REF_QUICK if quick else REF
     sweeps = SWEEPS_QUICK if quick else SWEEPS
+    if only:
+        sweeps = {k: sweeps[k] for k in only}
     cache = {"ref_knobs": ref_knobs}
     for dtype in ("float64", "float32"):  # warm-up: compile (or load) the kernels before measuring
         biaxial({**ref_knobs, "n_grains": 8, "cells_across": 12, "levelset_dtype": dtype, "steps_per_increment": 5},
@@ -285,6 +296,9 @@ def rve_sweeps(quick, seeds, n_inc, log):
     prefs = {}  # the reference through the transplant of paired runs
     for knob, values in sweeps.items():
         for v in values:
+            if knob == "dt_safety" and v > MAX_DT_SAFETY:  # the engine refuses it (a ValueError)
+                log(f"dt_safety={v}: skipped, above the packing stability limit {MAX_DT_SAFETY:g}")
+                continue
             k = setting(ref_knobs, knob, v)
             paired = knob in PACKING_KNOBS and knob != "n_grains"
             if paired and not prefs:
@@ -296,6 +310,8 @@ def rve_sweeps(quick, seeds, n_inc, log):
             rows.append(row)
             log(f"{knob}={v}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
                 f"cpu {row['cpu']:.1f}s")
+    if only:
+        return ref_knobs, refs, rows, None, None, []
     # error floor: the reference with every grain displaced by JITTER x d before loading. A
     # small RVE is chaotic: any change of any knob moves its trajectory at least this much.
     floor = summarize([biaxial(ref_knobs, s, n_inc, cache, jitter=JITTER) for s in seeds],
@@ -335,7 +351,7 @@ def tangent_table(ref_knobs, seed, n_inc, cache, quick):
     pk = packing(ref_knobs, seed, cache)
     cell = pk["cell"]
     n_ref = int(ref_knobs["steps_per_increment"])
-    kn = dict(steps_per_increment=n_ref, servo_gain=lateral_gain(ref_knobs))
+    kn = dict(steps_per_increment=n_ref, servo_gain=LATERAL_GAIN)
     cell.knobs = CellKnobs(**kn)
     target = np.array([-P, np.nan, np.nan])
     stops = {"start": 0, "peak": max(1, n_inc // 5), "end": n_inc}
@@ -514,7 +530,7 @@ def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=())
              f"{r0['phi_peak']:.2f} deg, residual {r0['phi_res']:.2f} deg, void ratio {r0['e0']:.3f} -> "
              f"{r0['e_end']:.3f}.", ""]
     f = floor
-    lines += [f"**Error floor** (the reference with every grain displaced by {JITTER:g} d before loading: the "
+    lines += [] if f is None else [f"**Error floor** (the reference with every grain displaced by {JITTER:g} d before loading: the "
               f"RVE is chaotic, any change of any knob moves the trajectory at least this much): peak "
               f"{f['d_peak']:.2f} deg, residual {f['d_res']:.2f} deg, q/p curve {f['curve']:.1f} %, void ratio "
               f"{f['d_e']:.3f}" + (f"; seed-to-seed scatter of the peak angle (sd) {f['seed_sd']:.2f} deg"
@@ -529,6 +545,8 @@ def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=())
         lines += ["", f"Presets (rve/presets.py) through the same test, against the same reference, over {n_p} "
                   "seeds:", "",
                   head, "|" + "---|" * (head.count("|") - 1)] + [rve_row(r) for r in presets]
+    if tangents is None:
+        return "\n".join(lines)
     lines += ["", f"Tangents at {', '.join(tangents['stops'])} of the reference test (seed {seeds[0]}), against the "
               f"{tangents['ref']} tangent (the default perturbation probe is 1e-5):", "",
               "| tangent | Frobenius error [%] (" + ", ".join(tangents["stops"]) + ") | CPU per evaluation [s] |",
@@ -660,10 +678,15 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=None, help="packing seeds (default 3, quick 1)")
     ap.add_argument("--increments", type=int, default=None, help="biaxial increments (default 30, quick 25)")
     ap.add_argument("--no-fe2", action="store_true", help="skip the FE² part")
+    ap.add_argument("--knob", action="append", choices=sorted(SWEEPS), default=None,
+                    help="run only this RVE sweep (repeatable): its rows and their reference; no error floor, "
+                         "tangents, presets or FE² (not with --write)")
     ap.add_argument("--write", action="store_true", help="rewrite docs/tradeoffs.md's tables and docs/img/*.png")
     ap.add_argument("--out", default="/tmp/femdem_bench_tradeoffs", help="folder for FE² outputs and results.json")
     ap.add_argument("--replot", metavar="JSON", help="only redo docs/tradeoffs.md and the plots from a results.json")
     a = ap.parse_args(argv)
+    if a.knob and a.write:
+        ap.error("--knob runs a part of the tables: --write would replace the full tables with it")
     if a.replot:
         import json
 
@@ -680,13 +703,13 @@ def main(argv=None) -> int:
     def log(msg):
         print(f"[{time.time() - t_start:6.1f}s] {msg}", file=sys.stderr, flush=True)
 
-    header = (f"Machine: {machine()}. Mode: {'--quick' if a.quick else 'full'}; "
-              f"run {time.strftime('%Y-%m-%d')}.")
-    ref_knobs, refs, rows, floor, tangents, presets = rve_sweeps(a.quick, seeds, n_inc, log)
+    mode = ("--quick" if a.quick else "full") + (f", only {', '.join(a.knob)}" if a.knob else "")
+    header = f"Machine: {machine()}. Mode: {mode}; run {time.strftime('%Y-%m-%d')}."
+    ref_knobs, refs, rows, floor, tangents, presets = rve_sweeps(a.quick, seeds, n_inc, log, only=a.knob)
     parts = [header, "", "### RVE: drained biaxial test, one knob at a time", "",
              rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets)]
     fe2_rows = []
-    if not a.no_fe2:
+    if not (a.no_fe2 or a.knob):
         fref_knobs, fref, fe2_rows = fe2_sweeps(a.quick, a.out, log)
         parts += ["", "### FE²: macro mesh, load step, Newton tolerance, RVE tangent, RVE relaxation", "",
                   fe2_tables(fref_knobs, fref, fe2_rows, a.quick)]

@@ -430,7 +430,8 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
             try:
                 summ = consolidate(cell, pk["pressure"], compaction_mu=pk["compaction_mu"], tol=pk["tol"],
                                    max_steps=pk["max_steps"], check_every=pk["check_every"],
-                                   unbalanced_tol=pk["unbalanced_tol"], progress=cb)
+                                   unbalanced_tol=pk["unbalanced_tol"], progress=cb,
+                                   servo_gain=pk["servo_gain"])
             finally:
                 bar.close()
             if pk["shear_free"]:

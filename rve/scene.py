@@ -63,9 +63,15 @@ Schema (defaults in parentheses)
     pressure the packing pressure); kt (= kn); mu (0.5); restitution (0.5);
     stiffness_ratio (1000; only used when kn is omitted).
 ``[engine]``
-    dt (dt_safety x critical step); dt_safety (0.2); local_damping (0.3, Cundall's alpha:
-    quasi-static tests; the engine's own default is 0); global_damping (0); skin (0.1 x the
-    smallest bounding radius); max_overlap (0.25 of the smaller radius).
+    dt (dt_safety x critical step); dt_safety (0.2; used when dt is omitted): 0 < dt_safety <=
+    the packing stability limit dt_stable / dt_critical of :func:`rve.integrate.stable_timestep`
+    (rounded down to 0.001, as ``rve.engine.Simulation.max_dt_safety``), which depends on dim,
+    local_damping and restitution: 0.31 in 2D and 0.259 in 3D at the defaults (local damping 0.3,
+    restitution 0.5), lower for stronger damping (restitution 0.1: 0.148 / 0.121, so the default
+    0.2 is refused there); refused here before any grain is built (global_damping lowers the limit
+    further, which the engine checks once the grains' critical step is known); local_damping
+    (0.3, Cundall's alpha: quasi-static tests; the engine's own default is 0); global_damping (0);
+    skin (0.1 x the smallest bounding radius); max_overlap (0.25 of the smaller radius).
 ``[packing]``
     pressure (100e3, isotropic consolidation target, compression positive); compaction_mu (0.1;
     friction while compressing, low = dense; "working" keeps mu); initial_solid_fraction (discs /
@@ -78,9 +84,15 @@ Schema (defaults in parentheses)
     servo the shear stresses to zero as well, to the same tolerances (a small packing holds
     shear stresses of 10-30 % of p when only its normal stresses are controlled).
 ``[cell]``
-    the fields of :class:`rve.cell.CellKnobs` with its defaults: steps_per_increment (200),
-    strain_rate (none), min_steps (10), relax (false), unbalanced_tol (0.01), max_relax_steps
-    (20000), relax_check_every (50), servo_gain (0.2), max_servo_strain_rate (none), tangent
+    the fields of :class:`rve.cell.CellKnobs` with its defaults, for the loading path:
+    steps_per_increment (200), strain_rate (none), min_steps (10), relax (false), unbalanced_tol
+    (0.01), max_relax_steps (20000), relax_check_every (50), servo_gain (0.2, per servo time
+    max(dt, 0.2 dt_critical): below the default time step the servo's rate per unit time does not
+    depend on dt, so it needs no scaling with dt_safety), max_servo_strain_rate (none: cap on the
+    servo's strain rate, 1/s), max_servo_strain (3e-2, 0 < value < 0.5: the default cap, the
+    servo's largest strain per servo time, used when max_servo_strain_rate is none; it stops a
+    stress target far from the current stress from overshooting into an OverlapError or a
+    collapsed cell, and leaves ordinary runs, which ask for <= 0.028, untouched), tangent
     ("contact"), perturbation (1e-5).
 ``[[path]]`` (none: pack only)
     One table per loading stage: name ("stage<i>"), kind, increments (10), steps_per_increment
@@ -132,7 +144,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["SceneError", "RVEScene", "TemplateSpec", "StageSpec", "OutputSpec", "load_rve_scene",
-           "stage_controls", "library_info", "read_library", "read_mask", "SHAPES", "KINDS", "VOIGT_NAMES"]
+           "max_dt_safety", "stage_controls", "library_info", "read_library", "read_mask", "SHAPES", "KINDS", "VOIGT_NAMES"]
 
 SHAPES = {2: ("disc", "ellipse", "polygon", "superellipse", "image", "library"),
           3: ("sphere", "ellipsoid", "polyhedron", "superquadric", "image", "library")}
@@ -581,6 +593,15 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
         "skin": t.num("skin", None, lo=0, lo_open=True),
         "max_overlap": t.num("max_overlap", 0.25, lo=0, lo_open=True, hi=1),
     }
+    if engine["dt"] is None:
+        limit = max_dt_safety(dim, engine["local_damping"], law)
+        if engine["dt_safety"] > limit:
+            raise _fail("engine.dt_safety" + ("" if t.has("dt_safety") else " (the default)"), engine["dt_safety"],
+                        f"0 < value <= {limit:g}, the packing stability limit dt_stable / dt_critical "
+                        f"(rve.integrate.stable_timestep) for {dim}D grains at local_damping "
+                        f"{engine['local_damping']:g} and restitution {law.restitution:g}; above it the time "
+                        "integration can gain energy without any error (docs/tradeoffs.md, 'Safe envelope'). "
+                        "Lower engine.dt_safety, or raise contact.restitution / lower engine.local_damping")
     t.done()
 
     knobs = _cell_knobs(top.get("cell", {}))
@@ -591,6 +612,16 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
                     templates=tuple(templates), sizes=sizes, n=n, density=density, law=law,
                     stiffness_ratio=ratio, engine=engine, packing=packing, knobs=knobs, path=tuple(stages),
                     output=output, source=source, raw=data)
+
+
+def max_dt_safety(dim: int, local_damping: float, law) -> float:
+    """The largest engine.dt_safety accepted: the packing stability limit dt_stable / dt_critical
+    (:func:`rve.integrate.stable_timestep`, without global damping, which only lowers it) rounded
+    down to 0.001, as ``rve.engine.Simulation.max_dt_safety``; ``law`` a ContactLaw (restitution)."""
+    from .integrate import stable_timestep
+
+    ratio = stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=law.damping_ratio)
+    return math.floor(1000.0 * ratio) / 1000.0
 
 
 def _sizes(raw, path):
@@ -708,6 +739,15 @@ def _template(raw, path, dim, base) -> list:
                          node_spacing_fraction=nsf, levelset=levelset, file=fpath, where=path)]
 
 
+#: bounds of [cell] numbers beyond "> 0" / ">= 0" (the same as rve.cell.CellKnobs checks)
+_CELL_BOUNDS = {
+    "servo_gain": dict(lo=0, lo_open=True, hi=1, hi_open=True),
+    "max_servo_strain": dict(lo=0, lo_open=True, hi=0.5, hi_open=True),
+    "unbalanced_tol": dict(lo=0, lo_open=True),
+    "perturbation": dict(lo=0, lo_open=True),
+}
+
+
 def _cell_knobs(raw):
     from .cell import CellKnobs
 
@@ -718,7 +758,9 @@ def _cell_knobs(raw):
             t.get(f.name, None)
             continue
         d = f.default
-        if isinstance(d, bool):
+        if f.name in _CELL_BOUNDS:
+            kw[f.name] = t.num(f.name, **_CELL_BOUNDS[f.name])
+        elif isinstance(d, bool):
             kw[f.name] = t.bool(f.name)
         elif isinstance(d, int):
             kw[f.name] = t.int(f.name, lo=1)

@@ -104,10 +104,14 @@ def test_every_preset_runs_an_rve(name):
     spec = PackingSpec(n=k["n_grains"], sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0,
                        initial_solid_fraction=0.35)
     cell = generate(pack_templates([tpl]), spec, law, dt_safety=k["dt_safety"], local_damping=0.3)
-    scale = min(1.0, k["dt_safety"] / 0.2)  # servo gain per unit time kept (docs/tradeoffs.md)
-    consolidate(cell, 100.0, compaction_mu=0.05, servo_gain=0.1 * scale)
+    # the default servo gains at every preset's time step: the gain is per servo time
+    # max(dt, 0.2 dt_crit) (Cell.servo_time), so it needs no scaling with dt_safety (scaling it by
+    # dt_safety / 0.2 by hand, as before that fix, would now halve accurate's servo rate)
+    assert cell.servo_time() == max(cell.sim.dt, 0.2 * cell.sim.dt_critical)
+    summary = consolidate(cell, 100.0, compaction_mu=0.05)
+    assert summary["p"] == pytest.approx(100.0, rel=0.02)
     cell.knobs = CellKnobs(steps_per_increment=k["steps_per_increment"], relax=k["relax"],
-                           unbalanced_tol=k["unbalanced_tol"], tangent=k["tangent"], servo_gain=0.2 * scale)
+                           unbalanced_tol=k["unbalanced_tol"], tangent=k["tangent"])
     for _ in range(2):
         r = cell.deform(np.array([0.0, -2e-3, 0.0]))
     assert np.all(np.isfinite(r.stress)) and r.stress[1] < 0

@@ -64,6 +64,13 @@ BAD = [
     ({"contact": {"restitution": 0}}, r"contact\.restitution = 0"),
     ({"engine": {"local_damping": 1.5}}, r"engine\.local_damping = 1\.5"),
     ({"engine": {"dt_safety": 2}}, r"engine\.dt_safety = 2"),
+    # above the packing stability limit (rve.integrate.stable_timestep): refused before any grain is built
+    ({"engine": {"dt_safety": 0.4}}, r"engine\.dt_safety = 0\.4; allowed: 0 < value <= 0\.31, the packing "
+     r"stability limit .* 2D grains at local_damping 0\.3 and restitution 0\.5"),
+    ({"rve": {"dim": 3}, "engine": {"dt_safety": 0.3}}, r"engine\.dt_safety = 0\.3; allowed: 0 < value <= 0\.259"),
+    ({"contact": {"restitution": 0.1}}, r"engine\.dt_safety \(the default\) = 0\.2; allowed: 0 < value <= 0\.148"),
+    ({"engine": {"dt_safety": 0.25, "local_damping": 0.7}, "contact": {"restitution": 0.3}},
+     r"engine\.dt_safety = 0\.25; allowed: 0 < value <= 0\.206, .* local_damping 0\.7 and restitution 0\.3"),
     ({"packing": {"pressure": 0}}, r"packing\.pressure = 0; allowed: a finite number > 0"),
     ({"packing": {"compaction_mu": "low"}}, r"packing\.compaction_mu = 'low'"),
     ({"packing": {"initial_solid_fraction": 0.9}}, r"packing\.initial_solid_fraction = 0\.9"),
@@ -72,6 +79,10 @@ BAD = [
     ({"cell": {"tangent": "secant"}}, r"cell\.tangent = 'secant'"),
     ({"cell": {"steps_per_increment": 0}}, r"cell\.steps_per_increment = 0; allowed: an integer >= 1"),
     ({"cell": {"servo_gain": 1.5}}, r"cell\.servo_gain = 1\.5"),
+    ({"cell": {"max_servo_strain": 0}}, r"cell\.max_servo_strain = 0; allowed: a finite number > 0 and < 0\.5"),
+    ({"cell": {"max_servo_strain": 0.5}}, r"cell\.max_servo_strain = 0\.5; allowed: a finite number > 0 and < 0\.5"),
+    ({"cell": {"max_servo_strain": "small"}}, r"cell\.max_servo_strain = 'small'; allowed: a finite number"),
+    ({"cell": {"max_servo_strain_rate": 0}}, r"cell\.max_servo_strain_rate = 0; allowed: a finite number > 0"),
     ({"cell": {"relax": 1}}, r"cell\.relax = 1; allowed: true or false"),
     ({"cell": {"bogus": 1}}, r"cell\.bogus: unknown key"),
     ({"path": [{"kind": "oedometer", "strain": 0.01}]}, r"path\[0\]\.kind = 'oedometer'"),
@@ -131,6 +142,46 @@ def test_defaults_and_automatic_stiffness():
     assert s3.law.law == "volumetric"
     assert s3.law.kn == pytest.approx(1000 * 100e3 / 1e-3)  # ratio x p / d
     assert s3.packing["initial_solid_fraction"] == 0.15
+
+
+def test_cell_max_servo_strain():
+    assert load_rve_scene({}).knobs.max_servo_strain == 3e-2  # CellKnobs' default
+    sc = load_rve_scene({"cell": {"max_servo_strain": 1e-3, "servo_gain": 0.1}})
+    assert sc.knobs.max_servo_strain == 1e-3 and sc.knobs.servo_gain == 0.1
+
+
+@pytest.mark.parametrize("dim, restitution, local_damping, limit", [
+    (2, 0.5, 0.3, 0.31), (3, 0.5, 0.3, 0.259), (2, 0.1, 0.3, 0.148), (2, 1.0, 0.0, 0.353), (3, 0.3, 0.7, 0.172)])
+def test_dt_safety_limit_is_the_engines(dim, restitution, local_damping, limit):
+    """The scene accepts dt_safety up to exactly the engine's max_dt_safety (the table in
+    docs/tradeoffs.md) and refuses 0.001 above it; the engine builds the limit value."""
+    from rve.packing import generate
+    from rve.runner import build_bank
+    from rve.scene import max_dt_safety
+
+    shape = "disc" if dim == 2 else "sphere"
+    base = {"rve": {"dim": dim}, "grains": {"n": 4, "templates": [{"shape": shape}]},
+            "contact": {"restitution": restitution}}
+    sc = load_rve_scene({**base, "engine": {"dt_safety": limit, "local_damping": local_damping}})
+    assert max_dt_safety(dim, local_damping, sc.law) == limit
+    cell = generate(build_bank(sc), sc.packing_spec(), sc.law, density=sc.density, mode=sc.mode,
+                    **{k: v for k, v in sc.engine.items() if v is not None})
+    assert cell.sim.max_dt_safety == limit and cell.sim.dt == pytest.approx(limit * cell.sim.dt_critical)
+    with pytest.raises(SceneError, match=rf"engine\.dt_safety = {limit + 0.001:g}; allowed: 0 < value <= {limit:g}"):
+        load_rve_scene({**base, "engine": {"dt_safety": round(limit + 0.001, 3), "local_damping": local_damping}})
+
+
+def test_dt_safety_is_not_checked_when_dt_is_given():
+    """The engine uses dt_safety only without dt (an explicit dt is checked by the engine against dt_stable)."""
+    sc = load_rve_scene({"engine": {"dt": 1e-7, "dt_safety": 0.9}})
+    assert sc.engine["dt"] == 1e-7
+
+
+def test_presets_fit_the_time_step_limit():
+    """Every preset's dt_safety is accepted in 2D and 3D at the default damping."""
+    for preset in ("fast", "balanced", "accurate"):
+        for dim in (2, 3):
+            load_rve_scene({"rve": {"dim": dim, "preset": preset}})
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -410,3 +461,26 @@ def test_example_triaxial_3d(tmp_path):
     m = meshio.read(res.vtu[-1])  # spheres as triangulated hulls
     assert {c.type for c in m.cells} == {"triangle", "line"}
     assert set(np.unique(m.point_data["grain_id"])) == set(range(40)) | {-1}
+
+
+def test_packing_servo_gain_reaches_consolidate(tmp_path, monkeypatch):
+    """[packing] servo_gain is the gain the consolidation uses (it used to be dropped)."""
+    import rve.packing
+    from rve.runner import run_rve_scene
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def spy(cell, pressure, **kw):
+        seen.update(kw)
+        raise Stop
+
+    monkeypatch.setattr(rve.packing, "consolidate", spy)
+    scene = {"rve": {"dim": 2}, "grains": {"n": 8}, "packing": {"servo_gain": 0.037},
+             "path": [{"kind": "isotropic", "pressure": 1e5, "increments": 1}],
+             "output": {"dir": str(tmp_path)}}
+    with pytest.raises(Stop):
+        run_rve_scene(scene, progress=False)
+    assert seen["servo_gain"] == 0.037
