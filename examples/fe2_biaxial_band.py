@@ -9,7 +9,8 @@ stalls at the peak. See docs/performance.md for the full run (tens of minutes on
 
 The documented number is the localization index: the largest cell shear strain
 gamma = sqrt(((e_xx - e_yy)/2)^2 + e_xy^2) over its median at the last step. About 1 in a uniform
-specimen; 8.3 one step past the peak of the full run (3.8 % against 0.45 %). At smoke size
+specimen; 14 at the end of the full run (9.3 % against 0.66 %; it was 8.3 one step past the
+peak). At smoke size
 (FEMDEM_SMOKE=1: 2 x 4 elements, 16-grain RVEs, 3 load steps to 0.6 %, pre-peak) the test asserts
 only that the index is finite and >= 1 and that the platen force rises above the confinement.
 

@@ -25,13 +25,17 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     ap.add_argument("--height", type=float, default=0.1, help="specimen height (axial strain)")
     a = ap.parse_args(argv)
-    f = h5py.File(os.path.join(a.run_dir, "fields.h5"), "r")
+    # the newest fields file (a restarted run writes fields_from_stepNNNNN.h5)
+    files = sorted((fn for fn in os.listdir(a.run_dir) if fn.startswith("fields") and fn.endswith(".h5")),
+                   key=lambda fn: os.path.getmtime(os.path.join(a.run_dir, fn)))
+    f = h5py.File(os.path.join(a.run_dir, files[-1]), "r")
     X = f["Mesh/mesh/geometry"][:]
     T = f["Mesh/mesh/topology"][:]
     keys = sorted(f["Function/strain"].keys(), key=lambda k: float(k.replace("_", ".")))
     poly = X[T[:, [0, 1, 2, 3]]][:, :, :2] if T.shape[1] == 4 else X[T][:, :, :2]
     fig, axs = plt.subplots(1, 3, figsize=(10, 6))
-    for ax, k in zip(axs, keys[-2:]):
+    mid = keys[len(keys) // 3] if len(keys) > 2 else keys[0]
+    for ax, k in zip(axs, [mid, keys[-1]]):
         e = f[f"Function/strain/{k}"][:].reshape(-1, 3, 3)
         gam = np.sqrt(((e[:, 0, 0] - e[:, 1, 1]) / 2) ** 2 + e[:, 0, 1] ** 2)
         pc = PolyCollection(poly, array=gam, cmap="viridis")
