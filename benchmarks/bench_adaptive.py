@@ -5,7 +5,7 @@ point runs DEM at every Newton iterate: the reference) and with larger bounds, a
 RVE updates, tangent-only updates, DEM steps, CPU seconds, and the error of the platen-force curve
 (max |F - F_ref| / max |F_ref - F_0| over the load steps).
 
-    python benchmarks/bench_adaptive.py [--bounds 0 2e-4 5e-4 1e-3] [--steps 10]
+    python benchmarks/bench_adaptive.py [--bounds 0 2e-4 5e-4 1e-3] [--steps 10] [--reversal]
 """
 
 from __future__ import annotations
@@ -23,13 +23,19 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 SCENE = os.path.join(HERE, "..", "scenes", "fe2_demo.toml")
 
 
-def run(bound: float, steps: int, out: str) -> dict:
+def run(bound: float, steps: int, out: str, reversal: bool = False) -> dict:
     from femdem.solver import FE2Solver
     from femdem.scene import load_scene
 
     with open(SCENE, "rb") as f:
         d = tomllib.load(f)
-    d["load"]["steps"] = steps
+    if reversal:     # load to 1, unload to 0.4, reload to 1: points unload far from failure
+        up = [k / steps for k in range(1, steps + 1)]
+        down = [1.0 - 0.6 * k / steps for k in range(1, steps + 1)]
+        back = [0.4 + 0.6 * k / steps for k in range(1, steps + 1)]
+        d["load"] = {"factors": up + down + back}
+    else:
+        d["load"]["steps"] = steps
     d["checkpoint"]["every"] = 0
     d["output"].update({"dir": out, "fields": False, "plot": False})
     for m in d["materials"].values():
@@ -51,12 +57,15 @@ def main(argv=None):
     ap.add_argument("--bounds", type=float, nargs="+", default=[0.0, 2e-4, 5e-4, 1e-3])
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--out", default="/tmp/femdem_bench_adaptive")
+    ap.add_argument("--reversal", action="store_true",
+                    help="load to 1.2 %%, unload to 0.48 %%, reload (3 x --steps load steps)")
     a = ap.parse_args(argv)
-    rows = [run(b, a.steps, os.path.join(a.out, f"b{b:g}")) for b in a.bounds]
+    rows = [run(b, a.steps, os.path.join(a.out, f"b{b:g}"), a.reversal) for b in a.bounds]
     ref = rows[0]
     span = np.max(np.abs(ref["F"] - ref["F"][0]))
-    print(f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {a.steps} load steps to 1.2 % "
-          f"axial strain); machine: {platform.processor() or platform.machine()}, "
+    path = (f"3 x {a.steps} load steps: 1.2 %, back to 0.48 %, again to 1.2 % axial strain" if a.reversal
+            else f"{a.steps} load steps to 1.2 % axial strain")
+    print(f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {path}); machine: {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores, numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}")
     print("| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s | force-curve error |")
     print("|---|---|---|---|---|---|---|")
