@@ -24,9 +24,13 @@ oversized grain, so the diameter and volume/surface spreads come out far too wid
 roundness (+11.3 % on the mean). The PCA method keeps the joint statistics: every mean within 2 %
 (aspect ratio 1.50 %, roundness 0.05 %, diameter 1.15 %, volume/surface 1.96 %) and every
 standard deviation within 4 % (3.74, 1.18, 0.71, 0.78 %); C_u 1.6 %, C_c 0.6 %.
-In 3D (``setup(dim=3)``: 120 parents, 240 clones) the PCA method is still far better than the
-thesis' on size and volume/surface (diameter mean 1.97 % vs 29 %, spread 2.9 % vs 112 %) but its
-white residual roughness leaves the clones too elongated (aspect-ratio mean -8.6 %) and rough.
+In 3D (``setup(dim=3)``: 120 parents, 240 clones, seed 0) the PCA method uses model "v3" (the
+diameter and the principal proportions sampled jointly with the PCA scores, then matched; see
+:mod:`rve.cloning`) and meets the goals on every quantity it clones: mean / spread errors aspect
+ratio 0.28 / 0.19 %, roundness 0.00 / 0.33 %, diameter 0.02 / 0.70 %; C_u 1.2 %, C_c 3.9 %. The
+volume/surface control, which the cloning does not use, is 0.15 / 5.2 %. The thesis method is far
+off on size and volume/surface (diameter mean 29 %, spread 112 %, measured earlier). Before v3,
+model v2 gave aspect ratio 3.3 / 7.7 % and diameter 0.28 / 6.3 % (v1: aspect ratio -8.6 %).
 
 **The documented number**: ``aspect_ratio_mean_error_pca``, the relative error of the mean
 aspect ratio of the PCA clones with respect to the parents. Full size (2D, 300 parents, 1000

@@ -44,7 +44,7 @@ The thesis samples each gene independently (aspect ratio, size, each mesh point)
 correlations between them are lost: e.g. a large minimum dimension drawn with a small aspect
 ratio gives an oversized grain (the thesis' 19 % diameter spread error). Here whole radius
 fields are sampled jointly, through a linear model of ``f_p(m) = log R_p(m)``,
-``f = mean + Z basis + residual``. Two versions (knob ``pca_model``; default "v2" in 3D, "v1" in
+``f = mean + Z basis + residual``. Three versions (knob ``pca_model``; default "v3" in 3D, "v1" in
 2D, where v1 already meets the goals):
 
 * **v1**: PCA of f itself, size (the mean of f is ``log`` of a length) and normalised shape
@@ -68,6 +68,18 @@ raises roundness; the radial representation alone rounds the corners), but it bi
 measured proportions: 3D clones came out about 8 % too elongated. v2 therefore stretches each
 developed clone along its principal axes (volume kept) until its principal dimensions have the
 proportions of its smooth part (the sampled components without the residual).
+
+* **v3** (the 3D default): v2's PCA and residual, with four descriptor genes sampled *jointly*
+  with the scores: the equivalent diameter D and the proportions I / L, S / L of the principal
+  dimensions (2D: D and S / L). One kernel sampler draws [scores, D, I / L, S / L]: balanced
+  picks, Gaussian noise with ``pca_bandwidth``^2 times the genes' full covariance (correlations
+  kept), antithetic (the second pick of a parent gets the negated noise of the first). Each
+  developed clone is then mapped linearly along its principal axes (composed twice from the
+  developed field) to the sampled proportions and diameter; the volume-preserving polishing keeps
+  D. The roundness targets come from the same (1D) sampler. v2's smooth-part proportions left the
+  aspect-ratio mean 3 % off (the 80 % shape part is itself biased), and its size (the mean of
+  log R, not D) gave a 6 % diameter spread error; v3 samples what the report measures. The
+  volume/surface ratio stays a control.
 
 The finer default mesh in 3D (48 x (24 + poles)) lets the development resolve corners. The
 roundness matching is the thesis' sorted assignment, with two changes: each polishing round
@@ -122,8 +134,8 @@ __all__ = [
 METHODS = ("thesis", "pca")
 _EMBRYO_BYTES = 512 * 2**20  # embryos kept between development and polishing; beyond, rebuilt
 INTERPOLATIONS = ("linear", "cubic")
-PCA_MODELS = ("v1", "v2")
-PCA_VARIANCE_DEFAULT = {"v1": 0.95, "v2": 0.8}
+PCA_MODELS = ("v1", "v2", "v3")
+PCA_VARIANCE_DEFAULT = {"v1": 0.95, "v2": 0.8, "v3": 0.8}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -150,10 +162,11 @@ class CloningKnobs:
 
     Not thesis knobs: ``max_rounds`` (60) cap on matching rounds; ``interpolation`` ("linear")
     of the radial surface between mesh points, in angle ("linear" | "cubic");
-    ``pca_model`` (None: "v2" in 3D, "v1" in 2D) the model of method "pca" (see the module
+    ``pca_model`` (None: "v3" in 3D, "v1" in 2D) the model of method "pca" (see the module
     docstring): "v1" PCA of log R (size and shape together), random bootstrap picks; "v2" the size
     split off before the PCA, balanced bootstrap picks, proportions restored after the residual;
-    ``pca_variance`` (None: 0.95 for "v1", 0.8 for "v2") share of the variance (v1: of log R; v2:
+    "v3" as v2, with the diameter and proportions sampled jointly with the scores and matched;
+    ``pca_variance`` (None: 0.95 for "v1", 0.8 for "v2" and "v3") share of the variance (v1: of log R; v2:
     of its shape part) carried by the jointly sampled principal components; ``pca_bandwidth``
     (0.3) kernel width of the PC-score sampler in standard deviations; ``dtype`` ("float64" |
     "float32") of the stored level sets.
@@ -220,11 +233,11 @@ class CloningKnobs:
         return m
 
     def pca_model_for(self, dim: int) -> str:
-        """The PCA model used for grains of dimension dim: ``pca_model``, else "v2" in 3D, "v1" in 2D."""
-        return self.pca_model if self.pca_model is not None else ("v2" if dim == 3 else "v1")
+        """The PCA model used for grains of dimension dim: ``pca_model``, else "v3" in 3D, "v1" in 2D."""
+        return self.pca_model if self.pca_model is not None else ("v3" if dim == 3 else "v1")
 
     def pca_variance_for(self, model: str) -> float:
-        """``pca_variance``, else the model's default (v1 0.95, v2 0.8)."""
+        """``pca_variance``, else the model's default (v1 0.95, v2 and v3 0.8)."""
         return float(self.pca_variance) if self.pca_variance is not None else PCA_VARIANCE_DEFAULT[model]
 
     def to_dict(self) -> dict:
@@ -450,27 +463,87 @@ def _pca(dna: MorphologicalDNA, variance: float, size: str = "separate"):
 
 def _develop_pca(dna: MorphologicalDNA, n: int, knobs: CloningKnobs, rng, smooth_too: bool = False):
     """Joint sampling of log radius fields (see :func:`_pca`): the scores by a variance-preserving
-    smoothed bootstrap (model "v2": balanced picks), plus a residual of independent normal noise
-    per mesh point with the residual's standard deviation there. (n, M); with ``smooth_too`` also
-    the fields without the residual."""
+    smoothed bootstrap (model "v2": balanced picks; "v3": :func:`_kernel_bootstrap` jointly with
+    the descriptor genes), plus a residual of independent normal noise per mesh point with the
+    residual's standard deviation there. (n, M); with ``smooth_too`` also the fields without the
+    residual; model "v3" returns (fields, targets [D, 1, I / L, S / L] (n, 1 + dim))."""
     model = knobs.pca_model_for(dna.dim)
-    mu, basis, Z, resid = _pca(dna, knobs.pca_variance_for(model), "separate" if model == "v2" else "joint")
+    mu, basis, Z, resid = _pca(dna, knobs.pca_variance_for(model), "joint" if model == "v1" else "separate")
     k = basis.shape[0]
     h = knobs.pca_bandwidth
-    pick = _balanced_picks(dna.n, n, rng) if model == "v2" else rng.integers(0, dna.n, n)
-    sd = Z.std(axis=0)
-    samp = (Z[pick] + h * sd[None, :] * rng.normal(size=(n, k))) / np.sqrt(1.0 + h * h)
+    if model == "v3":
+        # scores, equivalent diameter and proportions of the parents, one joint kernel sampler
+        X = np.column_stack([Z, _descriptor_genes(dna)])
+        samp_all = _kernel_bootstrap(X, n, h, rng)
+        samp, genes = samp_all[:, :k], samp_all[:, k:]
+    else:
+        pick = _balanced_picks(dna.n, n, rng) if model == "v2" else rng.integers(0, dna.n, n)
+        sd = Z.std(axis=0)
+        samp = (Z[pick] + h * sd[None, :] * rng.normal(size=(n, k))) / np.sqrt(1.0 + h * h)
     sres = resid.std(axis=0, ddof=1)
     noise = sres[None, :] * _truncated_normal((n, len(mu)), knobs.truncation, rng)
     smooth = mu[None, :] + samp @ basis
+    if model == "v3":
+        return np.exp(smooth + noise), _genes_to_targets(genes, dna)
     if smooth_too:
         return np.exp(smooth + noise), np.exp(smooth)
     return np.exp(smooth + noise)
 
 
+def _descriptor_genes(dna: MorphologicalDNA) -> np.ndarray:
+    """(n, dim) descriptor genes of model "v3": the equivalent diameter D and the proportions of
+    the principal dimensions, I / L and S / L in 3D (S / L in 2D). Linear units: the sampler keeps
+    their means and spreads (sampled in logs, the spreads of D and S / L came out 3-4 % too wide)."""
+    d = dna.principal_dimensions
+    return np.column_stack([dna.equivalent_diameter, d[:, 1:] / d[:, :1]])
+
+
+def _genes_to_targets(genes: np.ndarray, dna: MorphologicalDNA) -> np.ndarray:
+    """(n, 1 + dim) targets [D, 1, I / L, S / L] from sampled genes, made admissible: each at
+    least half the parents' smallest value (a kernel draw near the thinnest parents can reach
+    S / L <= 0; clipping to the parents' range instead narrowed the spreads by 1-2 %), the
+    proportions at most 1 and ordered, I / L >= S / L."""
+    g = np.maximum(genes, 0.5 * _descriptor_genes(dna).min(axis=0))
+    D = g[:, 0]
+    r = -np.sort(-np.minimum(g[:, 1:], 1.0), axis=1)  # descending: I / L >= S / L
+    return np.column_stack([D, np.ones(len(D)), r])
+
+
+def _kernel_bootstrap(X: np.ndarray, n: int, h: float, rng: np.random.Generator) -> np.ndarray:
+    """Variance-preserving smoothed bootstrap of the rows of X (n_items, q), jointly: balanced picks
+    shrunk towards the mean by 1 / sqrt(1 + h^2), plus Gaussian kernel noise whose covariance makes
+    the clones' covariance the rows' sample covariance (ddof = 1), correlations included. h is the
+    kernel width in units of the data's own covariance (h = 0: balanced resampling of the rows).
+
+    The kernel noise is antithetic: the second pick of a row gets the negated noise of the first
+    (the third fresh noise, the fourth its negation, ...). Each draw is still a kernel draw around
+    its row, and two clones of one row differ (by twice the noise), but the noise adds nothing to
+    the means and no row-noise cross term to the covariance: their sampling noise is much lower.
+    """
+    m = X.mean(axis=0)
+    n_items = X.shape[0]
+    c1 = np.atleast_2d(np.cov(X, rowvar=False, ddof=1))
+    s2 = 1.0 + h * h
+    # picks contribute C0 / s2 (C0 = (n-1)/n C1, their population covariance): the noise adds the rest
+    cn = c1 * (1.0 - (n_items - 1) / (n_items * s2))
+    w, v = np.linalg.eigh(0.5 * (cn + cn.T))
+    a = v * np.sqrt(np.clip(w, 0.0, None))[None, :]
+    pick = _balanced_picks(n_items, n, rng)
+    eps = rng.normal(size=(n, X.shape[1]))
+    seen = np.zeros(n_items, dtype=np.int64)
+    first = np.empty(n_items, dtype=np.int64)
+    for i, p in enumerate(pick):  # antithetic pairs of the picks of one row
+        if seen[p] % 2:
+            eps[i] = -eps[first[p]]
+        else:
+            first[p] = i
+        seen[p] += 1
+    return m + (X[pick] - m) / np.sqrt(s2) + eps @ a.T
+
+
 def _stretched_field(values: np.ndarray, mesh: RadialMesh, T: np.ndarray, interpolation: str) -> np.ndarray:
     """Radius field, on the same mesh, of the star-shaped surface R(direction) mapped by the
-    symmetric linear map T (x -> T x): R'(d) = R(u) / |T^-1 d|, u = T^-1 d / |T^-1 d|."""
+    invertible linear map T (x -> T x): R'(d) = R(u) / |T^-1 d|, u = T^-1 d / |T^-1 d|."""
     d = mesh.directions()
     q = d @ np.linalg.inv(T).T
     nq = np.linalg.norm(q, axis=1)
@@ -498,6 +571,32 @@ def _restore_proportions(embryo: LevelSet, values: np.ndarray, smooth: np.ndarra
     v = _stretched_field(values, mesh, T, knobs.interpolation)
     morph.clear_cache(embryo)
     return radial_levelset(v, mesh, cells_across=knobs.cells_across, interpolation=knobs.interpolation), v
+
+
+_MATCH_STEPS = 2  # linear maps of model "v3"'s target matching (the first one is off by 2-4 %)
+_MATCH_TOL = 5e-3  # relative mismatch below which the second map is skipped
+
+
+def _match_targets(embryo: LevelSet, values: np.ndarray, target: np.ndarray, mesh: RadialMesh,
+                   knobs: CloningKnobs) -> tuple[LevelSet, np.ndarray]:
+    """Model "v3": map a developed clone (its radius field ``values``) linearly, along its principal
+    axes, so that its principal dimensions have the sampled proportions and its equivalent
+    diameter the sampled one (``target`` = [D, 1, I / L, S / L]). Returns (level set, field)."""
+    ls, v, T_all = embryo, values, np.eye(len(target) - 1)
+    for it in range(_MATCH_STEPS):
+        _, axes = morph.principal_frame(ls)
+        dims = morph.principal_dimensions(ls)
+        c = target[1:] / (dims / dims[0])
+        c = c / np.exp(np.mean(np.log(c)))  # volume kept by the stretch
+        k = float(target[0]) / morph.equivalent_diameter(ls)
+        morph.clear_cache(ls)
+        if it > 0 and max(np.max(np.abs(c - 1.0)), abs(k - 1.0)) < _MATCH_TOL:
+            break
+        T_all = k * (axes @ np.diag(c) @ axes.T) @ T_all
+        # one map of the developed field (composed): each resampling of the field smooths it
+        v = _stretched_field(values, mesh, T_all, knobs.interpolation)
+        ls = radial_levelset(v, mesh, cells_across=knobs.cells_across, interpolation=knobs.interpolation)
+    return ls, v
 
 
 # ----------------------------------------------------------------------------------------------
@@ -901,18 +1000,22 @@ def clone(
     seed_rec = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
-    smooth = None
-    v2 = method == "pca" and knobs.pca_model_for(dna.dim) == "v2"
+    smooth = gene_targets = None
+    model = knobs.pca_model_for(dna.dim) if method == "pca" else None
     if method == "thesis":
         fields_ = _develop_thesis(dna, n, knobs, rng)
-    elif v2:
+    elif model == "v2":
         fields_, smooth = _develop_pca(dna, n, knobs, rng, smooth_too=True)
+    elif model == "v3":
+        fields_, gene_targets = _develop_pca(dna, n, knobs, rng)
     else:
         fields_ = _develop_pca(dna, n, knobs, rng)
     if method == "thesis":
         targets = _sample_histogram(dna.roundness, n, rng)
+    elif model == "v3":
+        targets = np.clip(_kernel_bootstrap(dna.roundness[:, None], n, knobs.pca_bandwidth, rng)[:, 0], 0.0, 1.0)
     else:
-        targets = np.clip(_sample_smooth_bootstrap(dna.roundness, n, rng, balanced=v2), 0.0, 1.0)
+        targets = np.clip(_sample_smooth_bootstrap(dna.roundness, n, rng, balanced=model == "v2"), 0.0, 1.0)
 
     it = range(n)
     if progress:
@@ -927,6 +1030,8 @@ def clone(
         e = embryo(i)
         if smooth is not None:
             e, fields_[i] = _restore_proportions(e, fields_[i], smooth[i], dna.mesh, knobs)
+        elif gene_targets is not None:
+            e, fields_[i] = _match_targets(e, fields_[i], gene_targets[i], dna.mesh, knobs)
         r_emb[i] = morph.roundness(e, n_points=knobs.roundness_points)
         kept += e.phi.nbytes
         embryos.append(e if kept <= _EMBRYO_BYTES else None)  # beyond the budget: rebuilt later

@@ -301,7 +301,7 @@ def test_cloning_bad_inputs(dna2d, parents2d):
         (dict(interpolation="spline"), "interpolation"),
         (dict(pca_variance=0.0), "pca_variance"),
         (dict(pca_bandwidth=-1.0), "pca_bandwidth"),
-        (dict(pca_model="v3"), "pca_model"),
+        (dict(pca_model="v4"), "pca_model"),
         (dict(pca_variance=1.5), "pca_variance"),
         (dict(dtype="float16"), "dtype"),
     ]:
@@ -343,14 +343,16 @@ def test_pca_model_reconstructs_the_parents(dna2d, size):
 
 def test_pca_model_defaults_by_dimension():
     k = C.CloningKnobs()
-    assert k.pca_model_for(2) == "v1" and k.pca_model_for(3) == "v2"
+    assert k.pca_model_for(2) == "v1" and k.pca_model_for(3) == "v3"
     assert k.pca_variance_for("v1") == 0.95 and k.pca_variance_for("v2") == 0.8
+    assert k.pca_variance_for("v3") == 0.8
     assert C.CloningKnobs(pca_model="v1").pca_model_for(3) == "v1"
     assert C.CloningKnobs(pca_variance=0.9).pca_variance_for("v2") == 0.9
 
 
-def test_pca_v2_clones_2d_are_valid(dna2d):
-    cs = C.clone(dna2d, 6, method="pca", knobs=C.CloningKnobs(cells_across=20, pca_model="v2"), seed=4)
+@pytest.mark.parametrize("model", ["v2", "v3"])
+def test_pca_v2_v3_clones_2d_are_valid(dna2d, model):
+    cs = C.clone(dna2d, 6, method="pca", knobs=C.CloningKnobs(cells_across=20, pca_model=model), seed=4)
     assert len(cs) == 6
     for d in cs.descriptors:
         assert np.isfinite(d.aspect_ratio) and 0 < d.roundness <= 1
