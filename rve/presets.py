@@ -85,9 +85,11 @@ KNOBS = {
 }
 
 PRESETS = {
-    # a quick look: qualitative curves, ~10x cheaper per RVE update than "accurate"
+    # a quick look: qualitative curves, ~10x cheaper per RVE update than "accurate". 64 grains, not
+    # 32: after the stability fixes of session 2 one of 5 32-grain packings lost its lateral
+    # support at 50 steps per increment (peak 90 deg)
     "fast": {
-        "n_grains": 32,
+        "n_grains": 64,
         "cells_across": 24,
         "max_node_spacing_fraction": 0.08,
         "levelset_dtype": "float32",
@@ -129,23 +131,22 @@ PRESETS = {
 #: measured error and cost of each preset (docs/tradeoffs.md; CPU seconds on the benchmark machine)
 PRESET_NOTES = {
     "fast": {
-        "error": "peak friction angle 40.2 +- 2.4 deg against the reference's 43.8 +- 1.9 deg (5 packings; "
-                 "< 1 deg of it from the grain-scale knobs, the rest packing scatter), residual -0.6 deg, q/p "
-                 "curve 11.9 %; FE2 with newton_rtol 5e-2: reaction curve 5.4 %",
-        "cost": "CPU 0.22 s loading + 0.71 s set-up per 6 % biaxial strain (reference 2.74 + 1.79 s), 1500 DEM "
-                "steps (8x fewer), 84 KB per RVE; FE2 Newton at rtol 5e-2: 0.65x the CPU of 2e-2",
+        "error": "peak friction angle 40.5 +- 1.9 deg against the reference's 43.1 +- 2.1 deg over the same 5 "
+                 "packings (d peak 2.5 deg), residual 0.4 deg, q/p curve 11.7 %; FE2 with newton_rtol 5e-2: "
+                 "reaction curve 5.4 %",
+        "cost": "CPU 0.33 s loading per 6 % biaxial strain (reference 2.96 s), 1500 DEM steps (8x fewer), set-up "
+                "as balanced (64 grains), float32 grids; FE2 Newton at rtol 5e-2: 0.7x the CPU of 2e-2",
     },
     "balanced": {
-        "error": "peak friction angle 39.0 +- 3.5 deg against 43.8 +- 1.9 deg (5 packings), residual -1.2 deg, "
-                 "q/p curve 10.6 %; FE2 at newton_rtol 2e-2 is the FE2 reference (its own load-step noise "
-                 "~1.5 %)",
-        "cost": "CPU 0.55 s loading + 1.13 s set-up per 6 % biaxial strain, 3000 DEM steps (4x fewer), "
+        "error": "peak friction angle 38.3 +- 2.7 deg against 43.1 +- 2.1 deg (5 packings), residual 0.7 deg, "
+                 "q/p curve 11.4 %; FE2 at newton_rtol 2e-2 is the FE2 reference",
+        "cost": "CPU 0.60 s loading + 1.27 s set-up per 6 % biaxial strain, 3000 DEM steps (4x fewer), "
                 "163 KB per RVE",
     },
     "accurate": {
-        "error": "peak friction angle 39.8 +- 1.5 deg against the 64-grain reference's 43.8 +- 1.9 deg "
-                 "(5 packings; the RVE-size effect, smallest scatter), residual -0.9 deg, q/p curve 10.1 %",
-        "cost": "CPU 4.34 s loading + 3.54 s set-up per 6 % biaxial strain (1.6x and 2x the reference), "
+        "error": "peak friction angle 39.5 +- 4.0 deg against the 64-grain reference's 43.1 +- 2.1 deg "
+                 "(5 packings; the RVE-size effect), residual 1.0 deg, q/p curve 11.0 %",
+        "cost": "CPU 5.10 s loading + 3.73 s set-up per 6 % biaxial strain (1.7x and 2x the reference), "
                 "12000 DEM steps, 329 KB per RVE",
     },
 }
