@@ -404,10 +404,13 @@ class FE2Solver:
         growing = 0
         timers["fe"] += time.perf_counter() - tf
 
+        def ratio(r):
+            return r / f_ref if f_ref > 0 else 0.0
+
         def fail(reason, k):
             if best[0] <= noise_tol and o.noise_rtol > 0:
-                return self._accept_best(best, noise_tol, f_ref, res, k, reason, timers)
-            return _Attempt(False, reason, res, k, ratio=res[-1] / f_ref if f_ref > 0 else 0.0)
+                return self._accept_best(best, noise_tol, ratio, res, k, reason, timers)
+            return _Attempt(False, reason, res, k, ratio=ratio(res[-1]))
 
         for k in range(1, o.max_iterations + 1):
             tf = time.perf_counter()
@@ -416,22 +419,19 @@ class FE2Solver:
             if reason < 0:
                 timers["fe"] += time.perf_counter() - tf
                 return fail(f"linear solver failed (KSP reason {reason})", k)
-            u_prev = self.u.x.array.copy() if k > 1 else None
+            guarded = k > 1 and (o.line_search or o.max_strain_correction > 0)
+            u_prev = self.u.x.array.copy() if guarded else None
             if k == 1 and o.max_strain_correction > 0:
                 self._limit_first_correction()
-            self.u.x.petsc_vec.axpy(-1.0, self.dx_vec)
-            self.u.x.scatter_forward()
+            self._set_iterate(None, 1.0)
             alpha = 1.0
             if u_prev is not None and o.max_strain_correction > 0:
                 # trust region: no point's strain may change by more than max_strain_correction
                 # in one correction (the first iterate: _limit_first_correction)
-                d = self._strain_increments() - self._last_deps
-                big = self.comm.allreduce(float(np.max(np.abs(d), initial=0.0)), op=MPI.MAX)
+                big = self._max_abs(self._strain_increments() - self._last_deps)
                 if big > o.max_strain_correction:
                     alpha = o.max_strain_correction / big
-                    self.u.x.array[:] = u_prev
-                    self.u.x.petsc_vec.axpy(-alpha, self.dx_vec)
-                    self.u.x.scatter_forward()
+                    self._set_iterate(u_prev, alpha)
                     self.trust_cuts += 1
             timers["fe"] += time.perf_counter() - tf
             ok, who = self._evaluate(timers)
@@ -443,9 +443,7 @@ class FE2Solver:
             while u_prev is not None and not (r < res[-1]) and back < o.line_search_max:
                 alpha *= 0.5
                 back += 1
-                self.u.x.array[:] = u_prev
-                self.u.x.petsc_vec.axpy(-alpha, self.dx_vec)
-                self.u.x.scatter_forward()
+                self._set_iterate(u_prev, alpha)
                 ok, who = self._evaluate(timers)
                 r = self._norm_free(self.R) if ok else math.inf
             self.backtracks += back
@@ -457,11 +455,11 @@ class FE2Solver:
             if not math.isfinite(r):
                 timers["fe"] += time.perf_counter() - tf
                 return fail("non-finite residual", k)
-            if r < best[0]:
+            if o.noise_rtol > 0 and r < best[0]:
                 best = (r, self.u.x.array.copy())
             if r <= tol:
                 timers["fe"] += time.perf_counter() - tf
-                return _Attempt(True, "", res, k, ratio=r / f_ref if f_ref > 0 else 0.0)
+                return _Attempt(True, "", res, k, ratio=ratio(r))
             if r > o.divergence_factor * f_ref:
                 timers["fe"] += time.perf_counter() - tf
                 return fail(f"residual growth (|R| = {r:.3e} > divergence_factor x "
@@ -499,13 +497,23 @@ class FE2Solver:
         u0 = self.u.x.array.copy()
         self.u.x.petsc_vec.axpy(-1.0, self._dxR)
         self.u.x.scatter_forward()
-        d = self._strain_increments()
+        big = self._max_abs(self._strain_increments())
         self.u.x.array[:] = u0
-        big = self.comm.allreduce(float(np.max(np.abs(d), initial=0.0)), op=MPI.MAX)
         if big > o.max_strain_correction:
             # dx <- dx - (1 - alpha) dx_R
             self.dx_vec.axpy(-(1.0 - o.max_strain_correction / big), self._dxR)
             self.trust_cuts += 1
+
+    def _set_iterate(self, u_prev, alpha: float):
+        """u <- u_prev - alpha dx (u_prev None: the current u)."""
+        if u_prev is not None:
+            self.u.x.array[:] = u_prev
+        self.u.x.petsc_vec.axpy(-alpha, self.dx_vec)
+        self.u.x.scatter_forward()
+
+    def _max_abs(self, a: np.ndarray) -> float:
+        """Largest |entry| of per-rank arrays, over all ranks."""
+        return self.comm.allreduce(float(np.max(np.abs(a), initial=0.0)), op=MPI.MAX)
 
     def _strain_increments(self) -> np.ndarray:
         """B (u - u_c) at the owned Gauss points, (points, nv)."""
@@ -528,10 +536,10 @@ class FE2Solver:
             timers["fe"] += time.perf_counter() - tf
         return ok, who
 
-    def _accept_best(self, best, noise_tol, f_ref, res, k, why, timers) -> _Attempt:
+    def _accept_best(self, best, noise_tol, ratio, res, k, why, timers) -> _Attempt:
         """Noise floor: re-evaluate the best iterate (deterministic models) and accept it."""
         r_best, u_best = best
-        if u_best is not self.u.x.array and not np.array_equal(u_best, self.u.x.array):
+        if not np.array_equal(u_best, self.u.x.array):
             self.u.x.array[:] = u_best
             ok, _ = self._evaluate(timers)
             r = self._norm_free(self.R) if ok else math.inf
@@ -539,14 +547,14 @@ class FE2Solver:
             if not (r <= noise_tol):
                 return _Attempt(False, f"{why}; the best iterate (|R| = {r_best:.3e}) re-evaluated "
                                 f"to |R| = {r:.3e} > noise tolerance {noise_tol:.3e}", res + [r], k,
-                                ratio=r / f_ref if f_ref > 0 else 0.0)
+                                ratio=ratio(r))
             res = res + [r]
         else:
             r = r_best
         if self.comm.rank == 0:
             log.info("step %d: accepted at the noise floor (|R|/F_ref = %.3g; %s)",
-                     self.step + 1, r / f_ref if f_ref > 0 else 0.0, why)
-        return _Attempt(True, why, res, k, noise=True, ratio=r / f_ref if f_ref > 0 else 0.0)
+                     self.step + 1, ratio(r), why)
+        return _Attempt(True, why, res, k, noise=True, ratio=ratio(r))
 
     def _commit(self):
         for r in self.regions:

@@ -169,9 +169,7 @@ class DEMModel:
             self._B_c = np.array([r.tangent for r in self._committed_resp], dtype=float).reshape(
                 self.n_points, self.nv, self.nv)
             self._B = self._B_c.copy()
-            self._last_de = np.zeros((self.n_points, self.nv))
-            self._last_sig = np.array([r.stress for r in self._committed_resp], dtype=float).reshape(
-                self.n_points, self.nv)
+            self._restart_secants()
         self._snap = self._snapshot_owners()
         if p["diagnostics"]:
             from rve.diagnostics import DiagnosticsTracker
@@ -340,6 +338,12 @@ class DEMModel:
             n = max(n, int(np.ceil(need)))
         return n
 
+    def _restart_secants(self):
+        """The secant pairs of a new step start at the committed state (zero strain)."""
+        self._last_de = np.zeros((self.n_points, self.nv))
+        self._last_sig = np.array([r.stress for r in self._committed_resp], dtype=float).reshape(
+            self.n_points, self.nv)
+
     def _secant(self, k, de, sig):
         """Broyden's rank-1 update of point k's tangent with the last strain/stress change."""
         s = de - self._last_de[k]
@@ -372,8 +376,7 @@ class DEMModel:
                 self._peak_phi[k] = max(self._peak_phi[k], self._trial_resp[k].diagnostics["friction_angle"])
         if self._broyden:
             self._B_c[:] = self._B
-            self._last_de[:] = 0.0
-            self._last_sig[:] = [r.stress for r in self._committed_resp]
+            self._restart_secants()
         for t, cell in zip(self._trackers, self.cells):
             t.evaluate(cell)
         self._commits += 1
@@ -383,8 +386,7 @@ class DEMModel:
         self._trial_predicted[:] = False
         if self._broyden:
             self._B[:] = self._B_c
-            self._last_de[:] = 0.0
-            self._last_sig[:] = [r.stress for r in self._committed_resp]
+            self._restart_secants()
         for k, cell in enumerate(self.cells):
             if self._trial[k]:
                 cell.rollback()
@@ -419,8 +421,7 @@ class DEMModel:
                 raise ValueError("state has no 'broyden' tangents but tangent_update = 'broyden'")
             self._B_c = np.array(d["broyden"], dtype=float).reshape(self.n_points, self.nv, self.nv)
             self._B = self._B_c.copy()
-            self._last_de[:] = 0.0
-            self._last_sig[:] = [r.stress for r in self._committed_resp]
+            self._restart_secants()
 
     def diagnostics(self):
         keys = ("void_ratio", "coordination", "friction_angle", "sliding_fraction", "p", "q")
