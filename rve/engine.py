@@ -16,7 +16,6 @@ Units are the scene's (SI unless a scene chooses another consistent set).
 from __future__ import annotations
 
 import json
-import math
 import os
 import tempfile
 from dataclasses import dataclass, field, fields
@@ -32,7 +31,7 @@ from .contact import ContactLaw
 from .contact import _pairs_2d_serial, _pairs_3d_serial
 from .template import TemplateBank
 from .integrate import (_rotations_2d_serial, _rotations_3d_serial, _step_2d_serial, _step_3d_serial,
-                        critical_timestep, stable_timestep)
+                        critical_timestep, max_dt_safety, stable_timestep)
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
 
 FORMAT_VERSION = 1
@@ -378,11 +377,8 @@ class Simulation:
         self.pair_capacity = int(pair_capacity or (1 if not self.uses_levelsets else 16))
         self.wall_capacity = int(wall_capacity or (1 if not self.uses_levelsets else 16))
         self.dt_critical = self.critical_timestep()
-        self.dt_stable = stable_timestep(self.dt_critical, dim, local_damping=self.local_damping,
-                                         damping_ratio=self.law.damping_ratio, global_damping=self.global_damping)
-        # the largest dt_safety inside the packing stability limit (rounded down: a round value to quote)
-        self.max_dt_safety = math.floor(1000.0 * self.dt_stable / self.dt_critical) / 1000.0 \
-            if np.isfinite(self.dt_critical) else 1.0
+        self.dt_stable = self.stable_timestep(self.dt_critical)
+        self.max_dt_safety = max_dt_safety(self.dt_stable, self.dt_critical)
         if dt is None:
             if not (np.isfinite(dt_safety) and 0 < dt_safety <= self.max_dt_safety):
                 raise ValueError(f"dt_safety: {dt_safety!r}; allowed: 0 < value <= {self.max_dt_safety:g}, the "
@@ -445,13 +441,14 @@ class Simulation:
             return np.inf
         return critical_timestep(self.mass, self._inertia_min, self.radius, self.contact_stiffness())
 
-    def stable_timestep(self) -> float:
+    def stable_timestep(self, dt_critical=None) -> float:
         """Packing stability limit (see :func:`rve.integrate.stable_timestep`): the densest
         packing's contacts per grain, the integrator's local and global damping and the normal
-        dashpot of the contact law."""
+        dashpot of the contact law. ``dt_critical``: the single-contact step if already known."""
         if self.state.n == 0:
             return np.inf
-        return stable_timestep(self.critical_timestep(), self.state.dim, local_damping=self.local_damping,
+        dtc = self.critical_timestep() if dt_critical is None else dt_critical
+        return stable_timestep(dtc, self.state.dim, local_damping=self.local_damping,
                                damping_ratio=self.law.damping_ratio, global_damping=self.global_damping)
 
     def contact_stiffness(self) -> np.ndarray:

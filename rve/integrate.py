@@ -21,6 +21,8 @@ reduced by alpha |F| against the velocity) and mass-proportional global damping 
 from __future__ import annotations
 
 import numba as nb
+import math
+
 import numpy as np
 
 from ._jit import serial_twin
@@ -279,6 +281,14 @@ def stable_timestep(dt_critical, dim, local_damping=0.0, damping_ratio=0.0, glob
     zeta_t = s * global_damping / (2.0 * w_t)
     zeta_n = s * (damping_ratio * np.sqrt(z / dim) + global_damping / (2.0 * w_n))
     return float(min(_explicit_damped_limit(s * w_t, zeta_t), _explicit_damped_limit(s * w_n, zeta_n)))
+
+
+def max_dt_safety(dt_stable, dt_critical) -> float:
+    """The largest dt_safety (fraction of dt_critical) inside the packing stability limit,
+    rounded down to 0.001 (a round value to quote in messages)."""
+    if not np.isfinite(dt_critical):
+        return 1.0
+    return math.floor(1000.0 * dt_stable / dt_critical) / 1000.0
 
 
 _step_2d_serial = serial_twin(_step_2d, "_step_2d_serial")

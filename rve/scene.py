@@ -618,10 +618,9 @@ def max_dt_safety(dim: int, local_damping: float, law) -> float:
     """The largest engine.dt_safety accepted: the packing stability limit dt_stable / dt_critical
     (:func:`rve.integrate.stable_timestep`, without global damping, which only lowers it) rounded
     down to 0.001, as ``rve.engine.Simulation.max_dt_safety``; ``law`` a ContactLaw (restitution)."""
-    from .integrate import stable_timestep
+    from .integrate import max_dt_safety as _limit, stable_timestep
 
-    ratio = stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=law.damping_ratio)
-    return math.floor(1000.0 * ratio) / 1000.0
+    return _limit(stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=law.damping_ratio), 1.0)
 
 
 def _sizes(raw, path):
