@@ -25,6 +25,9 @@ import tomllib
 
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from femdem.localization import localization_index, shear_band  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENE = os.path.join(HERE, "..", "scenes", "fe2_biaxial_band.toml")
 
@@ -49,14 +52,6 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
     return scene
 
 
-def localization_index(strain_voigt: np.ndarray) -> float:
-    """max / median of the cells' maximum in-plane shear strain (Voigt xx, yy, engineering xy)."""
-    e = np.asarray(strain_voigt, dtype=float)
-    gam = np.sqrt(((e[:, 0] - e[:, 1]) / 2) ** 2 + (e[:, 2] / 2) ** 2)
-    med = float(np.median(gam))
-    return float(gam.max() / med) if med > 0 else float("inf")
-
-
 def run(scene: dict, progress: bool = True) -> dict:
     from femdem.scene import load_scene
     from femdem.solver import FE2Solver
@@ -64,6 +59,7 @@ def run(scene: dict, progress: bool = True) -> dict:
     solver = FE2Solver(load_scene(scene))
     res = solver.run(progress=progress)
     _, strain, _ = solver._cell_fields()
+    band = shear_band(solver.cell_centroids, strain, comm=solver.comm)
     F = -res.reaction("top", "y")
     width = scene["mesh"]["max"][0] - scene["mesh"]["min"][0]
     p_conf = scene["materials"]["sand"]["pressure"]
@@ -71,13 +67,16 @@ def run(scene: dict, progress: bool = True) -> dict:
     ratio = (s1 - p_conf) / (s1 + p_conf)
     return {"result": res, "F": F, "stress_ratio": ratio,
             "peak_stress_ratio": float(np.max(ratio)),
-            "localization_index": localization_index(strain)}
+            "localization_index": localization_index(strain, comm=solver.comm),
+            "band_angle": abs(band["angle"]), "band_kinematic_angle": abs(band["kinematic_angle"]),
+            "band_elongation": band["elongation"]}
 
 
 def main(argv=None) -> int:
     out = run(setup())
     print(f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}; localization index "
-          f"{out['localization_index']:.2f}; fields in {out['result'].output_dir} "
+          f"{out['localization_index']:.2f}; band at {out['band_angle']:.0f} deg to the horizontal "
+          f"(kinematic {out['band_kinematic_angle']:.0f} deg, elongation {out['band_elongation']:.1f}); fields in {out['result'].output_dir} "
           "(python tools/plot_band.py DIR draws the band)")
     return 0
 

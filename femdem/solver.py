@@ -251,6 +251,7 @@ class FE2Solver:
         from ._fenics import mesh as _mesh
 
         mids = _mesh.compute_midpoints(msh, tdim, self.owned_cells)   # (cells, 3)
+        self.cell_centroids = mids[:, :msh.geometry.dim].copy()    # owned cells' midpoints (post-processing)
         owner = -np.ones(self.n_cells, dtype=np.int64)
         regions: list[Region] = []
         for k, rs in enumerate(self.scene.regions):

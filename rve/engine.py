@@ -407,6 +407,9 @@ class Simulation:
         self._hist = None
         self._rebuild(first=True)
         self._forces_valid = False
+        # False until forces have been evaluated for this configuration or a later step: the
+        # buffers read by contacts(fresh=False) are then empty (after __init__ and restore)
+        self._forces_evaluated = False
 
     # ------------------------------------------------------------------ setup
     def _select_kernels(self):
@@ -546,6 +549,7 @@ class Simulation:
         self._pairs = (pi, pj, ps)
         self._hist = hists
         self._pout = out
+        self._forces_evaluated = False  # the new buffers hold no evaluation yet
         self._csr = grain_pair_csr(pi, pj, st.n)
         self._set_build_reference()
         self.n_rebuilds = getattr(self, "n_rebuilds", -1) + 1
@@ -631,6 +635,7 @@ class Simulation:
                 self._wout["f"], self._wout["t"], self.force, self.torque)
         self._check_overlap()
         self._forces_valid = True
+        self._forces_evaluated = True
 
     def _check_overlap(self):
         out = self._pout
@@ -814,8 +819,10 @@ class Simulation:
 
         fresh=True evaluates forces for the current configuration if the last evaluation is
         older; fresh=False returns those of the last evaluation (one step old after ``step``:
-        what a servo needs, at no cost)."""
-        if fresh and not self._forces_valid:
+        what a servo needs, at no cost), or evaluates them if there is none since the
+        simulation was built or restored (a servo would otherwise see no contacts and zero
+        stress in its first step)."""
+        if not self._forces_valid and (fresh or not self._forces_evaluated):
             self.compute_forces()
         pi, pj, ps = self._pairs
         out = self._pout
@@ -881,6 +888,7 @@ class Simulation:
             w.point, w.velocity, w.target_force = p.copy(), v.copy(), tf
         self._update_mass()
         self._forces_valid = False
+        self._forces_evaluated = False
 
     def state_arrays(self) -> dict:
         """The snapshot as a flat dict of numpy arrays (for checkpoints of many cells)."""

@@ -71,6 +71,28 @@ def test_snapshot_restore_is_bit_identical(packed):
     cell.restore(snap)
 
 
+def test_servo_after_restore_sees_the_restored_stress(packed):
+    """restore() used to leave the contact buffers empty, so the servo's first step read zero
+    stress and a floor modulus: it compressed the cell by ~3e-3 in one step and the stress jumped
+    to ~30x its target (a shock at the start of every test begun from a snapshot). A drained
+    increment begun from a restored snapshot must now be the one begun without it, bit for bit."""
+    cell, _ = packed
+    cell.response()  # forces valid for this configuration, as after consolidate
+    snap = cell.snapshot()
+    s0 = cell.stress_tensor(fresh=True).copy()
+    target = np.array([-100.0, np.nan, np.nan])
+    r1 = cell.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target, steps=200)
+    cell.restore(snap)
+    assert np.array_equal(cell.stress_tensor(fresh=False), s0)
+    r2 = cell.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target, steps=200)
+    assert np.array_equal(r1.stress, r2.stress)
+    assert abs(r2.stress[0] + 100.0) < 10.0
+    # a neighbour-list rebuild also replaces the buffers: the last evaluation is recomputed
+    cell.sim._rebuild()
+    assert np.allclose(cell.stress_tensor(fresh=False), cell.stress_tensor(fresh=True), rtol=0, atol=1e-9)
+    cell.restore(snap)
+
+
 def test_save_load_round_trip(packed, tmp_path):
     cell, _ = packed
     snap = cell.snapshot()
