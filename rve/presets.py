@@ -85,29 +85,33 @@ KNOBS = {
 }
 
 PRESETS = {
-    # a quick look: qualitative curves, ~10x cheaper per RVE update than "accurate". 64 grains, not
-    # 32: after the stability fixes of session 2 one of 5 32-grain packings lost its lateral
-    # support at 50 steps per increment (peak 90 deg)
+    # a quick look: ~6x cheaper loading than the reference. Re-derived after the servo-after-restore
+    # fix (2026-12-13), which lowered the error floor from 1.25 to 0.06 deg and so exposed two
+    # knobs that bias the peak: surface nodes at 0.08 d (-3.6 deg on the same sample; the old fast
+    # and balanced presets sat 7.5 deg below the reference) and dt_safety above 0.2 (0.3: -3.1 deg).
+    # Both are now at the reference's values; what fast still trades is the loading rate (50
+    # steps per 0.2 % increment, inertial number 0.035) and float32 grids.
     "fast": {
         "n_grains": 64,
         "cells_across": 24,
-        "max_node_spacing_fraction": 0.08,
+        "max_node_spacing_fraction": 0.04,
         "levelset_dtype": "float32",
-        "dt_safety": 0.25,
+        "dt_safety": 0.2,
         "steps_per_increment": 50,
         "relax": False,
         "unbalanced_tol": 0.1,
         "tangent": "contact",
         "newton_rtol": 5e-2,
     },
-    # the default for production runs: errors near the RVE's own sample-to-sample scatter
+    # the default for production runs: the reference's loading rate in time (dt 0.2 dt_crit,
+    # 200 steps per increment) and a coarser grid; errors near the RVE's sample-to-sample scatter
     "balanced": {
         "n_grains": 64,
         "cells_across": 24,
-        "max_node_spacing_fraction": 0.08,
+        "max_node_spacing_fraction": 0.04,
         "levelset_dtype": "float64",
         "dt_safety": 0.2,
-        "steps_per_increment": 100,
+        "steps_per_increment": 200,
         "relax": False,
         "unbalanced_tol": 0.02,
         "tangent": "contact",
