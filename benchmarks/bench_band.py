@@ -11,15 +11,17 @@ localization, and each setting changes ONE knob of the full-size scene (8 x 16 q
     reaction curve error             max over the reference's load factors of |F - F_ref|, in %
                                      of the reference's rise F_ref(peak) - F_ref(0)
     band angle                       femdem.localization.shear_band at the last step: the band
-                                     cells' (shear > 3 x median) major axis to the horizontal, its
+                                     cells' (shear > 2 x median) major axis to the horizontal, its
                                      elongation (a line >> 1, a wedge or blob ~ 1), the zero-extension
                                      (kinematic) angle, and the localization index max / median
     cost                             CPU s, Newton iterations, RVE updates, DEM steps
 
-Every run uses the Newton noise floor (solver.noise_rtol = 3e-2; rtol 1e-2) so that settings
-finish the load path; the imperfection's radius is widened on coarse meshes so that it holds at
+Every run uses the Newton noise floor (solver.noise_rtol = 5e-2, rtol 1e-2, 25 iterations per
+attempt) so that settings finish the load path; the imperfection's radius is widened on coarse meshes so that it holds at
 least one cell (max(7 mm, 0.6 x the cell diagonal); the table states it). A run that still stops
-reports the load factor it reached and is compared over what it did.
+reports the load factor it reached and is compared over what it did; its committed state is in
+OUT/<knob>_<value>/checkpoints (OUT/reference for the reference), from which a run with other
+solver knobs can continue (restart=True).
 
     python benchmarks/bench_band.py --quick    # ~5 min: 4x8 reference, two rows
     python benchmarks/bench_band.py --write    # ~40 min on one core: the table of docs/tradeoffs.md
@@ -45,8 +47,15 @@ import numpy as np  # noqa: E402
 
 import bench_tradeoffs as bt  # noqa: E402  (machine line, number format)
 
-NOISE_RTOL = 3e-2
-BAND_THRESHOLD = 3.0
+# Newton past the peak: the scene's rtol 1e-2 with a noise floor of 5e-2 and 25 iterations per
+# attempt. With 3e-2 and 15 (tried first) the 6x12 and 8x16 runs stopped one step past the peak
+# (load factor 0.49): every substep stalled near the floor; 5e-2 and 25 took 6x12 to the end.
+NOISE_RTOL = 5e-2
+MAX_ITERATIONS = 25
+# cells above this x the median shear strain form the band. The runs localize weakly (index 2-3
+# at the end: a softened zone rather than a one-element band), so 2 rather than the 3 of
+# tools/plot_band.py, which finds no cell in most of them
+BAND_THRESHOLD = 2.0
 REF = {"cells": [8, 16], "steps": 30, "n_grains": 32}
 REF_QUICK = {"cells": [4, 8], "steps": 15, "n_grains": 32}
 SWEEPS = {"cells": [[4, 8], [6, 12], [8, 16]], "steps": [15, 30], "n_grains": [16, 32]}
@@ -73,6 +82,7 @@ def scene(knobs, out_dir):
     where = sc["regions"][0]["where"]
     where["radius"] = max(float(where["radius"]), 0.6 * diag)
     sc["solver"]["noise_rtol"] = NOISE_RTOL
+    sc["solver"]["max_iterations"] = MAX_ITERATIONS
     sc["checkpoint"]["every"] = 0
     sc["output"].update({"fields": False, "plot": False, "csv": False})
     return sc
@@ -164,11 +174,11 @@ def main(argv=None) -> int:
 
     header = (f"Machine: {bt.machine()}. Mode: {'--smoke' if a.smoke else '--quick' if a.quick else 'full'}; run {time.strftime('%Y-%m-%d')}. "
               f"Scene scenes/fe2_biaxial_band.toml to 6 % axial strain; reference {ref_knobs}; every run with "
-              f"solver.noise_rtol = {NOISE_RTOL:g}; band: cells above {BAND_THRESHOLD:g} x the median shear strain "
+              f"solver.noise_rtol = {NOISE_RTOL:g} and max_iterations = {MAX_ITERATIONS}; band: cells above {BAND_THRESHOLD:g} x the median shear strain "
               "at the last step (femdem.localization.shear_band); angles to the horizontal (the direction of "
               "the confinement).")
     log("reference")
-    ref = run(ref_knobs, a.out, log)
+    ref = run(ref_knobs, os.path.join(a.out, "reference"), log)
     log(f"reference: cpu {ref['cpu']:.0f}s peak {ref['phi_peak']:.1f} band {ref['band_angle']:.0f} deg")
     rows = []
     for knob, values in sweeps.items():
@@ -177,7 +187,7 @@ def main(argv=None) -> int:
             is_ref = k == ref_knobs
             if not is_ref:
                 log(f"{knob}={v}")
-            r = ref if is_ref else run(k, a.out, log)
+            r = ref if is_ref else run(k, os.path.join(a.out, f"{knob}_{bt.fmt(v)}"), log)
             rows.append({"knob": knob, "value": v, "is_ref": is_ref, "err": curve_error(r, ref), **r})
             log(f"{knob}={v}: cpu {r['cpu']:.0f}s peak {r['phi_peak']:.1f} band {r['band_angle']:.0f} deg "
                 f"(elongation {r['elongation']:.2f}) err {rows[-1]['err']:.1f}%")

@@ -7,12 +7,13 @@ imperfection. The RVE tangent is corrected by secants (``tangent_update = "broyd
 Newton correction is bounded by a trust region (``max_strain_correction``); without them Newton
 stalls at the peak. See docs/performance.md for the full run (tens of minutes on one core).
 
-The documented number is the localization index: the largest cell shear strain
-gamma = sqrt(((e_xx - e_yy)/2)^2 + e_xy^2) over its median at the last step. About 1 in a uniform
-specimen; 14 at the end of the full run (9.3 % against 0.66 %; it was 8.3 one step past the
-peak). At smoke size
-(FEMDEM_SMOKE=1: 2 x 4 elements, 16-grain RVEs, 3 load steps to 0.6 %, pre-peak) the test asserts
-only that the index is finite and >= 1 and that the platen force rises above the confinement.
+The documented numbers are the localization index (femdem.localization): the largest cell shear
+strain gamma = sqrt(((e_xx - e_yy)/2)^2 + (g_xy/2)^2) over its median at the last step, about 1 in
+a uniform specimen (14 at the end of the full run of docs/performance.md), and the band's angle to
+the horizontal with its elongation (femdem.localization.shear_band; benchmarks/bench_band.py
+sweeps them against mesh, load steps and grains). At smoke size (FEMDEM_SMOKE=1: 2 x 4 elements,
+16-grain RVEs, 3 load steps to 0.6 %, pre-peak) the test asserts only that the index is finite
+and >= 1 and that the platen force rises above the confinement.
 
     python examples/fe2_biaxial_band.py              # the full run, then tools/plot_band.py
 """
