@@ -86,7 +86,11 @@ def setup(smoke: bool | None = None) -> dict:
         smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
     common = {"p_ref": P_REF, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 3000.0, "d_low": 0.7,
               "d_high": 1.3, "initial_solid_fraction": 0.2, "cells_across": 32, "local_damping": 0.3, "seed": 0,
-              "reconsolidation_gain": 0.01, "consolidation_tol": 0.02, "unbalanced_tol": 0.1}
+              "reconsolidation_gain": 0.01, "consolidation_tol": 0.02, "unbalanced_tol": 0.1,
+              # 50 checks (10000 steps) without a new low of the unbalanced-force ratio, stress on
+              # target: accept the state as stalled (counted in the output) instead of failing at
+              # max_steps; angular grains at low p (k_n / p = 30000) can chatter there for good
+              "stall_checks": 50}
     if smoke:
         return {**common, "shapes": SMOKE_SHAPES, "pressures": (50.0, 200.0), "n": 80, "axial_strain": 0.20,
                 "increments": 20, "inertial_number": 4e-3, "workers": 1}
@@ -109,7 +113,8 @@ def _law(cfg) -> ContactLaw:
 
 def _consolidate(cell, p, cfg, servo_gain=0.1) -> dict:
     out = consolidate(cell, p, compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
-                      unbalanced_tol=cfg["unbalanced_tol"], max_steps=600000, servo_gain=servo_gain)
+                      unbalanced_tol=cfg["unbalanced_tol"], max_steps=600000, servo_gain=servo_gain,
+                      stall_checks=cfg.get("stall_checks"))
     cell.strain[:] = 0.0
     return out
 
@@ -132,14 +137,17 @@ def _one_test(job) -> dict:
     cell, snap = _BASE[k]
     cell.restore(snap)
     t = time.perf_counter()
+    stalled, unbalanced = False, float("nan")
     if abs(p - cfg["p_ref"]) > 1e-9 * cfg["p_ref"]:
-        _consolidate(cell, p, cfg, servo_gain=cfg["reconsolidation_gain"])  # jammed: a gentler servo
+        c = _consolidate(cell, p, cfg, servo_gain=cfg["reconsolidation_gain"])  # jammed: a gentler servo
+        stalled, unbalanced = bool(c["stalled"]), float(c["unbalanced_force"])
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
     rate = cfg["inertial_number"] / d_mean * math.sqrt(p / 1.0)  # density 1: I = rate d sqrt(1 / p)
     s = D.run_biaxial(cell, p, cfg["axial_strain"], cfg["increments"], strain_rate=rate,
                       names=("friction_angle", "strain", "void_ratio"))
     summ = D.summarize_test(s)
-    summ.update(pressure=p, seconds=time.perf_counter() - t, steps=int(round(s["time"][-1] / cell.sim.dt)))
+    summ.update(pressure=p, seconds=time.perf_counter() - t, steps=int(round(s["time"][-1] / cell.sim.dt)),
+                consolidation_stalled=stalled, consolidation_unbalanced=unbalanced)
     if cfg.get("verbose"):
         print(f"  shape {k} p {p:.4g}: p_cs {summ['p_cs']:.4g} e_cs {summ['e_cs']:.4f} Phi_cs {summ['phi_cv']:.2f} "
               f"(CS found {summ['cs_found']}), {summ['steps']} steps, {summ['seconds']:.0f} s", flush=True)
@@ -182,6 +190,8 @@ def run(cfg: dict) -> dict:
                      "csl_r2": fit["r2"], "Phi_cs": float(np.mean(phis)), "Phi_cs_std": float(np.std(phis)),
                      "p_cs": pcs, "e_cs": ecs, "phi_cs_each": phis,
                      "cs_found": np.array([s["cs_found"] for s in summ]),
+                     "stalled": int(sum(s["consolidation_stalled"] for s in summ))
+                     + int(bool(sh["consolidation"]["stalled"])),
                      "e0_ref": sh["consolidation"]["void_ratio"],
                      "seconds": sh["consolidation"]["seconds"] + sum(s["seconds"] for s in summ)})
     order = np.argsort([r["rho"] for r in rows])
@@ -190,6 +200,7 @@ def run(cfg: dict) -> dict:
     trend = {q: _linear(rho, [r[q] for r in rows]) for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
     ends = {q: rows[-1][q] - rows[0][q] for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
     return {"number": rows[0]["Phi_cs"] - rows[-1]["Phi_cs"], "rows": rows, "trend": trend,
+            "stalled_consolidations": int(sum(r["stalled"] for r in rows)),
             "most_minus_least_regular": ends,
             "decreasing": {q: trend[q]["slope"] < 0 for q in trend},
             "series": [t["series"] for t in tests], "jobs": [(k, p) for k, p, _ in jobs],
@@ -289,6 +300,7 @@ if __name__ == "__main__":
     out = run(cfg)
     print(table(out))
     print("decreasing with rho:", out["decreasing"])
+    print("consolidations accepted as stalled (stall_checks):", out["stalled_consolidations"])
     print("most minus least regular:", {k: round(v, 4) for k, v in out["most_minus_least_regular"].items()})
     print(f"phi_cs_drop (least minus most regular): {out['number']:.2f} deg")
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})

@@ -14,6 +14,7 @@ Everything is seeded.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -164,7 +165,8 @@ def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="period
 
 
 def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, tol=0.01, max_steps=400000,
-                check_every=200, unbalanced_tol=0.02, progress=None, servo_gain=0.1) -> dict:
+                check_every=200, unbalanced_tol=0.02, progress=None, servo_gain=0.1,
+                stall_checks: int | None = None) -> dict:
     """Isotropic compression to ``pressure`` (compression positive) under servo control.
 
     Every grain uses ``compaction_mu`` while compressing (None = keep the working friction);
@@ -172,7 +174,14 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
     Done when every normal stress is within ``tol`` of the target and the unbalanced-force ratio
     is below ``unbalanced_tol``. ``servo_gain`` replaces the cell's gain while consolidating
     (0.1: the cell's 0.2 can oscillate on small, widely graded packings). In box mode the walls'
-    reactions are what must reach the target. Returns a summary (steps, p, void ratio).
+    reactions are what must reach the target. Returns a summary (steps, p, void ratio, stalled).
+
+    ``stall_checks`` (None: off) ends a phase that has the stress within ``tol`` but whose
+    unbalanced-force ratio has not reached a new minimum for that many checks in a row: small or
+    angular level-set packings can lock into a limit cycle (a surface node entering and leaving a
+    contact) whose ratio never falls below ``unbalanced_tol`` (docs/tradeoffs.md, "Safe
+    envelope"). The summary then says ``stalled: True`` with the ratio reached; without it such a
+    packing raises RuntimeError after ``max_steps``.
     """
     if not pressure > 0:
         raise ValueError(f"consolidate.pressure: {pressure}; allowed: > 0 (compression positive)")
@@ -189,9 +198,14 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
     target[:dim] = -pressure
     if cell.mode == "periodic":
         target[dim:] = 0.0  # shear stresses servo-controlled to zero: an isotropic start
+    if stall_checks is not None and (isinstance(stall_checks, bool) or not isinstance(stall_checks, int)
+                                     or stall_checks < 1):
+        raise ValueError(f"consolidate.stall_checks: {stall_checks!r}; allowed: None (off) or an integer >= 1")
     steps = 0
     phase = 0
     done = False
+    stalled = False
+    best, since_best = math.inf, 0
     while steps < max_steps:
         if cell.mode == "periodic":
             cell.deform(np.zeros(nv), stress_target=target, steps=check_every)
@@ -204,10 +218,21 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
         err = np.max(np.abs(sig + pressure)) / pressure
         if progress is not None:
             progress(steps, r)
-        if err < tol and r.indicators["unbalanced_force"] < unbalanced_tol:
+        unb = r.indicators["unbalanced_force"]
+        ok = unb < unbalanced_tol
+        if stall_checks is not None and err < tol and not ok:
+            if unb < best:
+                best, since_best = unb, 0
+            else:
+                since_best += 1
+            if since_best >= stall_checks:
+                ok = stalled = True
+        if err < tol and ok:
             if phase == 0 and compaction_mu is not None:
                 sim.state.mu[:] = mu_work
                 phase = 1
+                stalled = False
+                best, since_best = math.inf, 0
                 continue
             done = True
             break
@@ -225,7 +250,8 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
                            f"(p = {r.diagnostics['p']:.4g}, unbalanced = {r.indicators['unbalanced_force']:.3g}); "
                            "raise max_steps or the servo gain")
     return {"steps": steps, "p": r.diagnostics["p"], "void_ratio": r.diagnostics["void_ratio"],
-            "stress": r.stress, "coordination": r.diagnostics["coordination"]}
+            "stress": r.stress, "coordination": r.diagnostics["coordination"], "stalled": stalled,
+            "unbalanced_force": r.indicators["unbalanced_force"]}
 
 
 def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
