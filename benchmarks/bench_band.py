@@ -96,12 +96,13 @@ def run(knobs, out_dir, log):
     sc = scene(knobs, out_dir)
     t0 = time.process_time()
     solver = FE2Solver(load_scene(sc))
-    failed = None
+    failed = detail = None
     try:
         solver.run(progress=False)
     except Exception as e:  # a setting that stops is a measurement too: keep what it committed
         failed = f"{type(e).__name__}: {str(e).splitlines()[0][:90]}"
-        log(f"  stopped: {failed}")
+        detail = str(e)  # the last attempts and their residuals (results.json)
+        log(f"  stopped: {detail}")
     cpu = time.process_time() - t0
     hist = solver.history
     lam = np.array([h["load_factor"] for h in hist])
@@ -115,7 +116,7 @@ def run(knobs, out_dir, log):
     band = shear_band(solver.cell_centroids, strain, threshold=BAND_THRESHOLD, comm=solver.comm)
     models = [r.model for r in solver.regions]
     k_peak = int(np.argmax(F))
-    return {"lam": lam, "F": F, "cpu": cpu, "failed": failed, "lam_end": float(lam[-1]),
+    return {"lam": lam, "F": F, "cpu": cpu, "failed": failed, "failed_detail": detail, "lam_end": float(lam[-1]),
             "phi_peak": float(phi.max()), "eps_peak": float(lam[k_peak]) * 6.0,
             "phi_res": float(phi[-tail:].mean()) if len(phi) > 1 else float("nan"),
             "band_angle": abs(band["angle"]), "band_kin": abs(band["kinematic_angle"]),

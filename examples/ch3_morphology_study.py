@@ -37,12 +37,12 @@ Here (idealized grains only; no scans of the real ones are at hand):
 
 **The documented number**: ``phi_cs_drop``, Phi_cs of the least regular shape minus that of the
 most regular one (degrees; the thesis' idealized grains: about 27 - 16 = 11 over rho 0.2-0.9).
-Full size (6 shapes, 7 pressures, 200 grains, 25 % axial strain, 42 tests; 590 s on one core):
-phi_cs_drop = 14.9 degrees (31.0 at rho 0.31 -> 16.1 for the disc), and all three parameters
-decrease with rho (linear-fit slopes: lambda -0.027, Gamma -0.17, Phi_cs -21 degrees per unit
-rho); the table is in docs/morphology.md. Smoke size (``FEMDEM_SMOKE=1``: the least and most
-regular shapes, 2 pressures, 80 grains, 20 % axial strain, about 11 s): 21.3 degrees when
-written; ``tests/rve/test_ch3_study.py`` asserts SMOKE_RANGE. The smoke size does not resolve
+Full size (6 shapes, 7 pressures, 200 grains, 25 % axial strain, 42 tests; 627 s on one core):
+phi_cs_drop = 15.6 degrees (32.5 at rho 0.31 -> 16.9 for the disc), and all three parameters
+decrease with rho (linear-fit slopes: lambda -0.021, Gamma -0.13, Phi_cs -23 degrees per unit
+rho; one re-consolidation accepted as stalled); the table is in docs/morphology.md. Smoke size
+(``FEMDEM_SMOKE=1``: the least and most regular shapes, 2 pressures, 80 grains, 20 % axial
+strain, about 16 s): 14.2 degrees when written; ``tests/rve/test_ch3_study.py`` asserts SMOKE_RANGE. The smoke size does not resolve
 lambda (two pressures; its sign flips between seeds).
 
 Run it: ``python examples/ch3_morphology_study.py [out_dir]`` (writes ch3_morphology_study.png
