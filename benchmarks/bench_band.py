@@ -24,7 +24,7 @@ OUT/<knob>_<value>/checkpoints (OUT/reference for the reference), from which a r
 solver knobs can continue (restart=True).
 
     python benchmarks/bench_band.py --quick    # ~5 min: 4x8 reference, two rows
-    python benchmarks/bench_band.py --write    # ~40 min on one core: the table of docs/tradeoffs.md
+    python benchmarks/bench_band.py --write    # ~45 min on one core: the table of docs/tradeoffs.md
 """
 
 from __future__ import annotations
