@@ -16,7 +16,7 @@ power". This example runs that whole chain in 3D at a size one core can afford:
 4. a periodic packing drawn from the library's templates (:func:`rve.packing.generate`, random
    sequential addition by bounding spheres at a low initial solid fraction, equivalent diameters
    uniform in 0.8-1.2), consolidated isotropically to p = 100 with compaction friction 0.1
-   (:func:`rve.packing.consolidate`), the volumetric contact law (k_n = k_t = 1000 p / d, mu = 0.5);
+   (:func:`rve.packing.consolidate`), the volumetric contact law (k_n = k_t = 4000 p / d, mu = 0.5; see "Stiffness" below);
 5. drained triaxial compression along z: the axial strain is imposed, both lateral stresses are
    servo-held at the confining pressure, the shear strains stay zero; strain rate such that the
    inertial number is 1e-3.
@@ -28,17 +28,26 @@ low for the face-to-face contacts of faceted clones), the pressure stalls at a q
 target and the unbalanced-force ratio stays above 1 (40 clones at 450 nodes: not converged after
 100000 steps, 5 minutes). ``consolidation_gain`` = 0.01 converges in about 2000 steps (3 s).
 
+Stiffness. Under the volumetric law the force at a contact is k_n times the overlap volume, so a
+corner of a faceted clone pressed into a face must sink until the overlap volume carries the force:
+for a cone that is a depth of order (F / k_n)^(1/3), much deeper than at a face-to-face contact.
+With k_n = 1000 p / d (the 2D scenes' ratio) the deepest node of the full-size packing sits at
+0.15 of the smaller bounding radius right after consolidation and reaches the engine's
+``max_overlap`` bound (0.25) at 7.5 % axial strain, where the run stops with OverlapError (measured
+with cloning model v3). At 4000 p / d the deepest node is at 0.06 after consolidation and at most
+0.16 over the whole shear; the time step halves (twice the DEM steps).
+
 **The documented number**: ``phi_peak``, the peak mobilized friction angle (Mohr-Coulomb,
 sin phi = (s1 - s3) / (s1 + s3)) over the shear. Full size (24 parents, 32 clones of which 12 with
 L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 % axial strain;
-about 100 s on one core: 2600 consolidation steps, 24360 shear steps): phi_peak = 39.9 degrees
-(36.6 at the end), void ratio 0.42 and coordination 8.8 after consolidation, net dilation of
-1.8 % at the end, lateral stresses within 3.4 %. Smoke size (``FEMDEM_SMOKE=1``: 12 parents,
-16 clones, 6 kept, 16 grains, 280 nodes at 0.2 d, 3 % axial strain; 15 s): 22.9 degrees, still
-rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after
-consolidation within 2 % of the target, finite stresses and lateral stresses within 10 %. The
-kept clones are not the parents' population: the filter removes the most elongated third (see the
-mutation report the example prints).
+about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees
+(37.0 at the end), void ratio 0.51 and coordination 7.75 after consolidation, net dilation of
+6.8 % at the end, lateral stresses within 2.9 %. Smoke size (``FEMDEM_SMOKE=1``: 12 parents,
+16 clones, 6 kept, 16 grains, 298 nodes at 0.2 d, 3 % axial strain; 26 s, of which 16 s make the
+library): 37.8 degrees, still rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
+positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
+stresses within 10 %. The kept clones are not the parents' population: the filter removes the
+most elongated third (see the mutation report the example prints).
 
 Run it: ``python examples/rve_clones_3d.py [out_dir]`` (writes the library, a JSON summary and
 rve_clones_3d.png), or ``FEMDEM_SMOKE=1 python examples/rve_clones_3d.py``.
@@ -78,7 +87,7 @@ def _smoke(smoke) -> bool:
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
     small = _smoke(smoke)
-    common = {"pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 1000.0, "d_low": 0.8,
+    common = {"pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 4000.0, "d_low": 0.8,
               "d_high": 1.2, "initial_solid_fraction": 0.1, "max_elongation": 2.2, "local_damping": 0.3,
               "consolidation_gain": 0.01, "shear_gain": 0.02, "consolidation_tol": 0.02, "unbalanced_tol": 0.05,
               "inertial_number": 1e-3, "cells_across": 12, "seed": 0,
