@@ -61,7 +61,8 @@ Schema (defaults in parentheses)
     "volumetric" | "node"; kn (``stiffness_ratio`` x pressure x d^(dim-2) for the linear and node
     laws, ``stiffness_ratio`` x pressure / d for the volumetric law, d the mean diameter,
     pressure the packing pressure); kt (= kn); mu (0.5); restitution (0.5);
-    stiffness_ratio (1000; only used when kn is omitted).
+    stiffness_ratio (1000; only used when kn is omitted; faceted 3D level-set grains need several
+    thousand: a corner sinks as (F / kn)^(1/3) under the volumetric law, docs/tradeoffs.md).
 ``[engine]``
     dt (dt_safety x critical step); dt_safety (0.2; used when dt is omitted): 0 < dt_safety <=
     the packing stability limit dt_stable / dt_critical of :func:`rve.integrate.stable_timestep`
