@@ -105,26 +105,6 @@ def run(cfg: dict) -> dict:
             "seconds": {"consolidation": t1 - t0, "tests": t2 - t1}}
 
 
-def save(out: dict, d: str, name: str):
-    """The summary numbers (JSON) and the series (npz) of a run, for the docs' tables."""
-    import json
-
-    def clean(v):
-        if isinstance(v, dict):
-            return {str(k): clean(x) for k, x in v.items() if k not in ("series", "fields", "tracker")}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        if isinstance(v, (np.floating, np.integer, np.bool_)):
-            return v.item()
-        return v if isinstance(v, (int, float, str, bool, type(None))) else str(v)
-
-    with open(os.path.join(d, name + ".json"), "w") as f:
-        json.dump(clean({k: v for k, v in out.items() if k != "series"}), f, indent=1)
-    series = out["series"] if isinstance(out["series"], list) else [out["series"]]
-    arrays = {f"{k}_{i}": v for i, s in enumerate(series) for k, v in s.items() if isinstance(v, np.ndarray)}
-    np.savez_compressed(os.path.join(d, name + ".npz"), **arrays)
-
-
 def plot(out: dict, path: str, path_fields: str | None = None):
     import matplotlib
 
@@ -191,5 +171,5 @@ if __name__ == "__main__":
     print(f"sliding at CS, mu min - mu max: {out['number']:.2f} percentage points")
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
     d = sys.argv[1] if len(sys.argv) > 1 else "."
-    save(out, d, "ch2_critical_state")
+    D.save_run(out, d, "ch2_critical_state")
     plot(out, os.path.join(d, "ch2_critical_state.png"), os.path.join(d, "ch2_fluctuations.png"))

@@ -1136,6 +1136,34 @@ def fit_csl(p, e, p_ref) -> dict:
             "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0}
 
 
+def save_run(out: dict, directory: str, name: str):
+    """Write a study's summary numbers to ``<name>.json`` and its series to ``<name>.npz``.
+
+    ``out["series"]`` is one dict of arrays or a list of them (one per test); its arrays are saved
+    as ``<key>_<i>``. Everything else in ``out`` goes to the JSON, numpy scalars as numbers, other
+    objects as their ``str``; the keys ``series``, ``fields`` and ``tracker`` are left out at any
+    depth. ``directory`` is created if missing. The Chapter 2 examples use it for the docs' tables.
+    """
+    import json
+    import os
+
+    os.makedirs(directory, exist_ok=True)
+    def clean(v):
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items() if k not in ("series", "fields", "tracker")}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, (np.floating, np.integer, np.bool_)):
+            return v.item()
+        return v if isinstance(v, (int, float, str, bool, type(None))) else str(v)
+
+    with open(os.path.join(directory, name + ".json"), "w") as f:
+        json.dump(clean({k: v for k, v in out.items() if k != "series"}), f, indent=1)
+    series = out["series"] if isinstance(out["series"], list) else [out["series"]]
+    arrays = {f"{k}_{i}": v for i, s in enumerate(series) for k, v in s.items() if isinstance(v, np.ndarray)}
+    np.savez_compressed(os.path.join(directory, name + ".npz"), **arrays)
+
+
 def parallel_map(fn, items, workers=1) -> list:
     """[fn(x) for x in items], in ``workers`` forked processes when workers > 1 (each runs the
     engine's serial kernels; fn and the items' results must pickle; fn must be importable, e.g.

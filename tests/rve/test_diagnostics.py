@@ -448,3 +448,19 @@ def test_example_smoke_number(name):
     out = ex.run(ex.setup(smoke=True))
     lo, hi = ex.SMOKE_RANGE
     assert lo <= out["number"] <= hi, (name, out["number"])
+
+
+def test_save_run_writes_the_numbers_and_every_series(tmp_path):
+    import json
+
+    series = [{"axial_strain": np.linspace(0, 0.1, 5), "label": "not an array"}, {"axial_strain": np.arange(3.0)}]
+    out = {"number": np.float64(31.5), "rows": [{"mu": 0.5, "ok": np.bool_(True)}], "series": series,
+           "config": {"n": np.int64(64), "tracker": object()}, "when": object}
+    D.save_run(out, str(tmp_path / "new"), "study")
+    tmp_path = tmp_path / "new"
+    data = json.loads((tmp_path / "study.json").read_text())
+    assert data["number"] == 31.5 and data["rows"] == [{"mu": 0.5, "ok": True}]
+    assert data["config"] == {"n": 64} and "series" not in data and isinstance(data["when"], str)
+    with np.load(tmp_path / "study.npz") as z:
+        assert sorted(z.files) == ["axial_strain_0", "axial_strain_1"]
+        assert np.array_equal(z["axial_strain_1"], np.arange(3.0))
