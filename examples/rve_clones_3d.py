@@ -209,30 +209,14 @@ def summary(out: dict) -> dict:
 
 
 def plot(out: dict, path: str):
-    import matplotlib
+    from rve.diagnostics import plot_drained
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sh = out["shear"]
-    ea = 100 * sh["axial_strain"]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
-    ax[0].plot(ea, sh["q"] / sh["p"], ".-")
-    ax[0].set_ylabel("q / p")
-    ax[1].plot(ea, 100 * sh["volumetric_strain"], ".-")
-    ax[1].set_ylabel("volumetric strain (%), compression +")
-    ax[2].plot(ea, sh["friction_angle"], ".-")
-    ax[2].axhline(out["phi_peak"], color="0.6", ls="--", lw=0.8)
-    ax[2].set_ylabel("mobilized friction angle (deg)")
-    for a in ax:
-        a.set_xlabel("axial strain (%)")
-        a.grid(alpha=0.3)
-    cfg = out["config"]
-    fig.suptitle(f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
-                 f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
-                 f"peak friction angle {out['phi_peak']:.1f} deg")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    sh, cfg = out["shear"], out["config"]
+    title = (f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
+             f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
+             f"peak friction angle {out['phi_peak']:.1f} deg")
+    return plot_drained(sh["axial_strain"], sh["q"] / sh["p"], sh["volumetric_strain"], sh["friction_angle"],
+                        title=title, peak=out["phi_peak"], path=path, dpi=110)
 
 
 if __name__ == "__main__":

@@ -76,28 +76,11 @@ def run(scene: dict | None = None, progress: bool = False) -> dict:
 
 def plot(out: dict, show: bool = True, path: str | None = None):
     """Stress ratio, volumetric strain and mobilized friction angle against the axial strain."""
-    import matplotlib.pyplot as plt
+    from rve.diagnostics import plot_drained
 
-    ea = 100 * out["axial_strain"]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
-    ax[0].plot(ea, out["q_over_p"], ".-")
-    ax[0].set_ylabel("q / p")
-    ax[1].plot(ea, 100 * out["volumetric_strain"], ".-")
-    ax[1].set_ylabel("volumetric strain (%), compression +")
-    ax[2].plot(ea, out["friction_angle"], ".-")
-    ax[2].axhline(out["peak_friction_angle"], color="0.6", ls="--", lw=0.8)
-    ax[2].set_ylabel("mobilized friction angle (deg)")
-    for a in ax:
-        a.set_xlabel("axial strain (%)")
-        a.grid(alpha=0.3)
-    fig.suptitle(f"3D drained triaxial, {out['result'].packing['n']} spheres: "
-                 f"peak friction angle {out['peak_friction_angle']:.1f} deg")
-    fig.tight_layout()
-    if path:
-        fig.savefig(path)
-    if show:
-        plt.show()
-    return fig
+    return plot_drained(out["axial_strain"], out["q_over_p"], out["volumetric_strain"], out["friction_angle"],
+                        title=f"3D drained triaxial, {out['result'].packing['n']} spheres: peak friction angle {out['peak_friction_angle']:.1f} deg",
+                        peak=out["peak_friction_angle"], path=path, show=show)
 
 
 if __name__ == "__main__":

@@ -1233,10 +1233,45 @@ def plot_series(ax, x, series: dict, keys, xlabel="", ylabel="", mark=None):
     ax.legend(fontsize="small")
 
 
+def plot_drained(axial_strain, q_over_p, volumetric_strain, friction_angle, title="", peak=None, path=None,
+                 show=False, dpi=100):
+    """The three panels of a drained compression test against the axial strain (in %): q / p, the
+    volumetric strain (compression +, in %) and the mobilized friction angle with ``peak`` dashed
+    (default: the largest angle plotted). Saves to ``path`` when given; returns the figure. The RVE examples (2D biaxial, 3D triaxial,
+    3D clones) draw their summary with it."""
+    import matplotlib
+
+    if not show:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ea = 100 * np.asarray(axial_strain, float)
+    phi = np.asarray(friction_angle, float)
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    ax[0].plot(ea, q_over_p, ".-")
+    ax[0].set_ylabel("q / p")
+    ax[1].plot(ea, 100 * np.asarray(volumetric_strain, float), ".-")
+    ax[1].set_ylabel("volumetric strain (%), compression +")
+    ax[2].plot(ea, phi, ".-")
+    ax[2].axhline(np.nanmax(phi) if peak is None else peak, color="0.6", ls="--", lw=0.8)
+    ax[2].set_ylabel("mobilized friction angle (deg)")
+    for a in ax:
+        a.set_xlabel("axial strain (%)")
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=dpi)
+    if show:
+        plt.show()
+    return fig
+
+
 __all__ = ["NAMES", "DiagnosticsTracker", "DiagnosticKnobs", "outputs_of", "contact_frame", "contact_p_tau",
            "force_sums", "ccb_kinematics", "classify_mechanisms", "dilation_angle_of", "detect_peak",
            "detect_critical_state", "rates", "dilation_series", "moving_average", "summarize_test",
            "stress_dilatancy", "stress_dilatancy_table", "STRESS_DILATANCY_MODELS", "run_biaxial",
            "fluctuating_velocity", "plot_fluctuating_velocity", "plot_ccb", "CSL_PRESSURES_KPA", "csl_pressures",
-           "fit_csl", "critical_state_line", "parallel_map", "plot_csl", "plot_series", "CHAPTER2_NAMES",
+           "fit_csl", "critical_state_line", "parallel_map", "save_run", "plot_csl", "plot_series", "plot_drained",
+           "CHAPTER2_NAMES",
            "CHAPTER2_CCB_NAMES"]

@@ -57,6 +57,13 @@ def test_consolidated_then_sheared_with_physical_strength(smoke):
     assert lo <= out["phi_peak"] <= hi, out["phi_peak"]
 
 
+def test_summary_plot(smoke, tmp_path):
+    ex, _, out = smoke
+    fig = ex.plot(out, str(tmp_path / "c.png"))
+    assert (tmp_path / "c.png").stat().st_size > 0
+    assert np.allclose(fig.axes[0].lines[0].get_ydata(), out["shear"]["q"] / out["shear"]["p"])
+
+
 def test_select_clones_filters_and_reports():
     parents = synthetic_parents(6, dim=2, seed=3, cells_across=16)
     cs = clone(parents, 8, method="pca", knobs=CloningKnobs(cells_across=16), seed=0)

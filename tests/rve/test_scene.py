@@ -447,6 +447,9 @@ def test_example_biaxial_2d(tmp_path):
     assert 20.0 < out["peak_friction_angle"] < 40.0
     assert out["lateral_stress_error"] < 0.15
     assert out["result"].packing["n"] == 40
+    fig = ex.plot(out, show=False, path=str(tmp_path / "summary.png"))
+    assert (tmp_path / "summary.png").stat().st_size > 0
+    assert fig.axes[2].lines[1].get_ydata()[0] == out["peak_friction_angle"]  # the shear stage's peak
 
 
 def test_example_triaxial_3d(tmp_path):
