@@ -26,6 +26,9 @@ import os
 import sys
 from pathlib import Path
 
+# rve.presets.PRESETS's names, spelled out so that `femdem --help` needs no numpy (a test holds them equal)
+PRESET_NAMES = ("fast", "balanced", "accurate")
+
 EXIT_SCENE = 2
 EXIT_MISSING = 1
 REPO = Path(__file__).resolve().parent.parent
@@ -248,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("rve", help="run a standalone RVE test scene (TOML)")
     p.add_argument("scene", help="RVE scene TOML file (schema: rve.scene)")
-    p.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+    p.add_argument("--preset", choices=PRESET_NAMES, default=None,
                    help="numerical preset (docs/tradeoffs.md) for the knobs the scene leaves unset")
     p.add_argument("--out", default=None, help="output folder (default: the scene's output.dir)")
     p.add_argument("--restart", action="store_true", help="continue from the last stage checkpoint")
@@ -257,7 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run an FE² scene (needs DOLFINx)")
     p.add_argument("scene", help="FE² scene TOML file (schema: femdem.scene)")
-    p.add_argument("--preset", choices=("fast", "balanced", "accurate"), default=None,
+    p.add_argument("--preset", choices=PRESET_NAMES, default=None,
                    help="numerical preset (docs/tradeoffs.md) for the knobs the scene leaves unset")
     p.add_argument("--restart", action="store_true", help="continue from the latest checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

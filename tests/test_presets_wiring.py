@@ -95,3 +95,9 @@ def test_cli_rejects_an_unknown_preset():
     r = subprocess.run([sys.executable, "-m", "femdem.cli", "run", os.path.join(ROOT, "scenes", "fe2_demo.toml"),
                         "--preset", "quick"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "--preset" in r.stderr
+
+
+def test_cli_offers_exactly_the_presets_that_exist():
+    from femdem.cli import PRESET_NAMES
+
+    assert PRESET_NAMES == tuple(PRESETS)
