@@ -9,6 +9,7 @@ must be set before numba starts, so this script re-executes itself with it set).
 
     python benchmarks/bench_engine.py            # full table (a few minutes)
     python benchmarks/bench_engine.py --quick    # 500 grains only
+    python benchmarks/bench_engine.py --control  # the cost of a servo: strain vs mixed control
 
 Prints a markdown table with the machine and settings; docs/performance.md quotes it.
 """
@@ -133,12 +134,53 @@ def bare_lookup_ns(dim, n=2_000_000, repeats=5):
     return 1e9 * best / n
 
 
+def _cpu() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return cpu
+
+
+def control_cost(n, steps=4000):
+    """us per DEM step of a drained biaxial increment on the Chapter 2 disc packing (periodic, n
+    discs, consolidated to p = 100): pure strain control (one compiled call per increment) and
+    mixed control (the lateral stress servoed: one servo update, stress read and velocity gradient,
+    per step)."""
+    from rve.packing import chapter2_recipe
+
+    cell, _ = chapter2_recipe(n=n, mode="periodic", seed=0, pressure=100.0, mu=0.5)
+    snap = cell.snapshot()
+    de = np.array([0.0, -1e-3, 0.0])
+    out = {"n": n}
+    for label, target in (("strain", None), ("mixed", np.array([-100.0, np.nan, np.nan]))):
+        cell.restore(snap)
+        cell.deform(de, stress_target=target, steps=50)  # warm up
+        t0 = time.perf_counter()
+        cell.deform(de, stress_target=target, steps=steps)
+        out[label] = 1e6 * (time.perf_counter() - t0) / steps
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--kinds", default="disc2d,ls2d,sphere3d,ls3d")
+    ap.add_argument("--control", action="store_true",
+                    help="only the strain- vs mixed-control table (Cell.deform on 64 and 400 discs)")
     a = ap.parse_args()
+    if a.control:
+        print(f"Machine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
+              f"python {platform.python_version()}; Chapter 2 discs, periodic, dt = 0.2 dt_crit, 4000 steps\n")
+        print("| discs | strain control, us/step | mixed control, us/step | ratio |")
+        print("|---:|---:|---:|---:|")
+        for n in (64, 400):
+            r = control_cost(n)
+            print(f"| {n} | {r['strain']:.0f} | {r['mixed']:.0f} | {r['mixed'] / r['strain']:.1f} |")
+        return
     sizes = [500] if a.quick else [500, 1000, 10000]
     rows = []
     for kind in a.kinds.split(","):
@@ -146,13 +188,7 @@ def main():
             rows.append(measure(kind, n, min_seconds=1.0 if a.quick else 3.0))
             r = rows[-1]
             print(f"  {r['kind']:9s} n={r['n']:6d} {r['pps'] / 1e6:7.3f} M particle-steps/s", file=sys.stderr)
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    print(f"\nMachine: {cpu}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
+    print(f"\nMachine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
           f"python {platform.python_version()}; periodic cell, mu = 0.5, dt = 0.2 dt_crit\n")
     print("| grains | kind | nodes/grain | coordination | M particle-steps/s | us/step | M node checks/s |")
     print("|---:|---|---:|---:|---:|---:|---:|")

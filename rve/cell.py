@@ -21,7 +21,7 @@ import numpy as np
 
 from .boundaries import PeriodicCell, Wall
 from .engine import Simulation
-from .homogenize import (VOIGT, contact_stress, contact_tangent, invariants, n_voigt, strain_to_tensor,
+from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
                          stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
 TANGENTS = ("contact", "contact_all", "perturbation")
@@ -159,8 +159,7 @@ class Cell:
         """Full homogenized stress (Eq. 2.1) from grain-grain contacts (and walls in box mode).
 
         fresh=False uses the forces of the last step (no extra force evaluation)."""
-        c = self.sim.contacts(fresh)
-        s = contact_stress(c.branch, c.force, self.volume())
+        s = -self.sim.branch_force_sum(fresh) / self.volume()  # = contact_stress of contacts(fresh)
         if self.mode == "box":
             # wall contacts: branch from the grain centre to the contact point on the wall
             o = self.sim._wout

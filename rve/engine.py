@@ -225,6 +225,26 @@ def _advance_cell(h, L, dt):
 
 
 @nb.njit(cache=True)
+def _branch_force_sum(pos, pi, pj, ps, h, out_f, out_nc):
+    """sum_c d^c (x) f^c over the pairs in contact (nc > 0), d^c = x_j + h s - x_i."""
+    dim = pos.shape[1]
+    acc = np.zeros((dim, dim))
+    d = np.empty(dim)
+    for c in range(pi.shape[0]):
+        if out_nc[c] <= 0:
+            continue
+        for a in range(dim):
+            sh = 0.0
+            for b in range(dim):
+                sh += h[a, b] * ps[c, b]
+            d[a] = pos[pj[c], a] + sh - pos[pi[c], a]
+        for a in range(dim):
+            for b in range(dim):
+                acc[a, b] += d[a] * out_f[c, b]
+    return acc
+
+
+@nb.njit(cache=True)
 def _chunk_2d(nsteps, pos, vel, ang, omg, rot, tmpl, scale, mass, inertia, kn_g, kt_g, mu_g,
               is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
               node_flat, node_w, node_off, node_cnt, pi, pj, ps, h, L, law, zeta, dt,
@@ -713,8 +733,7 @@ class Simulation:
         wt = np.zeros((st.n, 0, self.torque.shape[1]))
         remaining = n
         while remaining > 0:
-            if self._needs_rebuild():
-                self._rebuild()
+            # no _needs_rebuild() here: the chunk checks before every step, its own first included
             A, B = self._hist
             out = self._pout
             offsets, pidx, side = self._csr
@@ -833,6 +852,16 @@ class Simulation:
         return ContactSet(i=pi[m], j=pj[m], shift=ps[m], branch=branch, force=out["f"][m].copy(),
                           normal=out["nrm"][m].copy(), point=out["cp"][m].copy(), kn=out["kn"][m].copy(),
                           kt=out["kt"][m].copy(), n_nodes=out["nc"][m].copy(), n_sliding=out["nsl"][m].copy())
+
+    def branch_force_sum(self, fresh: bool = True) -> np.ndarray:
+        """sum over the pairs in contact of branch (x) force, (dim, dim): the homogenized stress
+        times -V, without building the contact list (the servo of a mixed-controlled cell reads
+        it every step)."""
+        if not self._forces_valid and (fresh or not self._forces_evaluated):
+            self.compute_forces()
+        pi, pj, ps = self._pairs
+        return _branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
+                                 self._pout["f"], self._pout["nc"])
 
     def node_checks(self) -> int:
         """Level-set evaluations (node-in-grid checks) in the last force evaluation."""

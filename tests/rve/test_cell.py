@@ -194,3 +194,21 @@ def test_perturbation_tangent_reports_the_steps_of_its_probes(packed):
     assert taken == (cell.nv + 1) * 20
     assert np.array_equal(D, D2)
     assert np.array_equal(cell.sim.state.pos, snap["sim"]["state"].pos)  # state restored
+
+
+def test_fast_stress_equals_the_contact_list_stress(packed):
+    """Cell.stress_tensor sums branch (x) force in one compiled loop (Simulation.branch_force_sum)
+    instead of building the contact list: the same numbers as Eq. 2.1 over contacts(), across
+    periodic images of a sheared cell."""
+    cell, _ = packed
+    snap = cell.snapshot()
+    try:
+        cell.deform(np.array([0.0, -1e-3, 4e-3]), steps=60)  # images shifted by a sheared h
+        c = cell.sim.contacts(fresh=False)
+        assert c.n > 10 and np.any(c.shift != 0)
+        ref = contact_stress(c.branch, c.force, cell.volume())
+        assert abs(ref[0, 1]) > 1e-3 * abs(ref[0, 0])  # a shear stress to get right as well
+        for fast in (-cell.sim.branch_force_sum(fresh=False) / cell.volume(), cell.stress_tensor(fresh=False)):
+            assert np.allclose(fast, ref, rtol=1e-13, atol=1e-12 * np.abs(ref).max())
+    finally:
+        cell.restore(snap)
