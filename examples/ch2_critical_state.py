@@ -28,8 +28,8 @@ depends on mu.
 
 **The documented number**: sliding percentage at critical state for mu = 0.1 minus that for
 mu = 0.9 (percentage points; the thesis' is ~20). Full size (1438 discs, 25 % axial strain, two
-tests at a time on 2 cores, 4-6 minutes depending on the machine's other load): 31.4 (36.3 %,
-10.4 %, 4.9 % for mu = 0.1, 0.5, 0.9); see docs/diagnostics.md. The smoke run
+tests at a time on 2 cores, 141 s): 31.8 (36.4 %, 10.5 %, 4.6 % for mu = 0.1, 0.5, 0.9);
+see docs/diagnostics.md. The smoke run
 (``FEMDEM_SMOKE=1``: 100 discs, 5 % axial strain) asserts SMOKE_RANGE (a positive difference).
 
 Run it: ``python examples/ch2_critical_state.py [out_dir]`` (writes ch2_critical_state.png and

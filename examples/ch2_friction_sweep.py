@@ -19,9 +19,9 @@ against the measured Phi_peak; the thesis finds Bolton's the most accurate and t
 strength independent of mu above ~0.4.
 
 **The documented number**: Phi_peak(mu = 0.9) - Phi_peak(mu = 0.1), the gain of peak strength over
-the sweep. Full size (1438 discs, 25 % axial strain, two tests at a time on 2 cores: 11 minutes
-measured while other jobs shared the machine, a test alone takes ~90 s): 16.1 deg (Phi_peak
-16.3 deg at mu = 0.1 to 32.4 deg at mu = 0.9); see docs/diagnostics.md for the measured table.
+the sweep. Full size (1438 discs, 25 % axial strain, two tests at a time on 2 cores: 291 s, a
+test alone takes 47-63 s): 16.5 deg (Phi_peak 15.3 deg at mu = 0.1 to 31.8 deg at mu = 0.9);
+see docs/diagnostics.md for the measured table.
 The smoke run (``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1 and 0.5) asserts SMOKE_RANGE (a positive
 gain).
 
