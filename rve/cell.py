@@ -272,12 +272,18 @@ class Cell:
         scale = max(float(np.max(np.abs(target[mask]))), abs(float(np.mean(sig[: self.dim]))), 1e-300)
         return float(np.max(np.abs(sig[mask] - target[mask]))) / scale
 
-    def deform(self, strain_increment=None, stress_target=None, steps=None, tangent=None) -> Response:
+    def deform(self, strain_increment=None, stress_target=None, steps=None, tangent=None, spin=None) -> Response:
         """Apply a strain increment (Voigt) with optional stress-controlled components.
 
         stress_target: None or an array (nv,) with NaN for strain-controlled components and the
         target stress (tension positive) for stress-controlled ones; the strain increment's
-        entries for those components are ignored. Returns the response at the end.
+        entries for those components are ignored. spin: None or the increment of the skew part W
+        of the displacement gradient, applied with the strain (periodic cells only): 2D a number
+        w = W_xy (W_yx = -w), 3D three numbers in the order of the Voigt shear components,
+        (W_yz, W_xz, W_xy). Simple shear u_i = gamma x_j is the engineering shear strain gamma
+        plus the spin W_ij = gamma / 2 (``rve.scene.stage_spin``). The strain the cell records
+        stays the symmetric part; the spin rotates the cell and the affine field. Returns the
+        response at the end.
         """
         dim, nv = self.dim, self.nv
         de = np.zeros(nv) if strain_increment is None else np.asarray(strain_increment, dtype=np.float64).copy()
@@ -287,12 +293,13 @@ class Cell:
             raise ValueError("strain_increment: contains NaN or inf")
         mask, target = self._target(stress_target)
         de[mask] = 0.0
-        if self.mode == "box" and np.any(de[dim:] != 0):
-            raise ValueError("cell mode 'box': shear strain increments must be 0 (walls are axis-aligned)")
+        W = self._spin_tensor(spin)
+        if self.mode == "box" and (np.any(de[dim:] != 0) or np.any(W != 0)):
+            raise ValueError("cell mode 'box': shear strain increments and spin must be 0 (walls are axis-aligned)")
         n = int(steps) if steps is not None else self._n_steps(de)
         dt = self.sim.dt
         rate_e = de / (n * dt)
-        L0 = strain_to_tensor(de, dim) / (n * dt)
+        L0 = (strain_to_tensor(de, dim) + W) / (n * dt)
         e_start = self.strain.copy()
         if not mask.any():
             # pure strain control: one rate for the whole increment, stepped in one go
@@ -305,6 +312,23 @@ class Cell:
         if self.knobs.relax:
             taken += self.relax(stress_target)
         return self.response(tangent=tangent, strain=self.strain - e_start, steps=taken)
+
+    def _spin_tensor(self, spin) -> np.ndarray:
+        """The skew tensor W (dim, dim) of a ``deform`` spin (see there)."""
+        dim = self.dim
+        W = np.zeros((dim, dim))
+        if spin is None:
+            return W
+        w = np.atleast_1d(np.asarray(spin, dtype=np.float64))
+        ns = 1 if dim == 2 else 3
+        if w.shape != (ns,):
+            allowed = "a number (W_xy)" if dim == 2 else "3 numbers (W_yz, W_xz, W_xy)"
+            raise ValueError(f"spin: shape {np.shape(spin)}; allowed: {allowed}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("spin: contains NaN or inf")
+        for k, (a, b) in enumerate(VOIGT[dim][dim:]):
+            W[a, b], W[b, a] = w[k], -w[k]
+        return W
 
     def _apply_rate(self, L):
         if self.mode == "periodic":

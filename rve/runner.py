@@ -43,7 +43,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .scene import VOIGT_NAMES, RVEScene, SceneError, load_rve_scene, read_library, read_mask, stage_controls
+from .scene import (VOIGT_NAMES, RVEScene, SceneError, load_rve_scene, read_library, read_mask, stage_controls,
+                    stage_spin)
 
 __all__ = ["RunResult", "run_rve_scene", "build_bank", "BASE_COLUMNS"]
 
@@ -456,6 +457,7 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
         try:
             for st in sc.path[first_stage:]:
                 de_tot, tgt = stage_controls(st, dim)
+                spin_tot = stage_spin(st, dim)
                 mask = np.isfinite(tgt)
                 s0 = cell.response().stress
                 n = st.increments
@@ -464,7 +466,8 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
                 for k in range(1, n + 1):
                     target = np.where(mask, s0 + (np.where(mask, tgt, 0.0) - s0) * (k / n), np.nan) \
                         if mask.any() else None
-                    r = cell.deform(de_tot / n, stress_target=target, steps=st.steps_per_increment)
+                    r = cell.deform(de_tot / n, stress_target=target, steps=st.steps_per_increment,
+                                    spin=spin_tot / n if np.any(spin_tot) else None)
                     inc += 1
                     # every increment (rates refer to the previous one), written with the row
                     diag = tracker.evaluate(cell, strain_increment=r.strain) if tracker is not None else None

@@ -108,8 +108,9 @@ Schema (defaults in parentheses)
     triaxial     3D only: ``strain``; ``confining`` on both lateral axes (drained triaxial)
     simple_shear ``strain`` = engineering shear gamma in ``plane`` ("xy", or "xz", "yz" in 3D);
                  ``confining`` (packing pressure) held on the plane's second axis, other
-                 components at zero strain. The cell's velocity gradient is the symmetric strain
-                 rate, so this is the strain of simple shear without its spin. Periodic only.
+                 components at zero strain. The cell's velocity gradient is that of simple
+                 shear, u_i = gamma x_j: the strain rate plus its spin (``stage_spin``), so the
+                 principal axes rotate as in a simple-shear apparatus. Periodic only.
     pure_shear   ``strain``: -strain on ``axis``, +strain on the first other axis (isochoric)
     undrained    ``strain``: constant volume, -strain on ``axis``, +strain/(dim-1) on the others
     custom       ``strain`` (total over the stage) and ``stress`` (targets), tension positive,
@@ -145,7 +146,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["SceneError", "RVEScene", "TemplateSpec", "StageSpec", "OutputSpec", "load_rve_scene",
-           "max_dt_safety", "stage_controls", "library_info", "read_library", "read_mask", "SHAPES", "KINDS", "VOIGT_NAMES"]
+           "max_dt_safety", "stage_controls", "stage_spin", "library_info", "read_library", "read_mask", "SHAPES",
+           "KINDS", "VOIGT_NAMES"]
 
 SHAPES = {2: ("disc", "ellipse", "polygon", "superellipse", "image", "library"),
           3: ("sphere", "ellipsoid", "polyhedron", "superquadric", "image", "library")}
@@ -949,6 +951,17 @@ def stage_controls(stage: StageSpec, dim: int) -> tuple[np.ndarray, np.ndarray]:
         tgt[:] = stage.stress_vector
         de[np.isfinite(tgt)] = 0.0
     return de, tgt
+
+
+def stage_spin(stage: StageSpec, dim: int) -> np.ndarray:
+    """The spin of a stage over its whole length, as :meth:`rve.cell.Cell.deform` takes it (2D:
+    (W_xy,), 3D: (W_yz, W_xz, W_xy)): simple shear u_i = gamma x_j has W_ij = gamma / 2; every
+    other kind is spin-free."""
+    w = np.zeros(1 if dim == 2 else 3)
+    if stage.kind == "simple_shear":
+        i, j = stage.plane
+        w[_voigt_index(i, j, dim) - dim] = 0.5 * stage.strain if i < j else -0.5 * stage.strain
+    return w
 
 
 def _voigt_index(i, j, dim) -> int:

@@ -212,3 +212,60 @@ def test_fast_stress_equals_the_contact_list_stress(packed):
             assert np.allclose(fast, ref, rtol=1e-13, atol=1e-12 * np.abs(ref).max())
     finally:
         cell.restore(snap)
+
+
+def test_spin_rotates_the_cell_and_the_stress(packed):
+    """A pure spin increment (no strain) turns the whole periodic packing: the cell matrix by
+    exp(W), the stress to Q sigma Q^T, the invariants unchanged; the recorded strain stays 0."""
+    cell, _ = packed
+    snap = cell.snapshot()
+    try:
+        cell.response()
+        h0, s0, e0 = cell.sim.cell.h.copy(), cell.stress_tensor(), cell.strain.copy()
+        t = 0.05
+        r = cell.deform(spin=t, steps=400)
+        Q = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])  # exp(W), W = [[0, t], [-t, 0]]
+        assert np.allclose(cell.sim.cell.h, Q @ h0, atol=1e-3 * np.abs(h0).max())  # the step's (I + W/n)^n
+        assert np.allclose(cell.strain, e0, atol=1e-15)
+        s1 = r.stress_tensor
+        scale = np.abs(s0).max()
+        assert np.allclose(s1, Q @ s0 @ Q.T, atol=0.03 * scale)
+        assert np.trace(s1) == pytest.approx(np.trace(s0), rel=0.02)
+        with pytest.raises(ValueError, match="spin: shape"):
+            cell.deform(spin=[0.1, 0.2], steps=1)
+    finally:
+        cell.restore(snap)
+
+
+def test_simple_shear_moves_the_top_edge_only(packed):
+    """u_x = gamma y as strain gamma (engineering xy) plus spin gamma / 2, with sigma_yy servoed:
+    h_xy grows by gamma h_yy while h_yx / h_yy stays as it was (the symmetric rate alone would give
+    each gamma / 2 of it)."""
+    cell, _ = packed
+    snap = cell.snapshot()
+    try:
+        h0, e0 = cell.sim.cell.h.copy(), cell.strain.copy()
+        g = 0.01
+        target = np.array([np.nan, -100.0, np.nan])
+        for _ in range(4):
+            cell.deform(np.array([0.0, 0.0, g / 4]), stress_target=target, steps=200, spin=g / 8)
+        h = cell.sim.cell.h
+        assert h[0, 1] - h0[0, 1] == pytest.approx(g * h[1, 1], rel=0.02)
+        # L_yx = 0: the second row of h only scales with the servoed L_yy, so h_yx / h_yy stays put
+        assert h[1, 0] / h[1, 1] == pytest.approx(h0[1, 0] / h0[1, 1], rel=1e-9)
+        assert cell.strain[2] - e0[2] == pytest.approx(g, rel=1e-9)  # the recorded strain: the symmetric part
+    finally:
+        cell.restore(snap)
+
+
+def test_simple_shear_scene_spins():
+    """The scene's simple shear stage passes its spin: after it the cell's h_xy - h_yx is gamma x
+    h_yy (zero change for the spin-free pure-shear rate the stage used to apply)."""
+    from rve.runner import run_rve_scene
+
+    g = 0.02
+    res = run_rve_scene({"rve": {"dim": 2, "seed": 1}, "grains": {"n": 30}, "cell": {"steps_per_increment": 100},
+                         "path": [{"kind": "simple_shear", "strain": g, "increments": 4}],
+                         "output": {"vtu_every": 0}}, out_dir=None, progress=False)
+    h = res.cell.sim.cell.h
+    assert (h[0, 1] - h[1, 0]) / h[1, 1] == pytest.approx(g, rel=0.05)

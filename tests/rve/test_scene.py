@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rve.scene import SceneError, load_rve_scene, stage_controls
+from rve.scene import SceneError, load_rve_scene, stage_controls, stage_spin
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -212,6 +212,10 @@ def test_stage_controls(dim):
     if dim == 3:
         de, t = c[6]
         assert de[2] == -0.02 and t[0] == t[1] == -100e3
+    # only simple shear spins: u_x = gamma y has W_xy = gamma / 2
+    spins = [stage_spin(st, dim) for st in sc.path]
+    assert spins[4].tolist() == ([0.015] if dim == 2 else [0.0, 0.0, 0.015])
+    assert all(not np.any(w) for k, w in enumerate(spins) if k != 4)
 
 
 # ------------------------------------------------------------------------------------------------
