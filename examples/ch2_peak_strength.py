@@ -18,8 +18,8 @@ expressions after Eq. 2.3), ``peak_sums`` (Eq. 2.5 with rates) and ``peak``.
 
 **The documented number**: the peak friction angle Phi_peak. Full size (1438 discs, 12 % axial
 strain at an axial strain rate of 0.02 per unit time, inertial number ~1e-3, periodic cell):
-Phi_peak = 26.6 deg at 1.0 % axial strain (thesis: 29.25 deg at 3.56 %; our box, measured
-before the servo-after-restore fix: 29.4 deg at 1.5 %), with the four Eq. 2.5 sums peaking
+Phi_peak = 26.6 deg at 1.0 % axial strain (thesis: 29.25 deg at 3.56 %; our box,
+``FEMDEM_CH2_MODE=box``: 29.3 deg at 1.5 %, 130 s), with the four Eq. 2.5 sums peaking
 within 0.5 % axial strain (two increments) of it and sum |f_2| losing 15 % of its maximum by the
 end against 0.3 % for sum |f_1|; 36 s on one core, 12 s of it consolidation (see
 docs/diagnostics.md). At smoke size (``FEMDEM_SMOKE=1``: 100 discs) the test
