@@ -5,12 +5,15 @@ quadrilaterals (4 Gauss points each: 512 RVEs of 32 discs), smooth platens, a co
 pressure of 10 kPa, and one small region of lower-friction grains on the left edge as the
 imperfection. The RVE tangent is corrected by secants (``tangent_update = "broyden"``) and every
 Newton correction is bounded by a trust region (``max_strain_correction``); without them Newton
-stalls at the peak. See docs/performance.md for the full run (tens of minutes on one core).
+stalls at the peak. See docs/performance.md for the full run (tens of minutes on one core)
+measured before the servo-after-restore fix; since the fix Newton stops one step past the peak
+(2.8 % axial strain; docs/tradeoffs.md, "Shear band").
 
 The documented numbers are the localization index (femdem.localization): the largest cell shear
 strain gamma = sqrt(((e_xx - e_yy)/2)^2 + (g_xy/2)^2) over its median at the last step, about 1 in
-a uniform specimen (14 at the end of the full run of docs/performance.md), and the band's angle to
-the horizontal with its elongation (femdem.localization.shear_band; benchmarks/bench_band.py
+a uniform specimen (14 at the end of the pre-fix full run of docs/performance.md; 5.1 at the
+last step the run now reaches, where the band lies at 49 deg, elongation 4.7), and the band's angle
+to the horizontal with its elongation (femdem.localization.shear_band; benchmarks/bench_band.py
 sweeps them against mesh, load steps and grains). At smoke size (FEMDEM_SMOKE=1: 2 x 4 elements,
 16-grain RVEs, 3 load steps to 0.6 %, pre-peak) the test asserts only that the index is finite
 and >= 1 and that the platen force rises above the confinement.
