@@ -141,21 +141,29 @@ def _read_grains(path: str, spacing: float):
     return list(load_labels(path, spacing=spacing).values()), "labels"
 
 
+def _grains_or_exit(command: str, arg: str, path: str, spacing: float):
+    """(grains, kind) read by :func:`_read_grains`, or the exit code after saying why not."""
+    if not os.path.isfile(path):
+        _err(f"{arg} = {path!r}: no such file; allowed: a labelled image / volume (.npy, .npz, .tif) "
+             "or a clone library (.npz)")
+        return EXIT_SCENE
+    try:
+        return _read_grains(path, spacing)
+    except ImportError as exc:
+        _err(f"`femdem {command}` needs rve.parents to read {path!r} ({exc})")
+        return EXIT_MISSING
+
+
 def cmd_clone(args) -> int:
     try:
         from rve import cloning, clonelib
     except ImportError as exc:
         _err(f"`femdem clone` needs rve.cloning and rve.clonelib, not available in this installation ({exc})")
         return EXIT_MISSING
-    if not os.path.isfile(args.parents):
-        _err(f"PARENTS = {args.parents!r}: no such file; allowed: a labelled image / volume (.npy, .npz, "
-             ".tif) or a clone library (.npz)")
-        return EXIT_SCENE
-    try:
-        parents, kind = _read_grains(args.parents, args.spacing)
-    except ImportError as exc:
-        _err(f"`femdem clone` needs rve.parents to read {args.parents!r} ({exc})")
-        return EXIT_MISSING
+    got = _grains_or_exit("clone", "PARENTS", args.parents, args.spacing)
+    if isinstance(got, int):
+        return got
+    parents, kind = got
     if len(parents) < 2:
         _err(f"PARENTS = {args.parents!r}: {len(parents)} grain(s) found; allowed: at least 2 parents")
         return EXIT_SCENE
@@ -179,15 +187,10 @@ def cmd_morphology(args) -> int:
     except ImportError as exc:
         _err(f"`femdem morphology` needs rve.morphology, which is not available in this installation ({exc})")
         return EXIT_MISSING
-    if not os.path.isfile(args.file):
-        _err(f"FILE = {args.file!r}: no such file; allowed: a labelled image / volume (.npy, .npz, .tif) "
-             "or a clone library (.npz)")
-        return EXIT_SCENE
-    try:
-        grains, kind = _read_grains(args.file, args.spacing)
-    except ImportError as exc:
-        _err(f"`femdem morphology` needs rve.parents to read {args.file!r} ({exc})")
-        return EXIT_MISSING
+    got = _grains_or_exit("morphology", "FILE", args.file, args.spacing)
+    if isinstance(got, int):
+        return got
+    grains, kind = got
     if not grains:
         _err(f"FILE = {args.file!r}: no grain found")
         return EXIT_SCENE
