@@ -1148,6 +1148,7 @@ def save_run(out: dict, directory: str, name: str):
     import os
 
     os.makedirs(directory, exist_ok=True)
+
     def clean(v):
         if isinstance(v, dict):
             return {str(k): clean(x) for k, x in v.items() if k not in ("series", "fields", "tracker")}
@@ -1237,12 +1238,9 @@ def plot_drained(axial_strain, q_over_p, volumetric_strain, friction_angle, titl
                  show=False, dpi=100):
     """The three panels of a drained compression test against the axial strain (in %): q / p, the
     volumetric strain (compression +, in %) and the mobilized friction angle with ``peak`` dashed
-    (default: the largest angle plotted). Saves to ``path`` when given; returns the figure. The RVE examples (2D biaxial, 3D triaxial,
-    3D clones) draw their summary with it."""
-    import matplotlib
-
-    if not show:
-        matplotlib.use("Agg")
+    (default: the largest angle plotted). Saves to ``path`` when given, shows it when ``show``;
+    returns the figure. The RVE examples (2D biaxial, 3D triaxial, 3D clones) draw their summary
+    with it."""
     import matplotlib.pyplot as plt
 
     ea = 100 * np.asarray(axial_strain, float)
