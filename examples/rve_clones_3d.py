@@ -16,7 +16,8 @@ power". This example runs that whole chain in 3D at a size one core can afford:
 4. a periodic packing drawn from the library's templates (:func:`rve.packing.generate`, random
    sequential addition by bounding spheres at a low initial solid fraction, equivalent diameters
    uniform in 0.8-1.2), consolidated isotropically to p = 100 with compaction friction 0.1
-   (:func:`rve.packing.consolidate`), the volumetric contact law (k_n = k_t = 4000 p / d, mu = 0.5; see "Stiffness" below);
+   (:func:`rve.packing.consolidate`), the volumetric contact law (k_n = k_t = 4000 p / d,
+   mu = 0.5; see "Stiffness" below);
 5. drained triaxial compression along z: the axial strain is imposed, both lateral stresses are
    servo-held at the confining pressure, the shear strains stay zero; strain rate such that the
    inertial number is 1e-3.

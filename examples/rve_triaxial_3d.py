@@ -80,7 +80,8 @@ def plot(out: dict, show: bool = True, path: str | None = None):
     from rve.diagnostics import plot_drained
 
     return plot_drained(out["axial_strain"], out["q_over_p"], out["volumetric_strain"], out["friction_angle"],
-                        title=f"3D drained triaxial, {out['result'].packing['n']} spheres: peak friction angle {out['peak_friction_angle']:.1f} deg",
+                        title=f"3D drained triaxial, {out['result'].packing['n']} spheres: "
+                              f"peak friction angle {out['peak_friction_angle']:.1f} deg",
                         peak=out["peak_friction_angle"], path=path, show=show)
 
 

@@ -833,6 +833,12 @@ class Simulation:
             e += float(np.sum(self._wout["en"]))
         return e
 
+    def _ensure_forces(self, fresh: bool):
+        """Evaluate the forces if the buffers are stale (fresh) or were never filled since the
+        build, restore or last rebuild (fresh=False): what contacts() and branch_force_sum() read."""
+        if not self._forces_valid and (fresh or not self._forces_evaluated):
+            self.compute_forces()
+
     def contacts(self, fresh: bool = True) -> ContactSet:
         """The pairs in contact.
 
@@ -841,8 +847,7 @@ class Simulation:
         what a servo needs, at no cost), or evaluates them if there is none since the
         simulation was built or restored (a servo would otherwise see no contacts and zero
         stress in its first step)."""
-        if not self._forces_valid and (fresh or not self._forces_evaluated):
-            self.compute_forces()
+        self._ensure_forces(fresh)
         pi, pj, ps = self._pairs
         out = self._pout
         m = out["nc"] > 0
@@ -857,8 +862,7 @@ class Simulation:
         """sum over the pairs in contact of branch (x) force, (dim, dim): the homogenized stress
         times -V, without building the contact list (the servo of a mixed-controlled cell reads
         it every step)."""
-        if not self._forces_valid and (fresh or not self._forces_evaluated):
-            self.compute_forces()
+        self._ensure_forces(fresh)
         pi, pj, ps = self._pairs
         return _branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
                                  self._pout["f"], self._pout["nc"])

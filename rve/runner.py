@@ -467,7 +467,7 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
                     target = np.where(mask, s0 + (np.where(mask, tgt, 0.0) - s0) * (k / n), np.nan) \
                         if mask.any() else None
                     r = cell.deform(de_tot / n, stress_target=target, steps=st.steps_per_increment,
-                                    spin=spin_tot / n if np.any(spin_tot) else None)
+                                    spin=spin_tot / n)
                     inc += 1
                     # every increment (rates refer to the previous one), written with the row
                     diag = tracker.evaluate(cell, strain_increment=r.strain) if tracker is not None else None
