@@ -61,8 +61,7 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
         "load": {"steps": steps},
         "solver": {"degree": 1, "tangent": "full", "rtol": 1e-10},
         "output": {"dir": out_dir or "results/fe2_biaxial_elastic_example",
-                   "reactions": ["top", "bottom"], "fields": not smoke,
-                   "plot_x": "u_top_y", "plot_y": "F_top_y"},
+                   "reactions": ["top", "bottom"], "fields": not smoke},
     }
 
 

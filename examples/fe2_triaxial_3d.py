@@ -38,7 +38,7 @@ def setup(smoke: bool | None = None, out_dir: str = "results/fe2_triaxial_3d") -
         "bcs": bcs,
         "load": {"steps": 2 if smoke else 6, "final": 0.5 if smoke else 1.0},
         "solver": {"degree": 1, "rtol": 2e-2, "max_iterations": 15},
-        "output": {"dir": out_dir, "reactions": ["top"], "plot_x": "u_top_y", "plot_y": "F_top_y"},
+        "output": {"dir": out_dir, "reactions": ["top"]},
     }
 
 

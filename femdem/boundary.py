@@ -22,8 +22,37 @@ from ._fenics import PETSc, fem, mesh, ufl
 from .meshing import locate_boundary_facets
 from .predicates import Geometry, side_predicate
 from .scene import COMPONENTS, BCSpec
+from .validate import SceneError
 
-__all__ = ["Boundary", "ReactionProbe"]
+__all__ = ["Boundary", "ReactionProbe", "check_bc_sizes", "MAX_BOUNDARY_STRAIN"]
+
+#: largest prescribed displacement, as a fraction of the specimen's extent along it (or largest
+#: affine gradient entry): beyond it small-strain elements invert, so it is an input error
+MAX_BOUNDARY_STRAIN = 0.5
+
+
+def check_bc_sizes(specs, geo: Geometry) -> None:
+    """Refuse a prescribed displacement of half the specimen or more, at any load factor the
+    schedule reaches (a -10 m platen on a 0.1 m specimen is a unit slip, not a test)."""
+    ext = np.asarray(geo.hi) - np.asarray(geo.lo)
+    for k, s in enumerate(specs):
+        pts = s.schedule.points if s.schedule.kind == "table" else ((1.0, 1.0),)
+        m = max(abs(p[1]) for p in pts)
+        if s.kind in ("displacement", "platen"):
+            for comp, val in s.values:
+                size = float(ext[comp]) if comp < len(ext) else 0.0
+                if size > 0 and abs(m * val) >= MAX_BOUNDARY_STRAIN * size:
+                    key = "displacement" if s.kind == "platen" and comp == s.values[0][0] else "value"
+                    raise SceneError(
+                        f"bcs[{k}].{key} = {val!r}: {abs(m * val):.3g} at the schedule's largest multiplier is "
+                        f"{abs(m * val) / size:.3g} of the specimen's {size:.3g} along {'xyz'[comp]}; allowed: "
+                        f"|displacement| < {MAX_BOUNDARY_STRAIN:g} x the specimen size (small strain; check the "
+                        "sign and the units)")
+        elif s.kind == "affine":
+            big = max(abs(x) for row in s.gradient for x in row) * m
+            if big >= MAX_BOUNDARY_STRAIN:
+                raise SceneError(f"bcs[{k}].gradient: largest entry {big:.3g} at the schedule's largest multiplier; "
+                                 f"allowed: entries < {MAX_BOUNDARY_STRAIN:g} (small strain)")
 
 
 @dataclass
@@ -102,7 +131,7 @@ class Boundary:
     def _check_nonempty(self, local, where, what):
         total = self.msh.comm.allreduce(int(len(local)))
         if total == 0:
-            raise ValueError(f"{where} selects no {what}; check the side name / predicate and "
+            raise SceneError(f"{where} selects no {what}; check the side name / predicate and "
                              f"mesh.tolerance")
 
     def set_load(self, lam: float) -> None:
@@ -164,7 +193,7 @@ class ReactionProbe:
             self.weights.append(wv)
             self.counts.append(wv.sum())
         if self.counts[0] == 0:
-            raise ValueError(f"output.reactions: side {side!r} has no dofs")
+            raise SceneError(f"output.reactions: side {side!r} has no dofs")
 
     def measure(self, residual, u) -> tuple[list[float], list[float]]:
         """(forces F_i = w_i . R, mean displacements w_i . u / w_i . 1)."""

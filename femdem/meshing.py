@@ -19,6 +19,7 @@ import numpy as np
 from ._fenics import MPI, dolfinx, io, mesh, ufl
 from .predicates import Geometry, Predicate
 from .scene import MeshSpec
+from .validate import SceneError
 
 __all__ = ["build_mesh", "check_mesh", "bounding_geometry", "locate_boundary_facets", "convert_to_xdmf",
            "read_meshio_arrays"]
@@ -67,7 +68,8 @@ def _read_meshio(path: str, dim: int, comm):
             err = f"{type(e).__name__}: {e}"
     err, ncol, ctype = comm.bcast((err, data[1].shape[1], data[2]), root=0)
     if err:
-        raise ValueError(f"mesh.path = {path!r}: could not read it with meshio: {err}")
+        raise SceneError(f"mesh.path = {path!r}: could not read it with meshio ({err}); allowed: a mesh file "
+                         f"of {dim}D linear cells (gmsh .msh, .vtu, .xdmf, ...)")
     pts, cells = data[0], data[1]
     if comm.rank != 0:
         pts = np.zeros((0, dim))
@@ -104,12 +106,18 @@ def build_mesh(spec: MeshSpec, comm=MPI.COMM_WORLD):
                                cell_type=_CELL_TYPES[spec.cell_type])
     path = spec.path
     if path.lower().endswith(".xdmf"):
-        with io.XDMFFile(comm, path, "r") as f:
-            msh = f.read_mesh(name=spec.xdmf_mesh_name)
+        try:
+            with io.XDMFFile(comm, path, "r") as f:
+                msh = f.read_mesh(name=spec.xdmf_mesh_name)
+        except RuntimeError as exc:
+            raise SceneError(f"mesh.path = {path!r}: DOLFINx could not read a mesh named "
+                             f"{spec.xdmf_mesh_name!r} from it ({str(exc).strip().splitlines()[-1][:120]}); "
+                             "allowed: an XDMF mesh file written by DOLFINx or meshio (mesh.xdmf_mesh_name "
+                             "names the grid)") from None
     else:  # gmsh .msh and every other meshio format
         msh = _read_meshio(path, spec.dim, comm)
     if msh.geometry.dim != spec.dim or msh.topology.dim != spec.dim:
-        raise ValueError(f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
+        raise SceneError(f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
                          f"topological dimension {msh.topology.dim}, geometric dimension "
                          f"{msh.geometry.dim}")
     check_mesh(msh, f"mesh.path = {spec.path!r}")
@@ -171,10 +179,10 @@ def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: f
         cell, kind, det, diam, mid = min(found)
         where = f"cell {cell} (0-based, in the order of the input; midpoint {np.round(mid, 6).tolist()})"
         if kind == "zero":
-            raise ValueError(f"{source}: {where} has zero {_MEASURE[tdim]} (|det J| = {det:.3g} at a corner, "
+            raise SceneError(f"{source}: {where} has zero {_MEASURE[tdim]} (|det J| = {det:.3g} at a corner, "
                              f"diameter {diam:.3g}); allowed: cells with |det J| > {rel_tol:g} x diameter^{tdim} "
                              "at every corner (remove collapsed cells or duplicate nodes)")
-        raise ValueError(f"{source}: {where} is not convex (det J changes sign between its corners: "
+        raise SceneError(f"{source}: {where} is not convex (det J changes sign between its corners: "
                          f"a re-entrant or self-intersecting {name}); allowed: convex cells, det J of one "
                          "sign throughout each cell")
     # overlapping cells: the total |measure| against the measure the boundary encloses
@@ -189,7 +197,7 @@ def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: f
     enclosed = comm.allreduce(fem.assemble_scalar(fem.form((x[0] - x0) * n[0] * ufl.ds(domain=msh, metadata=md))),
                               op=MPI.SUM)
     if abs(total - enclosed) > overlap_tol * abs(enclosed):
-        raise ValueError(f"{source}: cells overlap (tangled mesh: the cells' total {_MEASURE[tdim]} {total:.10g} "
+        raise SceneError(f"{source}: cells overlap (tangled mesh: the cells' total {_MEASURE[tdim]} {total:.10g} "
                          f"differs from the {enclosed:.10g} the boundary encloses, relative "
                          f"{abs(total - enclosed) / abs(enclosed):.3g}); allowed: cells that tile the domain "
                          f"without overlapping (relative difference <= {overlap_tol:g})")

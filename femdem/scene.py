@@ -236,8 +236,11 @@ class OutputSpec:
             into the CSV. Default: every side with a Dirichlet BC.
         csv: write ``reactions.csv`` (rewritten after every step). True.
         plot: write ``reactions.png`` at the end. True.
-        plot_x, plot_y: CSV columns plotted; default u_<side>_<axis>, F_<side>_<axis> of the
-            first reaction side and its normal axis.
+        plot_x, plot_y: CSV columns plotted as they are. Default (neither given): the axial
+            strain (%) against the platen force (kN/m in 2D, kN in 3D) and the mean axial or
+            deviator stress (kPa) of ``plot_side``, compression positive.
+        plot_side: the side of that plot: the first reaction side with a moving platen, else the
+            first reaction side (None when plot_x / plot_y are given).
         log_steps: rank 0 logs one line per step (times, imbalance, iterations). True.
     """
 
@@ -249,6 +252,7 @@ class OutputSpec:
     plot: bool = True
     plot_x: str | None = None
     plot_y: str | None = None
+    plot_side: str | None = None
     log_steps: bool = True
 
 
@@ -272,6 +276,7 @@ class Scene:
     output: OutputSpec
     checkpoint: CheckpointSpec
     base_dir: str = "."
+    long_run: bool = False
 
     @property
     def dim(self) -> int:
@@ -475,6 +480,9 @@ def _solver(t: Table | None) -> SolverOptions:
 def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:
     t = t if t is not None else Table({}, "output")
     d = t.string("dir", f"results/{name}")
+    if not d.strip():
+        raise fail(t.field("dir"), d, "a folder path such as \"results/run1\" (relative to the working "
+                   "directory)")
     fields_ = t.boolean("fields", True)
     every = t.integer("fields_every", 1, minimum=1)
     dirichlet_sides = []
@@ -499,17 +507,23 @@ def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:
     for s in reactions:
         for c in COMPONENTS[:dim]:
             columns += [f"u_{s}_{c}", f"F_{s}_{c}"]
-    default_x = f"u_{reactions[0]}_{COMPONENTS[side_axis(reactions[0])]}" if reactions else None
-    default_y = f"F_{reactions[0]}_{COMPONENTS[side_axis(reactions[0])]}" if reactions else None
-    px = t.string("plot_x", default_x)
-    py = t.string("plot_y", default_y)
+    px = t.string("plot_x", None)
+    py = t.string("plot_y", None)
     for key, v in (("plot_x", px), ("plot_y", py)):
         if plot and v is not None and v not in columns:
             raise fail(t.field(key), v, f"one of the CSV columns {', '.join(columns)}")
+    if (px is None) != (py is None):
+        missing = "plot_y" if py is None else "plot_x"
+        raise SceneError(f"{t.field(missing)} is missing: give both plot_x and plot_y, or neither (the "
+                         "axial strain against the platen force)")
+    side = None
+    if px is None and reactions:
+        platens = [b.side for b in bcs if b.kind == "platen" and b.side in reactions and b.values[0][1] != 0]
+        side = platens[0] if platens else reactions[0]
     log_steps = t.boolean("log_steps", True)
     t.done()
     return OutputSpec(d, fields_, every, reactions, csv, plot and bool(reactions), px, py,
-                      log_steps)
+                      plot_side=side, log_steps=log_steps)
 
 
 def _checkpoint(t: Table | None) -> CheckpointSpec:
@@ -517,7 +531,9 @@ def _checkpoint(t: Table | None) -> CheckpointSpec:
         return CheckpointSpec()
     every = t.integer("every", 0, minimum=0)
     d = t.string("dir", None)
-    keep = t.integer("keep", 2, minimum=1)
+    if d is not None and not d.strip():
+        raise fail(t.field("dir"), d, "a folder path, or no key (<output.dir>/checkpoints)")
+    keep = t.integer("keep", 2, minimum=2)
     t.done()
     return CheckpointSpec(every, d, keep)
 
@@ -588,6 +604,11 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
             data = tomllib.loads(p.read_text())
         except tomllib.TOMLDecodeError as e:
             raise SceneError(f"scene file {str(p)!r} is not valid TOML: {e}") from None
+        except UnicodeDecodeError:
+            raise SceneError(f"scene file {str(p)!r} is not a text file (binary data at some byte); "
+                             "allowed: a TOML text file (see scenes/*.toml)") from None
+        except OSError as e:
+            raise SceneError(f"scene file {str(p)!r} cannot be read ({e.strerror})") from None
         base = base_dir or str(p.resolve().parent)
         default_name = p.stem
     elif isinstance(source, dict):
@@ -603,9 +624,10 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
     if meta is not None:
         name = meta.string("name", default_name)
         desc = meta.string("description", "")
+        long_run = meta.boolean("long_run", False)
         meta.done()
     else:
-        name, desc = default_name, ""
+        name, desc, long_run = default_name, "", False
     if not name or any(ch in name for ch in "/\\") or name in (".", ".."):
         raise fail("scene.name", name, "a non-empty name without path separators")
 
@@ -656,7 +678,7 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
     ckpt = _checkpoint(top.table("checkpoint", None))
     top.done()
     return Scene(name, desc, mesh_spec, materials, tuple(regions), bcs, load, solver, output,
-                 ckpt, base)
+                 ckpt, base, long_run)
 
 
 def scene_summary(scene: Scene) -> str:

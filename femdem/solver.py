@@ -47,6 +47,7 @@ committed out-of-balance force is scaled; the Dirichlet lifting is applied whole
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -58,12 +59,15 @@ import numpy as np
 
 from ._fenics import MPI, PETSc, fem, ufl
 from . import materials as _materials
-from .boundary import Boundary, ReactionProbe
-from .checkpoint import CheckpointError, flatten_state, load_checkpoint, save_checkpoint, \
+from .boundary import Boundary, ReactionProbe, check_bc_sizes
+from .io.checkpoint import CheckpointError, flatten_state, load_checkpoint, save_checkpoint, \
     unflatten_state
+from .io.collective import on_rank0
+from .io.restart import check_restart, physics_hash, scene_physics
 from .materials.base import PointContext, Region, check_response
 from .meshing import bounding_geometry, build_mesh
 from .scene import Scene, SolverOptions, load_scene, scene_summary
+from .validate import SceneError
 from .voigt import voigt_size
 
 import basix  # noqa: E402  (after _fenics, which prepares the PyPI wheel's libraries)
@@ -76,7 +80,9 @@ log = logging.getLogger("femdem.solver")
 
 
 class ConvergenceError(RuntimeError):
-    """A load step could not be completed even with the smallest allowed increment."""
+    """A load step could not be completed even with the smallest allowed increment (every rank)."""
+
+    collective = True
 
 
 def strain_voigt(u, dim: int):
@@ -155,6 +161,7 @@ class FE2Solver:
             raise ValueError(f"mesh: topological dimension {msh.topology.dim} != geometric {dim}")
         self.nv = nv = voigt_size(dim)
         self.geo = bounding_geometry(msh, scene.mesh.tolerance)
+        check_bc_sizes(scene.bcs, self.geo)
         tdim = msh.topology.dim
         self.n_cells = msh.topology.index_map(tdim).size_local
         self.owned_cells = np.arange(self.n_cells, dtype=np.int32)
@@ -262,7 +269,7 @@ class FE2Solver:
         if missing_total:
             ex = mids[owner < 0][0].tolist() if missing else None
             exs = [e for e in self.comm.allgather(ex) if e is not None]
-            raise ValueError(f"regions: {missing_total} cells belong to no region (e.g. the cell "
+            raise SceneError(f"regions: {missing_total} cells belong to no region (e.g. the cell "
                              f"at {exs[0]}); add a last region with where = {{type = \"all\"}}")
         orig = np.asarray(msh.topology.original_cell_index[: self.n_cells], dtype=np.int64)
         for k, rs in enumerate(self.scene.regions):
@@ -284,7 +291,7 @@ class FE2Solver:
         counts = self.comm.allreduce(np.array([r.n_points for r in regions], dtype=np.int64))
         for r, n in zip(regions, counts):
             if n == 0:
-                raise ValueError(f"regions: region {r.name!r} contains no cell midpoint; check "
+                raise SceneError(f"regions: region {r.name!r} contains no cell midpoint; check "
                                  f"its `where` predicate ({r.predicate.describe()})")
         return regions
 
@@ -302,9 +309,21 @@ class FE2Solver:
         user = dict(self.opts.petsc_options)
         for k, val in {**defaults, **user}.items():
             opts[prefix + k] = val if not isinstance(val, bool) else ("true" if val else "false")
-        ksp.setFromOptions()
+        try:
+            ksp.setFromOptions()
+            unused = [k for k in user if not k.startswith("mat_") and not opts.used(prefix + k)]
+        except PETSc.Error as exc:
+            unused, error = None, exc
         for k in {**defaults, **user}:
             del opts[prefix + k]
+        if unused is None:
+            raise SceneError(f"solver.petsc = {user!r}: PETSc refused these options (error {error.ierr}: "
+                             f"{str(error).strip().splitlines()[-1][:120]}); allowed: valid KSP / PC options "
+                             f"and values, e.g. ksp_type = \"preonly\", pc_type = \"lu\"")
+        if unused:
+            raise SceneError(f"solver.petsc.{unused[0]} = {user[unused[0]]!r}: PETSc did not use this option "
+                             "(misspelt, or not an option of the chosen solver); allowed: KSP / PC options such "
+                             "as ksp_type, pc_type, pc_factor_mat_solver_type, ksp_rtol")
         return ksp
 
     # ---------------------------------------------------------------------------------------
@@ -616,7 +635,7 @@ class FE2Solver:
                     f"did not converge: the increment would drop to {new_sub:.3g} < "
                     f"solver.min_load_increment = {o.min_load_increment:g}. Last attempts:\n"
                     f"{lines}\nCommitted state (load factor {self.lam:.6g}) saved to {ck}; "
-                    f"change the solver knobs and run with restart=True to continue.")
+                    f"change the solver knobs and run again with --restart (restart=True) to continue.")
             sub = new_sub
             self.sub = sub
         return {"substeps": substeps, "iterations": iterations, "residuals": residuals,
@@ -698,9 +717,15 @@ class FE2Solver:
         for r in self.regions:
             for k, v in flatten_state(r.model.state_dict() or {}).items():
                 arrays[f"model::{r.name}::{k}"] = v
+        from . import __version__
+
+        physics = scene_physics(self.scene)
         meta = {"step": self.step, "lam": self.lam, "sub": self.sub,
                 "history": _jsonable(self.history), "scene": self.scene.name,
-                "regions": [r.name for r in self.regions], "version": 1}
+                "regions": [r.name for r in self.regions], "version": 2,
+                "femdem_version": __version__, "physics": _jsonable(physics),
+                "physics_hash": physics_hash(json.loads(json.dumps(_jsonable(physics), default=repr))),
+                "factors": [float(f) for f in self.scene.load.factors[: self.step]]}
         tag = tag or f"step{self.step:07d}"
         save_checkpoint(self.checkpoint_dir, tag, arrays, meta, self.comm,
                         keep=self.scene.checkpoint.keep)
@@ -713,14 +738,21 @@ class FE2Solver:
             return f"(checkpoint failed: {e})"
 
     def load_checkpoint(self) -> None:
+        from . import __version__
+
         arrays, meta = load_checkpoint(self.checkpoint_dir, self.comm)
+        notes = meta.get("notes", []) + check_restart(meta, self.scene, int(meta["step"]), __version__)
+        if self.comm.rank == 0:
+            for note in notes:
+                log.warning("restart: %s", note)
         mine = self._layout()
         ok = all(k in arrays and arrays[k].shape == v.shape and np.allclose(arrays[k], v,
                  rtol=0, atol=1e-12 * (1 + np.abs(v).max(initial=0)))
                  for k, v in mine.items())
         if not self.comm.allreduce(ok, op=MPI.LAND):
             raise CheckpointError(f"checkpoint in {self.checkpoint_dir!r} was written for a "
-                                  f"different mesh, partition or region layout")
+                                  f"different mesh, partition or region layout; restart with the same "
+                                  f"scene and rank count, or run without --restart to start again")
         n = self.n_owned_dofs
         self.u_c.x.array[:n] = arrays["u"]
         self.u_c.x.scatter_forward()
@@ -754,26 +786,27 @@ class FE2Solver:
         rank0 = self.comm.rank == 0
         factors = list(sc.load.factors)
         n_steps = len(factors)
+        restarted = False
         if restart:
             self.load_checkpoint()
+            restarted = True
         elif not self._initialized:
             self._initial_state()
             self._initialized = True
+        else:
+            restarted = self.step > 0   # a solver that loaded a checkpoint itself
         if self.opts.tangent == "initial":
             self.C_mat.x.array[:] = self.C_0
             self._assemble_matrix()
+        on_rank0(self.comm, lambda: os.makedirs(out.dir, exist_ok=True), out.dir, "the output folder")
         if rank0:
-            os.makedirs(out.dir, exist_ok=True)
-            log.info("%s", scene_summary(sc))
+            log.info("%s", self.summary())
         self.comm.barrier()
         writer = None
-        xdmf_path = None
         if out.fields:
-            from .output import FieldWriter
+            from .io.fields import FieldWriter
 
-            name = "fields.xdmf" if self.step == 0 else f"fields_from_step{self.step:05d}.xdmf"
-            xdmf_path = os.path.join(out.dir, name)
-            writer = FieldWriter(xdmf_path, self.u)
+            writer = FieldWriter(out.dir, self.u, keep_until=self.step if restarted else None)
         csv_path = os.path.join(out.dir, "reactions.csv") if out.csv else None
 
         if not self.history:       # the initial state as step 0
@@ -782,7 +815,7 @@ class FE2Solver:
                 self.boundary.assemble_external(self.f_ext)
             self._assemble_residual()
             self.history.append(self._record({}, {"material": 0.0, "fe": 0.0}))
-        if writer is not None:
+        if writer is not None and not restarted:
             self._write_fields(writer)
 
         bar = None
@@ -803,17 +836,17 @@ class FE2Solver:
                 if writer is not None and (self.step % out.fields_every == 0
                                            or self.step == n_steps):
                     self._write_fields(writer)
-                if rank0 and csv_path:
-                    from .output import write_csv
-
-                    write_csv(csv_path, self.columns, self.history)
+                if csv_path:
+                    self._write_csv(csv_path)
                 if sc.checkpoint.every and self.step % sc.checkpoint.every == 0:
                     self.save_checkpoint()
                 if rank0:
+                    res = stats.get("residuals") or [[0.0]]
                     line = (f"step {self.step}/{n_steps} lambda={self.lam:.4g} substeps="
                             f"{row['substeps']} cuts={row['cuts']} its={row['iterations']} "
-                            f"t_material={row['t_material']:.3g}s t_fe={row['t_fe']:.3g}s "
-                            f"imbalance={row['imbalance']:.2f}")
+                            f"|R|={res[-1][-1]:.3e} |R|/F_ref={row['residual_ratio']:.2e} "
+                            f"t={row['t_wall']:.3g}s t_material={row['t_material']:.3g}s "
+                            f"t_fe={row['t_fe']:.3g}s imbalance={row['imbalance']:.2f}")
                     if bar is not None:
                         bar.update(1)
                         bar.set_postfix_str(f"its={row['iterations']} "
@@ -821,7 +854,7 @@ class FE2Solver:
                                             f"fe={row['t_fe']:.2g}s imb={row['imbalance']:.2f}")
                         if out.log_steps:
                             bar.write(line)
-                    elif out.log_steps:
+                    else:   # no bar (batch job): always one line per step
                         log.info("%s", line)
         finally:
             if bar is not None:
@@ -829,23 +862,58 @@ class FE2Solver:
             if writer is not None:
                 writer.close()
         plot_path = None
-        if rank0 and csv_path:
-            from .output import write_csv
-
-            write_csv(csv_path, self.columns, self.history)
-        if out.plot and out.plot_x and out.plot_y:
+        if csv_path:
+            self._write_csv(csv_path)
+        if out.plot:
             plot_path = os.path.join(out.dir, "reactions.png")
-            if rank0:
-                from .output import plot_reactions
-
-                plot_reactions(plot_path, self.history, out.plot_x, out.plot_y, sc.name)
+            on_rank0(self.comm, lambda: self._plot(plot_path), plot_path, "the reaction plot")
         self.comm.barrier()
         return RunResult(sc.name, self.history, self.columns, out.dir, csv_path, plot_path,
-                         xdmf_path, self.checkpoint_dir if sc.checkpoint.every else None)
+                         writer.path if writer is not None else None,
+                         self.checkpoint_dir if sc.checkpoint.every else None)
+
+    def summary(self) -> str:
+        """The start-up log line: mesh, material points, RVEs and grains, load steps (collective
+        counts; call on every rank)."""
+        sc = self.scene
+        cells = self.comm.allreduce(self.n_cells)
+        parts = [scene_summary(sc), f"{cells} cells x {self.nqp} Gauss point(s) on {self.comm.size} rank(s)"]
+        for r in self.regions:
+            n = self.comm.allreduce(r.n_points)
+            mat = sc.materials[r.material]
+            if mat.model == "dem":
+                p = mat.params
+                parts.append(f"region {r.name}: {n} RVEs of {p['n_grains']} {p['grains']} grains, "
+                             f"{p['steps_per_increment']} DEM steps per increment, tangent {p['tangent']}")
+            else:
+                parts.append(f"region {r.name}: {n} points, {mat.model}")
+        return "; ".join(parts)
+
+    def _write_csv(self, path: str) -> None:
+        from .io.output import write_csv
+
+        on_rank0(self.comm, lambda: write_csv(path, self.columns, self.history), path, "the reaction CSV")
+
+    def _plot(self, path: str) -> None:
+        from .io.output import plot_reactions
+
+        sc, out = self.scene, self.scene.output
+        kw = {}
+        if out.plot_side is not None:
+            from .predicates import side_axis
+
+            ax = side_axis(out.plot_side)
+            ext = self.geo.hi - self.geo.lo
+            others = [ext[k] for k in range(self.dim) if k != ax]
+            conf = [b.pressure for b in sc.bcs if b.kind == "pressure" and b.schedule.kind == "constant"
+                    and b.side is not None and side_axis(b.side) != ax]
+            kw = dict(side=out.plot_side, length=float(ext[ax]), width=float(np.prod(others)),
+                      confining=conf[0] if conf and len(set(conf)) == 1 else None)
+        plot_reactions(path, self.history, out.plot_x, out.plot_y, sc.name, dim=self.dim, **kw)
 
     def _write_fields(self, writer):
         stress, strain, diags = self._cell_fields()
-        writer.write(self.lam, stress, strain, diags)
+        writer.write(self.step, self.lam, stress, strain, diags)
 
 
 def _short(res: list) -> str:
@@ -884,20 +952,13 @@ def run_scene(scene: str | os.PathLike | dict | Scene, restart: bool = False,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m femdem.solver SCENE.toml [--restart] [--no-progress]`` (also under mpiexec)."""
-    import argparse
+    """``python -m femdem.solver SCENE.toml [--restart] [--no-progress]``: ``femdem run`` (also under
+    mpiexec)."""
+    import sys
 
-    ap = argparse.ArgumentParser(prog="python -m femdem.solver", description=__doc__.split("\n")[0])
-    ap.add_argument("scene", help="scene TOML file")
-    ap.add_argument("--restart", action="store_true", help="continue from the latest checkpoint")
-    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = ap.parse_args(argv)
-    if MPI.COMM_WORLD.rank == 0:
-        logging.basicConfig(level=logging.INFO, format="%(message)s")
-    res = run_scene(args.scene, restart=args.restart, progress=not args.no_progress)
-    if MPI.COMM_WORLD.rank == 0:
-        print(f"{res.scene}: {len(res.history) - 1} steps; CSV {res.csv_path}")
-    return 0
+    from .cli import main as cli_main
+
+    return cli_main(["run", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

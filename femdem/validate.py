@@ -18,7 +18,11 @@ __all__ = ["SceneError", "Table", "REQUIRED", "check_vector", "check_matrix"]
 
 
 class SceneError(ValueError):
-    """A scene (or material parameter) field has a bad value. The message names the field."""
+    """A scene (or material parameter) field has a bad value. The message names the field.
+
+    Raised alike on every MPI rank (validation is deterministic, setup checks are reduced)."""
+
+    collective = True
 
 
 class _Required:

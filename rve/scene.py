@@ -164,6 +164,8 @@ _MISSING = object()
 class SceneError(ValueError):
     """A scene field has a bad value; the message names the field, the value and what is allowed."""
 
+    collective = True
+
 
 def _show(v: Any) -> str:
     s = repr(v)
@@ -341,6 +343,7 @@ class RVEScene:
     output: OutputSpec
     source: str | None = None
     raw: dict = field(default_factory=dict, repr=False, compare=False)
+    long_run: bool = False
 
     @property
     def nv(self) -> int:
@@ -488,6 +491,14 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
                 data = tomllib.load(fh)
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"scene = {str(p)!r}: not valid TOML ({exc}); allowed: a TOML file") from None
+        except UnicodeDecodeError:
+            raise SceneError(f"scene = {str(p)!r}: not a text file (binary data); allowed: a TOML text file "
+                             "(see scenes/rve_*.toml)") from None
+        except OSError as exc:
+            raise SceneError(f"scene = {str(p)!r} cannot be read ({exc.strerror})") from None
+        if not data:
+            raise SceneError(f"scene = {str(p)!r} is empty; allowed: a scene with at least a [grains] table "
+                             "or a [[path]] stage (see scenes/rve_*.toml and docs/scenes.md)")
         source = str(p)
         base = p.parent if base_dir is None else Path(base_dir)
         default_name = p.stem
@@ -515,6 +526,7 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
         raise _fail("rve.name", name, "a non-empty name without path separators")
     description = t.str("description", "")
     units = t.str("units", "SI")
+    long_run = t.bool("long_run", False)
     t.done()
     nv = 3 if dim == 2 else 6
 
@@ -614,7 +626,7 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
     return RVEScene(name=name, description=description, units=units, dim=dim, mode=mode, seed=seed,
                     templates=tuple(templates), sizes=sizes, n=n, density=density, law=law,
                     stiffness_ratio=ratio, engine=engine, packing=packing, knobs=knobs, path=tuple(stages),
-                    output=output, source=source, raw=data)
+                    output=output, source=source, raw=data, long_run=long_run)
 
 
 def max_dt_safety(dim: int, local_damping: float, law) -> float:
@@ -871,10 +883,16 @@ def _path(raw, dim, mode, pressure) -> list:
     return stages
 
 
+def _nonempty(t: _Table, key: str, v: str) -> str:
+    if not v.strip():
+        raise _fail(t.f(key), v, "a folder path such as \"results/run1\" (relative to the working directory)")
+    return v
+
+
 def _output(raw, name, dim) -> OutputSpec:
     t = _Table(raw, "output")
     out = dict(
-        dir=t.str("dir", os.path.join("results", name)),
+        dir=_nonempty(t, "dir", t.str("dir", os.path.join("results", name))),
         every=t.int("every", 1, lo=1),
         csv=t.bool("csv", True),
         plots=t.bool("plots", True),

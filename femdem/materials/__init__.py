@@ -4,6 +4,7 @@ Models are looked up by the name a scene gives (``[materials.X] model = "linear_
 registry entry is a class (or factory) with
 
 - ``PARAMS``: a sequence of :class:`~femdem.materials.base.Param` (validated before any work),
+- optionally ``check_params(params, where)``: checks across parameters, raising ``SceneError``,
 - a constructor ``cls(dim, n_points, context=PointContext, **params)`` returning an object that
   obeys :class:`~femdem.materials.base.MaterialPointModel`.
 
@@ -76,7 +77,11 @@ def validate(name: str, params: dict, where: str) -> dict:
     schema = getattr(factory, "PARAMS", None)
     if schema is None:
         return dict(params)
-    return validate_params(schema, params, where, model=name)
+    out = validate_params(schema, params, where, model=name)
+    cross = getattr(factory, "check_params", None)
+    if cross is not None:  # checks across parameters (d_min <= d_max, files that must exist)
+        cross(out, where)
+    return out
 
 
 def create(name: str, dim: int, n_points: int, params: dict,

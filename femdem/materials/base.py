@@ -96,7 +96,7 @@ class PointContext:
 class Param:
     """One material parameter: name, kind ('float' | 'int' | 'bool' | 'str' | 'vector'), default
     (``REQUIRED`` for none), an optional check ``value -> str | None`` (None = fine, else what is
-    allowed) and a one-line doc."""
+    allowed), a one-line doc and its unit (SI; "" for a pure number or a name)."""
 
     name: str
     kind: str = "float"
@@ -104,6 +104,7 @@ class Param:
     check: Callable[[Any], str | None] | None = None
     doc: str = ""
     choices: tuple = ()
+    unit: str = ""
 
 
 def _convert(p: Param, fieldname: str, v: Any) -> Any:

@@ -47,6 +47,10 @@ def _nonneg(v):
     return None if v >= 0 else "a value >= 0"
 
 
+def _stiffness(v):
+    return None if 0 < v <= 1e20 else "a stiffness > 0 and <= 1e20 (beyond it the time step underflows)"
+
+
 def _frac(v):
     return None if 0 <= v < 1 else "a value in [0, 1)"
 
@@ -68,8 +72,8 @@ class DEMModel:
         Param("d_min", "float", default=0.8, check=_pos, doc="smallest grain diameter"),
         Param("d_max", "float", default=1.2, check=_pos, doc="largest grain diameter"),
         Param("density", "float", default=2650.0, check=_pos, doc="grain density"),
-        Param("kn", "float", default=1.0e7, check=_pos, doc="normal contact stiffness"),
-        Param("kt", "float", default=1.0e7, check=_pos, doc="tangential contact stiffness"),
+        Param("kn", "float", default=1.0e7, check=_stiffness, doc="normal contact stiffness", unit="N/m"),
+        Param("kt", "float", default=1.0e7, check=_stiffness, doc="tangential contact stiffness", unit="N/m"),
         Param("mu", "float", default=0.5, check=_nonneg, doc="interparticle friction"),
         Param("restitution", "float", default=0.5, check=lambda v: None if 0 < v <= 1 else "in (0, 1]",
               doc="normal restitution coefficient"),
@@ -120,6 +124,21 @@ class DEMModel:
                   "it the RVE's dynamic noise would dominate the secant"),
     )
 
+    @staticmethod
+    def check_params(p: dict, where: str) -> None:
+        """Checks across parameters, before any work (``where``: the scene table)."""
+        import os
+
+        from ..validate import fail
+
+        if p["d_min"] > p["d_max"]:
+            raise fail(f"{where}.d_min", p["d_min"], f"a diameter <= {where}.d_max = {p['d_max']:g}")
+        if p["grains"] == "library" and not os.path.isfile(p["library"]):
+            raise fail(f"{where}.library", p["library"], "an existing clone-library file (femdem clone writes one) "
+                       "when grains = 'library'")
+        if p["packing_file"] and not os.path.isfile(p["packing_file"]):
+            raise fail(f"{where}.packing_file", p["packing_file"], "an existing file written by rve.cell.Cell.save")
+
     def __init__(self, dim: int, n_points: int, context: PointContext | None = None, **params):
         from rve.cell import Cell, CellKnobs
 
@@ -129,8 +148,6 @@ class DEMModel:
         self.params = dict(params)
         self.context = context or PointContext.empty()
         p = self.params
-        if p["d_min"] > p["d_max"]:
-            raise ValueError(f"d_min: {p['d_min']} > d_max {p['d_max']}; allowed: d_min <= d_max")
         self.knobs = CellKnobs(steps_per_increment=p["steps_per_increment"], relax=p["relax"],
                                unbalanced_tol=p["unbalanced_tol"], tangent=p["tangent"])
         t0 = time.perf_counter()

@@ -41,8 +41,9 @@ class LinearElastic:
     """Isotropic linear-elastic material-point model (the reference model of the FE² solver)."""
 
     PARAMS = (
-        Param("E", "float", check=lambda v: None if v > 0 else "a positive Young's modulus",
-              doc="Young's modulus"),
+        Param("E", "float", check=lambda v: None if 0 < v <= 1e20 else
+              "a Young's modulus > 0 and <= 1e20 (larger ones overflow the linear solver in any unit system)",
+              doc="Young's modulus", unit="Pa"),
         Param("nu", "float", check=_check_nu, doc="Poisson ratio"),
         Param("initial_stress", "vector", default=None,
               doc="prestress in Voigt order (3 values in 2D plus optional s_zz, 6 in 3D)"),

@@ -73,8 +73,14 @@ def test_restart_nonlinear_model_state_and_u(tmp_path):
     np.testing.assert_array_equal(_numbers(rb.history), _numbers(ra.history))
     for r1, r2 in zip(a.regions, b.regions):
         np.testing.assert_array_equal(r1.model.strain, r2.model.strain)
-    files = sorted(p.name for p in (tmp_path / "a").iterdir())
-    assert "fields_from_step00004.xdmf" in files and "fields.xdmf" in files
+    # one time series across the restart: every step once, the restarted segment's after the first's
+    from femdem.io.fieldindex import read_index
+
+    steps = read_index(str(tmp_path / "a"))
+    assert [s["step"] for s in steps] == [0, 1, 2, 3, 4, 5]
+    assert [s["time"] for s in steps] == [h["load_factor"] for h in ra.history]
+    assert {s["mesh"] for s in steps[:5]} == {"s001_mesh.xdmf"} and steps[5]["mesh"] == "s002_mesh.xdmf"
+    assert (tmp_path / "a" / "fields.xdmf").read_text().count('GridType="Uniform"') == 6
 
 
 def test_restart_without_checkpoint_is_an_error(tmp_path):
@@ -86,7 +92,7 @@ def test_restart_detects_other_layout(tmp_path):
     run_scene(_scene(tmp_path / "a"), progress=False)
     sc = _scene(tmp_path / "a")
     sc["mesh"]["cells"] = [2, 6]
-    with pytest.raises(CheckpointError, match="different mesh"):
+    with pytest.raises(CheckpointError, match=r"physics changed.*mesh\.cells: \[2, 4\] -> \[2, 6\]"):
         run_scene(sc, restart=True, progress=False)
 
 
@@ -102,7 +108,7 @@ def test_outputs_written(tmp_path):
     assert (tmp_path / "reactions.png").stat().st_size > 1000
     xdmf = (tmp_path / "fields.xdmf").read_text()
     for name in ("displacement", "stress", "strain", "mean_pressure", "von_mises", "stress_zz"):
-        assert xdmf.count(f'Name="{name}"') >= 6, name
+        assert xdmf.count(f'Name="{name}"') == 6, name
     # equilibrium: top and bottom reactions balance
     np.testing.assert_allclose(res.reaction("top", "y"), -res.reaction("bottom", "y"),
                                rtol=1e-8, atol=1e-12)
