@@ -46,7 +46,7 @@ import numpy as np
 from .scene import (VOIGT_NAMES, RVEScene, SceneError, load_rve_scene, read_library, read_mask, stage_controls,
                     stage_spin)
 
-__all__ = ["RunResult", "run_rve_scene", "build_bank", "BASE_COLUMNS"]
+__all__ = ["RunResult", "run_rve_scene", "build_bank", "BASE_COLUMNS", "estimate_rve_scene"]
 
 BASE_COLUMNS = ("stage", "increment", "stage_increment", "steps", "time", "axial_strain", "volumetric_strain",
                 "p", "q", "q_over_p", "friction_angle", "void_ratio", "coordination", "sliding_fraction",
@@ -153,13 +153,9 @@ def build_bank(scene: RVEScene):
 # helpers
 # ------------------------------------------------------------------------------------------------
 def _atomic_json(path, obj):
-    import tempfile
+    from .util.files import atomic_write
 
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp.json")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(obj, fh, indent=1, default=_json_default)
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(obj, indent=1, default=_json_default), what="a run record")
 
 
 def _json_default(o):
@@ -209,10 +205,13 @@ def _fmt(v) -> str:
 
 
 class _Series:
-    """The CSV time series, written row by row (flushed), mirrored in memory."""
+    """The CSV time series, written row by row (flushed, so it is whole up to the last row after a
+    kill), mirrored in memory. A new series is written to a hidden file beside ``path`` that
+    replaces ``path`` (the previous run's CSV) with its first row, and ``on_first`` runs then."""
 
-    def __init__(self, path, columns, keep_rows=None):
+    def __init__(self, path, columns, keep_rows=None, on_first=None):
         self.path, self.columns = path, columns
+        self.on_first = on_first
         self.rows: list = []
         if keep_rows and path:
             try:
@@ -226,13 +225,28 @@ class _Series:
                 warnings.warn(f"restart: {path} does not hold the {keep_rows} rows recorded at the checkpoint; "
                               "the time series starts again at the checkpoint", RuntimeWarning, stacklevel=3)
         self.fh = None
+        self.staged = None
         if path:
-            self.fh = open(path, "w", newline="")
+            from .util.files import file_mode
+
+            self.staged = os.path.join(os.path.dirname(path), f".{os.path.basename(path)}.new")
+            self.fh = open(self.staged, "w", newline="")
+            os.chmod(self.staged, file_mode())
             self.w = _csv.writer(self.fh)
             self.w.writerow(columns)
             for row in self.rows:
                 self.w.writerow([_fmt(x) for x in row])
             self.fh.flush()
+            if self.rows:
+                self._commit()
+
+    def _commit(self):
+        if self.staged is not None:
+            os.replace(self.staged, self.path)  # the open file keeps its rows coming
+            self.staged = None
+        if self.on_first is not None:
+            self.on_first()
+            self.on_first = None
 
     def add(self, values: dict):
         row = [values.get(c, math.nan) for c in self.columns]
@@ -240,11 +254,18 @@ class _Series:
         if self.fh:
             self.w.writerow([_fmt(x) for x in row])
             self.fh.flush()
+            self._commit()
+        elif self.on_first is not None:
+            self.on_first()
+            self.on_first = None
 
     def close(self):
         if self.fh:
             self.fh.close()
             self.fh = None
+        if self.staged is not None:  # no row was written: the previous run's CSV stays
+            os.unlink(self.staged)
+            self.staged = None
 
     def arrays(self) -> dict:
         a = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
@@ -336,13 +357,71 @@ def _release_shear(cell, pk) -> int:
 # ------------------------------------------------------------------------------------------------
 # the run
 # ------------------------------------------------------------------------------------------------
+def estimate_rve_scene(sc: RVEScene):
+    """An :class:`rve.util.cost.Estimate` of a validated scene: memory of its grains and templates,
+    time of its packing and loading path (grains x steps at the engine's measured rate)."""
+    from .util.cost import PACKING_STEPS, Estimate, rve_cost
+
+    steps = min(sc.packing["max_steps"], PACKING_STEPS) + sum(
+        s.increments * (s.steps_per_increment or sc.knobs.steps_per_increment) for s in sc.path)
+    grids = sum(t.cells_across ** sc.dim * 8.0 for t in sc.templates if t.levelset)
+    b, sec = rve_cost(sc.dim, sc.n, steps, not sc.all_analytic, grids)
+    kind = "level-set grains" if not sc.all_analytic else ("discs" if sc.dim == 2 else "spheres")
+    return Estimate(b, sec, [f"{sc.n} {kind}, {len(sc.templates)} template(s), about {steps:.3g} DEM steps"])
+
+
+def _progress_record(ck_dir: str, sc: RVEScene) -> tuple[dict | None, list]:
+    """The newest checkpoint record whose checkpoint file is intact (``progress.json``, else the
+    per-checkpoint records newest first), and notes on the ones passed over."""
+    notes, cands = [], [os.path.join(ck_dir, PROGRESS_FILE)]
+    try:
+        recs = [os.path.join(ck_dir, f) for f in os.listdir(ck_dir) if f.endswith(".progress.json")]
+    except OSError:
+        recs = []
+    cands += sorted(recs, key=os.path.getmtime, reverse=True)
+    for path in cands:
+        if not os.path.exists(path):
+            continue
+        try:
+            with open(path) as fh:
+                rec = json.load(fh)
+            ck = os.path.join(ck_dir, rec["checkpoint"])
+            with np.load(ck, allow_pickle=False) as z:
+                z.files  # noqa: B018 - reads the zip directory: a truncated file fails here
+                for k in z.files:
+                    z[k]
+            return rec, notes
+        except Exception as exc:  # noqa: BLE001 - any unreadable record or checkpoint falls back
+            notes.append(f"{os.path.basename(path)} (or its checkpoint) is unreadable ({type(exc).__name__}); "
+                         "falling back to an older checkpoint")
+    return None, notes
+
+
+#: scene fields that decide the physics of a run: a restart may not change them
+_PHYSICS = ("dim", "mode", "seed", "templates", "sizes", "n", "density", "law", "stiffness_ratio", "engine",
+            "packing", "knobs")
+
+
+def _physics_changes(old: dict, sc: RVEScene, done: int) -> list:
+    new = _scene_echo(sc)
+    out = [f"{k}: {json.dumps(old.get(k))[:60]} -> {json.dumps(new.get(k))[:60]}" for k in _PHYSICS
+           if k in old and old.get(k) != new.get(k)]
+    old_path = old.get("path", [])[: done + 1]
+    if old_path != new["path"][: done + 1]:
+        out.append(f"path[0..{done}] (the completed stages)")
+    return out
+
+
 def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = False,
-                  preset: str | None = None) -> RunResult:
+                  preset: str | None = None, log=None) -> RunResult:
     """Validate and run a standalone RVE scene (TOML path, dict or :class:`RVEScene`).
 
-    out_dir overrides ``output.dir``. restart=True continues from the last checkpoint in
-    ``<out_dir>/checkpoints`` (after packing or after a completed stage); without one it runs from
-    the start. Returns a :class:`RunResult`.
+    out_dir overrides ``output.dir``. restart=True continues from the last intact checkpoint in
+    ``<out_dir>/checkpoints`` (after packing or after a completed stage); without one it is an
+    error, as is a scene whose physics or completed stages changed. ``log`` (e.g. ``print``):
+    called with a start-up line and one line per increment (for runs without a progress bar).
+    A new run in a folder with older results replaces their CSV and ``scene.json`` only when it
+    has its first row. Returns a :class:`RunResult`.
     """
     from tqdm.auto import tqdm
 
@@ -355,9 +434,8 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
     ck_dir = os.path.join(out, "checkpoints")
     vtu_dir = os.path.join(out, "vtu")
     os.makedirs(out, exist_ok=True)
-    if sc.output.checkpoint or restart:
+    if sc.output.checkpoint:
         os.makedirs(ck_dir, exist_ok=True)
-    _atomic_json(os.path.join(out, "scene.json"), _scene_echo(sc))
     dim = sc.dim
     names = VOIGT_NAMES[dim]
     axis = _plot_axis(sc)
@@ -370,17 +448,28 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
 
     prog_path = os.path.join(ck_dir, PROGRESS_FILE)
     state = None
-    if restart and os.path.exists(prog_path):
-        with open(prog_path) as fh:
-            state = json.load(fh)
+    if restart:
+        state, notes = _progress_record(ck_dir, sc)
+        if state is None:
+            raise SceneError(f"restart: no intact checkpoint in {ck_dir!r}" + (f" ({'; '.join(notes)})" if notes else "")
+                             + "; allowed: a folder a run with output.checkpoint = true wrote into, or no "
+                             "--restart to start from the beginning")
+        for note in notes:
+            warnings.warn(f"restart: {note}", RuntimeWarning, stacklevel=2)
         if state.get("scene") != sc.name:
             raise SceneError(f"restart: the checkpoints in {ck_dir} belong to scene {state.get('scene')!r}, "
                              f"not {sc.name!r}; allowed: the same scene, or restart = false")
         if state["done"] >= len(sc.path):
             raise SceneError(f"restart: {ck_dir} records {state['done'] + 1} completed stages but the scene has "
                              f"{len(sc.path)}; allowed: the scene the checkpoints were written for")
+        changed = _physics_changes(state["echo"], sc, state["done"]) if "echo" in state else []
+        if changed:
+            raise SceneError("restart: the scene's physics changed since the checkpoint: " + "; ".join(changed)
+                             + "; allowed: changes to [output] and stages after the checkpoint; undo the change, "
+                             "or run without --restart to start again")
     csv_path = os.path.join(out, "rve.csv") if sc.output.csv else None
-    series = _Series(csv_path, cols, keep_rows=state["rows"] if state else None)
+    series = _Series(csv_path, cols, keep_rows=state["rows"] if state else None,
+                     on_first=lambda: _atomic_json(os.path.join(out, "scene.json"), _scene_echo(sc)))
     pvd = PVDCollection(os.path.join(vtu_dir, "grains.pvd"), [tuple(e) for e in state["pvd"]] if state else ())
     checkpoints = list(state["checkpoints"]) if state else []
     stage_info = list(state["stages"]) if state else []
@@ -393,7 +482,7 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
         cell.save(p)
         checkpoints.append(os.path.basename(p))
         rec = {"scene": sc.name, "done": done, "checkpoint": os.path.basename(p), "rows": len(series.rows),
-               "increment": inc,
+               "increment": inc, "echo": _scene_echo(sc),
                "pvd": pvd.entries, "packing": pack_summary, "checkpoints": checkpoints, "stages": stage_info,
                "diagnostics": tracker.state_dict() if tracker is not None else None}
         # one record per checkpoint (to go back to any of them: copy it over progress.json), then the latest
@@ -475,6 +564,11 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
                         series.add(_row(cell, r, st.index, inc, k, axis, names, diag))
                     if sc.output.vtu and ((sc.output.vtu_every and inc % sc.output.vtu_every == 0) or k == n):
                         snapshot(inc)
+                    if log is not None:
+                        log(f"{st.name} {k}/{n} (increment {inc}): p = {r.diagnostics['p']:.4g}, q/p = "
+                            f"{r.diagnostics['q'] / max(r.diagnostics['p'], 1e-300):.4f}, phi = "
+                            f"{r.diagnostics['friction_angle']:.2f} deg, unbalanced = "
+                            f"{r.indicators['unbalanced_force']:.2g}")
                     bar.update(1)
                     bar.set_postfix(stage=st.name, q_p=f"{r.diagnostics['q'] / max(r.diagnostics['p'], 1e-300):.3f}",
                                     phi=f"{r.diagnostics['friction_angle']:.1f}")

@@ -20,7 +20,6 @@ velocity), ``rotation`` (3, rotation vector axis x angle; 2D: (0, 0, theta)), ``
 from __future__ import annotations
 
 import os
-import tempfile
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -176,25 +175,21 @@ def grain_mesh(sim, surface: str = "hull", disc_segments: int = 32, sphere_point
 
 
 def write_grains_vtu(path, sim, **kw) -> str:
-    """Write :func:`grain_mesh` to ``path`` (.vtu), atomically; returns the path."""
+    """Write :func:`grain_mesh` to ``path`` (.vtu), atomically (mode 0666 less the umask); returns
+    the path."""
+    from .util.files import atomic_write
+
     mesh = grain_mesh(sim, **kw)
     path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp.vtu")
-    os.close(fd)
-    try:
-        mesh.write(tmp, file_format="vtu")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    atomic_write(path, lambda tmp: mesh.write(tmp, file_format="vtu"), by_name=True, what="a VTU snapshot")
     return path
 
 
 def write_pvd(path, entries) -> str:
     """A ParaView collection: entries are (time, file) with file relative to the .pvd's folder."""
+    from .util.files import atomic_write
+
     lines = ['<?xml version="1.0"?>',
              '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">', "  <Collection>"]
     for time, f in entries:
@@ -202,12 +197,8 @@ def write_pvd(path, entries) -> str:
                      f'file={quoteattr(str(f))}/>')
     lines += ["  </Collection>", "</VTKFile>", ""]
     path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp.pvd")
-    with os.fdopen(fd, "w") as fh:
-        fh.write("\n".join(lines))
-    os.replace(tmp, path)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    atomic_write(path, "\n".join(lines), what="the VTU collection")
     return path
 
 

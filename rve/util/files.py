@@ -59,8 +59,9 @@ def remove_quietly(path: str | os.PathLike) -> None:
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO], None] | str | bytes, *, binary: bool | None = None,
-                 fsync: bool = False, what: str = "output") -> str:
-    """Write ``path`` atomically: ``write(fh)`` (or the given text / bytes) into a temporary file
+                 fsync: bool = False, what: str = "output", by_name: bool = False) -> str:
+    """Write ``path`` atomically: ``write(fh)`` (or the given text / bytes; ``by_name``:
+    ``write(temporary_path)`` for writers that open the file themselves) into a temporary file
     beside it, flushed (and fsync'ed when ``fsync``), mode :func:`file_mode`, then renamed."""
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
@@ -68,14 +69,21 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None] | str | by
         binary = isinstance(write, bytes)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": ""})) as fh:
-            if callable(write):
-                write(fh)
-            else:
-                fh.write(write)
-            fh.flush()
+        if by_name:
+            os.close(fd)
+            write(tmp)
             if fsync:
-                os.fsync(fh.fileno())
+                with open(tmp, "rb") as fh:
+                    os.fsync(fh.fileno())
+        else:
+            with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": ""})) as fh:
+                if callable(write):
+                    write(fh)
+                else:
+                    fh.write(write)
+                fh.flush()
+                if fsync:
+                    os.fsync(fh.fileno())
         os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except BaseException as exc:
