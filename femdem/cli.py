@@ -149,14 +149,25 @@ def _report(exc: BaseException, command: str) -> int:
 # ------------------------------------------------------------------------------------------------
 # checks shared by the scene subcommands
 # ------------------------------------------------------------------------------------------------
-def check_output_dir(field: str, path: str, scene_file: str | None, allow_outside: bool) -> str:
-    """The absolute output folder, after refusing one that cannot be written or that lies outside
-    both the scene's folder and the working directory without ``--allow-outside``."""
+def check_output_dirs(dirs: list, scene_file: str | None, allow_outside: bool) -> list[str]:
+    """The absolute output folders of ``dirs`` ((field, path) pairs), made, after refusing one
+    that cannot be written or that lies outside both the scene's folder and the working directory
+    without ``--allow-outside`` (all are checked before any is made)."""
     from rve.util.files import output_dir_problem
 
-    problem = output_dir_problem(path)
-    if problem:
-        raise CommandError(f"{field} = {path!r}: {problem}")
+    for field, path in dirs:
+        problem = output_dir_problem(path, create=False)
+        if problem:
+            raise CommandError(f"{field} = {path!r}: {problem}")
+        _inside(field, path, scene_file, allow_outside)
+    for field, path in dirs:
+        problem = output_dir_problem(path)
+        if problem:
+            raise CommandError(f"{field} = {path!r}: {problem}")
+    return [os.path.abspath(p) for _, p in dirs]
+
+
+def _inside(field: str, path: str, scene_file: str | None, allow_outside: bool) -> None:
     full = Path(os.path.abspath(path))
     homes = [Path.cwd().resolve()]
     if scene_file:
@@ -166,7 +177,6 @@ def check_output_dir(field: str, path: str, scene_file: str | None, allow_outsid
         raise CommandError(f"{field} = {path!r} is {str(real)!r}, outside the scene's folder and the working "
                            f"directory; a scene file should not choose where to write elsewhere: pass "
                            f"--allow-outside to write there (or set another {field})")
-    return str(full)
 
 
 def _estimate_and_check(est, args, flag: str) -> None:
@@ -185,8 +195,8 @@ def cmd_rve(args) -> int:
     from rve.scene import load_rve_scene
 
     sc = load_rve_scene(args.scene, preset=args.preset)
-    out = check_output_dir("--out" if args.out else "output.dir", args.out or sc.output.dir, args.scene,
-                           args.allow_outside)
+    out, = check_output_dirs([("--out" if args.out else "output.dir", args.out or sc.output.dir)], args.scene,
+                             args.allow_outside)
     _estimate_and_check(estimate_rve_scene(sc), args, "rve.long_run")
     res = run_rve_scene(sc, out_dir=out, progress=not args.no_progress, restart=args.restart,
                         log=print if args.no_progress else None)
@@ -205,9 +215,12 @@ def cmd_run(args) -> int:
     from femdem.scene import load_scene
 
     sc = load_scene(args.scene, preset=args.preset)  # validation first: pure Python, no DOLFINx needed
-    check_output_dir("output.dir", sc.output.dir, args.scene, args.allow_outside)
-    if sc.checkpoint.dir:
-        check_output_dir("checkpoint.dir", sc.checkpoint.dir, args.scene, args.allow_outside)
+    dirs = [("output.dir", sc.output.dir)] + ([("checkpoint.dir", sc.checkpoint.dir)] if sc.checkpoint.dir else [])
+    if mpi_rank() == 0:
+        check_output_dirs(dirs, args.scene, args.allow_outside)
+    else:   # rank 0 makes the folders; every rank refuses alike
+        for field, path in dirs:
+            _inside(field, path, args.scene, args.allow_outside)
     args._uses_dem = any(m.model == "dem" for m in sc.materials.values())
     _estimate_and_check(estimate_scene(sc), args, "scene.long_run")
     try:

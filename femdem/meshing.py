@@ -62,10 +62,14 @@ def _read_meshio(path: str, dim: int, comm):
     err = None
     data = (np.zeros((0, dim)), np.zeros((0, dim + 1), dtype=np.int64), "")
     if comm.rank == 0:
+        import contextlib
+        import io as _stdio
+
         try:
-            data = read_meshio_arrays(path, dim)
-        except Exception as e:  # noqa: BLE001 - reported on every rank below
-            err = f"{type(e).__name__}: {e}"
+            with contextlib.redirect_stdout(_stdio.StringIO()), contextlib.redirect_stderr(_stdio.StringIO()):
+                data = read_meshio_arrays(path, dim)
+        except (Exception, SystemExit) as e:  # noqa: BLE001 - meshio may sys.exit; reported on every rank below
+            err = f"{type(e).__name__}: {e}" if not isinstance(e, SystemExit) else "not a mesh file meshio knows"
     err, ncol, ctype = comm.bcast((err, data[1].shape[1], data[2]), root=0)
     if err:
         raise SceneError(f"mesh.path = {path!r}: could not read it with meshio ({err}); allowed: a mesh file "

@@ -452,8 +452,8 @@ def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = Fa
         state, notes = _progress_record(ck_dir, sc)
         if state is None:
             raise SceneError(f"restart: no intact checkpoint in {ck_dir!r}" + (f" ({'; '.join(notes)})" if notes else "")
-                             + "; allowed: a folder a run with output.checkpoint = true wrote into, or no "
-                             "--restart to start from the beginning")
+                             + "; allowed: a folder a run with output.checkpoint = true wrote into; or run "
+                             "without --restart to start from the beginning")
         for note in notes:
             warnings.warn(f"restart: {note}", RuntimeWarning, stacklevel=2)
         if state.get("scene") != sc.name:
