@@ -798,7 +798,13 @@ class FE2Solver:
         if self.opts.tangent == "initial":
             self.C_mat.x.array[:] = self.C_0
             self._assemble_matrix()
-        on_rank0(self.comm, lambda: os.makedirs(out.dir, exist_ok=True), out.dir, "the output folder")
+        def prepare():
+            from .io.fields import remove_temporaries
+
+            os.makedirs(out.dir, exist_ok=True)
+            remove_temporaries(out.dir)
+
+        on_rank0(self.comm, prepare, out.dir, "the output folder")
         if rank0:
             log.info("%s", self.summary())
         self.comm.barrier()

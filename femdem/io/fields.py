@@ -36,7 +36,20 @@ from .collective import on_every_rank, on_rank0
 from .fieldindex import FOLDER, INDEX, read_index
 from rve.util.files import atomic_write, remove_quietly
 
-__all__ = ["FieldWriter", "INDEX", "FOLDER", "read_index"]
+__all__ = ["FieldWriter", "INDEX", "FOLDER", "read_index", "remove_temporaries"]
+
+
+def remove_temporaries(out_dir: str) -> None:
+    """Remove the hidden temporary files (``.<name>.<random>.tmp``) that a killed run's atomic
+    writes left in ``out_dir`` and its fields folder (rank 0, at the start of a run)."""
+    for folder in (out_dir, os.path.join(out_dir, FOLDER)):
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            continue
+        for f in names:
+            if f.startswith(".") and f.endswith(".tmp"):
+                remove_quietly(os.path.join(folder, f))
 
 _SEG = re.compile(r"^s(\d{3,})_")
 
@@ -153,9 +166,9 @@ class FieldWriter:
 
     def _commit_index(self) -> None:
         """Rewrite index.json and fields.xdmf (atomically, rank 0), then drop unlisted files."""
+        atomic_write(self.path, _index_xml(self.folder, self.steps), what="the fields index")
         atomic_write(os.path.join(self.folder, "index.json"), json.dumps({"steps": self.steps}, indent=1),
                      what="the fields index")
-        atomic_write(self.path, _index_xml(self.folder, self.steps), what="the fields index")
         keep = {s["xdmf"] for s in self.steps} | {s["mesh"] for s in self.steps} | {self.mesh_xdmf}
         keep |= {k[:-5] + ".h5" for k in list(keep)} | {"index.json"}
         for f in os.listdir(self.folder):
