@@ -402,14 +402,31 @@ _PHYSICS = ("dim", "mode", "seed", "templates", "sizes", "n", "density", "law", 
             "packing", "knobs")
 
 
-def _physics_changes(old: dict, sc: RVEScene, done: int) -> list:
-    new = _scene_echo(sc)
-    out = [f"{k}: {json.dumps(old.get(k))[:60]} -> {json.dumps(new.get(k))[:60]}" for k in _PHYSICS
-           if k in old and old.get(k) != new.get(k)]
-    old_path = old.get("path", [])[: done + 1]
-    if old_path != new["path"][: done + 1]:
-        out.append(f"path[0..{done}] (the completed stages)")
+def _leaves(obj, prefix: str, out: dict) -> dict:
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            _leaves(v, f"{prefix}.{k}", out)
+    elif isinstance(obj, list) and any(isinstance(v, (dict, list)) for v in obj):
+        for k, v in enumerate(obj):
+            _leaves(v, f"{prefix}[{k}]", out)
+    else:
+        out[prefix] = obj
     return out
+
+
+def _physics_changes(old: dict, sc: RVEScene, done: int) -> list:
+    """``key: old -> new`` for each physics leaf (and each completed stage) that changed."""
+    new = _scene_echo(sc)
+    a, b = {}, {}
+    for k in _PHYSICS:
+        if k in old:
+            _leaves(old[k], k, a)
+            _leaves(new[k], k, b)
+    for i in range(done + 1):
+        _leaves(old.get("path", [])[i] if i < len(old.get("path", [])) else None, f"path[{i}]", a)
+        _leaves(new["path"][i], f"path[{i}]", b)
+    return [f"{k}: {json.dumps(a.get(k))} -> {json.dumps(b.get(k))}" for k in sorted(set(a) | set(b))
+            if a.get(k) != b.get(k)]
 
 
 def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = False,
