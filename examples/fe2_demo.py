@@ -73,13 +73,17 @@ def plot(out: dict, path: str) -> str:
     return path
 
 
-def main(argv=None) -> int:
+def main(argv=None, plot_result: bool = True) -> int:
+    """Run the demo; ``plot_result=False`` (``femdem demo --no-plot``) skips the stress-ratio plot."""
     scene = setup()
+    scene["output"]["plot"] = plot_result   # reactions.png too
     out = run(scene)
     res = out["result"]
-    if res.csv_path:
+    png = None
+    if res.csv_path and plot_result:
         png = plot(out, os.path.join(os.path.dirname(res.csv_path), "stress_ratio.png"))
-        print(f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}; plot: {png}; reactions: {res.csv_path}")
+    print(f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}" + (f"; plot: {png}" if png else "")
+          + (f"; reactions: {res.csv_path}" if res.csv_path else ""))
     return 0
 
 

@@ -257,7 +257,7 @@ def cmd_demo(args) -> int:
         os.environ["FEMDEM_SMOKE"] = "1"
     fe2 = _load_example("fe2_demo")
     if fe2 is not None and hasattr(fe2, "main"):
-        out = fe2.main(plot=not args.no_plot)
+        out = fe2.main(plot_result=not args.no_plot)
         return int(out) if isinstance(out, int) else 0
     ex = _load_example("rve_biaxial_2d")
     if ex is None:

@@ -805,8 +805,9 @@ class FE2Solver:
             remove_temporaries(out.dir)
 
         on_rank0(self.comm, prepare, out.dir, "the output folder")
+        summary = self.summary()   # collective counts
         if rank0:
-            log.info("%s", self.summary())
+            log.info("%s", summary)
         self.comm.barrier()
         writer = None
         if out.fields:

@@ -113,3 +113,71 @@ def test_morphology_and_clone(tmp_path, capsys):
     assert len(grains) == 2 and grains[0].dim == 2
     assert main(["morphology", str(lib)]) == 0
     assert "2 grains (2D, library)" in capsys.readouterr().out
+
+
+LOG_SCENE = """
+[scene]
+name = "log_me"
+[mesh]
+kind = "rectangle"
+min = [0.0, 0.0]
+max = [0.05, 0.1]
+cells = [2, 4]
+[materials.m]
+model = "linear_elastic"
+E = 5.0e7
+nu = 0.3
+[[bcs]]
+type = "platen"
+side = "bottom"
+displacement = 0.0
+rough = true
+[[bcs]]
+type = "platen"
+side = "top"
+displacement = -1.0e-3
+[load]
+steps = 3
+[output]
+dir = "out"
+"""
+
+
+def test_no_progress_logs_a_summary_and_one_line_per_step(tmp_path):
+    (tmp_path / "s.toml").write_text(LOG_SCENE)
+    r = femdem("run", "s.toml", "--no-progress", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout
+    assert "estimate: mesh 16 cells x 1 point(s) = 16 material points" in out
+    assert "scene 'log_me': 2D" in out and "16 cells x 1 Gauss point(s) on 1 rank(s)" in out
+    for k in (1, 2, 3):
+        line = [ln for ln in out.splitlines() if ln.startswith(f"step {k}/3 ")]
+        assert len(line) == 1 and f"lambda={k / 3:.4g}" in line[0] and "|R|=" in line[0] \
+            and "imbalance=" in line[0], out
+    png = tmp_path / "out" / "reactions.png"
+    assert png.stat().st_size > 5000 and (png.stat().st_mode & 0o777) == (0o666 & ~_umask())
+
+
+def _umask():
+    m = os.umask(0)
+    os.umask(m)
+    return m
+
+
+def test_version_flag():
+    r = femdem("--version")
+    assert r.returncode == 0 and r.stdout.strip() == "femdem 0.1.0"
+    assert "docs/scenes.md" in femdem("run", "--help").stdout
+
+
+def test_under_mpi_only_rank_0_logs(tmp_path):
+    mpiexec = Path(sys.executable).with_name("mpiexec")
+    if not mpiexec.exists():
+        pytest.skip("no mpiexec")
+    (tmp_path / "s.toml").write_text(LOG_SCENE)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
+    r = subprocess.run([str(mpiexec), "-n", "2", sys.executable, "-m", "femdem.cli", "run", "s.toml", "--no-progress"],
+                       cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("step 2/3 ") == 1 and r.stdout.count("estimate:") == 1
+    assert "on 2 rank(s)" in r.stdout

@@ -91,8 +91,7 @@ class FieldWriter:
             used = [int(m.group(1)) for f in os.listdir(self.folder) if (m := _SEG.match(f))]
             return old, 1 + max(used, default=0)
 
-        old, seg = on_rank0(self.comm, prepare, self.folder, "the fields folder")
-        old, seg = self.comm.bcast((old, seg), root=0)
+        old, seg = self.comm.bcast(on_rank0(self.comm, prepare, self.folder, "the fields folder"), root=0)
         self.seg = f"s{seg:03d}"
         self.restart = keep_until is not None
         self.steps = [s for s in old if s.get("step", 0) <= keep_until] if self.restart else []

@@ -139,6 +139,11 @@ def test_parallel_outputs_and_restart(shared_dir):
                       comm=COMM)
     assert [h["step"] for h in again.history] == [0, 1, 2, 3, 4]
     np.testing.assert_array_equal(_curve(again), _curve(full))
-    assert os.path.exists(os.path.join(out, "fields_from_step00002.xdmf"))
+    # one time series across the restart: steps 0-2 of the first run, 3-4 of the restarted one
+    from femdem.io.fieldindex import read_index
+
+    steps = read_index(out)
+    assert [s["step"] for s in steps] == [0, 1, 2, 3, 4]
+    assert [s["mesh"] for s in steps] == ["s001_mesh.xdmf"] * 3 + ["s002_mesh.xdmf"] * 2
     # imbalance is reported and sane
     assert all(h["imbalance"] >= 1.0 for h in full.history[1:])
