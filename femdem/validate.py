@@ -83,6 +83,14 @@ class Table:
     >>> t.done()
     """
 
+    #: when a list, every typed read appends (field, kind, default, allowed) to it: the scene
+    #: reference (tools/scene_reference.py, docs/scenes.md) is built from these records
+    recorder: list | None = None
+
+    def _note(self, key: str, kind: str, default: Any, allowed: str = "") -> None:
+        if Table.recorder is not None:
+            Table.recorder.append((self.field(key), kind, default, allowed))
+
     def __init__(self, data: Any, path: str):
         if not isinstance(data, Mapping):
             raise fail(path, data, "a table (TOML [section] or inline {...})")
@@ -101,6 +109,7 @@ class Table:
         return key in self.data
 
     def _get(self, key: str, default: Any) -> tuple[bool, Any]:
+        self._note(key, "value", default)
         self._seen.add(key)
         if key in self.data:
             return True, self.data[key]
@@ -108,7 +117,8 @@ class Table:
             raise SceneError(f"{self.field(key)} is missing: it is required")
         return False, default
 
-    def raw(self, key: str, default: Any = REQUIRED) -> Any:
+    def raw(self, key: str, default: Any = REQUIRED, kind: str = "value", allowed: str = "") -> Any:
+        self._note(key, kind, default, allowed)
         return self._get(key, default)[1]
 
     def done(self) -> None:
@@ -125,13 +135,14 @@ class Table:
     def number(self, key: str, default: Any = REQUIRED, *, minimum: float | None = None,
                maximum: float | None = None, exclusive_min: bool = False,
                exclusive_max: bool = False) -> float:
-        given, v = self._get(key, default)
-        if not given:
-            return v
         lo = "" if minimum is None else (f"> {minimum}" if exclusive_min else f">= {minimum}")
         hi = "" if maximum is None else (f"< {maximum}" if exclusive_max else f"<= {maximum}")
         want = "a finite number" + (f" {lo}" if lo else "") + (" and" if lo and hi else "") + (
             f" {hi}" if hi else "")
+        self._note(key, "number", default, want)
+        given, v = self._get(key, default)
+        if not given:
+            return v
         if not _is_number(v) or not math.isfinite(v):
             raise fail(self.field(key), v, want)
         if minimum is not None and (v < minimum or (exclusive_min and v == minimum)):
@@ -142,11 +153,12 @@ class Table:
 
     def integer(self, key: str, default: Any = REQUIRED, *, minimum: int | None = None,
                 maximum: int | None = None) -> int:
+        want = "an integer" + (f" >= {minimum}" if minimum is not None else "") + (
+            f" <= {maximum}" if maximum is not None else "")
+        self._note(key, "integer", default, want)
         given, v = self._get(key, default)
         if not given:
             return v
-        want = "an integer" + (f" >= {minimum}" if minimum is not None else "") + (
-            f" <= {maximum}" if maximum is not None else "")
         if not isinstance(v, int) or isinstance(v, bool):
             raise fail(self.field(key), v, want)
         if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
@@ -154,6 +166,7 @@ class Table:
         return int(v)
 
     def boolean(self, key: str, default: Any = REQUIRED) -> bool:
+        self._note(key, "boolean", default, "true or false")
         given, v = self._get(key, default)
         if given and not isinstance(v, bool):
             raise fail(self.field(key), v, "true or false")
@@ -161,6 +174,7 @@ class Table:
 
     def string(self, key: str, default: Any = REQUIRED, *, choices: Sequence[str] | None = None,
                aliases: Mapping[str, str] | None = None) -> str:
+        self._note(key, "string", default, f"one of {', '.join(map(repr, choices))}" if choices else "a string")
         given, v = self._get(key, default)
         if not given:
             return v
@@ -177,6 +191,9 @@ class Table:
 
     def vector(self, key: str, default: Any = REQUIRED,
                length: int | Sequence[int] | None = None) -> list[float]:
+        lengths = (length,) if isinstance(length, int) else tuple(length or ())
+        self._note(key, "list of numbers", default,
+                   f"{' or '.join(map(str, lengths))} finite numbers" if lengths else "finite numbers")
         given, v = self._get(key, default)
         if not given:
             return v
@@ -196,7 +213,9 @@ class Table:
             raise fail(self.field(key), v, "an array of tables ([[...]] in TOML)")
         return [Table(x, f"{self.field(key)}[{i}]") for i, x in enumerate(v)]
 
-    def custom(self, key: str, default: Any, convert: Callable[[str, Any], Any]) -> Any:
+    def custom(self, key: str, default: Any, convert: Callable[[str, Any], Any], kind: str = "value",
+               allowed: str = "") -> Any:
         """Read ``key`` and pass ``(field_name, value)`` to ``convert`` (which raises SceneError)."""
+        self._note(key, kind, default, allowed)
         given, v = self._get(key, default)
         return convert(self.field(key), v) if given else v

@@ -183,10 +183,18 @@ def _is_num(v) -> bool:
 class _Table:
     """Reads one table field by field; ``done()`` rejects the keys nobody read."""
 
+    #: when a list, every typed read appends (field, kind, default, allowed) to it: the scene
+    #: reference (tools/scene_reference.py, docs/scenes.md) is built from these records
+    recorder: list | None = None
+
     def __init__(self, data, path: str):
         if not isinstance(data, dict):
             raise _fail(path, data, "a table")
         self.d, self.path, self.seen = data, path, set()
+
+    def note(self, key, kind, default, allowed=""):
+        if _Table.recorder is not None:
+            _Table.recorder.append((self.f(key), kind, None if default is _MISSING else default, allowed))
 
     def f(self, key: str) -> str:
         return f"{self.path}.{key}" if self.path else key
@@ -195,6 +203,7 @@ class _Table:
         return key in self.d
 
     def get(self, key: str, default=_MISSING):
+        self.note(key, "value", default)
         self.seen.add(key)
         if key in self.d:
             return self.d[key]
@@ -203,14 +212,15 @@ class _Table:
         return default
 
     def num(self, key, default=_MISSING, lo=None, hi=None, lo_open=False, hi_open=False):
-        v = self.get(key, default)
-        if v is default and not self.has(key):
-            return v
         want = "a finite number"
         if lo is not None:
             want += f" {'>' if lo_open else '>='} {lo}"
         if hi is not None:
             want += f"{' and' if lo is not None else ''} {'<' if hi_open else '<='} {hi}"
+        self.note(key, "number", default, want)
+        v = self.get(key, default)
+        if v is default and not self.has(key):
+            return v
         if not _is_num(v) or not math.isfinite(v):
             raise _fail(self.f(key), v, want)
         if lo is not None and (v < lo or (lo_open and v == lo)):
@@ -220,21 +230,24 @@ class _Table:
         return float(v)
 
     def int(self, key, default=_MISSING, lo=None, hi=None):
+        want = "an integer" + (f" >= {lo}" if lo is not None else "") + (f" <= {hi}" if hi is not None else "")
+        self.note(key, "integer", default, want)
         v = self.get(key, default)
         if v is default and not self.has(key):
             return v
-        want = "an integer" + (f" >= {lo}" if lo is not None else "") + (f" <= {hi}" if hi is not None else "")
         if not isinstance(v, int) or isinstance(v, bool) or (lo is not None and v < lo) or (hi is not None and v > hi):
             raise _fail(self.f(key), v, want)
         return int(v)
 
     def bool(self, key, default=_MISSING):
+        self.note(key, "boolean", default, "true or false")
         v = self.get(key, default)
         if not isinstance(v, bool):
             raise _fail(self.f(key), v, "true or false")
         return v
 
     def str(self, key, default=_MISSING, choices=None):
+        self.note(key, "string", default, "one of " + ", ".join(map(repr, choices)) if choices else "a string")
         v = self.get(key, default)
         if v is default and not self.has(key):
             return v
@@ -243,18 +256,20 @@ class _Table:
         return v
 
     def vector(self, key, length=None, default=_MISSING, positive=False):
+        want = "a list of " + (f"{length} " if length else "") + ("positive " if positive else "") + "finite numbers"
+        self.note(key, "list of numbers", default, want)
         v = self.get(key, default)
         if v is default and not self.has(key):
             return v
-        want = "a list of " + (f"{length} " if length else "") + ("positive " if positive else "") + "finite numbers"
         if not isinstance(v, list) or not all(_is_num(x) and math.isfinite(x) for x in v) or \
                 (length is not None and len(v) != length) or (positive and not all(x > 0 for x in v)):
             raise _fail(self.f(key), v, want)
         return tuple(float(x) for x in v)
 
     def points(self, key, dim, min_n):
-        v = self.get(key)
         want = f"a list of >= {min_n} points, each a list of {dim} finite numbers"
+        self.note(key, "list of points", _MISSING, want)
+        v = self.get(key)
         if not isinstance(v, list) or len(v) < min_n or not all(
                 isinstance(p, list) and len(p) == dim and all(_is_num(x) and math.isfinite(x) for x in p) for p in v):
             raise _fail(self.f(key), v, want)
