@@ -279,7 +279,9 @@ def _materials() -> list[str]:
     lines = []
     for name in materials.available():
         f = materials.get(name)
-        lines += [f"### `model = \"{name}\"`", "", (f.__doc__ or "").strip().splitlines()[0], ""]
+        if not getattr(f, "__module__", "").startswith("femdem."):
+            continue   # models registered by tests or user code
+        lines += [f"### `model = \"{name}\"`", "", ((f.__doc__ or "").strip().splitlines() or [""])[0], ""]
         rows = []
         for p in getattr(f, "PARAMS", ()):
             allowed = f"one of {', '.join(map(repr, p.choices))}" if p.choices else ""

@@ -23,6 +23,7 @@ field of the material models (DG0 scalars, cell averages, NaN where a model has 
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -187,7 +188,14 @@ def _mode() -> int:
 
 
 def _grid_parts(xdmf_path: str) -> tuple[list, list]:
-    """(Topology and Geometry elements, Attribute elements) of a file DOLFINx wrote."""
+    """(Topology and Geometry elements, Attribute elements) of a file DOLFINx wrote (cached by
+    path, size and modification time, so the index costs one parse per new step)."""
+    st = os.stat(xdmf_path)
+    return _parse_parts(xdmf_path, st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_parts(xdmf_path: str, size: int, mtime: int) -> tuple[list, list]:
     root = ET.parse(xdmf_path).getroot()
     mesh_parts, attrs = [], []
     for grid in root.iter("Grid"):
