@@ -194,7 +194,11 @@ def cmd_morphology(args) -> int:
     if not grains:
         _err(f"FILE = {args.file!r}: no grain found")
         return EXIT_SCENE
-    descs = [morphology.describe(g) for g in grains]
+    try:
+        descs = [morphology.describe(g, smoothing=args.smoothing) for g in grains]
+    except ValueError as exc:  # a bad --smoothing, named by rve.morphology
+        _err(f"--smoothing: {exc}")
+        return EXIT_SCENE
     keys = ("equivalent_diameter", "aspect_ratio", "sphericity", "roundness", "regularity", "n_corners")
     rows = [[i] + [float(getattr(d, k)) for k in keys] for i, d in enumerate(descs)]
     head = ["grain"] + list(keys)
@@ -288,6 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="labelled image / volume (.npy, .npz, .tif) or a clone library (.npz)")
     p.add_argument("--spacing", type=float, default=1.0, help="voxel size (1.0)")
     p.add_argument("--csv", default=None, help="also write the table to this CSV file")
+    p.add_argument("--smoothing", type=float, default=None,
+                   help="corner smoothing, a fraction of each grain's inscribed radius (0.15; docs/morphology.md)")
     p.set_defaults(func=cmd_morphology)
 
     p = sub.add_parser("version", help="print the versions")

@@ -29,25 +29,40 @@ Definitions (all lengths in the level set's units)
   inscribed radius. The thesis prints Eq. 3.2 with ``r_cir,min`` in the denominator; we follow
   Cho et al. (the definition the thesis says it uses, and the one whose disc value is 1 and whose
   values match the Krumbein chart).
-  Corner detection, 2D: the zero contour is resampled at uniform arc length (``n_points``
-  points, default spacing g/2) and smoothed with a periodic Gaussian of ``smoothing`` grid
-  spacings; its curvature kappa is computed by central differences. Candidate corners are the
-  maximal convex stretches where the local radius of curvature ``1/kappa < r_in``; a circle is
-  fitted (algebraic Kasa fit refined by geometric Gauss-Newton) to the *unsmoothed* points of each
-  stretch, and the stretch is a corner when its fitted radius ``r_i < r_in``.
+  Corner detection works at a scale tied to the grain size, so that pixelation and
+  segmentation noise (a rasterized disc's staircase has flats about sqrt(8 r g) long, whose
+  curvature grows with the resolution) are not read as corners: the surface is smoothed by a
+  Gaussian of width ``sigma = smoothing * r_in`` (knob ``smoothing``, default 0.15; in 2D never
+  below one grid spacing g). Corners sharper than about sigma are not resolved: on exact level sets a
+  corner of radius r reads about max(r, sigma) (measured in ``benchmarks/bench_morphology_noise.py``
+  and docs/morphology.md); ``smoothing=0`` (2D: sigma = g; 3D: none) suits exact, noise-free
+  level sets.
+  2D: the zero contour is resampled at uniform arc length (``n_points`` points, default spacing
+  g/2), smoothed along its length by a periodic Gaussian of width sigma, and its curvature kappa
+  taken by central differences (times exp(-sigma^2 kappa^2 / 2), which undoes the shrinkage of a
+  circle by the Gaussian). Candidate corners are the maximal stretches with
+  ``kappa r_in > 1 + tolerance`` (default 0); one is kept if it turns the boundary by more than
+  the inscribed circle would over the same arc by at least ``min_excess`` (default 0.05 rad:
+  ``int (kappa - 1/r_in) ds``; a rounded corner of radius r turning by theta gives
+  theta (1 - r/r_in), a noise bump on a round grain far less). A circle is fitted (algebraic Kasa
+  fit refined by geometric Gauss-Newton) to the *unsmoothed* points of each kept stretch, and the
+  stretch is a corner when its fitted radius ``r_i < r_in``.
   3D analogue (the thesis' "Laplacian" curvature of Sec. 4.2/4.4, made principal): at every
   surface vertex the largest principal curvature kappa_max is the largest eigenvalue of the
   tangentially projected Hessian of phi divided by |grad phi| (central differences on the grid
-  after a Gaussian of ``smoothing`` cells, trilinear interpolation to the vertex). Corner points
-  are convex vertices with ``1/kappa_max < r_in``, grouped into corner patches by mesh
-  connectivity (patches of fewer than 3 vertices are dropped as noise); the corners' radius is
-  the area-weighted *median* of ``1/kappa_max`` over the corner surface (one global statistic:
+  after a Gaussian of width sigma, the grid extended by odd reflection; trilinear interpolation
+  to the vertex). Corner points are vertices with ``kappa_max r_in > 1 + tolerance`` (default
+  0.1: on a voxelized sphere kappa_max, the larger of two noisy curvatures, sits above 1/r_in),
+  grouped into corner patches by mesh connectivity; a patch is kept if
+  ``int (kappa_max - 1/r_in) dA / r_in >= min_excess`` (default 0.5). The corners' radius is the
+  area-weighted *median* of ``1/kappa_max`` over the kept corner surface (one global statistic:
   per-patch averages proved fragile, as patches merge and split with the grid, while the median
-  over the corner surface tracks the true radius of rounded polytopes with a correlation of
-  0.98 at 24 cells across; the thesis averaged over corner points, Sec. 4.4). A rounded edge
-  (cylinder of radius r) and a rounded vertex (sphere of radius r) both give r.
+  over the corner surface tracks the true radius of rounded polytopes; the thesis averaged over
+  corner points, Sec. 4.4). A rounded edge (cylinder of radius r) and a rounded vertex (sphere of
+  radius r) both give r.
   A grain without corners (disc, sphere) has roundness 1; roundness is capped at 1.
-  Resolution: radii below about one grid spacing are not resolved.
+  Resolution: see docs/morphology.md, "Morphology on images", for the accuracy on rasterized
+  and noisy grains at several resolutions.
 * **Regularity** (Cho et al.; thesis Sec. 3.4): ``rho = (S + R) / 2``.
 * **Radius field** (thesis Sec. 4.2): the distance from the centroid to the surface along the
   directions of a :class:`RadialMesh` given in the principal frame (outermost crossing along
@@ -88,6 +103,8 @@ __all__ = [
     "circumscribed_radius",
     "min_enclosing_ball",
     "sphericity",
+    "CornerSettings",
+    "SMOOTHING_DEFAULT",
     "corners",
     "roundness",
     "regularity",
@@ -637,6 +654,9 @@ class Corners:
     3D: one entry per corner *vertex*: radii (k,) 1/kappa_max, weights (k,) vertex areas,
     points (k, 3); ``n_patches`` connected corner patches (of >= 3 vertices) hold them.
     r_in: the largest inscribed radius used as the threshold.
+    min_radius: the smallest local radius of curvature measured on the (smoothed) surface,
+    1 / max kappa (3D: 1 / max kappa_max), inf where no point is convex; a grain without corners
+    has min_radius >= r_in (up to ``tolerance``), the disc and the sphere exactly r_in.
     """
 
     radii: np.ndarray
@@ -644,6 +664,7 @@ class Corners:
     points: np.ndarray
     r_in: float
     n_patches: int
+    min_radius: float = float("inf")
 
     @property
     def count(self) -> int:
@@ -662,7 +683,51 @@ class Corners:
         return float(self.radii[o][int(np.searchsorted(cw, 0.5 * cw[-1]))])
 
 
-_CORNER_TOL = 0.02  # candidate corners need 1/kappa < r_in / (1 + tol): keeps round noise out
+SMOOTHING_DEFAULT = 0.15
+"""Default ``smoothing``: the Gaussian width of the corner detection, as a fraction of r_in."""
+TOLERANCE_DEFAULT = {2: 0.0, 3: 0.1}
+"""Default ``tolerance`` by dimension: corner points need ``kappa r_in > 1 + tolerance``."""
+MIN_EXCESS_DEFAULT = {2: 0.05, 3: 0.5}
+"""Default ``min_excess`` by dimension: the least excess curvature of a kept corner (see
+:func:`corners`)."""
+
+
+@dataclass(frozen=True)
+class CornerSettings:
+    """The numerical settings of the corner detection (see :func:`corners`), validated.
+
+    smoothing:  Gaussian width as a fraction of the grain's r_in (2D: never below one grid spacing).
+    tolerance:  corner points need ``kappa r_in > 1 + tolerance``.
+    min_excess: the least excess curvature of a kept corner (2D: radians; 3D: area integral
+                over r_in, see :func:`corners`).
+    n_points:   surface points used (None: contour spacing g/2 in 2D, all vertices in 3D).
+    """
+
+    dim: int
+    smoothing: float = SMOOTHING_DEFAULT
+    tolerance: float | None = None
+    min_excess: float | None = None
+    n_points: int | None = None
+
+    def __post_init__(self):
+        for name in ("smoothing", "tolerance", "min_excess"):
+            v = getattr(self, name)
+            if v is None and name != "smoothing":
+                v = (TOLERANCE_DEFAULT if name == "tolerance" else MIN_EXCESS_DEFAULT)[self.dim]
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                    or not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: {v!r}; allowed: a finite value >= 0")
+            object.__setattr__(self, name, float(v))
+        n = self.n_points
+        if n is not None and (isinstance(n, bool) or int(n) != n or n < 16):
+            raise ValueError(f"n_points: {n!r}; allowed: None or an integer >= 16")
+        object.__setattr__(self, "n_points", None if n is None else int(n))
+
+    def sigma(self, r_in: float, spacing: float) -> float:
+        """The Gaussian width in length units: ``smoothing * r_in``; in 2D at least one grid
+        spacing (the contour's curvature is taken by differences at g/2, which the marching-squares
+        kinks would otherwise dominate)."""
+        return max(self.smoothing * r_in, spacing) if self.dim == 2 else self.smoothing * r_in
 
 
 def _circular_runs(mask: np.ndarray) -> list[np.ndarray]:
@@ -709,44 +774,62 @@ def _resample_loop(pts: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([np.interp(t, s, closed[:, 0]), np.interp(t, s, closed[:, 1])])
 
 
-def _corners_2d(ls: LevelSet, surf: Surface, r_in: float, n_points, smoothing):
+def _corners_2d(ls: LevelSet, surf: Surface, r_in: float, cs: CornerSettings) -> Corners:
     g = ls.spacing
-    per = surf.face_measures()
-    total = float(np.sum(per))
+    total = float(np.sum(surf.face_measures()))
+    sigma = cs.sigma(r_in, g)
     radii, where = [], []
+    kmax = 0.0
     for loop in surf.loops:
         pts = surf.vertices[loop]
         length = float(np.sum(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)))
-        if n_points is None:
+        if cs.n_points is None:
             n = int(np.ceil(length / (0.5 * g)))
         else:
-            n = int(np.ceil(n_points * length / total))
+            n = int(np.ceil(cs.n_points * length / total))
         n = max(n, 16)
         q = _resample_loop(pts, n)
         ds = length / n
-        sig = smoothing * g / ds
-        qs = ndimage.gaussian_filter1d(q, sig, axis=0, mode="wrap") if sig > 0 else q
+        sig = sigma / ds
+        qs = ndimage.gaussian_filter1d(q, sig, axis=0, mode="wrap")
         d1 = (np.roll(qs, -1, axis=0) - np.roll(qs, 1, axis=0)) / (2 * ds)
         d2 = (np.roll(qs, -1, axis=0) - 2 * qs + np.roll(qs, 1, axis=0)) / ds**2
-        kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(np.sum(d1 * d1, axis=1) ** 1.5, 1e-300)
-        for run in _circular_runs(kappa * r_in > 1.0 + _CORNER_TOL):
+        speed = np.maximum(np.sqrt(np.sum(d1 * d1, axis=1)), 1e-300)
+        kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed**3
+        # a Gaussian of width sigma shrinks a circle of radius r by exp(-sigma^2 / 2 r^2): undone
+        kappa = kappa * np.exp(-0.5 * (sigma * kappa) ** 2)
+        kmax = max(kmax, float(kappa.max()))
+        for run in _circular_runs(kappa * r_in > 1.0 + cs.tolerance):
             if len(run) < 3:
+                continue
+            excess = float(np.sum((kappa[run] - 1.0 / r_in) * speed[run]) * ds)
+            if excess < cs.min_excess:
                 continue
             c, r = _fit_circle(q[run])
             if r < r_in:
                 radii.append(r)
-                k = run[np.argmax(kappa[run])]
-                where.append(q[k])
+                where.append(q[run[np.argmax(kappa[run])]])
     radii = np.array(radii, dtype=np.float64)
-    return Corners(radii, np.ones_like(radii), np.array(where, dtype=np.float64).reshape(-1, 2), r_in, len(radii))
+    return Corners(radii, np.ones_like(radii), np.array(where, dtype=np.float64).reshape(-1, 2), r_in, len(radii),
+                   1.0 / kmax if kmax > 0 else float("inf"))
 
 
-def _hessian_curvature(ls: LevelSet, verts: np.ndarray, smoothing: float) -> np.ndarray:
-    """Largest principal curvature at 3D points from the projected Hessian of phi."""
+def _smoothed_phi(phi: np.ndarray, sigma_cells: float) -> np.ndarray:
+    """phi convolved with a Gaussian of ``sigma_cells`` cells; the grid is extended by odd
+    reflection (linear extrapolation of phi, exact for a planar surface) so the grid edge, a few
+    cells from the grain, does not pull the surface outward as a constant extension would."""
+    if sigma_cells <= 0:
+        return phi
+    pad = int(np.ceil(4.0 * sigma_cells)) + 1
+    ext = np.pad(phi, pad, mode="reflect", reflect_type="odd")
+    return ndimage.gaussian_filter(ext, sigma_cells)[(slice(pad, -pad),) * phi.ndim]
+
+
+def _hessian_curvature(ls: LevelSet, verts: np.ndarray, sigma_cells: float) -> np.ndarray:
+    """Largest principal curvature at 3D points from the projected Hessian of phi smoothed by a
+    Gaussian of ``sigma_cells`` cells."""
     g = ls.spacing
-    phi = np.asarray(ls.phi, dtype=np.float64)
-    if smoothing > 0:
-        phi = ndimage.gaussian_filter(phi, smoothing, mode="nearest")
+    phi = _smoothed_phi(np.asarray(ls.phi, dtype=np.float64), sigma_cells)
     p = np.pad(phi, 1, mode="edge")
     c = p[1:-1, 1:-1, 1:-1]
     sl = {-1: slice(0, -2), 0: slice(1, -1), 1: slice(2, None)}
@@ -777,18 +860,18 @@ def _hessian_curvature(ls: LevelSet, verts: np.ndarray, smoothing: float) -> np.
     return np.linalg.eigvalsh(a)[:, -1]
 
 
-def _corners_3d(ls: LevelSet, surf: Surface, r_in: float, n_points, smoothing):
+def _corners_3d(ls: LevelSet, surf: Surface, r_in: float, cs: CornerSettings) -> Corners:
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    if n_points is not None:
-        # knob: about n_points surface vertices, through a coarser marching-cubes step
-        step = int(max(1, np.round(np.sqrt(len(surf.vertices) / max(n_points, 1)))))
+    if cs.n_points is not None:
+        # about n_points surface vertices, through a coarser marching-cubes step
+        step = int(max(1, np.round(np.sqrt(len(surf.vertices) / max(cs.n_points, 1)))))
         if step > 1:
             surf = _extract_3d(ls, step_size=step)
     verts, faces = surf.vertices, surf.faces
-    kmax = _hessian_curvature(ls, verts, smoothing)
-    corner = kmax * r_in > 1.0 + _CORNER_TOL
+    kmax = _hessian_curvature(ls, verts, cs.sigma(r_in, ls.spacing) / ls.spacing)
+    corner = kmax * r_in > 1.0 + cs.tolerance
     area = np.zeros(len(verts))
     np.add.at(area, faces.ravel(), np.repeat(surf.face_measures() / 3.0, 3))
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
@@ -797,44 +880,46 @@ def _corners_3d(ls: LevelSet, surf: Surface, r_in: float, n_points, smoothing):
     adj = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(nv, nv))
     _, lab = connected_components(adj, directed=False)
     lab = np.where(corner, lab, -1)
-    comp, counts = np.unique(lab[lab >= 0], return_counts=True)
-    good = comp[counts >= 3]
-    keep = np.isin(lab, good)
-    return Corners(1.0 / kmax[keep], area[keep], verts[keep], r_in, int(len(good)))
+    excess = np.zeros(nv)
+    np.add.at(excess, lab[corner], (kmax[corner] - 1.0 / r_in) * area[corner] / r_in)
+    good = np.flatnonzero(excess >= cs.min_excess)
+    keep = corner & np.isin(lab, good)
+    top = float(kmax.max())
+    return Corners(1.0 / kmax[keep], area[keep], verts[keep], r_in, int(len(good)),
+                   1.0 / top if top > 0 else float("inf"))
 
 
-def _check_smoothing(smoothing):
-    s = float(smoothing)
-    if not (np.isfinite(s) and s >= 0):
-        raise ValueError(f"smoothing: {smoothing!r}; allowed: a finite value >= 0 (grid spacings)")
-    return s
+def _settings(dim: int, n_points, smoothing, tolerance, min_excess) -> CornerSettings:
+    return CornerSettings(dim, SMOOTHING_DEFAULT if smoothing is None else smoothing, tolerance, min_excess,
+                          n_points)
 
 
-def _check_n_points(n_points):
-    if n_points is None:
-        return None
-    if int(n_points) != n_points or n_points < 16:
-        raise ValueError(f"n_points: {n_points!r}; allowed: None or an integer >= 16")
-    return int(n_points)
-
-
-def corners(levelset: LevelSet, *, n_points: int | None = None, smoothing: float | None = None) -> Corners:
+def corners(levelset: LevelSet, *, n_points: int | None = None, smoothing: float | None = None,
+            tolerance: float | None = None, min_excess: float | None = None) -> Corners:
     """Detected corners and their radii of curvature (see the module docstring).
 
-    n_points:  surface points used (2D: contour resampling, default spacing g/2; 3D: about this
-               many marching-cubes vertices, default all); knob 5 of the cloning algorithm.
-    smoothing: Gaussian width in grid spacings (default 1.0 in 2D on the contour, 0.0 in 3D on phi).
+    smoothing:  width of the Gaussian that removes pixel and segmentation noise before the
+                curvature is taken, as a fraction of the grain's largest inscribed radius r_in
+                (default :data:`SMOOTHING_DEFAULT` = 0.15; in 2D never below one grid spacing). 2D: along
+                the contour; 3D: on phi. Corners sharper than about this width are not resolved.
+    tolerance:  corner points need ``kappa r_in > 1 + tolerance`` (default 0 in 2D, 0.1 in 3D,
+                where the largest principal curvature of a noisy sphere sits above 1 / r_in).
+    min_excess: a candidate corner is kept if its excess curvature over the inscribed circle
+                reaches this (default 0.05 in 2D, 0.5 in 3D): 2D, the turning angle in excess of
+                the inscribed circle's over the same arc, ``int (kappa - 1/r_in) ds`` [rad]; 3D,
+                ``int (kappa_max - 1/r_in) dA / r_in`` over the patch. Noise bumps on a round
+                grain turn little; a rounded corner of radius r turning by theta gives
+                ``theta (1 - r / r_in)``.
+    n_points:   surface points used (2D: contour resampling, default spacing g/2; 3D: about this
+                many marching-cubes vertices, default all); knob 5 of the cloning algorithm.
     """
     ls = _check_levelset(levelset)
-    n_points = _check_n_points(n_points)
-    if smoothing is None:
-        smoothing = 1.0 if ls.dim == 2 else 0.0
-    smoothing = _check_smoothing(smoothing)
+    cs = _settings(ls.dim, n_points, smoothing, tolerance, min_excess)
     surf = surface(ls)
     r_in = _inscribed(ls, surf)[1]
     if ls.dim == 2:
-        return _corners_2d(ls, surf, r_in, n_points, smoothing)
-    return _corners_3d(ls, surf, r_in, n_points, smoothing)
+        return _corners_2d(ls, surf, r_in, cs)
+    return _corners_3d(ls, surf, r_in, cs)
 
 
 def _roundness_from(c: Corners) -> float:
@@ -843,10 +928,11 @@ def _roundness_from(c: Corners) -> float:
     return float(min(1.0, c.radius() / c.r_in))
 
 
-def roundness(levelset: LevelSet, *, n_points: int | None = None, smoothing: float | None = None) -> float:
+def roundness(levelset: LevelSet, **kw) -> float:
     """Roundness R = mean corner radius / r_in,max (Cho et al. 2006; thesis Eq. 3.2 uses r_cir,min
-    in print, see the module docstring); 1 when no corner is found, capped at 1."""
-    return _roundness_from(corners(levelset, n_points=n_points, smoothing=smoothing))
+    in print, see the module docstring); 1 when no corner is found, capped at 1. Keywords: those
+    of :func:`corners`."""
+    return _roundness_from(corners(levelset, **kw))
 
 
 def regularity(levelset: LevelSet, **kw) -> float:
@@ -984,25 +1070,22 @@ def describe(
     mesh: RadialMesh | None = None,
     n_points: int | None = None,
     smoothing: float | None = None,
+    tolerance: float | None = None,
+    min_excess: float | None = None,
 ) -> Descriptors:
-    """All descriptors of one grain (one surface extraction shared by all of them)."""
+    """All descriptors of one grain (one surface extraction shared by all of them); the corner
+    keywords are those of :func:`corners`."""
     ls = _check_levelset(levelset)
     mesh = RadialMesh.default(ls.dim) if mesh is None else mesh
     if not isinstance(mesh, RadialMesh) or mesh.dim != ls.dim:
         raise ValueError(f"mesh: {mesh!r}; allowed: a RadialMesh with dim={ls.dim}")
-    n_points = _check_n_points(n_points)
-    if smoothing is None:
-        smoothing = 1.0 if ls.dim == 2 else 0.0
-    smoothing = _check_smoothing(smoothing)
+    cs = _settings(ls.dim, n_points, smoothing, tolerance, min_excess)
     surf = surface(ls)
     vol, c, axes, dims = _frame(ls, surf)
     area = float(np.sum(surf.face_measures()))
     ci, r_in = _inscribed(ls, surf)
     cc, r_cir = min_enclosing_ball(surf.vertices)
-    if ls.dim == 2:
-        cor = _corners_2d(ls, surf, r_in, n_points, smoothing)
-    else:
-        cor = _corners_3d(ls, surf, r_in, n_points, smoothing)
+    cor = (_corners_2d if ls.dim == 2 else _corners_3d)(ls, surf, r_in, cs)
     s = r_in / r_cir
     rr = _roundness_from(cor)
     rmax = float(np.max(np.linalg.norm(surf.vertices - c, axis=1))) * 1.05 + 2 * ls.spacing

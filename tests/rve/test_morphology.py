@@ -62,9 +62,14 @@ def ellipsoid_implicit(a, b, c, g):
 
 
 def test_disc_known_values():
-    d = M.describe(ball(1.0, 0.05))
+    ls = ball(1.0, 0.05)
+    d = M.describe(ls)
     assert d.sphericity == pytest.approx(1.0, abs=2e-3)
-    assert d.roundness == 1.0 and d.n_corners == 0
+    # measured: the local radius of curvature is r_in everywhere on the contour (a disc is one
+    # "corner" of radius r_in, Wadell's reading), so no stretch is sharper and R = 1
+    c = M.corners(ls)
+    assert c.min_radius / c.r_in == pytest.approx(1.0, abs=2e-3)
+    assert d.n_corners == 0 and d.roundness == 1.0
     assert d.regularity == pytest.approx(1.0, abs=1e-3)
     assert d.aspect_ratio == pytest.approx(1.0, abs=2e-3)
     assert d.volume == pytest.approx(np.pi, rel=2e-3)
@@ -76,9 +81,12 @@ def test_disc_known_values():
 
 
 def test_sphere_known_values():
-    d = M.describe(ball(1.0, 0.1, dim=3))
+    ls = ball(1.0, 0.1, dim=3)
+    d = M.describe(ls)
     assert d.sphericity == pytest.approx(1.0, abs=5e-3)
-    assert d.roundness == 1.0
+    c = M.corners(ls)  # measured: the largest principal curvature is 1 / r_in everywhere
+    assert c.min_radius / c.r_in == pytest.approx(1.0, abs=5e-3)
+    assert d.n_corners == 0 and d.roundness == 1.0
     assert d.volume == pytest.approx(4 / 3 * np.pi, rel=1e-2)
     assert d.surface_area == pytest.approx(4 * np.pi, rel=1e-2)
     assert d.radius_field.shape == (M.RadialMesh.thesis().size,) == (130,)
@@ -110,28 +118,54 @@ def test_ellipsoid_3d():
     np.testing.assert_allclose(d.radius_field, expected, atol=1e-2)
 
 
-@pytest.mark.parametrize("r", [0.15, 0.3, 0.5])
-def test_rounded_square_roundness_is_r_over_rin(r):
+@pytest.mark.parametrize("r,smoothing", [(0.15, 0.0), (0.3, None), (0.5, None)])
+def test_rounded_square_roundness_is_r_over_rin(r, smoothing):
+    """Exact level set, 40 cells across r_in. The default smoothing (0.15 r_in) resolves corners
+    of radius >= 2 sigma; a sharper corner needs a smaller one (smoothing 0: one grid spacing)."""
     ls = rounded_box([1.0, 1.0], r, 0.025)
-    c = M.corners(ls)
+    c = M.corners(ls, smoothing=smoothing)
     assert c.count == 4
     np.testing.assert_allclose(c.radii, r, rtol=0.05)
     assert M.inscribed_radius(ls) == pytest.approx(1.0, abs=3e-3)
-    assert M.roundness(ls) == pytest.approx(r, rel=0.05)
+    assert M.roundness(ls, smoothing=smoothing) == pytest.approx(r, rel=0.05)
+
+
+def test_sharp_corners_read_about_sigma():
+    """The resolution limit of the default: a corner of radius 0.1 r_in, sharper than sigma =
+    0.15 r_in, reads larger (between r and 2 sigma), and the reading falls with the smoothing."""
+    ls = rounded_box([1.0, 1.0], 0.1, 0.0125)
+    r_default = M.roundness(ls)
+    r_fine = M.roundness(ls, smoothing=0.0)
+    assert 0.1 < r_default < 0.3
+    assert r_fine == pytest.approx(0.1, rel=0.05)
+
+
+@pytest.mark.parametrize("r", [0.8, 0.9])
+def test_blunt_corners_are_still_corners(r):
+    """Near the disc (r -> r_in) the corners are still found and measured: a square corner of
+    radius r turns pi/2 (1 - r / r_in) beyond the inscribed circle, 0.16 rad at r = 0.9, above
+    min_excess (0.05); from r = 0.97 (0.047 rad) the square reads as round (R = 1)."""
+    ls = rounded_box([1.0, 1.0], r, 0.025)
+    c = M.corners(ls)
+    assert c.count == 4
+    assert M.roundness(ls) == pytest.approx(r, abs=0.01)
+    assert M.roundness(rounded_box([1.0, 1.0], 0.98, 0.025)) == 1.0
     # sphericity = 1 / (sqrt(2)(1 - r) + r)
     assert M.sphericity(ls) == pytest.approx(1.0 / (np.sqrt(2) * (1 - r) + r), abs=3e-3)
 
 
 def test_rounded_rectangle_roundness():
-    ls = rounded_box([1.0, 0.5], 0.2, 0.025)
+    ls = rounded_box([1.0, 0.5], 0.2, 0.0125)  # r_in = 0.5: 40 cells; corner radius 0.4 r_in
     assert M.roundness(ls) == pytest.approx(0.4, rel=0.05)
     assert M.aspect_ratio(ls) == pytest.approx(0.5, abs=3e-3)
 
 
 @pytest.mark.parametrize("half,r,expected", [([1.0, 1.0, 1.0], 0.3, 0.3), ([1.0, 0.7, 0.5], 0.2, 0.4)])
 def test_rounded_box_3d_roundness(half, r, expected):
+    """Exact level sets with 4 cells across the corner radius: no smoothing (the default, 0.15
+    r_in, is for images and blurs corners of 0.3 r_in, see docs/morphology.md)."""
     ls = rounded_box(half, r, 0.075 if half[2] == 1.0 else 0.05)
-    assert M.roundness(ls) == pytest.approx(expected, rel=0.08)
+    assert M.roundness(ls, smoothing=0.0) == pytest.approx(expected, rel=0.08)
     assert M.inscribed_radius(ls) == pytest.approx(half[2], rel=0.01)
 
 
@@ -139,7 +173,7 @@ def test_corner_detection_on_rounded_polygon():
     verts = np.array([[0.0, 0.0], [2.0, 0.1], [2.3, 1.2], [0.9, 2.0], [-0.4, 1.1]])
     rc = 0.2
     ls = convex_levelset(verts, rc, spacing=0.02)
-    c = M.corners(ls)
+    c = M.corners(ls, smoothing=0.0)  # exact level set, corner radius 0.2 of r_in ~ 1
     assert c.count == len(verts)
     np.testing.assert_allclose(c.radii, rc, rtol=0.08)
     # each corner lies on the arc of radius rc around one polygon vertex
@@ -195,7 +229,7 @@ def test_radial_mesh_conventions():
 @pytest.mark.parametrize("s,r", [(0.5, 0.3), (0.7, 0.6), (0.9, 0.4), (0.6, 1.0), (0.8, 0.2)])
 def test_chart_shape_hits_targets(s, r):
     ls = chart_shape(s, r)
-    d = M.describe(ls)
+    d = M.describe(ls, smoothing=0.0)  # exact level sets: the corners are resolved at one cell
     assert d.sphericity == pytest.approx(s, abs=0.01)
     assert d.roundness == pytest.approx(r, abs=0.035)
     assert d.regularity == pytest.approx(0.5 * (s + r), abs=0.025)
@@ -223,6 +257,10 @@ def test_bad_inputs_name_the_parameter():
     ls = ball(1.0, 0.1)
     with pytest.raises(ValueError, match="smoothing"):
         M.roundness(ls, smoothing=-1.0)
+    with pytest.raises(ValueError, match="tolerance"):
+        M.roundness(ls, tolerance=float("nan"))
+    with pytest.raises(ValueError, match="min_excess"):
+        M.describe(ls, min_excess=-0.1)
     with pytest.raises(ValueError, match="n_points"):
         M.roundness(ls, n_points=3)
     with pytest.raises(ValueError, match="mesh"):
