@@ -99,7 +99,7 @@ def scan_descriptors(ls, h, cond, seed, smoothing):
     """Descriptors of the level set ls as seen through a scan of pixel size h."""
     c = CONDITIONS[cond]
     img, _, origin = P.synthetic_scan([ls], h, blur=c["blur"], noise=c["noise"], seed=seed)
-    lab = P.segment_scan(img, prefilter=c["prefilter"], threshold=c["threshold"], split_depth=None)
+    lab = P.segment_scan(img, prefilter=c["prefilter"], threshold=c["threshold"], neck_ratio=None)
     if lab.max() > 1:  # noise specks: keep the largest component
         lab = np.where(lab == 1 + np.argmax(np.bincount(lab.ravel())[1:]), 1, 0)
     grain = P.load_labels(lab, spacing=h)[1]

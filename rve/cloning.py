@@ -127,6 +127,7 @@ __all__ = [
     "clone",
     "select_clones",
     "mutation_report",
+    "radius_spectrum",
     "plot_histograms",
     "plot_gallery",
 ]
@@ -156,7 +157,10 @@ class CloningKnobs:
     4. ``output_cells`` (None: the construction grid): cells across the shortest extent of the
        clone's stored level set (its accuracy).
     5. ``roundness_points`` (None: contour spacing g/2 in 2D, all marching-cubes vertices in 3D):
-       surface points used to compute roundness at each polishing round.
+       surface points used to compute roundness at each polishing round;
+       ``roundness_smoothing`` (None: :data:`rve.morphology.SMOOTHING_DEFAULT`, 0.15 of r_in) the
+       corner smoothing of that roundness, of the parents' and of the clones' (one definition
+       throughout, so that the mutation report compares like with like).
     6. ``attack`` (0.5): polishing intensity, ``dt = attack g^2 / (2 dim)``; 0 < attack <= 1.
     7. ``polish_iterations`` (2): Laplacian steps per roundness-matching round.
 
@@ -177,6 +181,7 @@ class CloningKnobs:
     truncation: float = 2.5
     output_cells: int | None = None
     roundness_points: int | None = None
+    roundness_smoothing: float | None = None
     attack: float = 0.5
     polish_iterations: int = 2
     max_rounds: int = 60
@@ -202,6 +207,10 @@ class CloningKnobs:
             raise ValueError(f"CloningKnobs.truncation: {t!r}; allowed: a finite value >= 0.5 (standard deviations)")
         _int("output_cells", self.output_cells, 6, none_ok=True)
         _int("roundness_points", self.roundness_points, 16, none_ok=True)
+        rs = self.roundness_smoothing
+        if rs is not None and (isinstance(rs, bool) or not isinstance(rs, (int, float, np.floating))
+                               or not (np.isfinite(rs) and rs >= 0)):
+            raise ValueError(f"CloningKnobs.roundness_smoothing: {rs!r}; allowed: None or a finite value >= 0")
         a = self.attack
         if isinstance(a, bool) or not isinstance(a, (int, float, np.floating)) or not (0.0 < a <= 1.0):
             raise ValueError(f"CloningKnobs.attack: {a!r}; allowed: 0 < attack <= 1 (stability of the smoother)")
@@ -303,7 +312,7 @@ class MorphologicalDNA:
         return self.normalised.std(axis=0, ddof=1 if self.n > 1 else 0)
 
 
-def _as_descriptors(items, mesh, n_points, name) -> list[Descriptors]:
+def _as_descriptors(items, mesh, n_points, name, smoothing=None) -> list[Descriptors]:
     items = list(items)
     if not items:
         raise ValueError(f"{name}: empty; allowed: a non-empty list of LevelSet or Descriptors")
@@ -314,7 +323,7 @@ def _as_descriptors(items, mesh, n_points, name) -> list[Descriptors]:
                 raise ValueError(f"{name}[{i}]: descriptors on mesh {it.mesh.name}; allowed: {mesh.name}")
             out.append(it)
         elif isinstance(it, LevelSet):
-            out.append(morph.describe(it, mesh=mesh, n_points=n_points))
+            out.append(morph.describe(it, mesh=mesh, n_points=n_points, smoothing=smoothing))
         else:
             raise ValueError(f"{name}[{i}]: {type(it).__name__}; allowed: LevelSet or Descriptors")
     dims = {d.dim for d in out}
@@ -323,8 +332,10 @@ def _as_descriptors(items, mesh, n_points, name) -> list[Descriptors]:
     return out
 
 
-def extract_dna(parents, *, mesh: RadialMesh | None = None, n_points: int | None = None) -> MorphologicalDNA:
-    """The morphological DNA of parents (list of LevelSet, or of Descriptors on ``mesh``)."""
+def extract_dna(parents, *, mesh: RadialMesh | None = None, n_points: int | None = None,
+                smoothing: float | None = None) -> MorphologicalDNA:
+    """The morphological DNA of parents (list of LevelSet, or of Descriptors on ``mesh``);
+    ``n_points`` and ``smoothing`` are the corner settings of :func:`rve.morphology.corners`."""
     items = list(parents) if not isinstance(parents, (LevelSet, Descriptors)) else [parents]
     if not items:
         raise ValueError("parents: empty; allowed: a non-empty list of LevelSet or Descriptors")
@@ -334,7 +345,7 @@ def extract_dna(parents, *, mesh: RadialMesh | None = None, n_points: int | None
         mesh = first.mesh if isinstance(first, Descriptors) else RadialMesh.default(dim)
     if not isinstance(mesh, RadialMesh) or mesh.dim != dim:
         raise ValueError(f"mesh: {mesh!r}; allowed: a RadialMesh with dim={dim}")
-    ds = _as_descriptors(items, mesh, n_points, "parents")
+    ds = _as_descriptors(items, mesh, n_points, "parents", smoothing)
     dims = np.array([d.principal_dimensions for d in ds])
     radius = np.array([d.radius_field for d in ds])
     if np.any(radius <= 0):
@@ -818,6 +829,7 @@ def polish(
     iterations: int = 4,
     max_rounds: int = 60,
     n_points: int | None = None,
+    smoothing: float | None = None,
     preserve_volume: bool = False,
     refine: bool = False,
 ) -> PolishResult:
@@ -826,7 +838,8 @@ def polish(
     Each round: ``iterations`` steps ``phi += dt lap(phi)``, ``dt = attack g^2 / (2 dim)``, then
     re-initialisation to a signed distance; ``preserve_volume`` shifts phi by (V0 - V) / A after
     each round; ``refine`` bisects (4 steps) between the last two rounds and keeps the state
-    closest to the target.
+    closest to the target. ``n_points``, ``smoothing``: the corner settings of the roundness
+    (:func:`rve.morphology.corners`).
     Returns (levelset, roundness reached, rounds used).
     """
     if not (0.0 < attack <= 1.0):
@@ -834,7 +847,7 @@ def polish(
     if int(iterations) != iterations or iterations < 1:
         raise ValueError(f"iterations: {iterations!r}; allowed: an integer >= 1")
     ls = levelset
-    r = morph.roundness(ls, n_points=n_points)
+    r = morph.roundness(ls, n_points=n_points, smoothing=smoothing)
     if r >= target:
         return PolishResult(ls, r, 0)
     v0 = morph.volume(ls) if preserve_volume else None
@@ -848,7 +861,7 @@ def polish(
         if preserve_volume:
             delta = (v0 - morph.volume(cur)) / morph.surface_area(cur)
             cur = LevelSet(np.asarray(cur.phi) - delta, cur.origin, cur.spacing)
-        r = morph.roundness(cur, n_points=n_points)
+        r = morph.roundness(cur, n_points=n_points, smoothing=smoothing)
         if r >= target:
             if refine:
                 lo, hi, best, rbest = 0.0, 1.0, cur, r
@@ -857,7 +870,7 @@ def polish(
                 for _ in range(_REFINE_STEPS):
                     t = 0.5 * (lo + hi)
                     mix = LevelSet((1 - t) * np.asarray(prev.phi) + t * np.asarray(cur.phi), cur.origin, cur.spacing)
-                    rm = morph.roundness(mix, n_points=n_points)
+                    rm = morph.roundness(mix, n_points=n_points, smoothing=smoothing)
                     if rm >= target:
                         hi = t
                     else:
@@ -994,7 +1007,7 @@ def clone(
             mesh = items[0].mesh
         else:
             mesh = knobs.mesh_for(items[0].dim, method)
-        dna = extract_dna(items, mesh=mesh, n_points=knobs.roundness_points)
+        dna = extract_dna(items, mesh=mesh, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing)
     if dna.n < 2:
         raise ValueError(f"source: {dna.n} parent; allowed: at least 2 parents")
     seed_rec = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
@@ -1032,7 +1045,7 @@ def clone(
             e, fields_[i] = _restore_proportions(e, fields_[i], smooth[i], dna.mesh, knobs)
         elif gene_targets is not None:
             e, fields_[i] = _match_targets(e, fields_[i], gene_targets[i], dna.mesh, knobs)
-        r_emb[i] = morph.roundness(e, n_points=knobs.roundness_points)
+        r_emb[i] = morph.roundness(e, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing)
         kept += e.phi.nbytes
         embryos.append(e if kept <= _EMBRYO_BYTES else None)  # beyond the budget: rebuilt later
         morph.clear_cache(e)
@@ -1052,7 +1065,8 @@ def clone(
         embryos[i] = None
         res = polish(
             e, assigned[i], attack=knobs.attack, iterations=knobs.polish_iterations,
-            max_rounds=knobs.max_rounds, n_points=knobs.roundness_points, preserve_volume=pv, refine=pv,
+            max_rounds=knobs.max_rounds, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing,
+            preserve_volume=pv, refine=pv,
         )
         ls = res.levelset
         rounds[i] = res.rounds
@@ -1062,7 +1076,8 @@ def clone(
         if knobs.dtype == "float32":
             ls = ls.astype(np.float32)
         lsets.append(ls)
-        descs.append(morph.describe(ls, mesh=dna.mesh, n_points=knobs.roundness_points))
+        descs.append(morph.describe(ls, mesh=dna.mesh, n_points=knobs.roundness_points,
+                                    smoothing=knobs.roundness_smoothing))
         morph.clear_cache(ls)
     return CloneSet(
         levelsets=tuple(lsets),
@@ -1081,7 +1096,68 @@ def clone(
 # mutation report (Sec. 4.4)
 # ----------------------------------------------------------------------------------------------
 
-REPORT_QUANTITIES = ("aspect_ratio", "roundness", "equivalent_diameter", "volume_surface_ratio")
+REPORT_QUANTITIES = ("aspect_ratio", "roundness", "equivalent_diameter", "volume_surface_ratio", "sphericity")
+SPECTRUM_DEGREES = 8
+"""Highest degree (3D: spherical-harmonic l; 2D: Fourier mode) of the radius-field spectrum."""
+
+
+def _real_sph_harm(l_max: int, dirs: np.ndarray) -> np.ndarray:
+    """Real spherical harmonics Y_lm (l = 0..l_max, m = -l..l) at unit directions: (n, (l_max+1)^2),
+    columns in order (0,0), (1,-1), (1,0), (1,1), (2,-2), ..."""
+    from scipy.special import sph_harm_y
+
+    theta = np.arccos(np.clip(dirs[:, 2], -1.0, 1.0))
+    phi = np.arctan2(dirs[:, 1], dirs[:, 0])
+    cols = []
+    for l in range(l_max + 1):
+        for m in range(-l, l + 1):
+            y = sph_harm_y(l, abs(m), theta, phi)
+            if m < 0:
+                cols.append(np.sqrt(2.0) * (-1) ** m * y.imag)
+            elif m == 0:
+                cols.append(y.real)
+            else:
+                cols.append(np.sqrt(2.0) * (-1) ** m * y.real)
+    return np.column_stack(cols)
+
+
+def radius_spectrum(descriptors, degrees: int = SPECTRUM_DEGREES) -> np.ndarray:
+    """Mean power spectrum of the grains' normalised radius fields r = R / mean(R) - 1: (degrees,)
+    for degree / mode 1..degrees.
+
+    2D: the Fourier power |c_k|^2 of r(theta) on its polar mesh (mode k = k lobes).
+    3D: the power sum_m a_lm^2 / (4 pi) of degree l of the least-squares real spherical-harmonic
+    fit of r on the mesh directions (l <= ``degrees``; the thesis' 16 x (8 + poles) mesh has 130
+    directions for the 81 coefficients of l <= 8). Each grain uses its own mesh, so that parents
+    and clones on different meshes compare; degree 2 is the elongation, higher degrees the
+    angularity.
+    """
+    ds = list(descriptors)
+    if not ds:
+        raise ValueError("descriptors: empty; allowed: a non-empty list of Descriptors")
+    if int(degrees) != degrees or degrees < 1:
+        raise ValueError(f"degrees: {degrees!r}; allowed: an integer >= 1")
+    out = []
+    basis = {}
+    for d in ds:
+        r = np.asarray(d.radius_field, dtype=np.float64)
+        r = r / r.mean() - 1.0
+        if d.dim == 2:
+            if len(r) < 2 * degrees + 1:
+                raise ValueError(f"degrees: {degrees} needs a polar mesh of >= {2 * degrees + 1} angles; "
+                                 f"allowed: degrees <= {(len(r) - 1) // 2}")
+            c = np.fft.rfft(r) / len(r)
+            out.append(2.0 * np.abs(c[1:degrees + 1]) ** 2)
+        else:
+            key = d.mesh
+            if key not in basis:
+                if d.mesh.size < (degrees + 1) ** 2:
+                    raise ValueError(f"degrees: {degrees} needs >= {(degrees + 1) ** 2} mesh directions; "
+                                     f"{d.mesh.name} has {d.mesh.size}")
+                basis[key] = np.linalg.pinv(_real_sph_harm(degrees, d.mesh.directions()))
+            a = basis[key] @ r
+            out.append(np.array([np.sum(a[l * l:(l + 1) ** 2] ** 2) for l in range(1, degrees + 1)]) / (4 * np.pi))
+    return np.mean(out, axis=0)
 
 
 def _descs(x, name) -> list[Descriptors]:
@@ -1103,13 +1179,15 @@ class MutationReport:
 
     rows: {quantity: {parent_mean, clone_mean, mean_error, parent_std, clone_std, std_error,
     ks, ks_pvalue}}; gradation: {"parents": (D10, D30, D60, Cu, Cc), "clones": (...),
-    "cu_error": .., "cc_error": ..}.
+    "cu_error": .., "cc_error": ..}; spectrum: {"parents": (L,), "clones": (L,), "error": (L,)
+    relative error of the mean radius-field power per degree 1..L (:func:`radius_spectrum`)}.
     """
 
     rows: dict
     gradation: dict
     n_parents: int
     n_clones: int
+    spectrum: dict = field(default_factory=dict)
 
     def max_mean_error(self) -> float:
         return max(r["mean_error"] for r in self.rows.values())
@@ -1134,6 +1212,10 @@ class MutationReport:
             f"Cu = D60/D10: parents {gp[3]:.3f}, clones {gc[3]:.3f} ({100 * self.gradation['cu_error']:.2f} %); "
             f"Cc = D30^2/(D10 D60): parents {gp[4]:.3f}, clones {gc[4]:.3f} ({100 * self.gradation['cc_error']:.2f} %)"
         )
+        if self.spectrum:
+            e = self.spectrum["error"]
+            lines.append("radius-field power per degree 1.." + str(len(e)) + ", error %: "
+                         + " ".join(f"{100 * v:.1f}" for v in e))
         return "\n".join(lines)
 
 
@@ -1160,7 +1242,11 @@ def mutation_report(parents, clones, *, quantities=REPORT_QUANTITIES) -> Mutatio
     dc = np.array([d.equivalent_diameter for d in c])
     gp, gc = _gradation(dp), _gradation(dc)
     grad = {"parents": gp, "clones": gc, "cu_error": abs(gc[3] - gp[3]) / gp[3], "cc_error": abs(gc[4] - gp[4]) / gp[4]}
-    return MutationReport(rows=rows, gradation=grad, n_parents=len(p), n_clones=len(c))
+    sp, sc = radius_spectrum(p), radius_spectrum(c)
+    err = np.full_like(sp, np.nan)
+    np.divide(np.abs(sc - sp), sp, out=err, where=sp > 0)
+    spec = {"parents": sp, "clones": sc, "error": err}
+    return MutationReport(rows=rows, gradation=grad, n_parents=len(p), n_clones=len(c), spectrum=spec)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -650,25 +650,28 @@ def synthetic_scan(grains, spacing: float, *, blur: float = 1.0, noise: float = 
 
 
 def segment_scan(image, *, prefilter: float = 1.0, threshold: float | None = None,
-                 split_depth: float | None = 2.0, min_voxels: int = 8) -> np.ndarray:
+                 neck_ratio: float | None = 0.85, min_voxels: int = 8) -> np.ndarray:
     """Labels of the grains in a grey-level image / volume: the usual CT pipeline.
 
     1. a Gaussian of ``prefilter`` pixels against the noise;
     2. threshold (default Otsu's, ``skimage.filters.threshold_otsu``), holes filled;
-    3. the Euclidean distance transform of the solid; one marker per regional maximum that
-       stands at least ``split_depth`` pixels above the saddle joining it to a higher one
-       (``skimage.morphology.h_maxima``);
-    4. a watershed of the negated distance from those markers inside the solid
-       (``skimage.segmentation.watershed``): touching grains are split along their necks;
+    3. the Euclidean distance transform d of the solid; one marker per regional maximum of d
+       unless a higher one is reached over a saddle above ``neck_ratio`` times its height
+       (the h-maxima of log(1 + d) at depth -log(neck_ratio), by morphological reconstruction,
+       ``skimage.morphology.reconstruction``: a relative depth, so that large and small grains
+       are split alike);
+    4. a watershed of -d from those markers inside the solid (``skimage.segmentation.watershed``):
+       touching grains are split along their necks;
     5. labels smaller than ``min_voxels`` pixels dropped; labels renumbered 1..n.
 
-    ``split_depth`` is the knob of the separation: two touching grains of inscribed radii r1, r2
-    joined by a neck of half-width w are split when min(r1, r2) - w > split_depth; an elongated
-    grain whose distance ridge dips by more than it is over-split. ``split_depth=None``: no
-    watershed, one label per connected component of the solid.
+    ``neck_ratio`` (default 0.85) is the knob of the separation: two touching grains are split
+    where the half-width of the neck between them is below ``neck_ratio`` times the smaller one's
+    inscribed radius; a grain whose own distance ridge dips below that is over-split (elongated,
+    bent grains), a wide face-to-face contact is not split. ``neck_ratio=None``: no watershed, one
+    label per connected component of the solid.
     """
     from skimage.filters import threshold_otsu
-    from skimage.morphology import h_maxima
+    from skimage.morphology import reconstruction
     from skimage.segmentation import watershed
 
     img = np.asarray(image, dtype=np.float64)
@@ -676,9 +679,10 @@ def segment_scan(image, *, prefilter: float = 1.0, threshold: float | None = Non
         raise ValueError(f"image: ndim {img.ndim}; allowed: 2 (image) or 3 (volume)")
     if not np.all(np.isfinite(img)):
         raise ValueError("image: contains NaN or inf; allowed: finite grey values")
-    for name, v in (("prefilter", prefilter), ("split_depth", 0.0 if split_depth is None else split_depth)):
-        if isinstance(v, bool) or not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"{name}: {v!r}; allowed: a finite value >= 0 (pixels)")
+    if isinstance(prefilter, bool) or not (np.isfinite(prefilter) and prefilter >= 0):
+        raise ValueError(f"prefilter: {prefilter!r}; allowed: a finite value >= 0 (pixels)")
+    if neck_ratio is not None and (isinstance(neck_ratio, bool) or not (0 < neck_ratio < 1)):
+        raise ValueError(f"neck_ratio: {neck_ratio!r}; allowed: None or 0 < neck_ratio < 1")
     if int(min_voxels) != min_voxels or min_voxels < 1:
         raise ValueError(f"min_voxels: {min_voxels!r}; allowed: an integer >= 1")
     sm = ndimage.gaussian_filter(img, prefilter, mode="nearest") if prefilter > 0 else img
@@ -686,12 +690,20 @@ def segment_scan(image, *, prefilter: float = 1.0, threshold: float | None = Non
     solid = ndimage.binary_fill_holes(sm > t)
     if not solid.any():
         raise ValueError(f"threshold: {t:g} leaves no solid pixel; allowed: a value below the grains' grey level")
-    if split_depth is None:
+    if neck_ratio is None:
         labels = ndimage.label(solid)[0]
     else:
         dist = ndimage.distance_transform_edt(solid)
-        markers, _ = ndimage.label(h_maxima(dist, split_depth) if split_depth > 0 else
-                                   (dist == ndimage.maximum_filter(dist, size=3)) & solid)
+        # the domes of log(1 + d) that stand h above the saddles to higher ones; one marker per
+        # dome (its peaks of equal height are several separate pixels, joined by the dome)
+        f = np.log1p(dist)
+        h = -np.log(neck_ratio)
+        rec = reconstruction(f - h, f, method="dilation")
+        caps, _ = ndimage.label(f - rec > 1e-9 * h, structure=np.ones((3,) * img.ndim))
+        top = ndimage.maximum(f - rec, caps, np.arange(1, caps.max() + 1))
+        lut = np.zeros(caps.max() + 1, dtype=np.int32)
+        lut[1:][np.asarray(top) >= h * (1 - 1e-9)] = 1
+        markers, _ = ndimage.label(lut[caps] > 0, structure=np.ones((3,) * img.ndim))
         labels = watershed(-dist, markers, mask=solid)
     sizes = np.bincount(labels.ravel())
     keep = np.flatnonzero(sizes >= min_voxels)

@@ -40,7 +40,7 @@ def scanned(ls, h, cond, seed):
     """The level set of ``ls`` as segmented from a scan of pixel size h."""
     c = CONDITIONS[cond]
     img, _, _ = P.synthetic_scan([ls], h, blur=c["blur"], noise=c["noise"], seed=seed)
-    lab = P.segment_scan(img, prefilter=c["prefilter"], threshold=c["threshold"], split_depth=None)
+    lab = P.segment_scan(img, prefilter=c["prefilter"], threshold=c["threshold"], neck_ratio=None)
     if lab.max() > 1:  # specks of noise: the grain is the largest component
         lab = np.where(lab == 1 + np.argmax(np.bincount(lab.ravel())[1:]), 1, 0)
     return P.load_labels(lab, spacing=h)[1]

@@ -1,0 +1,252 @@
+"""Do clones behave like their parents? Peak and critical-state friction of an RVE of clones and
+an RVE of their parents, over several seeds, in 2D and 3D (thesis Ch. 4; issue 16).
+
+Geometric cloning is judged by morphology (the mutation report); what a user needs is that an
+RVE built from clones has the mechanics of one built from the parents. The thesis checked this for
+one case. Here, for each seed s:
+
+1. SYNTHETIC parents (:func:`rve.parents.synthetic_parents`, seed s; exact signed distances);
+2. as many PCA clones of them (:func:`rve.cloning.clone`, seed 1000 + s);
+3. two periodic RVEs of ``n_grains`` grains, one drawing its grains from the parents' templates,
+   one from the clones', otherwise identical (:func:`rve.packing.generate` with the same
+   PackingSpec and seed: the same equivalent diameters, uniform in ``d_low``-``d_high``, so the
+   comparison is of shape, not of gradation; the volumetric contact law, k_n = k_t =
+   ``stiffness_ratio`` p / d, mu = 0.5);
+4. each consolidated isotropically to p (compaction friction 0.1) and sheared (2D: drained biaxial,
+   :func:`rve.diagnostics.run_biaxial`; 3D: drained triaxial along z with both lateral stresses
+   servo-held), at the same inertial number;
+5. Phi_peak = the largest mobilized friction angle, Phi_cs = the critical-state value of
+   :func:`rve.diagnostics.summarize_test` (its critical-state window when found, else the mean
+   over the last quarter of the test; ``cs_found`` says which).
+
+Printed: per seed Phi_peak and Phi_cs of both RVEs; over the seeds the mean +- standard deviation
+of each, and of the paired difference clones - parents with its t statistic (the difference
+divided by its standard error): within the seed scatter when |t| < 2.
+
+**Sizes.** The smoke size (``FEMDEM_SMOKE=1``, or ``setup(smoke=True)``) is a test that the chain
+runs: 2D 60 grains to 12 % axial strain, 3D 32 grains to 3 %; at that size a 2D sample mostly
+passes its peak (7 of 8 RVEs of seeds 0-3) but does not reach a critical state, a 3D one does not
+pass its peak. The full size, which
+this session did not run (the DEM engine was being changed beside it):
+
+    python examples/clones_vs_parents.py --dim 2 --seeds 5     # 400 grains, 25 % axial strain
+    python examples/clones_vs_parents.py --dim 3 --seeds 3     # 64 grains, 20 % axial strain
+
+(``--workers N`` runs the seeds in N processes.)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+try:
+    import rve  # noqa: F401
+except ImportError:  # a checkout without `pip install -e .`
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _smoke(smoke) -> bool:
+    if smoke is None:
+        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    return bool(smoke)
+
+
+def setup(smoke: bool | None = None, dim: int = 2, seeds=(0, 1, 2)) -> dict:
+    small = _smoke(smoke)
+    common = {"dim": dim, "seeds": tuple(seeds), "pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1,
+              "d_low": 0.7, "d_high": 1.3, "local_damping": 0.3, "consolidation_tol": 0.02,
+              "clone_seed_offset": 1000}
+    if dim == 2:
+        cfg = {**common, "stiffness_ratio": 3000.0, "initial_solid_fraction": 0.2, "unbalanced_tol": 0.1,
+               "consolidation_gain": 0.1, "stall_checks": 50, "cells_across": 24,
+               "parents_kw": {"size": 1.0, "size_cv": 0.2, "rounding": (0.2, 0.8)}}
+        if small:
+            cfg.update(n_parents=12, n_grains=60, axial_strain=0.12, increments=24, inertial_number=4e-3)
+        else:
+            cfg.update(n_parents=40, n_grains=400, axial_strain=0.25, increments=50, inertial_number=2e-3)
+    else:
+        cfg = {**common, "stiffness_ratio": 4000.0, "initial_solid_fraction": 0.05, "unbalanced_tol": 0.05,
+               "consolidation_gain": 0.01, "shear_gain": 0.02, "stall_checks": 50, "cells_across": 12,
+               "node_spacing": 0.2 if small else 0.15, "d_low": 0.8, "d_high": 1.2,
+               "parents_kw": {"size": 1.0, "size_cv": 0.2, "elongation": (0.6, 1.0), "flatness": (0.6, 1.0),
+                              "rounding": (0.3, 0.8)}}
+        cfg["max_elongation"] = 2.2  # as examples/rve_clones_3d.py: long grains need large cells
+        if small:
+            cfg.update(n_parents=10, n_grains=32, axial_strain=0.03, increments=6, inertial_number=1e-3)
+        else:
+            cfg.update(n_parents=24, n_grains=64, axial_strain=0.20, increments=40, inertial_number=1e-3)
+    cfg["n_clones"] = cfg["n_parents"]
+    return cfg
+
+
+def grain_sets(cfg: dict, seed: int) -> dict:
+    """The parents and their PCA clones as level sets, with the clones' mutation report.
+
+    With ``max_elongation`` (3D), parents and clones are cut alike: parents with L / S above it are
+    dropped before the cloning, twice as many clones are made and the first ones within the bound
+    kept (:func:`rve.cloning.select_clones`), as many as parents are left."""
+    from rve.cloning import CloningKnobs, clone, extract_dna, mutation_report, select_clones
+    from rve.morphology import principal_dimensions
+    from rve.parents import synthetic_parents
+
+    parents = synthetic_parents(cfg["n_parents"], dim=cfg["dim"], seed=seed, cells_across=cfg["cells_across"],
+                                **cfg["parents_kw"])
+    emax = cfg.get("max_elongation")
+    if emax is not None:
+        parents = [ls for ls in parents if principal_dimensions(ls)[0] / principal_dimensions(ls)[-1] <= emax]
+    knobs = CloningKnobs(cells_across=cfg["cells_across"])
+    dna = extract_dna(parents, mesh=knobs.mesh_for(cfg["dim"], "pca"))
+    n = len(parents)
+    cs = clone(dna, 2 * n if emax is not None else n, method="pca", knobs=knobs,
+               seed=cfg["clone_seed_offset"] + seed)
+    if emax is not None:
+        cs = select_clones(cs, max_elongation=emax, count=min(n, int(np.sum(cs.elongation <= emax))))
+    return {"parents": list(parents), "clones": list(cs.levelsets), "report": mutation_report(dna, cs)}
+
+
+def _templates(levelsets, cfg):
+    from rve.template import GrainTemplate
+
+    kw = {} if cfg["dim"] == 2 else {"max_node_spacing_fraction": cfg["node_spacing"]}
+    return [GrainTemplate.from_levelset(ls, name=f"g{i}", **kw) for i, ls in enumerate(levelsets)]
+
+
+def make_cell(templates, cfg: dict, seed: int):
+    """A periodic RVE of the templates, consolidated to the confining pressure."""
+    from rve.contact import ContactLaw
+    from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+    from rve.template import pack_templates
+
+    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
+    kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean
+    law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
+    spec = PackingSpec(n=cfg["n_grains"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+                       seed=seed, initial_solid_fraction=cfg["initial_solid_fraction"])
+    cell = generate(pack_templates(templates), spec, law, mode="periodic", local_damping=cfg["local_damping"])
+    summ = consolidate(cell, cfg["pressure"], compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
+                       unbalanced_tol=cfg["unbalanced_tol"], servo_gain=cfg["consolidation_gain"],
+                       max_steps=600000, stall_checks=cfg["stall_checks"])
+    cell.strain[:] = 0.0
+    if cfg["dim"] == 3:
+        cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])
+    return cell, summ
+
+
+def _rate(cfg):
+    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
+    return cfg["inertial_number"] / d_mean * math.sqrt(cfg["pressure"] / 1.0)  # density 1
+
+
+def shear(cell, cfg: dict) -> dict:
+    """The drained shear test; returns the series summarize_test reads."""
+    from rve import diagnostics as D
+    from rve.homogenize import invariants
+
+    if cfg["dim"] == 2:
+        s = D.run_biaxial(cell, cfg["pressure"], cfg["axial_strain"], cfg["increments"], strain_rate=_rate(cfg),
+                          names=("friction_angle", "strain", "void_ratio"))
+        return {k: v for k, v in s.items() if isinstance(v, np.ndarray)}
+    p, n = cfg["pressure"], cfg["increments"]
+    de_ax = cfg["axial_strain"] / n
+    steps = max(1, int(math.ceil(de_ax / (_rate(cfg) * cell.sim.dt))))
+    de = np.zeros(6)
+    de[2] = -de_ax
+    target = np.full(6, np.nan)
+    target[:2] = -p
+    rows = {"axial_strain": [], "equivalent_strain": [], "volumetric_strain": [], "friction_angle": [],
+            "void_ratio": [], "p": []}
+
+    def record(r):
+        inv = invariants(r.stress_tensor)
+        e = -np.asarray(cell.strain[:3], float)
+        rows["axial_strain"].append(e[2])
+        # the deviatoric (equivalent) strain of the triaxial path: (2/3)(e_ax - e_lat), compression +
+        rows["equivalent_strain"].append(2.0 / 3.0 * (e[2] - 0.5 * (e[0] + e[1])))
+        rows["volumetric_strain"].append(float(np.sum(e)))
+        rows["friction_angle"].append(inv["friction_angle"])
+        rows["void_ratio"].append(r.diagnostics["void_ratio"])
+        rows["p"].append(inv["p"])
+
+    record(cell.response())
+    for _ in range(n):
+        record(cell.deform(de, stress_target=target, steps=steps))
+    return {k: np.asarray(v, float) for k, v in rows.items()}
+
+
+def one_seed(cfg: dict, seed: int) -> dict:
+    """Both RVEs of one seed: Phi_peak, Phi_cs and whether the peak and the critical state were reached."""
+    from rve import diagnostics as D
+
+    t0 = time.perf_counter()
+    gs = grain_sets(cfg, seed)
+    out = {"seed": seed, "report": gs["report"]}
+    for kind in ("parents", "clones"):
+        cell, cons = make_cell(_templates(gs[kind], cfg), cfg, seed)
+        s = shear(cell, cfg)
+        summ = D.summarize_test(s)
+        ph = s["friction_angle"]
+        k = int(np.nanargmax(ph))
+        out[kind] = {"phi_peak": summ["phi_peak"], "phi_cs": summ["phi_cv"], "cs_found": bool(summ["cs_found"]),
+                     # past the peak: it is not the last point and the angle fell from it by a degree
+                     "peak_reached": bool(k < len(ph) - 1 and ph[k] - ph[-1] > 1.0),
+                     "void_ratio_0": float(cons["void_ratio"]), "stalled": bool(cons.get("stalled", False)),
+                     "series": s}
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def _job(args):
+    cfg, seed = args
+    return one_seed(cfg, seed)
+
+
+def run(cfg: dict | None = None, workers: int = 1) -> dict:
+    from rve.diagnostics import parallel_map
+
+    cfg = setup() if cfg is None else cfg
+    res = parallel_map(_job, [(cfg, s) for s in cfg["seeds"]], workers)
+    stats = {}
+    for q in ("phi_peak", "phi_cs"):
+        a = np.array([r["parents"][q] for r in res])
+        b = np.array([r["clones"][q] for r in res])
+        d = b - a
+        n = len(d)
+        sd = float(d.std(ddof=1)) if n > 1 else float("nan")
+        stats[q] = {"parents": (float(a.mean()), float(a.std(ddof=1)) if n > 1 else float("nan")),
+                    "clones": (float(b.mean()), float(b.std(ddof=1)) if n > 1 else float("nan")),
+                    "difference": (float(d.mean()), sd), "t": float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0
+                    else float("nan"), "n": n}
+    return {"config": cfg, "seeds": res, "stats": stats}
+
+
+def summary(out: dict) -> str:
+    cfg = out["config"]
+    lines = [f"{cfg['dim']}D, {cfg['n_grains']} grains from {cfg['n_parents']} parents / {cfg['n_clones']} PCA clones, "
+             f"{100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}"]
+    for r in out["seeds"]:
+        pa, cl = r["parents"], r["clones"]
+        lines.append(f"  seed {r['seed']}: parents Phi_peak {pa['phi_peak']:.2f} Phi_cs {pa['phi_cs']:.2f} "
+                     f"(peak passed {pa['peak_reached']}, CS found {pa['cs_found']}) | clones Phi_peak "
+                     f"{cl['phi_peak']:.2f} Phi_cs {cl['phi_cs']:.2f} (peak passed {cl['peak_reached']}, CS found "
+                     f"{cl['cs_found']}); {r['seconds']:.0f} s")
+    for q, s in out["stats"].items():
+        lines.append(f"{q}: parents {s['parents'][0]:.2f} +- {s['parents'][1]:.2f}, clones {s['clones'][0]:.2f} +- "
+                     f"{s['clones'][1]:.2f}, clones - parents {s['difference'][0]:+.2f} +- {s['difference'][1]:.2f} "
+                     f"deg (t = {s['t']:.2f}, {s['n']} seeds)")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--dim", type=int, default=2)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=1)
+    a = ap.parse_args()
+    print(summary(run(setup(dim=a.dim, seeds=range(a.seeds)), workers=a.workers)))
