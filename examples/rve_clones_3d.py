@@ -43,9 +43,12 @@ sin phi = (s1 - s3) / (s1 + s3)) over the shear. Full size (24 parents, 32 clone
 L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 % axial strain;
 about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees
 (37.0 at the end), void ratio 0.51 and coordination 7.75 after consolidation, net dilation of
-6.8 % at the end, lateral stresses within 2.9 %. Smoke size (``FEMDEM_SMOKE=1``: 12 parents,
-16 clones, 6 kept, 16 grains, 298 nodes at 0.2 d, 3 % axial strain; 26 s, of which 16 s make the
-library): 37.8 degrees, still rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
+6.8 % at the end, lateral stresses within 2.9 % - measured before the corner detection of
+:mod:`rve.morphology` was tied to the grain size (2027-01), which changed the roundness the
+clones are polished to; not re-run since. Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones,
+6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the contact
+cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a shared
+machine): 32.7 degrees, still rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
 positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
 stresses within 10 %. The kept clones are not the parents' population: the filter removes the
 most elongated third (see the mutation report the example prints).
@@ -95,7 +98,7 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
               "parents_kw": {"size": 1.0, "size_cv": 0.2, "elongation": (0.6, 1.0), "flatness": (0.6, 1.0),
                              "rounding": (0.3, 0.8)}}
     if small:
-        cfg = {**common, "n_parents": 12, "n_clones": 16, "n_templates": 6, "node_spacing": 0.2, "n_grains": 16,
+        cfg = {**common, "n_parents": 12, "n_clones": 16, "n_templates": 6, "node_spacing": 0.2, "n_grains": 24,
                "axial_strain": 0.03, "increments": 6}
     else:
         cfg = {**common, "n_parents": 24, "n_clones": 32, "n_templates": 12, "node_spacing": 0.15, "n_grains": 64,
