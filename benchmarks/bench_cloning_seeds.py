@@ -7,9 +7,11 @@ method: the mean +- standard deviation over the seeds of the *signed* relative e
 C_c, and of the radius-field power per degree (:func:`rve.cloning.radius_spectrum`), each
 labelled with what the method does to it:
 
-* ``imposed``: sampled per clone and mapped onto it (PCA v3: D and the proportions I/L, S/L, so
-  the aspect ratio; the thesis method: the aspect ratio and the minimum dimension, each from its
-  own histogram), so its error is small by construction;
+* ``imposed``: sampled per clone and mapped onto the finished clone (PCA v3: D and the
+  proportions I/L, S/L, so the aspect ratio), so its error is small by construction;
+* ``embryo``: sampled per clone but only for its embryo (the thesis method: the aspect ratio and
+  the minimum dimension, each from its own histogram); the development noise and the polishing
+  change it afterwards;
 * ``matched``: roundness, polished towards sampled targets (both methods; polishing only raises
   roundness, so embryos rounder than their target stay too round);
 * ``via D``: C_u and C_c, functions of the diameter distribution (imposed by v3, free otherwise);
@@ -37,7 +39,7 @@ def role(method: str, model: str | None, q: str) -> str:
     if q == "roundness":
         return "matched"
     if method == "thesis":
-        return "imposed" if q == "aspect_ratio" else ("free" if q not in ("cu", "cc") else "free")
+        return "embryo" if q == "aspect_ratio" else "free"
     if model == "v3":
         if q in ("aspect_ratio", "equivalent_diameter"):
             return "imposed"

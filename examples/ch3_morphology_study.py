@@ -101,7 +101,10 @@ def setup(smoke: bool | None = None) -> dict:
 def grain(sphericity: float, roundness: float, cells_across: int):
     """The chart shape, its template (body frame, nodes at 0.08 d) and its measured descriptors."""
     ls = chart_shape(sphericity, roundness, cells_across=cells_across)
-    desc = M.describe(ls)
+    # exact level sets: no noise to smooth away, so the corners are resolved at one grid spacing
+    # (the default smoothing, 0.15 r_in, is for segmented images and reads the R = 0.1 corners
+    # of the least regular shape as 0.23)
+    desc = M.describe(ls, smoothing=0.0)
     return ls, GrainTemplate.from_levelset(ls, name=f"S{sphericity}_R{roundness}"), desc
 
 
