@@ -17,25 +17,24 @@ a construction that shares nothing with the cloning model). The example
 4. under ``__main__``, writes the histogram overlays (Figs. 4.9-4.12) and a parents/clones gallery
    (Fig. 4.8) as PNGs.
 
-What to expect (2D, full size, measured): the thesis method drifts where its genes are
-correlated in the parents - a large minimum dimension drawn with a small aspect ratio gives an
-oversized grain, so the diameter and volume/surface spreads come out far too wide (+35.5 % and
-+26.5 %; the thesis reports 19.45 % and 36.57 %) - and its one-sided polishing overshoots the
-roundness (+11.3 % on the mean). The PCA method keeps the joint statistics: every mean within 2 %
-(aspect ratio 1.50 %, roundness 0.05 %, diameter 1.15 %, volume/surface 1.96 %) and every
-standard deviation within 4 % (3.74, 1.18, 0.71, 0.78 %); C_u 1.6 %, C_c 0.6 %.
-In 3D (``setup(dim=3)``: 120 parents, 240 clones, seed 0) the PCA method uses model "v3" (the
-diameter and the principal proportions sampled jointly with the PCA scores, then matched; see
-:mod:`rve.cloning`) and meets the goals on every quantity it clones: mean / spread errors aspect
-ratio 0.28 / 0.19 %, roundness 0.00 / 0.33 %, diameter 0.02 / 0.70 %; C_u 1.2 %, C_c 3.9 %. The
-volume/surface control, which the cloning does not use, is 0.15 / 5.2 %. The thesis method is far
-off on size and volume/surface (diameter mean 29 %, spread 112 %, measured earlier). Before v3,
-model v2 gave aspect ratio 3.3 / 7.7 % and diameter 0.28 / 6.3 % (v1: aspect ratio -8.6 %).
+What to expect: over seeds, ``benchmarks/bench_cloning_seeds.py`` measures both methods at this
+example's full sizes (docs/morphology.md, "Chapter 4", signed errors, mean +- std): in 2D (5
+seeds) the thesis method drifts where its genes are correlated in the parents - a large minimum
+dimension drawn with a small aspect ratio gives an oversized grain, so the diameter and
+volume/surface spreads come out far too wide (+41.8 +- 6.7 % and +27.0 +- 2.4 %; the thesis, in
+3D, reports 19.45 % and 36.57 %) - and its one-sided polishing overshoots the roundness
+(+10.8 +- 0.8 % on the mean); the PCA method (model v1) keeps every mean within 1.5 % except the
+sphericity (+3.1 +- 0.9 %) and every spread within 3.5 %. In 3D (3 seeds) PCA model v3 imposes the
+diameter and the proportions on each clone (errors near zero by construction), misses the
+roundness mean by +9.8 +- 1.2 % (its embryos are rounder than their targets at the corner
+smoothing of images), and is off by -3.2 +- 0.7 % on volume/surface, which it does not use; the
+thesis method is off by +17.7 +- 3.3 % on the diameter mean and +93 +- 16 % on its spread.
 
 **The documented number**: ``aspect_ratio_mean_error_pca``, the relative error of the mean
-aspect ratio of the PCA clones with respect to the parents. Full size (2D, 300 parents, 1000
-clones, seed 0): 1.50 % (thesis method: 0.32 %). Smoke size (``FEMDEM_SMOKE=1``: 40 parents,
-40 clones): 4.84 %; ``tests/rve/test_cloning.py`` asserts it is below 8 % at the smoke size.
+aspect ratio of the PCA clones with respect to the parents. Over 5 seeds at the full size (2D,
+300 parents, 1000 clones): 1.31 +- 0.80 % (signed -1.31; thesis method +0.85 +- 0.86 %). Smoke
+size (``FEMDEM_SMOKE=1``: 40 parents, 40 clones, seed 0): 4.86 %; ``tests/rve/test_cloning.py``
+asserts it is below 8 % at the smoke size.
 
 Run it: ``python examples/cloning_synthetic.py`` (about four minutes on one core; PNGs under
 ``results/cloning_synthetic``), or ``FEMDEM_SMOKE=1 python examples/cloning_synthetic.py``.
