@@ -109,11 +109,12 @@ def main(argv=None):
                   f"{s.mean():+.2f} +- {s.std(ddof=1):.2f} |")
         for q in ("cu", "cc"):
             v = np.array([x[q] for x in rows]) * 100
-            print(f"| {q.upper()[0]}_{q[1]} | {role(method, model, q)} | {v.mean():+.2f} +- {v.std(ddof=1):.2f} | |")
+            print(f"| {q.upper()[0]}_{q[1]} | {role(method, model, q)} | {v.mean():+.2f} +- "
+                  f"{v.std(ddof=1):.2f} | |")
         pk = [k for k in keys if k.startswith("power.")]
+        power = [np.array([x[k] for x in rows]) * 100 for k in pk]
         print("| radius power, degree " + " / ".join(k.split(".")[1] for k in pk) + " | free | "
-              + " / ".join(f"{np.mean([x[k] for x in rows]) * 100:+.0f}+-{np.std([x[k] for x in rows], ddof=1) * 100:.0f}"
-                           for k in pk) + " | |")
+              + " / ".join(f"{v.mean():+.0f}+-{v.std(ddof=1):.0f}" for v in power) + " | |")
         e = np.array([x["embryos rounder than target"] for x in rows]) * 100
         print(f"embryos rounder than their target: {e.mean():.0f} +- {e.std(ddof=1):.0f} %; "
               f"{np.mean(secs):.0f} +- {np.std(secs, ddof=1):.0f} s per seed (clone + report)\n", flush=True)

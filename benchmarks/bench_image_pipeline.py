@@ -59,8 +59,9 @@ def main(argv=None):
         worst.append(px.max(axis=0))
         print(f"seed {seed}: scanned {rows[-1][0]}, recovered {rows[-1][1]}, matched one-to-one {one}; mean |err| "
               f"D {rows[-1][3]:.4f} S {rows[-1][4]:.4f} AR {rows[-1][5]:.4f} R {rows[-1][6]:.4f}; "
-              f"|mean R error| {rows[-1][7]:.4f}; worst grain in px: D {px[:, 0].max():.2f} S {px[:, 1].max():.2f} "
-              f"AR {px[:, 2].max():.2f} R {px[:, 3].max():.2f}; mean r_in {rows[-1][8]:.1f} px", flush=True)
+              f"|mean R error| {rows[-1][7]:.4f}; worst grain in px: D {px[:, 0].max():.2f} "
+              f"S {px[:, 1].max():.2f} AR {px[:, 2].max():.2f} R {px[:, 3].max():.2f}; "
+              f"mean r_in {rows[-1][8]:.1f} px", flush=True)
     r = np.array(rows)
     w = np.array(worst)
     names = ["scanned", "recovered", "matched one-to-one", "mean |dD/D|", "mean |dS|", "mean |dAR|", "mean |dR|",
@@ -69,7 +70,8 @@ def main(argv=None):
     for k, n in enumerate(names):
         print(f"  {n:22s} {r[:, k].mean():.4f} +- {r[:, k].std(ddof=1):.4f}")
     for k, n in enumerate(("D", "S", "AR", "R")):
-        print(f"  worst grain {n} [px]     {w[:, k].mean():.2f} +- {w[:, k].std(ddof=1):.2f} (max {w[:, k].max():.2f})")
+        print(f"  worst grain {n} [px]     {w[:, k].mean():.2f} +- {w[:, k].std(ddof=1):.2f} "
+              f"(max {w[:, k].max():.2f})")
     print(f"{time.perf_counter() - t0:.0f} s")
 
 

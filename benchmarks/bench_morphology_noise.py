@@ -29,6 +29,7 @@ import argparse
 import time
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from rve import morphology as M
 from rve import parents as P
@@ -124,9 +125,8 @@ def run(dims=(2, 3), seeds=5, smoothing=M.SMOOTHING_DEFAULT):
                     vals = []
                     for sd in range(n_seeds):
                         rng = np.random.default_rng(1000 * sd + px)
-                        rot = rng.uniform(0, 2 * np.pi) if dim == 2 else \
-                            __import__("scipy.spatial.transform", fromlist=["Rotation"]).Rotation.random(
-                                random_state=rng).as_matrix()
+                        rot = (rng.uniform(0, 2 * np.pi) if dim == 2
+                               else Rotation.random(random_state=rng).as_matrix())
                         ls = build(h / 2, rot).translated(rng.uniform(0, h, dim))
                         d = scan_descriptors(ls, h, cond, sd, smoothing)
                         vals.append((d.roundness - r_true, d.sphericity - s_true, d.n_corners))
@@ -137,8 +137,9 @@ def run(dims=(2, 3), seeds=5, smoothing=M.SMOOTHING_DEFAULT):
                                      dS=(v[:, 1].mean(), v[:, 1].std(ddof=1)),
                                      nc=(v[:, 2].mean(), v[:, 2].std(ddof=1))))
                     r = rows[-1]
-                    print(f"{dim}D {name:13s} r_in {px:4d} px {cond:6s}: R-R_true {r['dR'][0]:+.3f} +- {r['dR'][1]:.3f}"
-                          f"  S-S_true {r['dS'][0]:+.4f} +- {r['dS'][1]:.4f}  corners {r['nc'][0]:.1f} +- "
+                    print(f"{dim}D {name:13s} r_in {px:4d} px {cond:6s}: "
+                          f"R-R_true {r['dR'][0]:+.3f} +- {r['dR'][1]:.3f}  "
+                          f"S-S_true {r['dS'][0]:+.4f} +- {r['dS'][1]:.4f}  corners {r['nc'][0]:.1f} +- "
                           f"{r['nc'][1]:.1f} (true {n_true})  [exact LS: R-R_true {r['r_exact']:+.3f}; "
                           f"{r['n']} seeds]", flush=True)
     return rows

@@ -219,17 +219,17 @@ def run(cfg: dict | None = None, workers: int = 1) -> dict:
         d = b - a
         n = len(d)
         sd = float(d.std(ddof=1)) if n > 1 else float("nan")
-        stats[q] = {"parents": (float(a.mean()), float(a.std(ddof=1)) if n > 1 else float("nan")),
-                    "clones": (float(b.mean()), float(b.std(ddof=1)) if n > 1 else float("nan")),
-                    "difference": (float(d.mean()), sd), "t": float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0
-                    else float("nan"), "n": n}
+        spread = (lambda x: float(x.std(ddof=1))) if n > 1 else (lambda x: float("nan"))
+        t = float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0 else float("nan")
+        stats[q] = {"parents": (float(a.mean()), spread(a)), "clones": (float(b.mean()), spread(b)),
+                    "difference": (float(d.mean()), sd), "t": t, "n": n}
     return {"config": cfg, "seeds": res, "stats": stats}
 
 
 def summary(out: dict) -> str:
     cfg = out["config"]
-    lines = [f"{cfg['dim']}D, {cfg['n_grains']} grains from {cfg['n_parents']} parents / {cfg['n_clones']} PCA clones, "
-             f"{100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}"]
+    lines = [f"{cfg['dim']}D, {cfg['n_grains']} grains from {cfg['n_parents']} parents / {cfg['n_clones']} "
+             f"PCA clones, {100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}"]
     for r in out["seeds"]:
         pa, cl = r["parents"], r["clones"]
         lines.append(f"  seed {r['seed']}: parents Phi_peak {pa['phi_peak']:.2f} Phi_cs {pa['phi_cs']:.2f} "
@@ -237,9 +237,9 @@ def summary(out: dict) -> str:
                      f"{cl['phi_peak']:.2f} Phi_cs {cl['phi_cs']:.2f} (peak passed {cl['peak_reached']}, CS found "
                      f"{cl['cs_found']}); {r['seconds']:.0f} s")
     for q, s in out["stats"].items():
-        lines.append(f"{q}: parents {s['parents'][0]:.2f} +- {s['parents'][1]:.2f}, clones {s['clones'][0]:.2f} +- "
-                     f"{s['clones'][1]:.2f}, clones - parents {s['difference'][0]:+.2f} +- {s['difference'][1]:.2f} "
-                     f"deg (t = {s['t']:.2f}, {s['n']} seeds)")
+        (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["clones"], s["difference"]
+        lines.append(f"{q}: parents {pm:.2f} +- {ps:.2f}, clones {cm:.2f} +- {cs:.2f}, "
+                     f"clones - parents {dm:+.2f} +- {ds:.2f} deg (t = {s['t']:.2f}, {s['n']} seeds)")
     return "\n".join(lines)
 
 

@@ -16,8 +16,8 @@ SYNTHETIC scan, where the true grains are known and every step can be checked:
    pixels across the grains' mean largest extent set the resolution.
 4. **Segmentation.** :func:`rve.parents.segment_scan`: a Gaussian prefilter, Otsu's threshold,
    the distance transform of the solid, one marker per regional maximum not joined to a higher
-   one over a saddle above ``neck_ratio`` of its height, a watershed from those markers (scikit-image): touching grains are
-   split along their necks into labels.
+   one over a saddle above ``neck_ratio`` of its height, a watershed from those markers
+   (scikit-image): touching grains are split along their necks into labels.
 5. **Level sets.** :func:`rve.parents.load_labels`: one signed-distance level set per label.
 6. **Descriptors.** :func:`rve.morphology.describe` with its default smoothing (0.15 of each
    grain's inscribed radius: the scale at which pixel and segmentation noise stop looking like
@@ -117,7 +117,8 @@ def run(config: dict | None = None) -> dict:
     match = _match(recovered, truth_labels, origin, h)
     pairs = [(g, ref[m]) for g, m in zip(got, match) if m >= 0]
     err = {
-        "equivalent_diameter": np.array([abs(g.equivalent_diameter / r.equivalent_diameter - 1) for g, r in pairs]),
+        "equivalent_diameter": np.array([abs(g.equivalent_diameter / r.equivalent_diameter - 1)
+                                         for g, r in pairs]),
         "sphericity": np.array([abs(g.sphericity - r.sphericity) for g, r in pairs]),
         "aspect_ratio": np.array([abs(g.aspect_ratio - r.aspect_ratio) for g, r in pairs]),
         "roundness": np.array([abs(g.roundness - r.roundness) for g, r in pairs]),
@@ -154,7 +155,8 @@ def summary(res: dict) -> str:
         unit = " (relative)" if k == "equivalent_diameter" else ""
         lines.append(f"  |error| {k:20s}{unit}: mean {v.mean():.4f}, std {v.std(ddof=1):.4f}, max {v.max():.4f} "
                      f"over {len(v)} grains")
-    lines.append(f"  mean roundness: true {res['mean_roundness'][0]:.3f}, recovered {res['mean_roundness'][1]:.3f}")
+    true_r, got_r = res["mean_roundness"]
+    lines.append(f"  mean roundness: true {true_r:.3f}, recovered {got_r:.3f}")
     lines.append(res["report"].table())
     lines.append(f"{res['seconds']:.0f} s ({res['seconds_segmentation']:.1f} s to build, scan and segment)")
     return "\n".join(lines)

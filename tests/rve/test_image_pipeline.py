@@ -59,4 +59,5 @@ def test_clones_from_the_recovered_grains(result):
     # the PCA clones keep the recovered grains' size: at 8 parents the mean diameter's sampling
     # error is about std / sqrt(8) = 7 % of the mean (the parents' spread is 20 %)
     d = rep.rows["equivalent_diameter"]
-    assert d["clone_mean"] == pytest.approx(d["parent_mean"], rel=2 * d["parent_std"] / d["parent_mean"] / np.sqrt(8))
+    sampling = d["parent_std"] / d["parent_mean"] / np.sqrt(8)
+    assert d["clone_mean"] == pytest.approx(d["parent_mean"], rel=2 * sampling)

@@ -102,7 +102,8 @@ def test_ellipse_sphericity_aspect_ratio_and_roundness():
     for px in (60, 120):
         h = 1.0 / px
         for cond in CONDITIONS:
-            d = M.describe(scanned(shapes.ellipse(a, 1.0, spacing=h / 2).translated([0.3 * h, 0.7 * h]), h, cond, px))
+            ls = shapes.ellipse(a, 1.0, spacing=h / 2).translated([0.3 * h, 0.7 * h])
+            d = M.describe(scanned(ls, h, cond, px))
             assert d.n_corners == 2, (px, cond)
             assert d.roundness == pytest.approx(exact.roundness, abs=3 * h / d.inscribed_radius), (px, cond)
             assert d.sphericity == pytest.approx(0.6, abs=S_CELLS[cond] * 0.6 * h), (px, cond)
