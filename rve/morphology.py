@@ -33,10 +33,10 @@ Definitions (all lengths in the level set's units)
   segmentation noise (a rasterized disc's staircase has flats about sqrt(8 r g) long, whose
   curvature grows with the resolution) are not read as corners: the surface is smoothed by a
   Gaussian of width ``sigma = smoothing * r_in`` (knob ``smoothing``, default 0.15; in 2D never
-  below one grid spacing g). Corners sharper than about sigma are not resolved: on exact level sets a
-  corner of radius r reads about max(r, sigma) (measured in ``benchmarks/bench_morphology_noise.py``
-  and docs/morphology.md); ``smoothing=0`` (2D: sigma = g; 3D: none) suits exact, noise-free
-  level sets.
+  below one grid spacing g). Corners sharper than about sigma are not resolved: on exact 2D level
+  sets a corner of radius r reads about sqrt(r^2 + sigma^2), in 3D more (docs/morphology.md,
+  ``benchmarks/bench_morphology_noise.py``); ``smoothing=0`` (2D: sigma = g; 3D: none) suits
+  exact, noise-free level sets.
   2D: the zero contour is resampled at uniform arc length (``n_points`` points, default spacing
   g/2), smoothed along its length by a periodic Gaussian of width sigma, and its curvature kappa
   taken by central differences (times exp(-sigma^2 kappa^2 / 2), which undoes the shrinkage of a
