@@ -25,6 +25,7 @@ is printed by that rank, which then aborts the job so that no rank waits forever
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -351,12 +352,15 @@ def cmd_clone(args) -> int:
 def cmd_morphology(args) -> int:
     from rve import morphology
 
+    if args.smoothing is not None and not (math.isfinite(args.smoothing) and args.smoothing >= 0):
+        raise CommandError(f"--smoothing = {args.smoothing!r}; allowed: a finite value >= 0 (a fraction of each "
+                           "grain's inscribed radius; docs/morphology.md)")
     if args.csv:
         _check_new_file("--csv", args.csv, ".csv")
     grains, kind = _grains("FILE", args.file, args.spacing)
     if not grains:
         raise CommandError(f"FILE = {args.file!r}: no grain found; allowed: a file with at least one labelled grain")
-    descs = [morphology.describe(g) for g in grains]
+    descs = [morphology.describe(g, smoothing=args.smoothing) for g in grains]
     keys = ("equivalent_diameter", "aspect_ratio", "sphericity", "roundness", "regularity", "n_corners")
     rows = [[i] + [float(getattr(d, k)) for k in keys] for i, d in enumerate(descs)]
     head = ["grain"] + list(keys)
@@ -472,6 +476,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help=_GRAIN_FILES)
     p.add_argument("--spacing", type=float, default=1.0, help="voxel size (1.0)")
     p.add_argument("--csv", default=None, help="also write the table to this CSV file")
+    p.add_argument("--smoothing", type=float, default=None,
+                   help="corner smoothing, a fraction of each grain's inscribed radius (0.15; docs/morphology.md)")
     p.set_defaults(func=cmd_morphology)
 
     p = sub.add_parser("version", help="print the versions")
