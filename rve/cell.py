@@ -19,8 +19,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .boundaries import PeriodicCell, Wall
-from .engine import Simulation
+from .engine import PeriodicCell, Simulation, Wall
 from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
                          stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
 

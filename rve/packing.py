@@ -19,10 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .boundaries import PeriodicCell
 from .cell import Cell, CellKnobs, box_walls
-from .contact import ContactLaw
-from .engine import Simulation, State
+from .engine import ContactLaw, PeriodicCell, Simulation, State
 
 
 @dataclass(frozen=True)

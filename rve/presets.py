@@ -35,7 +35,7 @@ import warnings
 __all__ = ["PRESETS", "PRESET_NOTES", "KNOBS", "SAFE_DT_SAFETY", "apply_preset", "check_knob"]
 
 #: largest dt_safety accepted in 2D and 3D at the default damping (local 0.3, restitution 0.5):
-#: rve.integrate.stable_timestep gives 0.310 (2D) and 0.259 (3D) of the single-contact step for the
+#: rve.engine.integrate.stable_timestep gives 0.310 (2D) and 0.259 (3D) of the single-contact step for the
 #: densest packings, and the engine refuses more (docs/tradeoffs.md, "Safe envelope")
 SAFE_DT_SAFETY = 0.25
 

@@ -1,7 +1,8 @@
-"""The LS-DEM engine: grains, neighbours, contact, integration, boundaries (thesis Appendix B).
+"""The LS-DEM simulation: grains, neighbours, contact, integration, boundaries (thesis Appendix B).
 
-``Simulation`` wires the pure kernels of :mod:`rve.neighbors`, :mod:`rve.contact`,
-:mod:`rve.boundaries` and :mod:`rve.integrate` together; it holds no physics of its own.
+``Simulation`` wires the kernels of :mod:`rve.engine.neighbors`, :mod:`rve.engine.step` (which
+calls :mod:`rve.engine.pairs`, :mod:`rve.engine.walls` and :mod:`rve.engine.integrate`) together;
+it holds no physics of its own.
 
 One step (leapfrog):
   1. rebuild the Verlet list when grains or the cell have moved by more than half the skin
@@ -15,307 +16,22 @@ Units are the scene's (SI unless a scene chooses another consistent set).
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
-from dataclasses import dataclass, field, fields
+from dataclasses import fields
 
-import numba as nb
 import numpy as np
 
-from . import contact as _c
-from . import boundaries as _b
-from . import integrate as _i
-from .boundaries import PeriodicCell, Wall
-from .contact import ContactLaw
-from .contact import _pairs_2d_serial, _pairs_3d_serial
-from .template import TemplateBank
-from .integrate import (_rotations_2d_serial, _rotations_3d_serial, _step_2d_serial, _step_3d_serial,
-                        critical_timestep, max_dt_safety, stable_timestep)
+from . import files
+from . import step as _s
+from .integrate import critical_timestep, max_dt_safety, stable_timestep
+from .laws import ContactLaw
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
+from .records import Bank, BuildRef, CellRec, Csr, Grains, History, Knobs, PairOut, Pairs, WallOut, WallSet
+from .state import ContactSet, OverlapError, PeriodicCell, State
 
-FORMAT_VERSION = 1
-
-
-class OverlapError(RuntimeError):
-    """Raised when an overlap exceeds the allowed bound (time step too large, loads too high)."""
-
-
-@dataclass(frozen=True, eq=False)
-class State:
-    """Per-grain state arrays (n grains; dim 2 or 3).
-
-    pos (n, dim) centroids; vel (n, dim) velocities (fluctuations about the cell's affine field);
-    orient (n, 1) angle in 2D or (n, 4) unit quaternion (scalar first) in 3D, body -> world;
-    omega (n, 1|3) angular velocity (world); angmom (n, 3) angular momentum (world; 3D only,
-    (n, 0) in 2D); template (n,) index into the bank; scale (n,) size factor of the template;
-    density (n,); kn, kt, mu (n,) per-grain contact parameters (pairs combine them: harmonic
-    mean of stiffnesses, min of frictions); dof_free (n, 3|6) bool, False = velocity prescribed.
-    """
-
-    pos: np.ndarray
-    vel: np.ndarray
-    orient: np.ndarray
-    omega: np.ndarray
-    angmom: np.ndarray
-    template: np.ndarray
-    scale: np.ndarray
-    density: np.ndarray
-    kn: np.ndarray
-    kt: np.ndarray
-    mu: np.ndarray
-    dof_free: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return self.pos.shape[0]
-
-    @property
-    def dim(self) -> int:
-        return self.pos.shape[1]
-
-    @classmethod
-    def create(cls, pos, template=None, scale=None, density=1.0, law: ContactLaw | None = None,
-               orient=None, vel=None, omega=None):
-        """A state at rest with every degree of freedom free; arrays copied."""
-        pos = np.array(pos, dtype=np.float64)
-        if pos.ndim != 2 or pos.shape[1] not in (2, 3):
-            raise ValueError(f"state.pos: shape {pos.shape}; allowed: (n, 2) or (n, 3)")
-        n, dim = pos.shape
-        law = law or ContactLaw()
-        rdim = 1 if dim == 2 else 3
-
-        def arr(v, shape, dtype=np.float64, name=""):
-            a = np.array(np.broadcast_to(np.asarray(v, dtype=dtype), shape), dtype=dtype)
-            return a
-
-        if orient is None:
-            orient = np.zeros((n, 1)) if dim == 2 else np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-        orient = np.array(orient, dtype=np.float64).reshape(n, 1 if dim == 2 else 4)
-        if dim == 3:
-            nq = np.linalg.norm(orient, axis=1)
-            if not np.all(nq > 0):
-                raise ValueError("state.orient: zero quaternion; allowed: non-zero quaternions")
-            orient /= nq[:, None]
-        st = cls(
-            pos=pos,
-            vel=arr(0.0 if vel is None else vel, (n, dim)),
-            orient=orient,
-            omega=arr(0.0 if omega is None else omega, (n, rdim)),
-            angmom=np.zeros((n, 3 if dim == 3 else 0)),
-            template=arr(0 if template is None else template, (n,), np.int64),
-            scale=arr(1.0 if scale is None else scale, (n,)),
-            density=arr(density, (n,)),
-            kn=arr(law.kn, (n,)),
-            kt=arr(law.kt, (n,)),
-            mu=arr(law.mu, (n,)),
-            dof_free=np.ones((n, 3 if dim == 2 else 6), dtype=np.bool_),
-        )
-        for name in ("scale", "density", "kn", "kt"):
-            v = getattr(st, name)
-            if not np.all(np.isfinite(v) & (v > 0)):
-                raise ValueError(f"state.{name}: values {v[~(np.isfinite(v) & (v > 0))][:3]}; allowed: finite > 0")
-        if not np.all(np.isfinite(st.mu) & (st.mu >= 0)):
-            raise ValueError("state.mu: negative or non-finite values; allowed: finite >= 0")
-        return st
-
-    def copy(self) -> "State":
-        return State(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
-
-
-@dataclass
-class ContactSet:
-    """Active grain-pair contacts after a force evaluation (one row per pair in contact).
-
-    i, j: grains; branch (m, dim) = x_j + h S - x_i; force (m, dim) on j (on i: -force);
-    normal (m, dim) from i to j; point (m, dim) force-weighted contact point; kn, kt (m,) normal
-    and non-sliding tangential stiffness sums; n_nodes, n_sliding (m,) node contacts.
-    """
-
-    i: np.ndarray
-    j: np.ndarray
-    shift: np.ndarray
-    branch: np.ndarray
-    force: np.ndarray
-    normal: np.ndarray
-    point: np.ndarray
-    kn: np.ndarray
-    kt: np.ndarray
-    n_nodes: np.ndarray
-    n_sliding: np.ndarray
-
-    @property
-    def n(self) -> int:
-        return self.i.shape[0]
-
-
-@nb.njit(cache=True)
-def _gather(n, offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque):
-    dim = out_f.shape[1]
-    rdim = out_ti.shape[1]
-    nw = wf.shape[1]
-    for g in nb.prange(n):
-        for a in range(dim):
-            force[g, a] = 0.0
-        for a in range(rdim):
-            torque[g, a] = 0.0
-        for k in range(offsets[g], offsets[g + 1]):
-            p = pidx[k]
-            if side[k] == 0:
-                for a in range(dim):
-                    force[g, a] -= out_f[p, a]
-                for a in range(rdim):
-                    torque[g, a] += out_ti[p, a]
-            else:
-                for a in range(dim):
-                    force[g, a] += out_f[p, a]
-                for a in range(rdim):
-                    torque[g, a] += out_tj[p, a]
-        for w in range(nw):
-            for a in range(dim):
-                force[g, a] += wf[g, w, a]
-            for a in range(rdim):
-                torque[g, a] += wt[g, w, a]
-
-
-STATUS_DONE = 0
-STATUS_REBUILD = 1
-STATUS_OVERFLOW = 2
-STATUS_OVERLAP = 3
-
-
-@nb.njit(cache=True)
-def _must_rebuild(pos, build_pos, h, build_hinv, skin, cutoff):
-    n, dim = pos.shape
-    F = h @ build_hinv
-    frob = 0.0
-    for a in range(dim):
-        for b in range(dim):
-            d = F[a, b] - (1.0 if a == b else 0.0)
-            frob += d * d
-    dmax2 = 0.0
-    for g in range(n):
-        s = 0.0
-        for a in range(dim):
-            x = 0.0
-            for b in range(dim):
-                x += F[a, b] * build_pos[g, b]
-            d = pos[g, a] - x
-            s += d * d
-        if s > dmax2:
-            dmax2 = s
-    return 2.0 * np.sqrt(dmax2) + np.sqrt(frob) * cutoff > skin
-
-
-@nb.njit(cache=True)
-def _overlap_exceeded(dmax, pi, pj, radius, bound):
-    for p in range(dmax.shape[0]):
-        if dmax[p] > bound * min(radius[pi[p]], radius[pj[p]]):
-            return True
-    return False
-
-
-@nb.njit(cache=True)
-def _advance_cell(h, L, dt):
-    dim = h.shape[0]
-    Lh = L @ h
-    for a in range(dim):
-        for b in range(dim):
-            h[a, b] += dt * Lh[a, b]
-
-
-@nb.njit(cache=True)
-def _branch_force_sum(pos, pi, pj, ps, h, out_f, out_nc):
-    """sum_c d^c (x) f^c over the pairs in contact (nc > 0), d^c = x_j + h s - x_i."""
-    dim = pos.shape[1]
-    acc = np.zeros((dim, dim))
-    d = np.empty(dim)
-    for c in range(pi.shape[0]):
-        if out_nc[c] <= 0:
-            continue
-        for a in range(dim):
-            sh = 0.0
-            for b in range(dim):
-                sh += h[a, b] * ps[c, b]
-            d[a] = pos[pj[c], a] + sh - pos[pi[c], a]
-        for a in range(dim):
-            for b in range(dim):
-                acc[a, b] += d[a] * out_f[c, b]
-    return acc
-
-
-@nb.njit(cache=True)
-def _chunk_2d(nsteps, pos, vel, ang, omg, rot, tmpl, scale, mass, inertia, kn_g, kt_g, mu_g,
-              is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
-              node_flat, node_w, node_off, node_cnt, pi, pj, ps, h, L, law, zeta, dt,
-              hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
-              out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en, out_dmax, out_nchk,
-              offsets, pidx, side, wf, wt, force, torque, dof_free, gravity, alpha, cglob,
-              build_pos, build_hinv, skin, cutoff, radius, max_overlap, moving_cell):
-    """Up to nsteps fused leapfrog steps (serial, no walls). Returns (steps done, status)."""
-    overflow = np.zeros(1, np.int64)
-    for k in range(nsteps):
-        if _must_rebuild(pos, build_pos, h, build_hinv, skin, cutoff):
-            return k, STATUS_REBUILD
-        _rotations_2d_serial(ang, rot)
-        if k % 2 == 0:
-            _pairs_2d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
-                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
-                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
-                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
-                             out_dmax, out_nchk, overflow)
-        else:
-            _pairs_2d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
-                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
-                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hB_n, hB_key, hB_ft, hA_n, hA_key, hA_ft,
-                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
-                             out_dmax, out_nchk, overflow)
-        if overflow[0]:
-            return k, STATUS_OVERFLOW
-        _gather(pos.shape[0], offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque)
-        if _overlap_exceeded(out_dmax, pi, pj, radius, max_overlap):
-            return k, STATUS_OVERLAP
-        _step_2d_serial(pos, vel, ang, omg, force, torque, mass, inertia, dof_free, gravity, L, dt, alpha, cglob)
-        if moving_cell:
-            _advance_cell(h, L, dt)
-    return nsteps, STATUS_DONE
-
-
-@nb.njit(cache=True)
-def _chunk_3d(nsteps, pos, vel, quat, angmom, omg, rot, tmpl, scale, mass, inertia_inv, kn_g, kt_g, mu_g,
-              is_disc, disc_r, t_radius, phi_flat, phi_off, phi_shape, phi_origin, phi_spacing,
-              node_flat, node_w, node_off, node_cnt, pi, pj, ps, h, L, law, zeta, dt,
-              hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
-              out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en, out_dmax, out_nchk,
-              offsets, pidx, side, wf, wt, force, torque, dof_free, gravity, alpha, cglob, n_iter,
-              build_pos, build_hinv, skin, cutoff, radius, max_overlap, moving_cell):
-    overflow = np.zeros(1, np.int64)
-    for k in range(nsteps):
-        if _must_rebuild(pos, build_pos, h, build_hinv, skin, cutoff):
-            return k, STATUS_REBUILD
-        _rotations_3d_serial(quat, rot)
-        if k % 2 == 0:
-            _pairs_3d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
-                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
-                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hA_n, hA_key, hA_ft, hB_n, hB_key, hB_ft,
-                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
-                             out_dmax, out_nchk, overflow)
-        else:
-            _pairs_3d_serial(pos, vel, omg, rot, tmpl, scale, mass, kn_g, kt_g, mu_g, is_disc, disc_r, t_radius,
-                             phi_flat, phi_off, phi_shape, phi_origin, phi_spacing, node_flat, node_w, node_off,
-                             node_cnt, pi, pj, ps, h, L, law, zeta, dt, hB_n, hB_key, hB_ft, hA_n, hA_key, hA_ft,
-                             out_f, out_ti, out_tj, out_cp, out_nrm, out_kn, out_kt, out_nc, out_nsl, out_en,
-                             out_dmax, out_nchk, overflow)
-        if overflow[0]:
-            return k, STATUS_OVERFLOW
-        _gather(pos.shape[0], offsets, pidx, side, out_f, out_ti, out_tj, wf, wt, force, torque)
-        if _overlap_exceeded(out_dmax, pi, pj, radius, max_overlap):
-            return k, STATUS_OVERLAP
-        _step_3d_serial(pos, vel, quat, angmom, omg, force, torque, mass, inertia_inv, dof_free, gravity, L, dt,
-                        alpha, cglob, n_iter, rot)
-        if moving_cell:
-            _advance_cell(h, L, dt)
-    return nsteps, STATUS_DONE
+# the per-dimension fields of the Grains record that a dimension does not use
+_EMPTY1 = np.zeros(0)
+_EMPTY3 = np.zeros((0, 3, 3))
+_NO_WALLS = WallSet(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
 
 
 class Simulation:
@@ -327,7 +43,7 @@ class Simulation:
       dt_safety     fraction of the (single-contact) critical step used when dt is None (0.2);
                     allowed up to ``max_dt_safety = dt_stable / dt_critical`` (2D discs, local
                     damping 0.3, restitution 0.5: 0.31; 3D: 0.259; see
-                    :func:`rve.integrate.stable_timestep`).
+                    :func:`rve.engine.integrate.stable_timestep`).
       local_damping Cundall's alpha (0).  global_damping: c in F -= c m v [1/s] (0).
       gravity       body acceleration (dim,) (0).
       skin          Verlet skin; None = 0.1 x the smallest bounding radius.
@@ -348,6 +64,7 @@ class Simulation:
                  wall_capacity=None, parallel_threshold=2000, fused=True):
         self.bank = bank
         self.state = state
+        self._rec = None  # the kernels' records (see _records)
         self.law = law or ContactLaw()
         dim = state.dim
         if bank.dim != dim:
@@ -434,14 +151,12 @@ class Simulation:
     # ------------------------------------------------------------------ setup
     def _select_kernels(self):
         par = self.state.n >= self.parallel_threshold
-        d2 = self.state.dim == 2
-        sfx = "" if par else "_serial"
-        self._k_pairs = getattr(_c, ("_pairs_2d" if d2 else "_pairs_3d") + sfx)
-        self._k_step = getattr(_i, ("_step_2d" if d2 else "_step_3d") + sfx)
-        self._k_rot = getattr(_i, ("_rotations_2d" if d2 else "_rotations_3d") + sfx)
-        self._k_walls = getattr(_b, "_walls" + sfx)
+        self._k_forces = _s.forces_threaded if par else _s.forces
+        self._k_step = _s.step_once_threaded if par else _s.step_once
+        self._k_rot = _s._rot2 if self.state.dim == 2 else _s._rot3
 
     def _update_mass(self):
+        self._invalidate_records()
         b, st = self.bank, self.state
         t = st.template
         s = st.scale
@@ -458,14 +173,14 @@ class Simulation:
             self._inertia_min = np.linalg.eigvalsh(self.inertia)[:, 0] if st.n else np.ones(0)
 
     def critical_timestep(self) -> float:
-        """Single-contact critical step (see :func:`rve.integrate.critical_timestep`), with the
+        """Single-contact critical step (see :func:`rve.engine.integrate.critical_timestep`), with the
         stiffness of :meth:`contact_stiffness`."""
         if self.state.n == 0:
             return np.inf
         return critical_timestep(self.mass, self._inertia_min, self.radius, self.contact_stiffness())
 
     def stable_timestep(self, dt_critical=None) -> float:
-        """Packing stability limit (see :func:`rve.integrate.stable_timestep`): the densest
+        """Packing stability limit (see :func:`rve.engine.integrate.stable_timestep`): the densest
         packing's contacts per grain, the integrator's local and global damping and the normal
         dashpot of the contact law. ``dt_critical``: the single-contact step if already known."""
         if self.state.n == 0:
@@ -510,6 +225,7 @@ class Simulation:
                 "ft": np.zeros((n, nw, cap, dim))}
 
     def _alloc_wall_out(self, nw):
+        self._invalidate_records()
         n, dim = self.state.n, self.state.dim
         rdim = 1 if dim == 2 else 3
         self._wout = {"f": np.zeros((n, nw, dim)), "t": np.zeros((n, nw, rdim)), "kn": np.zeros((n, nw)),
@@ -569,6 +285,7 @@ class Simulation:
         self._pairs = (pi, pj, ps)
         self._hist = hists
         self._pout = out
+        self._invalidate_records()
         self._forces_evaluated = False  # the new buffers hold no evaluation yet
         self._csr = grain_pair_csr(pi, pj, st.n)
         self._set_build_reference()
@@ -599,77 +316,105 @@ class Simulation:
     def _rotations(self):
         self._k_rot(self.state.orient, self._rot)
 
+    # ------------------------------------------------------------------ records for the kernels
+    def _grains(self) -> Grains:
+        st, dim = self.state, self.state.dim
+        izz = self.inertia if dim == 2 else _EMPTY1
+        inv = self.inertia_inv if dim == 3 else _EMPTY3
+        return Grains(st.pos, st.vel, st.orient, st.omega, st.angmom, self._rot, st.template, st.scale, self.mass,
+                      izz, inv, st.kn, st.kt, st.mu, st.dof_free, self.radius, self.force, self.torque)
+
+    def _bank(self) -> Bank:
+        b = self.bank
+        return Bank(b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset, b.phi_shape, b.phi_origin,
+                    b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count)
+
+    def _knobs(self) -> Knobs:
+        return Knobs(self.law.code, self.law.damping_ratio, self.dt, self.local_damping, self.global_damping,
+                     self.gravity, self.rot_iterations)
+
+    def _walls_rec(self) -> WallSet:
+        st, dim, nw = self.state, self.state.dim, len(self.walls)
+        if not nw:
+            return _NO_WALLS
+        wpt = np.array([w.point for w in self.walls])
+        wnrm = np.array([w.normal for w in self.walls])
+        wvel = np.array([w.velocity for w in self.walls])
+        if dim == 2:
+            wnrm = np.hstack([wnrm, np.zeros((nw, 1))])
+            wvel = np.hstack([wvel, np.zeros((nw, 1))])
+        wkn = np.array([w.kn if w.kn is not None else float(np.max(st.kn)) for w in self.walls])
+        wkt = np.array([w.kt if w.kt is not None else float(np.max(st.kt)) for w in self.walls])
+        wmu = np.array([w.mu for w in self.walls])
+        return WallSet(wpt, wnrm, wvel, wkn, wkt, wmu)
+
+    def _records(self):
+        """(grains, bank, pairs, cell, knobs, pair out, walls, wall out, csr, pair histories, wall
+        histories) for the kernels. The records of arrays that only change at a rebuild, a
+        restore or a buffer growth are kept until then (``_invalidate_records``); the histories
+        in the order of ``_hist`` / ``_whist`` (``_swap_histories`` reverses both)."""
+        if self._rec is None:
+            self._rec = (self._grains(), self._bank(), Pairs(*self._pairs), PairOut(**self._pout),
+                         WallOut(**self._wout), Csr(*self._csr))
+            self._hrec = [History(**h) for h in self._hist]
+            self._whrec = [History(**h) for h in self._whist]
+        g, b, pr, out, wout, csr = self._rec
+        return (g, b, pr, CellRec(self.cell.h, self.cell.L), self._knobs(), out, self._walls_rec(), wout, csr,
+                self._hrec, self._whrec)
+
+    def _invalidate_records(self):
+        self._rec = None
+
+    def _swap_histories(self):
+        """The history buffers just written become the ones the next evaluation reads."""
+        self._hist.reverse()
+        self._whist.reverse()
+        if self._rec is not None:
+            self._hrec.reverse()
+            self._whrec.reverse()
+
+    # ------------------------------------------------------------------ forces
     def compute_forces(self):
         """Contact forces and moments for the current configuration (does not advance time)."""
         if self._needs_rebuild():
             self._rebuild()
-        st, b = self.state, self.bank
-        dim = st.dim
-        self._rotations()
-        kern = self._k_pairs
-        zeta = self.law.damping_ratio
-        law = self.law.code
         while True:
-            old, new = self._hist
-            out = self._pout
-            overflow = np.zeros(1, np.int64)
-            if self._pairs[0].shape[0]:
-                kern(st.pos, st.vel, st.omega, self._rot, st.template, st.scale, self.mass, st.kn, st.kt, st.mu,
-                     b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset, b.phi_shape, b.phi_origin,
-                     b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count,
-                     self._pairs[0], self._pairs[1], self._pairs[2], self.cell.h, self.cell.L, law, zeta, self.dt,
-                     old["n"], old["key"], old["ft"], new["n"], new["key"], new["ft"],
-                     out["f"], out["ti"], out["tj"], out["cp"], out["nrm"], out["kn"], out["kt"], out["nc"],
-                     out["nsl"], out["en"], out["dmax"], out["nchk"], overflow)
-            if overflow[0]:
-                self._grow_pair_capacity()
-                continue
-            break
-        nw = len(self.walls)
-        while nw:
-            wo, wn = self._whist
-            o = self._wout
-            overflow = np.zeros(1, np.int64)
-            wpt = np.array([w.point for w in self.walls])
-            wnrm = np.array([w.normal for w in self.walls])
-            wvel = np.array([w.velocity for w in self.walls])
-            wkn = np.array([w.kn if w.kn is not None else float(np.max(st.kn)) for w in self.walls])
-            wkt = np.array([w.kt if w.kt is not None else float(np.max(st.kt)) for w in self.walls])
-            wmu = np.array([w.mu for w in self.walls])
-            if dim == 2:
-                pad = np.zeros((nw, 1))
-                wnrm3 = np.hstack([wnrm, pad])
-            else:
-                wnrm3 = wnrm
-            self._k_walls(st.pos, st.vel, st.omega, self._rot, st.template, st.scale, self.mass, st.kn, st.kt, st.mu,
-                   b.is_disc, b.disc_radius, b.radius, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count,
-                   wpt, wnrm3, np.hstack([wvel, np.zeros((nw, 1))]) if dim == 2 else wvel, wkn, wkt, wmu, law, zeta,
-                   self.dt, wo["n"], wo["key"], wo["ft"], wn["n"], wn["key"], wn["ft"],
-                   o["f"], o["t"], o["kn"], o["nc"], o["nsl"], o["en"], overflow)
-            if overflow[0]:
-                self._grow_wall_capacity()
-                continue
-            break
-        offsets, pidx, side = self._csr
-        _gather(st.n, offsets, pidx, side, self._pout["f"], self._pout["ti"], self._pout["tj"],
-                self._wout["f"], self._wout["t"], self.force, self.torque)
+            g, b, pr, cell, kb, out, w, wout, csr, (old, new), (wold, wnew) = self._records()
+            status = self._k_forces(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr)
+            if not self._grow_for(status):
+                break
         self._check_overlap()
         self._forces_valid = True
         self._forces_evaluated = True
 
     def _check_overlap(self):
+        """Raise OverlapError if an overlap exceeds max_overlap x the smaller bounding radius
+        (the criterion of the compiled step, rve.engine.step.overlap_exceeded)."""
         out = self._pout
         if out["dmax"].size:
             pi, pj, _ = self._pairs
-            rel = out["dmax"] / np.minimum(self.radius[pi], self.radius[pj])
-            k = int(np.argmax(rel))
-            if rel[k] > self.max_overlap:
+            rmin = np.minimum(self.radius[pi], self.radius[pj])
+            over = out["dmax"] > self.max_overlap * rmin
+            if np.any(over):
+                rel = np.where(over, out["dmax"] / rmin, 0.0)
+                k = int(np.argmax(rel))
                 raise OverlapError(
                     f"overlap {out['dmax'][k]:.4g} between grains {pi[k]} and {pj[k]} is {rel[k]:.3g} of the "
                     f"smaller bounding radius, above max_overlap={self.max_overlap}; allowed: overlaps below "
                     "that bound (lower the load or the time step, raise the stiffness, or raise max_overlap)")
 
+    def _grow_for(self, status) -> bool:
+        """Grow the history buffer an OVERFLOW_* status names; False for any other status."""
+        if status == _s.OVERFLOW_PAIRS:
+            self._grow_pair_capacity()
+        elif status == _s.OVERFLOW_WALLS:
+            self._grow_wall_capacity()
+        else:
+            return False
+        return True
+
     def _grow_pair_capacity(self):
+        self._invalidate_records()
         self.pair_capacity *= 2
         for h in self._hist:
             P, cap = h["key"].shape
@@ -680,6 +425,7 @@ class Simulation:
             h["key"], h["ft"] = key, ft
 
     def _grow_wall_capacity(self):
+        self._invalidate_records()
         self.wall_capacity *= 2
         for h in self._whist:
             n, nw, cap = h["key"].shape
@@ -700,71 +446,53 @@ class Simulation:
         if self.fused and not self.walls and self.state.n < self.parallel_threshold and n > 0:
             self._step_fused(n)
             return
-        st = self.state
-        dim = st.dim
+        moving = self._own_cell_arrays()
         for _ in range(n):
-            self.compute_forces()
+            if self._needs_rebuild():
+                self._rebuild()
+            while True:
+                g, b, pr, cell, kb, out, w, wout, csr, (old, new), (wold, wnew) = self._records()
+                status = self._k_step(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr, self.max_overlap,
+                                      moving)
+                if not self._grow_for(status):
+                    break
+            self._forces_evaluated = True
+            if status == _s.STATUS_OVERLAP:
+                self._check_overlap()  # raises OverlapError with the details
             # the buffers just written become the history of the next step
-            self._hist.reverse()
-            self._whist.reverse()
-            L = self.cell.L
-            if dim == 2:
-                self._k_step(st.pos, st.vel, st.orient, st.omega, self.force, self.torque, self.mass, self.inertia,
-                             st.dof_free, self.gravity, L, self.dt, self.local_damping, self.global_damping)
-            else:
-                self._k_step(st.pos, st.vel, st.orient, st.angmom, st.omega, self.force, self.torque, self.mass,
-                             self.inertia_inv, st.dof_free, self.gravity, L, self.dt, self.local_damping,
-                             self.global_damping, self.rot_iterations, self._rot)
+            self._swap_histories()
             self._move_walls()
-            if np.any(L):
-                self.cell.h = self.cell.h + self.dt * (L @ self.cell.h)
             self.time += self.dt
             self.step_count += 1
             self._forces_valid = False
 
-    def _step_fused(self, n: int):
-        st, b = self.state, self.bank
-        zeta = self.law.damping_ratio
-        law = self.law.code
-        moving = bool(np.any(self.cell.L))
+    def _own_cell_arrays(self) -> bool:
+        """Give the cell its own contiguous h (the kernels update it in place; a caller's
+        reference to the old one is left as it was) and L; return whether the cell moves."""
         self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
         self.cell.L = np.ascontiguousarray(self.cell.L, dtype=np.float64)
-        wf = np.zeros((st.n, 0, st.dim))
-        wt = np.zeros((st.n, 0, self.torque.shape[1]))
+        return bool(np.any(self.cell.L))
+
+    def _step_fused(self, n: int):
+        moving = self._own_cell_arrays()
         remaining = n
         while remaining > 0:
             # no _needs_rebuild() here: the chunk checks before every step, its own first included
-            A, B = self._hist
-            out = self._pout
-            offsets, pidx, side = self._csr
-            pi, pj, ps = self._pairs
-            common_pre = (st.template, st.scale, self.mass)
-            args_mid = (st.kn, st.kt, st.mu, b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset,
-                        b.phi_shape, b.phi_origin, b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset,
-                        b.node_count, pi, pj, ps, self.cell.h, self.cell.L, law, zeta, self.dt,
-                        A["n"], A["key"], A["ft"], B["n"], B["key"], B["ft"],
-                        out["f"], out["ti"], out["tj"], out["cp"], out["nrm"], out["kn"], out["kt"], out["nc"],
-                        out["nsl"], out["en"], out["dmax"], out["nchk"], offsets, pidx, side, wf, wt,
-                        self.force, self.torque, st.dof_free, self.gravity, self.local_damping, self.global_damping)
-            tail = (self._build_pos, self._build_hinv, self.skin, self._cutoff, self.radius, self.max_overlap, moving)
-            if st.dim == 2:
-                done, status = _chunk_2d(remaining, st.pos, st.vel, st.orient, st.omega, self._rot, *common_pre,
-                                         self.inertia, *args_mid, *tail)
-            else:
-                done, status = _chunk_3d(remaining, st.pos, st.vel, st.orient, st.angmom, st.omega, self._rot,
-                                         *common_pre, self.inertia_inv, *args_mid, self.rot_iterations, *tail)
+            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
+            ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+            done, status = _s.chunk(remaining, g, b, pr, cell, kb, A, B, out, w, wA, wB, wout, csr, ref, moving)
             if done % 2 == 1:
-                self._hist.reverse()
+                self._swap_histories()
             self.time += done * self.dt
             self.step_count += done
             remaining -= done
             self._forces_valid = False
-            if status == STATUS_REBUILD:
+            if status == _s.STATUS_REBUILD:
                 self._rebuild()
-            elif status == STATUS_OVERFLOW:
-                self._grow_pair_capacity()
-            elif status == STATUS_OVERLAP:
+            elif status == _s.STATUS_OVERLAP:
                 self.compute_forces()  # raises OverlapError with the details
+            else:
+                self._grow_for(status)
 
     def wall_forces(self) -> np.ndarray:
         """Force (nw, dim) the grains exert on each wall (after the last force evaluation)."""
@@ -864,8 +592,8 @@ class Simulation:
         it every step)."""
         self._ensure_forces(fresh)
         pi, pj, ps = self._pairs
-        return _branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
-                                 self._pout["f"], self._pout["nc"])
+        return _s.branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
+                                   self._pout["f"], self._pout["nc"])
 
     def node_checks(self) -> int:
         """Level-set evaluations (node-in-grid checks) in the last force evaluation."""
@@ -912,6 +640,7 @@ class Simulation:
         self._whist = [{k: v.copy() for k, v in h.items()} for h in snap["whist"]]
         _, self._pout = self._alloc_pair_buffers(self._pairs[0].shape[0])
         self._csr = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
+        self._invalidate_records()
         self._update_mass()
         self._set_build_reference()
         self._build_pos = snap["build_pos"].copy()
@@ -963,91 +692,12 @@ class Simulation:
 
     def save(self, path):
         """Write the whole simulation (bank, state, history, knobs) to one .npz, atomically."""
-        arrays = self.state_arrays()
-        bank_fields = ("phi_flat", "phi_offset", "phi_shape", "phi_origin", "phi_spacing", "node_flat",
-                       "node_weight_flat", "node_offset", "node_count", "radius", "volume", "inertia",
-                       "inertia_inv", "is_disc", "disc_radius")
-        for k in bank_fields:
-            arrays[f"bank.{k}"] = getattr(self.bank, k)
-        meta = {
-            "format": "femdem-rve-simulation", "version": FORMAT_VERSION, "dim": self.state.dim,
-            "law": {f.name: getattr(self.law, f.name) for f in fields(ContactLaw)},
-            "periodic": list(self.cell.periodic),
-            "knobs": {"local_damping": self.local_damping, "global_damping": self.global_damping,
-                      "skin": self.skin, "max_overlap": self.max_overlap, "overlap_ref": self.overlap_ref,
-                      "rot_iterations": self.rot_iterations, "gravity": self.gravity[: self.state.dim].tolist(),
-                      "parallel_threshold": self.parallel_threshold},
-            "walls": [{"point": w.point.tolist(), "normal": w.normal.tolist(), "velocity": w.velocity.tolist(),
-                       "target_force": w.target_force, "gain": w.gain, "kn": w.kn, "kt": w.kt, "mu": w.mu,
-                       "name": w.name} for w in self.walls],
-        }
-        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-        atomic_savez(path, arrays)
+        files.save(self, path)
 
     @classmethod
     def load(cls, path) -> "Simulation":
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(bytes(z["meta"]).decode())
-            if meta.get("format") != "femdem-rve-simulation":
-                raise ValueError(f"{path}: not a femdem simulation file")
-            if meta.get("version") != FORMAT_VERSION:
-                raise ValueError(f"{path}: format version {meta.get('version')}; allowed: {FORMAT_VERSION}")
-            data = {k: z[k] for k in z.files}
-        bank = TemplateBank(dim=meta["dim"], templates=(), **{k[5:]: v for k, v in data.items() if k.startswith("bank.")})
-        st = State(**{f.name: data[f"state.{f.name}"].copy() for f in fields(State)})
-        cell = PeriodicCell(data["h"], data["L"], tuple(meta["periodic"]))
-        walls = [Wall(np.array(w["point"]), np.array(w["normal"]), velocity=np.array(w["velocity"]),
-                      target_force=w["target_force"], gain=w["gain"], kn=w["kn"], kt=w["kt"], mu=w["mu"],
-                      name=w["name"]) for w in meta["walls"]]
-        k = meta["knobs"]
-        sc = data["scalars"]
-        sim = cls(bank, st, ContactLaw(**meta["law"]), cell, walls, dt=float(sc[2]), local_damping=k["local_damping"],
-                  global_damping=k["global_damping"], gravity=k["gravity"], skin=k["skin"],
-                  max_overlap=k["max_overlap"], overlap_ref=k["overlap_ref"], rot_iterations=k["rot_iterations"],
-                  pair_capacity=int(sc[3]), wall_capacity=int(sc[4]), parallel_threshold=k["parallel_threshold"])
-        sim.load_state_arrays(data)
-        return sim
+        """A simulation saved by :meth:`save`."""
+        return files.load(cls, path)
 
 
-def disc_bank(radii, dim=2) -> TemplateBank:
-    """A bank of exact discs (dim 2) or spheres (dim 3) of the given radii, with no level sets.
 
-    Grains of such a bank always take the analytic fast path; use :mod:`rve.template` for
-    level-set grains (including level-set discs).
-    """
-    r = np.atleast_1d(np.asarray(radii, dtype=np.float64))
-    if not np.all(r > 0):
-        raise ValueError(f"disc_bank.radii: {r}; allowed: > 0")
-    nt = r.shape[0]
-    if dim == 2:
-        vol = np.pi * r**2
-        inertia = np.zeros((nt, 3, 3))
-        inertia[:, 0, 0] = 0.5 * vol * r**2
-        inv = np.zeros((nt, 3, 3))
-        inv[:, 0, 0] = 1.0 / inertia[:, 0, 0]
-    else:
-        vol = 4.0 / 3.0 * np.pi * r**3
-        inertia = np.einsum("t,ij->tij", 0.4 * vol * r**2, np.eye(3))
-        inv = np.einsum("t,ij->tij", 1.0 / (0.4 * vol * r**2), np.eye(3))
-    return TemplateBank(dim=dim, templates=(), phi_flat=np.zeros(1), phi_offset=np.zeros(nt, np.int64),
-                      phi_shape=np.ones((nt, 3), np.int64) * 2, phi_origin=np.zeros((nt, 3)),
-                      phi_spacing=np.ones(nt), node_flat=np.zeros((1, dim)), node_weight_flat=np.zeros(1),
-                      node_offset=np.zeros(nt, np.int64), node_count=np.zeros(nt, np.int64), radius=r.copy(),
-                      volume=vol, inertia=inertia, inertia_inv=inv, is_disc=np.ones(nt, np.bool_),
-                      disc_radius=r.copy())
-
-
-def atomic_savez(path, arrays: dict):
-    """np.savez to a temporary file in the same folder, then os.replace: never a torn file."""
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp.npz")
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise

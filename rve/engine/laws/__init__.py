@@ -1,0 +1,138 @@
+"""Contact laws: one module per law, a table of them, and the dispatch the kernels call.
+
+A law module defines CODE, NAME, LEVELSET (may level-set grains use it) and the inline
+functions ``pair_normal`` (disc/sphere pair: force and dF/d delta), ``wall_normal``,
+``tangential_stiffness`` (discs), ``energy`` (discs) and, for level-set laws, ``node_stiffness``.
+What all laws share (tangential spring, Coulomb cap, dashpot) is :mod:`.common`.
+
+Adding a law: a module here, its entry in ``TABLE``, and one branch in each dispatcher below.
+
+Laws (``ContactLaw.law``):
+
+``linear``      per contact ``F_n = k_n delta`` (discs/spheres only; :mod:`.linear`)
+``volumetric``  the default for level-set grains: a stiffness per unit boundary length/area
+                (:mod:`.volumetric`)
+``node``        the thesis' per-node stiffness (B.8), for comparison (:mod:`.node`)
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from . import linear, node, volumetric
+
+#: every law, by name
+TABLE = {m.NAME: m for m in (linear, volumetric, node)}
+LAWS = {name: m.CODE for name, m in TABLE.items()}
+LAW_LINEAR = linear.CODE
+LAW_VOLUMETRIC = volumetric.CODE
+LAW_NODE = node.CODE
+KEYBASE = 1 << 29  # history key = direction * KEYBASE + node index
+
+
+@nb.njit(cache=True, inline="always")
+def pair_normal(law, kn, r1, r2, dist, dim):
+    if law == LAW_VOLUMETRIC:
+        return volumetric.pair_normal(kn, r1, r2, dist, dim)
+    return linear.pair_normal(kn, r1, r2, dist, dim)
+
+
+@nb.njit(cache=True, inline="always")
+def wall_normal(law, kn, r, delta, dim):
+    if law == LAW_VOLUMETRIC:
+        return volumetric.wall_normal(kn, r, delta, dim)
+    return linear.wall_normal(kn, r, delta, dim)
+
+
+@nb.njit(cache=True, inline="always")
+def tangential_stiffness(law, kt, ka, kn):
+    if law == LAW_VOLUMETRIC:
+        return volumetric.tangential_stiffness(kt, ka, kn)
+    return linear.tangential_stiffness(kt, ka, kn)
+
+
+@nb.njit(cache=True, inline="always")
+def node_stiffness(law, kn, kt, w):
+    if law == LAW_NODE:
+        return node.node_stiffness(kn, kt, w)
+    return volumetric.node_stiffness(kn, kt, w)
+
+
+@nb.njit(cache=True, inline="always")
+def energy(law, fn, delta, dim):
+    if law == LAW_VOLUMETRIC:
+        return volumetric.energy(fn, delta, dim)
+    return linear.energy(fn, delta, dim)
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Contact parameters (defaults in consistent units chosen by the scene).
+
+    law:          "linear" | "volumetric" | "node" (see the module docstring).
+    kn, kt:       normal and tangential stiffness (linear: force/length; volumetric: force/length^2
+                  in 2D per unit thickness, force/length^3 in 3D; node: force/length per node).
+    mu:           Coulomb friction coefficient (>= 0).
+    restitution:  normal restitution coefficient in (0, 1]; 1 = no viscous damping. Exact for the
+                  linear law; for the others the damping ratio it implies is used per node.
+    """
+
+    law: str = "linear"
+    kn: float = 1.0e5
+    kt: float = 1.0e5
+    mu: float = 0.5
+    restitution: float = 1.0
+
+    def __post_init__(self):
+        if self.law not in LAWS:
+            raise ValueError(f"contact.law: {self.law!r}; allowed: {sorted(LAWS)}")
+        for name in ("kn", "kt"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"contact.{name}: {v!r}; allowed: a finite value > 0")
+        if not (np.isfinite(self.mu) and self.mu >= 0):
+            raise ValueError(f"contact.mu: {self.mu!r}; allowed: a finite value >= 0")
+        if not (0.0 < self.restitution <= 1.0):
+            raise ValueError(f"contact.restitution: {self.restitution!r}; allowed: 0 < e <= 1")
+
+    @property
+    def code(self) -> int:
+        return LAWS[self.law]
+
+    @functools.cached_property
+    def damping_ratio(self) -> float:
+        """Damping ratio zeta of the normal dashpot that gives the restitution coefficient.
+
+        The dashpot force never pulls (the total normal force is clipped at zero), so the contact
+        ends when k delta + c delta' = 0, before delta = 0. For that model Schwager & Poschel
+        (Phys. Rev. E 2007) give e(zeta) = exp(-zeta/sqrt(1-zeta^2) (pi - arctan(2 zeta
+        sqrt(1-zeta^2) / (1 - 2 zeta^2)))) (arctan on the branch continuous through
+        zeta = 1/sqrt 2); it is inverted here by bisection.
+        """
+        return _zeta_from_restitution(self.restitution)
+
+
+def _restitution_of_zeta(z: float) -> float:
+    if z <= 0.0:
+        return 1.0
+    if z >= 1.0:
+        return 0.0
+    s = np.sqrt(1.0 - z * z)
+    return float(np.exp(-z / s * (np.pi - np.arctan2(2.0 * z * s, 1.0 - 2.0 * z * z))))
+
+
+def _zeta_from_restitution(e: float) -> float:
+    if e >= 1.0:
+        return 0.0
+    lo, hi = 0.0, 1.0 - 1e-12
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _restitution_of_zeta(mid) > e:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -1,0 +1,97 @@
+"""The parts of the contact law that every law shares (thesis B.12-B.15), one function each.
+
+Every kernel (disc and level-set branches of the 2D and 3D pair kernels, the wall kernel) calls
+these; vectors have three components (the 2D kernels pass 0 for z, which leaves every 2D value
+bit for bit what a two-component formula gives).
+
+find_old          the contact's shear force of the previous step, by its history key (B.14)
+in_plane          that force rotated into the current tangent plane, its magnitude kept (B.14's Z)
+shear_force       history in the plane plus the increment -k_t v_t dt (B.13-B.14)
+coulomb           the cap |f_t| <= mu f_n (B.15); returns whether the contact slides
+damping           the normal dashpot's coefficient 2 zeta sqrt(m_eff k) of a contact of stiffness k
+dashpot           the normal force with the dashpot, never pulling: max(f_n - c v_n, 0)
+shear_energy      the energy of the tangential spring, |f_t|^2 / (2 k_t)
+node_energy       the energy of a level-set node's normal spring, k delta^2 / 2
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def find_old(keys, n_old, q, key):
+    """Advance the merge pointer q over sorted old keys; return (q, found)."""
+    while q < n_old and keys[q] < key:
+        q += 1
+    return q, (q < n_old and keys[q] == key)
+
+
+@nb.njit(cache=True, inline="always")
+def in_plane(ox, oy, oz, nx, ny, nz):
+    """Shear history rotated into the plane normal to n, keeping its magnitude (B.14's Z)."""
+    mag = np.sqrt(ox * ox + oy * oy + oz * oz)
+    dn = ox * nx + oy * ny + oz * nz
+    tx = ox - dn * nx
+    ty = oy - dn * ny
+    tz = oz - dn * nz
+    m2 = np.sqrt(tx * tx + ty * ty + tz * tz)
+    if m2 > 0.0:
+        f = mag / m2
+        return tx * f, ty * f, tz * f
+    return 0.0, 0.0, 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt):
+    """Tangential spring force on the contact's first body: the old force (if found) in the new
+    tangent plane, minus k_t times the tangential relative displacement v_t dt (B.13-B.14)."""
+    ftx = 0.0
+    fty = 0.0
+    ftz = 0.0
+    if found:
+        ftx, fty, ftz = in_plane(ox, oy, oz, nx, ny, nz)
+    ftx -= kta * (vrx - vn * nx) * dt
+    fty -= kta * (vry - vn * ny) * dt
+    ftz -= kta * (vrz - vn * nz) * dt
+    return ftx, fty, ftz
+
+
+@nb.njit(cache=True, inline="always")
+def coulomb(ftx, fty, ftz, fmax):
+    """(f_t capped at fmax = mu f_n, sliding?) (B.15)."""
+    ftm = np.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+    sl = False
+    if ftm > fmax:
+        if ftm > 0.0:
+            ftx *= fmax / ftm
+            fty *= fmax / ftm
+            ftz *= fmax / ftm
+        sl = True
+    return ftx, fty, ftz, sl
+
+
+@nb.njit(cache=True, inline="always")
+def damping(zeta, meff, k):
+    """Coefficient of the normal dashpot of damping ratio zeta on a contact of stiffness k."""
+    return 2.0 * zeta * np.sqrt(meff * k)
+
+
+@nb.njit(cache=True, inline="always")
+def dashpot(fn, c, vn):
+    """Normal force with the dashpot (vn < 0 approaching), clipped so that it never pulls."""
+    fnd = fn - c * vn
+    if fnd < 0.0:
+        fnd = 0.0
+    return fnd
+
+
+@nb.njit(cache=True, inline="always")
+def shear_energy(ftx, fty, ftz, kta):
+    return 0.5 * (ftx * ftx + fty * fty + ftz * ftz) / kta
+
+
+@nb.njit(cache=True, inline="always")
+def node_energy(ka, depth):
+    return 0.5 * ka * depth * depth

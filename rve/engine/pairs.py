@@ -1,0 +1,672 @@
+"""Grain-pair contact: the narrow phase (thesis Eq. B.6-B.22), one kernel per dimension.
+
+Two paths share one interface and one set of per-pair outputs:
+
+* level-set grains: node-to-surface in both directions (nodes of i against phi_j, nodes of j
+  against phi_i), penetration d = phi_j(m_a^i) (B.6), normal from grad phi (B.7), normal force
+  (B.8-B.9), Coulomb shear force with per-node history rotated into the current tangent plane
+  (B.12-B.15), moments (B.10-B.11, B.17-B.18), totals (B.19-B.22);
+* discs/spheres: one analytic contact per pair with the same force law.
+
+The force law itself (normal force per law, tangential spring, Coulomb cap, dashpot, energy) is
+:mod:`rve.engine.laws`; these kernels do the geometry and the bookkeeping.
+
+Sign conventions: the pair normal ``n`` points from grain i to grain j; ``force`` is the total
+contact force on j (on i it is ``-force``); the branch vector is ``x_j + h S - x_i``.
+One pair per loop iteration (race-free); each pair reads the old history and writes the new one.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .._jit import serial_twin
+from ..levelset import _bank_interp2, _bank_interp3
+from . import laws
+from .laws import KEYBASE
+from .laws.common import coulomb, damping, dashpot, find_old, node_energy, shear_energy, shear_force
+
+
+@nb.njit(cache=True, parallel=True)
+def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
+    """2D pair forces. Records: g Grains, b Bank, pr Pairs, cell CellRec, kb Knobs, old/new
+    History, out PairOut; overflow (1,) set when a pair has more node contacts than the history
+    holds."""
+    pos = g.pos
+    vel = g.vel
+    omg = g.omega
+    rot = g.rot
+    tmpl = g.template
+    scale = g.scale
+    mass = g.mass
+    kn_g = g.kn
+    kt_g = g.kt
+    mu_g = g.mu
+    is_disc = b.is_disc
+    disc_r = b.disc_radius
+    t_radius = b.radius
+    phi_flat = b.phi_flat
+    phi_off = b.phi_offset
+    phi_shape = b.phi_shape
+    phi_origin = b.phi_origin
+    phi_spacing = b.phi_spacing
+    node_flat = b.node_flat
+    node_w = b.node_weight
+    node_off = b.node_offset
+    node_cnt = b.node_count
+    pi = pr.i
+    pj = pr.j
+    ps = pr.shift
+    h = cell.h
+    L = cell.L
+    law = kb.law
+    zeta = kb.zeta
+    dt = kb.dt
+    old_n = old.n
+    old_key = old.key
+    old_ft = old.ft
+    new_n = new.n
+    new_key = new.key
+    new_ft = new.ft
+    out_f = out.f
+    out_ti = out.ti
+    out_tj = out.tj
+    out_cp = out.cp
+    out_nrm = out.nrm
+    out_kn = out.kn
+    out_kt = out.kt
+    out_nc = out.nc
+    out_nsl = out.nsl
+    out_en = out.en
+    out_dmax = out.dmax
+    out_nchk = out.nchk
+    P = pi.shape[0]
+    cap = new_key.shape[1]
+    for p in nb.prange(P):
+        i = pi[p]
+        j = pj[p]
+        shx = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1]
+        shy = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1]
+        xi0 = pos[i, 0]
+        xi1 = pos[i, 1]
+        xj0 = pos[j, 0] + shx
+        xj1 = pos[j, 1] + shy
+        bx = xj0 - xi0
+        by = xj1 - xi1
+        dist = np.sqrt(bx * bx + by * by)
+        ti = tmpl[i]
+        tj = tmpl[j]
+        ri = t_radius[ti] * scale[i]
+        rj = t_radius[tj] * scale[j]
+        fjx = 0.0
+        fjy = 0.0
+        tqi = 0.0
+        tqj = 0.0
+        cpx = 0.0
+        cpy = 0.0
+        cw = 0.0
+        nrx = 0.0
+        nry = 0.0
+        ksum = 0.0
+        ktsum = 0.0
+        nc = 0
+        nsl = 0
+        en = 0.0
+        nn = 0
+        nchk = 0
+        dmax = 0.0
+        if dist < ri + rj:
+            kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
+            kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
+            mu = min(mu_g[i], mu_g[j])
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            n_old = old_n[p]
+            q = 0
+            if is_disc[ti] and is_disc[tj]:
+                # ---------------------------------------------- analytic disc-disc contact
+                ri = disc_r[ti] * scale[i]
+                rj = disc_r[tj] * scale[j]
+                if dist < ri + rj and dist > 0.0:
+                    nx = bx / dist
+                    ny = by / dist
+                    delta = ri + rj - dist
+                    dmax = delta
+                    fn, ka = laws.pair_normal(law, kn, ri, rj, dist, 2)
+                    kta = laws.tangential_stiffness(law, kt, ka, kn)
+                    # contact point: middle of the overlap along the centre line
+                    c = ri - 0.5 * delta
+                    px = xi0 + c * nx
+                    py = xi1 + c * ny
+                    rix = px - xi0
+                    riy = py - xi1
+                    rjx = px - xj0
+                    rjy = py - xj1
+                    # velocity of j's material point relative to i's (B.12), with the affine field
+                    vrx = (vel[j, 0] - omg[j, 0] * rjy) - (vel[i, 0] - omg[i, 0] * riy) + L[0, 0] * bx + L[0, 1] * by
+                    vry = (vel[j, 1] + omg[j, 0] * rjx) - (vel[i, 1] + omg[i, 0] * rix) + L[1, 0] * bx + L[1, 1] * by
+                    vn = vrx * nx + vry * ny
+                    q, found = find_old(old_key[p], n_old, q, 0)
+                    ox = old_ft[p, q, 0] if found else 0.0
+                    oy = old_ft[p, q, 1] if found else 0.0
+                    # shear force on j (opposes relative tangential motion of j), B.13-B.14
+                    ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt)
+                    fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+                    ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
+                    new_key[p, 0] = 0
+                    new_ft[p, 0, 0] = ftx
+                    new_ft[p, 0, 1] = fty
+                    nn = 1
+                    fjx = fnd * nx + ftx
+                    fjy = fnd * ny + fty
+                    tqj = rjx * fjy - rjy * fjx
+                    tqi = -(rix * fjy - riy * fjx)
+                    cpx = px
+                    cpy = py
+                    cw = 1.0
+                    nrx = nx
+                    nry = ny
+                    ksum = ka
+                    nc = 1
+                    if sl:
+                        nsl = 1
+                    else:
+                        ktsum = kta
+                    en = laws.energy(law, fn, delta, 2) + shear_energy(ftx, fty, ftz, kta)
+            else:
+                # ---------------------------------------------- level-set node-to-surface
+                for direction in range(2):
+                    if direction == 0:
+                        m = i
+                        s = j
+                        xm0 = xi0
+                        xm1 = xi1
+                        xs0 = xj0
+                        xs1 = xj1
+                    else:
+                        m = j
+                        s = i
+                        xm0 = xj0
+                        xm1 = xj1
+                        xs0 = xi0
+                        xs1 = xi1
+                    tm = tmpl[m]
+                    tsl = tmpl[s]
+                    scm = scale[m]
+                    scs = scale[s]
+                    rs = t_radius[tsl] * scs
+                    rs2 = rs * rs
+                    Rm00 = rot[m, 0, 0]
+                    Rm01 = rot[m, 0, 1]
+                    Rm10 = rot[m, 1, 0]
+                    Rm11 = rot[m, 1, 1]
+                    Rs00 = rot[s, 0, 0]
+                    Rs01 = rot[s, 0, 1]
+                    Rs10 = rot[s, 1, 0]
+                    Rs11 = rot[s, 1, 1]
+                    offs = phi_off[tsl]
+                    gnx = phi_shape[tsl, 0]
+                    gny = phi_shape[tsl, 1]
+                    gox = phi_origin[tsl, 0]
+                    goy = phi_origin[tsl, 1]
+                    gg = phi_spacing[tsl]
+                    noff = node_off[tm]
+                    ncnt = node_cnt[tm]
+                    wm = omg[m, 0]
+                    ws = omg[s, 0]
+                    vm0 = vel[m, 0]
+                    vm1 = vel[m, 1]
+                    vs0 = vel[s, 0]
+                    vs1 = vel[s, 1]
+                    bms0 = xm0 - xs0
+                    bms1 = xm1 - xs1
+                    lx0 = L[0, 0] * bms0 + L[0, 1] * bms1
+                    lx1 = L[1, 0] * bms0 + L[1, 1] * bms1
+                    # the slave's bounding circle in the master's unscaled body frame: nodes
+                    # outside it are rejected before any transformation
+                    cx = (Rm00 * (xs0 - xm0) + Rm10 * (xs1 - xm1)) / scm
+                    cy = (Rm01 * (xs0 - xm0) + Rm11 * (xs1 - xm1)) / scm
+                    rsb2 = rs2 / (scm * scm)
+                    for a in range(ncnt):
+                        b0 = node_flat[noff + a, 0]
+                        b1 = node_flat[noff + a, 1]
+                        if (b0 - cx) * (b0 - cx) + (b1 - cy) * (b1 - cy) > rsb2:
+                            continue
+                        n0 = b0 * scm
+                        n1 = b1 * scm
+                        px = xm0 + Rm00 * n0 + Rm01 * n1
+                        py = xm1 + Rm10 * n0 + Rm11 * n1
+                        dx = px - xs0
+                        dy = py - xs1
+                        lxx = (Rs00 * dx + Rs10 * dy) / scs
+                        lyy = (Rs01 * dx + Rs11 * dy) / scs
+                        nchk += 1
+                        phi, gx, gy = _bank_interp2(phi_flat, offs, gnx, gny, gox, goy, gg, lxx, lyy)
+                        if phi >= 0.0:
+                            continue
+                        gn = np.sqrt(gx * gx + gy * gy)
+                        if gn == 0.0:
+                            continue
+                        depth = -phi * scs
+                        if depth > dmax:
+                            dmax = depth
+                        # slave's outward normal in the world frame (B.7)
+                        nwx = (Rs00 * gx + Rs01 * gy) / gn
+                        nwy = (Rs10 * gx + Rs11 * gy) / gn
+                        ka, kta = laws.node_stiffness(law, kn, kt, 0.5 * node_w[noff + a] * scm)
+                        fn = ka * depth  # B.8, on the master along the slave's outward normal
+                        rmx = px - xm0
+                        rmy = py - xm1
+                        # relative velocity of the master's point to the slave's (B.12)
+                        vrx = (vm0 - wm * rmy) - (vs0 - ws * dy) + lx0
+                        vry = (vm1 + wm * rmx) - (vs1 + ws * dx) + lx1
+                        vn = vrx * nwx + vry * nwy
+                        key = direction * KEYBASE + a
+                        q, found = find_old(old_key[p], n_old, q, key)
+                        ox = old_ft[p, q, 0] if found else 0.0
+                        oy = old_ft[p, q, 1] if found else 0.0
+                        ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nwx, nwy, 0.0, vrx, vry, 0.0, vn, kta, dt)
+                        ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)  # B.15
+                        fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+                        if nn < cap:
+                            new_key[p, nn] = key
+                            new_ft[p, nn, 0] = ftx
+                            new_ft[p, nn, 1] = fty
+                        else:
+                            overflow[0] = 1
+                        nn += 1
+                        Fx = fnd * nwx + ftx  # on the master
+                        Fy = fnd * nwy + fty
+                        tm_ = rmx * Fy - rmy * Fx  # B.10, B.17
+                        ts_ = -(dx * Fy - dy * Fx)  # B.11, B.18
+                        if direction == 0:
+                            fjx -= Fx
+                            fjy -= Fy
+                            tqi += tm_
+                            tqj += ts_
+                            nrx -= ka * nwx
+                            nry -= ka * nwy
+                        else:
+                            fjx += Fx
+                            fjy += Fy
+                            tqj += tm_
+                            tqi += ts_
+                            nrx += ka * nwx
+                            nry += ka * nwy
+                        cpx += fn * px
+                        cpy += fn * py
+                        cw += fn
+                        ksum += ka
+                        nc += 1
+                        if sl:
+                            nsl += 1
+                        else:
+                            ktsum += kta
+                        en += node_energy(ka, depth) + shear_energy(ftx, fty, ftz, kta)
+        new_n[p] = min(nn, cap)
+        out_f[p, 0] = fjx
+        out_f[p, 1] = fjy
+        out_ti[p, 0] = tqi
+        out_tj[p, 0] = tqj
+        if cw > 0.0:
+            out_cp[p, 0] = cpx / cw
+            out_cp[p, 1] = cpy / cw
+        else:
+            out_cp[p, 0] = 0.5 * (xi0 + xj0)
+            out_cp[p, 1] = 0.5 * (xi1 + xj1)
+        nrm = np.sqrt(nrx * nrx + nry * nry)
+        if nrm > 0.0:
+            out_nrm[p, 0] = nrx / nrm
+            out_nrm[p, 1] = nry / nrm
+        else:
+            out_nrm[p, 0] = 0.0
+            out_nrm[p, 1] = 0.0
+        out_kn[p] = ksum
+        out_kt[p] = ktsum
+        out_nc[p] = nc
+        out_nsl[p] = nsl
+        out_en[p] = en
+        out_dmax[p] = dmax
+        out_nchk[p] = nchk
+
+
+@nb.njit(cache=True, parallel=True)
+def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
+    """3D pair forces; the records as :func:`pairs_2d`."""
+    pos = g.pos
+    vel = g.vel
+    omg = g.omega
+    rot = g.rot
+    tmpl = g.template
+    scale = g.scale
+    mass = g.mass
+    kn_g = g.kn
+    kt_g = g.kt
+    mu_g = g.mu
+    is_disc = b.is_disc
+    disc_r = b.disc_radius
+    t_radius = b.radius
+    phi_flat = b.phi_flat
+    phi_off = b.phi_offset
+    phi_shape = b.phi_shape
+    phi_origin = b.phi_origin
+    phi_spacing = b.phi_spacing
+    node_flat = b.node_flat
+    node_w = b.node_weight
+    node_off = b.node_offset
+    node_cnt = b.node_count
+    pi = pr.i
+    pj = pr.j
+    ps = pr.shift
+    h = cell.h
+    L = cell.L
+    law = kb.law
+    zeta = kb.zeta
+    dt = kb.dt
+    old_n = old.n
+    old_key = old.key
+    old_ft = old.ft
+    new_n = new.n
+    new_key = new.key
+    new_ft = new.ft
+    out_f = out.f
+    out_ti = out.ti
+    out_tj = out.tj
+    out_cp = out.cp
+    out_nrm = out.nrm
+    out_kn = out.kn
+    out_kt = out.kt
+    out_nc = out.nc
+    out_nsl = out.nsl
+    out_en = out.en
+    out_dmax = out.dmax
+    out_nchk = out.nchk
+    P = pi.shape[0]
+    cap = new_key.shape[1]
+    for p in nb.prange(P):
+        i = pi[p]
+        j = pj[p]
+        sh0 = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1] + h[0, 2] * ps[p, 2]
+        sh1 = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1] + h[1, 2] * ps[p, 2]
+        sh2 = h[2, 0] * ps[p, 0] + h[2, 1] * ps[p, 1] + h[2, 2] * ps[p, 2]
+        xi = pos[i]
+        xj0 = pos[j, 0] + sh0
+        xj1 = pos[j, 1] + sh1
+        xj2 = pos[j, 2] + sh2
+        bx = xj0 - xi[0]
+        by = xj1 - xi[1]
+        bz = xj2 - xi[2]
+        dist = np.sqrt(bx * bx + by * by + bz * bz)
+        ti = tmpl[i]
+        tj = tmpl[j]
+        ri = t_radius[ti] * scale[i]
+        rj = t_radius[tj] * scale[j]
+        # accumulate straight into this pair's output rows (no allocation per pair)
+        fj = out_f[p]
+        tqi = out_ti[p]
+        tqj = out_tj[p]
+        cp = out_cp[p]
+        nr = out_nrm[p]
+        for a in range(3):
+            fj[a] = 0.0
+            tqi[a] = 0.0
+            tqj[a] = 0.0
+            cp[a] = 0.0
+            nr[a] = 0.0
+        nchk = 0
+        cw = 0.0
+        ksum = 0.0
+        ktsum = 0.0
+        nc = 0
+        nsl = 0
+        en = 0.0
+        nn = 0
+        dmax = 0.0
+        if dist < ri + rj:
+            kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
+            kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
+            mu = min(mu_g[i], mu_g[j])
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            n_old = old_n[p]
+            q = 0
+            if is_disc[ti] and is_disc[tj]:
+                ri = disc_r[ti] * scale[i]
+                rj = disc_r[tj] * scale[j]
+                if dist < ri + rj and dist > 0.0:
+                    nx = bx / dist
+                    ny = by / dist
+                    nz = bz / dist
+                    delta = ri + rj - dist
+                    dmax = delta
+                    fn, ka = laws.pair_normal(law, kn, ri, rj, dist, 3)
+                    kta = laws.tangential_stiffness(law, kt, ka, kn)
+                    c = ri - 0.5 * delta
+                    px = xi[0] + c * nx
+                    py = xi[1] + c * ny
+                    pz = xi[2] + c * nz
+                    rix = px - xi[0]
+                    riy = py - xi[1]
+                    riz = pz - xi[2]
+                    rjx = px - xj0
+                    rjy = py - xj1
+                    rjz = pz - xj2
+                    wi = omg[i]
+                    wj = omg[j]
+                    vrx = ((vel[j, 0] + wj[1] * rjz - wj[2] * rjy) - (vel[i, 0] + wi[1] * riz - wi[2] * riy)
+                           + L[0, 0] * bx + L[0, 1] * by + L[0, 2] * bz)
+                    vry = ((vel[j, 1] + wj[2] * rjx - wj[0] * rjz) - (vel[i, 1] + wi[2] * rix - wi[0] * riz)
+                           + L[1, 0] * bx + L[1, 1] * by + L[1, 2] * bz)
+                    vrz = ((vel[j, 2] + wj[0] * rjy - wj[1] * rjx) - (vel[i, 2] + wi[0] * riy - wi[1] * rix)
+                           + L[2, 0] * bx + L[2, 1] * by + L[2, 2] * bz)
+                    vn = vrx * nx + vry * ny + vrz * nz
+                    q, found = find_old(old_key[p], n_old, q, 0)
+                    ox = old_ft[p, q, 0] if found else 0.0
+                    oy = old_ft[p, q, 1] if found else 0.0
+                    oz = old_ft[p, q, 2] if found else 0.0
+                    ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt)
+                    ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
+                    fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+                    new_key[p, 0] = 0
+                    new_ft[p, 0, 0] = ftx
+                    new_ft[p, 0, 1] = fty
+                    new_ft[p, 0, 2] = ftz
+                    nn = 1
+                    fj[0] = fnd * nx + ftx
+                    fj[1] = fnd * ny + fty
+                    fj[2] = fnd * nz + ftz
+                    tqj[0] = rjy * fj[2] - rjz * fj[1]
+                    tqj[1] = rjz * fj[0] - rjx * fj[2]
+                    tqj[2] = rjx * fj[1] - rjy * fj[0]
+                    tqi[0] = -(riy * fj[2] - riz * fj[1])
+                    tqi[1] = -(riz * fj[0] - rix * fj[2])
+                    tqi[2] = -(rix * fj[1] - riy * fj[0])
+                    cp[0] = px
+                    cp[1] = py
+                    cp[2] = pz
+                    cw = 1.0
+                    nr[0] = nx
+                    nr[1] = ny
+                    nr[2] = nz
+                    ksum = ka
+                    nc = 1
+                    if sl:
+                        nsl = 1
+                    else:
+                        ktsum = kta
+                    en = laws.energy(law, fn, delta, 3) + shear_energy(ftx, fty, ftz, kta)
+            else:
+                for direction in range(2):
+                    if direction == 0:
+                        m = i
+                        s = j
+                        xm0 = xi[0]
+                        xm1 = xi[1]
+                        xm2 = xi[2]
+                        xs0 = xj0
+                        xs1 = xj1
+                        xs2 = xj2
+                    else:
+                        m = j
+                        s = i
+                        xm0 = xj0
+                        xm1 = xj1
+                        xm2 = xj2
+                        xs0 = xi[0]
+                        xs1 = xi[1]
+                        xs2 = xi[2]
+                    tm = tmpl[m]
+                    tsl = tmpl[s]
+                    scm = scale[m]
+                    scs = scale[s]
+                    rs = t_radius[tsl] * scs
+                    rs2 = rs * rs
+                    Rm = rot[m]
+                    Rs = rot[s]
+                    offs = phi_off[tsl]
+                    gnx = phi_shape[tsl, 0]
+                    gny = phi_shape[tsl, 1]
+                    gnz = phi_shape[tsl, 2]
+                    gox = phi_origin[tsl, 0]
+                    goy = phi_origin[tsl, 1]
+                    goz = phi_origin[tsl, 2]
+                    gg = phi_spacing[tsl]
+                    noff = node_off[tm]
+                    ncnt = node_cnt[tm]
+                    wm = omg[m]
+                    ws = omg[s]
+                    bms0 = xm0 - xs0
+                    bms1 = xm1 - xs1
+                    bms2 = xm2 - xs2
+                    lx0 = L[0, 0] * bms0 + L[0, 1] * bms1 + L[0, 2] * bms2
+                    lx1 = L[1, 0] * bms0 + L[1, 1] * bms1 + L[1, 2] * bms2
+                    lx2 = L[2, 0] * bms0 + L[2, 1] * bms1 + L[2, 2] * bms2
+                    # quick reject of the master's nodes against the slave's bounding sphere,
+                    # in the master's unscaled body frame (no transformation per rejected node)
+                    ex = xs0 - xm0
+                    ey = xs1 - xm1
+                    ez = xs2 - xm2
+                    cx = (Rm[0, 0] * ex + Rm[1, 0] * ey + Rm[2, 0] * ez) / scm
+                    cy = (Rm[0, 1] * ex + Rm[1, 1] * ey + Rm[2, 1] * ez) / scm
+                    cz = (Rm[0, 2] * ex + Rm[1, 2] * ey + Rm[2, 2] * ez) / scm
+                    rsb2 = rs2 / (scm * scm)
+                    for a in range(ncnt):
+                        b0 = node_flat[noff + a, 0]
+                        b1 = node_flat[noff + a, 1]
+                        b2 = node_flat[noff + a, 2]
+                        if (b0 - cx) * (b0 - cx) + (b1 - cy) * (b1 - cy) + (b2 - cz) * (b2 - cz) > rsb2:
+                            continue
+                        n0 = b0 * scm
+                        n1 = b1 * scm
+                        n2 = b2 * scm
+                        px = xm0 + Rm[0, 0] * n0 + Rm[0, 1] * n1 + Rm[0, 2] * n2
+                        py = xm1 + Rm[1, 0] * n0 + Rm[1, 1] * n1 + Rm[1, 2] * n2
+                        pz = xm2 + Rm[2, 0] * n0 + Rm[2, 1] * n1 + Rm[2, 2] * n2
+                        dx = px - xs0
+                        dy = py - xs1
+                        dz = pz - xs2
+                        lxx = (Rs[0, 0] * dx + Rs[1, 0] * dy + Rs[2, 0] * dz) / scs
+                        lyy = (Rs[0, 1] * dx + Rs[1, 1] * dy + Rs[2, 1] * dz) / scs
+                        lzz = (Rs[0, 2] * dx + Rs[1, 2] * dy + Rs[2, 2] * dz) / scs
+                        nchk += 1
+                        phi, gx, gy, gz = _bank_interp3(phi_flat, offs, gnx, gny, gnz, gox, goy, goz, gg,
+                                                        lxx, lyy, lzz)
+                        if phi >= 0.0:
+                            continue
+                        gn = np.sqrt(gx * gx + gy * gy + gz * gz)
+                        if gn == 0.0:
+                            continue
+                        depth = -phi * scs
+                        if depth > dmax:
+                            dmax = depth
+                        nwx = (Rs[0, 0] * gx + Rs[0, 1] * gy + Rs[0, 2] * gz) / gn
+                        nwy = (Rs[1, 0] * gx + Rs[1, 1] * gy + Rs[1, 2] * gz) / gn
+                        nwz = (Rs[2, 0] * gx + Rs[2, 1] * gy + Rs[2, 2] * gz) / gn
+                        ka, kta = laws.node_stiffness(law, kn, kt, 0.5 * node_w[noff + a] * scm * scm)
+                        fn = ka * depth
+                        rmx = px - xm0
+                        rmy = py - xm1
+                        rmz = pz - xm2
+                        vrx = (vel[m, 0] + wm[1] * rmz - wm[2] * rmy) - (vel[s, 0] + ws[1] * dz - ws[2] * dy) + lx0
+                        vry = (vel[m, 1] + wm[2] * rmx - wm[0] * rmz) - (vel[s, 1] + ws[2] * dx - ws[0] * dz) + lx1
+                        vrz = (vel[m, 2] + wm[0] * rmy - wm[1] * rmx) - (vel[s, 2] + ws[0] * dy - ws[1] * dx) + lx2
+                        vn = vrx * nwx + vry * nwy + vrz * nwz
+                        key = direction * KEYBASE + a
+                        q, found = find_old(old_key[p], n_old, q, key)
+                        ox = old_ft[p, q, 0] if found else 0.0
+                        oy = old_ft[p, q, 1] if found else 0.0
+                        oz = old_ft[p, q, 2] if found else 0.0
+                        ftx, fty, ftz = shear_force(found, ox, oy, oz, nwx, nwy, nwz, vrx, vry, vrz, vn, kta, dt)
+                        ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
+                        fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+                        if nn < cap:
+                            new_key[p, nn] = key
+                            new_ft[p, nn, 0] = ftx
+                            new_ft[p, nn, 1] = fty
+                            new_ft[p, nn, 2] = ftz
+                        else:
+                            overflow[0] = 1
+                        nn += 1
+                        Fx = fnd * nwx + ftx
+                        Fy = fnd * nwy + fty
+                        Fz = fnd * nwz + ftz
+                        tmx = rmy * Fz - rmz * Fy
+                        tmy = rmz * Fx - rmx * Fz
+                        tmz = rmx * Fy - rmy * Fx
+                        tsx = -(dy * Fz - dz * Fy)
+                        tsy = -(dz * Fx - dx * Fz)
+                        tsz = -(dx * Fy - dy * Fx)
+                        sgn = -1.0 if direction == 0 else 1.0
+                        fj[0] += sgn * Fx
+                        fj[1] += sgn * Fy
+                        fj[2] += sgn * Fz
+                        nr[0] += sgn * ka * nwx
+                        nr[1] += sgn * ka * nwy
+                        nr[2] += sgn * ka * nwz
+                        if direction == 0:
+                            tqi[0] += tmx
+                            tqi[1] += tmy
+                            tqi[2] += tmz
+                            tqj[0] += tsx
+                            tqj[1] += tsy
+                            tqj[2] += tsz
+                        else:
+                            tqj[0] += tmx
+                            tqj[1] += tmy
+                            tqj[2] += tmz
+                            tqi[0] += tsx
+                            tqi[1] += tsy
+                            tqi[2] += tsz
+                        cp[0] += fn * px
+                        cp[1] += fn * py
+                        cp[2] += fn * pz
+                        cw += fn
+                        ksum += ka
+                        nc += 1
+                        if sl:
+                            nsl += 1
+                        else:
+                            ktsum += kta
+                        en += node_energy(ka, depth) + shear_energy(ftx, fty, ftz, kta)
+        new_n[p] = min(nn, cap)
+        nrm = np.sqrt(nr[0] * nr[0] + nr[1] * nr[1] + nr[2] * nr[2])
+        for a in range(3):
+            if cw > 0.0:
+                cp[a] = cp[a] / cw
+            nr[a] = nr[a] / nrm if nrm > 0.0 else 0.0
+        if cw == 0.0:
+            cp[0] = 0.5 * (xi[0] + xj0)
+            cp[1] = 0.5 * (xi[1] + xj1)
+            cp[2] = 0.5 * (xi[2] + xj2)
+        out_nchk[p] = nchk
+        out_kn[p] = ksum
+        out_kt[p] = ktsum
+        out_nc[p] = nc
+        out_nsl[p] = nsl
+        out_en[p] = en
+        out_dmax[p] = dmax
+
+
+# Serial twins of the kernels: for the small systems of an FE² Gauss point (a few hundred grains)
+# the thread-pool launch costs more than the work. The step functions pick one by grain count.
+pairs_2d_serial = serial_twin(pairs_2d, "pairs_2d_serial")
+pairs_3d_serial = serial_twin(pairs_3d, "pairs_3d_serial")
