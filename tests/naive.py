@@ -1,0 +1,214 @@
+"""Slow reference implementations that the compiled kernels are compared with.
+
+Written from the equations (docs/theory.md), one contact or one grain at a time with numpy
+vectors, without the kernels' loops, records, buffers or inline helpers: a disagreement points
+at the kernel. Geometry formulas are the textbook ones (not the kernels' forms).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rve.engine.laws import LAW_LINEAR, LAW_NODE, LAW_VOLUMETRIC
+
+
+def cross(a, b):
+    """a x b for 3-vectors; a scalar angular velocity (2D) is the z component."""
+    return np.cross(np.asarray(a, float), np.asarray(b, float))
+
+
+def as3(v):
+    v = np.asarray(v, float).ravel()
+    return np.concatenate([v, np.zeros(3 - v.size)]) if v.size < 3 else v
+
+
+def spin3(w, dim):
+    """A grain's angular velocity as a 3-vector (2D: (0, 0, w))."""
+    w = np.asarray(w, float).ravel()
+    return np.array([0.0, 0.0, w[0]]) if dim == 2 else w
+
+
+def lens_area(r1, r2, d):
+    """Intersection of two discs (the textbook form with Heron's triangle)."""
+    if d >= r1 + r2:
+        return 0.0
+    a1 = r1 * r1 * np.arccos((d * d + r1 * r1 - r2 * r2) / (2 * d * r1))
+    a2 = r2 * r2 * np.arccos((d * d + r2 * r2 - r1 * r1) / (2 * d * r2))
+    tri = 0.5 * np.sqrt((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2))
+    return a1 + a2 - tri
+
+
+def lens_volume(r1, r2, d):
+    """Intersection of two spheres: pi (r1 + r2 - d)^2 (d^2 + 2 d (r1 + r2) - 3 (r1 - r2)^2) / (12 d)."""
+    if d >= r1 + r2:
+        return 0.0
+    return np.pi * (r1 + r2 - d) ** 2 * (d * d + 2 * d * (r1 + r2) - 3 * (r1 - r2) ** 2) / (12 * d)
+
+
+def lens_radius(r1, r2, d):
+    """Radius of the circle (3D) / half the chord (2D) where two spheres' surfaces meet."""
+    a = (d * d + r1 * r1 - r2 * r2) / (2 * d)
+    return np.sqrt(max(r1 * r1 - a * a, 0.0))
+
+
+def disc_normal(law, kn, r1, r2, d, dim):
+    """(normal force, its derivative in the overlap) of two discs/spheres."""
+    delta = r1 + r2 - d
+    if law == LAW_VOLUMETRIC:
+        c = lens_radius(r1, r2, d)
+        if dim == 2:
+            return kn * lens_area(r1, r2, d), kn * 2 * c
+        return kn * lens_volume(r1, r2, d), kn * np.pi * c * c
+    assert law in (LAW_LINEAR, LAW_NODE)
+    return kn * delta, kn
+
+
+def disc_energy(law, fn, delta, dim):
+    if law == LAW_VOLUMETRIC:
+        return fn * delta * (0.4 if dim == 2 else 1.0 / 3.0)
+    return 0.5 * fn * delta
+
+
+def harmonic(a, b):
+    return 2 * a * b / (a + b)
+
+
+def tangential(ft_old, n, vt, kt, dt, mu, fn):
+    """Old shear force turned into the plane normal to n (magnitude kept), minus kt vt dt, capped
+    at mu fn. Returns (ft, sliding)."""
+    ft = np.zeros(3)
+    if ft_old is not None:
+        o = as3(ft_old)
+        p = o - (o @ n) * n
+        if np.linalg.norm(p) > 0:
+            ft = p * np.linalg.norm(o) / np.linalg.norm(p)
+    ft = ft - kt * vt * dt
+    m = np.linalg.norm(ft)
+    if m > mu * fn:
+        return ft * (mu * fn / m), True
+    return ft, False
+
+
+def two_disc_contact(dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj, kti, ktj, mui, muj, zeta,
+                     dt, L, ft_old=None):
+    """One disc/sphere pair (xj already the periodic image): dict with the force on j, the torques
+    on i and j (3-vectors), the new shear force, the energy, the normal stiffness, sliding."""
+    xi, xj, vi, vj = as3(xi), as3(xj), as3(vi), as3(vj)
+    wi, wj = spin3(wi, dim), spin3(wj, dim)
+    L3 = np.zeros((3, 3))
+    L3[:dim, :dim] = L
+    b = xj - xi
+    d = np.linalg.norm(b)
+    n = b / d
+    delta = ri + rj - d
+    kn, kt, mu = harmonic(kni, knj), harmonic(kti, ktj), min(mui, muj)
+    fn, k = disc_normal(law, kn, ri, rj, d, dim)
+    kta = kt * k / kn if law == LAW_VOLUMETRIC else kt
+    p = xi + (ri - 0.5 * delta) * n
+    r_i, r_j = p - xi, p - xj
+    vr = (vj + cross(wj, r_j)) - (vi + cross(wi, r_i)) + L3 @ b
+    vn = vr @ n
+    ft, sliding = tangential(ft_old, n, vr - vn * n, kta, dt, mu, fn)
+    meff = mi * mj / (mi + mj)
+    fnd = max(fn - 2 * zeta * np.sqrt(meff * k) * vn, 0.0)
+    F = fnd * n + ft
+    energy = disc_energy(law, fn, delta, dim) + ft @ ft / (2 * kta)
+    return {"force": F, "torque_i": -cross(r_i, F), "torque_j": cross(r_j, F), "ft": ft, "energy": energy,
+            "kn": k, "sliding": sliding, "point": p, "normal": n}
+
+
+def disc_wall_contact(dim, law, x, v, w, r, m, kng, knw, ktg, ktw, mug, muw, point, normal, wall_v, zeta, dt,
+                      ft_old=None):
+    """A disc/sphere on a plane (normal into the grains): the force and torque on the grain."""
+    x, v, n = as3(x), as3(v), as3(normal)
+    w = spin3(w, dim)
+    gap = (x - as3(point)) @ n
+    delta = r - gap
+    kn, kt, mu = harmonic(kng, knw), harmonic(ktg, ktw), min(mug, muw)
+    if law == LAW_VOLUMETRIC:
+        c = np.sqrt(max(2 * r * delta - delta * delta, 0.0))
+        if dim == 2:  # circular segment
+            fn, k = kn * (r * r * np.arccos((r - delta) / r) - (r - delta) * c), kn * 2 * c
+        else:  # spherical cap
+            fn, k = kn * np.pi * delta * delta * (3 * r - delta) / 3, kn * np.pi * c * c
+        kta = kt * k / kn
+    else:
+        fn, k, kta = kn * delta, kn, kt
+    p = x - (r - 0.5 * delta) * n
+    rr = p - x
+    vr = v + cross(w, rr) - as3(wall_v)
+    vn = vr @ n
+    ft, sliding = tangential(ft_old, n, vr - vn * n, kta, dt, mu, fn)
+    fnd = max(fn - 2 * zeta * np.sqrt(m * k) * vn, 0.0)
+    F = fnd * n + ft
+    return {"force": F, "torque": cross(rr, F), "ft": ft, "energy": disc_energy(law, fn, delta, dim) +
+            ft @ ft / (2 * kta)}
+
+
+def _damp(f, v, m, alpha, cglob):
+    f = f - cglob * m * v
+    if alpha > 0 and v != 0:
+        f -= alpha * abs(f) * np.sign(v)
+    return f
+
+
+def _qmul(a, b):
+    a0, av, b0, bv = a[0], a[1:], b[0], b[1:]
+    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av + np.cross(av, bv)])
+
+
+def _qrot(w, t):
+    """Quaternion of the rotation by |w| t about w."""
+    a = np.linalg.norm(w) * t
+    if a == 0:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.concatenate([[np.cos(a / 2)], np.sin(a / 2) * np.asarray(w) / np.linalg.norm(w)])
+
+
+def _qmat(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def leapfrog_2d(x, v, theta, w, F, T, m, I, free, gravity, L, dt, alpha=0.0, cglob=0.0):
+    """One step of one 2D grain: kick (damped), then drift with the affine field L x."""
+    v, w = np.array(v, float), float(w)
+    for a in range(2):
+        if free[a]:
+            v[a] += _damp(F[a] + gravity[a] * m, v[a], m, alpha, cglob) / m * dt
+    if free[2]:
+        w += _damp(T, w, I, alpha, cglob) / I * dt
+    x = np.asarray(x, float)
+    return x + (v + np.asarray(L) @ x) * dt, v, theta + w * dt, w
+
+
+def leapfrog_3d(x, v, q, angmom, w, F, T, m, Ib_inv, free, gravity, L, dt, alpha=0.0, cglob=0.0, n_iter=3):
+    """One step of one 3D grain: translation as in 2D; the angular momentum kicked by the
+    (damped) torque, omega at the half step by fixed-point iteration of the implicit midpoint
+    rule, the orientation turned by exp(omega dt)."""
+    v, angmom, w = np.array(v, float), np.array(angmom, float), np.array(w, float)
+    for a in range(3):
+        if free[a]:
+            v[a] += _damp(F[a] + gravity[a] * m, v[a], m, alpha, cglob) / m * dt
+    x = np.asarray(x, float)
+    x = x + (v + np.asarray(L) @ x) * dt
+    if all(free[3:]):
+        t = np.array(T, float)
+        for a in range(3):
+            if alpha > 0 and w[a] != 0:
+                t[a] -= alpha * abs(t[a]) * np.sign(w[a])
+        angmom = angmom + t * dt
+        if cglob > 0:
+            angmom = angmom * (1 - cglob * dt)
+        if np.array_equal(Ib_inv, Ib_inv[0, 0] * np.eye(3)):  # a sphere: omega = L / I
+            w = Ib_inv[0, 0] * angmom
+        else:
+            qh = np.array(q, float)
+            for _ in range(n_iter):
+                R = _qmat(qh)
+                w = R @ Ib_inv @ R.T @ angmom
+                qh = _qmul(_qrot(w, dt / 2), q)
+    qn = _qmul(_qrot(w, dt), q)
+    return x, v, qn / np.linalg.norm(qn), angmom, w
