@@ -25,7 +25,8 @@ from .._jit import serial_twin
 from ..levelset import _bank_interp2, _bank_interp3
 from . import laws
 from .laws import KEYBASE
-from .laws.common import coulomb, damping, dashpot, find_old, node_energy, shear_energy, shear_force
+from .laws.common import (coulomb, damping, dashpot, find_old, node_energy, pair_dashpot, shear_energy,
+                          shear_force)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -175,6 +176,11 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                     en = laws.energy(law, fn, delta, 2) + shear_energy(ftx, fty, ftz, kta)
             else:
                 # ---------------------------------------------- level-set node-to-surface
+                kv = 0.0  # sum_a k_a v_n,a, and the viscous force and torques per unit factor
+                vfx = 0.0
+                vfy = 0.0
+                vti = 0.0
+                vtj = 0.0
                 for direction in range(2):
                     if direction == 0:
                         m = i
@@ -267,7 +273,6 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                         oy = old_ft[p, q, 1] if found else 0.0
                         ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nwx, nwy, 0.0, vrx, vry, 0.0, vn, kta, dt)
                         ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)  # B.15
-                        fnd = dashpot(fn, damping(zeta, meff, ka), vn)
                         if nn < cap:
                             new_key[p, nn] = key
                             new_ft[p, nn, 0] = ftx
@@ -275,10 +280,17 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                         else:
                             overflow[0] = 1
                         nn += 1
-                        Fx = fnd * nwx + ftx  # on the master
-                        Fy = fnd * nwy + fty
+                        Fx = fn * nwx + ftx  # elastic, on the master
+                        Fy = fn * nwy + fty
                         tm_ = rmx * Fy - rmy * Fx  # B.10, B.17
                         ts_ = -(dx * Fy - dy * Fx)  # B.11, B.18
+                        # the node's share of the pair's dashpot, k_a v_n n_a (scaled after the loop)
+                        kvn = ka * vn
+                        kv += kvn
+                        Vx = kvn * nwx
+                        Vy = kvn * nwy
+                        tmv = rmx * Vy - rmy * Vx
+                        tsv = -(dx * Vy - dy * Vx)
                         if direction == 0:
                             fjx -= Fx
                             fjy -= Fy
@@ -286,6 +298,10 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                             tqj += ts_
                             nrx -= ka * nwx
                             nry -= ka * nwy
+                            vfx -= Vx
+                            vfy -= Vy
+                            vti += tmv
+                            vtj += tsv
                         else:
                             fjx += Fx
                             fjy += Fy
@@ -293,6 +309,10 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                             tqi += ts_
                             nrx += ka * nwx
                             nry += ka * nwy
+                            vfx += Vx
+                            vfy += Vy
+                            vtj += tmv
+                            vti += tsv
                         cpx += fn * px
                         cpy += fn * py
                         cw += fn
@@ -303,6 +323,11 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                         else:
                             ktsum += kta
                         en += node_energy(ka, depth) + shear_energy(ftx, fty, ftz, kta)
+                fv = pair_dashpot(zeta, meff, ksum, cw, kv)
+                fjx += fv * vfx
+                fjy += fv * vfy
+                tqi += fv * vti
+                tqj += fv * vtj
         new_n[p] = min(nn, cap)
         out_f[p, 0] = fjx
         out_f[p, 1] = fjy
@@ -495,6 +520,16 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         ktsum = kta
                     en = laws.energy(law, fn, delta, 3) + shear_energy(ftx, fty, ftz, kta)
             else:
+                kv = 0.0  # sum_a k_a v_n,a, and the viscous force and torques per unit factor
+                vf0 = 0.0
+                vf1 = 0.0
+                vf2 = 0.0
+                vi0 = 0.0
+                vi1 = 0.0
+                vi2 = 0.0
+                vj0 = 0.0
+                vj1 = 0.0
+                vj2 = 0.0
                 for direction in range(2):
                     if direction == 0:
                         m = i
@@ -597,7 +632,6 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         oz = old_ft[p, q, 2] if found else 0.0
                         ftx, fty, ftz = shear_force(found, ox, oy, oz, nwx, nwy, nwz, vrx, vry, vrz, vn, kta, dt)
                         ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
-                        fnd = dashpot(fn, damping(zeta, meff, ka), vn)
                         if nn < cap:
                             new_key[p, nn] = key
                             new_ft[p, nn, 0] = ftx
@@ -606,22 +640,36 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         else:
                             overflow[0] = 1
                         nn += 1
-                        Fx = fnd * nwx + ftx
-                        Fy = fnd * nwy + fty
-                        Fz = fnd * nwz + ftz
+                        Fx = fn * nwx + ftx  # elastic, on the master
+                        Fy = fn * nwy + fty
+                        Fz = fn * nwz + ftz
+                        kvn = ka * vn  # the node's share of the pair's dashpot (scaled after the loop)
+                        kv += kvn
+                        Vx = kvn * nwx
+                        Vy = kvn * nwy
+                        Vz = kvn * nwz
+                        sgn = -1.0 if direction == 0 else 1.0
+                        fj[0] += sgn * Fx
+                        fj[1] += sgn * Fy
+                        fj[2] += sgn * Fz
+                        vf0 += sgn * Vx
+                        vf1 += sgn * Vy
+                        vf2 += sgn * Vz
+                        nr[0] += sgn * ka * nwx
+                        nr[1] += sgn * ka * nwy
+                        nr[2] += sgn * ka * nwz
                         tmx = rmy * Fz - rmz * Fy
                         tmy = rmz * Fx - rmx * Fz
                         tmz = rmx * Fy - rmy * Fx
                         tsx = -(dy * Fz - dz * Fy)
                         tsy = -(dz * Fx - dx * Fz)
                         tsz = -(dx * Fy - dy * Fx)
-                        sgn = -1.0 if direction == 0 else 1.0
-                        fj[0] += sgn * Fx
-                        fj[1] += sgn * Fy
-                        fj[2] += sgn * Fz
-                        nr[0] += sgn * ka * nwx
-                        nr[1] += sgn * ka * nwy
-                        nr[2] += sgn * ka * nwz
+                        vmx = rmy * Vz - rmz * Vy
+                        vmy = rmz * Vx - rmx * Vz
+                        vmz = rmx * Vy - rmy * Vx
+                        vsx = -(dy * Vz - dz * Vy)
+                        vsy = -(dz * Vx - dx * Vz)
+                        vsz = -(dx * Vy - dy * Vx)
                         if direction == 0:
                             tqi[0] += tmx
                             tqi[1] += tmy
@@ -629,6 +677,12 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                             tqj[0] += tsx
                             tqj[1] += tsy
                             tqj[2] += tsz
+                            vi0 += vmx
+                            vi1 += vmy
+                            vi2 += vmz
+                            vj0 += vsx
+                            vj1 += vsy
+                            vj2 += vsz
                         else:
                             tqj[0] += tmx
                             tqj[1] += tmy
@@ -636,6 +690,12 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                             tqi[0] += tsx
                             tqi[1] += tsy
                             tqi[2] += tsz
+                            vj0 += vmx
+                            vj1 += vmy
+                            vj2 += vmz
+                            vi0 += vsx
+                            vi1 += vsy
+                            vi2 += vsz
                         cp[0] += fn * px
                         cp[1] += fn * py
                         cp[2] += fn * pz
@@ -647,6 +707,16 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         else:
                             ktsum += kta
                         en += node_energy(ka, depth) + shear_energy(ftx, fty, ftz, kta)
+                fv = pair_dashpot(zeta, meff, ksum, cw, kv)
+                fj[0] += fv * vf0
+                fj[1] += fv * vf1
+                fj[2] += fv * vf2
+                tqi[0] += fv * vi0
+                tqi[1] += fv * vi1
+                tqi[2] += fv * vi2
+                tqj[0] += fv * vj0
+                tqj[1] += fv * vj1
+                tqj[2] += fv * vj2
         new_n[p] = min(nn, cap)
         nrm = np.sqrt(nr[0] * nr[0] + nr[1] * nr[1] + nr[2] * nr[2])
         for a in range(3):

@@ -4,7 +4,8 @@ Walls are infinite planes ``(x - point) . normal = 0`` whose normal points into 
 domain. Each wall is position-controlled (a prescribed velocity) or force-controlled (a servo:
 the wall's normal velocity is ``gain * (F_target - F_wall)``, with ``F_wall`` the normal force
 the grains exert on it, positive when pushing the wall out). Walls are frictional (their own
-``mu``), use the same force law as grain pairs (:mod:`rve.engine.laws`), and keep per-node
+``mu``), use the same force law as grain pairs (:mod:`rve.engine.laws`; the dashpot of a
+level-set grain's nodes on a wall is the grain-wall pair's, shared among them), and keep per-node
 shear history.
 """
 
@@ -17,7 +18,8 @@ import numpy as np
 
 from .._jit import serial_twin
 from . import laws
-from .laws.common import coulomb, damping, dashpot, find_old, node_energy, shear_energy, shear_force
+from .laws.common import (coulomb, damping, dashpot, find_old, node_energy, pair_dashpot, shear_energy,
+                          shear_force)
 
 
 @dataclass
@@ -126,6 +128,11 @@ def walls(g, b, w, kb, old, new, out, overflow):
             nn = 0
             disc = is_disc[t]
             ncnt = 1 if disc else node_cnt[t]
+            kv = 0.0  # level-set nodes: sum_a k_a v_n,a, sum_a k_a delta_a, sum_a k_a v_n,a r_a
+            fsum = 0.0
+            kr0 = 0.0
+            kr1 = 0.0
+            kr2 = 0.0
             for a in range(ncnt):
                 if disc:
                     r = disc_r[t] * sc
@@ -174,7 +181,16 @@ def walls(g, b, w, kb, old, new, out, overflow):
                 oz = old_ft[gi, k, q, 2] if found and dim == 3 else 0.0
                 ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vr[0], vr[1], vr[2], vn, kta, dt)
                 ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
-                fnd = dashpot(fn, damping(zeta, mass[gi], ka), vn)
+                if disc:
+                    fnd = dashpot(fn, damping(zeta, mass[gi], ka), vn)
+                else:  # the node's share of the grain-wall dashpot, added after the loop
+                    fnd = fn
+                    kvn = ka * vn
+                    kv += kvn
+                    fsum += fn
+                    kr0 += kvn * r0
+                    kr1 += kvn * r1
+                    kr2 += kvn * r2
                 if nn < cap:
                     new_key[gi, k, nn] = key
                     new_ft[gi, k, nn, 0] = ftx
@@ -204,6 +220,20 @@ def walls(g, b, w, kb, old, new, out, overflow):
                     out_en[gi, k] += laws.energy(law, fn, depth, dim) + shear_energy(ftx, fty, ftz, kta)
                 else:
                     out_en[gi, k] += node_energy(ka, depth) + shear_energy(ftx, fty, ftz, kta)
+            if not disc and nn > 0:
+                fv = pair_dashpot(zeta, mass[gi], out_kn[gi, k], fsum, kv)
+                nx = wnrm[k, 0]
+                ny = wnrm[k, 1]
+                nz = wnrm[k, 2] if dim == 3 else 0.0
+                out_f[gi, k, 0] += fv * kv * nx
+                out_f[gi, k, 1] += fv * kv * ny
+                if dim == 3:
+                    out_f[gi, k, 2] += fv * kv * nz
+                    out_t[gi, k, 0] += fv * (kr1 * nz - kr2 * ny)
+                    out_t[gi, k, 1] += fv * (kr2 * nx - kr0 * nz)
+                    out_t[gi, k, 2] += fv * (kr0 * ny - kr1 * nx)
+                else:
+                    out_t[gi, k, 0] += fv * (kr0 * ny - kr1 * nx)
             new_n[gi, k] = min(nn, cap)
 
 

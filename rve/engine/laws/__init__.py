@@ -77,8 +77,9 @@ class ContactLaw:
     kn, kt:       normal and tangential stiffness (linear: force/length; volumetric: force/length^2
                   in 2D per unit thickness, force/length^3 in 3D; node: force/length per node).
     mu:           Coulomb friction coefficient (>= 0).
-    restitution:  normal restitution coefficient in (0, 1]; 1 = no viscous damping. Exact for the
-                  linear law; for the others the damping ratio it implies is used per node.
+    restitution:  normal restitution coefficient in (0, 1]; 1 = no viscous damping. The dashpot
+                  of a contact is 2 zeta sqrt(m_eff K), K its normal stiffness; a level-set
+                  contact shares its pair's dashpot among its nodes (laws.common.pair_dashpot).
     """
 
     law: str = "linear"

@@ -10,6 +10,7 @@ shear_force       history in the plane plus the increment -k_t v_t dt (B.13-B.14
 coulomb           the cap |f_t| <= mu f_n (B.15); returns whether the contact slides
 damping           the normal dashpot's coefficient 2 zeta sqrt(m_eff k) of a contact of stiffness k
 dashpot           the normal force with the dashpot, never pulling: max(f_n - c v_n, 0)
+pair_dashpot      the dashpot of a multi-node (level-set) contact, shared among its nodes
 shear_energy      the energy of the tangential spring, |f_t|^2 / (2 k_t)
 node_energy       the energy of a level-set node's normal spring, k delta^2 / 2
 """
@@ -95,3 +96,21 @@ def shear_energy(ftx, fty, ftz, kta):
 @nb.njit(cache=True, inline="always")
 def node_energy(ka, depth):
     return 0.5 * ka * depth * depth
+
+
+@nb.njit(cache=True, inline="always")
+def pair_dashpot(zeta, meff, ksum, fsum, kvsum):
+    """The factor f by which the viscous force of a multi-node contact is f sum_a k_a v_n,a n_a.
+
+    The pair's dashpot c = 2 zeta sqrt(m_eff K), K = sum_a k_a its normal stiffness, is shared
+    among the nodes in proportion to their stiffness, c_a = c k_a / K, so that the damping ratio
+    (the restitution) of a level-set contact is the pair's at every resolution, as for a disc
+    pair. The pair's normal force fsum - c sum_a (k_a / K) v_n,a (fsum = sum_a k_a delta_a) never
+    pulls: where it would, the viscous part is scaled down to cancel the elastic one.
+    kvsum = sum_a k_a v_n,a (v_n < 0 approaching)."""
+    if ksum <= 0.0 or zeta <= 0.0:
+        return 0.0
+    g = 2.0 * zeta * np.sqrt(meff / ksum)
+    if g * kvsum > fsum:
+        g = fsum / kvsum
+    return -g
