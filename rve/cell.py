@@ -96,6 +96,10 @@ class CellKnobs:
 class Response:
     """What a cell returns after an increment.
 
+    The stress and tangent are the quasi-static response of the state reached: the contact
+    forces of the final configuration without the normal dashpot (no rate term), whose shear
+    springs hold the relative motion of the steps taken (no look-ahead increment).
+
     stress (nv,) symmetric part in Voigt order; stress_tensor (dim, dim) full tensor; asymmetry
     |skew|/|sym|; tangent (nv, nv) or None; indicators: inertial_number, kinetic_to_elastic,
     unbalanced_force; diagnostics: p, q, friction_angle, void_ratio, coordination, sliding_fraction,

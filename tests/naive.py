@@ -91,8 +91,9 @@ def tangential(ft_old, n, vt, kt, dt, mu, fn):
 
 def two_disc_contact(dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj, kti, ktj, mui, muj, zeta,
                      dt, L, ft_old=None):
-    """One disc/sphere pair (xj already the periodic image): dict with the force on j, the torques
-    on i and j (3-vectors), the new shear force, the energy, the normal stiffness, sliding."""
+    """One disc/sphere pair (xj already the periodic image; L the velocity gradient of the step
+    that led here): dict with the force on j, the torques on i and j (3-vectors), the new shear
+    force, the energy, the normal stiffness, sliding."""
     xi, xj, vi, vj = as3(xi), as3(xj), as3(vi), as3(vj)
     wi, wj = spin3(wi, dim), spin3(wj, dim)
     L3 = np.zeros((3, 3))

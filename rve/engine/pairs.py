@@ -60,7 +60,7 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
     pj = pr.j
     ps = pr.shift
     h = cell.h
-    L = cell.L
+    L = cell.L_last  # the affine motion of the step that led to this configuration
     law = kb.law
     zeta = kb.zeta
     dt = kb.dt
@@ -384,7 +384,7 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
     pj = pr.j
     ps = pr.shift
     h = cell.h
-    L = cell.L
+    L = cell.L_last  # the affine motion of the step that led to this configuration
     law = kb.law
     zeta = kb.zeta
     dt = kb.dt

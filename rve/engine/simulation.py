@@ -133,6 +133,8 @@ class Simulation:
                              f"allowed: dt <= dt_stable (or dt_safety <= {self.max_dt_safety:g})")
         self.dt = float(dt)
         self._rot = np.zeros((state.n, dim, dim))
+        # the velocity gradient of the last step taken (the affine relative motion of contacts)
+        self._L_last = np.zeros((dim, dim))
         rdim = 1 if dim == 2 else 3
         self.force = np.zeros((state.n, dim))
         self.torque = np.zeros((state.n, rdim))
@@ -144,6 +146,7 @@ class Simulation:
         self._hist = None
         self._rebuild(first=True)
         self._forces_valid = False
+        self._forces_viscous = True
         # False until forces have been evaluated for this configuration or a later step: the
         # buffers read by contacts(fresh=False) are then empty (after __init__ and restore)
         self._forces_evaluated = False
@@ -329,9 +332,10 @@ class Simulation:
         return Bank(b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset, b.phi_shape, b.phi_origin,
                     b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count)
 
-    def _knobs(self) -> Knobs:
-        return Knobs(self.law.code, self.law.damping_ratio, self.dt, self.local_damping, self.global_damping,
-                     self.gravity, self.rot_iterations)
+    def _knobs(self, viscous=True) -> Knobs:
+        zeta = self.law.damping_ratio if viscous else 0.0
+        return Knobs(self.law.code, zeta, self.dt, self.local_damping, self.global_damping, self.gravity,
+                     self.rot_iterations)
 
     def _walls_rec(self) -> WallSet:
         st, dim, nw = self.state, self.state.dim, len(self.walls)
@@ -348,7 +352,7 @@ class Simulation:
         wmu = np.array([w.mu for w in self.walls])
         return WallSet(wpt, wnrm, wvel, wkn, wkt, wmu)
 
-    def _records(self):
+    def _records(self, viscous=True):
         """(grains, bank, pairs, cell, knobs, pair out, walls, wall out, csr, pair histories, wall
         histories) for the kernels. The records of arrays that only change at a rebuild, a
         restore or a buffer growth are kept until then (``_invalidate_records``); the histories
@@ -359,8 +363,8 @@ class Simulation:
             self._hrec = [History(**h) for h in self._hist]
             self._whrec = [History(**h) for h in self._whist]
         g, b, pr, out, wout, csr = self._rec
-        return (g, b, pr, CellRec(self.cell.h, self.cell.L), self._knobs(), out, self._walls_rec(), wout, csr,
-                self._hrec, self._whrec)
+        return (g, b, pr, CellRec(self.cell.h, self.cell.L, self._L_last), self._knobs(viscous), out,
+                self._walls_rec(), wout, csr, self._hrec, self._whrec)
 
     def _invalidate_records(self):
         self._rec = None
@@ -374,18 +378,24 @@ class Simulation:
             self._whrec.reverse()
 
     # ------------------------------------------------------------------ forces
-    def compute_forces(self):
-        """Contact forces and moments for the current configuration (does not advance time)."""
+    def compute_forces(self, viscous: bool = True):
+        """Contact forces and moments for the current configuration (does not advance time).
+
+        The tangential springs take the relative motion of the last step (its velocities and
+        velocity gradient, ``L_last``). viscous=False leaves the normal dashpot out: the
+        quasi-static forces of the state reached, which the cell's stress, tangent and
+        indicators are made of (``contacts()``, ``branch_force_sum()``)."""
         if self._needs_rebuild():
             self._rebuild()
         while True:
-            g, b, pr, cell, kb, out, w, wout, csr, (old, new), (wold, wnew) = self._records()
+            g, b, pr, cell, kb, out, w, wout, csr, (old, new), (wold, wnew) = self._records(viscous)
             status = self._k_forces(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr)
             if not self._grow_for(status):
                 break
         self._check_overlap()
         self._forces_valid = True
         self._forces_evaluated = True
+        self._forces_viscous = bool(viscous)
 
     def _check_overlap(self):
         """Raise OverlapError if an overlap exceeds max_overlap x the smaller bounding radius
@@ -457,6 +467,7 @@ class Simulation:
                 if not self._grow_for(status):
                     break
             self._forces_evaluated = True
+            self._forces_viscous = True
             if status == _s.STATUS_OVERLAP:
                 self._check_overlap()  # raises OverlapError with the details
             # the buffers just written become the history of the next step
@@ -487,6 +498,7 @@ class Simulation:
             self.step_count += done
             remaining -= done
             self._forces_valid = False
+            self._forces_viscous = True
             if status == _s.STATUS_REBUILD:
                 self._rebuild()
             elif status == _s.STATUS_OVERLAP:
@@ -555,26 +567,31 @@ class Simulation:
     def elastic_energy(self) -> float:
         """Energy stored in the contact springs (normal and tangential), pairs and walls."""
         if not self._forces_valid:
-            self.compute_forces()
+            self.compute_forces(viscous=False)
         e = float(np.sum(self._pout["en"]))
         if self.walls:
             e += float(np.sum(self._wout["en"]))
         return e
 
     def _ensure_forces(self, fresh: bool):
-        """Evaluate the forces if the buffers are stale (fresh) or were never filled since the
-        build, restore or last rebuild (fresh=False): what contacts() and branch_force_sum() read."""
-        if not self._forces_valid and (fresh or not self._forces_evaluated):
-            self.compute_forces()
+        """What contacts() and branch_force_sum() read. fresh: the quasi-static forces of the
+        current configuration (evaluated unless they are in the buffers); not fresh: whatever
+        the last evaluation left (one step old after ``step``), or the quasi-static forces if
+        there was none since the build, restore or last rebuild."""
+        if fresh:
+            if not self._forces_valid or self._forces_viscous:
+                self.compute_forces(viscous=False)
+        elif not self._forces_evaluated:
+            self.compute_forces(viscous=False)
 
     def contacts(self, fresh: bool = True) -> ContactSet:
         """The pairs in contact.
 
-        fresh=True evaluates forces for the current configuration if the last evaluation is
-        older; fresh=False returns those of the last evaluation (one step old after ``step``:
-        what a servo needs, at no cost), or evaluates them if there is none since the
-        simulation was built or restored (a servo would otherwise see no contacts and zero
-        stress in its first step)."""
+        fresh=True: the quasi-static forces (no dashpot) of the current configuration, evaluated
+        unless the last evaluation was that; fresh=False returns those of the last evaluation
+        (one step old after ``step``: what a servo needs, at no cost), or evaluates them if
+        there is none since the simulation was built or restored (a servo would otherwise see
+        no contacts and zero stress in its first step)."""
         self._ensure_forces(fresh)
         pi, pj, ps = self._pairs
         out = self._pout
@@ -600,9 +617,9 @@ class Simulation:
         return int(self._pout["nchk"].sum())
 
     def unbalanced_force_ratio(self) -> float:
-        """mean |net force on free grains| / mean |contact force| (0 at equilibrium)."""
-        if not self._forces_valid:
-            self.compute_forces()
+        """mean |net force on free grains| / mean |contact force| (0 at equilibrium), from the
+        quasi-static forces of the current configuration."""
+        self._ensure_forces(True)
         c = self._pout
         fm = np.linalg.norm(c["f"][c["nc"] > 0], axis=1)
         if fm.size == 0:
@@ -615,7 +632,7 @@ class Simulation:
     def snapshot(self) -> dict:
         """Everything that defines the future of the run, copied (cheap: arrays only)."""
         snap = {"state": self.state.copy(), "time": self.time, "step_count": self.step_count,
-                "h": self.cell.h.copy(), "L": self.cell.L.copy(), "dt": self.dt,
+                "h": self.cell.h.copy(), "L": self.cell.L.copy(), "L_last": self._L_last.copy(), "dt": self.dt,
                 "pairs": tuple(a.copy() for a in self._pairs),
                 "hist": [{k: v.copy() for k, v in h.items()} for h in self._hist],
                 "whist": [{k: v.copy() for k, v in h.items()} for h in self._whist],
@@ -632,6 +649,7 @@ class Simulation:
         self.step_count = snap["step_count"]
         self.cell.h = snap["h"].copy()
         self.cell.L = snap["L"].copy()
+        self._L_last[...] = snap["L_last"]
         self.dt = snap["dt"]
         self.pair_capacity = snap["pair_capacity"]
         self.wall_capacity = snap["wall_capacity"]
@@ -656,7 +674,7 @@ class Simulation:
         """The snapshot as a flat dict of numpy arrays (for checkpoints of many cells)."""
         snap = self.snapshot()
         arrays = {f"state.{f.name}": getattr(snap["state"], f.name) for f in fields(State)}
-        for k in ("h", "L", "build_pos", "build_h"):
+        for k in ("h", "L", "L_last", "build_pos", "build_h"):
             arrays[k] = snap[k]
         for n, a in zip(("pi", "pj", "ps"), snap["pairs"]):
             arrays[f"pairs.{n}"] = a
@@ -682,6 +700,8 @@ class Simulation:
                 "time": float(sc[0]), "step_count": int(sc[1]), "dt": float(sc[2]),
                 "pair_capacity": int(sc[3]), "wall_capacity": int(sc[4]),
                 "h": np.array(data["h"]), "L": np.array(data["L"]),
+                # files from before issue 12 have no L_last: their force evaluations used L
+                "L_last": np.array(data["L_last"] if "L_last" in data else data["L"]),
                 "pairs": (np.array(data["pairs.pi"]), np.array(data["pairs.pj"]), np.array(data["pairs.ps"])),
                 "hist": [{k: np.array(data[f"hist{s}.{k}"]) for k in ("n", "key", "ft")} for s in range(2)],
                 "whist": [{k: np.array(data[f"whist{s}.{k}"]) for k in ("n", "key", "ft")} for s in range(2)],

@@ -107,13 +107,15 @@ def advance_cell(h, L, dt):
 
 @nb.njit(cache=True)
 def advance(g, cell, kb, moving_cell):
-    """The leapfrog update of every grain with g.force, g.torque; then the cell if it moves."""
+    """The leapfrog update of every grain with g.force, g.torque; then the cell if it moves.
+    cell.L becomes cell.L_last: the next force evaluation's affine relative motion."""
     if g.pos.shape[1] == 2:
         _leap2(g, cell, kb)
     else:
         _leap3(g, cell, kb)
     if moving_cell:
         advance_cell(cell.h, cell.L, kb.dt)
+    cell.L_last[:, :] = cell.L
 
 
 @nb.njit(cache=True)

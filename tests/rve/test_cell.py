@@ -1,5 +1,7 @@
 """The RVE cell: homogenized stress, tangents, control, snapshots (disc fast path, small sizes)."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -39,6 +41,73 @@ def test_hexagonal_packing_moduli_and_tangents():
     assert np.allclose(D_contact, C, atol=0.01 * scale)
     assert np.allclose(D_pert, C, atol=0.01 * scale)
     assert np.allclose(D_pert, D_contact, atol=0.01 * scale)
+
+
+def lattice_cell(kind, kn, kt, restitution, squeeze=1e-4, r=0.5):
+    """A periodic lattice of equal discs/spheres in contact, squeezed by ``squeeze``: hexagonal
+    (2D, 6 x 4), simple cubic (3D, 3^3) or face-centred cubic (3D, 2^3 conventional cells).
+    Every grain is a centre of symmetry, so a uniform strain moves it affinely (no net force or
+    torque): the moduli are the lattice's contact sums. Returns (cell, nearest-neighbour spacing)."""
+    d = 2 * r * (1 - squeeze)
+    if kind == "hex":
+        nx, ny = 6, 4
+        pos = np.array([[d * (i + 0.5 * (j % 2)), d * np.sqrt(3) / 2 * j] for j in range(ny) for i in range(nx)])
+        h, dim = np.diag([nx * d, ny * d * np.sqrt(3) / 2]), 2
+    elif kind == "sc":
+        pos, h, dim = np.indices((3, 3, 3)).reshape(3, -1).T * d, np.eye(3) * 3 * d, 3
+    else:
+        A = d * np.sqrt(2)
+        basis = np.array([[0, 0, 0], [0, 0.5, 0.5], [0.5, 0, 0.5], [0.5, 0.5, 0]])
+        pos = np.array([(np.array(c) + b) * A for c in itertools.product(range(2), repeat=3) for b in basis])
+        h, dim = np.eye(3) * 2 * A, 3
+    law = ContactLaw("linear", kn=kn, kt=kt, mu=10.0, restitution=restitution)
+    st = State.create(pos + 0.1 * d, law=law)
+    return Cell(Simulation(disc_bank([r], dim), st, law, cell=PeriodicCell(h)), CellKnobs(relax=False)), d
+
+
+def lattice_moduli(kind, kn, kt, d):
+    """Voigt moduli of the lattices of springs k_n, k_t at spacing d, derived on paper from
+    C_ijkl = (1/V) sum_c d^2 n_i K_jk n_l (K = k_n n n + k_t (I - n n)), symmetrized: hexagonal
+    lambda = sqrt(3)/4 (k_n - k_t), mu = sqrt(3)/4 (k_n + k_t); simple cubic C11 = k_n / d,
+    C12 = 0, C44 = k_t / (2 d); fcc C11 = sqrt(2) (k_n + k_t) / d, C12 = (k_n - k_t) / (sqrt(2) d),
+    C44 = (k_n + k_t) / (sqrt(2) d)."""
+    if kind == "hex":
+        lam, mu = np.sqrt(3) / 4 * (kn - kt), np.sqrt(3) / 4 * (kn + kt)
+        return np.array([[lam + 2 * mu, lam, 0], [lam, lam + 2 * mu, 0], [0, 0, mu]])
+    if kind == "sc":
+        c11, c12, c44 = kn / d, 0.0, kt / (2 * d)
+    else:
+        c11, c12, c44 = np.sqrt(2) * (kn + kt) / d, (kn - kt) / (np.sqrt(2) * d), (kn + kt) / (np.sqrt(2) * d)
+    C = np.full((6, 6), 0.0)
+    C[:3, :3] = c12
+    C[range(3), range(3)] = c11
+    C[range(3, 6), range(3, 6)] = c44
+    return C
+
+
+@pytest.mark.parametrize("kind", ["hex", "sc", "fcc"])
+@pytest.mark.parametrize("restitution", [1.0, 0.5])
+def test_lattice_moduli_from_the_response_at_every_loading_rate(kind, restitution):
+    """Response.stress is the quasi-static stress of the state reached: the moduli measured from
+    it after an increment of n = 25 ... 400 steps are the lattice's within 1e-3 at every n, with
+    and without a dashpot. (The stress used to be evaluated with the increment's velocity
+    gradient still applied: one affine tangential increment too many and the dashpot of the
+    imposed rate, errors of 1/n and up to 7 % at 25 steps with restitution 0.5.)"""
+    kn, kt = 1e5, 6e4
+    cell, d = lattice_cell(kind, kn, kt, restitution)
+    C = lattice_moduli(kind, kn, kt, d)
+    snap = cell.snapshot()
+    s0 = cell.response().stress
+    step = 1e-6
+    for n in (25, 50, 100, 400):
+        D = np.zeros((cell.nv, cell.nv))
+        for b in range(cell.nv):
+            cell.restore(snap)
+            e = np.zeros(cell.nv)
+            e[b] = step
+            D[:, b] = (cell.deform(e, steps=n).stress - s0) / step
+        assert np.abs(D - C).max() < 1e-3 * np.abs(C).max(), n
+    cell.restore(snap)
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,6 @@ import pytest
 import naive
 from rve.engine import ContactLaw, PeriodicCell, Simulation, State, disc_bank
 from rve.engine import step as S
-from rve.engine.records import CellRec
 
 
 def random_grains(rng, dim, n=6):
@@ -41,7 +40,7 @@ def test_leapfrog_matches_the_naive_step(dim):
     st = sim.state
     before = {k: getattr(st, k).copy() for k in ("pos", "vel", "orient", "omega", "angmom")}
     g = sim._records()[0]
-    S.advance(g, CellRec(sim.cell.h, sim.cell.L), sim._knobs(), False)
+    S.advance(g, sim._records()[3], sim._knobs(), False)
     for k in range(st.n):
         args = (sim.force[k], sim.torque[k] if dim == 3 else sim.torque[k, 0], sim.mass[k])
         if dim == 2:
