@@ -8,6 +8,7 @@ at the kernel. Geometry formulas are the textbook ones (not the kernels' forms).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import expm
 
 from rve.engine.laws import LAW_LINEAR, LAW_NODE, LAW_VOLUMETRIC
 
@@ -73,15 +74,16 @@ def harmonic(a, b):
     return 2 * a * b / (a + b)
 
 
-def tangential(ft_old, n, vt, kt, dt, mu, fn):
-    """Old shear force turned into the plane normal to n (magnitude kept), minus kt vt dt, capped
-    at mu fn. Returns (ft, sliding)."""
+def tangential(ft_old, n, vt, kt, dt, mu, fn, twist=0.0):
+    """Old shear force turned into the plane normal to n (magnitude kept) and by the angle twist
+    about n, minus kt vt dt, capped at mu fn. Returns (ft, sliding)."""
     ft = np.zeros(3)
     if ft_old is not None:
         o = as3(ft_old)
         p = o - (o @ n) * n
         if np.linalg.norm(p) > 0:
             ft = p * np.linalg.norm(o) / np.linalg.norm(p)
+        ft = expm(twist * np.cross(np.eye(3), n)) @ ft  # the rotation by twist about n (K v = n x v)
     ft = ft - kt * vt * dt
     m = np.linalg.norm(ft)
     if m > mu * fn:
@@ -107,9 +109,11 @@ def two_disc_contact(dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj,
     kta = kt * k / kn if law == LAW_VOLUMETRIC else kt
     p = xi + (ri - 0.5 * delta) * n
     r_i, r_j = p - xi, p - xj
-    vr = (vj + cross(wj, r_j)) - (vi + cross(wi, r_i)) + L3 @ b
+    s = affine_spin(L)  # the grains' angular velocities are relative to it
+    vr = (vj + cross(wj + s, r_j)) - (vi + cross(wi + s, r_i)) + L3 @ b
     vn = vr @ n
-    ft, sliding = tangential(ft_old, n, vr - vn * n, kta, dt, mu, fn)
+    twist = 0.5 * ((wi + s) + (wj + s)) @ n * dt  # the pair's mean spin about n (0 in 2D)
+    ft, sliding = tangential(ft_old, n, vr - vn * n, kta, dt, mu, fn, twist)
     meff = mi * mj / (mi + mj)
     fnd = max(fn - 2 * zeta * np.sqrt(meff * k) * vn, 0.0)
     F = fnd * n + ft
@@ -173,28 +177,42 @@ def _qmat(q):
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
+def affine_spin(L):
+    """The angular velocity s of the skew part W of L (W x = s x x), as a 3-vector."""
+    W = 0.5 * (np.asarray(L, float) - np.asarray(L, float).T)
+    return np.array([W[2, 1], W[0, 2], W[1, 0]]) if W.shape[0] == 3 else np.array([0.0, 0.0, W[1, 0]])
+
+
+def affine_drift(x, v, free, L, dt):
+    """The drift under a constant velocity gradient L: x <- exp(L dt) x + v' dt, with the
+    fluctuating velocity turned by the step's spin, v' = exp(W dt) v (W the skew part of L)."""
+    L = np.asarray(L, float)
+    if all(free):
+        v = expm(0.5 * (L - L.T) * dt) @ v
+    return expm(L * dt) @ np.asarray(x, float) + v * dt, v
+
+
 def leapfrog_2d(x, v, theta, w, F, T, m, I, free, gravity, L, dt, alpha=0.0, cglob=0.0):
-    """One step of one 2D grain: kick (damped), then drift with the affine field L x."""
+    """One step of one 2D grain: kick (damped), then drift with the affine field."""
     v, w = np.array(v, float), float(w)
     for a in range(2):
         if free[a]:
             v[a] += _damp(F[a] + gravity[a] * m, v[a], m, alpha, cglob) / m * dt
     if free[2]:
         w += _damp(T, w, I, alpha, cglob) / I * dt
-    x = np.asarray(x, float)
-    return x + (v + np.asarray(L) @ x) * dt, v, theta + w * dt, w
+    x, v = affine_drift(x, v, free[:2], L, dt)
+    return x, v, theta + (w + affine_spin(L)[2]) * dt, w
 
 
 def leapfrog_3d(x, v, q, angmom, w, F, T, m, Ib_inv, free, gravity, L, dt, alpha=0.0, cglob=0.0, n_iter=3):
     """One step of one 3D grain: translation as in 2D; the angular momentum kicked by the
     (damped) torque, omega at the half step by fixed-point iteration of the implicit midpoint
-    rule, the orientation turned by exp(omega dt)."""
+    rule, the orientation turned by exp((omega + s) dt) (s the affine spin)."""
     v, angmom, w = np.array(v, float), np.array(angmom, float), np.array(w, float)
     for a in range(3):
         if free[a]:
             v[a] += _damp(F[a] + gravity[a] * m, v[a], m, alpha, cglob) / m * dt
-    x = np.asarray(x, float)
-    x = x + (v + np.asarray(L) @ x) * dt
+    x, v = affine_drift(x, v, free[:3], L, dt)
     if all(free[3:]):
         t = np.array(T, float)
         for a in range(3):
@@ -210,6 +228,6 @@ def leapfrog_3d(x, v, q, angmom, w, F, T, m, Ib_inv, free, gravity, L, dt, alpha
             for _ in range(n_iter):
                 R = _qmat(qh)
                 w = R @ Ib_inv @ R.T @ angmom
-                qh = _qmul(_qrot(w, dt / 2), q)
-    qn = _qmul(_qrot(w, dt), q)
+                qh = _qmul(_qrot(w + affine_spin(L), dt / 2), q)
+    qn = _qmul(_qrot(w + affine_spin(L), dt), q)
     return x, v, qn / np.linalg.norm(qn), angmom, w

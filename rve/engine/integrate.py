@@ -2,7 +2,8 @@
 
 Leapfrog (central differences): velocities live at half steps, positions at whole steps.
 
-* 2D: x and the rotation angle theta; omega_z += tau / I_zz dt.
+* 2D: x and the rotation angle theta; omega_z += tau / I_zz dt, theta += (omega_z + s) dt with s
+  the spin of the cell's affine motion (below).
 * 3D: orientation as a unit quaternion q (body -> world, scalar first). The angular momentum L
   (world frame) is advanced by the torque; the angular velocity is
   ``omega = R I_body^-1 R^T L``, which is correct for a full (non-spherical, non-diagonal)
@@ -10,8 +11,14 @@ Leapfrog (central differences): velocities live at half steps, positions at whol
   half-step orientation that defines omega_{1/2} is found by a few fixed-point iterations (an
   implicit midpoint rule for the free rigid body; second order, time-reversible).
 
-Periodic cells: velocities are fluctuations about the affine field ``L x``; positions move as
-``x <- (I + L dt) x + v dt``, the cell as ``h <- (I + L dt) h`` (the affine remap).
+Periodic cells: velocities are fluctuations about the affine field ``L x``. Over a step the
+affine motion is the exact flow of the constant velocity gradient, F = exp(L dt): positions move
+as ``x <- F x + v dt``, the cell as ``h <- F h`` (the affine remap); the fluctuating velocities
+turn with the spin W = (L - L^T) / 2 of the step, ``v <- exp(W dt) v``, and the angular
+velocities are relative to W's angular velocity s (W x = s x x): the orientations turn by
+omega + s, and the contact kernels add s to both grains. So a rigid rotation of the cell rotates
+the whole motion (objectivity; exact in 2D and for spheres). ``affine_maps`` computes F and
+exp(W dt).
 
 Damping knobs (thesis Table 3.1 names them): Cundall local damping ``alpha`` (force components
 reduced by alpha |F| against the velocity) and mass-proportional global damping ``c`` [1/s]
@@ -50,7 +57,9 @@ def leapfrog_2d(g, cell, kb):
     inertia = g.izz
     dof_free = g.dof_free
     gravity = kb.gravity
-    L = cell.L
+    F = cell.F
+    R = cell.R
+    spin = 0.5 * (cell.L[1, 0] - cell.L[0, 1])  # the step's affine spin: omega is relative to it
     dt = kb.dt
     alpha = kb.alpha
     cglob = kb.cglob
@@ -63,12 +72,52 @@ def leapfrog_2d(g, cell, kb):
             if dof_free[k, a]:
                 f = _damp(force[k, a] + gravity[a] * m, vel[k, a], m, alpha, cglob)
                 vel[k, a] += f / m * dt
+        if dof_free[k, 0] and dof_free[k, 1]:
+            v0 = vel[k, 0]
+            v1 = vel[k, 1]
+            vel[k, 0] = R[0, 0] * v0 + R[0, 1] * v1
+            vel[k, 1] = R[1, 0] * v0 + R[1, 1] * v1
         if dof_free[k, 2]:
             t = _damp(torque[k, 0], omg[k, 0], inertia[k], alpha, cglob)
             omg[k, 0] += t / inertia[k] * dt
-        ang[k, 0] += omg[k, 0] * dt
-        pos[k, 0] = x0 + (vel[k, 0] + L[0, 0] * x0 + L[0, 1] * x1) * dt
-        pos[k, 1] = x1 + (vel[k, 1] + L[1, 0] * x0 + L[1, 1] * x1) * dt
+        ang[k, 0] += (omg[k, 0] + spin) * dt
+        pos[k, 0] = F[0, 0] * x0 + F[0, 1] * x1 + vel[k, 0] * dt
+        pos[k, 1] = F[1, 0] * x0 + F[1, 1] * x1 + vel[k, 1] * dt
+
+
+@nb.njit(cache=True)
+def expm(A, out):
+    """out <- exp(A) of a small square matrix: Taylor series to round-off on A / 2^s with
+    |A / 2^s| <= 1/2, then s squarings. Exact to round-off for the step maps here (|A| << 1);
+    exp of a skew matrix is a rotation to round-off."""
+    n = A.shape[0]
+    norm = 0.0
+    for a in range(n):
+        r = 0.0
+        for b in range(n):
+            r += abs(A[a, b])
+        norm = max(norm, r)
+    s = 0
+    while norm > 0.5:
+        norm *= 0.5
+        s += 1
+    B = A * (0.5 ** s)
+    term = np.eye(n)
+    out[:, :] = term
+    for k in range(1, 30):
+        term = term @ B / k
+        out += term
+        if np.abs(term).max() <= 1e-17 * np.abs(out).max():
+            break
+    for _ in range(s):
+        out[:, :] = out @ out
+
+
+@nb.njit(cache=True)
+def affine_maps(L, dt, F, R):
+    """The step's affine map F = exp(L dt) and the rotation R = exp(W dt), W = (L - L^T) / 2."""
+    expm(L * dt, F)
+    expm(0.5 * (L - L.T) * dt, R)
 
 
 @nb.njit(cache=True, inline="always")
@@ -137,7 +186,12 @@ def leapfrog_3d(g, cell, kb):
     dof_free = g.dof_free
     scratch = g.rot
     gravity = kb.gravity
+    F = cell.F
+    R3 = cell.R
     L = cell.L
+    sx = 0.5 * (L[2, 1] - L[1, 2])  # the step's affine spin: omega is relative to it
+    sy = 0.5 * (L[0, 2] - L[2, 0])
+    sz = 0.5 * (L[1, 0] - L[0, 1])
     dt = kb.dt
     alpha = kb.alpha
     cglob = kb.cglob
@@ -152,8 +206,14 @@ def leapfrog_3d(g, cell, kb):
             if dof_free[k, a]:
                 f = _damp(force[k, a] + gravity[a] * m, vel[k, a], m, alpha, cglob)
                 vel[k, a] += f / m * dt
+        if dof_free[k, 0] and dof_free[k, 1] and dof_free[k, 2]:
+            v0 = vel[k, 0]
+            v1 = vel[k, 1]
+            v2 = vel[k, 2]
+            for a in range(3):
+                vel[k, a] = R3[a, 0] * v0 + R3[a, 1] * v1 + R3[a, 2] * v2
         for a in range(3):
-            pos[k, a] += (vel[k, a] + L[a, 0] * x0 + L[a, 1] * x1 + L[a, 2] * x2) * dt
+            pos[k, a] = F[a, 0] * x0 + F[a, 1] * x1 + F[a, 2] * x2 + vel[k, a] * dt
         R = scratch[k]
         q0 = quat[k, 0]
         q1 = quat[k, 1]
@@ -187,7 +247,7 @@ def leapfrog_3d(g, cell, kb):
             for it in range(0 if iso else n_iter):
                 _quat_to_matrix(h0, h1, h2, h3, R)
                 wx, wy, wz = _omega_world(R, inertia_inv[k], Lx, Ly, Lz)
-                d0, d1, d2, d3 = _rotvec_quat(wx, wy, wz, 0.5 * dt)
+                d0, d1, d2, d3 = _rotvec_quat(wx + sx, wy + sy, wz + sz, 0.5 * dt)
                 h0, h1, h2, h3 = _qmul(d0, d1, d2, d3, q0, q1, q2, q3)
             omg[k, 0] = wx
             omg[k, 1] = wy
@@ -196,7 +256,7 @@ def leapfrog_3d(g, cell, kb):
             wx = omg[k, 0]
             wy = omg[k, 1]
             wz = omg[k, 2]
-        d0, d1, d2, d3 = _rotvec_quat(wx, wy, wz, dt)
+        d0, d1, d2, d3 = _rotvec_quat(wx + sx, wy + sy, wz + sz, dt)
         r0, r1, r2, r3 = _qmul(d0, d1, d2, d3, q0, q1, q2, q3)
         nq = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
         quat[k, 0] = r0 / nq

@@ -61,6 +61,7 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
     ps = pr.shift
     h = cell.h
     L = cell.L_last  # the affine motion of the step that led to this configuration
+    spin = 0.5 * (L[1, 0] - L[0, 1])  # its angular velocity: the grains' omega is relative to it
     law = kb.law
     zeta = kb.zeta
     dt = kb.dt
@@ -144,14 +145,16 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                     rjx = px - xj0
                     rjy = py - xj1
                     # velocity of j's material point relative to i's (B.12), with the affine field
-                    vrx = (vel[j, 0] - omg[j, 0] * rjy) - (vel[i, 0] - omg[i, 0] * riy) + L[0, 0] * bx + L[0, 1] * by
-                    vry = (vel[j, 1] + omg[j, 0] * rjx) - (vel[i, 1] + omg[i, 0] * rix) + L[1, 0] * bx + L[1, 1] * by
+                    wi = omg[i, 0] + spin
+                    wj = omg[j, 0] + spin
+                    vrx = (vel[j, 0] - wj * rjy) - (vel[i, 0] - wi * riy) + L[0, 0] * bx + L[0, 1] * by
+                    vry = (vel[j, 1] + wj * rjx) - (vel[i, 1] + wi * rix) + L[1, 0] * bx + L[1, 1] * by
                     vn = vrx * nx + vry * ny
                     q, found = find_old(old_key[p], n_old, q, 0)
                     ox = old_ft[p, q, 0] if found else 0.0
                     oy = old_ft[p, q, 1] if found else 0.0
                     # shear force on j (opposes relative tangential motion of j), B.13-B.14
-                    ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt)
+                    ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0)
                     fnd = dashpot(fn, damping(zeta, meff, ka), vn)
                     ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                     new_key[p, 0] = 0
@@ -218,8 +221,8 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                     gg = phi_spacing[tsl]
                     noff = node_off[tm]
                     ncnt = node_cnt[tm]
-                    wm = omg[m, 0]
-                    ws = omg[s, 0]
+                    wm = omg[m, 0] + spin
+                    ws = omg[s, 0] + spin
                     vm0 = vel[m, 0]
                     vm1 = vel[m, 1]
                     vs0 = vel[s, 0]
@@ -271,7 +274,8 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                         q, found = find_old(old_key[p], n_old, q, key)
                         ox = old_ft[p, q, 0] if found else 0.0
                         oy = old_ft[p, q, 1] if found else 0.0
-                        ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nwx, nwy, 0.0, vrx, vry, 0.0, vn, kta, dt)
+                        ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nwx, nwy, 0.0, vrx, vry, 0.0, vn, kta,
+                                                    dt, 0.0)
                         ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)  # B.15
                         if nn < cap:
                             new_key[p, nn] = key
@@ -385,6 +389,9 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
     ps = pr.shift
     h = cell.h
     L = cell.L_last  # the affine motion of the step that led to this configuration
+    spin0 = 0.5 * (L[2, 1] - L[1, 2])  # its angular velocity: the grains' omega is relative to it
+    spin1 = 0.5 * (L[0, 2] - L[2, 0])
+    spin2 = 0.5 * (L[1, 0] - L[0, 1])
     law = kb.law
     zeta = kb.zeta
     dt = kb.dt
@@ -475,20 +482,26 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                     rjx = px - xj0
                     rjy = py - xj1
                     rjz = pz - xj2
-                    wi = omg[i]
-                    wj = omg[j]
-                    vrx = ((vel[j, 0] + wj[1] * rjz - wj[2] * rjy) - (vel[i, 0] + wi[1] * riz - wi[2] * riy)
+                    wi0 = omg[i, 0] + spin0
+                    wi1 = omg[i, 1] + spin1
+                    wi2 = omg[i, 2] + spin2
+                    wj0 = omg[j, 0] + spin0
+                    wj1 = omg[j, 1] + spin1
+                    wj2 = omg[j, 2] + spin2
+                    vrx = ((vel[j, 0] + wj1 * rjz - wj2 * rjy) - (vel[i, 0] + wi1 * riz - wi2 * riy)
                            + L[0, 0] * bx + L[0, 1] * by + L[0, 2] * bz)
-                    vry = ((vel[j, 1] + wj[2] * rjx - wj[0] * rjz) - (vel[i, 1] + wi[2] * rix - wi[0] * riz)
+                    vry = ((vel[j, 1] + wj2 * rjx - wj0 * rjz) - (vel[i, 1] + wi2 * rix - wi0 * riz)
                            + L[1, 0] * bx + L[1, 1] * by + L[1, 2] * bz)
-                    vrz = ((vel[j, 2] + wj[0] * rjy - wj[1] * rjx) - (vel[i, 2] + wi[0] * riy - wi[1] * rix)
+                    vrz = ((vel[j, 2] + wj0 * rjy - wj1 * rjx) - (vel[i, 2] + wi0 * riy - wi1 * rix)
                            + L[2, 0] * bx + L[2, 1] * by + L[2, 2] * bz)
                     vn = vrx * nx + vry * ny + vrz * nz
                     q, found = find_old(old_key[p], n_old, q, 0)
                     ox = old_ft[p, q, 0] if found else 0.0
                     oy = old_ft[p, q, 1] if found else 0.0
                     oz = old_ft[p, q, 2] if found else 0.0
-                    ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt)
+                    # the contact's spin about n: the mean of the grains' (the tilt is in_plane's)
+                    wn = 0.5 * ((wi0 + wj0) * nx + (wi1 + wj1) * ny + (wi2 + wj2) * nz)
+                    ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt, wn)
                     ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                     fnd = dashpot(fn, damping(zeta, meff, ka), vn)
                     new_key[p, 0] = 0
@@ -567,8 +580,12 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                     gg = phi_spacing[tsl]
                     noff = node_off[tm]
                     ncnt = node_cnt[tm]
-                    wm = omg[m]
-                    ws = omg[s]
+                    wm0 = omg[m, 0] + spin0
+                    wm1 = omg[m, 1] + spin1
+                    wm2 = omg[m, 2] + spin2
+                    ws0 = omg[s, 0] + spin0
+                    ws1 = omg[s, 1] + spin1
+                    ws2 = omg[s, 2] + spin2
                     bms0 = xm0 - xs0
                     bms1 = xm1 - xs1
                     bms2 = xm2 - xs2
@@ -621,16 +638,18 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         rmx = px - xm0
                         rmy = py - xm1
                         rmz = pz - xm2
-                        vrx = (vel[m, 0] + wm[1] * rmz - wm[2] * rmy) - (vel[s, 0] + ws[1] * dz - ws[2] * dy) + lx0
-                        vry = (vel[m, 1] + wm[2] * rmx - wm[0] * rmz) - (vel[s, 1] + ws[2] * dx - ws[0] * dz) + lx1
-                        vrz = (vel[m, 2] + wm[0] * rmy - wm[1] * rmx) - (vel[s, 2] + ws[0] * dy - ws[1] * dx) + lx2
+                        vrx = (vel[m, 0] + wm1 * rmz - wm2 * rmy) - (vel[s, 0] + ws1 * dz - ws2 * dy) + lx0
+                        vry = (vel[m, 1] + wm2 * rmx - wm0 * rmz) - (vel[s, 1] + ws2 * dx - ws0 * dz) + lx1
+                        vrz = (vel[m, 2] + wm0 * rmy - wm1 * rmx) - (vel[s, 2] + ws0 * dy - ws1 * dx) + lx2
                         vn = vrx * nwx + vry * nwy + vrz * nwz
                         key = direction * KEYBASE + a
                         q, found = find_old(old_key[p], n_old, q, key)
                         ox = old_ft[p, q, 0] if found else 0.0
                         oy = old_ft[p, q, 1] if found else 0.0
                         oz = old_ft[p, q, 2] if found else 0.0
-                        ftx, fty, ftz = shear_force(found, ox, oy, oz, nwx, nwy, nwz, vrx, vry, vrz, vn, kta, dt)
+                        wn = 0.5 * ((wm0 + ws0) * nwx + (wm1 + ws1) * nwy + (wm2 + ws2) * nwz)
+                        ftx, fty, ftz = shear_force(found, ox, oy, oz, nwx, nwy, nwz, vrx, vry, vrz, vn, kta, dt,
+                                                    wn)
                         ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                         if nn < cap:
                             new_key[p, nn] = key

@@ -14,8 +14,9 @@ PairOut   per-pair outputs of a force evaluation (see Simulation.contacts)
 WallSet   the walls as arrays (normals and velocities padded to 3 components)
 WallOut   per-grain, per-wall outputs
 Csr       grain -> pair incidence (offsets, pair index, side 0 = i / 1 = j)
-CellRec   the cell matrix h, the velocity gradient L the next step applies and L_last, the one
-          the last step applied (the affine part of a force evaluation's relative velocities)
+CellRec   the cell matrix h, the velocity gradient L the next step applies, L_last, the one the
+          last step applied (the affine part of a force evaluation's relative velocities), and
+          work space for the step's affine map F = exp(L dt) and rotation R = exp(W dt)
 Knobs     scalars of the force law and the integrator
 BuildRef  the neighbour list's reference (positions, inverse cell, skin, cutoff)
 
@@ -49,7 +50,7 @@ WallOut = namedtuple("WallOut", ["f", "t", "kn", "nc", "nsl", "en"])
 
 Csr = namedtuple("Csr", ["offsets", "pair", "side"])
 
-CellRec = namedtuple("CellRec", ["h", "L", "L_last"])
+CellRec = namedtuple("CellRec", ["h", "L", "L_last", "F", "R"])
 
 #: law: the law's code (rve.engine.laws); zeta: normal damping ratio; dt: time step; alpha: local
 #: damping; cglob: global damping [1/s]; gravity (3,); n_iter: 3D rotation fixed-point iterations

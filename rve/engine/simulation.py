@@ -135,6 +135,8 @@ class Simulation:
         self._rot = np.zeros((state.n, dim, dim))
         # the velocity gradient of the last step taken (the affine relative motion of contacts)
         self._L_last = np.zeros((dim, dim))
+        self._F = np.eye(dim)  # work space of the step's affine map and rotation
+        self._R = np.eye(dim)
         rdim = 1 if dim == 2 else 3
         self.force = np.zeros((state.n, dim))
         self.torque = np.zeros((state.n, rdim))
@@ -363,7 +365,7 @@ class Simulation:
             self._hrec = [History(**h) for h in self._hist]
             self._whrec = [History(**h) for h in self._whist]
         g, b, pr, out, wout, csr = self._rec
-        return (g, b, pr, CellRec(self.cell.h, self.cell.L, self._L_last), self._knobs(viscous), out,
+        return (g, b, pr, CellRec(self.cell.h, self.cell.L, self._L_last, self._F, self._R), self._knobs(viscous), out,
                 self._walls_rec(), wout, csr, self._hrec, self._whrec)
 
     def _invalidate_records(self):

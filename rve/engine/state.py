@@ -25,8 +25,9 @@ class State:
 
     pos (n, dim) centroids; vel (n, dim) velocities (fluctuations about the cell's affine field);
     orient (n, 1) angle in 2D or (n, 4) unit quaternion (scalar first) in 3D, body -> world;
-    omega (n, 1|3) angular velocity (world); angmom (n, 3) angular momentum (world; 3D only,
-    (n, 0) in 2D); template (n,) index into the bank; scale (n,) size factor of the template;
+    omega (n, 1|3) angular velocity (world; relative to the spin of the cell's affine field, 0
+    outside spinning cells); angmom (n, 3) the angular momentum of omega (world; 3D only, (n, 0)
+    in 2D); template (n,) index into the bank; scale (n,) size factor of the template;
     density (n,); kn, kt, mu (n,) per-grain contact parameters (pairs combine them: harmonic
     mean of stiffnesses, min of frictions); dof_free (n, 3|6) bool, False = velocity prescribed.
     """

@@ -18,8 +18,8 @@ import numba as nb
 import numpy as np
 
 from .._jit import serial_twin
-from .integrate import (leapfrog_2d, leapfrog_2d_serial, leapfrog_3d, leapfrog_3d_serial, rotations_2d,
-                        rotations_2d_serial, rotations_3d, rotations_3d_serial)
+from .integrate import (affine_maps, leapfrog_2d, leapfrog_2d_serial, leapfrog_3d, leapfrog_3d_serial,
+                        rotations_2d, rotations_2d_serial, rotations_3d, rotations_3d_serial)
 from .pairs import pairs_2d, pairs_2d_serial, pairs_3d, pairs_3d_serial
 from .walls import walls, walls_serial
 
@@ -96,25 +96,21 @@ def forces(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr):
 
 
 @nb.njit(cache=True)
-def advance_cell(h, L, dt):
-    """h <- h + dt L h (the affine remap of the cell over one step)."""
-    dim = h.shape[0]
-    Lh = L @ h
-    for a in range(dim):
-        for b in range(dim):
-            h[a, b] += dt * Lh[a, b]
-
-
-@nb.njit(cache=True)
 def advance(g, cell, kb, moving_cell):
-    """The leapfrog update of every grain with g.force, g.torque; then the cell if it moves.
-    cell.L becomes cell.L_last: the next force evaluation's affine relative motion."""
+    """The leapfrog update of every grain with g.force, g.torque, under the step's affine map
+    F = exp(L dt) (cell.F, with the rotation cell.R; the identity when the cell does not move);
+    then the cell h <- F h. cell.L becomes cell.L_last: the next evaluation's affine motion."""
+    if moving_cell:
+        affine_maps(cell.L, kb.dt, cell.F, cell.R)
+    else:
+        cell.F[:, :] = np.eye(cell.F.shape[0])
+        cell.R[:, :] = cell.F
     if g.pos.shape[1] == 2:
         _leap2(g, cell, kb)
     else:
         _leap3(g, cell, kb)
     if moving_cell:
-        advance_cell(cell.h, cell.L, kb.dt)
+        cell.h[:, :] = cell.F @ cell.h
     cell.L_last[:, :] = cell.L
 
 

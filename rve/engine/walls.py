@@ -179,7 +179,7 @@ def walls(g, b, w, kb, old, new, out, overflow):
                 ox = old_ft[gi, k, q, 0] if found else 0.0
                 oy = old_ft[gi, k, q, 1] if found else 0.0
                 oz = old_ft[gi, k, q, 2] if found and dim == 3 else 0.0
-                ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vr[0], vr[1], vr[2], vn, kta, dt)
+                ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vr[0], vr[1], vr[2], vn, kta, dt, 0.0)
                 ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                 if disc:
                     fnd = dashpot(fn, damping(zeta, mass[gi], ka), vn)

@@ -283,25 +283,51 @@ def test_fast_stress_equals_the_contact_list_stress(packed):
         cell.restore(snap)
 
 
-def test_spin_rotates_the_cell_and_the_stress(packed):
-    """A pure spin increment (no strain) turns the whole periodic packing: the cell matrix by
-    exp(W), the stress to Q sigma Q^T, the invariants unchanged; the recorded strain stays 0."""
-    cell, _ = packed
+@pytest.fixture(scope="module", params=[2, 3])
+def packed_any(request):
+    """A consolidated periodic packing (60 discs / spheres, restitution 0.5, p = 100)."""
+    dim = request.param
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4,
+                       initial_solid_fraction=0.5 if dim == 2 else 0.35)
+    cell = generate(disc_bank([0.5], dim), spec, law, local_damping=0.3)
+    consolidate(cell, 100.0, compaction_mu=0.1)
+    return cell
+
+
+def test_a_rigid_rotation_rotates_the_stress_and_every_contact_force(packed_any):
+    """A pure spin increment of 0.2 rad in 2000 steps (3D: about a skew axis) against the same
+    2000 steps without it, from one consolidated state: the cell turns by exactly Q = exp(W)
+    (det h unchanged), the stress is Q sigma Q^T within 1e-4 p and every contact force Q f within
+    0.5 % (median). (The cell used to turn by (I + W/n)^n, losing w^2/n of its volume, and the
+    grains kept zero absolute spin, so every contact slipped: the stress was off by 1.2 % of p,
+    contact forces by a median 1.5 %, worst 190 %; 3D also needs the contact's twist, the turn of
+    its shear force about the normal.)"""
+    from scipy.linalg import expm
+
+    cell = packed_any
     snap = cell.snapshot()
     try:
         cell.response()
-        h0, s0, e0 = cell.sim.cell.h.copy(), cell.stress_tensor(), cell.strain.copy()
-        t = 0.05
-        r = cell.deform(spin=t, steps=400)
-        Q = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])  # exp(W), W = [[0, t], [-t, 0]]
-        assert np.allclose(cell.sim.cell.h, Q @ h0, atol=1e-3 * np.abs(h0).max())  # the step's (I + W/n)^n
+        spin = 0.2 if cell.dim == 2 else np.array([0.05, -0.1, 0.2])
+        Q = expm(cell._spin_tensor(spin))
+        h0, e0 = cell.sim.cell.h.copy(), cell.strain.copy()
+        turned = cell.deform(spin=spin, steps=2000)
+        h1, f1 = cell.sim.cell.h.copy(), cell.sim.contacts()
         assert np.allclose(cell.strain, e0, atol=1e-15)
-        s1 = r.stress_tensor
-        scale = np.abs(s0).max()
-        assert np.allclose(s1, Q @ s0 @ Q.T, atol=0.03 * scale)
-        assert np.trace(s1) == pytest.approx(np.trace(s0), rel=0.02)
+        cell.restore(snap)
+        still = cell.deform(np.zeros(cell.nv), steps=2000)
+        f0 = cell.sim.contacts()
+        assert np.allclose(h1, Q @ h0, rtol=0, atol=1e-12 * np.abs(h0).max())
+        assert np.linalg.det(h1) == pytest.approx(np.linalg.det(h0), rel=1e-12)
+        p = still.diagnostics["p"]
+        assert np.abs(turned.stress_tensor - Q @ still.stress_tensor @ Q.T).max() < 1e-4 * p
+        rotated = {(i, j): f for i, j, f in zip(f1.i, f1.j, f1.force)}
+        assert f0.n > 50 and sorted(rotated) == sorted(zip(f0.i, f0.j))
+        err = [np.linalg.norm(rotated[i, j] - Q @ f) / np.linalg.norm(f) for i, j, f in zip(f0.i, f0.j, f0.force)]
+        assert np.median(err) < 5e-3
         with pytest.raises(ValueError, match="spin: shape"):
-            cell.deform(spin=[0.1, 0.2], steps=1)
+            cell.deform(spin=[0.1, 0.2] if cell.dim == 2 else 0.1, steps=1)
     finally:
         cell.restore(snap)
 

@@ -6,7 +6,8 @@ bit for bit what a two-component formula gives).
 
 find_old          the contact's shear force of the previous step, by its history key (B.14)
 in_plane          that force rotated into the current tangent plane, its magnitude kept (B.14's Z)
-shear_force       history in the plane plus the increment -k_t v_t dt (B.13-B.14)
+twist             a shear force turned about the normal by the contact's spin (3D)
+shear_force       history in the plane (and twisted) plus the increment -k_t v_t dt (B.13-B.14)
 coulomb           the cap |f_t| <= mu f_n (B.15); returns whether the contact slides
 damping           the normal dashpot's coefficient 2 zeta sqrt(m_eff k) of a contact of stiffness k
 dashpot           the normal force with the dashpot, never pulling: max(f_n - c v_n, 0)
@@ -45,14 +46,27 @@ def in_plane(ox, oy, oz, nx, ny, nz):
 
 
 @nb.njit(cache=True, inline="always")
-def shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt):
+def twist(ftx, fty, ftz, nx, ny, nz, angle):
+    """f_t turned by ``angle`` about n (f_t in the plane normal to n): the contact's own spin."""
+    c = np.cos(angle)
+    s = np.sin(angle)
+    return (c * ftx + s * (ny * ftz - nz * fty), c * fty + s * (nz * ftx - nx * ftz),
+            c * ftz + s * (nx * fty - ny * ftx))
+
+
+@nb.njit(cache=True, inline="always")
+def shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt, wn):
     """Tangential spring force on the contact's first body: the old force (if found) in the new
-    tangent plane, minus k_t times the tangential relative displacement v_t dt (B.13-B.14)."""
+    tangent plane (B.14) and turned by wn dt about n, wn the normal component of the pair's mean
+    angular velocity (3D; 0 in 2D), minus k_t times the tangential relative displacement v_t dt
+    (B.13-B.14)."""
     ftx = 0.0
     fty = 0.0
     ftz = 0.0
     if found:
         ftx, fty, ftz = in_plane(ox, oy, oz, nx, ny, nz)
+        if wn != 0.0:
+            ftx, fty, ftz = twist(ftx, fty, ftz, nx, ny, nz, wn * dt)
     ftx -= kta * (vrx - vn * nx) * dt
     fty -= kta * (vry - vn * ny) * dt
     ftz -= kta * (vrz - vn * nz) * dt

@@ -40,7 +40,7 @@ def test_leapfrog_matches_the_naive_step(dim):
     st = sim.state
     before = {k: getattr(st, k).copy() for k in ("pos", "vel", "orient", "omega", "angmom")}
     g = sim._records()[0]
-    S.advance(g, sim._records()[3], sim._knobs(), False)
+    S.advance(g, sim._records()[3], sim._knobs(), True)
     for k in range(st.n):
         args = (sim.force[k], sim.torque[k] if dim == 3 else sim.torque[k, 0], sim.mass[k])
         if dim == 2:

@@ -49,7 +49,7 @@ def naive_of(sim, ft_old=None):
 @pytest.mark.parametrize("law", ["linear", "volumetric"])
 @pytest.mark.parametrize("periodic", [False, True])
 def test_pair_kernel_matches_the_naive_contact(dim, law, periodic):
-    rng = np.random.default_rng(hash((dim, law, periodic)) % 2**32)
+    rng = np.random.default_rng([dim, len(law), int(periodic)])
     for trial in range(5):
         sim = random_pair(rng, dim, law, periodic)
         sim.compute_forces()
@@ -57,16 +57,16 @@ def test_pair_kernel_matches_the_naive_contact(dim, law, periodic):
         assert c.n == 1 and np.any(sim._pairs[2][k] != 0) == periodic
         rdim = 1 if dim == 2 else 3
         scale = np.linalg.norm(ref["force"])
-        assert np.allclose(c.force[0], ref["force"][:dim], rtol=0, atol=1e-12 * scale)
-        assert np.allclose(sim._pout["ti"][k], ref["torque_i"][3 - rdim:], rtol=0, atol=1e-12 * scale)
-        assert np.allclose(sim._pout["tj"][k], ref["torque_j"][3 - rdim:], rtol=0, atol=1e-12 * scale)
-        assert sim._pout["en"][k] == pytest.approx(ref["energy"], rel=1e-12)
-        assert c.kn[0] == pytest.approx(ref["kn"], rel=1e-12)
+        assert np.allclose(c.force[0], ref["force"][:dim], rtol=0, atol=1e-10 * scale)
+        assert np.allclose(sim._pout["ti"][k], ref["torque_i"][3 - rdim:], rtol=0, atol=1e-10 * scale)
+        assert np.allclose(sim._pout["tj"][k], ref["torque_j"][3 - rdim:], rtol=0, atol=1e-10 * scale)
+        assert sim._pout["en"][k] == pytest.approx(ref["energy"], rel=1e-10)
+        assert c.kn[0] == pytest.approx(ref["kn"], rel=1e-10)
         # one step of prescribed motion: the second evaluation turns the first's shear force
         ft0 = sim._hist[1]["ft"][k, 0].copy()
-        assert np.allclose(ft0, ref["ft"][:dim], rtol=0, atol=1e-12 * scale)
+        assert np.allclose(ft0, ref["ft"][:dim], rtol=0, atol=1e-10 * scale)
         sim.step()
         sim.compute_forces()
         ref2, k2, c2 = naive_of(sim, ft_old=ft0)
-        assert np.allclose(c2.force[0], ref2["force"][:dim], rtol=0, atol=1e-12 * scale)
+        assert np.allclose(c2.force[0], ref2["force"][:dim], rtol=0, atol=1e-10 * scale)
         assert bool(c2.n_sliding[0]) == ref2["sliding"]

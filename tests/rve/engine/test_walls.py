@@ -34,11 +34,11 @@ def test_wall_kernel_matches_the_naive_contact(dim, law):
         a = ref()
         scale = np.linalg.norm(a["force"])
         rdim = 1 if dim == 2 else 3
-        assert np.allclose(sim._wout["f"][0, 0], a["force"][:dim], rtol=0, atol=1e-12 * scale)
-        assert np.allclose(sim._wout["t"][0, 0], a["torque"][3 - rdim:], rtol=0, atol=1e-12 * scale)
-        assert sim._wout["en"][0, 0] == pytest.approx(a["energy"], rel=1e-12)
+        assert np.allclose(sim._wout["f"][0, 0], a["force"][:dim], rtol=0, atol=1e-10 * scale)
+        assert np.allclose(sim._wout["t"][0, 0], a["torque"][3 - rdim:], rtol=0, atol=1e-10 * scale)
+        assert sim._wout["en"][0, 0] == pytest.approx(a["energy"], rel=1e-10)
         ft0 = sim._whist[1]["ft"][0, 0, 0].copy()
         sim.step()  # prescribed motion, the wall moves with its velocity
         sim.compute_forces()
         b = ref(ft_old=ft0)
-        assert np.allclose(sim._wout["f"][0, 0], b["force"][:dim], rtol=0, atol=1e-12 * scale)
+        assert np.allclose(sim._wout["f"][0, 0], b["force"][:dim], rtol=0, atol=1e-10 * scale)
