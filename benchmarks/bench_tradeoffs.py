@@ -82,7 +82,7 @@ LATERAL_GAIN = 0.2
 # the largest dt_safety the engine accepts for these grains (rve.engine.Simulation.max_dt_safety:
 # the packing stability limit dt_stable / dt_critical, rounded down to 0.001): 0.31 in 2D
 MAX_DT_SAFETY = math.floor(1000.0 * stable_timestep(
-    1.0, 2, local_damping=LOCAL_DAMPING, damping_ratio=ContactLaw("volumetric", **LAW).damping_ratio)) / 1000.0
+    1.0, 2, local_damping=LOCAL_DAMPING, damping_ratio=ContactLaw("volumetric", **LAW).damping_ratio_for(2, True))) / 1000.0
 
 # the reference: every knob at its finest value (quick mode: the same but 32 grains, 200 steps)
 REF = {"n_grains": 64, "max_node_spacing_fraction": 0.04, "cells_across": 40, "levelset_dtype": "float64",

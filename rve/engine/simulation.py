@@ -192,7 +192,13 @@ class Simulation:
             return np.inf
         dtc = self.critical_timestep() if dt_critical is None else dt_critical
         return stable_timestep(dtc, self.state.dim, local_damping=self.local_damping,
-                               damping_ratio=self.law.damping_ratio, global_damping=self.global_damping)
+                               damping_ratio=self.damping_ratio, global_damping=self.global_damping)
+
+    @property
+    def damping_ratio(self) -> float:
+        """The normal dashpot's damping ratio: the law's for its restitution in this dimension
+        and for these grains (ContactLaw.damping_ratio_for)."""
+        return self.law.damping_ratio_for(self.state.dim, self.uses_levelsets)
 
     def contact_stiffness(self) -> np.ndarray:
         """Per-grain contact stiffness for the time-step limits.
@@ -335,7 +341,7 @@ class Simulation:
                     b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count)
 
     def _knobs(self, viscous=True) -> Knobs:
-        zeta = self.law.damping_ratio if viscous else 0.0
+        zeta = self.damping_ratio if viscous else 0.0
         return Knobs(self.law.code, zeta, self.dt, self.local_damping, self.global_damping, self.gravity,
                      self.rot_iterations)
 

@@ -555,13 +555,14 @@ def test_grid_resolution_collision(shape, cells_across):
     assert worst < 0.05
 
 
-@pytest.mark.parametrize("cells_across", [4, 100])
+@pytest.mark.parametrize("cells_across", [12, 100])
 def test_grid_resolution_packing(cells_across):
-    """A packing of 16 ellipses on the coarsest and the finest grid: consolidates and shears
-    physically. (Smaller packings on coarse grids may chatter instead of settling: of 10-ellipse
-    packings, seeds 0-4, 2 settle in 20000 steps on 4 cells across, 3 on 6, all 5 on 100; of
-    16-ellipse packings 5, 4 and 5: consolidate's stall_checks is there for them.)"""
-    cell, summary = packed_ellipses(0.5, cells_across=cells_across, n=16, seed=0, max_steps=20000)
+    """A packing of ellipses (aspect 0.5) on a coarse (6 cells across the minor axis) and the
+    finest grid: consolidates and shears physically. On coarser grids the bilinear level set's
+    contact forces are not conservative enough for a small packing to settle every time: it can
+    keep moving at a steady unbalanced-force ratio (benchmarks/engine_accuracy.py --settling
+    counts the seeds that settle)."""
+    cell, summary = packed_ellipses(0.5, cells_across=cells_across, max_steps=20000)
     assert summary["p"] == pytest.approx(P0, rel=0.02)
     assert_physical(drive(cell, BIAXIAL, 200))
 

@@ -68,7 +68,7 @@ BAD = [
     ({"engine": {"dt_safety": 0.4}}, r"engine\.dt_safety = 0\.4; allowed: 0 < value <= 0\.31, the packing "
      r"stability limit .* 2D grains at local_damping 0\.3 and restitution 0\.5"),
     ({"rve": {"dim": 3}, "engine": {"dt_safety": 0.3}}, r"engine\.dt_safety = 0\.3; allowed: 0 < value <= 0\.259"),
-    ({"contact": {"restitution": 0.1}}, r"engine\.dt_safety \(the default\) = 0\.2; allowed: 0 < value <= 0\.148"),
+    ({"contact": {"restitution": 0.1}}, r"engine\.dt_safety \(the default\) = 0\.2; allowed: 0 < value <= 0\.121"),
     ({"engine": {"dt_safety": 0.25, "local_damping": 0.7}, "contact": {"restitution": 0.3}},
      r"engine\.dt_safety = 0\.25; allowed: 0 < value <= 0\.206, .* local_damping 0\.7 and restitution 0\.3"),
     ({"packing": {"pressure": 0}}, r"packing\.pressure = 0; allowed: a finite number > 0"),
@@ -151,7 +151,7 @@ def test_cell_max_servo_strain():
 
 
 @pytest.mark.parametrize("dim, restitution, local_damping, limit", [
-    (2, 0.5, 0.3, 0.31), (3, 0.5, 0.3, 0.259), (2, 0.1, 0.3, 0.148), (2, 1.0, 0.0, 0.353), (3, 0.3, 0.7, 0.172)])
+    (2, 0.5, 0.3, 0.31), (3, 0.5, 0.3, 0.259), (2, 0.1, 0.3, 0.121), (2, 1.0, 0.0, 0.353), (3, 0.3, 0.7, 0.172)])
 def test_dt_safety_limit_is_the_engines(dim, restitution, local_damping, limit):
     """The scene accepts dt_safety up to exactly the engine's max_dt_safety (the table in
     docs/tradeoffs.md) and refuses 0.001 above it; the engine builds the limit value."""

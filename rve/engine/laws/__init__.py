@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from . import linear, node, volumetric
+from . import damping, linear, node, volumetric
 
 #: every law, by name
 TABLE = {m.NAME: m for m in (linear, volumetric, node)}
@@ -77,9 +77,11 @@ class ContactLaw:
     kn, kt:       normal and tangential stiffness (linear: force/length; volumetric: force/length^2
                   in 2D per unit thickness, force/length^3 in 3D; node: force/length per node).
     mu:           Coulomb friction coefficient (>= 0).
-    restitution:  normal restitution coefficient in (0, 1]; 1 = no viscous damping. The dashpot
-                  of a contact is 2 zeta sqrt(m_eff K), K its normal stiffness; a level-set
-                  contact shares its pair's dashpot among its nodes (laws.common.pair_dashpot).
+    restitution:  normal restitution coefficient in (0, 1] of a collision of two grains; 1 = no
+                  viscous damping, below e^-2 ~ 0.135 over-damped. The dashpot of a contact is
+                  2 zeta sqrt(m_eff K), K its normal stiffness, zeta = damping_ratio_for(dim);
+                  a level-set contact shares its pair's dashpot among its nodes
+                  (laws.common.pair_dashpot).
     """
 
     law: str = "linear"
@@ -104,36 +106,18 @@ class ContactLaw:
     def code(self) -> int:
         return LAWS[self.law]
 
+    def damping_ratio_for(self, dim: int, levelset: bool = False) -> float:
+        """Damping ratio zeta of the normal dashpot that gives the restitution coefficient in a
+        normal collision of two grains of this law (``dim``; ``levelset``: level-set grains),
+        from the exponent p of the law's F ~ delta^p (rve.engine.laws.damping): exact at every
+        speed for the linear law, and at small overlaps for the volumetric law (a collision at
+        larger overlap departs from the power law). Every 0 < e <= 1 has one: below e^-2 the
+        contact is over-damped."""
+        return damping.damping_ratio(self.restitution, TABLE[self.law].exponent(dim, levelset))
+
     @functools.cached_property
     def damping_ratio(self) -> float:
-        """Damping ratio zeta of the normal dashpot that gives the restitution coefficient.
-
-        The dashpot force never pulls (the total normal force is clipped at zero), so the contact
-        ends when k delta + c delta' = 0, before delta = 0. For that model Schwager & Poschel
-        (Phys. Rev. E 2007) give e(zeta) = exp(-zeta/sqrt(1-zeta^2) (pi - arctan(2 zeta
-        sqrt(1-zeta^2) / (1 - 2 zeta^2)))) (arctan on the branch continuous through
-        zeta = 1/sqrt 2); it is inverted here by bisection.
-        """
-        return _zeta_from_restitution(self.restitution)
-
-
-def _restitution_of_zeta(z: float) -> float:
-    if z <= 0.0:
-        return 1.0
-    if z >= 1.0:
-        return 0.0
-    s = np.sqrt(1.0 - z * z)
-    return float(np.exp(-z / s * (np.pi - np.arctan2(2.0 * z * s, 1.0 - 2.0 * z * z))))
-
-
-def _zeta_from_restitution(e: float) -> float:
-    if e >= 1.0:
-        return 0.0
-    lo, hi = 0.0, 1.0 - 1e-12
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if _restitution_of_zeta(mid) > e:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+        """The linear spring's damping ratio of the restitution (Schwager & Poschel 2007; see
+        :mod:`rve.engine.laws.damping`). The engine uses :meth:`damping_ratio_for`, which is this
+        for the linear law and differs for the others."""
+        return damping.damping_ratio(self.restitution, 1.0)

@@ -14,6 +14,11 @@ NAME = "linear"
 LEVELSET = False
 
 
+def exponent(dim, levelset):
+    """p of F ~ delta^p, for the dashpot's restitution (rve.engine.laws.damping)."""
+    return 1.0
+
+
 @nb.njit(cache=True, inline="always")
 def pair_normal(kn, r1, r2, dist, dim):
     """(normal force, dF/d delta) of two discs/spheres of radii r1, r2 at centre distance dist."""

@@ -21,6 +21,12 @@ NAME = "volumetric"
 LEVELSET = True
 
 
+def exponent(dim, levelset):
+    """p of F ~ delta^p at small overlap: a lens's area grows as delta^(3/2) (2D), its volume as
+    delta^2 (3D), for discs/spheres and the level-set node sums that converge to them."""
+    return 1.5 if dim == 2 else 2.0
+
+
 @nb.njit(cache=True, inline="always")
 def lens_area(r1, r2, d):
     """Area of the intersection of two discs with radii r1, r2 at centre distance d."""

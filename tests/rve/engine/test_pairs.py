@@ -42,7 +42,7 @@ def naive_of(sim, ft_old=None):
     r = sim.bank.disc_radius[st.template] * st.scale
     return naive.two_disc_contact(dim, sim.law.code, st.pos[i], xj, st.vel[i], st.vel[j], st.omega[i], st.omega[j],
                                   r[i], r[j], sim.mass[i], sim.mass[j], st.kn[i], st.kn[j], st.kt[i], st.kt[j],
-                                  st.mu[i], st.mu[j], sim.law.damping_ratio, sim.dt, sim._L_last, ft_old), k, c
+                                  st.mu[i], st.mu[j], sim.damping_ratio, sim.dt, sim._L_last, ft_old), k, c
 
 
 @pytest.mark.parametrize("dim", [2, 3])
