@@ -37,7 +37,8 @@ class CellKnobs:
                          ``strain_rate`` is set.
     strain_rate          if set, the number of steps is |de|_max / (strain_rate dt), at least
                          ``min_steps``.
-    relax                after the increment, step until the unbalanced-force ratio is below
+    relax                after the increment, step until the unbalanced-force ratio and the
+                         unbalanced-torque ratio (net torques over a grain radius) are below
                          ``unbalanced_tol`` (or ``max_relax_steps``): strain-controlled components
                          frozen (L = 0), stress-controlled ones still servoed to their targets
                          until they are within ``unbalanced_tol`` of them too (False).
@@ -102,7 +103,8 @@ class Response:
 
     stress (nv,) symmetric part in Voigt order; stress_tensor (dim, dim) full tensor; asymmetry
     |skew|/|sym|; tangent (nv, nv) or None; indicators: inertial_number, kinetic_to_elastic,
-    unbalanced_force; diagnostics: p, q, friction_angle, void_ratio, coordination, sliding_fraction,
+    unbalanced_force, unbalanced_torque; diagnostics: p, q, friction_angle, void_ratio, coordination,
+    sliding_fraction,
     n_contacts, ... ; steps: DEM steps taken.
     """
 
@@ -361,9 +363,14 @@ class Cell:
                              "below 1 (more steps per strain_increment, or a lower max_servo_strain_rate / "
                              "max_servo_strain)")
 
+    def unbalanced(self) -> float:
+        """The larger of the unbalanced-force and unbalanced-torque ratios: how far from
+        equilibrium, forces and moments (Simulation.unbalanced_force_ratio / _torque_ratio)."""
+        return max(self.sim.unbalanced_force_ratio(), self.sim.unbalanced_torque_ratio())
+
     def relax(self, stress_target=None) -> int:
-        """Step until the unbalanced-force ratio is below ``unbalanced_tol`` (or
-        ``max_relax_steps``); returns the steps taken.
+        """Step until the unbalanced-force and unbalanced-torque ratios are below
+        ``unbalanced_tol`` (or ``max_relax_steps``); returns the steps taken.
 
         Strain-controlled components are frozen (L = 0). Under mixed control (``stress_target``
         as in :meth:`deform`) the stress-controlled components stay servoed to their targets,
@@ -380,7 +387,7 @@ class Cell:
             else:
                 self.sim.step(k.relax_check_every)
             taken += k.relax_check_every
-            if self.sim.unbalanced_force_ratio() < k.unbalanced_tol and self.stress_error(mask, target) < k.unbalanced_tol:
+            if self.unbalanced() < k.unbalanced_tol and self.stress_error(mask, target) < k.unbalanced_tol:
                 break
         return taken
 
@@ -418,7 +425,8 @@ class Cell:
             "sliding_fraction": float(c.n_sliding.sum() / nodes) if nodes else 0.0,
         }
         ind = {"inertial_number": inertial, "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
-               "unbalanced_force": sim.unbalanced_force_ratio(), "kinetic_energy": ke, "elastic_energy": ee}
+               "unbalanced_force": sim.unbalanced_force_ratio(), "unbalanced_torque": sim.unbalanced_torque_ratio(),
+               "kinetic_energy": ke, "elastic_energy": ee}
         return Response(stress=tensor_to_stress_voigt(sig), stress_tensor=sig, asymmetry=stress_asymmetry(sig),
                         tangent=D, indicators=ind, diagnostics=diag,
                         strain=np.zeros(self.nv) if strain is None else strain, steps=steps)

@@ -169,17 +169,19 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
 
     Every grain uses ``compaction_mu`` while compressing (None = keep the working friction);
     the working friction comes back before a final stress-controlled relaxation at the target.
-    Done when every normal stress is within ``tol`` of the target and the unbalanced-force ratio
-    is below ``unbalanced_tol``. ``servo_gain`` replaces the cell's gain while consolidating
-    (0.1: the cell's 0.2 can oscillate on small, widely graded packings). In box mode the walls'
-    reactions are what must reach the target. Returns a summary (steps, p, void ratio, stalled).
+    Done when every normal stress is within ``tol`` of the target and the unbalanced ratio (the
+    larger of the unbalanced-force and -torque ratios, Cell.unbalanced) is below
+    ``unbalanced_tol``. ``servo_gain`` replaces the cell's gain while consolidating (0.1: the
+    cell's 0.2 can oscillate on small, widely graded packings). In box mode the walls' reactions
+    are what must reach the target. Returns a summary (steps, p, void ratio, stalled).
 
     ``stall_checks`` (None: off) ends a phase that has the stress within ``tol`` but whose
-    unbalanced-force ratio has not reached a new minimum for that many checks in a row: small or
-    angular level-set packings can lock into a limit cycle (a surface node entering and leaving a
-    contact) whose ratio never falls below ``unbalanced_tol`` (docs/tradeoffs.md, "Safe
-    envelope"). The summary then says ``stalled: True`` with the ratio reached; without it such a
-    packing raises RuntimeError after ``max_steps``.
+    unbalanced ratio has not reached a new minimum for that many checks in a row: small or
+    angular level-set packings can keep moving (a surface node entering and leaving a contact,
+    or the non-conservative contact forces of a coarse grid) at a ratio that never falls below
+    ``unbalanced_tol`` (docs/tradeoffs.md, "Safe envelope"). The summary then says
+    ``stalled: True`` with the ratio reached; without it such a packing raises RuntimeError
+    after ``max_steps``.
     """
     if not pressure > 0:
         raise ValueError(f"consolidate.pressure: {pressure}; allowed: > 0 (compression positive)")
@@ -216,7 +218,7 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
         err = np.max(np.abs(sig + pressure)) / pressure
         if progress is not None:
             progress(steps, r)
-        unb = r.indicators["unbalanced_force"]
+        unb = max(r.indicators["unbalanced_force"], r.indicators["unbalanced_torque"])
         ok = unb < unbalanced_tol
         if stall_checks is not None and err < tol and not ok:
             if unb < best:
@@ -243,13 +245,14 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
             w.velocity[:] = 0.0
             w.target_force = None
     r = cell.response()
+    ind = r.indicators
     if not done:
+        unb = max(ind["unbalanced_force"], ind["unbalanced_torque"])
         raise RuntimeError(f"consolidate: target pressure {pressure} not reached in {max_steps} steps "
-                           f"(p = {r.diagnostics['p']:.4g}, unbalanced = {r.indicators['unbalanced_force']:.3g}); "
-                           "raise max_steps or the servo gain")
+                           f"(p = {r.diagnostics['p']:.4g}, unbalanced = {unb:.3g}); raise max_steps or the servo gain")
     return {"steps": steps, "p": r.diagnostics["p"], "void_ratio": r.diagnostics["void_ratio"],
             "stress": r.stress, "coordination": r.diagnostics["coordination"], "stalled": stalled,
-            "unbalanced_force": r.indicators["unbalanced_force"]}
+            "unbalanced_force": ind["unbalanced_force"], "unbalanced_torque": ind["unbalanced_torque"]}
 
 
 def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):

@@ -624,6 +624,20 @@ class Simulation:
         """Level-set evaluations (node-in-grid checks) in the last force evaluation."""
         return int(self._pout["nchk"].sum())
 
+    def unbalanced_torque_ratio(self) -> float:
+        """mean |net torque / r| over grains free to rotate, r their bounding radius, over mean
+        |contact force| (0 at equilibrium), from the quasi-static forces of the current
+        configuration: the moment balance beside :meth:`unbalanced_force_ratio`."""
+        self._ensure_forces(True)
+        c = self._pout
+        fm = np.linalg.norm(c["f"][c["nc"] > 0], axis=1)
+        st = self.state
+        free = st.dof_free[:, 2] if st.dim == 2 else np.all(st.dof_free[:, 3:6], axis=1)
+        if fm.size == 0 or not free.any():
+            return 0.0
+        net = np.linalg.norm(self.torque[free], axis=1) / self.radius[free]
+        return float(net.mean() / fm.mean())
+
     def unbalanced_force_ratio(self) -> float:
         """mean |net force on free grains| / mean |contact force| (0 at equilibrium), from the
         quasi-static forces of the current configuration."""

@@ -364,3 +364,23 @@ def test_simple_shear_scene_spins():
                          "output": {"vtu_every": 0}}, out_dir=None, progress=False)
     h = res.cell.sim.cell.h
     assert (h[0, 1] - h[1, 0]) / h[1, 1] == pytest.approx(g, rel=0.05)
+
+
+def test_relaxation_waits_for_the_moment_balance():
+    """A periodic chain of discs spun alike: every contact's shear springs load, each grain's two
+    contact forces cancel (unbalanced-force ratio ~ 0 all along) while its torques add up. relax()
+    used to stop at its first check; it now waits until the unbalanced-torque ratio (net torques
+    over the radius) is below unbalanced_tol as well."""
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=10.0, restitution=0.5)
+    st = State.create([[0.5 + 0.999 * k, 1.0] for k in range(4)], law=law)
+    sim = Simulation(disc_bank([0.5]), st, law, cell=PeriodicCell(np.diag([4 * 0.999, 2.0])), local_damping=0.3)
+    cell = Cell(sim, CellKnobs(unbalanced_tol=1e-3, relax_check_every=10, max_relax_steps=20000))
+    st.omega[:] = 2.0
+    sim.step(3)  # the shear springs load
+    assert sim.unbalanced_force_ratio() < 1e-9
+    assert sim.unbalanced_torque_ratio() > 0.1
+    taken = cell.relax()
+    assert 10 < taken < 20000
+    assert sim.unbalanced_torque_ratio() < 1e-3 and sim.unbalanced_force_ratio() < 1e-3
+    r = cell.response()
+    assert r.indicators["unbalanced_torque"] < 1e-3
