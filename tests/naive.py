@@ -231,3 +231,60 @@ def leapfrog_3d(x, v, q, angmom, w, F, T, m, Ib_inv, free, gravity, L, dt, alpha
                 qh = _qmul(_qrot(w + affine_spin(L), dt / 2), q)
     qn = _qmul(_qrot(w + affine_spin(L), dt), q)
     return x, v, qn / np.linalg.norm(qn), angmom, w
+
+
+def ellipse_signed_distance(p, a, b):
+    """Signed distance (negative inside) of point p to the ellipse x^2/a^2 + y^2/b^2 = 1 and the
+    outward unit normal at its closest point: the closest point by a bracketed 1-D minimization
+    over the ellipse's parameter (no grid)."""
+    from scipy.optimize import minimize_scalar
+
+    x, y = p
+    t0 = np.arctan2(y / b, x / a)
+    f = lambda t: (a * np.cos(t) - x) ** 2 + (b * np.sin(t) - y) ** 2  # noqa: E731
+    t = minimize_scalar(f, bracket=(t0 - 0.3, t0 + 0.3), tol=1e-14).x
+    n = np.array([np.cos(t) / a, np.sin(t) / b])
+    d = np.sqrt(f(t))
+    return (-d if (x / a) ** 2 + (y / b) ** 2 < 1 else d), n / np.linalg.norm(n)
+
+
+def ellipse_pair_depth_integral(a, b, xi, ti, xj, tj, n_quad=200):
+    """What the volumetric law converges to for two ellipses (semi-axes a, b; centres xi, xj;
+    angles ti, tj), per unit k_n: the force on j,
+
+        1/2 [ int over the part of j's boundary inside i of d_i n_i ds
+              - int over the part of i's boundary inside j of d_j n_j ds ],
+
+    d the depth below the other's surface and n that surface's outward normal at the closest
+    point: the boundary integral of the penetration depth, both ways, halved (Gauss-Legendre on
+    the exact boundary, the depth from the exact distance)."""
+    from scipy.optimize import brentq
+
+    def rot(t):
+        return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+
+    def one_way(xm, tm, xs, ts):
+        Rm, Rs = rot(tm), rot(ts)
+
+        def depth(t):  # signed distance to the slave of the master's boundary point t
+            p = xm + Rm @ np.array([a * np.cos(t), b * np.sin(t)])
+            d, n = ellipse_signed_distance(Rs.T @ (p - xs), a, b)
+            return d, Rs @ n
+
+        grid = np.linspace(0.0, 2 * np.pi, 721)
+        sign = np.array([depth(t)[0] < 0 for t in grid])
+        cross = np.flatnonzero(sign[1:] != sign[:-1])
+        assert cross.size == 2, "one convex overlap: the boundary enters and leaves once"
+        t0, t1 = (brentq(lambda t: depth(t)[0], grid[k], grid[k + 1]) for k in cross)
+        lo, hi = (t0, t1) if sign[cross[0] + 1] else (t1, t0 + 2 * np.pi)  # the arc inside
+        x, w = np.polynomial.legendre.leggauss(n_quad)
+        t = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
+        acc = np.zeros(2)
+        for tk, wk in zip(t, 0.5 * (hi - lo) * w):
+            d, n = depth(tk)
+            ds = np.hypot(a * np.sin(tk), b * np.cos(tk))
+            acc += wk * ds * (-d) * n
+        return acc
+
+    xi, xj = np.asarray(xi, float), np.asarray(xj, float)
+    return 0.5 * (one_way(xj, tj, xi, ti) - one_way(xi, ti, xj, tj))
