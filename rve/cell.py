@@ -202,7 +202,7 @@ class Cell:
         r = float(np.mean(self.sim.radius))
         k = float(np.mean(st.kn))
         law = self.sim.law.law
-        keq = k if law == "linear" else k * r ** (self.dim - 1) * 0.1 if law == "volumetric" else k
+        keq = {"volumetric": k * r ** (self.dim - 1) * 0.1, "hertz": k * r * 0.1}.get(law, k)
         floor = 0.05 * keq / r ** (self.dim - 2)
         return np.maximum(np.diag(D), floor)
 

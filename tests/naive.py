@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from rve.engine.laws import LAW_LINEAR, LAW_NODE, LAW_VOLUMETRIC
+from rve.engine.laws import LAW_HERTZ, LAW_LINEAR, LAW_NODE, LAW_VOLUMETRIC
 
 
 def cross(a, b):
@@ -52,9 +52,18 @@ def lens_radius(r1, r2, d):
     return np.sqrt(max(r1 * r1 - a * a, 0.0))
 
 
+def hertz(estar, rstar, delta):
+    """Hertz (Johnson 1985, Sec. 4.2): force 4/3 E* R*^(1/2) delta^(3/2), stiffness 2 E* a."""
+    a = np.sqrt(rstar * delta)
+    return 4.0 / 3.0 * estar * np.sqrt(rstar) * delta**1.5, 2.0 * estar * a
+
+
 def disc_normal(law, kn, r1, r2, d, dim):
-    """(normal force, its derivative in the overlap) of two discs/spheres."""
+    """(normal force, its derivative in the overlap) of two discs/spheres; kn the pair's (for
+    Hertz the harmonic mean of E/(1 - nu^2), 2 E*)."""
     delta = r1 + r2 - d
+    if law == LAW_HERTZ:
+        return hertz(0.5 * kn, r1 * r2 / (r1 + r2), delta)
     if law == LAW_VOLUMETRIC:
         c = lens_radius(r1, r2, d)
         if dim == 2:
@@ -65,6 +74,8 @@ def disc_normal(law, kn, r1, r2, d, dim):
 
 
 def disc_energy(law, fn, delta, dim):
+    if law == LAW_HERTZ:
+        return 0.4 * fn * delta
     if law == LAW_VOLUMETRIC:
         return fn * delta * (0.4 if dim == 2 else 1.0 / 3.0)
     return 0.5 * fn * delta
@@ -106,7 +117,10 @@ def two_disc_contact(dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj,
     delta = ri + rj - d
     kn, kt, mu = harmonic(kni, knj), harmonic(kti, ktj), min(mui, muj)
     fn, k = disc_normal(law, kn, ri, rj, d, dim)
-    kta = kt * k / kn if law == LAW_VOLUMETRIC else kt
+    if law == LAW_HERTZ:  # Mindlin: 8 G* a, G* = kt / 2, a = sqrt(R* delta)
+        kta = 8 * 0.5 * kt * np.sqrt(ri * rj / (ri + rj) * delta)
+    else:
+        kta = kt * k / kn if law == LAW_VOLUMETRIC else kt
     p = xi + (ri - 0.5 * delta) * n
     r_i, r_j = p - xi, p - xj
     s = affine_spin(L)  # the grains' angular velocities are relative to it
@@ -130,7 +144,10 @@ def disc_wall_contact(dim, law, x, v, w, r, m, kng, knw, ktg, ktw, mug, muw, poi
     gap = (x - as3(point)) @ n
     delta = r - gap
     kn, kt, mu = harmonic(kng, knw), harmonic(ktg, ktw), min(mug, muw)
-    if law == LAW_VOLUMETRIC:
+    if law == LAW_HERTZ:
+        fn, k = hertz(0.5 * kn, r, delta)
+        kta = 8 * 0.5 * kt * np.sqrt(r * delta)
+    elif law == LAW_VOLUMETRIC:
         c = np.sqrt(max(2 * r * delta - delta * delta, 0.0))
         if dim == 2:  # circular segment
             fn, k = kn * (r * r * np.arccos((r - delta) / r) - (r - delta) * c), kn * 2 * c

@@ -23,7 +23,7 @@ import numpy as np
 from . import files
 from . import step as _s
 from .integrate import critical_timestep, max_dt_safety, stable_timestep
-from .laws import ContactLaw
+from .laws import TABLE, ContactLaw
 from .neighbors import build_verlet, grain_pair_csr, pair_keys
 from .records import Bank, BuildRef, CellRec, Csr, Grains, History, Knobs, PairOut, Pairs, WallOut, WallSet
 from .state import ContactSet, OverlapError, PeriodicCell, State
@@ -73,8 +73,8 @@ class Simulation:
         if state.n and (state.template.min() < 0 or state.template.max() >= nt):
             raise ValueError(f"state.template: indices outside [0, {nt}) of the template bank")
         only_discs = bool(np.all(bank.is_disc[np.unique(state.template)])) if state.n else True
-        if self.law.law == "linear" and not only_discs:
-            raise ValueError("contact.law: 'linear' is defined for discs/spheres only; allowed for "
+        if not TABLE[self.law.law].LEVELSET and not only_discs:
+            raise ValueError(f"contact.law: {self.law.law!r} is defined for discs/spheres only; allowed for "
                              "level-set grains: 'volumetric' (convergent) or 'node' (thesis per-node)")
         self.uses_levelsets = not only_discs
         if not (0 <= local_damping < 1):
@@ -205,8 +205,9 @@ class Simulation:
 
         The contact stiffness is that of the law at an overlap of ``overlap_ref`` x radius
         (linear law: k_n; volumetric: k_n times the contact chord/area there; node law: k_n
-        times the number of nodes that overlap can touch, from both sides), the larger of the
-        normal and tangential ones, and the walls' where they are stiffer.
+        times the number of nodes that overlap can touch, from both sides; Hertz: 2 E* a and
+        8 G* a), the larger of the normal and tangential ones, and the walls' where they are
+        stiffer.
         """
         st, b = self.state, self.bank
         dim = st.dim
@@ -219,6 +220,9 @@ class Simulation:
             # two equal spheres/discs of radius r at overlap delta: chord 2 sqrt(r delta), area pi r delta
             reff = 0.5 * r
             k = kn * (2.0 * np.sqrt(2 * reff * delta) if dim == 2 else np.pi * 2 * reff * delta)
+        elif self.law.law == "hertz":
+            # equal grains: E* = k_n / 2, G* = k_t / 2, R* = r / 2, a = sqrt(R* delta)
+            k = np.maximum(st.kn, 4.0 * st.kt) * np.sqrt(0.5 * r * delta)
         else:
             chord = 2.0 * np.sqrt(r * delta) if dim == 2 else np.pi * r * delta
             meas = b.node_weight_flat.mean() * (st.scale if dim == 2 else st.scale**2) if b.node_weight_flat.size else r

@@ -13,6 +13,7 @@ Laws (``ContactLaw.law``):
 ``volumetric``  the default for level-set grains: a stiffness per unit boundary length/area
                 (:mod:`.volumetric`)
 ``node``        the thesis' per-node stiffness (B.8), for comparison (:mod:`.node`)
+``hertz``       Hertz-Mindlin for discs/spheres (:mod:`.hertz`)
 """
 
 from __future__ import annotations
@@ -23,14 +24,15 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from . import damping, linear, node, volumetric
+from . import damping, hertz, linear, node, volumetric
 
 #: every law, by name
-TABLE = {m.NAME: m for m in (linear, volumetric, node)}
+TABLE = {m.NAME: m for m in (linear, volumetric, node, hertz)}
 LAWS = {name: m.CODE for name, m in TABLE.items()}
 LAW_LINEAR = linear.CODE
 LAW_VOLUMETRIC = volumetric.CODE
 LAW_NODE = node.CODE
+LAW_HERTZ = hertz.CODE
 KEYBASE = 1 << 29  # history key = direction * KEYBASE + node index
 
 
@@ -38,6 +40,8 @@ KEYBASE = 1 << 29  # history key = direction * KEYBASE + node index
 def pair_normal(law, kn, r1, r2, dist, dim):
     if law == LAW_VOLUMETRIC:
         return volumetric.pair_normal(kn, r1, r2, dist, dim)
+    if law == LAW_HERTZ:
+        return hertz.pair_normal(kn, r1, r2, dist, dim)
     return linear.pair_normal(kn, r1, r2, dist, dim)
 
 
@@ -45,6 +49,8 @@ def pair_normal(law, kn, r1, r2, dist, dim):
 def wall_normal(law, kn, r, delta, dim):
     if law == LAW_VOLUMETRIC:
         return volumetric.wall_normal(kn, r, delta, dim)
+    if law == LAW_HERTZ:
+        return hertz.wall_normal(kn, r, delta, dim)
     return linear.wall_normal(kn, r, delta, dim)
 
 
@@ -52,6 +58,8 @@ def wall_normal(law, kn, r, delta, dim):
 def tangential_stiffness(law, kt, ka, kn):
     if law == LAW_VOLUMETRIC:
         return volumetric.tangential_stiffness(kt, ka, kn)
+    if law == LAW_HERTZ:
+        return hertz.tangential_stiffness(kt, ka, kn)
     return linear.tangential_stiffness(kt, ka, kn)
 
 
@@ -66,6 +74,8 @@ def node_stiffness(law, kn, kt, w):
 def energy(law, fn, delta, dim):
     if law == LAW_VOLUMETRIC:
         return volumetric.energy(fn, delta, dim)
+    if law == LAW_HERTZ:
+        return hertz.energy(fn, delta, dim)
     return linear.energy(fn, delta, dim)
 
 
@@ -73,9 +83,10 @@ def energy(law, fn, delta, dim):
 class ContactLaw:
     """Contact parameters (defaults in consistent units chosen by the scene).
 
-    law:          "linear" | "volumetric" | "node" (see the module docstring).
+    law:          "linear" | "volumetric" | "node" | "hertz" (see the module docstring).
     kn, kt:       normal and tangential stiffness (linear: force/length; volumetric: force/length^2
-                  in 2D per unit thickness, force/length^3 in 3D; node: force/length per node).
+                  in 2D per unit thickness, force/length^3 in 3D; node: force/length per node;
+                  hertz: the grain material's E / (1 - nu^2) and G / (2 - nu), force/length^2).
     mu:           Coulomb friction coefficient (>= 0).
     restitution:  normal restitution coefficient in (0, 1] of a collision of two grains; 1 = no
                   viscous damping, below e^-2 ~ 0.135 over-damped. The dashpot of a contact is

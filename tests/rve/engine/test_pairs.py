@@ -46,7 +46,7 @@ def naive_of(sim, ft_old=None):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("law", ["linear", "volumetric"])
+@pytest.mark.parametrize("law", ["linear", "volumetric", "hertz"])
 @pytest.mark.parametrize("periodic", [False, True])
 def test_pair_kernel_matches_the_naive_contact(dim, law, periodic):
     rng = np.random.default_rng([dim, len(law), int(periodic)])

@@ -8,7 +8,7 @@ from rve.engine import ContactLaw, Simulation, State, Wall, disc_bank
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("law", ["linear", "volumetric"])
+@pytest.mark.parametrize("law", ["linear", "volumetric", "hertz"])
 def test_wall_kernel_matches_the_naive_contact(dim, law):
     rng = np.random.default_rng(7 * dim + len(law))
     for trial in range(5):
