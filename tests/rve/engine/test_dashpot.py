@@ -64,7 +64,7 @@ def collide(bank, dim, wall=False, v=0.5):
 
 @pytest.mark.parametrize("wall", [False, True])
 def test_levelset_damping_force_is_the_pairs_at_every_node_spacing(wall):
-    """2D, overlap 2 % of the radius (0.02 on a wall: 1 %): the viscous part of the normal force
+    """2D, overlap 0.02 = 4 % of the radius (on a wall 0.01, 2 %): the viscous part of the normal force
     of level-set discs equals the analytic disc pair's within 2 % at node spacings 0.04, 0.01 and
     0.005 d (8 to 80 contacting nodes; it was 3.1 to 8.8 x). The remaining ~1.3 % of the pair is
     the spread of the nodes' normals over the lens (mean cos^2 of their angle to the centre line)."""
@@ -79,8 +79,8 @@ def test_levelset_damping_force_is_the_pairs_at_every_node_spacing(wall):
 
 
 def test_levelset_sphere_damping_force():
-    """3D, overlap 1 % of the radius: within 2 % at 0.02 d (114 nodes; the per-node dashpot gave
-    8.9 x at 90 nodes)."""
+    """3D, overlap 0.01 = 2 % of the radius: within 2 % at 0.02 d (114 nodes; the per-node dashpot
+    gave 8.9 x at 90 nodes)."""
     an, b = disc_bank([0.5], 3), ls_bank(3, 0.02, 60)
     ref = normal_force(an, 3, 0.01, 0.1) - normal_force(an, 3, 0.01, 0.0)
     damp = normal_force(b, 3, 0.01, 0.1) - normal_force(b, 3, 0.01, 0.0)
