@@ -3,7 +3,8 @@
 Every value comes from the measurements of ``benchmarks/bench_tradeoffs.py`` (tables in
 docs/tradeoffs.md): one knob at a time around a resolution-converged reference, a drained biaxial
 test of level-set ellipses (aspect 0.7) and the FE² demo scene. ``PRESET_NOTES`` states, for each
-preset, the error and the cost measured there; the stability limits come from
+preset, the error and the cost measured there, formatted from rve/preset_notes.json, which
+``benchmarks/bench_tradeoffs.py --write`` generates; the stability limits come from
 tests/rve/test_extremes.py (the "Safe envelope" of docs/tradeoffs.md).
 
     >>> from rve.presets import apply_preset
@@ -85,12 +86,8 @@ KNOBS = {
 }
 
 PRESETS = {
-    # a quick look: ~6x cheaper loading than the reference. Re-derived after the servo-after-restore
-    # fix (2026-12-13), which lowered the error floor from 1.25 to 0.06 deg and so exposed two
-    # knobs that bias the peak: surface nodes at 0.08 d (-3.6 deg on the same sample; the old fast
-    # and balanced presets sat 7.5 deg below the reference) and dt_safety above 0.2 (0.3: -3.1 deg).
-    # Both are now at the reference's values; what fast still trades is the loading rate (50
-    # steps per 0.2 % increment, inertial number 0.035) and float32 grids.
+    # a quick look: the reference's grains and time step; it trades the loading rate (50 steps per
+    # 0.2 % increment) and float32 grids (docs/tradeoffs.md, "Presets", says why)
     "fast": {
         "n_grains": 64,
         "cells_across": 24,
@@ -132,28 +129,38 @@ PRESETS = {
     },
 }
 
+def _preset_notes() -> dict:
+    """The measured error and cost of each preset, formatted from the numbers that
+    ``benchmarks/bench_tradeoffs.py --write`` stores in rve/preset_notes.json (nothing measured
+    is written by hand here); {} when that file is absent."""
+    import json
+    import os
+
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "preset_notes.json")
+    if not os.path.exists(path):
+        return {}
+    with open(path) as f:
+        d = json.load(f)
+    ref, out = d["reference"], {}
+    for name, r in d["presets"].items():
+        if "failed" in r:
+            out[name] = {"error": f"failed in the benchmark: {r['failed']}", "cost": "-"}
+            continue
+        out[name] = {
+            "error": (f"peak friction angle {r['phi_peak']:.1f} +- {r['phi_peak_sd']:.1f} deg against the "
+                      f"reference's {ref['phi_peak']:.1f} +- {ref['phi_peak_sd']:.1f} deg over the same "
+                      f"{d['n_seeds']} packings (d peak {r['d_peak']:.1f} deg), residual {r['d_res']:.1f} deg, "
+                      f"q/p curve {r['curve']:.1f} %"),
+            "cost": (f"CPU {r['cpu']:.2f} s loading + {r['setup_cpu']:.2f} s set-up per 6 % biaxial strain "
+                     f"(reference {ref['cpu']:.2f} + {ref['setup_cpu']:.2f} s), {int(r['steps'])} DEM steps, "
+                     f"{r['mem_kb']:.0f} KB per RVE"),
+            "measured": f"{d['generated_by']}, {d['date']}",
+        }
+    return out
+
+
 #: measured error and cost of each preset (docs/tradeoffs.md; CPU seconds on the benchmark machine)
-PRESET_NOTES = {
-    "fast": {
-        "error": "peak friction angle 40.5 +- 1.9 deg against the reference's 43.1 +- 2.1 deg over the same 5 "
-                 "packings (d peak 2.5 deg), residual 0.4 deg, q/p curve 11.7 %; FE2 with newton_rtol 5e-2: "
-                 "reaction curve 5.4 %",
-        "cost": "CPU 0.33 s loading per 6 % biaxial strain (reference 2.96 s), 1500 DEM steps (8x fewer), set-up "
-                "as balanced (64 grains), float32 grids; FE2 Newton at rtol 5e-2: 0.7x the CPU of 2e-2",
-    },
-    "balanced": {
-        "error": "peak friction angle 38.3 +- 2.7 deg against 43.1 +- 2.1 deg (5 packings), residual 0.7 deg, "
-                 "q/p curve 11.4 %; FE2 at newton_rtol 2e-2 is the FE2 reference",
-        "cost": "CPU 0.60 s loading + 1.27 s set-up per 6 % biaxial strain, 3000 DEM steps (4x fewer), "
-                "163 KB per RVE",
-    },
-    "accurate": {
-        "error": "peak friction angle 39.5 +- 4.0 deg against the 64-grain reference's 43.1 +- 2.1 deg "
-                 "(5 packings; the RVE-size effect), residual 1.0 deg, q/p curve 11.0 %",
-        "cost": "CPU 5.10 s loading + 3.73 s set-up per 6 % biaxial strain (1.7x and 2x the reference), "
-                "12000 DEM steps, 329 KB per RVE",
-    },
-}
+PRESET_NOTES = _preset_notes()
 
 
 def check_knob(name, value):
@@ -184,6 +191,6 @@ def apply_preset(name: str, overrides: dict | None = None) -> dict:
         check_knob(k, v)
         knobs[k] = v
     if knobs["tangent"] == "perturbation" and knobs["steps_per_increment"] < 50:
-        warnings.warn("tangent = 'perturbation' with fewer than 50 steps per probe: the probe's error "
-                      "exceeds 20 % (docs/tradeoffs.md)", UserWarning, stacklevel=2)
+        warnings.warn("tangent = 'perturbation' with fewer than 50 steps per probe: the probes are far from "
+                      "quasi-static (docs/tradeoffs.md, the tangent table)", UserWarning, stacklevel=2)
     return knobs

@@ -36,11 +36,14 @@ def test_presets_are_ordered_from_fast_to_accurate():
 
 
 def test_every_preset_states_its_measured_error_and_cost():
+    """The notes are formatted from rve/preset_notes.json, which benchmarks/bench_tradeoffs.py
+    --write generates: rve/presets.py itself carries no measured number."""
     for name in NAMES:
         note = PRESET_NOTES[name]
         assert note["error"] and note["cost"], name
         assert "deg" in note["error"] and "%" in note["error"]
         assert "CPU" in note["cost"]
+        assert note["measured"].startswith("benchmarks/bench_tradeoffs.py --write, ")
 
 
 def test_apply_preset_returns_a_copy_with_overrides():
