@@ -58,13 +58,17 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--out", default="/tmp/femdem_bench_adaptive")
     ap.add_argument("--reversal", action="store_true",
-                    help="load to 1.2 %%, unload to 0.48 %%, reload (3 x --steps load steps)")
+                    help="load to the scene's platen strain, unload to 0.4 of it, reload (3 x --steps load steps)")
     a = ap.parse_args(argv)
     rows = [run(b, a.steps, os.path.join(a.out, f"b{b:g}"), a.reversal) for b in a.bounds]
     ref = rows[0]
     span = np.max(np.abs(ref["F"] - ref["F"][0]))
-    path = (f"3 x {a.steps} load steps: 1.2 %, back to 0.48 %, again to 1.2 % axial strain" if a.reversal
-            else f"{a.steps} load steps to 1.2 % axial strain")
+    with open(SCENE, "rb") as f:
+        d = tomllib.load(f)
+    top = [b for b in d["bcs"] if b.get("side") == "top" and "displacement" in b][0]
+    e = 100.0 * abs(top["displacement"]) / (d["mesh"]["max"][1] - d["mesh"]["min"][1])
+    path = (f"3 x {a.steps} load steps: {e:.3g} %, back to {0.4 * e:.3g} %, again to {e:.3g} % axial strain"
+            if a.reversal else f"{a.steps} load steps to {e:.3g} % axial strain")
     print(f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {path}); machine: {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores, numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}")
     print("| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s | force-curve error |")

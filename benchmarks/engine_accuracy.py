@@ -109,8 +109,9 @@ def t_phase():
                     rel = es / e_nom - 1
                     cell = (f"{100 * ks.min() - 100:+.2f} to {100 * ks.max() - 100:+.2f} %" if e_nom == 1.0
                             else "")
+                    spread = f"{100 * rel.min():+.2f} / {100 * rel.max():+.2f}"
                     rows.append((dim, name, dts, e_nom, f"{np.mean(ns):.1f}", f"{es.mean():.4f}",
-                                 f"{100 * rel.std():.2f}", f"{100 * rel.min():+.2f} / {100 * rel.max():+.2f}", cell))
+                                 f"{100 * rel.std():.2f}", spread, cell))
     return ("Binary collisions of equal discs/spheres (d = 1, density 1, head-on at relative speed 1), the "
             "contact starting at 40 phases within a step; steps in contact, mean restitution, its scatter "
             "(std and range relative to the nominal) and, at e = 1, the kinetic energy after / before:\n\n"
@@ -236,7 +237,8 @@ def t_settling():
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
     rows = []
     for cells in (4, 6, 8, 12, 24):
-        tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.25, cells_across=cells), max_node_spacing_fraction=0.08)
+        tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.25, cells_across=cells),
+                                          max_node_spacing_fraction=0.08)
         ok = []
         for seed in range(6):
             spec = PackingSpec(n=10, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,

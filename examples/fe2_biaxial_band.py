@@ -9,7 +9,8 @@ stalls at the peak. See docs/performance.md for the full run (tens of minutes on
 measured before the servo-after-restore fix; since the fix Newton stops one step past the peak
 (2.8 % axial strain; docs/tradeoffs.md, "Shear band").
 
-The documented numbers are the localization index (femdem.localization): the largest cell shear
+The numbers below were measured before the RVE-response fix of issue 12 (not rerun). The
+documented numbers are the localization index (femdem.localization): the largest cell shear
 strain gamma = sqrt(((e_xx - e_yy)/2)^2 + (g_xy/2)^2) over its median at the last step, about 1 in
 a uniform specimen (14 at the end of the pre-fix full run of docs/performance.md; 5.1 at the
 last step the run now reaches, where the band lies at 49 deg, elongation 4.7), and the band's angle

@@ -2,8 +2,8 @@
 
 This is what ``make demo`` runs. The macroscale is a DOLFINx P1 triangle mesh of a 5 cm x 10 cm
 specimen (scenes/fe2_demo.toml); every Gauss point carries a periodic RVE of 32 polydisperse discs
-consolidated at the confining pressure. The top platen moves down by 1.2 % axial strain in 10 load
-steps while the sides keep a constant pressure; a band of lower-friction grains seeds
+consolidated at the confining pressure. The top platen moves down by 1 % axial strain in 10 load
+steps (pre-peak) while the sides keep a constant pressure; a band of lower-friction grains seeds
 localization. At the end it plots the platen force against its displacement and the mobilized
 friction angle of every RVE.
 

@@ -16,14 +16,15 @@ do, so their strength is modest: with mu = 0.5 the literature (and the thesis' C
 peak mobilized friction angles of about 20-30 degrees.
 
 **The documented number**: the peak mobilized friction angle phi_peak = max over the shear stage
-of asin((s1 - s2) / (s1 + s2)) (thesis Eq. 2.2). Measured here (2026-12-17, after the
-servo-after-restore fix): 27.4 degrees at the full size (400 discs, 10 % axial strain, seed 0,
-14 s; over its last 5 increments the stress ratio averages q/p = 0.32, i.e. ~19 degrees), 31.7
-degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; before the fix seeds 0-5
-gave 23-36 degrees: 40 discs of a 5:1 grading are far from a representative volume).
+of asin((s1 - s2) / (s1 + s2)) (thesis Eq. 2.2). Measured here (2026-12-20, after the
+RVE-response fix of issue 12, whose quasi-static stress holds no dashpot of the imposed rate):
+23.5 degrees at the full size (400 discs, 10 % axial strain, seed 0, 9 s; over its last 5
+increments the stress ratio averages q/p = 0.28, i.e. ~17 degrees; before the fix 27.4 and
+0.32), 29.6 degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; 31.7 before;
+40 discs of a 5:1 grading are far from a representative volume).
 ``tests/rve/test_scene.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
-servo held sigma_xx within 15 % of the confining pressure (measured: 8.4 % at the smoke size,
-2.7 % at the full size).
+servo held sigma_xx within 15 % of the confining pressure (measured: 6.6 % at the smoke size,
+2.8 % at the full size).
 
 Run it:  ``python examples/rve_biaxial_2d.py`` (plots at the end), or ``FEMDEM_SMOKE=1 python
 examples/rve_biaxial_2d.py`` for the tiny size, or ``femdem rve scenes/rve_biaxial_2d.toml``.

@@ -40,12 +40,13 @@ with cloning model v3). At 4000 p / d the deepest node is at 0.06 after consolid
 
 **The documented number**: ``phi_peak``, the peak mobilized friction angle (Mohr-Coulomb,
 sin phi = (s1 - s3) / (s1 + s3)) over the shear. Full size (24 parents, 32 clones of which 12 with
-L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 % axial strain;
-about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees
-(37.0 at the end), void ratio 0.51 and coordination 7.75 after consolidation, net dilation of
-6.8 % at the end, lateral stresses within 2.9 %. Smoke size (``FEMDEM_SMOKE=1``: 12 parents,
-16 clones, 6 kept, 16 grains, 298 nodes at 0.2 d, 3 % axial strain; 26 s, of which 16 s make the
-library): 37.8 degrees, still rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
+L / S <= 2.2 are kept, 64 grains, 484 nodes per grain on average at 0.15 d, 20 % axial strain;
+measured 2026-12-20 after the RVE-response fix of issue 12: 159 s on one core, 3000
+consolidation steps, 48480 shear steps): phi_peak = 41.4 degrees (36.6 at the end), void ratio
+0.50 and coordination 7.63 after consolidation, net dilation of 5.6 % at the end, lateral
+stresses within 3.6 %. Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones, 6 kept, 16
+grains, 297 nodes at 0.2 d, 3 % axial strain; 19 s, of which 11 s make the library): 27.0
+degrees, still rising (37.8 before the fix). ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
 positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
 stresses within 10 %. The kept clones are not the parents' population: the filter removes the
 most elongated third (see the mutation report the example prints).

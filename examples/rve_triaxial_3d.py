@@ -13,12 +13,12 @@ peak mobilized friction angles (Mohr-Coulomb, sin phi = (s1 - s3) / (s1 + s3)) o
 20-30 degrees for mu = 0.5, with dilation of the dense sample after a short contractive phase.
 
 **The documented number**: the peak mobilized friction angle phi_peak over the shear stage.
-Measured here (2026-12-17, after the servo-after-restore fix): 29.6 degrees at the full size
-(300 spheres, 10 % axial strain, seed 0, 14 s), 29.9 degrees at the smoke size
-(``FEMDEM_SMOKE=1``: 40 spheres, 3 %, seed 0; before the fix seeds 0-5 gave 27-38 degrees).
-``tests/rve/test_scene.py`` asserts 20 < phi_peak < 40 degrees at the smoke size and that both
-lateral stresses stayed within 15 % of the confining pressure (measured: 8.2 % at the smoke
-size, 2.6 % at the full size).
+Measured here (2026-12-20, after the RVE-response fix of issue 12): 28.0 degrees at the full
+size (300 spheres, 10 % axial strain, seed 0, 9 s; 29.6 before the fix), 34.8 degrees at the
+smoke size (``FEMDEM_SMOKE=1``: 40 spheres, 3 %, seed 0; 29.9 before; seeds 0-5 gave 27-38
+degrees then). ``tests/rve/test_scene.py`` asserts 20 < phi_peak < 40 degrees at the smoke size
+and that both lateral stresses stayed within 15 % of the confining pressure (measured: 5.8 % at
+the smoke size, 2.5 % at the full size).
 
 Run it:  ``python examples/rve_triaxial_3d.py`` (plots at the end), ``FEMDEM_SMOKE=1 python
 examples/rve_triaxial_3d.py``, or ``femdem rve scenes/rve_triaxial_3d.toml``.

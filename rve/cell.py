@@ -424,7 +424,8 @@ class Cell:
             "void_ratio": self.void_ratio(), "coordination": z, "n_contacts": ncont,
             "sliding_fraction": float(c.n_sliding.sum() / nodes) if nodes else 0.0,
         }
-        ind = {"inertial_number": inertial, "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
+        ind = {"inertial_number": inertial,
+               "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
                "unbalanced_force": sim.unbalanced_force_ratio(), "unbalanced_torque": sim.unbalanced_torque_ratio(),
                "kinetic_energy": ke, "elastic_energy": ee}
         return Response(stress=tensor_to_stress_voigt(sig), stress_tensor=sig, asymmetry=stress_asymmetry(sig),

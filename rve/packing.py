@@ -249,7 +249,8 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
     if not done:
         unb = max(ind["unbalanced_force"], ind["unbalanced_torque"])
         raise RuntimeError(f"consolidate: target pressure {pressure} not reached in {max_steps} steps "
-                           f"(p = {r.diagnostics['p']:.4g}, unbalanced = {unb:.3g}); raise max_steps or the servo gain")
+                           f"(p = {r.diagnostics['p']:.4g}, unbalanced = {unb:.3g}); raise max_steps or the "
+                           "servo gain")
     return {"steps": steps, "p": r.diagnostics["p"], "void_ratio": r.diagnostics["void_ratio"],
             "stress": r.stress, "coordination": r.diagnostics["coordination"], "stalled": stalled,
             "unbalanced_force": ind["unbalanced_force"], "unbalanced_torque": ind["unbalanced_torque"]}

@@ -16,8 +16,9 @@ from .walls import Wall
 
 FORMAT_VERSION = 1
 
-_BANK_FIELDS = ("phi_flat", "phi_offset", "phi_shape", "phi_origin", "phi_spacing", "node_flat", "node_weight_flat",
-                "node_offset", "node_count", "radius", "volume", "inertia", "inertia_inv", "is_disc", "disc_radius")
+_BANK_FIELDS = ("phi_flat", "phi_offset", "phi_shape", "phi_origin", "phi_spacing", "node_flat",
+                "node_weight_flat", "node_offset", "node_count", "radius", "volume", "inertia", "inertia_inv",
+                "is_disc", "disc_radius")
 
 
 def save(sim, path):
@@ -50,7 +51,8 @@ def load(cls, path):
         if meta.get("version") != FORMAT_VERSION:
             raise ValueError(f"{path}: format version {meta.get('version')}; allowed: {FORMAT_VERSION}")
         data = {k: z[k] for k in z.files}
-    bank = TemplateBank(dim=meta["dim"], templates=(), **{k[5:]: v for k, v in data.items() if k.startswith("bank.")})
+    bank = TemplateBank(dim=meta["dim"], templates=(),
+                        **{k[5:]: v for k, v in data.items() if k.startswith("bank.")})
     st = State(**{f.name: data[f"state.{f.name}"].copy() for f in fields(State)})
     cell = PeriodicCell(data["h"], data["L"], tuple(meta["periodic"]))
     walls = [Wall(np.array(w["point"]), np.array(w["normal"]), velocity=np.array(w["velocity"]),

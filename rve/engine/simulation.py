@@ -375,8 +375,8 @@ class Simulation:
             self._hrec = [History(**h) for h in self._hist]
             self._whrec = [History(**h) for h in self._whist]
         g, b, pr, out, wout, csr = self._rec
-        return (g, b, pr, CellRec(self.cell.h, self.cell.L, self._L_last, self._F, self._R), self._knobs(viscous), out,
-                self._walls_rec(), wout, csr, self._hrec, self._whrec)
+        cell = CellRec(self.cell.h, self.cell.L, self._L_last, self._F, self._R)
+        return (g, b, pr, cell, self._knobs(viscous), out, self._walls_rec(), wout, csr, self._hrec, self._whrec)
 
     def _invalidate_records(self):
         self._rec = None
@@ -474,8 +474,8 @@ class Simulation:
                 self._rebuild()
             while True:
                 g, b, pr, cell, kb, out, w, wout, csr, (old, new), (wold, wnew) = self._records()
-                status = self._k_step(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr, self.max_overlap,
-                                      moving)
+                status = self._k_step(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr,
+                                      self.max_overlap, moving)
                 if not self._grow_for(status):
                     break
             self._forces_evaluated = True

@@ -6,7 +6,8 @@ the contact force converges under refinement to k_n times the boundary integral 
 penetration depth (each boundary point's depth along the penetrated surface's normal), taken
 both ways and halved (docs/theory.md, "Force laws"); the tangential stiffness is shared the same
 way. Discs/spheres use the exact lens area/volume k_n A(delta), which that integral equals for
-thin lenses (not in general: 2.1 % less for two ellipses at 3 % overlap). Feldfogel, Karapiperis, Andrade & Kammer (IJNME
+thin lenses (not in general: 2.1 % less for two ellipses at 3 % overlap). Feldfogel, Karapiperis,
+Andrade & Kammer (IJNME
 2023) show that the per-node law of the thesis diverges under refinement.
 
 k_n, k_t in force/length^2 (2D, per unit thickness) or force/length^3 (3D).

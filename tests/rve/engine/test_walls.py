@@ -29,7 +29,8 @@ def test_wall_kernel_matches_the_naive_contact(dim, law):
         def ref(ft_old=None):
             return naive.disc_wall_contact(
                 dim, cl.code, st.pos[0], st.vel[0], st.omega[0], r, sim.mass[0], st.kn[0], wall.kn, st.kt[0],
-                wall.kt, st.mu[0], wall.mu, wall.point, wall.normal, wall.velocity, sim.damping_ratio, sim.dt, ft_old)
+                wall.kt, st.mu[0], wall.mu, wall.point, wall.normal, wall.velocity, sim.damping_ratio, sim.dt,
+                ft_old)
 
         a = ref()
         scale = np.linalg.norm(a["force"])
