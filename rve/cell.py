@@ -19,8 +19,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .boundaries import PeriodicCell, Wall
-from .engine import Simulation
+from .engine import PeriodicCell, Simulation, Wall
 from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
                          stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
@@ -38,7 +37,8 @@ class CellKnobs:
                          ``strain_rate`` is set.
     strain_rate          if set, the number of steps is |de|_max / (strain_rate dt), at least
                          ``min_steps``.
-    relax                after the increment, step until the unbalanced-force ratio is below
+    relax                after the increment, step until the unbalanced-force ratio and the
+                         unbalanced-torque ratio (net torques over a grain radius) are below
                          ``unbalanced_tol`` (or ``max_relax_steps``): strain-controlled components
                          frozen (L = 0), stress-controlled ones still servoed to their targets
                          until they are within ``unbalanced_tol`` of them too (False).
@@ -97,9 +97,14 @@ class CellKnobs:
 class Response:
     """What a cell returns after an increment.
 
+    The stress and tangent are the quasi-static response of the state reached: the contact
+    forces of the final configuration without the normal dashpot (no rate term), whose shear
+    springs hold the relative motion of the steps taken (no look-ahead increment).
+
     stress (nv,) symmetric part in Voigt order; stress_tensor (dim, dim) full tensor; asymmetry
     |skew|/|sym|; tangent (nv, nv) or None; indicators: inertial_number, kinetic_to_elastic,
-    unbalanced_force; diagnostics: p, q, friction_angle, void_ratio, coordination, sliding_fraction,
+    unbalanced_force, unbalanced_torque; diagnostics: p, q, friction_angle, void_ratio, coordination,
+    sliding_fraction,
     n_contacts, ... ; steps: DEM steps taken.
     """
 
@@ -197,7 +202,7 @@ class Cell:
         r = float(np.mean(self.sim.radius))
         k = float(np.mean(st.kn))
         law = self.sim.law.law
-        keq = k if law == "linear" else k * r ** (self.dim - 1) * 0.1 if law == "volumetric" else k
+        keq = {"volumetric": k * r ** (self.dim - 1) * 0.1, "hertz": k * r * 0.1}.get(law, k)
         floor = 0.05 * keq / r ** (self.dim - 2)
         return np.maximum(np.diag(D), floor)
 
@@ -358,9 +363,14 @@ class Cell:
                              "below 1 (more steps per strain_increment, or a lower max_servo_strain_rate / "
                              "max_servo_strain)")
 
+    def unbalanced(self) -> float:
+        """The larger of the unbalanced-force and unbalanced-torque ratios: how far from
+        equilibrium, forces and moments (Simulation.unbalanced_force_ratio / _torque_ratio)."""
+        return max(self.sim.unbalanced_force_ratio(), self.sim.unbalanced_torque_ratio())
+
     def relax(self, stress_target=None) -> int:
-        """Step until the unbalanced-force ratio is below ``unbalanced_tol`` (or
-        ``max_relax_steps``); returns the steps taken.
+        """Step until the unbalanced-force and unbalanced-torque ratios are below
+        ``unbalanced_tol`` (or ``max_relax_steps``); returns the steps taken.
 
         Strain-controlled components are frozen (L = 0). Under mixed control (``stress_target``
         as in :meth:`deform`) the stress-controlled components stay servoed to their targets,
@@ -377,7 +387,7 @@ class Cell:
             else:
                 self.sim.step(k.relax_check_every)
             taken += k.relax_check_every
-            if self.sim.unbalanced_force_ratio() < k.unbalanced_tol and self.stress_error(mask, target) < k.unbalanced_tol:
+            if self.unbalanced() < k.unbalanced_tol and self.stress_error(mask, target) < k.unbalanced_tol:
                 break
         return taken
 
@@ -414,8 +424,10 @@ class Cell:
             "void_ratio": self.void_ratio(), "coordination": z, "n_contacts": ncont,
             "sliding_fraction": float(c.n_sliding.sum() / nodes) if nodes else 0.0,
         }
-        ind = {"inertial_number": inertial, "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
-               "unbalanced_force": sim.unbalanced_force_ratio(), "kinetic_energy": ke, "elastic_energy": ee}
+        ind = {"inertial_number": inertial,
+               "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
+               "unbalanced_force": sim.unbalanced_force_ratio(), "unbalanced_torque": sim.unbalanced_torque_ratio(),
+               "kinetic_energy": ke, "elastic_energy": ee}
         return Response(stress=tensor_to_stress_voigt(sig), stress_tensor=sig, asymmetry=stress_asymmetry(sig),
                         tangent=D, indicators=ind, diagnostics=diag,
                         strain=np.zeros(self.nv) if strain is None else strain, steps=steps)

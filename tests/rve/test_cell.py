@@ -1,5 +1,7 @@
 """The RVE cell: homogenized stress, tangents, control, snapshots (disc fast path, small sizes)."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -39,6 +41,73 @@ def test_hexagonal_packing_moduli_and_tangents():
     assert np.allclose(D_contact, C, atol=0.01 * scale)
     assert np.allclose(D_pert, C, atol=0.01 * scale)
     assert np.allclose(D_pert, D_contact, atol=0.01 * scale)
+
+
+def lattice_cell(kind, kn, kt, restitution, squeeze=1e-4, r=0.5):
+    """A periodic lattice of equal discs/spheres in contact, squeezed by ``squeeze``: hexagonal
+    (2D, 6 x 4), simple cubic (3D, 3^3) or face-centred cubic (3D, 2^3 conventional cells).
+    Every grain is a centre of symmetry, so a uniform strain moves it affinely (no net force or
+    torque): the moduli are the lattice's contact sums. Returns (cell, nearest-neighbour spacing)."""
+    d = 2 * r * (1 - squeeze)
+    if kind == "hex":
+        nx, ny = 6, 4
+        pos = np.array([[d * (i + 0.5 * (j % 2)), d * np.sqrt(3) / 2 * j] for j in range(ny) for i in range(nx)])
+        h, dim = np.diag([nx * d, ny * d * np.sqrt(3) / 2]), 2
+    elif kind == "sc":
+        pos, h, dim = np.indices((3, 3, 3)).reshape(3, -1).T * d, np.eye(3) * 3 * d, 3
+    else:
+        A = d * np.sqrt(2)
+        basis = np.array([[0, 0, 0], [0, 0.5, 0.5], [0.5, 0, 0.5], [0.5, 0.5, 0]])
+        pos = np.array([(np.array(c) + b) * A for c in itertools.product(range(2), repeat=3) for b in basis])
+        h, dim = np.eye(3) * 2 * A, 3
+    law = ContactLaw("linear", kn=kn, kt=kt, mu=10.0, restitution=restitution)
+    st = State.create(pos + 0.1 * d, law=law)
+    return Cell(Simulation(disc_bank([r], dim), st, law, cell=PeriodicCell(h)), CellKnobs(relax=False)), d
+
+
+def lattice_moduli(kind, kn, kt, d):
+    """Voigt moduli of the lattices of springs k_n, k_t at spacing d, derived on paper from
+    C_ijkl = (1/V) sum_c d^2 n_i K_jk n_l (K = k_n n n + k_t (I - n n)), symmetrized: hexagonal
+    lambda = sqrt(3)/4 (k_n - k_t), mu = sqrt(3)/4 (k_n + k_t); simple cubic C11 = k_n / d,
+    C12 = 0, C44 = k_t / (2 d); fcc C11 = sqrt(2) (k_n + k_t) / d, C12 = (k_n - k_t) / (sqrt(2) d),
+    C44 = (k_n + k_t) / (sqrt(2) d)."""
+    if kind == "hex":
+        lam, mu = np.sqrt(3) / 4 * (kn - kt), np.sqrt(3) / 4 * (kn + kt)
+        return np.array([[lam + 2 * mu, lam, 0], [lam, lam + 2 * mu, 0], [0, 0, mu]])
+    if kind == "sc":
+        c11, c12, c44 = kn / d, 0.0, kt / (2 * d)
+    else:
+        c11, c12, c44 = np.sqrt(2) * (kn + kt) / d, (kn - kt) / (np.sqrt(2) * d), (kn + kt) / (np.sqrt(2) * d)
+    C = np.full((6, 6), 0.0)
+    C[:3, :3] = c12
+    C[range(3), range(3)] = c11
+    C[range(3, 6), range(3, 6)] = c44
+    return C
+
+
+@pytest.mark.parametrize("kind", ["hex", "sc", "fcc"])
+@pytest.mark.parametrize("restitution", [1.0, 0.5])
+def test_lattice_moduli_from_the_response_at_every_loading_rate(kind, restitution):
+    """Response.stress is the quasi-static stress of the state reached: the moduli measured from
+    it after an increment of n = 25 ... 400 steps are the lattice's within 1e-3 at every n, with
+    and without a dashpot. (The stress used to be evaluated with the increment's velocity
+    gradient still applied: one affine tangential increment too many and the dashpot of the
+    imposed rate, errors of 1/n and up to 7 % at 25 steps with restitution 0.5.)"""
+    kn, kt = 1e5, 6e4
+    cell, d = lattice_cell(kind, kn, kt, restitution)
+    C = lattice_moduli(kind, kn, kt, d)
+    snap = cell.snapshot()
+    s0 = cell.response().stress
+    step = 1e-6
+    for n in (25, 50, 100, 400):
+        D = np.zeros((cell.nv, cell.nv))
+        for b in range(cell.nv):
+            cell.restore(snap)
+            e = np.zeros(cell.nv)
+            e[b] = step
+            D[:, b] = (cell.deform(e, steps=n).stress - s0) / step
+        assert np.abs(D - C).max() < 1e-3 * np.abs(C).max(), n
+    cell.restore(snap)
 
 
 @pytest.fixture(scope="module")
@@ -214,25 +283,51 @@ def test_fast_stress_equals_the_contact_list_stress(packed):
         cell.restore(snap)
 
 
-def test_spin_rotates_the_cell_and_the_stress(packed):
-    """A pure spin increment (no strain) turns the whole periodic packing: the cell matrix by
-    exp(W), the stress to Q sigma Q^T, the invariants unchanged; the recorded strain stays 0."""
-    cell, _ = packed
+@pytest.fixture(scope="module", params=[2, 3])
+def packed_any(request):
+    """A consolidated periodic packing (60 discs / spheres, restitution 0.5, p = 100)."""
+    dim = request.param
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
+    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4,
+                       initial_solid_fraction=0.5 if dim == 2 else 0.35)
+    cell = generate(disc_bank([0.5], dim), spec, law, local_damping=0.3)
+    consolidate(cell, 100.0, compaction_mu=0.1)
+    return cell
+
+
+def test_a_rigid_rotation_rotates_the_stress_and_every_contact_force(packed_any):
+    """A pure spin increment of 0.2 rad in 2000 steps (3D: about a skew axis) against the same
+    2000 steps without it, from one consolidated state: the cell turns by exactly Q = exp(W)
+    (det h unchanged), the stress is Q sigma Q^T within 1e-4 p and every contact force Q f within
+    0.5 % (median). (The cell used to turn by (I + W/n)^n, losing w^2/n of its volume, and the
+    grains kept zero absolute spin, so every contact slipped: the stress was off by 1.2 % of p,
+    contact forces by a median 1.5 %, worst 190 %; 3D also needs the contact's twist, the turn of
+    its shear force about the normal.)"""
+    from scipy.linalg import expm
+
+    cell = packed_any
     snap = cell.snapshot()
     try:
         cell.response()
-        h0, s0, e0 = cell.sim.cell.h.copy(), cell.stress_tensor(), cell.strain.copy()
-        t = 0.05
-        r = cell.deform(spin=t, steps=400)
-        Q = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])  # exp(W), W = [[0, t], [-t, 0]]
-        assert np.allclose(cell.sim.cell.h, Q @ h0, atol=1e-3 * np.abs(h0).max())  # the step's (I + W/n)^n
+        spin = 0.2 if cell.dim == 2 else np.array([0.05, -0.1, 0.2])
+        Q = expm(cell._spin_tensor(spin))
+        h0, e0 = cell.sim.cell.h.copy(), cell.strain.copy()
+        turned = cell.deform(spin=spin, steps=2000)
+        h1, f1 = cell.sim.cell.h.copy(), cell.sim.contacts()
         assert np.allclose(cell.strain, e0, atol=1e-15)
-        s1 = r.stress_tensor
-        scale = np.abs(s0).max()
-        assert np.allclose(s1, Q @ s0 @ Q.T, atol=0.03 * scale)
-        assert np.trace(s1) == pytest.approx(np.trace(s0), rel=0.02)
+        cell.restore(snap)
+        still = cell.deform(np.zeros(cell.nv), steps=2000)
+        f0 = cell.sim.contacts()
+        assert np.allclose(h1, Q @ h0, rtol=0, atol=1e-12 * np.abs(h0).max())
+        assert np.linalg.det(h1) == pytest.approx(np.linalg.det(h0), rel=1e-12)
+        p = still.diagnostics["p"]
+        assert np.abs(turned.stress_tensor - Q @ still.stress_tensor @ Q.T).max() < 1e-4 * p
+        rotated = {(i, j): f for i, j, f in zip(f1.i, f1.j, f1.force)}
+        assert f0.n > 50 and sorted(rotated) == sorted(zip(f0.i, f0.j))
+        err = [np.linalg.norm(rotated[i, j] - Q @ f) / np.linalg.norm(f) for i, j, f in zip(f0.i, f0.j, f0.force)]
+        assert np.median(err) < 5e-3
         with pytest.raises(ValueError, match="spin: shape"):
-            cell.deform(spin=[0.1, 0.2], steps=1)
+            cell.deform(spin=[0.1, 0.2] if cell.dim == 2 else 0.1, steps=1)
     finally:
         cell.restore(snap)
 
@@ -269,3 +364,23 @@ def test_simple_shear_scene_spins():
                          "output": {"vtu_every": 0}}, out_dir=None, progress=False)
     h = res.cell.sim.cell.h
     assert (h[0, 1] - h[1, 0]) / h[1, 1] == pytest.approx(g, rel=0.05)
+
+
+def test_relaxation_waits_for_the_moment_balance():
+    """A periodic chain of discs spun alike: every contact's shear springs load, each grain's two
+    contact forces cancel (unbalanced-force ratio ~ 0 all along) while its torques add up. relax()
+    used to stop at its first check; it now waits until the unbalanced-torque ratio (net torques
+    over the radius) is below unbalanced_tol as well."""
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=10.0, restitution=0.5)
+    st = State.create([[0.5 + 0.999 * k, 1.0] for k in range(4)], law=law)
+    sim = Simulation(disc_bank([0.5]), st, law, cell=PeriodicCell(np.diag([4 * 0.999, 2.0])), local_damping=0.3)
+    cell = Cell(sim, CellKnobs(unbalanced_tol=1e-3, relax_check_every=10, max_relax_steps=20000))
+    st.omega[:] = 2.0
+    sim.step(3)  # the shear springs load
+    assert sim.unbalanced_force_ratio() < 1e-9
+    assert sim.unbalanced_torque_ratio() > 0.1
+    taken = cell.relax()
+    assert 10 < taken < 20000
+    assert sim.unbalanced_torque_ratio() < 1e-3 and sim.unbalanced_force_ratio() < 1e-3
+    r = cell.response()
+    assert r.indicators["unbalanced_torque"] < 1e-3
