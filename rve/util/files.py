@@ -5,6 +5,7 @@ mode ``0666 & ~umask`` (``tempfile.mkstemp`` alone leaves 0600) and renames it o
 so a reader (or a run killed at any moment) sees either the old file or the new one, never a part.
 A full disk (``ENOSPC``, ``EDQUOT``, or an HDF5 error that says so) removes the temporary file and
 raises :class:`DiskFullError`, whose message says what was being written and what to do.
+:func:`atomic_savez` is the same for a dict of numpy arrays.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import tempfile
 from collections.abc import Callable
 from typing import IO
 
-__all__ = ["DiskFullError", "atomic_write", "file_mode", "is_disk_full", "disk_full_error", "remove_quietly"]
+__all__ = ["DiskFullError", "atomic_savez", "atomic_write", "file_mode", "is_disk_full", "disk_full_error",
+           "remove_quietly"]
 
 _FULL = (errno.ENOSPC, errno.EDQUOT)
 
@@ -92,6 +94,14 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None] | str | by
             raise disk_full_error(path, what) from None
         raise
     return path
+
+
+def atomic_savez(path: str | os.PathLike, arrays: dict, *, compressed: bool = False, what: str = "output") -> str:
+    """``np.savez`` (``compressed``: ``np.savez_compressed``) of ``arrays`` to ``path``, atomically."""
+    import numpy as np
+
+    save = np.savez_compressed if compressed else np.savez
+    return atomic_write(path, lambda fh: save(fh, **arrays), binary=True, what=what)
 
 
 def output_dir_problem(path: str, create: bool = True) -> str | None:
