@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rve import cloning as C, parents as P
+from rve import grains as G
+from rve.grains.sampling import _kernel_bootstrap
 
 
 def test_kernel_bootstrap_keeps_means_and_covariance_and_pairs_antithetically():
     rng = np.random.default_rng(3)
     x = rng.normal(size=(30, 2)) @ np.array([[1.0, 0.6], [0.0, 0.5]]) + [2.0, -1.0]
-    out = C._kernel_bootstrap(x, 600, 0.3, np.random.default_rng(4))
+    out = _kernel_bootstrap(x, 600, 0.3, np.random.default_rng(4))
     assert out.shape == (600, 2)
     # balanced picks + antithetic noise: the means are the rows' to rounding
     assert np.allclose(out.mean(axis=0), x.mean(axis=0), atol=1e-12)
@@ -24,15 +25,15 @@ def test_kernel_bootstrap_keeps_means_and_covariance_and_pairs_antithetically():
     # no draw repeats a row: every clone is off its row by the kernel noise
     d = np.min(np.linalg.norm(out[:, None, :] - x[None, :, :], axis=2), axis=1)
     assert d.min() > 1e-6
-    same = C._kernel_bootstrap(x, 600, 0.3, np.random.default_rng(4))
+    same = _kernel_bootstrap(x, 600, 0.3, np.random.default_rng(4))
     assert np.array_equal(out, same)
 
 
 @pytest.fixture(scope="module")
 def small3d():
-    parents = P.synthetic_parents(20, dim=3, seed=0, cells_across=10, size=1.0, size_cv=0.25, rounding=(0.2, 0.8))
-    dna = C.extract_dna(parents, mesh=C.CloningKnobs().mesh_for(3, "pca"))
-    cs = C.clone(dna, 40, method="pca", knobs=C.CloningKnobs(cells_across=10), seed=1)
+    parents = G.synthetic_parents(20, dim=3, seed=0, cells_across=10, size=1.0, size_cv=0.25, rounding=(0.2, 0.8))
+    dna = G.extract_dna(parents, mesh=G.CloningKnobs().mesh_for(3, "pca"))
+    cs = G.clone(dna, 40, method="pca", knobs=G.CloningKnobs(cells_across=10), seed=1)
     return dna, cs
 
 
@@ -61,12 +62,12 @@ def test_v3_mutation_errors_within_the_seed_scatter(small3d):
     """Issue #7's goals are means within 2 % and spreads within 5 %. v3 imposes the diameter and
     the proportions on each clone, so their mean errors are near zero by construction; the
     roundness is polished towards sampled targets but almost every embryo (99 %) is already
-    rounder than its target at the corner smoothing of rve.morphology (0.15 r_in), so the
+    rounder than its target at the corner smoothing of rve.grains (0.15 r_in), so the
     roundness mean is about 9 % too high and misses the goal (docs/morphology.md); V/S and the
     sphericity are not used by the cloning. The roundness spread is not asserted (its scatter,
     10.6 % over the seeds, is larger than any goal)."""
     dna, cs = small3d
-    rep = C.mutation_report(dna, cs)
+    rep = G.mutation_report(dna, cs)
     for q, (m, sd) in BOUNDS.items():
         row = rep.rows[q]
         assert row["mean_error"] < m, (q, row["mean_error"])

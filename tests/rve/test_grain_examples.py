@@ -1,8 +1,4 @@
-"""A 3D RVE of PCA clones (examples/rve_clones_3d.py) at its smoke size, and the clone selection.
-
-Clones -> elongation filter -> clone library (.npz) with coarse surface nodes -> periodic packing
--> isotropic consolidation -> short drained triaxial compression.
-"""
+"""examples/rve_clones_3d.py and cloning_synthetic.py at their smoke size (moved to tests/examples next)."""
 
 from __future__ import annotations
 
@@ -11,9 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from rve.cloning import CloningKnobs, clone, select_clones
-from rve.parents import synthetic_parents
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -64,17 +57,10 @@ def test_summary_plot(smoke, tmp_path):
     assert np.allclose(fig.axes[0].lines[0].get_ydata(), out["shear"]["q"] / out["shear"]["p"])
 
 
-def test_select_clones_filters_and_reports():
-    parents = synthetic_parents(6, dim=2, seed=3, cells_across=16)
-    cs = clone(parents, 8, method="pca", knobs=CloningKnobs(cells_across=16), seed=0)
-    el = cs.elongation
-    lim = float(np.median(el))
-    sel = select_clones(cs, max_elongation=lim)
-    assert len(sel) == int(np.sum(el <= lim)) and np.all(sel.elongation <= lim)
-    assert sel.levelsets[0] is cs.levelsets[int(np.argmax(el <= lim))]
-    two = select_clones(cs, count=2)
-    assert len(two) == 2 and two.polish_rounds.shape == (2,)
-    with pytest.raises(ValueError, match="max_elongation"):
-        select_clones(cs, max_elongation=0.5)
-    with pytest.raises(ValueError, match="count"):
-        select_clones(cs, max_elongation=float(el.min()), count=len(cs))
+def test_example_cloning_synthetic_smoke():
+    spec = importlib.util.spec_from_file_location("cloning_synthetic", ROOT / "examples" / "cloning_synthetic.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.run(mod.setup(smoke=True))
+    assert res["aspect_ratio_mean_error_pca"] < 0.08
+    assert res["pca"]["report"].n_clones == 40

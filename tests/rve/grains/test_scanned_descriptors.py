@@ -1,10 +1,10 @@
 """Descriptors on rasterized and noisy grains of known shape (issue 16, "morphology that survives
 real images"), at several resolutions, against the analytic values.
 
-Each grain is scanned as :func:`rve.parents.synthetic_scan` renders it (partial volume, then
+Each grain is scanned as :func:`rve.grains.synthetic_scan` renders it (partial volume, then
 either thresholded at 1/2, "binary", or blurred by 1 px, given Gaussian noise of 0.2 of the
 contrast and segmented by Otsu's threshold after a 1 px prefilter, "noisy") and turned back into
-a level set by :func:`rve.parents.load_labels`, as a user's CT grains are.
+a level set by :func:`rve.grains.load_labels`, as a user's CT grains are.
 
 Tolerances, in grid spacings g of the scan over the inscribed radius r_in:
 
@@ -27,9 +27,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rve import morphology as M
-from rve import parents as P
-from rve import shapes
+from rve import geometry
+from rve import grains as G
 
 CONDITIONS = {"binary": dict(blur=0.0, noise=0.0, prefilter=0.0, threshold=0.5),
               "noisy": dict(blur=1.0, noise=0.2, prefilter=1.0, threshold=None)}
@@ -39,11 +38,11 @@ S_CELLS = {"binary": 2.0, "noisy": 2.5}
 def scanned(ls, h, cond, seed):
     """The level set of ``ls`` as segmented from a scan of pixel size h."""
     c = CONDITIONS[cond]
-    img, _, _ = P.synthetic_scan([ls], h, blur=c["blur"], noise=c["noise"], seed=seed)
-    lab = P.segment_scan(img, prefilter=c["prefilter"], threshold=c["threshold"], neck_ratio=None)
+    img, _, _ = G.synthetic_scan([ls], h, blur=c["blur"], noise=c["noise"], seed=seed)
+    lab = G.segment_scan(img, prefilter=c["prefilter"], threshold=c["threshold"], neck_ratio=None)
     if lab.max() > 1:  # specks of noise: the grain is the largest component
         lab = np.where(lab == 1 + np.argmax(np.bincount(lab.ravel())[1:]), 1, 0)
-    return P.load_labels(lab, spacing=h)[1]
+    return G.load_labels(lab, spacing=h)[1]
 
 
 def _rot(t):
@@ -64,7 +63,7 @@ def test_disc_has_no_corner_at_every_resolution(cond, px):
     h = 1.0 / px
     for seed in range(3):
         shift = np.random.default_rng(seed).uniform(0, h, 2)
-        d = M.describe(scanned(shapes.disc(1.0, spacing=h / 2).translated(shift), h, cond, seed))
+        d = G.describe(scanned(geometry.disc(1.0, spacing=h / 2).translated(shift), h, cond, seed))
         assert d.n_corners == 0 and d.roundness == 1.0, (seed, d.n_corners, d.roundness)
         assert d.sphericity == pytest.approx(1.0, abs=S_CELLS[cond] * h / d.inscribed_radius)
         assert d.equivalent_diameter == pytest.approx(2.0, rel=0.5 * h)  # area to a cell per pixel of radius
@@ -76,7 +75,7 @@ def test_rounded_polygons_keep_roundness_and_sphericity(n_sides, rc):
     smoothing's own bias is small (asserted on the exact level set)."""
     v0, _ = rounded_polygon(n_sides, rc, 0.0)
     s_true = 1.0 / (np.linalg.norm(v0[0]) + rc)
-    exact = M.describe(P.convex_levelset(v0, rc, spacing=1.0 / 240))
+    exact = G.describe(geometry.convex_levelset(v0, rc, spacing=1.0 / 240))
     assert exact.roundness == pytest.approx(rc, abs=0.01)
     assert exact.sphericity == pytest.approx(s_true, abs=2e-3)
     for px in (30, 60):
@@ -85,8 +84,8 @@ def test_rounded_polygons_keep_roundness_and_sphericity(n_sides, rc):
             for seed in range(2):
                 rng = np.random.default_rng(100 * seed + px)
                 v, _ = rounded_polygon(n_sides, rc, rng.uniform(0, 2 * np.pi))
-                ls = P.convex_levelset(v, rc, spacing=h / 2).translated(rng.uniform(0, h, 2))
-                d = M.describe(scanned(ls, h, cond, seed))
+                ls = geometry.convex_levelset(v, rc, spacing=h / 2).translated(rng.uniform(0, h, 2))
+                d = G.describe(scanned(ls, h, cond, seed))
                 where = (px, cond, seed)
                 assert d.n_corners == n_sides, where
                 assert d.roundness == pytest.approx(exact.roundness, abs=3 * h / d.inscribed_radius), where
@@ -97,13 +96,13 @@ def test_ellipse_sphericity_aspect_ratio_and_roundness():
     """Ellipse a = 1 / 0.6, b = 1: S = b / a = aspect ratio; two corners at the ends of the long
     axis, whose roundness (no closed form) is the definition's value on the exact level set."""
     a = 1.0 / 0.6
-    exact = M.describe(shapes.ellipse(a, 1.0, spacing=1.0 / 240))
+    exact = G.describe(geometry.ellipse(a, 1.0, spacing=1.0 / 240))
     assert exact.sphericity == pytest.approx(0.6, abs=2e-3) and exact.n_corners == 2
     for px in (60, 120):
         h = 1.0 / px
         for cond in CONDITIONS:
-            ls = shapes.ellipse(a, 1.0, spacing=h / 2).translated([0.3 * h, 0.7 * h])
-            d = M.describe(scanned(ls, h, cond, px))
+            ls = geometry.ellipse(a, 1.0, spacing=h / 2).translated([0.3 * h, 0.7 * h])
+            d = G.describe(scanned(ls, h, cond, px))
             assert d.n_corners == 2, (px, cond)
             assert d.roundness == pytest.approx(exact.roundness, abs=3 * h / d.inscribed_radius), (px, cond)
             assert d.sphericity == pytest.approx(0.6, abs=S_CELLS[cond] * 0.6 * h), (px, cond)
@@ -116,15 +115,15 @@ def test_sphere_and_rounded_box_3d(cond):
     rounded by 0.5 has R = 0.5 (the exact level set with the default smoothing reads 0.54, the
     definition's bias at r_c = 3.3 sigma) and S = 1 / (|(1.1, 0.8, 0.5)| + 0.5)."""
     h = 1.0 / 20
-    d = M.describe(scanned(shapes.sphere(1.0, spacing=h / 2).translated([0.3 * h, 0.1 * h, 0.6 * h]), h, cond, 7))
+    d = G.describe(scanned(geometry.sphere(1.0, spacing=h / 2).translated([0.3 * h, 0.1 * h, 0.6 * h]), h, cond, 7))
     assert d.n_corners == 0 and d.roundness == 1.0
     assert d.sphericity == pytest.approx(1.0, abs=S_CELLS[cond] * h)
     box = np.array([[x, y, z] for x in (-1.1, 1.1) for y in (-0.8, 0.8) for z in (-0.5, 0.5)])
     rot = Rotation.from_euler("xyz", [0.3, 0.5, 0.2]).as_matrix()
     s_true = 1.0 / (np.linalg.norm([1.1, 0.8, 0.5]) + 0.5)
-    exact = M.describe(P.convex_levelset(box @ rot.T, 0.5, spacing=1.0 / 30))
+    exact = G.describe(geometry.convex_levelset(box @ rot.T, 0.5, spacing=1.0 / 30))
     assert exact.roundness == pytest.approx(0.5, abs=0.05)
-    d = M.describe(scanned(P.convex_levelset(box @ rot.T, 0.5, spacing=h / 2), h, cond, 8))
+    d = G.describe(scanned(geometry.convex_levelset(box @ rot.T, 0.5, spacing=h / 2), h, cond, 8))
     assert d.n_corners == 1  # the rounded edges and vertices form one connected corner surface
     assert d.roundness == pytest.approx(exact.roundness, abs=3 * h / d.inscribed_radius)
     assert d.sphericity == pytest.approx(s_true, abs=S_CELLS[cond] * s_true * h)
@@ -134,6 +133,6 @@ def test_smoothing_knob_is_what_removes_the_pixel_corners():
     """The failure of issue 16: a rasterized disc of radius 80 px read R = 0.075 with 76 corners
     at the old one-cell smoothing; the grain-size-tied default reads none."""
     h = 1.0 / 80
-    ls = scanned(shapes.disc(1.0, spacing=h / 2), h, "binary", 0)
-    assert M.corners(ls, smoothing=0.0).count > 10
-    assert M.corners(ls).count == 0
+    ls = scanned(geometry.disc(1.0, spacing=h / 2), h, "binary", 0)
+    assert G.corners(ls, smoothing=0.0).count > 10
+    assert G.corners(ls).count == 0
