@@ -342,6 +342,18 @@ compression positive, `p` and `q` from `rve.homogenize.invariants` (p compressio
 """
 
 
+def _loading_paths() -> list[str]:
+    """One row per registered loading path (rve.loading): its kind and what it does."""
+    from rve.loading import PATHS
+
+    lines = ["### Loading paths (`path[].kind`, `rve/loading/paths.py`)", "",
+             "Controls are tension-positive Voigt components; `strain` (axial compression), `confining` and",
+             "`pressure` are positive in compression. Stress targets are ramped linearly from the stress at",
+             "the start of the stage to the target over its increments; shear components not named stay",
+             "strain-controlled at zero.", "", "| kind | what it does |", "|---|---|"]
+    return lines + [f"| `{kind}` | {path.summary} |" for kind, path in PATHS.items()] + [""]
+
+
 def render() -> str:
     from femdem.io.output import COLUMN_DOCS
     from rve.runner import BASE_COLUMNS
@@ -363,6 +375,7 @@ def render() -> str:
     lines += _section(_record(fe2_loader, fe2), FE2_PRESET_KEYS)
     lines += ["## Material models (`[materials.NAME]`)", ""] + _materials()
     lines += ["## RVE scenes (`femdem rve`)", ""] + _section(_record(rve_loader, rve), RVE_PRESET_KEYS)
+    lines += _loading_paths()
     cols = "\n".join(f"- `{c}`{f' ({u})' if u else ''}: {d}" for c, u, d in COLUMN_DOCS)
     lines += [STATIC_OUTPUTS.format(columns=cols, rve_columns=", ".join(f"`{c}`" for c in BASE_COLUMNS))]
     return "\n".join(lines).rstrip() + "\n"

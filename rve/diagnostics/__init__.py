@@ -11,7 +11,7 @@
     dilatancy.py   stress-dilatancy relations (Table 2.1)
     csl.py         critical state line pressures and fit
     velocity.py    fluctuating velocity field (Fig. 2.15)
-    studies.py     drivers: a drained biaxial test, CSL sweeps, parallel_map, save_run
+    studies.py     drivers: a drained test along a loading path, CSL sweeps, parallel_map, save_run
     plots.py       plots (matplotlib imported only when plotting)
     ccb.py         closed-connected boundaries (Eq. 2.6-2.8)
 
@@ -28,7 +28,8 @@ from .micro import (ccb_kinematics, classify_mechanisms, contact_frame, contact_
                     force_sums, principal_2d, wall_pseudo_contacts)
 from .plots import plot_ccb, plot_csl, plot_drained, plot_fluctuating_velocity, plot_series
 from .registry import Diagnostic, names, outputs_of, register
-from .studies import CHAPTER2_CCB_NAMES, CHAPTER2_NAMES, critical_state_line, parallel_map, run_biaxial, save_run
+from .studies import (CHAPTER2_CCB_NAMES, CHAPTER2_NAMES, critical_state_line, parallel_map, run_biaxial,
+                      run_stage, save_run)
 from .tracker import STATE_VERSION, DiagnosticsTracker
 from .velocity import fluctuating_velocity
 
@@ -41,5 +42,5 @@ __all__ = ["NAMES", "STATE_VERSION", "CHAPTER2_NAMES", "CHAPTER2_CCB_NAMES", "CS
            "csl_pressures", "detect_critical_state", "detect_peak", "dilation_angle_of", "dilation_series",
            "fit_csl", "fluctuating_velocity", "force_sums", "moving_average", "names", "outputs_of", "parallel_map",
            "plot_ccb", "plot_csl", "plot_drained", "plot_fluctuating_velocity", "plot_series", "principal_2d",
-           "rates", "register", "run_biaxial", "save_run", "stress_dilatancy", "stress_dilatancy_table",
+           "rates", "register", "run_biaxial", "run_stage", "save_run", "stress_dilatancy", "stress_dilatancy_table",
            "summarize_test", "wall_pseudo_contacts"]

@@ -1,7 +1,8 @@
 """Study drivers of the thesis' Chapter 2: a drained test with diagnostics, pressure sweeps, saved runs.
 
-:func:`run_biaxial` drives a 2D cell in a drained biaxial test while a tracker evaluates the
-diagnostics after every increment. :func:`critical_state_line` sweeps pressures to critical state and fits
+:func:`run_stage` drives a 2D cell along one loading path of :mod:`rve.loading` (the RVE scenes'
+registry) while a tracker evaluates the diagnostics after every increment; :func:`run_biaxial` is
+its drained biaxial case. :func:`critical_state_line` sweeps pressures to critical state and fits
 the line; :func:`parallel_map` runs tests in forked processes; :func:`save_run` writes a study's
 numbers and series for the docs' tables.
 """
@@ -13,12 +14,13 @@ import math
 import numpy as np
 
 from ..homogenize import invariants
+from ..loading import StageSpec, stage_controls, stage_spin
 from .criteria import summarize_test
 from .csl import fit_csl
 from .knobs import DiagnosticKnobs
 from .tracker import DiagnosticsTracker
 
-__all__ = ["CHAPTER2_NAMES", "CHAPTER2_CCB_NAMES", "run_biaxial", "parallel_map", "critical_state_line", "save_run"]
+__all__ = ["CHAPTER2_NAMES", "CHAPTER2_CCB_NAMES", "run_stage", "run_biaxial", "parallel_map", "critical_state_line", "save_run"]
 
 
 # ============================================================================ drivers
@@ -27,28 +29,55 @@ CHAPTER2_NAMES = ("friction_angle", "stress_contacts", "peak_sums", "peak", "cri
 CHAPTER2_CCB_NAMES = ("ccb_strain_rate", "dilation_angle", "critical_state_criterion", "mechanisms")
 
 
+def run_stage(cell, stage, steps_per_increment=None, strain_rate=None, names=CHAPTER2_NAMES,
+              knobs: DiagnosticKnobs | None = None, progress=None, record_fields=()) -> dict:
+    """Drive a 2D cell along one loading stage (a :class:`rve.loading.StageSpec` of any registered
+    path) in ``stage.increments`` equal increments, evaluating the diagnostics after each one.
+
+    The stage's stress targets are held from the first increment on (a drained test, as in the
+    thesis' Chapter 2), not ramped from the current stress as an RVE scene ramps them.
+    steps_per_increment, or strain_rate (of the largest strain component, 1/time): DEM steps per
+    increment. record_fields: increment indices at which to keep (pos, displacement over that
+    increment, dt) for velocity-field plots. Returns arrays by output name, with axial_strain
+    (compression along ``stage.axis``), time, stress_xx, stress_yy, p, q, plus "fields" and
+    "tracker".
+    """
+    return _drained_test(cell, stage, "run_stage", steps_per_increment, strain_rate, names, knobs, progress,
+                         record_fields)
+
+
 def run_biaxial(cell, lateral_stress, axial_strain, increments, steps_per_increment=None, strain_rate=None,
                 names=CHAPTER2_NAMES, knobs: DiagnosticKnobs | None = None, axis=1, progress=None,
                 record_fields=()) -> dict:
     """Drained biaxial test: compress along ``axis`` by ``axial_strain`` (> 0, compression) in
     ``increments`` equal strain increments while the other normal stress is held at
-    -``lateral_stress`` (servo), evaluating the diagnostics after each increment.
-
-    steps_per_increment, or strain_rate (axial, 1/time): DEM steps per increment.
-    record_fields: increment indices at which to keep (pos, displacement over that increment,
-    dt) for velocity-field plots. Returns arrays by output name, with axial_strain, time,
-    stress_xx, stress_yy, p, q, plus "fields" and "tracker".
+    -``lateral_stress`` (servo), evaluating the diagnostics after each increment: the
+    ``biaxial`` loading path of :mod:`rve.loading` run by :func:`run_stage` (see there for the
+    other arguments and what it returns).
     """
-    dim = cell.dim
-    if dim != 2:
+    if cell.dim != 2:
         raise ValueError("run_biaxial: 2D cells only")
     if not axial_strain > 0 or increments < 1:
         raise ValueError(f"run_biaxial: axial_strain {axial_strain!r} > 0 and increments {increments!r} >= 1 needed")
-    de_ax = axial_strain / increments
+    stage = StageSpec(index=0, name="biaxial", kind="biaxial", increments=increments, axis=axis,
+                      strain=axial_strain, confining=float(lateral_stress))
+    return _drained_test(cell, stage, "run_biaxial", steps_per_increment, strain_rate, names, knobs, progress,
+                         record_fields)
+
+
+def _drained_test(cell, stage, who, steps_per_increment, strain_rate, names, knobs, progress, record_fields):
+    dim = cell.dim
+    if dim != 2:
+        raise ValueError(f"{who}: 2D cells only")
+    increments = stage.increments
+    de_total, target = stage_controls(stage, dim)
+    de = de_total / increments
+    w = stage_spin(stage, dim)
+    spin = w / increments if np.any(w) else None
     if steps_per_increment is None:
         if strain_rate is None:
-            raise ValueError("run_biaxial: give steps_per_increment or strain_rate")
-        steps_per_increment = max(1, int(math.ceil(de_ax / (strain_rate * cell.sim.dt))))
+            raise ValueError(f"{who}: give steps_per_increment or strain_rate")
+        steps_per_increment = max(1, int(math.ceil(float(np.max(np.abs(de))) / (strain_rate * cell.sim.dt))))
     names = tuple(names)
     if "friction_angle" not in names:
         names = ("friction_angle",) + names
@@ -56,12 +85,6 @@ def run_biaxial(cell, lateral_stress, axial_strain, increments, steps_per_increm
         if req not in names:
             names = names + (req,)
     tr = DiagnosticsTracker(names, dim, knobs)
-    nv = cell.nv
-    de = np.zeros(nv)
-    de[axis] = -de_ax
-    target = np.full(nv, np.nan)
-    other = 1 - axis
-    target[other] = -float(lateral_stress)
     cols = {k: [] for k in tr.outputs}
     extra = {"axial_strain": [], "time": [], "stress_xx": [], "stress_yy": [], "p": [], "q": []}
     fields_out = {}
@@ -86,8 +109,8 @@ def run_biaxial(cell, lateral_stress, axial_strain, increments, steps_per_increm
             p0 = cell.sim.state.pos.copy()
             h0 = cell.sim.cell.h.copy()
             t0 = cell.sim.time
-        cell.deform(de, stress_target=target, steps=steps_per_increment)
-        eps_ax += de_ax
+        cell.deform(de, stress_target=target, steps=steps_per_increment, spin=spin)
+        eps_ax += -de[stage.axis]
         if keep:
             fields_out[k] = _field_record(cell, p0, h0, t0)
         record(tr.evaluate(cell))

@@ -5,7 +5,9 @@ mode ``0666 & ~umask`` (``tempfile.mkstemp`` alone leaves 0600) and renames it o
 so a reader (or a run killed at any moment) sees either the old file or the new one, never a part.
 A full disk (``ENOSPC``, ``EDQUOT``, or an HDF5 error that says so) removes the temporary file and
 raises :class:`DiskFullError`, whose message says what was being written and what to do.
-:func:`atomic_savez` is the same for a dict of numpy arrays.
+:func:`atomic_savez` is the same for a dict of numpy arrays. :class:`StagedFile` is a file written
+row by row that replaces the target at its first :meth:`StagedFile.publish` (a time series that
+must stay readable after a kill and keep the previous run's file until it has a row of its own).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import tempfile
 from collections.abc import Callable
 from typing import IO
 
-__all__ = ["DiskFullError", "atomic_savez", "atomic_write", "file_mode", "is_disk_full", "disk_full_error",
+__all__ = ["DiskFullError", "StagedFile", "atomic_savez", "atomic_write", "file_mode", "is_disk_full", "disk_full_error",
            "remove_quietly"]
 
 _FULL = (errno.ENOSPC, errno.EDQUOT)
@@ -102,6 +104,32 @@ def atomic_savez(path: str | os.PathLike, arrays: dict, *, compressed: bool = Fa
 
     save = np.savez_compressed if compressed else np.savez
     return atomic_write(path, lambda fh: save(fh, **arrays), binary=True, what=what)
+
+
+class StagedFile:
+    """A new text version of ``path``, written to a hidden file beside it (``.<name>.new``, mode
+    :func:`file_mode`). :meth:`publish` renames it over ``path`` (once: the open handle keeps
+    writing to the renamed file); :meth:`close` without a publish removes it, so ``path`` keeps
+    the previous version."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = os.fspath(path)
+        self.staged = os.path.join(os.path.dirname(self.path), f".{os.path.basename(self.path)}.new")
+        self.fh = open(self.staged, "w", newline="")
+        os.chmod(self.staged, file_mode())
+
+    def publish(self) -> None:
+        if self.staged is not None:
+            os.replace(self.staged, self.path)
+            self.staged = None
+
+    def close(self) -> None:
+        if self.fh is not None:
+            self.fh.close()
+            self.fh = None
+        if self.staged is not None:
+            os.unlink(self.staged)
+            self.staged = None
 
 
 def output_dir_problem(path: str, create: bool = True) -> str | None:

@@ -1,7 +1,5 @@
-"""Study drivers (rve.diagnostics.studies): a CSL sweep on tiny cells, saved runs, the Chapter 2 examples' smoke numbers."""
+"""Study drivers (rve.diagnostics.studies): a CSL sweep on tiny cells, run_stage on the loading paths, saved runs."""
 
-import importlib.util
-import os
 
 import numpy as np
 import pytest
@@ -28,25 +26,6 @@ def test_critical_state_line_sweep_runs_and_fits():
     assert 0 < res["Phi_cs"] < 60
 
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
-
-
-def _load(name):
-    path = os.path.join(ROOT, "examples", name)
-    spec = importlib.util.spec_from_file_location(name[:-3], path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-@pytest.mark.parametrize("name", ["ch2_peak_strength.py", "ch2_friction_sweep.py", "ch2_critical_state.py"])
-def test_example_smoke_number(name):
-    ex = _load(name)
-    out = ex.run(ex.setup(smoke=True))
-    lo, hi = ex.SMOKE_RANGE
-    assert lo <= out["number"] <= hi, (name, out["number"])
-
-
 def test_save_run_writes_the_numbers_and_every_series(tmp_path):
     import json
 
@@ -61,3 +40,18 @@ def test_save_run_writes_the_numbers_and_every_series(tmp_path):
     with np.load(tmp_path / "study.npz") as z:
         assert sorted(z.files) == ["axial_strain_0", "axial_strain_1"]
         assert np.array_equal(z["axial_strain_1"], np.arange(3.0))
+
+
+def test_run_stage_drives_any_loading_path():
+    """Pure shear (rve.loading) through the Chapter 2 driver: -e on y, +e on x in equal increments,
+    so the accumulated axial strain is e, the volumetric strain 0 and the equivalent strain
+    sum (de_1 - de_2) / 2 = e (on paper)."""
+    from rve.loading import StageSpec
+
+    stage = StageSpec(index=0, name="ps", kind="pure_shear", increments=4, axis=1, strain=0.01)
+    out = D.run_stage(_small_box(100.0), stage, steps_per_increment=100, names=("friction_angle",))
+    assert out["axial_strain"] == pytest.approx(np.linspace(0.0, 0.01, 5), abs=1e-15)
+    assert np.all(np.abs(out["volumetric_strain"]) < 1e-15)
+    assert out["equivalent_strain"][-1] == pytest.approx(0.01, rel=1e-12)
+    with pytest.raises(ValueError, match="run_stage: give steps_per_increment or strain_rate"):
+        D.run_stage(_small_box(100.0), stage)

@@ -8,8 +8,7 @@ import copy
 import numpy as np
 import pytest
 
-from rve.runner import run_rve_scene
-from rve.scene import SceneError
+from rve.scene import SceneError, run_rve_scene
 
 SCENE = {"rve": {"dim": 2, "seed": 3, "name": "restart_rve"}, "grains": {"n": 16},
          "cell": {"steps_per_increment": 60},
@@ -52,7 +51,7 @@ def test_corrupt_progress_falls_back(first, tmp_path):
 def test_a_failing_rerun_keeps_the_old_csv(first, tmp_path, monkeypatch):
     import shutil
 
-    import rve.runner as runner
+    import rve.scene.runner as runner
 
     _, out = first
     o = tmp_path / "o"
