@@ -6,7 +6,7 @@ descriptor errors against the true grains (mean +- std over seeds, and the worst
 Per seed: the counts (scanned, recovered, true grains matched by exactly one label) and, over the
 matched grains, the mean absolute error of the equivalent diameter (relative), sphericity,
 aspect ratio and roundness; the worst grain's errors in pixels of the scan (error times r_in / g,
-relative errors times S or AR) are what the tolerances of tests/rve/test_image_pipeline.py bound.
+relative errors times S or AR) are what the tolerances of tests/examples/test_image_pipeline.py bound.
 """
 
 from __future__ import annotations

@@ -50,9 +50,9 @@ MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wa
 
 
 def setup(smoke: bool | None = None) -> dict:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    if smoke:
+    from rve.util.smoke import smoke_requested
+
+    if smoke_requested(smoke):
         return {"n": 100, "mus": (0.1, 0.5), "axial_strain": 0.04, "increments": 8, "strain_rate": 0.05,
                 "pressure": 100.0, "mode": MODE, "seed": 1, "hold_steps": 500, "workers": 1}
     return {"n": 1438, "mus": tuple(round(0.1 * k, 1) for k in range(1, 10)), "axial_strain": 0.25,

@@ -49,9 +49,9 @@ SMOKE_RANGE = (20.0, 45.0)  # Phi_peak [deg] of the 100-disc smoke run (33.7 whe
 
 
 def setup(smoke: bool | None = None) -> dict:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    if smoke:
+    from rve.util.smoke import smoke_requested
+
+    if smoke_requested(smoke):
         return {"n": 100, "axial_strain": 0.04, "increments": 8, "strain_rate": 0.05, "mu": 0.5, "pressure": 100.0,
                 "mode": MODE, "seed": 1}
     return {"n": 1438, "axial_strain": 0.12, "increments": 48, "strain_rate": 0.02, "mu": 0.5, "pressure": 100.0,

@@ -11,9 +11,9 @@ idealized as for real grains. For the idealized grains, from rho = 0.2 to 0.9: l
 
 Here (idealized grains only; no scans of the real ones are at hand):
 
-1. each shape is :func:`rve.parents.chart_shape` (a stretched regular polygon rounded by a
+1. each shape is :func:`rve.grains.chart_shape` (a stretched regular polygon rounded by a
    Minkowski offset: prescribed S and R, exact signed distance); S, R and rho are then measured on
-   the level set with :mod:`rve.morphology` (Eq. 3.1, Cho et al.'s roundness) and those are the
+   the level set with :mod:`rve.grains` (Eq. 3.1, Cho et al.'s roundness) and those are the
    values plotted;
 2. one periodic 2D sample per shape (equivalent diameters uniform in 0.7-1.3, so discs do not
    crystallize; the volumetric contact law of LS-DEM, k_n = k_t = 3000 p_ref / d, mu = 0.5) is
@@ -42,7 +42,7 @@ phi_cs_drop = 15.6 degrees (32.5 at rho 0.31 -> 16.9 for the disc), and all thre
 decrease with rho (linear-fit slopes: lambda -0.021, Gamma -0.13, Phi_cs -23 degrees per unit
 rho; one re-consolidation accepted as stalled); the table is in docs/morphology.md. Smoke size
 (``FEMDEM_SMOKE=1``: the least and most regular shapes, 2 pressures, 80 grains, 20 % axial
-strain, about 16 s): 14.2 degrees when written; ``tests/rve/test_ch3_study.py`` asserts SMOKE_RANGE. The smoke size does not resolve
+strain, about 16 s): 14.2 degrees when written; ``tests/examples/test_ch3_morphology_study.py`` asserts SMOKE_RANGE. The smoke size does not resolve
 lambda (two pressures; its sign flips between seeds).
 
 Run it: ``python examples/ch3_morphology_study.py [out_dir]`` (writes ch3_morphology_study.png
@@ -64,11 +64,11 @@ try:
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from rve import diagnostics as D
-from rve import morphology as M
+from rve import grains as M
 from rve.contact import ContactLaw
+from rve.geometry import GrainTemplate, pack_templates
+from rve.grains import chart_shape
 from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
-from rve.parents import chart_shape
-from rve.template import GrainTemplate, pack_templates
 
 SMOKE_RANGE = (4.0, 40.0)  # phi_cs_drop [deg] at the smoke size (see the module docstring)
 P_REF = 100.0  # scene pressure that stands for 87 kPa
@@ -82,8 +82,9 @@ _BASE: dict = {}  # shape index -> (cell, snapshot at p_ref); filled before fork
 
 
 def setup(smoke: bool | None = None) -> dict:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
+    from rve.util.smoke import smoke_requested
+
+    smoke = smoke_requested(smoke)
     common = {"p_ref": P_REF, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 3000.0, "d_low": 0.7,
               "d_high": 1.3, "initial_solid_fraction": 0.2, "cells_across": 32, "local_damping": 0.3, "seed": 0,
               "reconsolidation_gain": 0.01, "consolidation_tol": 0.02, "unbalanced_tol": 0.1,

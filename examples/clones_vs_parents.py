@@ -5,8 +5,8 @@ Geometric cloning is judged by morphology (the mutation report); what a user nee
 RVE built from clones has the mechanics of one built from the parents. The thesis checked this for
 one case. Here, for each seed s:
 
-1. SYNTHETIC parents (:func:`rve.parents.synthetic_parents`, seed s; exact signed distances);
-2. as many PCA clones of them (:func:`rve.cloning.clone`, seed 1000 + s);
+1. SYNTHETIC parents (:func:`rve.grains.synthetic_parents`, seed s; exact signed distances);
+2. as many PCA clones of them (:func:`rve.grains.clone`, seed 1000 + s);
 3. two periodic RVEs of ``n_grains`` grains, one drawing its grains from the parents' templates,
    one from the clones', otherwise identical (:func:`rve.packing.generate` with the same
    PackingSpec and seed: the same equivalent diameters, uniform in ``d_low``-``d_high``, so the
@@ -52,14 +52,11 @@ except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
-
 
 def setup(smoke: bool | None = None, dim: int = 2, seeds=(0, 1, 2)) -> dict:
-    small = _smoke(smoke)
+    from rve.util.smoke import smoke_requested
+
+    small = smoke_requested(smoke)
     common = {"dim": dim, "seeds": tuple(seeds), "pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1,
               "d_low": 0.7, "d_high": 1.3, "local_damping": 0.3, "consolidation_tol": 0.02,
               "clone_seed_offset": 1000}
@@ -91,10 +88,16 @@ def grain_sets(cfg: dict, seed: int) -> dict:
 
     With ``max_elongation`` (3D), parents and clones are cut alike: parents with L / S above it are
     dropped before the cloning, twice as many clones are made and the first ones within the bound
-    kept (:func:`rve.cloning.select_clones`), as many as parents are left."""
-    from rve.cloning import CloningKnobs, clone, extract_dna, mutation_report, select_clones
-    from rve.morphology import principal_dimensions
-    from rve.parents import synthetic_parents
+    kept (:func:`rve.grains.select_clones`), as many as parents are left."""
+    from rve.grains import (
+        CloningKnobs,
+        clone,
+        extract_dna,
+        mutation_report,
+        principal_dimensions,
+        select_clones,
+        synthetic_parents,
+    )
 
     parents = synthetic_parents(cfg["n_parents"], dim=cfg["dim"], seed=seed, cells_across=cfg["cells_across"],
                                 **cfg["parents_kw"])
@@ -112,7 +115,7 @@ def grain_sets(cfg: dict, seed: int) -> dict:
 
 
 def _templates(levelsets, cfg):
-    from rve.template import GrainTemplate
+    from rve.geometry import GrainTemplate
 
     kw = {} if cfg["dim"] == 2 else {"max_node_spacing_fraction": cfg["node_spacing"]}
     return [GrainTemplate.from_levelset(ls, name=f"g{i}", **kw) for i, ls in enumerate(levelsets)]
@@ -121,8 +124,8 @@ def _templates(levelsets, cfg):
 def make_cell(templates, cfg: dict, seed: int):
     """A periodic RVE of the templates, consolidated to the confining pressure."""
     from rve.contact import ContactLaw
+    from rve.geometry import pack_templates
     from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
-    from rve.template import pack_templates
 
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
     kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean

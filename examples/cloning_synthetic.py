@@ -3,11 +3,11 @@
 The thesis' Chapter 4 clones a sample of real grains (Martian regolith simulant, 2769 parents)
 from their "morphological DNA": aspect ratio, minimum principal dimension, roundness and the
 radius field on a spherical mesh. We have no such scans here, so the parents are SYNTHETIC
-angular fragments (:func:`rve.parents.synthetic_parents`: rounded convex hulls of random points,
+angular fragments (:func:`rve.grains.synthetic_parents`: rounded convex hulls of random points,
 a construction that shares nothing with the cloning model). The example
 
 1. builds the parents (2D by default; ``dim=3`` in :func:`setup` for grains in 3D),
-2. extracts their DNA and clones them with both methods of :mod:`rve.cloning`:
+2. extracts their DNA and clones them with both methods of :mod:`rve.grains`:
    ``"thesis"`` (Sec. 4.3 as published: independent sampling of aspect ratio, minimum dimension
    and per-point radii, then Laplacian polishing to sorted roundness targets) and ``"pca"`` (joint
    sampling of whole radius fields through principal components, volume-preserving polishing),
@@ -33,7 +33,7 @@ thesis method is off by +17.7 +- 3.3 % on the diameter mean and +93 +- 16 % on i
 **The documented number**: ``aspect_ratio_mean_error_pca``, the relative error of the mean
 aspect ratio of the PCA clones with respect to the parents. Over 5 seeds at the full size (2D,
 300 parents, 1000 clones): 1.31 +- 0.80 % (signed -1.31; thesis method +0.85 +- 0.86 %). Smoke
-size (``FEMDEM_SMOKE=1``: 40 parents, 40 clones, seed 0): 4.86 %; ``tests/rve/test_cloning.py``
+size (``FEMDEM_SMOKE=1``: 40 parents, 40 clones, seed 0): 4.86 %; ``tests/examples/test_cloning_synthetic.py``
 asserts it is below 8 % at the smoke size.
 
 Run it: ``python examples/cloning_synthetic.py`` (about four minutes on one core; PNGs under
@@ -45,19 +45,16 @@ from __future__ import annotations
 import os
 import time
 
-
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
+#: the documented number (aspect_ratio_mean_error_pca) at the smoke size lies in this range
+SMOKE_RANGE = (0.0, 0.08)
 
 
 def setup(smoke: bool | None = None, dim: int = 2, seed: int = 0, out_dir: str | None = None) -> dict:
     """Parents and settings. Full size: 300 parents / 1000 clones (2D), 120 / 240 (3D)."""
-    from rve.cloning import CloningKnobs
-    from rve.parents import synthetic_parents
+    from rve.grains import CloningKnobs, synthetic_parents
+    from rve.util.smoke import smoke_requested
 
-    small = _smoke(smoke)
+    small = smoke_requested(smoke)
     if dim == 2:
         n_parents, n_clones, cells = (40, 40, 20) if small else (300, 1000, 24)
     else:
@@ -77,7 +74,7 @@ def setup(smoke: bool | None = None, dim: int = 2, seed: int = 0, out_dir: str |
 
 def run(config: dict | None = None, progress: bool = False) -> dict:
     """Clone with both methods; return the clone sets, reports and the documented number."""
-    from rve.cloning import clone, extract_dna, mutation_report
+    from rve.grains import clone, extract_dna, mutation_report
 
     cfg = setup() if config is None else config
     out = {"config": cfg}
@@ -93,11 +90,12 @@ def run(config: dict | None = None, progress: bool = False) -> dict:
         }
     out["aspect_ratio_mean_error_pca"] = out["pca"]["report"].rows["aspect_ratio"]["mean_error"]
     out["aspect_ratio_mean_error_thesis"] = out["thesis"]["report"].rows["aspect_ratio"]["mean_error"]
+    out["number"] = out["aspect_ratio_mean_error_pca"]
     return out
 
 
 if __name__ == "__main__":
-    from rve.cloning import plot_gallery, plot_histograms
+    from rve.grains import plot_gallery, plot_histograms
 
     res = run(progress=False)
     cfg = res["config"]

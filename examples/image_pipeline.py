@@ -4,25 +4,25 @@ The thesis' input is segmented micro-CT (Chapter 4: 2769 scanned grains). A user
 arrive as a grey-level image, not as level sets, so this example runs the whole pipeline on a
 SYNTHETIC scan, where the true grains are known and every step can be checked:
 
-1. **Grains.** Synthetic angular grains (:func:`rve.parents.synthetic_parents`: rounded convex
+1. **Grains.** Synthetic angular grains (:func:`rve.grains.synthetic_parents`: rounded convex
    hulls of random points, randomly rotated; exact signed distances), 2D by default
    (``setup(dim=3)`` for a volume).
-2. **Touching.** :func:`rve.parents.touching_cluster` moves them into one cluster in which each
+2. **Touching.** :func:`rve.grains.touching_cluster` moves them into one cluster in which each
    grain touches a neighbour, with a void of ``gap`` between them that the scanner's blur closes:
    in the image they touch, as grains in a scanned sample do.
-3. **Scan.** :func:`rve.parents.synthetic_scan` renders the grey-level image a scanner would
+3. **Scan.** :func:`rve.grains.synthetic_scan` renders the grey-level image a scanner would
    record: the partial-volume fraction of each pixel, a Gaussian point-spread function of
    ``blur`` pixels, Gaussian noise of ``noise`` of the grain/void contrast. ``pixels_per_size``
    pixels across the grains' mean largest extent set the resolution.
-4. **Segmentation.** :func:`rve.parents.segment_scan`: a Gaussian prefilter, Otsu's threshold,
+4. **Segmentation.** :func:`rve.grains.segment_scan`: a Gaussian prefilter, Otsu's threshold,
    the distance transform of the solid, one marker per regional maximum not joined to a higher
    one over a saddle above ``neck_ratio`` of its height, a watershed from those markers
    (scikit-image): touching grains are split along their necks into labels.
-5. **Level sets.** :func:`rve.parents.load_labels`: one signed-distance level set per label.
-6. **Descriptors.** :func:`rve.morphology.describe` with its default smoothing (0.15 of each
+5. **Level sets.** :func:`rve.grains.load_labels`: one signed-distance level set per label.
+6. **Descriptors.** :func:`rve.grains.describe` with its default smoothing (0.15 of each
    grain's inscribed radius: the scale at which pixel and segmentation noise stop looking like
    corners; docs/morphology.md).
-7. **Clones.** :func:`rve.cloning.clone` (method "pca") from the recovered grains, and the
+7. **Clones.** :func:`rve.grains.clone` (method "pca") from the recovered grains, and the
    mutation report of the clones against the recovered grains.
 
 Each recovered grain is matched to the true grain whose interior holds its centroid, and its
@@ -31,7 +31,7 @@ descriptors are compared with those of the true grain's exact level set (same de
 **The documented numbers** (printed by ``python examples/image_pipeline.py``): the number of
 grains recovered against the number scanned, and the mean absolute errors of the equivalent
 diameter (relative), sphericity, aspect ratio and roundness of the recovered grains against
-the true ones, each with its spread over the grains. ``tests/rve/test_image_pipeline.py`` runs
+the true ones, each with its spread over the grains. ``tests/examples/test_image_pipeline.py`` runs
 the smoke size (``FEMDEM_SMOKE=1``: 8 grains in 2D, about 10 s) and asserts the count and the
 descriptors within tolerances derived from the pixel size (see there); docs/morphology.md
 gives the full-size numbers over several seeds (``benchmarks/bench_image_pipeline.py``).
@@ -54,15 +54,15 @@ except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
+#: grains recovered from the smoke-size scan (all 8 of them)
+SMOKE_RANGE = (8, 8)
 
 
 def setup(smoke: bool | None = None, dim: int = 2, seed: int = 0) -> dict:
     """The settings. Full size: 40 grains (2D) / 16 (3D); smoke: 8 / 6."""
-    small = _smoke(smoke)
+    from rve.util.smoke import smoke_requested
+
+    small = smoke_requested(smoke)
     n = (8 if small else 40) if dim == 2 else (6 if small else 16)
     return {
         "dim": dim,
@@ -82,7 +82,7 @@ def setup(smoke: bool | None = None, dim: int = 2, seed: int = 0) -> dict:
 def _match(recovered, truth_labels, origin, h):
     """For each recovered grain, the index of the true grain whose interior holds its centroid
     (-1: none)."""
-    from rve.morphology import centroid
+    from rve.grains import centroid
 
     out = []
     for ls in recovered:
@@ -96,24 +96,22 @@ def _match(recovered, truth_labels, origin, h):
 
 def run(config: dict | None = None) -> dict:
     """Scan, segment, describe and clone; return the comparison with the true grains."""
-    from rve import morphology as M
-    from rve import parents as P
-    from rve.cloning import clone, mutation_report
+    from rve import grains as G
 
     cfg = setup() if config is None else config
     t0 = time.perf_counter()
-    truth = P.synthetic_parents(cfg["n_grains"], dim=cfg["dim"], seed=cfg["seed"], **cfg["grains"])
-    cluster = P.touching_cluster(truth, gap=cfg["gap"] * cfg["grains"]["size"], seed=cfg["seed"] + 1)
+    truth = G.synthetic_parents(cfg["n_grains"], dim=cfg["dim"], seed=cfg["seed"], **cfg["grains"])
+    cluster = G.touching_cluster(truth, gap=cfg["gap"] * cfg["grains"]["size"], seed=cfg["seed"] + 1)
     h = cfg["grains"]["size"] / cfg["pixels_per_size"]
-    image, truth_labels, origin = P.synthetic_scan(cluster, h, blur=cfg["blur"], noise=cfg["noise"],
+    image, truth_labels, origin = G.synthetic_scan(cluster, h, blur=cfg["blur"], noise=cfg["noise"],
                                                    seed=cfg["seed"] + 2)
-    labels = P.segment_scan(image, **cfg["segment"])
-    recovered = list(P.load_labels(labels, spacing=h).values())
+    labels = G.segment_scan(image, **cfg["segment"])
+    recovered = list(G.load_labels(labels, spacing=h).values())
     # the labels' grids sit at pixel index * h: put them in the scan's frame
     recovered = [ls.translated(origin) for ls in recovered]
     t_seg = time.perf_counter() - t0
-    ref = M.describe_many(cluster)
-    got = M.describe_many(recovered)
+    ref = G.describe_many(cluster)
+    got = G.describe_many(recovered)
     match = _match(recovered, truth_labels, origin, h)
     pairs = [(g, ref[m]) for g, m in zip(got, match) if m >= 0]
     err = {
@@ -124,7 +122,7 @@ def run(config: dict | None = None) -> dict:
         "roundness": np.array([abs(g.roundness - r.roundness) for g, r in pairs]),
     }
     mean_rin_px = float(np.mean([g.inscribed_radius for g in got])) / h
-    clones = clone(recovered, cfg["n_clones"], method="pca", seed=cfg["seed"] + 3)
+    clones = G.clone(recovered, cfg["n_clones"], method="pca", seed=cfg["seed"] + 3)
     return {
         "config": cfg,
         "image": image,
@@ -132,6 +130,7 @@ def run(config: dict | None = None) -> dict:
         "pixel": h,
         "n_scanned": len(truth),
         "n_recovered": len(recovered),
+        "number": len(recovered),
         "matched": match,
         "pairs": pairs,
         "errors": err,
@@ -139,7 +138,7 @@ def run(config: dict | None = None) -> dict:
                            float(np.mean([g.roundness for g, _ in pairs]))),
         "mean_r_in_px": mean_rin_px,
         "clones": clones,
-        "report": mutation_report(got, clones),
+        "report": G.mutation_report(got, clones),
         "seconds": time.perf_counter() - t0,
         "seconds_segmentation": t_seg,
     }

@@ -6,7 +6,7 @@ is packed at random, consolidated isotropically to p = 100 kPa with low friction
 compressing: a dense sample), and then compressed along y with the lateral stress sigma_xx held
 at the confining pressure by the cell's stress servo (drained biaxial test). The scene is
 ``scenes/rve_biaxial_2d.toml``; ``setup()`` reads it, ``run()`` executes it with
-:func:`rve.runner.run_rve_scene` (CSV, PNG plots, VTU snapshots, checkpoints under
+:func:`rve.scene.run_rve_scene` (CSV, PNG plots, VTU snapshots, checkpoints under
 ``results/``).
 
 What to expect: a dense disc packing reaches its peak stress ratio within a few per cent of
@@ -21,7 +21,7 @@ servo-after-restore fix): 27.4 degrees at the full size (400 discs, 10 % axial s
 14 s; over its last 5 increments the stress ratio averages q/p = 0.32, i.e. ~19 degrees), 31.7
 degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; before the fix seeds 0-5
 gave 23-36 degrees: 40 discs of a 5:1 grading are far from a representative volume).
-``tests/rve/test_scene.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
+``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
 servo held sigma_xx within 15 % of the confining pressure (measured: 8.4 % at the smoke size,
 2.7 % at the full size).
 
@@ -38,18 +38,18 @@ from pathlib import Path
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "rve_biaxial_2d.toml"
 
 
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
+#: the peak friction angle [deg] at the smoke size lies in this range
+SMOKE_RANGE = (20.0, 40.0)
 
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
     """The scene as a dict (``scenes/rve_biaxial_2d.toml``, shrunk at the smoke size)."""
+    from rve.util.smoke import smoke_requested
+
     with open(SCENE, "rb") as fh:
         scene = tomllib.load(fh)
     scene["rve"]["name"] = "rve_biaxial_2d"
-    if _smoke(smoke):
+    if smoke_requested(smoke):
         scene["grains"]["n"] = 40
         scene["cell"]["steps_per_increment"] = 400
         scene["path"][0].update(strain=0.04, increments=10)
@@ -61,7 +61,7 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
 
 def run(scene: dict | None = None, progress: bool = False) -> dict:
     """Run the scene; return the result and the documented number."""
-    from rve.runner import run_rve_scene
+    from rve.scene import run_rve_scene
 
     res = run_rve_scene(scene or setup(), progress=progress)
     shear = res.stage_rows("shear")
@@ -73,6 +73,7 @@ def run(scene: dict | None = None, progress: bool = False) -> dict:
         "volumetric_strain": res["volumetric_strain"],
         "friction_angle": res["friction_angle"],
         "peak_friction_angle": float(res["friction_angle"][shear].max()),
+        "number": float(res["friction_angle"][shear].max()),
         "lateral_stress_error": float(abs(-res["s_xx"][shear] / confining - 1.0).max()),
     }
 

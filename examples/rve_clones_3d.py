@@ -3,16 +3,16 @@
 The thesis' Chapter 4 clones grains so that an RVE is "limited only by the user's computational
 power". This example runs that whole chain in 3D at a size one core can afford:
 
-1. SYNTHETIC parents (:func:`rve.parents.synthetic_parents`: rounded convex fragments, moderately
+1. SYNTHETIC parents (:func:`rve.grains.synthetic_parents`: rounded convex fragments, moderately
    elongated and flattened) - no scans of real grains are at hand;
-2. PCA clones of them (:func:`rve.cloning.clone`, method "pca"), of which those with elongation
-   L / S <= ``max_elongation`` are kept (:func:`rve.cloning.select_clones`): very elongated
+2. PCA clones of them (:func:`rve.grains.clone`, method "pca"), of which those with elongation
+   L / S <= ``max_elongation`` are kept (:func:`rve.grains.select_clones`): very elongated
    grains need large bounding spheres (a lower solid fraction to place them, many neighbours) and
    many surface nodes;
-3. a clone library (:func:`rve.clonelib.save_clones`, .npz v2) whose grain templates carry surface
+3. a clone library (:func:`rve.grains.save_clones`, .npz v2) whose grain templates carry surface
    nodes at ``node_spacing`` x the equivalent diameter (the cost knob: 0.08 d, the default below
    the thesis' d/10, gives 800-3300 nodes per clone at these shapes; 0.15 d about 490, 0.2 d about
-   280), read back with :func:`rve.clonelib.load_library` as ``femdem`` and ``rve.scene`` do;
+   280), read back with :func:`rve.grains.load_library` as ``femdem`` and ``rve.scene`` do;
 4. a periodic packing drawn from the library's templates (:func:`rve.packing.generate`, random
    sequential addition by bounding spheres at a low initial solid fraction, equivalent diameters
    uniform in 0.8-1.2), consolidated isotropically to p = 100 with compaction friction 0.1
@@ -44,11 +44,11 @@ L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 %
 about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees
 (37.0 at the end), void ratio 0.51 and coordination 7.75 after consolidation, net dilation of
 6.8 % at the end, lateral stresses within 2.9 % - measured before the corner detection of
-:mod:`rve.morphology` was tied to the grain size (2027-01), which changed the roundness the
+:mod:`rve.morphology` (now rve.grains) was tied to the grain size (2027-01), which changed the roundness the
 clones are polished to; not re-run since. Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones,
 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the contact
 cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a shared
-machine): 32.7 degrees, still rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
+machine): 32.7 degrees, still rising. ``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a
 positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
 stresses within 10 %. The kept clones are not the parents' population: the filter removes the
 most elongated third (see the mutation report the example prints).
@@ -72,25 +72,29 @@ try:
     import rve  # noqa: F401
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from rve.cloning import CloningKnobs, clone, extract_dna, mutation_report, select_clones
-from rve.clonelib import load_library, save_clones
 from rve.contact import ContactLaw
+from rve.geometry import pack_templates
+from rve.grains import (
+    CloningKnobs,
+    clone,
+    extract_dna,
+    load_library,
+    mutation_report,
+    save_clones,
+    select_clones,
+    synthetic_parents,
+)
 from rve.homogenize import invariants
 from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
-from rve.parents import synthetic_parents
-from rve.template import pack_templates
 
 SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
 
 
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
-
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
-    small = _smoke(smoke)
+    from rve.util.smoke import smoke_requested
+
+    small = smoke_requested(smoke)
     common = {"pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 4000.0, "d_low": 0.8,
               "d_high": 1.2, "initial_solid_fraction": 0.1, "max_elongation": 2.2, "local_damping": 0.3,
               "consolidation_gain": 0.01, "shear_gain": 0.02, "consolidation_tol": 0.02, "unbalanced_tol": 0.05,
@@ -190,6 +194,7 @@ def run(cfg: dict | None = None) -> dict:
     lateral = np.stack([shear["s_xx"], shear["s_yy"]])
     return {"config": cfg, "library": lib, "consolidation": cons, "shear": shear, "cell": cell,
             "phi_peak": float(np.max(shear["friction_angle"])),
+            "number": float(np.max(shear["friction_angle"])),
             "lateral_stress_error": float(np.max(np.abs(-lateral / cfg["pressure"] - 1.0))),
             "seconds": {"library": lib["seconds"], "consolidation": cons["seconds"], "shear": shear["seconds"],
                         "total": time.perf_counter() - t0}}

@@ -5,7 +5,7 @@ consolidated isotropically to p = 100 kPa with low friction (mu = 0.1 while comp
 compressed along z with both lateral stresses held at the confining pressure by the cell's
 stress servo: the conventional drained triaxial test (sigma_2 = sigma_3). The scene is
 ``scenes/rve_triaxial_3d.toml``; ``setup()`` reads it and ``run()`` executes it with
-:func:`rve.runner.run_rve_scene` (CSV, PNG plots, VTU snapshots of the spheres, checkpoints
+:func:`rve.scene.run_rve_scene` (CSV, PNG plots, VTU snapshots of the spheres, checkpoints
 under ``results/``).
 
 What to expect: frictional spheres that may roll freely are weak for a granular material:
@@ -16,7 +16,7 @@ peak mobilized friction angles (Mohr-Coulomb, sin phi = (s1 - s3) / (s1 + s3)) o
 Measured here (2026-12-17, after the servo-after-restore fix): 29.6 degrees at the full size
 (300 spheres, 10 % axial strain, seed 0, 14 s), 29.9 degrees at the smoke size
 (``FEMDEM_SMOKE=1``: 40 spheres, 3 %, seed 0; before the fix seeds 0-5 gave 27-38 degrees).
-``tests/rve/test_scene.py`` asserts 20 < phi_peak < 40 degrees at the smoke size and that both
+``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size and that both
 lateral stresses stayed within 15 % of the confining pressure (measured: 8.2 % at the smoke
 size, 2.6 % at the full size).
 
@@ -35,18 +35,18 @@ import numpy as np
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "rve_triaxial_3d.toml"
 
 
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
+#: the peak friction angle [deg] at the smoke size lies in this range
+SMOKE_RANGE = (20.0, 40.0)
 
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
     """The scene as a dict (``scenes/rve_triaxial_3d.toml``, shrunk at the smoke size)."""
+    from rve.util.smoke import smoke_requested
+
     with open(SCENE, "rb") as fh:
         scene = tomllib.load(fh)
     scene["rve"]["name"] = "rve_triaxial_3d"
-    if _smoke(smoke):
+    if smoke_requested(smoke):
         scene["grains"]["n"] = 40
         scene["cell"]["steps_per_increment"] = 300
         scene["path"][0].update(strain=0.03, increments=6)
@@ -58,7 +58,7 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
 
 def run(scene: dict | None = None, progress: bool = False) -> dict:
     """Run the scene; return the result and the documented number."""
-    from rve.runner import run_rve_scene
+    from rve.scene import run_rve_scene
 
     res = run_rve_scene(scene or setup(), progress=progress)
     shear = res.stage_rows("shear")
@@ -71,6 +71,7 @@ def run(scene: dict | None = None, progress: bool = False) -> dict:
         "volumetric_strain": res["volumetric_strain"],
         "friction_angle": res["friction_angle"],
         "peak_friction_angle": float(res["friction_angle"][shear].max()),
+        "number": float(res["friction_angle"][shear].max()),
         "lateral_stress_error": float(np.abs(-lateral / confining - 1.0).max()),
     }
 

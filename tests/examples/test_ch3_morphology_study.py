@@ -8,48 +8,30 @@ where the chart put them, the critical state lines are finite, and the angular g
 at critical state than the discs.
 """
 
-from __future__ import annotations
-
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
 
-
-def _example():
-    spec = importlib.util.spec_from_file_location("ch3_morphology_study", ROOT / "examples" / "ch3_morphology_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-@pytest.fixture(scope="module")
-def smoke():
-    ex = _example()
-    return ex, ex.run(ex.setup(smoke=True))
-
-
-def test_smoke_number_phi_cs_drops_with_regularity(smoke):
-    ex, out = smoke
-    lo, hi = ex.SMOKE_RANGE
+def test_smoke_number_phi_cs_drops_with_regularity(example):
+    ex = example("ch3_morphology_study")
+    out = ex.out
+    lo, hi = ex.module.SMOKE_RANGE
     assert lo <= out["number"] <= hi, out["number"]
     assert out["decreasing"]["Phi_cs"]
 
 
-def test_shapes_are_where_the_chart_put_them(smoke):
-    _, out = smoke
+def test_shapes_are_where_the_chart_put_them(example):
+    out = example("ch3_morphology_study").out
     least, most = out["rows"]
     assert least["S"] == pytest.approx(0.5, abs=0.02) and least["R"] < 0.2
     assert most["S"] > 0.99 and most["R"] > 0.99
     assert least["rho"] < 0.35 and most["rho"] > 0.99
 
 
-def test_critical_state_lines_are_finite_and_physical(smoke):
-    _, out = smoke
+def test_critical_state_lines_are_finite_and_physical(example):
+    out = example("ch3_morphology_study").out
     for r in out["rows"]:
         assert math.isfinite(r["lambda"]) and math.isfinite(r["Gamma"])
         # |lambda| small: two pressures and 80 grains resolve neither its sign nor the trend

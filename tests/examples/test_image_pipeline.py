@@ -16,31 +16,19 @@ wherever no two grains merged (worst grain: D 0.98, S 3.36, AR 1.53 px); in 2 of
 grains touching along a face merge into one label (docs/morphology.md).
 """
 
-from __future__ import annotations
-
-import os
-import sys
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                                "examples"))
-import image_pipeline as E  # noqa: E402
 
-
-@pytest.fixture(scope="module")
-def result():
-    return E.run(E.setup(smoke=True, seed=0))
-
-
-def test_all_grains_recovered_one_to_one(result):
+def test_all_grains_recovered_one_to_one(example):
+    result = example("image_pipeline").out
     assert result["n_scanned"] == 8
     assert result["n_recovered"] == 8
     assert sorted(result["matched"]) == list(range(8))
 
 
-def test_descriptors_match_the_true_grains(result):
+def test_descriptors_match_the_true_grains(example):
+    result = example("image_pipeline").out
     h = result["pixel"]
     for got, true in result["pairs"]:
         k = h / got.inscribed_radius
@@ -51,7 +39,8 @@ def test_descriptors_match_the_true_grains(result):
     assert got_r == pytest.approx(true_r, abs=3 * h / (result["mean_r_in_px"] * h))
 
 
-def test_clones_from_the_recovered_grains(result):
+def test_clones_from_the_recovered_grains(example):
+    result = example("image_pipeline").out
     cs = result["clones"]
     assert len(cs) == 16 and all(ls.dim == 2 for ls in cs.levelsets)
     rep = result["report"]

@@ -5,21 +5,13 @@ friction angle falls by more than a degree from its maximum before the end; at s
 the two friction angles (seed scatter of the difference: 4 degrees over 4 seeds); the comparison
 is the full-size run of the example's docstring."""
 
-from __future__ import annotations
-
-import os
-import sys
-
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                                "examples"))
-import clones_vs_parents as E  # noqa: E402
 
-
-def test_smoke_rves_of_parents_and_clones_pass_their_peak():
-    cfg = E.setup(smoke=True, dim=2, seeds=(0,))
-    r = E.one_seed(cfg, 0)
+def test_smoke_rves_of_parents_and_clones_pass_their_peak(example):
+    ex = example("clones_vs_parents")
+    cfg, r = ex.config, ex.out["seeds"][0]
+    assert r["seed"] == 0
     for kind in ("parents", "clones"):
         s = r[kind]
         assert s["peak_reached"], kind

@@ -1,0 +1,37 @@
+"""The examples as the tests run them: one loader, the smoke-size setup of each, one run per session.
+
+Every ``examples/*.py`` but the FE² ones (``examples/fe2_*``, tested under tests/femdem) follows one
+protocol: ``setup(smoke=True, ...)`` gives its smoke-size configuration, ``run(config)`` returns a
+dict, and where it documents a smoke number, ``SMOKE_RANGE = (lo, hi)`` bounds ``run(...)["number"]``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+from pathlib import Path
+from types import SimpleNamespace
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = tuple(sorted(p.stem for p in (ROOT / "examples").glob("*.py") if not p.stem.startswith("fe2_")))
+
+#: setup() keywords besides smoke=True: the size the tests need where it is below the example's own
+SETUP = {"clones_vs_parents": {"dim": 2, "seeds": (0,)}}
+
+
+def load_example(name: str):
+    """The module ``examples/<name>.py``."""
+    spec = importlib.util.spec_from_file_location(f"example_{name}", ROOT / "examples" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def run_example(name: str, out_dir) -> SimpleNamespace:
+    """module, config and output of one smoke-size run (outputs under ``out_dir`` where it takes one)."""
+    mod = load_example(name)
+    kw = {"smoke": True, **SETUP.get(name, {})}
+    if "out_dir" in inspect.signature(mod.setup).parameters:
+        kw["out_dir"] = str(out_dir)
+    config = mod.setup(**kw)
+    return SimpleNamespace(module=mod, config=config, out=mod.run(config))
