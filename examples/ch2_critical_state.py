@@ -61,10 +61,32 @@ def setup(smoke: bool | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     if smoke_requested(smoke):
-        return {"n": 100, "mus": (0.1, 0.9), "axial_strain": 0.05, "increments": 10, "strain_rate": 0.05,
-                "pressure": 100.0, "mode": MODE, "seed": 1, "hold_steps": 500, "workers": 1, "field_mu": 0.9}
-    return {"n": 1438, "mus": (0.1, 0.5, 0.9), "axial_strain": 0.25, "increments": 100, "strain_rate": 0.02,
-            "pressure": 100.0, "mode": MODE, "seed": 0, "hold_steps": 2000, "workers": 2, "field_mu": 0.5}
+        return {
+            "n": 100,
+            "mus": (0.1, 0.9),
+            "axial_strain": 0.05,
+            "increments": 10,
+            "strain_rate": 0.05,
+            "pressure": 100.0,
+            "mode": MODE,
+            "seed": 1,
+            "hold_steps": 500,
+            "workers": 1,
+            "field_mu": 0.9,
+        }
+    return {
+        "n": 1438,
+        "mus": (0.1, 0.5, 0.9),
+        "axial_strain": 0.25,
+        "increments": 100,
+        "strain_rate": 0.02,
+        "pressure": 100.0,
+        "mode": MODE,
+        "seed": 0,
+        "hold_steps": 2000,
+        "workers": 2,
+        "field_mu": 0.5,
+    }
 
 
 def _shear(mu: float) -> dict:
@@ -76,15 +98,24 @@ def _shear(mu: float) -> dict:
     n = cfg["increments"]
     rec = (int(0.85 * n), int(0.95 * n)) if mu == cfg["field_mu"] else ()
     t = time.perf_counter()
-    s = D.run_biaxial(cell, p, cfg["axial_strain"], n, strain_rate=cfg["strain_rate"], names=NAMES,
-                      record_fields=rec)
+    s = D.run_biaxial(
+        cell, p, cfg["axial_strain"], n, strain_rate=cfg["strain_rate"], names=NAMES, record_fields=rec
+    )
     s.pop("tracker")
     summ = D.summarize_test(s)
     es = s["equivalent_strain"]
     cs = summ["strain_at_cs"]
     after = es >= cs if np.isfinite(cs) else es >= es[int(0.75 * es.shape[0])]
-    for k in ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static",
-              "cs_criterion_residual", "ccb_rate_error", "coordination", "mechanical_coordination"):
+    for k in (
+        "percentage_sliding",
+        "percentage_rolling",
+        "percentage_rotation",
+        "percentage_static",
+        "cs_criterion_residual",
+        "ccb_rate_error",
+        "coordination",
+        "mechanical_coordination",
+    ):
         summ[k + "_cs"] = float(np.nanmean(s[k][after]))
     summ["mu"] = mu
     summ["seconds"] = time.perf_counter() - t
@@ -93,16 +124,22 @@ def _shear(mu: float) -> dict:
 
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
-    cell, consolidation = chapter2_recipe(n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"],
-                                          mu=0.5)
+    cell, consolidation = chapter2_recipe(
+        n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"], mu=0.5
+    )
     _BASE.update({"cfg": cfg, "cell": cell, "snap": cell.snapshot()})
     t1 = time.perf_counter()
     tests = D.parallel_map(_shear, cfg["mus"], cfg["workers"])
     t2 = time.perf_counter()
     rows = [t["summary"] for t in tests]
-    return {"number": rows[0]["sliding_cs"] - rows[-1]["sliding_cs"], "rows": rows,
-            "series": [t["series"] for t in tests], "config": cfg, "consolidation": consolidation,
-            "seconds": {"consolidation": t1 - t0, "tests": t2 - t1}}
+    return {
+        "number": rows[0]["sliding_cs"] - rows[-1]["sliding_cs"],
+        "rows": rows,
+        "series": [t["series"] for t in tests],
+        "config": cfg,
+        "consolidation": consolidation,
+        "seconds": {"consolidation": t1 - t0, "tests": t2 - t1},
+    }
 
 
 def plot(out: dict, path: str, path_fields: str | None = None):
@@ -120,7 +157,13 @@ def plot(out: dict, path: str, path_fields: str | None = None):
         a = axs[0, c]
         a.plot(es, s["friction_angle"], label="Phi")
         a.plot(es, D.moving_average(s["dilation_angle_micro"], 3), label="psi (CCB, Eq. 2.10)")
-        a.plot(es, D.moving_average(s["dilation_angle_macro"], 3), "--", lw=0.8, label="psi (applied strain, Eq. 2.9)")
+        a.plot(
+            es,
+            D.moving_average(s["dilation_angle_macro"], 3),
+            "--",
+            lw=0.8,
+            label="psi (applied strain, Eq. 2.9)",
+        )
         a.set_title(f"mu = {r['mu']}")
         a.set_ylabel("angle [deg]")
         axs[1, c].plot(es, s["porosity"])
@@ -130,8 +173,11 @@ def plot(out: dict, path: str, path_fields: str | None = None):
         axs[2, c].set_ylabel("Eq. 2.11-2.12")
         axs[3, c].plot(es, s["sliding_percentage"])
         axs[3, c].set_ylabel("sliding contacts [%]")
-        for k, lab in (("percentage_rolling", "rolling"), ("percentage_rotation", "rotation"),
-                       ("percentage_sliding", "sliding")):
+        for k, lab in (
+            ("percentage_rolling", "rolling"),
+            ("percentage_rotation", "rotation"),
+            ("percentage_sliding", "sliding"),
+        ):
             axs[4, c].plot(es, s[k], label=lab)
         axs[4, c].set_ylabel("mechanisms [%] (Fig. 2.13)")
         for a in axs[:, c]:
@@ -151,10 +197,16 @@ def plot(out: dict, path: str, path_fields: str | None = None):
             for a, k in zip(axs[0], keys):
                 f = s["fields"][k]
                 vel = f["dx"] / f["dt"]
-                fluct, _ = D.fluctuating_velocity(f["pos"], vel, mode="strips", bins=8, weights=f["radius"] ** 2)
-                D.plot_fluctuating_velocity(a, f["pos"], fluct, radius=f["radius"],
-                                            title=f"mu = {r['mu']}, increment {k + 1}, eps_s = "
-                                                  f"{s['equivalent_strain'][k + 1]:.3f}")
+                fluct, _ = D.fluctuating_velocity(
+                    f["pos"], vel, mode="strips", bins=8, weights=f["radius"] ** 2
+                )
+                D.plot_fluctuating_velocity(
+                    a,
+                    f["pos"],
+                    fluct,
+                    radius=f["radius"],
+                    title=f"mu = {r['mu']}, increment {k + 1}, eps_s = {s['equivalent_strain'][k + 1]:.3f}",
+                )
             fig.tight_layout()
             fig.savefig(path_fields, dpi=110)
 
@@ -163,11 +215,14 @@ if __name__ == "__main__":
     cfg = setup()
     out = run(cfg)
     for r in out["rows"]:
-        print(f"mu={r['mu']}: Phi_peak {r['phi_peak']:.2f}, Phi_cv {r['phi_cv']:.2f}, psi_max {r['psi_max']:.2f}, "
-              f"CS onset eps_s {r['strain_at_cs']:.3f} (found {r['cs_found']}), sliding at CS {r['sliding_cs']:.2f} % "
-              f"(max {r['sliding_max']:.2f} %), rolling {r['percentage_rolling_cs']:.1f} %, rotation "
-              f"{r['percentage_rotation_cs']:.1f} %, Eq. 2.12 residual {r['cs_criterion_residual_cs']:.3f}, "
-              f"CCB rate error {r['ccb_rate_error_cs']:.3f}, e_cs {r['e_cs']:.4f}, {r['seconds']:.0f} s")
+        print(
+            f"mu={r['mu']}: Phi_peak {r['phi_peak']:.2f}, Phi_cv {r['phi_cv']:.2f}, "
+            f"psi_max {r['psi_max']:.2f}, CS onset eps_s {r['strain_at_cs']:.3f} (found {r['cs_found']}), "
+            f"sliding at CS {r['sliding_cs']:.2f} % "
+            f"(max {r['sliding_max']:.2f} %), rolling {r['percentage_rolling_cs']:.1f} %, rotation "
+            f"{r['percentage_rotation_cs']:.1f} %, Eq. 2.12 residual {r['cs_criterion_residual_cs']:.3f}, "
+            f"CCB rate error {r['ccb_rate_error_cs']:.3f}, e_cs {r['e_cs']:.4f}, {r['seconds']:.0f} s"
+        )
     print(f"sliding at CS, mu min - mu max: {out['number']:.2f} percentage points")
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
     d = sys.argv[1] if len(sys.argv) > 1 else "."

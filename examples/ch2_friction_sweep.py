@@ -53,11 +53,30 @@ def setup(smoke: bool | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     if smoke_requested(smoke):
-        return {"n": 100, "mus": (0.1, 0.5), "axial_strain": 0.04, "increments": 8, "strain_rate": 0.05,
-                "pressure": 100.0, "mode": MODE, "seed": 1, "hold_steps": 500, "workers": 1}
-    return {"n": 1438, "mus": tuple(round(0.1 * k, 1) for k in range(1, 10)), "axial_strain": 0.25,
-            "increments": 100, "strain_rate": 0.02, "pressure": 100.0, "mode": MODE, "seed": 0, "hold_steps": 2000,
-            "workers": 2}
+        return {
+            "n": 100,
+            "mus": (0.1, 0.5),
+            "axial_strain": 0.04,
+            "increments": 8,
+            "strain_rate": 0.05,
+            "pressure": 100.0,
+            "mode": MODE,
+            "seed": 1,
+            "hold_steps": 500,
+            "workers": 1,
+        }
+    return {
+        "n": 1438,
+        "mus": tuple(round(0.1 * k, 1) for k in range(1, 10)),
+        "axial_strain": 0.25,
+        "increments": 100,
+        "strain_rate": 0.02,
+        "pressure": 100.0,
+        "mode": MODE,
+        "seed": 0,
+        "hold_steps": 2000,
+        "workers": 2,
+    }
 
 
 def _shear(mu: float) -> dict:
@@ -70,7 +89,9 @@ def _shear(mu: float) -> dict:
     # tangential forces above mu f_n relax first
     cell.deform(np.zeros(3), stress_target=np.array([-p, np.nan, np.nan]), steps=cfg["hold_steps"])
     t = time.perf_counter()
-    s = D.run_biaxial(cell, p, cfg["axial_strain"], cfg["increments"], strain_rate=cfg["strain_rate"], names=NAMES)
+    s = D.run_biaxial(
+        cell, p, cfg["axial_strain"], cfg["increments"], strain_rate=cfg["strain_rate"], names=NAMES
+    )
     s.pop("tracker")
     s.pop("fields")
     summ = D.summarize_test(s, psi_key="dilation_angle_micro")
@@ -82,8 +103,9 @@ def _shear(mu: float) -> dict:
 
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
-    cell, consolidation = chapter2_recipe(n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"],
-                                          mu=0.5)
+    cell, consolidation = chapter2_recipe(
+        n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"], mu=0.5
+    )
     _BASE.update({"cfg": cfg, "cell": cell, "snap": cell.snapshot()})
     t1 = time.perf_counter()
     tests = D.parallel_map(_shear, cfg["mus"], cfg["workers"])
@@ -93,10 +115,16 @@ def run(cfg: dict) -> dict:
     mus = np.array([r["mu"] for r in rows])
     cv = np.array([r["phi_cv"] for r in rows])
     hi = mus >= 0.4 - 1e-9
-    return {"number": rows[-1]["phi_peak"] - rows[0]["phi_peak"], "rows": recs, "table": table,
-            "phi_cv_spread_mu_ge_0.4": float(np.ptp(cv[hi])) if hi.sum() > 1 else float("nan"),
-            "series": [t["series"] for t in tests], "config": cfg, "consolidation": consolidation,
-            "seconds": {"consolidation": t1 - t0, "tests": t2 - t1}}
+    return {
+        "number": rows[-1]["phi_peak"] - rows[0]["phi_peak"],
+        "rows": recs,
+        "table": table,
+        "phi_cv_spread_mu_ge_0.4": float(np.ptp(cv[hi])) if hi.sum() > 1 else float("nan"),
+        "series": [t["series"] for t in tests],
+        "config": cfg,
+        "consolidation": consolidation,
+        "seconds": {"consolidation": t1 - t0, "tests": t2 - t1},
+    }
 
 
 def plot(out: dict, path: str):
@@ -130,10 +158,15 @@ if __name__ == "__main__":
     out = run(cfg)
     print(out["table"])
     for r in out["rows"]:
-        print(f"mu={r['mu']:.1f}: Phi_peak {r['phi_peak']:.2f}, Phi_cv {r['phi_cv']:.2f} (cs found: {r['cs_found']}), "
-              f"psi_max {r['psi_max']:.2f} (applied strain {r['psi_max_macro']:.2f}), {r['seconds']:.0f} s")
-    print(f"Phi_peak(mu max) - Phi_peak(mu min) = {out['number']:.2f} deg; spread of Phi_cv for mu >= 0.4: "
-          f"{out['phi_cv_spread_mu_ge_0.4']:.2f} deg")
+        print(
+            f"mu={r['mu']:.1f}: Phi_peak {r['phi_peak']:.2f}, Phi_cv {r['phi_cv']:.2f} "
+            f"(cs found: {r['cs_found']}), "
+            f"psi_max {r['psi_max']:.2f} (applied strain {r['psi_max_macro']:.2f}), {r['seconds']:.0f} s"
+        )
+    print(
+        f"Phi_peak(mu max) - Phi_peak(mu min) = {out['number']:.2f} deg; spread of Phi_cv for mu >= 0.4: "
+        f"{out['phi_cv_spread_mu_ge_0.4']:.2f} deg"
+    )
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
     d = sys.argv[1] if len(sys.argv) > 1 else "."
     D.save_run(out, d, "ch2_friction_sweep")

@@ -52,30 +52,60 @@ def setup(smoke: bool | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     if smoke_requested(smoke):
-        return {"n": 100, "axial_strain": 0.04, "increments": 8, "strain_rate": 0.05, "mu": 0.5, "pressure": 100.0,
-                "mode": MODE, "seed": 1}
-    return {"n": 1438, "axial_strain": 0.12, "increments": 48, "strain_rate": 0.02, "mu": 0.5, "pressure": 100.0,
-            "mode": MODE, "seed": 0}
+        return {
+            "n": 100,
+            "axial_strain": 0.04,
+            "increments": 8,
+            "strain_rate": 0.05,
+            "mu": 0.5,
+            "pressure": 100.0,
+            "mode": MODE,
+            "seed": 1,
+        }
+    return {
+        "n": 1438,
+        "axial_strain": 0.12,
+        "increments": 48,
+        "strain_rate": 0.02,
+        "mu": 0.5,
+        "pressure": 100.0,
+        "mode": MODE,
+        "seed": 0,
+    }
 
 
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
     # the sample: consolidated isotropically (frictionless while compressing: a dense packing)
-    cell, consolidation = chapter2_recipe(n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"],
-                                          mu=cfg["mu"])
+    cell, consolidation = chapter2_recipe(
+        n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"], mu=cfg["mu"]
+    )
     t1 = time.perf_counter()
     # the drained biaxial test, diagnostics after each increment
-    s = D.run_biaxial(cell, cfg["pressure"], cfg["axial_strain"], cfg["increments"], strain_rate=cfg["strain_rate"],
-                      names=NAMES)
+    s = D.run_biaxial(
+        cell,
+        cfg["pressure"],
+        cfg["axial_strain"],
+        cfg["increments"],
+        strain_rate=cfg["strain_rate"],
+        names=NAMES,
+    )
     t2 = time.perf_counter()
     ax = 100.0 * s["axial_strain"]
     kp = int(np.argmax(s["friction_angle"]))
     sums = {k: float(ax[int(np.argmax(s[k]))]) for k in ("sum_fr", "sum_ft", "sum_f1", "sum_f2")}
     # post-peak decay of the horizontal and vertical force sums (relative to their maxima)
     decay = {k: float(s[k][-1] / np.max(s[k])) for k in ("sum_f1", "sum_f2")}
-    return {"number": float(s["friction_angle"][kp]), "axial_strain_at_peak_percent": float(ax[kp]),
-            "sum_peaks_axial_percent": sums, "final_over_max": decay, "series": s, "config": cfg,
-            "consolidation": consolidation, "seconds": {"consolidation": t1 - t0, "test": t2 - t1}}
+    return {
+        "number": float(s["friction_angle"][kp]),
+        "axial_strain_at_peak_percent": float(ax[kp]),
+        "sum_peaks_axial_percent": sums,
+        "final_over_max": decay,
+        "series": s,
+        "config": cfg,
+        "consolidation": consolidation,
+        "seconds": {"consolidation": t1 - t0, "test": t2 - t1},
+    }
 
 
 def plot(out: dict, path: str):
@@ -93,11 +123,15 @@ def plot(out: dict, path: str):
     axs[0, 0].set_ylabel("mobilized friction angle [deg]")
     axs[0, 0].set_title(f"Fig. 2.4: Phi_peak = {out['number']:.2f} deg at {xp:.2f} %")
     axs[0, 0].legend(fontsize="small")
-    panels = ((axs[0, 1], "sum_fr", "sum f_r (Fig. 2.5 left)"), (axs[0, 2], "sum_ft", "sum |f_t| (Fig. 2.5 right)"),
-              (axs[1, 0], "sum_f1", "sum |f_1| (Fig. 2.6 left)"), (axs[1, 1], "sum_f2", "sum |f_2| (Fig. 2.6 right)"))
+    panels = (
+        (axs[0, 1], "sum_fr", "sum f_r (Fig. 2.5 left)"),
+        (axs[0, 2], "sum_ft", "sum |f_t| (Fig. 2.5 right)"),
+        (axs[1, 0], "sum_f1", "sum |f_1| (Fig. 2.6 left)"),
+        (axs[1, 1], "sum_f2", "sum |f_2| (Fig. 2.6 right)"),
+    )
     for a, k, lab in panels:
         a.plot(ax, s[k])
-        a.plot([xp], [s[k][int(np.argmax(s['friction_angle']))]], "o", mfc="r", mec="k")
+        a.plot([xp], [s[k][int(np.argmax(s["friction_angle"]))]], "o", mfc="r", mec="k")
         a.set_ylabel(lab)
     axs[1, 2].plot(ax, s["p_contacts"], label="p")
     axs[1, 2].plot(ax, s["tau_max_contacts"], label="tau_max")
@@ -113,10 +147,15 @@ def plot(out: dict, path: str):
 if __name__ == "__main__":
     cfg = setup()
     out = run(cfg)
-    print(f"{cfg['n']} discs: Phi_peak = {out['number']:.2f} deg at {out['axial_strain_at_peak_percent']:.2f} % axial "
-          f"strain (thesis 29.25 deg at 3.56 %)")
-    print("axial strain [%] at the maximum of each Eq. 2.5 sum:",
-          {k: round(v, 2) for k, v in out["sum_peaks_axial_percent"].items()})
+    print(
+        f"{cfg['n']} discs: Phi_peak = {out['number']:.2f} deg at "
+        f"{out['axial_strain_at_peak_percent']:.2f} % axial "
+        f"strain (thesis 29.25 deg at 3.56 %)"
+    )
+    print(
+        "axial strain [%] at the maximum of each Eq. 2.5 sum:",
+        {k: round(v, 2) for k, v in out["sum_peaks_axial_percent"].items()},
+    )
     print("final / maximum:", {k: round(v, 3) for k, v in out["final_over_max"].items()})
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
     d = sys.argv[1] if len(sys.argv) > 1 else "."

@@ -42,8 +42,8 @@ phi_cs_drop = 15.6 degrees (32.5 at rho 0.31 -> 16.9 for the disc), and all thre
 decrease with rho (linear-fit slopes: lambda -0.021, Gamma -0.13, Phi_cs -23 degrees per unit
 rho; one re-consolidation accepted as stalled); the table is in docs/morphology.md. Smoke size
 (``FEMDEM_SMOKE=1``: the least and most regular shapes, 2 pressures, 80 grains, 20 % axial
-strain, about 16 s): 14.2 degrees when written; ``tests/examples/test_ch3_morphology_study.py`` asserts SMOKE_RANGE. The smoke size does not resolve
-lambda (two pressures; its sign flips between seeds).
+strain, about 16 s): 14.2 degrees when written; ``tests/examples/test_ch3_morphology_study.py``
+asserts SMOKE_RANGE. The smoke size does not resolve lambda (two pressures; its sign flips between seeds).
 
 Run it: ``python examples/ch3_morphology_study.py [out_dir]`` (writes ch3_morphology_study.png
 and .json), or ``FEMDEM_SMOKE=1 python examples/ch3_morphology_study.py``.
@@ -85,18 +85,46 @@ def setup(smoke: bool | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     smoke = smoke_requested(smoke)
-    common = {"p_ref": P_REF, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 3000.0, "d_low": 0.7,
-              "d_high": 1.3, "initial_solid_fraction": 0.2, "cells_across": 32, "local_damping": 0.3, "seed": 0,
-              "reconsolidation_gain": 0.01, "consolidation_tol": 0.02, "unbalanced_tol": 0.1,
-              # 50 checks (10000 steps) without a new low of the unbalanced-force ratio, stress on
-              # target: accept the state as stalled (counted in the output) instead of failing at
-              # max_steps; angular grains at low p (k_n / p = 30000) can chatter there for good
-              "stall_checks": 50}
+    common = {
+        "p_ref": P_REF,
+        "mu": 0.5,
+        "compaction_mu": 0.1,
+        "stiffness_ratio": 3000.0,
+        "d_low": 0.7,
+        "d_high": 1.3,
+        "initial_solid_fraction": 0.2,
+        "cells_across": 32,
+        "local_damping": 0.3,
+        "seed": 0,
+        "reconsolidation_gain": 0.01,
+        "consolidation_tol": 0.02,
+        "unbalanced_tol": 0.1,
+        # 50 checks (10000 steps) without a new low of the unbalanced-force ratio, stress on
+        # target: accept the state as stalled (counted in the output) instead of failing at
+        # max_steps; angular grains at low p (k_n / p = 30000) can chatter there for good
+        "stall_checks": 50,
+    }
     if smoke:
-        return {**common, "shapes": SMOKE_SHAPES, "pressures": (50.0, 200.0), "n": 80, "axial_strain": 0.20,
-                "increments": 20, "inertial_number": 4e-3, "workers": 1}
-    return {**common, "shapes": FULL_SHAPES, "pressures": D.csl_pressures(P_REF), "n": 200, "axial_strain": 0.25,
-            "increments": 50, "inertial_number": 2e-3, "workers": int(os.environ.get("FEMDEM_WORKERS", "1"))}
+        return {
+            **common,
+            "shapes": SMOKE_SHAPES,
+            "pressures": (50.0, 200.0),
+            "n": 80,
+            "axial_strain": 0.20,
+            "increments": 20,
+            "inertial_number": 4e-3,
+            "workers": 1,
+        }
+    return {
+        **common,
+        "shapes": FULL_SHAPES,
+        "pressures": D.csl_pressures(P_REF),
+        "n": 200,
+        "axial_strain": 0.25,
+        "increments": 50,
+        "inertial_number": 2e-3,
+        "workers": int(os.environ.get("FEMDEM_WORKERS", "1")),
+    }
 
 
 def grain(sphericity: float, roundness: float, cells_across: int):
@@ -116,18 +144,32 @@ def _law(cfg) -> ContactLaw:
 
 
 def _consolidate(cell, p, cfg, servo_gain=0.1) -> dict:
-    out = consolidate(cell, p, compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
-                      unbalanced_tol=cfg["unbalanced_tol"], max_steps=600000, servo_gain=servo_gain,
-                      stall_checks=cfg.get("stall_checks"))
+    out = consolidate(
+        cell,
+        p,
+        compaction_mu=cfg["compaction_mu"],
+        tol=cfg["consolidation_tol"],
+        unbalanced_tol=cfg["unbalanced_tol"],
+        max_steps=600000,
+        servo_gain=servo_gain,
+        stall_checks=cfg.get("stall_checks"),
+    )
     cell.strain[:] = 0.0
     return out
 
 
 def prepare(cfg: dict, k: int, template) -> dict:
     """Generate and consolidate shape k's sample at p_ref; keep it (and a snapshot) in _BASE."""
-    spec = PackingSpec(n=cfg["n"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-                       seed=cfg["seed"], initial_solid_fraction=cfg["initial_solid_fraction"], aspect=(1.0, 1.0))
-    cell = generate(pack_templates([template]), spec, _law(cfg), mode="periodic", local_damping=cfg["local_damping"])
+    spec = PackingSpec(
+        n=cfg["n"],
+        sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+        seed=cfg["seed"],
+        initial_solid_fraction=cfg["initial_solid_fraction"],
+        aspect=(1.0, 1.0),
+    )
+    cell = generate(
+        pack_templates([template]), spec, _law(cfg), mode="periodic", local_damping=cfg["local_damping"]
+    )
     t = time.perf_counter()
     summ = _consolidate(cell, cfg["p_ref"], cfg)
     summ["seconds"] = time.perf_counter() - t
@@ -147,14 +189,29 @@ def _one_test(job) -> dict:
         stalled, unbalanced = bool(c["stalled"]), float(c["unbalanced_force"])
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
     rate = cfg["inertial_number"] / d_mean * math.sqrt(p / 1.0)  # density 1: I = rate d sqrt(1 / p)
-    s = D.run_biaxial(cell, p, cfg["axial_strain"], cfg["increments"], strain_rate=rate,
-                      names=("friction_angle", "strain", "void_ratio"))
+    s = D.run_biaxial(
+        cell,
+        p,
+        cfg["axial_strain"],
+        cfg["increments"],
+        strain_rate=rate,
+        names=("friction_angle", "strain", "void_ratio"),
+    )
     summ = D.summarize_test(s)
-    summ.update(pressure=p, seconds=time.perf_counter() - t, steps=int(round(s["time"][-1] / cell.sim.dt)),
-                consolidation_stalled=stalled, consolidation_unbalanced=unbalanced)
+    summ.update(
+        pressure=p,
+        seconds=time.perf_counter() - t,
+        steps=int(round(s["time"][-1] / cell.sim.dt)),
+        consolidation_stalled=stalled,
+        consolidation_unbalanced=unbalanced,
+    )
     if cfg.get("verbose"):
-        print(f"  shape {k} p {p:.4g}: p_cs {summ['p_cs']:.4g} e_cs {summ['e_cs']:.4f} Phi_cs {summ['phi_cv']:.2f} "
-              f"(CS found {summ['cs_found']}), {summ['steps']} steps, {summ['seconds']:.0f} s", flush=True)
+        print(
+            f"  shape {k} p {p:.4g}: p_cs {summ['p_cs']:.4g} e_cs {summ['e_cs']:.4f} "
+            f"Phi_cs {summ['phi_cv']:.2f} "
+            f"(CS found {summ['cs_found']}), {summ['steps']} steps, {summ['seconds']:.0f} s",
+            flush=True,
+        )
     return {"summary": summ, "series": {k2: v for k2, v in s.items() if isinstance(v, np.ndarray)}}
 
 
@@ -163,7 +220,11 @@ def _linear(x, y) -> dict:
     slope, icpt = np.polyfit(x, y, 1)
     res = y - (slope * x + icpt)
     ss = float(np.sum((y - y.mean()) ** 2))
-    return {"slope": float(slope), "intercept": float(icpt), "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0}
+    return {
+        "slope": float(slope),
+        "intercept": float(icpt),
+        "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0,
+    }
 
 
 def run(cfg: dict) -> dict:
@@ -172,9 +233,18 @@ def run(cfg: dict) -> dict:
     for k, (s_t, r_t) in enumerate(cfg["shapes"]):
         ls, tmpl, desc = grain(s_t, r_t, cfg["cells_across"])
         cons = prepare(cfg, k, tmpl)
-        shapes.append({"target": (s_t, r_t), "sphericity": desc.sphericity, "roundness": desc.roundness,
-                       "regularity": desc.regularity, "aspect_ratio": desc.aspect_ratio, "nodes": tmpl.n_nodes,
-                       "levelset": ls, "consolidation": cons})
+        shapes.append(
+            {
+                "target": (s_t, r_t),
+                "sphericity": desc.sphericity,
+                "roundness": desc.roundness,
+                "regularity": desc.regularity,
+                "aspect_ratio": desc.aspect_ratio,
+                "nodes": tmpl.n_nodes,
+                "levelset": ls,
+                "consolidation": cons,
+            }
+        )
     t1 = time.perf_counter()
     jobs = [(k, float(p), cfg) for k in range(len(shapes)) for p in cfg["pressures"]]
     tests = D.parallel_map(_one_test, jobs, cfg["workers"])
@@ -188,32 +258,55 @@ def run(cfg: dict) -> dict:
         phis = np.array([s["phi_cv"] for s in summ])
         fit = D.fit_csl(pcs, ecs, THESIS_P_REF)
         e100 = fit["Gamma"] - fit["lambda"] * math.log10(P_REF / THESIS_P_REF)
-        rows.append({"shape": k, "S_target": sh["target"][0], "R_target": sh["target"][1], "S": sh["sphericity"],
-                     "R": sh["roundness"], "rho": sh["regularity"], "aspect_ratio": sh["aspect_ratio"],
-                     "nodes": sh["nodes"], "lambda": fit["lambda"], "Gamma": fit["Gamma"], "e_100": e100,
-                     "csl_r2": fit["r2"], "Phi_cs": float(np.mean(phis)), "Phi_cs_std": float(np.std(phis)),
-                     "p_cs": pcs, "e_cs": ecs, "phi_cs_each": phis,
-                     "cs_found": np.array([s["cs_found"] for s in summ]),
-                     "stalled": int(sum(s["consolidation_stalled"] for s in summ))
-                     + int(bool(sh["consolidation"]["stalled"])),
-                     "e0_ref": sh["consolidation"]["void_ratio"],
-                     "seconds": sh["consolidation"]["seconds"] + sum(s["seconds"] for s in summ)})
+        rows.append(
+            {
+                "shape": k,
+                "S_target": sh["target"][0],
+                "R_target": sh["target"][1],
+                "S": sh["sphericity"],
+                "R": sh["roundness"],
+                "rho": sh["regularity"],
+                "aspect_ratio": sh["aspect_ratio"],
+                "nodes": sh["nodes"],
+                "lambda": fit["lambda"],
+                "Gamma": fit["Gamma"],
+                "e_100": e100,
+                "csl_r2": fit["r2"],
+                "Phi_cs": float(np.mean(phis)),
+                "Phi_cs_std": float(np.std(phis)),
+                "p_cs": pcs,
+                "e_cs": ecs,
+                "phi_cs_each": phis,
+                "cs_found": np.array([s["cs_found"] for s in summ]),
+                "stalled": int(sum(s["consolidation_stalled"] for s in summ))
+                + int(bool(sh["consolidation"]["stalled"])),
+                "e0_ref": sh["consolidation"]["void_ratio"],
+                "seconds": sh["consolidation"]["seconds"] + sum(s["seconds"] for s in summ),
+            }
+        )
     order = np.argsort([r["rho"] for r in rows])
     rows = [rows[i] for i in order]
     rho = [r["rho"] for r in rows]
     trend = {q: _linear(rho, [r[q] for r in rows]) for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
     ends = {q: rows[-1][q] - rows[0][q] for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
-    return {"number": rows[0]["Phi_cs"] - rows[-1]["Phi_cs"], "rows": rows, "trend": trend,
-            "stalled_consolidations": int(sum(r["stalled"] for r in rows)),
-            "most_minus_least_regular": ends,
-            "decreasing": {q: trend[q]["slope"] < 0 for q in trend},
-            "series": [t["series"] for t in tests], "jobs": [(k, p) for k, p, _ in jobs],
-            "levelsets": [shapes[i]["levelset"] for i in order], "config": cfg,
-            "seconds": {"shapes_and_consolidation": t1 - t0, "tests": t2 - t1, "total": t2 - t0}}
+    return {
+        "number": rows[0]["Phi_cs"] - rows[-1]["Phi_cs"],
+        "rows": rows,
+        "trend": trend,
+        "stalled_consolidations": int(sum(r["stalled"] for r in rows)),
+        "most_minus_least_regular": ends,
+        "decreasing": {q: trend[q]["slope"] < 0 for q in trend},
+        "series": [t["series"] for t in tests],
+        "jobs": [(k, p) for k, p, _ in jobs],
+        "levelsets": [shapes[i]["levelset"] for i in order],
+        "config": cfg,
+        "seconds": {"shapes_and_consolidation": t1 - t0, "tests": t2 - t1, "total": t2 - t0},
+    }
 
 
 def save(out: dict, path: str):
     """The numbers of a run as JSON (for docs/morphology.md)."""
+
     def clean(v):
         if isinstance(v, dict):
             return {str(k): clean(x) for k, x in v.items()}
@@ -231,14 +324,20 @@ def save(out: dict, path: str):
 
 
 def table(out: dict) -> str:
-    lines = ["| S | R | rho | lambda | Gamma (p_ref 1.78 Pa) | e_cs at p = 100 | Phi_cs [deg] | CSL R^2 |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| S | R | rho | lambda | Gamma (p_ref 1.78 Pa) | e_cs at p = 100 | Phi_cs [deg] | CSL R^2 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in out["rows"]:
-        lines.append(f"| {r['S']:.2f} | {r['R']:.2f} | {r['rho']:.2f} | {r['lambda']:.4f} | {r['Gamma']:.3f} | "
-                     f"{r['e_100']:.3f} | {r['Phi_cs']:.1f} +/- {r['Phi_cs_std']:.1f} | {r['csl_r2']:.2f} |")
+        lines.append(
+            f"| {r['S']:.2f} | {r['R']:.2f} | {r['rho']:.2f} | {r['lambda']:.4f} | {r['Gamma']:.3f} | "
+            f"{r['e_100']:.3f} | {r['Phi_cs']:.1f} +/- {r['Phi_cs_std']:.1f} | {r['csl_r2']:.2f} |"
+        )
     tr = out["trend"]
     lines.append("")
-    lines.append("slopes against rho: " + ", ".join(f"{q} {tr[q]['slope']:+.4g} (R^2 {tr[q]['r2']:.2f})" for q in tr))
+    lines.append(
+        "slopes against rho: " + ", ".join(f"{q} {tr[q]['slope']:+.4g} (R^2 {tr[q]['r2']:.2f})" for q in tr)
+    )
     return "\n".join(lines)
 
 
@@ -251,13 +350,21 @@ def plot(out: dict, path: str):
     rows = out["rows"]
     rho = np.array([r["rho"] for r in rows])
     fig, axs = plt.subplots(2, 3, figsize=(14, 8.5))
-    for a, q, lab in ((axs[0, 0], "lambda", "CSL slope lambda"), (axs[0, 1], "Gamma", "CSL intercept Gamma (1.78 Pa)"),
-                      (axs[0, 2], "Phi_cs", "Phi_cs [deg]")):
+    for a, q, lab in (
+        (axs[0, 0], "lambda", "CSL slope lambda"),
+        (axs[0, 1], "Gamma", "CSL intercept Gamma (1.78 Pa)"),
+        (axs[0, 2], "Phi_cs", "Phi_cs [deg]"),
+    ):
         y = np.array([r[q] for r in rows])
         a.plot(rho, y, "o", label="this study (idealized, chart shapes)")
         t = out["trend"][q]
         xx = np.array([rho.min(), rho.max()])
-        a.plot(xx, t["slope"] * xx + t["intercept"], "-", label=f"fit: slope {t['slope']:+.3g}, R^2 {t['r2']:.2f}")
+        a.plot(
+            xx,
+            t["slope"] * xx + t["intercept"],
+            "-",
+            label=f"fit: slope {t['slope']:+.3g}, R^2 {t['r2']:.2f}",
+        )
         th = THESIS_IDEAL
         a.plot(th["rho"], th[q], "k--", lw=1, label="thesis, idealized (Sec. 3.4 end points)")
         a.set_xlabel("regularity rho = (S + R) / 2")
@@ -267,8 +374,13 @@ def plot(out: dict, path: str):
     for r in rows:
         pp = np.geomspace(r["p_cs"].min(), r["p_cs"].max(), 20)
         line = a.semilogx(r["p_cs"], r["e_cs"], "o")[0]
-        a.semilogx(pp, r["Gamma"] - r["lambda"] * np.log10(pp / THESIS_P_REF), "-", color=line.get_color(),
-                   label=f"rho {r['rho']:.2f}: lambda {r['lambda']:.3f}")
+        a.semilogx(
+            pp,
+            r["Gamma"] - r["lambda"] * np.log10(pp / THESIS_P_REF),
+            "-",
+            color=line.get_color(),
+            label=f"rho {r['rho']:.2f}: lambda {r['lambda']:.3f}",
+        )
     a.set_xlabel("p at critical state")
     a.set_ylabel("e at critical state")
     a.legend(fontsize="x-small")
@@ -290,11 +402,19 @@ def plot(out: dict, path: str):
             xy = ls.origin + ls.spacing * c
             xy = (xy - 0.5 * (xy.max(axis=0) + xy.min(axis=0))) / np.ptp(xy, axis=0).max()
             a.plot(xy[:, 0] + 1.25 * (i % 3), xy[:, 1] - 1.6 * (i // 3), "k-", lw=1)
-        a.text(1.25 * (i % 3), -0.62 - 1.6 * (i // 3), f"S {r['S']:.2f}, R {r['R']:.2f}\nrho {r['rho']:.2f}",
-               ha="center", va="top", fontsize=7)
+        a.text(
+            1.25 * (i % 3),
+            -0.62 - 1.6 * (i // 3),
+            f"S {r['S']:.2f}, R {r['R']:.2f}\nrho {r['rho']:.2f}",
+            ha="center",
+            va="top",
+            fontsize=7,
+        )
     a.set_aspect("equal")
     a.axis("off")
-    fig.suptitle(f"Chapter 3: critical-state parameters against regularity ({out['config']['n']} grains per sample)")
+    fig.suptitle(
+        f"Chapter 3: critical-state parameters against regularity ({out['config']['n']} grains per sample)"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

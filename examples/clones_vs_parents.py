@@ -52,28 +52,58 @@ except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-
 def setup(smoke: bool | None = None, dim: int = 2, seeds=(0, 1, 2)) -> dict:
     from rve.util.smoke import smoke_requested
 
     small = smoke_requested(smoke)
-    common = {"dim": dim, "seeds": tuple(seeds), "pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1,
-              "d_low": 0.7, "d_high": 1.3, "local_damping": 0.3, "consolidation_tol": 0.02,
-              "clone_seed_offset": 1000}
+    common = {
+        "dim": dim,
+        "seeds": tuple(seeds),
+        "pressure": 100.0,
+        "mu": 0.5,
+        "compaction_mu": 0.1,
+        "d_low": 0.7,
+        "d_high": 1.3,
+        "local_damping": 0.3,
+        "consolidation_tol": 0.02,
+        "clone_seed_offset": 1000,
+    }
     if dim == 2:
-        cfg = {**common, "stiffness_ratio": 3000.0, "initial_solid_fraction": 0.2, "unbalanced_tol": 0.1,
-               "consolidation_gain": 0.1, "stall_checks": 50, "cells_across": 24,
-               "parents_kw": {"size": 1.0, "size_cv": 0.2, "rounding": (0.2, 0.8)}}
+        cfg = {
+            **common,
+            "stiffness_ratio": 3000.0,
+            "initial_solid_fraction": 0.2,
+            "unbalanced_tol": 0.1,
+            "consolidation_gain": 0.1,
+            "stall_checks": 50,
+            "cells_across": 24,
+            "parents_kw": {"size": 1.0, "size_cv": 0.2, "rounding": (0.2, 0.8)},
+        }
         if small:
             cfg.update(n_parents=12, n_grains=60, axial_strain=0.12, increments=24, inertial_number=4e-3)
         else:
             cfg.update(n_parents=40, n_grains=400, axial_strain=0.25, increments=50, inertial_number=2e-3)
     else:
-        cfg = {**common, "stiffness_ratio": 4000.0, "initial_solid_fraction": 0.05, "unbalanced_tol": 0.05,
-               "consolidation_gain": 0.01, "shear_gain": 0.02, "stall_checks": 50, "cells_across": 12,
-               "node_spacing": 0.2 if small else 0.15, "d_low": 0.8, "d_high": 1.2,
-               "parents_kw": {"size": 1.0, "size_cv": 0.2, "elongation": (0.6, 1.0), "flatness": (0.6, 1.0),
-                              "rounding": (0.3, 0.8)}}
+        cfg = {
+            **common,
+            "stiffness_ratio": 4000.0,
+            "initial_solid_fraction": 0.05,
+            "unbalanced_tol": 0.05,
+            "consolidation_gain": 0.01,
+            "shear_gain": 0.02,
+            "stall_checks": 50,
+            "cells_across": 12,
+            "node_spacing": 0.2 if small else 0.15,
+            "d_low": 0.8,
+            "d_high": 1.2,
+            "parents_kw": {
+                "size": 1.0,
+                "size_cv": 0.2,
+                "elongation": (0.6, 1.0),
+                "flatness": (0.6, 1.0),
+                "rounding": (0.3, 0.8),
+            },
+        }
         cfg["max_elongation"] = 2.2  # as examples/rve_clones_3d.py: long grains need large cells
         if small:
             cfg.update(n_parents=10, n_grains=32, axial_strain=0.03, increments=6, inertial_number=1e-3)
@@ -99,16 +129,18 @@ def grain_sets(cfg: dict, seed: int) -> dict:
         synthetic_parents,
     )
 
-    parents = synthetic_parents(cfg["n_parents"], dim=cfg["dim"], seed=seed, cells_across=cfg["cells_across"],
-                                **cfg["parents_kw"])
+    parents = synthetic_parents(
+        cfg["n_parents"], dim=cfg["dim"], seed=seed, cells_across=cfg["cells_across"], **cfg["parents_kw"]
+    )
     emax = cfg.get("max_elongation")
     if emax is not None:
         parents = [ls for ls in parents if principal_dimensions(ls)[0] / principal_dimensions(ls)[-1] <= emax]
     knobs = CloningKnobs(cells_across=cfg["cells_across"])
     dna = extract_dna(parents, mesh=knobs.mesh_for(cfg["dim"], "pca"))
     n = len(parents)
-    cs = clone(dna, 2 * n if emax is not None else n, method="pca", knobs=knobs,
-               seed=cfg["clone_seed_offset"] + seed)
+    cs = clone(
+        dna, 2 * n if emax is not None else n, method="pca", knobs=knobs, seed=cfg["clone_seed_offset"] + seed
+    )
     if emax is not None:
         cs = select_clones(cs, max_elongation=emax, count=min(n, int(np.sum(cs.elongation <= emax))))
     return {"parents": list(parents), "clones": list(cs.levelsets), "report": mutation_report(dna, cs)}
@@ -130,12 +162,23 @@ def make_cell(templates, cfg: dict, seed: int):
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
     kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean
     law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
-    spec = PackingSpec(n=cfg["n_grains"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-                       seed=seed, initial_solid_fraction=cfg["initial_solid_fraction"])
+    spec = PackingSpec(
+        n=cfg["n_grains"],
+        sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+        seed=seed,
+        initial_solid_fraction=cfg["initial_solid_fraction"],
+    )
     cell = generate(pack_templates(templates), spec, law, mode="periodic", local_damping=cfg["local_damping"])
-    summ = consolidate(cell, cfg["pressure"], compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
-                       unbalanced_tol=cfg["unbalanced_tol"], servo_gain=cfg["consolidation_gain"],
-                       max_steps=600000, stall_checks=cfg["stall_checks"])
+    summ = consolidate(
+        cell,
+        cfg["pressure"],
+        compaction_mu=cfg["compaction_mu"],
+        tol=cfg["consolidation_tol"],
+        unbalanced_tol=cfg["unbalanced_tol"],
+        servo_gain=cfg["consolidation_gain"],
+        max_steps=600000,
+        stall_checks=cfg["stall_checks"],
+    )
     cell.strain[:] = 0.0
     if cfg["dim"] == 3:
         cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])
@@ -153,8 +196,14 @@ def shear(cell, cfg: dict) -> dict:
     from rve.homogenize import invariants
 
     if cfg["dim"] == 2:
-        s = D.run_biaxial(cell, cfg["pressure"], cfg["axial_strain"], cfg["increments"], strain_rate=_rate(cfg),
-                          names=("friction_angle", "strain", "void_ratio"))
+        s = D.run_biaxial(
+            cell,
+            cfg["pressure"],
+            cfg["axial_strain"],
+            cfg["increments"],
+            strain_rate=_rate(cfg),
+            names=("friction_angle", "strain", "void_ratio"),
+        )
         return {k: v for k, v in s.items() if isinstance(v, np.ndarray)}
     p, n = cfg["pressure"], cfg["increments"]
     de_ax = cfg["axial_strain"] / n
@@ -163,8 +212,14 @@ def shear(cell, cfg: dict) -> dict:
     de[2] = -de_ax
     target = np.full(6, np.nan)
     target[:2] = -p
-    rows = {"axial_strain": [], "equivalent_strain": [], "volumetric_strain": [], "friction_angle": [],
-            "void_ratio": [], "p": []}
+    rows = {
+        "axial_strain": [],
+        "equivalent_strain": [],
+        "volumetric_strain": [],
+        "friction_angle": [],
+        "void_ratio": [],
+        "p": [],
+    }
 
     def record(r):
         inv = invariants(r.stress_tensor)
@@ -196,11 +251,16 @@ def one_seed(cfg: dict, seed: int) -> dict:
         summ = D.summarize_test(s)
         ph = s["friction_angle"]
         k = int(np.nanargmax(ph))
-        out[kind] = {"phi_peak": summ["phi_peak"], "phi_cs": summ["phi_cv"], "cs_found": bool(summ["cs_found"]),
-                     # past the peak: it is not the last point and the angle fell from it by a degree
-                     "peak_reached": bool(k < len(ph) - 1 and ph[k] - ph[-1] > 1.0),
-                     "void_ratio_0": float(cons["void_ratio"]), "stalled": bool(cons.get("stalled", False)),
-                     "series": s}
+        out[kind] = {
+            "phi_peak": summ["phi_peak"],
+            "phi_cs": summ["phi_cv"],
+            "cs_found": bool(summ["cs_found"]),
+            # past the peak: it is not the last point and the angle fell from it by a degree
+            "peak_reached": bool(k < len(ph) - 1 and ph[k] - ph[-1] > 1.0),
+            "void_ratio_0": float(cons["void_ratio"]),
+            "stalled": bool(cons.get("stalled", False)),
+            "series": s,
+        }
     out["seconds"] = time.perf_counter() - t0
     return out
 
@@ -224,25 +284,36 @@ def run(cfg: dict | None = None, workers: int = 1) -> dict:
         sd = float(d.std(ddof=1)) if n > 1 else float("nan")
         spread = (lambda x: float(x.std(ddof=1))) if n > 1 else (lambda x: float("nan"))
         t = float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0 else float("nan")
-        stats[q] = {"parents": (float(a.mean()), spread(a)), "clones": (float(b.mean()), spread(b)),
-                    "difference": (float(d.mean()), sd), "t": t, "n": n}
+        stats[q] = {
+            "parents": (float(a.mean()), spread(a)),
+            "clones": (float(b.mean()), spread(b)),
+            "difference": (float(d.mean()), sd),
+            "t": t,
+            "n": n,
+        }
     return {"config": cfg, "seeds": res, "stats": stats}
 
 
 def summary(out: dict) -> str:
     cfg = out["config"]
-    lines = [f"{cfg['dim']}D, {cfg['n_grains']} grains from {cfg['n_parents']} parents / {cfg['n_clones']} "
-             f"PCA clones, {100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}"]
+    lines = [
+        f"{cfg['dim']}D, {cfg['n_grains']} grains from {cfg['n_parents']} parents / {cfg['n_clones']} "
+        f"PCA clones, {100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}"
+    ]
     for r in out["seeds"]:
         pa, cl = r["parents"], r["clones"]
-        lines.append(f"  seed {r['seed']}: parents Phi_peak {pa['phi_peak']:.2f} Phi_cs {pa['phi_cs']:.2f} "
-                     f"(peak passed {pa['peak_reached']}, CS found {pa['cs_found']}) | clones Phi_peak "
-                     f"{cl['phi_peak']:.2f} Phi_cs {cl['phi_cs']:.2f} (peak passed {cl['peak_reached']}, CS found "
-                     f"{cl['cs_found']}); {r['seconds']:.0f} s")
+        lines.append(
+            f"  seed {r['seed']}: parents Phi_peak {pa['phi_peak']:.2f} Phi_cs {pa['phi_cs']:.2f} "
+            f"(peak passed {pa['peak_reached']}, CS found {pa['cs_found']}) | clones Phi_peak "
+            f"{cl['phi_peak']:.2f} Phi_cs {cl['phi_cs']:.2f} (peak passed {cl['peak_reached']}, CS found "
+            f"{cl['cs_found']}); {r['seconds']:.0f} s"
+        )
     for q, s in out["stats"].items():
         (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["clones"], s["difference"]
-        lines.append(f"{q}: parents {pm:.2f} +- {ps:.2f}, clones {cm:.2f} +- {cs:.2f}, "
-                     f"clones - parents {dm:+.2f} +- {ds:.2f} deg (t = {s['t']:.2f}, {s['n']} seeds)")
+        lines.append(
+            f"{q}: parents {pm:.2f} +- {ps:.2f}, clones {cm:.2f} +- {cs:.2f}, "
+            f"clones - parents {dm:+.2f} +- {ds:.2f} deg (t = {s['t']:.2f}, {s['n']} seeds)"
+        )
     return "\n".join(lines)
 
 

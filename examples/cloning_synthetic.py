@@ -81,7 +81,9 @@ def run(config: dict | None = None, progress: bool = False) -> dict:
     for method in ("thesis", "pca"):
         t0 = time.perf_counter()
         dna = extract_dna(cfg["parents"], mesh=cfg["knobs"].mesh_for(cfg["dim"], method))
-        clones = clone(dna, cfg["n_clones"], method=method, knobs=cfg["knobs"], seed=cfg["seed"] + 1, progress=progress)
+        clones = clone(
+            dna, cfg["n_clones"], method=method, knobs=cfg["knobs"], seed=cfg["seed"] + 1, progress=progress
+        )
         out[method] = {
             "dna": dna,
             "clones": clones,

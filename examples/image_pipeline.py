@@ -68,8 +68,13 @@ def setup(smoke: bool | None = None, dim: int = 2, seed: int = 0) -> dict:
         "dim": dim,
         "seed": seed,
         "n_grains": n,
-        "grains": dict(size=1.0, size_cv=0.15, rounding=(0.3, 0.8), elongation=(0.55, 1.0),
-                       cells_across=60 if dim == 2 else 24),
+        "grains": dict(
+            size=1.0,
+            size_cv=0.15,
+            rounding=(0.3, 0.8),
+            elongation=(0.55, 1.0),
+            cells_across=60 if dim == 2 else 24,
+        ),
         "gap": 0.005,  # in units of the mean grain size: about 1/3 pixel, closed by the blur
         "pixels_per_size": 70 if dim == 2 else 32,
         "blur": 1.0,
@@ -103,8 +108,9 @@ def run(config: dict | None = None) -> dict:
     truth = G.synthetic_parents(cfg["n_grains"], dim=cfg["dim"], seed=cfg["seed"], **cfg["grains"])
     cluster = G.touching_cluster(truth, gap=cfg["gap"] * cfg["grains"]["size"], seed=cfg["seed"] + 1)
     h = cfg["grains"]["size"] / cfg["pixels_per_size"]
-    image, truth_labels, origin = G.synthetic_scan(cluster, h, blur=cfg["blur"], noise=cfg["noise"],
-                                                   seed=cfg["seed"] + 2)
+    image, truth_labels, origin = G.synthetic_scan(
+        cluster, h, blur=cfg["blur"], noise=cfg["noise"], seed=cfg["seed"] + 2
+    )
     labels = G.segment_scan(image, **cfg["segment"])
     recovered = list(G.load_labels(labels, spacing=h).values())
     # the labels' grids sit at pixel index * h: put them in the scan's frame
@@ -115,8 +121,9 @@ def run(config: dict | None = None) -> dict:
     match = _match(recovered, truth_labels, origin, h)
     pairs = [(g, ref[m]) for g, m in zip(got, match) if m >= 0]
     err = {
-        "equivalent_diameter": np.array([abs(g.equivalent_diameter / r.equivalent_diameter - 1)
-                                         for g, r in pairs]),
+        "equivalent_diameter": np.array(
+            [abs(g.equivalent_diameter / r.equivalent_diameter - 1) for g, r in pairs]
+        ),
         "sphericity": np.array([abs(g.sphericity - r.sphericity) for g, r in pairs]),
         "aspect_ratio": np.array([abs(g.aspect_ratio - r.aspect_ratio) for g, r in pairs]),
         "roundness": np.array([abs(g.roundness - r.roundness) for g, r in pairs]),
@@ -134,8 +141,10 @@ def run(config: dict | None = None) -> dict:
         "matched": match,
         "pairs": pairs,
         "errors": err,
-        "mean_roundness": (float(np.mean([r.roundness for _, r in pairs])),
-                           float(np.mean([g.roundness for g, _ in pairs]))),
+        "mean_roundness": (
+            float(np.mean([r.roundness for _, r in pairs])),
+            float(np.mean([g.roundness for g, _ in pairs])),
+        ),
         "mean_r_in_px": mean_rin_px,
         "clones": clones,
         "report": G.mutation_report(got, clones),
@@ -146,14 +155,18 @@ def run(config: dict | None = None) -> dict:
 
 def summary(res: dict) -> str:
     cfg = res["config"]
-    lines = [f"{cfg['dim']}D scan {res['image'].shape}, pixel {res['pixel']:.4g} "
-             f"(mean inscribed radius {res['mean_r_in_px']:.1f} px), blur {cfg['blur']} px, noise {cfg['noise']}",
-             f"grains: {res['n_recovered']} recovered of {res['n_scanned']} scanned; "
-             f"{len(set(m for m in res['matched'] if m >= 0))} distinct true grains matched"]
+    lines = [
+        f"{cfg['dim']}D scan {res['image'].shape}, pixel {res['pixel']:.4g} "
+        f"(mean inscribed radius {res['mean_r_in_px']:.1f} px), blur {cfg['blur']} px, noise {cfg['noise']}",
+        f"grains: {res['n_recovered']} recovered of {res['n_scanned']} scanned; "
+        f"{len(set(m for m in res['matched'] if m >= 0))} distinct true grains matched",
+    ]
     for k, v in res["errors"].items():
         unit = " (relative)" if k == "equivalent_diameter" else ""
-        lines.append(f"  |error| {k:20s}{unit}: mean {v.mean():.4f}, std {v.std(ddof=1):.4f}, max {v.max():.4f} "
-                     f"over {len(v)} grains")
+        lines.append(
+            f"  |error| {k:20s}{unit}: mean {v.mean():.4f}, std {v.std(ddof=1):.4f}, max {v.max():.4f} "
+            f"over {len(v)} grains"
+        )
     true_r, got_r = res["mean_roundness"]
     lines.append(f"  mean roundness: true {true_r:.3f}, recovered {got_r:.3f}")
     lines.append(res["report"].table())

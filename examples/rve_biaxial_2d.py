@@ -21,9 +21,9 @@ servo-after-restore fix): 27.4 degrees at the full size (400 discs, 10 % axial s
 14 s; over its last 5 increments the stress ratio averages q/p = 0.32, i.e. ~19 degrees), 31.7
 degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; before the fix seeds 0-5
 gave 23-36 degrees: 40 discs of a 5:1 grading are far from a representative volume).
-``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
-servo held sigma_xx within 15 % of the confining pressure (measured: 8.4 % at the smoke size,
-2.7 % at the full size).
+``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke
+size, and that the servo held sigma_xx within 15 % of the confining pressure (measured: 8.4 %
+at the smoke size, 2.7 % at the full size).
 
 Run it:  ``python examples/rve_biaxial_2d.py`` (plots at the end), or ``FEMDEM_SMOKE=1 python
 examples/rve_biaxial_2d.py`` for the tiny size, or ``femdem rve scenes/rve_biaxial_2d.toml``.
@@ -82,10 +82,17 @@ def plot(out: dict, show: bool = True, path: str | None = None):
     """Stress ratio, volumetric strain and mobilized friction angle against the axial strain."""
     from rve.diagnostics import plot_drained
 
-    return plot_drained(out["axial_strain"], out["q_over_p"], out["volumetric_strain"], out["friction_angle"],
-                        title=f"2D drained biaxial, {out['result'].packing['n']} discs: "
-                              f"peak friction angle {out['peak_friction_angle']:.1f} deg",
-                        peak=out["peak_friction_angle"], path=path, show=show)
+    return plot_drained(
+        out["axial_strain"],
+        out["q_over_p"],
+        out["volumetric_strain"],
+        out["friction_angle"],
+        title=f"2D drained biaxial, {out['result'].packing['n']} discs: "
+        f"peak friction angle {out['peak_friction_angle']:.1f} deg",
+        peak=out["peak_friction_angle"],
+        path=path,
+        show=show,
+    )
 
 
 if __name__ == "__main__":
@@ -93,6 +100,8 @@ if __name__ == "__main__":
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # a checkout, not installed
     o = run(setup(), progress=True)
-    print(f"peak mobilized friction angle: {o['peak_friction_angle']:.2f} deg; "
-          f"max lateral stress error {100 * o['lateral_stress_error']:.1f} %; output in {o['result'].out_dir}")
+    print(
+        f"peak mobilized friction angle: {o['peak_friction_angle']:.2f} deg; "
+        f"max lateral stress error {100 * o['lateral_stress_error']:.1f} %; output in {o['result'].out_dir}"
+    )
     plot(o, path=os.path.join(o["result"].out_dir, "summary.png"))

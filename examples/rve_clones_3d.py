@@ -90,23 +90,57 @@ from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
 SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
 
 
-
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     small = smoke_requested(smoke)
-    common = {"pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 4000.0, "d_low": 0.8,
-              "d_high": 1.2, "initial_solid_fraction": 0.1, "max_elongation": 2.2, "local_damping": 0.3,
-              "consolidation_gain": 0.01, "shear_gain": 0.02, "consolidation_tol": 0.02, "unbalanced_tol": 0.05,
-              "inertial_number": 1e-3, "cells_across": 12, "seed": 0,
-              "parents_kw": {"size": 1.0, "size_cv": 0.2, "elongation": (0.6, 1.0), "flatness": (0.6, 1.0),
-                             "rounding": (0.3, 0.8)}}
+    common = {
+        "pressure": 100.0,
+        "mu": 0.5,
+        "compaction_mu": 0.1,
+        "stiffness_ratio": 4000.0,
+        "d_low": 0.8,
+        "d_high": 1.2,
+        "initial_solid_fraction": 0.1,
+        "max_elongation": 2.2,
+        "local_damping": 0.3,
+        "consolidation_gain": 0.01,
+        "shear_gain": 0.02,
+        "consolidation_tol": 0.02,
+        "unbalanced_tol": 0.05,
+        "inertial_number": 1e-3,
+        "cells_across": 12,
+        "seed": 0,
+        "parents_kw": {
+            "size": 1.0,
+            "size_cv": 0.2,
+            "elongation": (0.6, 1.0),
+            "flatness": (0.6, 1.0),
+            "rounding": (0.3, 0.8),
+        },
+    }
     if small:
-        cfg = {**common, "n_parents": 12, "n_clones": 16, "n_templates": 6, "node_spacing": 0.2, "n_grains": 24,
-               "axial_strain": 0.03, "increments": 6}
+        cfg = {
+            **common,
+            "n_parents": 12,
+            "n_clones": 16,
+            "n_templates": 6,
+            "node_spacing": 0.2,
+            "n_grains": 24,
+            "axial_strain": 0.03,
+            "increments": 6,
+        }
     else:
-        cfg = {**common, "n_parents": 24, "n_clones": 32, "n_templates": 12, "node_spacing": 0.15, "n_grains": 64,
-               "axial_strain": 0.20, "increments": 40}
+        cfg = {
+            **common,
+            "n_parents": 24,
+            "n_clones": 32,
+            "n_templates": 12,
+            "node_spacing": 0.15,
+            "n_grains": 64,
+            "axial_strain": 0.20,
+            "increments": 40,
+        }
     cfg["out_dir"] = out_dir or ("results/rve_clones_3d" + ("_smoke" if small else ""))
     return cfg
 
@@ -114,20 +148,33 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
 def make_library(cfg: dict) -> dict:
     """Parents -> PCA clones -> elongation filter -> clone library on disk -> loaded back."""
     t = time.perf_counter()
-    parents = synthetic_parents(cfg["n_parents"], dim=3, seed=cfg["seed"], cells_across=cfg["cells_across"],
-                                **cfg["parents_kw"])
+    parents = synthetic_parents(
+        cfg["n_parents"], dim=3, seed=cfg["seed"], cells_across=cfg["cells_across"], **cfg["parents_kw"]
+    )
     knobs = CloningKnobs(cells_across=cfg["cells_across"])
     dna = extract_dna(parents, mesh=knobs.mesh_for(3, "pca"))
     clones = clone(dna, cfg["n_clones"], method="pca", knobs=knobs, seed=cfg["seed"] + 1)
     kept = select_clones(clones, max_elongation=cfg["max_elongation"], count=cfg["n_templates"])
     os.makedirs(cfg["out_dir"], exist_ok=True)
     path = os.path.join(cfg["out_dir"], "clones_3d.npz")
-    save_clones(path, kept, template_kw={"max_node_spacing_fraction": cfg["node_spacing"]},
-                extra_meta={"max_elongation": cfg["max_elongation"], "parents": "synthetic_parents"})
+    save_clones(
+        path,
+        kept,
+        template_kw={"max_node_spacing_fraction": cfg["node_spacing"]},
+        extra_meta={"max_elongation": cfg["max_elongation"], "parents": "synthetic_parents"},
+    )
     lib = load_library(path)
-    return {"path": path, "library": lib, "dna": dna, "clones": clones, "kept": kept,
-            "report_all": mutation_report(dna, clones), "report_kept": mutation_report(dna, kept),
-            "nodes": np.array([tp.n_nodes for tp in lib.templates]), "seconds": time.perf_counter() - t}
+    return {
+        "path": path,
+        "library": lib,
+        "dna": dna,
+        "clones": clones,
+        "kept": kept,
+        "report_all": mutation_report(dna, clones),
+        "report_kept": mutation_report(dna, kept),
+        "nodes": np.array([tp.n_nodes for tp in lib.templates]),
+        "seconds": time.perf_counter() - t,
+    }
 
 
 def make_cell(cfg: dict, lib):
@@ -135,12 +182,24 @@ def make_cell(cfg: dict, lib):
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
     kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean  # volumetric law, 3D: force / length^3
     law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
-    spec = PackingSpec(n=cfg["n_grains"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-                       seed=cfg["seed"], initial_solid_fraction=cfg["initial_solid_fraction"])
-    cell = generate(pack_templates(lib.templates), spec, law, mode="periodic", local_damping=cfg["local_damping"])
+    spec = PackingSpec(
+        n=cfg["n_grains"],
+        sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+        seed=cfg["seed"],
+        initial_solid_fraction=cfg["initial_solid_fraction"],
+    )
+    cell = generate(
+        pack_templates(lib.templates), spec, law, mode="periodic", local_damping=cfg["local_damping"]
+    )
     t = time.perf_counter()
-    summ = consolidate(cell, cfg["pressure"], compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
-                       unbalanced_tol=cfg["unbalanced_tol"], servo_gain=cfg["consolidation_gain"])
+    summ = consolidate(
+        cell,
+        cfg["pressure"],
+        compaction_mu=cfg["compaction_mu"],
+        tol=cfg["consolidation_tol"],
+        unbalanced_tol=cfg["unbalanced_tol"],
+        servo_gain=cfg["consolidation_gain"],
+    )
     summ["seconds"] = time.perf_counter() - t
     cell.strain[:] = 0.0
     cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])  # the lateral stress servo
@@ -159,8 +218,18 @@ def triaxial(cell, cfg: dict) -> dict:
     de[2] = -de_ax
     target = np.full(6, np.nan)
     target[:2] = -p
-    rows = {"axial_strain": [], "volumetric_strain": [], "s_xx": [], "s_yy": [], "s_zz": [], "p": [], "q": [],
-            "friction_angle": [], "void_ratio": [], "coordination": []}
+    rows = {
+        "axial_strain": [],
+        "volumetric_strain": [],
+        "s_xx": [],
+        "s_yy": [],
+        "s_zz": [],
+        "p": [],
+        "q": [],
+        "friction_angle": [],
+        "void_ratio": [],
+        "coordination": [],
+    }
 
     def record(r):
         s = r.stress_tensor
@@ -192,40 +261,69 @@ def run(cfg: dict | None = None) -> dict:
     cell, cons = make_cell(cfg, lib["library"])
     shear = triaxial(cell, cfg)
     lateral = np.stack([shear["s_xx"], shear["s_yy"]])
-    return {"config": cfg, "library": lib, "consolidation": cons, "shear": shear, "cell": cell,
-            "phi_peak": float(np.max(shear["friction_angle"])),
-            "number": float(np.max(shear["friction_angle"])),
-            "lateral_stress_error": float(np.max(np.abs(-lateral / cfg["pressure"] - 1.0))),
-            "seconds": {"library": lib["seconds"], "consolidation": cons["seconds"], "shear": shear["seconds"],
-                        "total": time.perf_counter() - t0}}
+    return {
+        "config": cfg,
+        "library": lib,
+        "consolidation": cons,
+        "shear": shear,
+        "cell": cell,
+        "phi_peak": float(np.max(shear["friction_angle"])),
+        "number": float(np.max(shear["friction_angle"])),
+        "lateral_stress_error": float(np.max(np.abs(-lateral / cfg["pressure"] - 1.0))),
+        "seconds": {
+            "library": lib["seconds"],
+            "consolidation": cons["seconds"],
+            "shear": shear["seconds"],
+            "total": time.perf_counter() - t0,
+        },
+    }
 
 
 def summary(out: dict) -> dict:
     lib, cons, sh = out["library"], out["consolidation"], out["shear"]
     rk = lib["report_kept"].rows
-    return {"templates": len(lib["library"].templates), "clones_generated": len(lib["clones"]),
-            "elongation_kept_max": float(lib["kept"].elongation.max()),
-            "elongation_all": lib["clones"].elongation.round(3).tolist(),
-            "nodes_mean": float(lib["nodes"].mean()), "nodes_max": int(lib["nodes"].max()),
-            "grains": out["config"]["n_grains"], "consolidation_steps": cons["steps"], "p_consolidated": cons["p"],
-            "void_ratio_consolidated": cons["void_ratio"], "coordination_consolidated": cons["coordination"],
-            "shear_steps": sh["steps"], "phi_peak": out["phi_peak"], "phi_end": float(sh["friction_angle"][-1]),
-            "volumetric_strain_end": float(sh["volumetric_strain"][-1]),
-            "lateral_stress_error": out["lateral_stress_error"],
-            "aspect_ratio_mean_error_kept": rk["aspect_ratio"]["mean_error"],
-            "aspect_ratio_mean_error_all": lib["report_all"].rows["aspect_ratio"]["mean_error"],
-            "seconds": out["seconds"]}
+    return {
+        "templates": len(lib["library"].templates),
+        "clones_generated": len(lib["clones"]),
+        "elongation_kept_max": float(lib["kept"].elongation.max()),
+        "elongation_all": lib["clones"].elongation.round(3).tolist(),
+        "nodes_mean": float(lib["nodes"].mean()),
+        "nodes_max": int(lib["nodes"].max()),
+        "grains": out["config"]["n_grains"],
+        "consolidation_steps": cons["steps"],
+        "p_consolidated": cons["p"],
+        "void_ratio_consolidated": cons["void_ratio"],
+        "coordination_consolidated": cons["coordination"],
+        "shear_steps": sh["steps"],
+        "phi_peak": out["phi_peak"],
+        "phi_end": float(sh["friction_angle"][-1]),
+        "volumetric_strain_end": float(sh["volumetric_strain"][-1]),
+        "lateral_stress_error": out["lateral_stress_error"],
+        "aspect_ratio_mean_error_kept": rk["aspect_ratio"]["mean_error"],
+        "aspect_ratio_mean_error_all": lib["report_all"].rows["aspect_ratio"]["mean_error"],
+        "seconds": out["seconds"],
+    }
 
 
 def plot(out: dict, path: str):
     from rve.diagnostics import plot_drained
 
     sh, cfg = out["shear"], out["config"]
-    title = (f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
-             f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
-             f"peak friction angle {out['phi_peak']:.1f} deg")
-    return plot_drained(sh["axial_strain"], sh["q"] / sh["p"], sh["volumetric_strain"], sh["friction_angle"],
-                        title=title, peak=out["phi_peak"], path=path, dpi=110)
+    title = (
+        f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
+        f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
+        f"peak friction angle {out['phi_peak']:.1f} deg"
+    )
+    return plot_drained(
+        sh["axial_strain"],
+        sh["q"] / sh["p"],
+        sh["volumetric_strain"],
+        sh["friction_angle"],
+        title=title,
+        peak=out["phi_peak"],
+        path=path,
+        dpi=110,
+    )
 
 
 if __name__ == "__main__":

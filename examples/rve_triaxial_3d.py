@@ -16,8 +16,8 @@ peak mobilized friction angles (Mohr-Coulomb, sin phi = (s1 - s3) / (s1 + s3)) o
 Measured here (2026-12-17, after the servo-after-restore fix): 29.6 degrees at the full size
 (300 spheres, 10 % axial strain, seed 0, 14 s), 29.9 degrees at the smoke size
 (``FEMDEM_SMOKE=1``: 40 spheres, 3 %, seed 0; before the fix seeds 0-5 gave 27-38 degrees).
-``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size and that both
-lateral stresses stayed within 15 % of the confining pressure (measured: 8.2 % at the smoke
+``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke
+size and that both lateral stresses stayed within 15 % of the confining pressure (measured: 8.2 % at the smoke
 size, 2.6 % at the full size).
 
 Run it:  ``python examples/rve_triaxial_3d.py`` (plots at the end), ``FEMDEM_SMOKE=1 python
@@ -80,10 +80,17 @@ def plot(out: dict, show: bool = True, path: str | None = None):
     """Stress ratio, volumetric strain and mobilized friction angle against the axial strain."""
     from rve.diagnostics import plot_drained
 
-    return plot_drained(out["axial_strain"], out["q_over_p"], out["volumetric_strain"], out["friction_angle"],
-                        title=f"3D drained triaxial, {out['result'].packing['n']} spheres: "
-                              f"peak friction angle {out['peak_friction_angle']:.1f} deg",
-                        peak=out["peak_friction_angle"], path=path, show=show)
+    return plot_drained(
+        out["axial_strain"],
+        out["q_over_p"],
+        out["volumetric_strain"],
+        out["friction_angle"],
+        title=f"3D drained triaxial, {out['result'].packing['n']} spheres: "
+        f"peak friction angle {out['peak_friction_angle']:.1f} deg",
+        peak=out["peak_friction_angle"],
+        path=path,
+        show=show,
+    )
 
 
 if __name__ == "__main__":
@@ -91,6 +98,8 @@ if __name__ == "__main__":
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # a checkout, not installed
     o = run(setup(), progress=True)
-    print(f"peak mobilized friction angle: {o['peak_friction_angle']:.2f} deg; "
-          f"max lateral stress error {100 * o['lateral_stress_error']:.1f} %; output in {o['result'].out_dir}")
+    print(
+        f"peak mobilized friction angle: {o['peak_friction_angle']:.2f} deg; "
+        f"max lateral stress error {100 * o['lateral_stress_error']:.1f} %; output in {o['result'].out_dir}"
+    )
     plot(o, path=os.path.join(o["result"].out_dir, "summary.png"))

@@ -1,4 +1,11 @@
 """Moved to :mod:`rve.grains.library`; this path is kept for one release."""
 
-from .grains.library import (FORMAT, VERSION, CloneLibrary, is_library, load_library, save_clones,  # noqa: F401
-                             save_library)
+from .grains.library import (
+    FORMAT,
+    VERSION,
+    CloneLibrary,
+    is_library,
+    load_library,
+    save_clones,  # noqa: F401
+    save_library,
+)

@@ -1,4 +1,7 @@
-"""Moved to :mod:`rve.grains` (labels, scan, synthetic) and :mod:`rve.geometry.convex`; kept for one release."""
+"""Moved to :mod:`rve.grains` (labels, scan, synthetic) and :mod:`rve.geometry.convex`.
+
+This path is kept for one release.
+"""
 
 from .geometry.convex import convex_levelset, convex_sdf  # noqa: F401
 from .grains.labels import load_labels, mask_to_levelset, read_labels  # noqa: F401

@@ -19,28 +19,87 @@ The names, their outputs, thesis equations and conventions are in docs/diagnosti
 """
 
 from . import ccb
-from .criteria import detect_critical_state, detect_peak, dilation_series, moving_average, rates, summarize_test
+from .criteria import (
+    detect_critical_state,
+    detect_peak,
+    dilation_series,
+    moving_average,
+    rates,
+    summarize_test,
+)
 from .csl import CSL_PRESSURES_KPA, csl_pressures, fit_csl
 from .dilatancy import STRESS_DILATANCY_MODELS, stress_dilatancy, stress_dilatancy_table
 from .evaluation import Evaluation
 from .knobs import DiagnosticKnobs
-from .micro import (ccb_kinematics, classify_mechanisms, contact_frame, contact_p_tau, dilation_angle_of,
-                    force_sums, principal_2d, wall_pseudo_contacts)
+from .micro import (
+    ccb_kinematics,
+    classify_mechanisms,
+    contact_frame,
+    contact_p_tau,
+    dilation_angle_of,
+    force_sums,
+    principal_2d,
+    wall_pseudo_contacts,
+)
 from .plots import plot_ccb, plot_csl, plot_drained, plot_fluctuating_velocity, plot_series
 from .registry import Diagnostic, names, outputs_of, register
-from .studies import (CHAPTER2_CCB_NAMES, CHAPTER2_NAMES, critical_state_line, parallel_map, run_biaxial,
-                      run_stage, save_run)
+from .studies import (
+    CHAPTER2_CCB_NAMES,
+    CHAPTER2_NAMES,
+    critical_state_line,
+    parallel_map,
+    run_biaxial,
+    run_stage,
+    save_run,
+)
 from .tracker import STATE_VERSION, DiagnosticsTracker
 from .velocity import fluctuating_velocity
 
 #: the built-in names (``names()`` also lists any registered since)
 NAMES: tuple[str, ...] = names()
 
-__all__ = ["NAMES", "STATE_VERSION", "CHAPTER2_NAMES", "CHAPTER2_CCB_NAMES", "CSL_PRESSURES_KPA",
-           "STRESS_DILATANCY_MODELS", "Diagnostic", "DiagnosticKnobs", "DiagnosticsTracker", "Evaluation", "ccb",
-           "ccb_kinematics", "classify_mechanisms", "contact_frame", "contact_p_tau", "critical_state_line",
-           "csl_pressures", "detect_critical_state", "detect_peak", "dilation_angle_of", "dilation_series",
-           "fit_csl", "fluctuating_velocity", "force_sums", "moving_average", "names", "outputs_of", "parallel_map",
-           "plot_ccb", "plot_csl", "plot_drained", "plot_fluctuating_velocity", "plot_series", "principal_2d",
-           "rates", "register", "run_biaxial", "run_stage", "save_run", "stress_dilatancy", "stress_dilatancy_table",
-           "summarize_test", "wall_pseudo_contacts"]
+__all__ = [
+    "NAMES",
+    "STATE_VERSION",
+    "CHAPTER2_NAMES",
+    "CHAPTER2_CCB_NAMES",
+    "CSL_PRESSURES_KPA",
+    "STRESS_DILATANCY_MODELS",
+    "Diagnostic",
+    "DiagnosticKnobs",
+    "DiagnosticsTracker",
+    "Evaluation",
+    "ccb",
+    "ccb_kinematics",
+    "classify_mechanisms",
+    "contact_frame",
+    "contact_p_tau",
+    "critical_state_line",
+    "csl_pressures",
+    "detect_critical_state",
+    "detect_peak",
+    "dilation_angle_of",
+    "dilation_series",
+    "fit_csl",
+    "fluctuating_velocity",
+    "force_sums",
+    "moving_average",
+    "names",
+    "outputs_of",
+    "parallel_map",
+    "plot_ccb",
+    "plot_csl",
+    "plot_drained",
+    "plot_fluctuating_velocity",
+    "plot_series",
+    "principal_2d",
+    "rates",
+    "register",
+    "run_biaxial",
+    "run_stage",
+    "save_run",
+    "stress_dilatancy",
+    "stress_dilatancy_table",
+    "summarize_test",
+    "wall_pseudo_contacts",
+]

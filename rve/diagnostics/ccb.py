@@ -160,8 +160,10 @@ def build(pos, i, j, branch, h=None, periodic=(False, False), window=None, centr
         if h is None:
             raise ValueError("ccb.build: a periodic cell needs h (cell vectors as columns)")
         if window is None:
-            raise ValueError("ccb.build: a periodic cell has no outer boundary; give window in (0, 1) "
-                             f"(e.g. {DEFAULT_PERIODIC_WINDOW})")
+            raise ValueError(
+                "ccb.build: a periodic cell has no outer boundary; give window in (0, 1) "
+                f"(e.g. {DEFAULT_PERIODIC_WINDOW})"
+            )
         H = np.asarray(h, float)
         origin = np.zeros(2)
     else:
@@ -249,5 +251,13 @@ def link_vectors(points) -> np.ndarray:
     return np.roll(p, -1, axis=0) - p
 
 
-__all__ = ["CCB", "DEFAULT_PERIODIC_WINDOW", "build", "from_cell", "outer_face", "polygon_area",
-           "strain_increment", "link_vectors"]
+__all__ = [
+    "CCB",
+    "DEFAULT_PERIODIC_WINDOW",
+    "build",
+    "from_cell",
+    "outer_face",
+    "polygon_area",
+    "strain_increment",
+    "link_vectors",
+]

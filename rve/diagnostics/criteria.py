@@ -13,7 +13,14 @@ import numpy as np
 
 from .knobs import DiagnosticKnobs
 
-__all__ = ["detect_peak", "detect_critical_state", "rates", "dilation_series", "moving_average", "summarize_test"]
+__all__ = [
+    "detect_peak",
+    "detect_critical_state",
+    "rates",
+    "dilation_series",
+    "moving_average",
+    "summarize_test",
+]
 
 
 def detect_peak(values, drop) -> int:
@@ -40,10 +47,10 @@ def _cs_window_ok(eps_s, phi, eps_v, end, knobs: DiagnosticKnobs, after=0) -> in
     s = max(s, 0)
     if s < after or end - s + 1 < knobs.cs_min_points:
         return -1
-    x = eps_s[s:end + 1]
-    if abs(_slope(x, phi[s:end + 1])) * w > knobs.cs_friction_tol_deg:
+    x = eps_s[s : end + 1]
+    if abs(_slope(x, phi[s : end + 1])) * w > knobs.cs_friction_tol_deg:
         return -1
-    if abs(_slope(x, eps_v[s:end + 1])) > knobs.cs_dilatancy_tol:
+    if abs(_slope(x, eps_v[s : end + 1])) > knobs.cs_dilatancy_tol:
         return -1
     return s
 
@@ -97,15 +104,20 @@ def moving_average(x, k=3) -> np.ndarray:
     out = np.full(x.shape, np.nan)
     h = k // 2
     for i in range(x.shape[0]):
-        seg = x[max(0, i - h):i + h + 1]
+        seg = x[max(0, i - h) : i + h + 1]
         seg = seg[np.isfinite(seg)]
         if seg.size:
             out[i] = seg.mean()
     return out
 
 
-def summarize_test(series: dict, knobs: DiagnosticKnobs | None = None, psi_key="dilation_angle_micro",
-                   smooth=3, residual_fraction=0.25) -> dict:
+def summarize_test(
+    series: dict,
+    knobs: DiagnosticKnobs | None = None,
+    psi_key="dilation_angle_micro",
+    smooth=3,
+    residual_fraction=0.25,
+) -> dict:
     """Peak friction, residual (critical-state) friction, maximum dilation of one test.
 
     series: arrays by output name (as ``run_biaxial`` returns), with equivalent_strain,
@@ -126,11 +138,16 @@ def summarize_test(series: dict, knobs: DiagnosticKnobs | None = None, psi_key="
         sl = slice(int(math.floor((1 - residual_fraction) * es.shape[0])), None)
     psi = np.asarray(series[psi_key], float) if psi_key in series else dilation_series(es, ev)
     psi_s = moving_average(psi, smooth)
-    out = {"phi_peak": float(ph[kp]), "strain_at_peak": float(es[kp]), "phi_cv": float(np.nanmean(ph[sl])),
-           "psi_max": float(np.nanmax(psi_s)) if np.any(np.isfinite(psi_s)) else float("nan"),
-           "cs_found": cs >= 0, "strain_at_cs": float(es[cs]) if cs >= 0 else float("nan"),
-           "e_cs": float(np.nanmean(series["void_ratio"][sl])) if "void_ratio" in series else float("nan"),
-           "p_cs": float(np.nanmean(series["p"][sl])) if "p" in series else float("nan")}
+    out = {
+        "phi_peak": float(ph[kp]),
+        "strain_at_peak": float(es[kp]),
+        "phi_cv": float(np.nanmean(ph[sl])),
+        "psi_max": float(np.nanmax(psi_s)) if np.any(np.isfinite(psi_s)) else float("nan"),
+        "cs_found": cs >= 0,
+        "strain_at_cs": float(es[cs]) if cs >= 0 else float("nan"),
+        "e_cs": float(np.nanmean(series["void_ratio"][sl])) if "void_ratio" in series else float("nan"),
+        "p_cs": float(np.nanmean(series["p"][sl])) if "p" in series else float("nan"),
+    }
     if "sliding_percentage" in series:
         out["sliding_cs"] = float(np.nanmean(np.asarray(series["sliding_percentage"], float)[sl]))
         out["sliding_max"] = float(np.nanmax(series["sliding_percentage"]))

@@ -1,4 +1,7 @@
-"""The critical state line: the thesis' pressures and the least-squares fit e = Gamma - lambda log10(p / p_ref)."""
+"""The critical state line: the thesis' pressures and the least-squares fit.
+
+e = Gamma - lambda log10(p / p_ref) through the critical states of a pressure sweep.
+"""
 
 from __future__ import annotations
 
@@ -23,5 +26,9 @@ def fit_csl(p, e, p_ref) -> dict:
     (gamma, lam), *_ = np.linalg.lstsq(A, y, rcond=None)
     res = y - A @ np.array([gamma, lam])
     ss = float(np.sum((y - y.mean()) ** 2))
-    return {"lambda": float(lam), "Gamma": float(gamma), "p_ref": float(p_ref),
-            "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0}
+    return {
+        "lambda": float(lam),
+        "Gamma": float(gamma),
+        "p_ref": float(p_ref),
+        "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0,
+    }

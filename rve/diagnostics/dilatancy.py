@@ -11,8 +11,10 @@ __all__ = ["STRESS_DILATANCY_MODELS", "stress_dilatancy", "stress_dilatancy_tabl
 
 STRESS_DILATANCY_MODELS = {
     "sawtooth": ("Phi_peak = psi_max + Phi_cv", lambda psi, cv: psi + cv),
-    "taylor": ("tan Phi_peak = tan psi_max + tan Phi_cv",
-               lambda psi, cv: math.degrees(math.atan(math.tan(math.radians(psi)) + math.tan(math.radians(cv))))),
+    "taylor": (
+        "tan Phi_peak = tan psi_max + tan Phi_cv",
+        lambda psi, cv: math.degrees(math.atan(math.tan(math.radians(psi)) + math.tan(math.radians(cv)))),
+    ),
     "bolton": ("Phi_peak = 0.8 psi_max + Phi_cv", lambda psi, cv: 0.8 * psi + cv),
 }
 
@@ -26,16 +28,21 @@ def stress_dilatancy(phi_peak, phi_cv, psi_max) -> dict:
     tp = math.tan(math.radians(phi_peak))
     for k, (_, f) in STRESS_DILATANCY_MODELS.items():
         pred = f(psi_max, phi_cv)
-        out[k] = {"predicted": pred, "error_percent": 100.0 * abs(pred - phi_peak) / phi_peak,
-                  "error_percent_tan": 100.0 * abs(math.tan(math.radians(pred)) - tp) / tp}
+        out[k] = {
+            "predicted": pred,
+            "error_percent": 100.0 * abs(pred - phi_peak) / phi_peak,
+            "error_percent_tan": 100.0 * abs(math.tan(math.radians(pred)) - tp) / tp,
+        }
     return out
 
 
 def stress_dilatancy_table(rows) -> tuple[list, str]:
     """rows: dicts with mu, phi_peak, phi_cv, psi_max. Returns (records, text table)."""
     recs = []
-    lines = [f"{'mu':>5} {'Phi_peak':>9} {'Phi_cv':>7} {'psi_max':>8} " +
-             " ".join(f"{k + ' err%':>13}" for k in STRESS_DILATANCY_MODELS)]
+    lines = [
+        f"{'mu':>5} {'Phi_peak':>9} {'Phi_cv':>7} {'psi_max':>8} "
+        + " ".join(f"{k + ' err%':>13}" for k in STRESS_DILATANCY_MODELS)
+    ]
     for r in rows:
         sd = stress_dilatancy(r["phi_peak"], r["phi_cv"], r["psi_max"])
         rec = dict(r)
@@ -43,10 +50,19 @@ def stress_dilatancy_table(rows) -> tuple[list, str]:
             rec[k + "_error"] = v["error_percent"]
             rec[k + "_predicted"] = v["predicted"]
         recs.append(rec)
-        lines.append(f"{r['mu']:5.2f} {r['phi_peak']:9.2f} {r['phi_cv']:7.2f} {r['psi_max']:8.2f} " +
-                     " ".join(f"{sd[k]['error_percent']:13.2f}" for k in STRESS_DILATANCY_MODELS))
-    means = {k: float(np.mean([rec[k + "_error"] for rec in recs])) for k in STRESS_DILATANCY_MODELS} if recs else {}
+        lines.append(
+            f"{r['mu']:5.2f} {r['phi_peak']:9.2f} {r['phi_cv']:7.2f} {r['psi_max']:8.2f} "
+            + " ".join(f"{sd[k]['error_percent']:13.2f}" for k in STRESS_DILATANCY_MODELS)
+        )
+    means = (
+        {k: float(np.mean([rec[k + "_error"] for rec in recs])) for k in STRESS_DILATANCY_MODELS}
+        if recs
+        else {}
+    )
     if recs:
-        lines.append("mean errors: " + ", ".join(f"{k} {v:.2f} %" for k, v in means.items()) +
-                     f"; best: {min(means, key=means.get)}")
+        lines.append(
+            "mean errors: "
+            + ", ".join(f"{k} {v:.2f} %" for k, v in means.items())
+            + f"; best: {min(means, key=means.get)}"
+        )
     return recs, "\n".join(lines)

@@ -74,6 +74,7 @@ class Evaluation:
                 wb, wf, wn = wall_pseudo_contacts(self.sim)
                 b, f, n = np.concatenate([b, wb]), np.concatenate([f, wf]), np.concatenate([n, wn])
             return b, f, n
+
         return self._get("all_contacts", make)
 
     @property
@@ -88,6 +89,7 @@ class Evaluation:
     @property
     def applied_increment(self):
         """Applied strain increment (dim, dim) since the previous evaluation (None at the first)."""
+
         def make():
             if self._strain_increment is not None:
                 return strain_to_tensor(np.asarray(self._strain_increment, float), self.dim)
@@ -95,6 +97,7 @@ class Evaluation:
             if t._strain_prev is None or getattr(self.cell, "strain", None) is None:
                 return None
             return strain_to_tensor(np.asarray(self.cell.strain, float) - t._strain_prev, self.dim)
+
         return self._get("de", make)
 
     @property
@@ -146,4 +149,5 @@ class Evaluation:
             eps, grad, area = _ccb.strain_increment(p0, p0 + du)
             kin = ccb_kinematics(p0, u0, du_rel, dt if dt > 0 else 1.0)
             return {"eps": eps, "grad": grad, "area": area, "links": g.shape[0], "kin": kin}
+
         return self._get("ccb_interval", make)

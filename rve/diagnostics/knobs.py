@@ -45,8 +45,14 @@ class DiagnosticKnobs:
     rattler_contacts: int = 1
 
     def __post_init__(self):
-        for name in ("peak_drop_deg", "cs_window", "cs_friction_tol_deg", "cs_dilatancy_tol", "static_tol",
-                     "rolling_ratio"):
+        for name in (
+            "peak_drop_deg",
+            "cs_window",
+            "cs_friction_tol_deg",
+            "cs_dilatancy_tol",
+            "static_tol",
+            "rolling_ratio",
+        ):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"diagnostics.{name}: {v!r}; allowed: a finite value > 0")

@@ -56,66 +56,127 @@ def _peak(ev):
     h = ev.history
     k = detect_peak(np.asarray(h["phi"]), ev.knobs.peak_drop_deg)
     kmax = int(np.argmax(h["phi"]))
-    return {"peak_reached": 1.0 if k >= 0 else 0.0, "friction_angle_peak": float(h["phi"][kmax]),
-            "strain_at_peak": float(h["eps_s"][kmax])}
+    return {
+        "peak_reached": 1.0 if k >= 0 else 0.0,
+        "friction_angle_peak": float(h["phi"][kmax]),
+        "strain_at_peak": float(h["eps_s"][kmax]),
+    }
 
 
-@register("critical_state", ("critical_state_reached", "strain_at_critical_state", "friction_angle_cs",
-                              "void_ratio_cs"), needs=("history",))
+@register(
+    "critical_state",
+    ("critical_state_reached", "strain_at_critical_state", "friction_angle_cs", "void_ratio_cs"),
+    needs=("history",),
+)
 def _critical_state(ev):
     t = ev.tracker
     h = ev.history
     kn = ev.knobs
     if t._cs_onset < 0:
         after = detect_peak(np.asarray(h["phi"]), kn.peak_drop_deg)
-        s = _cs_window_ok(np.asarray(h["eps_s"]), np.asarray(h["phi"]), np.asarray(h["eps_v"]),
-                          len(h["eps_s"]) - 1, kn, max(after, 0))
+        s = _cs_window_ok(
+            np.asarray(h["eps_s"]),
+            np.asarray(h["phi"]),
+            np.asarray(h["eps_v"]),
+            len(h["eps_s"]) - 1,
+            kn,
+            max(after, 0),
+        )
         if s >= 0:
             t._cs_onset = s
     if t._cs_onset < 0:
         nan = float("nan")
-        return {"critical_state_reached": 0.0, "strain_at_critical_state": nan, "friction_angle_cs": nan,
-                "void_ratio_cs": nan}
+        return {
+            "critical_state_reached": 0.0,
+            "strain_at_critical_state": nan,
+            "friction_angle_cs": nan,
+            "void_ratio_cs": nan,
+        }
     s = t._cs_onset
-    return {"critical_state_reached": 1.0, "strain_at_critical_state": float(h["eps_s"][s]),
-            "friction_angle_cs": float(np.mean(h["phi"][s:])), "void_ratio_cs": float(np.mean(h["e"][s:]))}
+    return {
+        "critical_state_reached": 1.0,
+        "strain_at_critical_state": float(h["eps_s"][s]),
+        "friction_angle_cs": float(np.mean(h["phi"][s:])),
+        "void_ratio_cs": float(np.mean(h["e"][s:])),
+    }
 
 
-@register("ccb_strain_rate", ("ccb_rate_xx", "ccb_rate_yy", "ccb_rate_xy", "applied_rate_xx",
-                               "applied_rate_yy", "applied_rate_xy", "ccb_rate_error", "ccb_links", "ccb_area"),
-           needs=("kinematics", "ccb"), dims=(2,))
+@register(
+    "ccb_strain_rate",
+    (
+        "ccb_rate_xx",
+        "ccb_rate_yy",
+        "ccb_rate_xy",
+        "applied_rate_xx",
+        "applied_rate_yy",
+        "applied_rate_xy",
+        "ccb_rate_error",
+        "ccb_links",
+        "ccb_area",
+    ),
+    needs=("kinematics", "ccb"),
+    dims=(2,),
+)
 def _ccb_strain_rate(ev):
     nan = float("nan")
     iv = ev.ccb_interval
     de = ev.applied_increment
     dt = ev.dt
     ar = de / dt if de is not None and dt > 0 else np.full((2, 2), nan)
-    out = {"applied_rate_xx": float(ar[0, 0]), "applied_rate_yy": float(ar[1, 1]), "applied_rate_xy": float(ar[0, 1])}
+    out = {
+        "applied_rate_xx": float(ar[0, 0]),
+        "applied_rate_yy": float(ar[1, 1]),
+        "applied_rate_xy": float(ar[0, 1]),
+    }
     if iv is None:
-        out.update({"ccb_rate_xx": nan, "ccb_rate_yy": nan, "ccb_rate_xy": nan, "ccb_rate_error": nan,
-                    "ccb_links": nan, "ccb_area": nan})
+        out.update(
+            {
+                "ccb_rate_xx": nan,
+                "ccb_rate_yy": nan,
+                "ccb_rate_xy": nan,
+                "ccb_rate_error": nan,
+                "ccb_links": nan,
+                "ccb_area": nan,
+            }
+        )
         return out
     r = iv["eps"] / dt
     na = float(np.linalg.norm(ar))
     err = float(np.linalg.norm(r - ar) / na) if na > 0 else nan
-    out.update({"ccb_rate_xx": float(r[0, 0]), "ccb_rate_yy": float(r[1, 1]), "ccb_rate_xy": float(r[0, 1]),
-                "ccb_rate_error": err, "ccb_links": float(iv["links"]), "ccb_area": float(iv["area"])})
+    out.update(
+        {
+            "ccb_rate_xx": float(r[0, 0]),
+            "ccb_rate_yy": float(r[1, 1]),
+            "ccb_rate_xy": float(r[0, 1]),
+            "ccb_rate_error": err,
+            "ccb_links": float(iv["links"]),
+            "ccb_area": float(iv["area"]),
+        }
+    )
     return out
 
 
-@register("dilation_angle", ("dilation_angle_micro", "dilation_angle_macro"), needs=("kinematics", "ccb"),
-           dims=(2,))
+@register(
+    "dilation_angle", ("dilation_angle_micro", "dilation_angle_macro"), needs=("kinematics", "ccb"), dims=(2,)
+)
 def _dilation_angle(ev):
     iv = ev.ccb_interval
     de = ev.applied_increment
-    micro = float(np.degrees(np.arcsin(np.clip(iv["kin"]["sin_psi"], -1, 1)))) if iv is not None \
-        and np.isfinite(iv["kin"]["sin_psi"]) else float("nan")
+    micro = (
+        float(np.degrees(np.arcsin(np.clip(iv["kin"]["sin_psi"], -1, 1))))
+        if iv is not None and np.isfinite(iv["kin"]["sin_psi"])
+        else float("nan")
+    )
     macro = dilation_angle_of(de) if de is not None else float("nan")
     return {"dilation_angle_micro": micro, "dilation_angle_macro": macro}
 
 
-@register("critical_state_criterion", ("cs_sum_d_ut_rate", "cs_sum_d_ddelta_ur", "cs_criterion_residual"),
-           needs=("kinematics", "ccb"), dims=(2,))
+@register(
+    "critical_state_criterion",
+    ("cs_sum_d_ut_rate", "cs_sum_d_ddelta_ur", "cs_criterion_residual"),
+    needs=("kinematics", "ccb"),
+    dims=(2,),
+)
 def _critical_state_criterion(ev):
     iv = ev.ccb_interval
     if iv is None:
@@ -123,8 +184,11 @@ def _critical_state_criterion(ev):
         return {"cs_sum_d_ut_rate": nan, "cs_sum_d_ddelta_ur": nan, "cs_criterion_residual": nan}
     A, B = iv["kin"]["A"], iv["kin"]["B"]
     den = abs(A) + abs(B)
-    return {"cs_sum_d_ut_rate": A, "cs_sum_d_ddelta_ur": B,
-            "cs_criterion_residual": (A - B) / den if den > 0 else float("nan")}
+    return {
+        "cs_sum_d_ut_rate": A,
+        "cs_sum_d_ddelta_ur": B,
+        "cs_criterion_residual": (A - B) / den if den > 0 else float("nan"),
+    }
 
 
 @register("sliding", ("sliding_percentage",))
@@ -134,8 +198,12 @@ def _sliding(ev):
     return {"sliding_percentage": 100.0 * float(c.n_sliding.sum()) / nodes if nodes else 0.0}
 
 
-@register("mechanisms", ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static"),
-           needs=("kinematics",), dims=(2,))
+@register(
+    "mechanisms",
+    ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static"),
+    needs=("kinematics",),
+    dims=(2,),
+)
 def _mechanisms(ev):
     keys = ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static")
     k = ev.kin
@@ -148,8 +216,18 @@ def _mechanisms(ev):
     lref = (float(np.max(np.abs(de))) if de is not None else 0.0) * dmean
     pos = ev.sim.state.pos
     sl = (c.n_sliding > 0) & (2 * c.n_sliding >= c.n_nodes)
-    code = classify_mechanisms(c.branch, c.point - pos[c.i], dx[c.i], dx[c.j], dth[c.i], dth[c.j], sl, lref,
-                               ev.knobs.static_tol, ev.knobs.rolling_ratio)
+    code = classify_mechanisms(
+        c.branch,
+        c.point - pos[c.i],
+        dx[c.i],
+        dx[c.j],
+        dth[c.i],
+        dth[c.j],
+        sl,
+        lref,
+        ev.knobs.static_tol,
+        ev.knobs.rolling_ratio,
+    )
     frac = np.bincount(code, minlength=4) / code.shape[0] * 100.0
     return {key: float(v) for key, v in zip(keys, frac)}
 

@@ -11,8 +11,16 @@ import math
 
 import numpy as np
 
-__all__ = ["contact_frame", "contact_p_tau", "force_sums", "wall_pseudo_contacts", "principal_2d",
-           "dilation_angle_of", "ccb_kinematics", "classify_mechanisms"]
+__all__ = [
+    "contact_frame",
+    "contact_p_tau",
+    "force_sums",
+    "wall_pseudo_contacts",
+    "principal_2d",
+    "dilation_angle_of",
+    "ccb_kinematics",
+    "classify_mechanisms",
+]
 
 
 def contact_frame(branch, force, normal) -> dict:
@@ -157,8 +165,9 @@ def ccb_kinematics(points0, u0, du, dt) -> dict:
     return {"sin_psi": sin_psi, "A": A, "B": B, "X": X, "Y": Y}
 
 
-def classify_mechanisms(branch, point, dx_i, dx_j, dth_i, dth_j, sliding, l_ref, static_tol=0.05,
-                        rolling_ratio=1.0) -> np.ndarray:
+def classify_mechanisms(
+    branch, point, dx_i, dx_j, dth_i, dth_j, sliding, l_ref, static_tol=0.05, rolling_ratio=1.0
+) -> np.ndarray:
     """Contact mechanisms over an interval (thesis Fig. 2.13, Table 2.2, App. A), 2D.
 
     branch (m, 2) d at the end of the interval; point (m, 2) contact points (i's frame);

@@ -1,4 +1,7 @@
-"""Plots of the diagnostics (matplotlib imported only when plotting): fields, CCB, CSL, series, drained tests."""
+"""Plots of the diagnostics: fields, CCB, CSL, series, drained tests.
+
+matplotlib is imported only when plotting.
+"""
 
 from __future__ import annotations
 
@@ -16,8 +19,11 @@ def plot_fluctuating_velocity(ax, pos, fluct, radius=None, title=None, cmap="vir
 
     mag = np.linalg.norm(fluct, axis=1)
     if radius is not None:
-        ax.add_collection(PatchCollection([Circle(p, r) for p, r in zip(pos, radius)], facecolor="0.9",
-                                          edgecolor="0.6", linewidth=0.2))
+        ax.add_collection(
+            PatchCollection(
+                [Circle(p, r) for p, r in zip(pos, radius)], facecolor="0.9", edgecolor="0.6", linewidth=0.2
+            )
+        )
     q = ax.quiver(pos[:, 0], pos[:, 1], fluct[:, 0], fluct[:, 1], mag, cmap=cmap, angles="xy")
     ax.set_aspect("equal")
     ax.autoscale_view()
@@ -33,8 +39,14 @@ def plot_ccb(ax, cell, loop=None, **kw):
 
     sim = cell.sim
     loop = loop or _ccb.from_cell(cell)
-    ax.add_collection(PatchCollection([Circle(p, r) for p, r in zip(sim.state.pos, sim.radius)],
-                                      facecolor="0.85", edgecolor="0.5", linewidth=0.2))
+    ax.add_collection(
+        PatchCollection(
+            [Circle(p, r) for p, r in zip(sim.state.pos, sim.radius)],
+            facecolor="0.85",
+            edgecolor="0.5",
+            linewidth=0.2,
+        )
+    )
     if loop is not None:
         p = np.vstack([loop.points, loop.points[:1]])
         ax.plot(p[:, 0], p[:, 1], "r-", lw=1.0, **kw)
@@ -47,8 +59,13 @@ def plot_csl(ax, result):
     p, e = result["p_cs"], result["e_cs"]
     ax.semilogx(p, e, "o", label="critical states")
     pp = np.geomspace(p.min(), p.max(), 50)
-    ax.semilogx(pp, result["Gamma"] - result["lambda"] * np.log10(pp / result["p_ref"]), "-",
-                label=f"CSL: lambda={result['lambda']:.4f}, Gamma={result['Gamma']:.4f} at p_ref={result['p_ref']:.3g}")
+    ax.semilogx(
+        pp,
+        result["Gamma"] - result["lambda"] * np.log10(pp / result["p_ref"]),
+        "-",
+        label=f"CSL: lambda={result['lambda']:.4f}, Gamma={result['Gamma']:.4f} "
+        f"at p_ref={result['p_ref']:.3g}",
+    )
     ax.set_xlabel("p")
     ax.set_ylabel("e")
     ax.legend()
@@ -65,8 +82,17 @@ def plot_series(ax, x, series: dict, keys, xlabel="", ylabel="", mark=None):
     ax.legend(fontsize="small")
 
 
-def plot_drained(axial_strain, q_over_p, volumetric_strain, friction_angle, title="", peak=None, path=None,
-                 show=False, dpi=100):
+def plot_drained(
+    axial_strain,
+    q_over_p,
+    volumetric_strain,
+    friction_angle,
+    title="",
+    peak=None,
+    path=None,
+    show=False,
+    dpi=100,
+):
     """The three panels of a drained compression test against the axial strain (in %): q / p, the
     volumetric strain (compression +, in %) and the mobilized friction angle with ``peak`` dashed
     (default: the largest angle plotted). Saves to ``path`` when given, shows it when ``show``;

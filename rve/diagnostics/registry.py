@@ -47,7 +47,9 @@ REGISTRY: dict[str, Diagnostic] = {}
 def register(name: str, outputs, *, needs: Iterable[str] = (), dims: Iterable[int] = (2, 3)):
     """Decorator: register ``fn`` as the diagnostic ``name`` (see the module text)."""
     if not isinstance(name, str) or not name.isidentifier():
-        raise ValueError(f"diagnostics.register: name {name!r}; allowed: an identifier such as 'mean_overlap'")
+        raise ValueError(
+            f"diagnostics.register: name {name!r}; allowed: an identifier such as 'mean_overlap'"
+        )
     if name in REGISTRY:
         raise ValueError(f"diagnostics.register: name {name!r} is registered already; allowed: a new name")
     needs, dims = frozenset(needs), tuple(dims)
@@ -58,8 +60,10 @@ def register(name: str, outputs, *, needs: Iterable[str] = (), dims: Iterable[in
     if not callable(outputs):
         fixed = tuple(outputs)
         if not fixed or not all(isinstance(o, str) for o in fixed):
-            raise ValueError(f"diagnostics.register({name!r}): outputs {outputs!r}; allowed: a non-empty tuple "
-                             "of names or a function of the dimension")
+            raise ValueError(
+                f"diagnostics.register({name!r}): outputs {outputs!r}; allowed: a non-empty tuple "
+                "of names or a function of the dimension"
+            )
 
         def outputs(dim, fixed=fixed):
             return fixed

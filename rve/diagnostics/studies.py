@@ -20,17 +20,43 @@ from .csl import fit_csl
 from .knobs import DiagnosticKnobs
 from .tracker import DiagnosticsTracker
 
-__all__ = ["CHAPTER2_NAMES", "CHAPTER2_CCB_NAMES", "run_stage", "run_biaxial", "parallel_map", "critical_state_line", "save_run"]
+__all__ = [
+    "CHAPTER2_NAMES",
+    "CHAPTER2_CCB_NAMES",
+    "run_stage",
+    "run_biaxial",
+    "parallel_map",
+    "critical_state_line",
+    "save_run",
+]
 
 
 # ============================================================================ drivers
-CHAPTER2_NAMES = ("friction_angle", "stress_contacts", "peak_sums", "peak", "critical_state", "strain",
-                  "void_ratio", "sliding", "coordination", "fabric")
+CHAPTER2_NAMES = (
+    "friction_angle",
+    "stress_contacts",
+    "peak_sums",
+    "peak",
+    "critical_state",
+    "strain",
+    "void_ratio",
+    "sliding",
+    "coordination",
+    "fabric",
+)
 CHAPTER2_CCB_NAMES = ("ccb_strain_rate", "dilation_angle", "critical_state_criterion", "mechanisms")
 
 
-def run_stage(cell, stage, steps_per_increment=None, strain_rate=None, names=CHAPTER2_NAMES,
-              knobs: DiagnosticKnobs | None = None, progress=None, record_fields=()) -> dict:
+def run_stage(
+    cell,
+    stage,
+    steps_per_increment=None,
+    strain_rate=None,
+    names=CHAPTER2_NAMES,
+    knobs: DiagnosticKnobs | None = None,
+    progress=None,
+    record_fields=(),
+) -> dict:
     """Drive a 2D cell along one loading stage (a :class:`rve.loading.StageSpec` of any registered
     path) in ``stage.increments`` equal increments, evaluating the diagnostics after each one.
 
@@ -42,13 +68,24 @@ def run_stage(cell, stage, steps_per_increment=None, strain_rate=None, names=CHA
     (compression along ``stage.axis``), time, stress_xx, stress_yy, p, q, plus "fields" and
     "tracker".
     """
-    return _drained_test(cell, stage, "run_stage", steps_per_increment, strain_rate, names, knobs, progress,
-                         record_fields)
+    return _drained_test(
+        cell, stage, "run_stage", steps_per_increment, strain_rate, names, knobs, progress, record_fields
+    )
 
 
-def run_biaxial(cell, lateral_stress, axial_strain, increments, steps_per_increment=None, strain_rate=None,
-                names=CHAPTER2_NAMES, knobs: DiagnosticKnobs | None = None, axis=1, progress=None,
-                record_fields=()) -> dict:
+def run_biaxial(
+    cell,
+    lateral_stress,
+    axial_strain,
+    increments,
+    steps_per_increment=None,
+    strain_rate=None,
+    names=CHAPTER2_NAMES,
+    knobs: DiagnosticKnobs | None = None,
+    axis=1,
+    progress=None,
+    record_fields=(),
+) -> dict:
     """Drained biaxial test: compress along ``axis`` by ``axial_strain`` (> 0, compression) in
     ``increments`` equal strain increments while the other normal stress is held at
     -``lateral_stress`` (servo), evaluating the diagnostics after each increment: the
@@ -58,11 +95,21 @@ def run_biaxial(cell, lateral_stress, axial_strain, increments, steps_per_increm
     if cell.dim != 2:
         raise ValueError("run_biaxial: 2D cells only")
     if not axial_strain > 0 or increments < 1:
-        raise ValueError(f"run_biaxial: axial_strain {axial_strain!r} > 0 and increments {increments!r} >= 1 needed")
-    stage = StageSpec(index=0, name="biaxial", kind="biaxial", increments=increments, axis=axis,
-                      strain=axial_strain, confining=float(lateral_stress))
-    return _drained_test(cell, stage, "run_biaxial", steps_per_increment, strain_rate, names, knobs, progress,
-                         record_fields)
+        raise ValueError(
+            f"run_biaxial: axial_strain {axial_strain!r} > 0 and increments {increments!r} >= 1 needed"
+        )
+    stage = StageSpec(
+        index=0,
+        name="biaxial",
+        kind="biaxial",
+        increments=increments,
+        axis=axis,
+        strain=axial_strain,
+        confining=float(lateral_stress),
+    )
+    return _drained_test(
+        cell, stage, "run_biaxial", steps_per_increment, strain_rate, names, knobs, progress, record_fields
+    )
 
 
 def _drained_test(cell, stage, who, steps_per_increment, strain_rate, names, knobs, progress, record_fields):
@@ -163,7 +210,9 @@ def save_run(out: dict, directory: str, name: str):
         return v if isinstance(v, (int, float, str, bool, type(None))) else str(v)
 
     numbers = clean({k: v for k, v in out.items() if k != "series"})
-    atomic_write(os.path.join(directory, name + ".json"), json.dumps(numbers, indent=1), what="a study's numbers")
+    atomic_write(
+        os.path.join(directory, name + ".json"), json.dumps(numbers, indent=1), what="a study's numbers"
+    )
     series = out["series"] if isinstance(out["series"], list) else [out["series"]]
     arrays = {f"{k}_{i}": v for i, s in enumerate(series) for k, v in s.items() if isinstance(v, np.ndarray)}
     atomic_savez(os.path.join(directory, name + ".npz"), arrays, compressed=True, what="a study's series")
@@ -190,8 +239,18 @@ def _csl_one(args):
     return p, summ, {k: v for k, v in s.items() if isinstance(v, np.ndarray)}
 
 
-def critical_state_line(make_cell, pressures, axial_strain=0.3, increments=60, steps_per_increment=None,
-                        strain_rate=None, p_ref=None, knobs=None, workers=1, names=CHAPTER2_NAMES) -> dict:
+def critical_state_line(
+    make_cell,
+    pressures,
+    axial_strain=0.3,
+    increments=60,
+    steps_per_increment=None,
+    strain_rate=None,
+    p_ref=None,
+    knobs=None,
+    workers=1,
+    names=CHAPTER2_NAMES,
+) -> dict:
     """Pressure sweep to critical state and the CSL (thesis Sec. 3.4 procedure).
 
     make_cell(p) -> a consolidated 2D Cell at isotropic pressure p; each is sheared in drained
@@ -201,8 +260,14 @@ def critical_state_line(make_cell, pressures, axial_strain=0.3, increments=60, s
     geometric mean of the pressures. workers > 1 runs tests in forked processes (make_cell must
     then be a module-level function).
     """
-    kw = {"axial_strain": axial_strain, "increments": increments, "steps_per_increment": steps_per_increment,
-          "strain_rate": strain_rate, "knobs": knobs, "names": names}
+    kw = {
+        "axial_strain": axial_strain,
+        "increments": increments,
+        "steps_per_increment": steps_per_increment,
+        "strain_rate": strain_rate,
+        "knobs": knobs,
+        "names": names,
+    }
     jobs = [(make_cell, float(p), kw) for p in pressures]
     res = parallel_map(_csl_one, jobs, workers)
     pcs = np.array([r[1]["p_cs"] for r in res])
@@ -210,6 +275,13 @@ def critical_state_line(make_cell, pressures, axial_strain=0.3, increments=60, s
     phis = np.array([r[1]["phi_cv"] for r in res])
     p_ref = float(np.exp(np.mean(np.log(pcs)))) if p_ref is None else float(p_ref)
     fit = fit_csl(pcs, ecs, p_ref)
-    return {"pressures": np.array([r[0] for r in res]), "p_cs": pcs, "e_cs": ecs, "phi_cs_each": phis,
-            "Phi_cs": float(np.mean(phis)), "cs_found": np.array([r[1]["cs_found"] for r in res]),
-            **fit, "series": [r[2] for r in res]}
+    return {
+        "pressures": np.array([r[0] for r in res]),
+        "p_cs": pcs,
+        "e_cs": ecs,
+        "phi_cs_each": phis,
+        "Phi_cs": float(np.mean(phis)),
+        "cs_found": np.array([r[1]["cs_found"] for r in res]),
+        **fit,
+        "series": [r[2] for r in res],
+    }

@@ -52,12 +52,16 @@ class DiagnosticsTracker:
                 raise ValueError(f"diagnostics: unknown name {n!r}; allowed: {', '.join(registered_names())}")
             if dim not in REGISTRY[n].dims:
                 where = " and ".join(f"{d}D" for d in REGISTRY[n].dims)
-                raise ValueError(f"diagnostics: {n!r} is defined in {where} only; allowed in {dim}D: "
-                                 f"{', '.join(registered_names(dim))}")
+                raise ValueError(
+                    f"diagnostics: {n!r} is defined in {where} only; allowed in {dim}D: "
+                    f"{', '.join(registered_names(dim))}"
+                )
         self.names = tuple(names)
         self.dim = int(dim)
         self.knobs = knobs or DiagnosticKnobs()
-        self.needs = frozenset().union(*[REGISTRY[n].needs for n in self.names]) if self.names else frozenset()
+        self.needs = (
+            frozenset().union(*[REGISTRY[n].needs for n in self.names]) if self.names else frozenset()
+        )
         self.outputs = outputs_of(self.names, self.dim)
         self.reset()
 
@@ -97,6 +101,7 @@ class DiagnosticsTracker:
                 dx = pos - self._pos_prev
             dth = (st.orient[:, 0] - self._th_prev) if st.dim == 2 else np.zeros(st.n)
             return {"dx": dx, "dth": dth}
+
         return make
 
     def _commit_kinematics(self, ev):
@@ -121,7 +126,9 @@ class DiagnosticsTracker:
         increment (after ``commit`` in FE²), not for trial states.
         """
         if cell.sim.state.dim != self.dim:
-            raise ValueError(f"diagnostics.evaluate: cell dimension {cell.sim.state.dim}, tracker's {self.dim}")
+            raise ValueError(
+                f"diagnostics.evaluate: cell dimension {cell.sim.state.dim}, tracker's {self.dim}"
+            )
         ev = Evaluation(self, cell, strain_increment, dt_macro)
         if "history" in self.needs:
             self._hist["eps_s"].append(ev.eps_s)
@@ -143,7 +150,9 @@ class DiagnosticsTracker:
             self._commit_kinematics(ev)
         if "ccb" in self.needs:
             loop = _ccb.from_cell(cell, window=self.knobs.ccb_window)
-            self._loop = None if loop is None else {"grains": loop.grains.copy(), "points": loop.points.copy()}
+            self._loop = (
+                None if loop is None else {"grains": loop.grains.copy(), "points": loop.points.copy()}
+            )
         for k, v in out.items():
             if k.startswith("sum_"):
                 self._prev[k] = v
@@ -161,18 +170,29 @@ class DiagnosticsTracker:
         if self._loop is not None:
             arr["loop_grains"] = self._loop["grains"].copy()
             arr["loop_points"] = self._loop["points"].copy()
-        return {"version": STATE_VERSION, "names": list(self.names), "dim": self.dim,
-                "knobs": asdict(self.knobs), "n_evaluations": self.n_evaluations,
-                "t_prev": self._t_prev, "eps_s": self._eps_s, "eps_v": self._eps_v, "prev": dict(self._prev),
-                "history": {k: np.asarray(v, float) for k, v in self._hist.items()}, "cs_onset": self._cs_onset,
-                "arrays": arr}
+        return {
+            "version": STATE_VERSION,
+            "names": list(self.names),
+            "dim": self.dim,
+            "knobs": asdict(self.knobs),
+            "n_evaluations": self.n_evaluations,
+            "t_prev": self._t_prev,
+            "eps_s": self._eps_s,
+            "eps_v": self._eps_v,
+            "prev": dict(self._prev),
+            "history": {k: np.asarray(v, float) for k, v in self._hist.items()},
+            "cs_onset": self._cs_onset,
+            "arrays": arr,
+        }
 
     def load_state_dict(self, d: dict):
         if d.get("version") != STATE_VERSION:
             raise ValueError(f"diagnostics state: version {d.get('version')!r}; allowed: {STATE_VERSION}")
         if tuple(d["names"]) != self.names or int(d["dim"]) != self.dim:
-            raise ValueError(f"diagnostics state: names {tuple(d['names'])} / dim {d['dim']} differ from the "
-                             f"tracker's {self.names} / {self.dim}")
+            raise ValueError(
+                f"diagnostics state: names {tuple(d['names'])} / dim {d['dim']} differ from the "
+                f"tracker's {self.names} / {self.dim}"
+            )
         self.reset()
         self.knobs = DiagnosticKnobs(**d["knobs"])
         self.n_evaluations = int(d["n_evaluations"])
@@ -186,4 +206,7 @@ class DiagnosticsTracker:
             if k in a:
                 setattr(self, "_" + k, np.array(a[k], float))
         if "loop_grains" in a:
-            self._loop = {"grains": np.array(a["loop_grains"], np.int64), "points": np.array(a["loop_points"], float)}
+            self._loop = {
+                "grains": np.array(a["loop_grains"], np.int64),
+                "points": np.array(a["loop_points"], float),
+            }

@@ -26,12 +26,20 @@ import numba as nb
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from .grid import _grid, _grid_coords, _finish, _int_at_least, _nonnegative, _positive
+from .grid import _finish, _grid, _grid_coords, _int_at_least, _nonnegative, _positive
 from .levelset import LevelSet
 from .reinit import reinitialize
 
-__all__ = ["disc", "sphere", "ellipse", "ellipsoid", "rounded_polygon", "rounded_polyhedron", "superellipse",
-           "superquadric"]
+__all__ = [
+    "disc",
+    "sphere",
+    "ellipse",
+    "ellipsoid",
+    "rounded_polygon",
+    "rounded_polyhedron",
+    "superellipse",
+    "superquadric",
+]
 
 
 @nb.njit(cache=True)
@@ -155,10 +163,18 @@ def _convex_polytope_sdf(pts, normals, offsets, tri, out):
             d2min = np.inf
             for t in range(nt):
                 d2 = _triangle_dist2(
-                    x, y, z,
-                    tri[t, 0, 0], tri[t, 0, 1], tri[t, 0, 2],
-                    tri[t, 1, 0], tri[t, 1, 1], tri[t, 1, 2],
-                    tri[t, 2, 0], tri[t, 2, 1], tri[t, 2, 2],
+                    x,
+                    y,
+                    z,
+                    tri[t, 0, 0],
+                    tri[t, 0, 1],
+                    tri[t, 0, 2],
+                    tri[t, 1, 0],
+                    tri[t, 1, 1],
+                    tri[t, 1, 2],
+                    tri[t, 2, 0],
+                    tri[t, 2, 1],
+                    tri[t, 2, 2],
                 )
                 if d2 < d2min:
                     d2min = d2
@@ -209,8 +225,7 @@ def ellipse(a, b, spacing=None, cells_across=40, margin=3, *, dtype=np.float64, 
     return _implicit(gauge, [a, b], spacing, cells_across, margin, dtype, reinit)
 
 
-def ellipsoid(a, b, c, spacing=None, cells_across=40, margin=3, *, dtype=np.float64,
-              reinit=None):
+def ellipsoid(a, b, c, spacing=None, cells_across=40, margin=3, *, dtype=np.float64, reinit=None):
     """Ellipsoid with semi-axes a, b, c along x, y, z, centred at 0 (re-initialized, see
     :func:`ellipse`); ``cells_across`` counts cells across the LONG axis."""
     a = _positive("a", a)
@@ -223,8 +238,7 @@ def ellipsoid(a, b, c, spacing=None, cells_across=40, margin=3, *, dtype=np.floa
     return _implicit(gauge, [a, b, c], spacing, cells_across, margin, dtype, reinit)
 
 
-def superellipse(a, b, n, spacing=None, cells_across=40, margin=3, *, dtype=np.float64,
-                 reinit=None):
+def superellipse(a, b, n, spacing=None, cells_across=40, margin=3, *, dtype=np.float64, reinit=None):
     """Superellipse |x/a|^n + |y/b|^n <= 1 (n = 2: ellipse; n -> inf: rectangle), n >= 1.
 
     Implicit gauge (|x/a|^n + |y/b|^n)^(1/n), re-initialized; corners sharper than about two
@@ -242,8 +256,7 @@ def superellipse(a, b, n, spacing=None, cells_across=40, margin=3, *, dtype=np.f
     return _implicit(gauge, [a, b], spacing, cells_across, margin, dtype, reinit)
 
 
-def superquadric(a, b, c, e1, e2, spacing=None, cells_across=40, margin=3, *,
-                 dtype=np.float64, reinit=None):
+def superquadric(a, b, c, e1, e2, spacing=None, cells_across=40, margin=3, *, dtype=np.float64, reinit=None):
     """Superquadric (Barr): (|x/a|^(2/e2) + |y/b|^(2/e2))^(e2/e1) + |z/c|^(2/e1) <= 1.
 
     e1 (north-south) and e2 (east-west) shape exponents in (0, 2]: 1 gives the ellipsoid,
@@ -284,8 +297,7 @@ def _segments_intersect(p1, p2, p3, p4):
     return (d1 * d2 < 0.0) and (d3 * d4 < 0.0)
 
 
-def rounded_polygon(polygon, corner_radius=0.0, spacing=None, cells_across=40, margin=3, *,
-                    dtype=np.float64):
+def rounded_polygon(polygon, corner_radius=0.0, spacing=None, cells_across=40, margin=3, *, dtype=np.float64):
     """Polygon with rounded corners: Minkowski sum of a simple polygon and a disc.
 
     polygon: vertices (n >= 3, 2) in order (either orientation), or ``(n_sides, circumradius)``
@@ -295,8 +307,10 @@ def rounded_polygon(polygon, corner_radius=0.0, spacing=None, cells_across=40, m
     non-convex polygon it is exact except where the offset fills notches narrower than
     2 corner_radius. corner_radius = 0 keeps sharp corners.
     """
-    if isinstance(polygon, (tuple, list)) and len(polygon) == 2 and all(
-        isinstance(v, numbers.Real) for v in polygon
+    if (
+        isinstance(polygon, (tuple, list))
+        and len(polygon) == 2
+        and all(isinstance(v, numbers.Real) for v in polygon)
     ):
         verts = _regular_polygon(polygon[0], polygon[1])
     else:
@@ -321,8 +335,7 @@ def rounded_polygon(polygon, corner_radius=0.0, spacing=None, cells_across=40, m
                 continue
             if _segments_intersect(verts[i], verts[(i + 1) % n], verts[j], verts[(j + 1) % n]):
                 raise ValueError(
-                    f"polygon: edges {i} and {j} cross; allowed: a simple (non-self-intersecting) "
-                    "polygon"
+                    f"polygon: edges {i} and {j} cross; allowed: a simple (non-self-intersecting) polygon"
                 )
     origin, shape, g = _grid(verts.min(0) - r, verts.max(0) + r, spacing, cells_across, margin)
     pts = _grid_coords(origin, shape, g)
@@ -331,8 +344,9 @@ def rounded_polygon(polygon, corner_radius=0.0, spacing=None, cells_across=40, m
     return _finish((out - r).reshape(shape), origin, g, dtype)
 
 
-def rounded_polyhedron(vertices, corner_radius=0.0, spacing=None, cells_across=40, margin=3, *,
-                       dtype=np.float64):
+def rounded_polyhedron(
+    vertices, corner_radius=0.0, spacing=None, cells_across=40, margin=3, *, dtype=np.float64
+):
     """Convex polytope (convex hull of ``vertices``, (n >= 4, 3)) Minkowski-summed with a sphere.
 
     phi = (exact signed distance to the convex hull: largest face-plane value inside, distance

@@ -56,8 +56,7 @@ class TemplateBank:
     def evaluate(self, t, points) -> tuple[np.ndarray, np.ndarray]:
         """phi and grad phi of template t at body-frame points (n, dim) through the bank
         kernels (same values as ``templates[t].levelset.evaluate``)."""
-        if isinstance(t, bool) or not isinstance(t, numbers.Integral) or \
-                not 0 <= t < self.n_templates:
+        if isinstance(t, bool) or not isinstance(t, numbers.Integral) or not 0 <= t < self.n_templates:
             raise ValueError(f"t: {t!r}; allowed: an integer in [0, {self.n_templates})")
         pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, self.dim)
         val = np.empty(len(pts))

@@ -102,10 +102,18 @@ def _convex_sdf_kernel(pts, normals, offsets, verts, simplices, out):
                 b = simplices[f, 1]
                 c = simplices[f, 2]
                 q = _tri_dist2(
-                    pts[i, 0], pts[i, 1], pts[i, 2],
-                    verts[a, 0], verts[a, 1], verts[a, 2],
-                    verts[b, 0], verts[b, 1], verts[b, 2],
-                    verts[c, 0], verts[c, 1], verts[c, 2],
+                    pts[i, 0],
+                    pts[i, 1],
+                    pts[i, 2],
+                    verts[a, 0],
+                    verts[a, 1],
+                    verts[a, 2],
+                    verts[b, 0],
+                    verts[b, 1],
+                    verts[b, 2],
+                    verts[c, 0],
+                    verts[c, 1],
+                    verts[c, 2],
                 )
             if q < d2:
                 d2 = q

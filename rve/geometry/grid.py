@@ -81,4 +81,3 @@ def _grid_coords(origin, shape, g):
 
 def _finish(phi, origin, g, dtype):
     return LevelSet(np.ascontiguousarray(phi, dtype=_check_dtype(dtype)), origin, g)
-

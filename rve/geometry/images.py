@@ -59,8 +59,9 @@ def _from_mask(mask, dim, spacing, origin, smooth, margin, dtype, compensate, wh
     return reinitialize(LevelSet(sm * g, o, g), dtype=dtype)
 
 
-def from_image(mask, spacing=1.0, origin=None, smooth=1.5, *, margin=3,
-               compensate_shrinkage=True, dtype=np.float64):
+def from_image(
+    mask, spacing=1.0, origin=None, smooth=1.5, *, margin=3, compensate_shrinkage=True, dtype=np.float64
+):
     """Signed distance of a 2D binary image (True = grain); pixel [i, j] sits at
     ``origin + spacing * (i, j)`` (origin default 0).
 
@@ -74,14 +75,13 @@ def from_image(mask, spacing=1.0, origin=None, smooth=1.5, *, margin=3,
     subtracts sigma^2 / 2 times the Laplacian of the smoothed field first (second-order
     deconvolution), which keeps the volume of small grains (docs/theory.md, "Level sets").
     """
-    return _from_mask(mask, 2, spacing, origin, smooth, margin, dtype, compensate_shrinkage,
-                      "a 2D image")
+    return _from_mask(mask, 2, spacing, origin, smooth, margin, dtype, compensate_shrinkage, "a 2D image")
 
 
-def from_voxels(mask, spacing=1.0, origin=None, smooth=1.5, *, margin=3,
-                compensate_shrinkage=True, dtype=np.float64):
+def from_voxels(
+    mask, spacing=1.0, origin=None, smooth=1.5, *, margin=3, compensate_shrinkage=True, dtype=np.float64
+):
     """Signed distance of a 3D binary volume (True = grain); voxel [i, j, k] sits at
     ``origin + spacing * (i, j, k)`` (origin default 0). Same construction and knobs as
     :func:`from_image`."""
-    return _from_mask(mask, 3, spacing, origin, smooth, margin, dtype, compensate_shrinkage,
-                      "a 3D volume")
+    return _from_mask(mask, 3, spacing, origin, smooth, margin, dtype, compensate_shrinkage, "a 3D volume")

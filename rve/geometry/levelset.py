@@ -108,13 +108,13 @@ def _bank_eval2(phi_flat, off, nx, ny, ox, oy, g, pts, out_val, out_grad):
 @nb.njit(cache=True)
 def _bank_eval3(phi_flat, off, nx, ny, nz, ox, oy, oz, g, pts, out_val, out_grad):
     for n in range(pts.shape[0]):
-        v, gx, gy, gz = _bank_interp3(phi_flat, off, nx, ny, nz, ox, oy, oz, g,
-                                      pts[n, 0], pts[n, 1], pts[n, 2])
+        v, gx, gy, gz = _bank_interp3(
+            phi_flat, off, nx, ny, nz, ox, oy, oz, g, pts[n, 0], pts[n, 1], pts[n, 2]
+        )
         out_val[n] = v
         out_grad[n, 0] = gx
         out_grad[n, 1] = gy
         out_grad[n, 2] = gz
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,10 +179,10 @@ class LevelSet:
             _bank_eval3(flat, 0, nx, ny, nz, o[0], o[1], o[2], self.spacing, pts, val, grad)
         return val, grad
 
-    def astype(self, dtype) -> "LevelSet":
+    def astype(self, dtype) -> LevelSet:
         """The same level set stored in another precision (float32 halves memory)."""
         return LevelSet(self.phi.astype(dtype), self.origin, self.spacing)
 
-    def translated(self, shift) -> "LevelSet":
+    def translated(self, shift) -> LevelSet:
         """The same grid with its origin moved by shift (used to put the centroid at 0)."""
         return LevelSet(self.phi, self.origin + np.asarray(shift, dtype=np.float64), self.spacing)

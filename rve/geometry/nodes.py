@@ -66,8 +66,10 @@ def _newton_to_surface(ls, pts, iterations=20, tol=1e-12):
         val, grad = ls.evaluate(pts)
         gg = np.einsum("ij,ij->i", grad, grad)
         if np.any(val >= OUTSIDE) or np.any(gg <= 0.0):
-            raise ValueError("levelset: a surface node left the grid or met a zero gradient; "
-                             "allowed: a level set with a margin of valid cells")
+            raise ValueError(
+                "levelset: a surface node left the grid or met a zero gradient; "
+                "allowed: a level set with a margin of valid cells"
+            )
         if np.max(np.abs(val)) <= tol * ls.spacing:
             break
         step = (val / gg)[:, None] * grad
@@ -85,8 +87,10 @@ def _nodes_2d(ls, spacing):
     closed = []
     for c in contours:
         if not np.allclose(c[0], c[-1]):
-            raise ValueError("levelset: the zero contour reaches the grid border; allowed: a "
-                             "grain enclosed by the grid (use a larger margin)")
+            raise ValueError(
+                "levelset: the zero contour reaches the grid border; allowed: a "
+                "grain enclosed by the grid (use a larger margin)"
+            )
         x, y = c[:, 0], c[:, 1]
         area = 0.5 * abs(float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1])))
         closed.append((area, c))
@@ -121,8 +125,10 @@ def _nodes_3d(ls, spacing):
     phi = np.asarray(ls.phi, dtype=np.float64)
     for a in range(3):
         if np.min(np.moveaxis(phi, a, 0)[[0, -1]]) <= 0.0:
-            raise ValueError("levelset: the zero surface reaches the grid border; allowed: a "
-                             "grain enclosed by the grid (use a larger margin)")
+            raise ValueError(
+                "levelset: the zero surface reaches the grid border; allowed: a "
+                "grain enclosed by the grid (use a larger margin)"
+            )
     verts, faces, _, _ = measure.marching_cubes(phi, 0.0)
     verts = ls.origin + g * verts.astype(np.float64)
     tri = verts[faces]

@@ -35,8 +35,12 @@ def _bweights(t, cubic):
         s = 1.0 - t
         t2 = t * t
         t3 = t2 * t
-        w = (s * s * s / 6.0, (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
-             (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0, t3 / 6.0)
+        w = (
+            s * s * s / 6.0,
+            (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+            (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+            t3 / 6.0,
+        )
         d = (-0.5 * s * s, 1.5 * t2 - 2.0 * t, -1.5 * t2 + t + 0.5, 0.5 * t2)
         e = (s, 3.0 * t - 2.0, 1.0 - 3.0 * t, t)
     else:
@@ -141,8 +145,7 @@ def _project3(c, cubic, pts, iterations):
     """3D version of :func:`_project2`."""
     for n in range(pts.shape[0]):
         for _ in range(iterations):
-            f, fx, fy, fz, _a, _b, _c, _d, _e, _f = _spline3(c, cubic, pts[n, 0], pts[n, 1],
-                                                              pts[n, 2])
+            f, fx, fy, fz, _a, _b, _c, _d, _e, _f = _spline3(c, cubic, pts[n, 0], pts[n, 1], pts[n, 2])
             gg = fx * fx + fy * fy + fz * fz
             if gg < 1e-300:
                 break
@@ -324,7 +327,7 @@ def _pad_quadratic(a, p):
     for ax in range(a.ndim):
         n = a.shape[ax]
         k = np.arange(1, p + 1)
-        take = lambda i: np.take(a, i, axis=ax)  # noqa: E731
+        take = lambda i, a=a, ax=ax: np.take(a, i, axis=ax)  # noqa: E731
         lo = 3.0 * take([0]) - 3.0 * take(k) + take(2 * k)
         hi = 3.0 * take([n - 1]) - 3.0 * take(n - 1 - k) + take(n - 1 - 2 * k)
         a = np.concatenate([np.flip(lo, axis=ax), a, hi], axis=ax)
@@ -377,8 +380,7 @@ def reinitialize(levelset, *, order=3, band_cells=np.inf, iterations=20, dtype=n
         raise ValueError(f"levelset: {type(levelset).__name__}; allowed: an rve.levelset.LevelSet")
     if order not in (1, 3):
         raise ValueError(f"order: {order!r}; allowed: 1 (linear) or 3 (cubic spline)")
-    if isinstance(band_cells, bool) or not isinstance(band_cells, numbers.Real) or \
-            not band_cells >= 0:
+    if isinstance(band_cells, bool) or not isinstance(band_cells, numbers.Real) or not band_cells >= 0:
         raise ValueError(f"band_cells: {band_cells!r}; allowed: a number >= 0 (inf: all points)")
     iterations = _int_at_least("iterations", iterations, 0)
     dt = _check_dtype(dtype)
@@ -394,15 +396,29 @@ def reinitialize(levelset, *, order=3, band_cells=np.inf, iterations=20, dtype=n
     closest = _closest2 if phi.ndim == 2 else _closest3
     verts = np.ascontiguousarray(_surface_vertices(phi) + shift)
     project(coeffs, cubic, verts, 4)
-    idx = np.stack([m.ravel() for m in np.meshgrid(
-        *[np.arange(n, dtype=np.float64) for n in phi.shape], indexing="ij")], 1) + shift
+    idx = (
+        np.stack(
+            [
+                m.ravel()
+                for m in np.meshgrid(*[np.arange(n, dtype=np.float64) for n in phi.shape], indexing="ij")
+            ],
+            1,
+        )
+        + shift
+    )
     d, near = cKDTree(verts).query(idx)
     sel = np.nonzero(d <= band_cells)[0]
     if sel.size and iterations:
         out = np.empty(sel.size)
-        closest(coeffs, cubic, np.ascontiguousarray(idx[sel]),
-                np.ascontiguousarray(verts[near[sel]]), np.ascontiguousarray(d[sel]),
-                iterations, out)
+        closest(
+            coeffs,
+            cubic,
+            np.ascontiguousarray(idx[sel]),
+            np.ascontiguousarray(verts[near[sel]]),
+            np.ascontiguousarray(d[sel]),
+            iterations,
+            out,
+        )
         d[sel] = out
     d = d.reshape(phi.shape) * levelset.spacing
     out = np.where(phi < 0.0, -d, d)

@@ -30,8 +30,7 @@ DEFAULT_NODE_SPACING_FRACTION = 0.08
 def _readonly(a, dtype=np.float64):
     """A read-only C-contiguous copy of a (no copy if a already is one, so that copies of a
     template share their arrays)."""
-    if isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous and \
-            not a.flags.writeable:
+    if isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous and not a.flags.writeable:
         return a
     a = np.array(a, dtype=dtype, order="C", copy=True)
     a.setflags(write=False)
@@ -42,7 +41,6 @@ def _equivalent_diameter(dim, volume):
     if dim == 2:
         return 2.0 * math.sqrt(volume / math.pi)
     return (6.0 * volume / math.pi) ** (1.0 / 3.0)
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,15 +89,13 @@ class GrainTemplate:
             raise ValueError(f"GrainTemplate.nodes: shape {nodes.shape}; allowed: (n, {self.dim})")
         w = _readonly(self.node_weights)
         if w.shape != (len(nodes),):
-            raise ValueError(f"GrainTemplate.node_weights: shape {w.shape}; allowed: "
-                             f"({len(nodes)},)")
+            raise ValueError(f"GrainTemplate.node_weights: shape {w.shape}; allowed: ({len(nodes)},)")
         ishape = (1, 1) if self.dim == 2 else (3, 3)
         inertia = _readonly(self.inertia)
         if inertia.shape != ishape:
             raise ValueError(f"GrainTemplate.inertia: shape {inertia.shape}; allowed: {ishape}")
         if self.kind not in ("levelset", "disc", "sphere"):
-            raise ValueError(f"GrainTemplate.kind: {self.kind!r}; allowed: 'levelset', "
-                             "'disc', 'sphere'")
+            raise ValueError(f"GrainTemplate.kind: {self.kind!r}; allowed: 'levelset', 'disc', 'sphere'")
         if not float(self.volume) > 0.0:
             raise ValueError(f"GrainTemplate.volume: {self.volume!r}; allowed: > 0")
         object.__setattr__(self, "nodes", nodes)
@@ -121,10 +117,16 @@ class GrainTemplate:
         return _equivalent_diameter(self.dim, self.volume)
 
     @classmethod
-    def from_levelset(cls, ls, node_spacing=None,
-                      max_node_spacing_fraction=DEFAULT_NODE_SPACING_FRACTION,
-                      heaviside_eps_cells=HEAVISIDE_EPS_CELLS, name="", *,
-                      smoothing_correction=True):
+    def from_levelset(
+        cls,
+        ls,
+        node_spacing=None,
+        max_node_spacing_fraction=DEFAULT_NODE_SPACING_FRACTION,
+        heaviside_eps_cells=HEAVISIDE_EPS_CELLS,
+        name="",
+        *,
+        smoothing_correction=True,
+    ):
         """Template of the grain phi < 0 of ``ls`` (any frame; it is re-centred).
 
         Mass properties from the smoothed Heaviside sums (Eq. B.3-B.5, half-width
@@ -134,7 +136,8 @@ class GrainTemplate:
         Surface nodes (B.4) at spacing ``node_spacing`` (default
         ``max_node_spacing_fraction`` x equivalent diameter; 0.08 keeps below the thesis d/10):
         2D at uniform arc length along the single closed zero contour; 3D a farthest-point
-        subset of the marching-cubes vertices (:mod:`rve.geometry.nodes` defines the spacing); both projected onto phi = 0 by Newton steps along grad phi.
+        subset of the marching-cubes vertices (:mod:`rve.geometry.nodes` defines the spacing); both
+        projected onto phi = 0 by Newton steps along grad phi.
         """
         if not isinstance(ls, LevelSet):
             raise ValueError(f"ls: {type(ls).__name__}; allowed: an rve.levelset.LevelSet")
@@ -143,8 +146,7 @@ class GrainTemplate:
         if not isinstance(name, str):
             raise ValueError(f"name: {name!r}; allowed: a string")
         if not isinstance(smoothing_correction, (bool, np.bool_)):
-            raise ValueError(f"smoothing_correction: {smoothing_correction!r}; allowed: True or "
-                             "False")
+            raise ValueError(f"smoothing_correction: {smoothing_correction!r}; allowed: True or False")
         vol, cen, J = _mass_properties(ls, eps, bool(smoothing_correction))
         body = ls.translated(-cen)
         d = _equivalent_diameter(ls.dim, vol)
@@ -156,15 +158,27 @@ class GrainTemplate:
     @classmethod
     def _assemble(cls, body, spacing, vol, inertia, moments, axes, kind, disc_radius, name):
         if spacing < 0.05 * body.spacing:
-            raise ValueError(f"node_spacing: {spacing!r}; allowed: >= 0.05 grid cells "
-                             f"({0.05 * body.spacing:g})")
+            raise ValueError(
+                f"node_spacing: {spacing!r}; allowed: >= 0.05 grid cells ({0.05 * body.spacing:g})"
+            )
         nodes, weights = (_nodes_2d if body.dim == 2 else _nodes_3d)(body, spacing)
         radius = float(np.sqrt(np.max(np.einsum("ij,ij->i", nodes, nodes))))
-        return cls(dim=body.dim, levelset=body, nodes=nodes, node_weights=weights, volume=vol,
-                   inertia=inertia, principal_moments=moments, principal_axes=axes,
-                   radius=radius, kind=kind, disc_radius=disc_radius, name=name)
+        return cls(
+            dim=body.dim,
+            levelset=body,
+            nodes=nodes,
+            node_weights=weights,
+            volume=vol,
+            inertia=inertia,
+            principal_moments=moments,
+            principal_axes=axes,
+            radius=radius,
+            kind=kind,
+            disc_radius=disc_radius,
+            name=name,
+        )
 
-    def with_dtype(self, dtype) -> "GrainTemplate":
+    def with_dtype(self, dtype) -> GrainTemplate:
         """A copy whose level set is stored as ``dtype`` (float32 halves memory)."""
         dt = np.dtype(dtype)
         if dt not in (np.dtype(np.float32), np.dtype(np.float64)):
@@ -172,11 +186,11 @@ class GrainTemplate:
         return dataclasses.replace(self, levelset=self.levelset.astype(dt))
 
 
-def _round_template(dim, radius, spacing, cells_across, margin, node_spacing,
-                    max_node_spacing_fraction, dtype, name):
+def _round_template(
+    dim, radius, spacing, cells_across, margin, node_spacing, max_node_spacing_fraction, dtype, name
+):
     r = _positive("radius", radius)
-    ls = (disc if dim == 2 else sphere)(r, spacing, cells_across, margin,
-                                                       dtype=dtype)
+    ls = (disc if dim == 2 else sphere)(r, spacing, cells_across, margin, dtype=dtype)
     frac = _positive("max_node_spacing_fraction", max_node_spacing_fraction)
     s = frac * 2.0 * r if node_spacing is None else _positive("node_spacing", node_spacing)
     if dim == 2:
@@ -192,18 +206,36 @@ def _round_template(dim, radius, spacing, cells_across, margin, node_spacing,
     return GrainTemplate._assemble(ls, s, vol, inertia, moments, np.eye(dim), kind, r, name)
 
 
-def disc_template(radius, spacing=None, cells_across=40, margin=3, *, node_spacing=None,
-                  max_node_spacing_fraction=DEFAULT_NODE_SPACING_FRACTION, dtype=np.float64,
-                  name="disc"):
+def disc_template(
+    radius,
+    spacing=None,
+    cells_across=40,
+    margin=3,
+    *,
+    node_spacing=None,
+    max_node_spacing_fraction=DEFAULT_NODE_SPACING_FRACTION,
+    dtype=np.float64,
+    name="disc",
+):
     """Exact disc: level set |x| - r (:func:`rve.geometry.disc`), nodes as for any template,
     kind "disc" and the exact area pi r^2 and Izz = pi r^4 / 2."""
-    return _round_template(2, radius, spacing, cells_across, margin, node_spacing,
-                           max_node_spacing_fraction, dtype, name)
+    return _round_template(
+        2, radius, spacing, cells_across, margin, node_spacing, max_node_spacing_fraction, dtype, name
+    )
 
 
-def sphere_template(radius, spacing=None, cells_across=40, margin=3, *, node_spacing=None,
-                    max_node_spacing_fraction=DEFAULT_NODE_SPACING_FRACTION, dtype=np.float64,
-                    name="sphere"):
+def sphere_template(
+    radius,
+    spacing=None,
+    cells_across=40,
+    margin=3,
+    *,
+    node_spacing=None,
+    max_node_spacing_fraction=DEFAULT_NODE_SPACING_FRACTION,
+    dtype=np.float64,
+    name="sphere",
+):
     """Exact sphere: level set |x| - r, kind "sphere", volume 4/3 pi r^3, inertia 2/5 m r^2."""
-    return _round_template(3, radius, spacing, cells_across, margin, node_spacing,
-                           max_node_spacing_fraction, dtype, name)
+    return _round_template(
+        3, radius, spacing, cells_across, margin, node_spacing, max_node_spacing_fraction, dtype, name
+    )

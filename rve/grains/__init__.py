@@ -28,8 +28,16 @@ Measured accuracies and the cloning's errors: docs/morphology.md.
 """
 
 from .cloning import CloneSet, clone
-from .corners import MIN_EXCESS_DEFAULT, SMOOTHING_DEFAULT, TOLERANCE_DEFAULT, Corners, CornerSettings, corners
-from .corners import regularity, roundness
+from .corners import (
+    MIN_EXCESS_DEFAULT,
+    SMOOTHING_DEFAULT,
+    TOLERANCE_DEFAULT,
+    Corners,
+    CornerSettings,
+    corners,
+    regularity,
+    roundness,
+)
 from .descriptors import SCALARS, Descriptors, describe, describe_many, descriptor_table
 from .dna import MorphologicalDNA, extract_dna
 from .enclosing_ball import min_enclosing_ball
@@ -44,19 +52,85 @@ from .radii import circumscribed_radius, inscribed_radius, radius_field, spheric
 from .report import REPORT_QUANTITIES, SPECTRUM_DEGREES, MutationReport, mutation_report, radius_spectrum
 from .scan import segment_scan, synthetic_scan, touching_cluster
 from .selection import select_clones
-from .surface import (Surface, aspect_ratio, centroid, clear_cache, equivalent_diameter, principal_dimensions,
-                      principal_frame, surface, surface_area, volume, volume_surface_ratio)
+from .surface import (
+    Surface,
+    aspect_ratio,
+    centroid,
+    clear_cache,
+    equivalent_diameter,
+    principal_dimensions,
+    principal_frame,
+    surface,
+    surface_area,
+    volume,
+    volume_surface_ratio,
+)
 from .synthetic import chart_shape, synthetic_parents
 
-__all__ = ["FORMAT", "INTERPOLATIONS", "METHODS", "MIN_EXCESS_DEFAULT", "PCA_MODELS", "PCA_VARIANCE_DEFAULT",
-           "REPORT_QUANTITIES", "SCALARS", "SMOOTHING_DEFAULT", "SPECTRUM_DEGREES", "TOLERANCE_DEFAULT", "VERSION",
-           "CloneLibrary", "CloneSet", "CloningKnobs", "CornerSettings", "Corners", "Descriptors",
-           "MorphologicalDNA", "MutationReport", "PolishResult", "RadialMesh", "Surface", "aspect_ratio",
-           "centroid", "chart_shape", "circumscribed_radius", "clear_cache", "clone", "corners", "describe",
-           "describe_many", "descriptor_table", "equivalent_diameter", "extract_dna", "inscribed_radius",
-           "is_library", "load_labels", "load_library", "mask_to_levelset", "min_enclosing_ball",
-           "mutation_report", "plot_gallery", "plot_histograms", "polish", "principal_dimensions",
-           "principal_frame", "radial_levelset", "radius_field", "radius_spectrum", "read_labels", "regularity",
-           "roundness", "save_clones", "save_library", "segment_scan", "select_clones", "sphericity", "surface",
-           "surface_area", "synthetic_parents", "synthetic_scan", "touching_cluster", "volume",
-           "volume_surface_ratio"]
+__all__ = [
+    "FORMAT",
+    "INTERPOLATIONS",
+    "METHODS",
+    "MIN_EXCESS_DEFAULT",
+    "PCA_MODELS",
+    "PCA_VARIANCE_DEFAULT",
+    "REPORT_QUANTITIES",
+    "SCALARS",
+    "SMOOTHING_DEFAULT",
+    "SPECTRUM_DEGREES",
+    "TOLERANCE_DEFAULT",
+    "VERSION",
+    "CloneLibrary",
+    "CloneSet",
+    "CloningKnobs",
+    "CornerSettings",
+    "Corners",
+    "Descriptors",
+    "MorphologicalDNA",
+    "MutationReport",
+    "PolishResult",
+    "RadialMesh",
+    "Surface",
+    "aspect_ratio",
+    "centroid",
+    "chart_shape",
+    "circumscribed_radius",
+    "clear_cache",
+    "clone",
+    "corners",
+    "describe",
+    "describe_many",
+    "descriptor_table",
+    "equivalent_diameter",
+    "extract_dna",
+    "inscribed_radius",
+    "is_library",
+    "load_labels",
+    "load_library",
+    "mask_to_levelset",
+    "min_enclosing_ball",
+    "mutation_report",
+    "plot_gallery",
+    "plot_histograms",
+    "polish",
+    "principal_dimensions",
+    "principal_frame",
+    "radial_levelset",
+    "radius_field",
+    "radius_spectrum",
+    "read_labels",
+    "regularity",
+    "roundness",
+    "save_clones",
+    "save_library",
+    "segment_scan",
+    "select_clones",
+    "sphericity",
+    "surface",
+    "surface_area",
+    "synthetic_parents",
+    "synthetic_scan",
+    "touching_cluster",
+    "volume",
+    "volume_surface_ratio",
+]

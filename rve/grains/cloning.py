@@ -101,14 +101,19 @@ class CloneSet:
 
     def meta(self) -> dict:
         """Generating settings for a clone library."""
-        return {"method": self.method, "knobs": self.knobs.to_dict(), "seed": self.seed, "mesh": self.mesh.name}
+        return {
+            "method": self.method,
+            "knobs": self.knobs.to_dict(),
+            "seed": self.seed,
+            "mesh": self.mesh.name,
+        }
 
     @property
     def elongation(self) -> np.ndarray:
         """(n,) elongation L / S of each clone (1 / aspect ratio; 1 = isometric)."""
         return np.array([1.0 / d.aspect_ratio for d in self.descriptors])
 
-    def subset(self, indices) -> "CloneSet":
+    def subset(self, indices) -> CloneSet:
         """The clones at ``indices`` (in that order), with their histories."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         if idx.size and (idx.min() < -len(self) or idx.max() >= len(self)):
@@ -156,7 +161,9 @@ def clone(
             mesh = items[0].mesh
         else:
             mesh = knobs.mesh_for(items[0].dim, method)
-        dna = extract_dna(items, mesh=mesh, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing)
+        dna = extract_dna(
+            items, mesh=mesh, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing
+        )
     if dna.n < 2:
         raise ValueError(f"source: {dna.n} parent; allowed: at least 2 parents")
     seed_rec = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
@@ -175,7 +182,9 @@ def clone(
     if method == "thesis":
         targets = _sample_histogram(dna.roundness, n, rng)
     elif model == "v3":
-        targets = np.clip(_kernel_bootstrap(dna.roundness[:, None], n, knobs.pca_bandwidth, rng)[:, 0], 0.0, 1.0)
+        targets = np.clip(
+            _kernel_bootstrap(dna.roundness[:, None], n, knobs.pca_bandwidth, rng)[:, 0], 0.0, 1.0
+        )
     else:
         targets = np.clip(_sample_smooth_bootstrap(dna.roundness, n, rng, balanced=model == "v2"), 0.0, 1.0)
 
@@ -184,8 +193,11 @@ def clone(
         from tqdm import tqdm
 
         it = tqdm(it, desc="embryos")
+
     def embryo(i):
-        return radial_levelset(fields_[i], dna.mesh, cells_across=knobs.cells_across, interpolation=knobs.interpolation)
+        return radial_levelset(
+            fields_[i], dna.mesh, cells_across=knobs.cells_across, interpolation=knobs.interpolation
+        )
 
     embryos, r_emb, kept = [], np.empty(n), 0
     for i in it:
@@ -213,9 +225,15 @@ def clone(
         e = embryos[i] if embryos[i] is not None else embryo(i)
         embryos[i] = None
         res = polish(
-            e, assigned[i], attack=knobs.attack, iterations=knobs.polish_iterations,
-            max_rounds=knobs.max_rounds, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing,
-            preserve_volume=pv, refine=pv,
+            e,
+            assigned[i],
+            attack=knobs.attack,
+            iterations=knobs.polish_iterations,
+            max_rounds=knobs.max_rounds,
+            n_points=knobs.roundness_points,
+            smoothing=knobs.roundness_smoothing,
+            preserve_volume=pv,
+            refine=pv,
         )
         ls = res.levelset
         rounds[i] = res.rounds
@@ -225,8 +243,9 @@ def clone(
         if knobs.dtype == "float32":
             ls = ls.astype(np.float32)
         lsets.append(ls)
-        descs.append(describe(ls, mesh=dna.mesh, n_points=knobs.roundness_points,
-                                    smoothing=knobs.roundness_smoothing))
+        descs.append(
+            describe(ls, mesh=dna.mesh, n_points=knobs.roundness_points, smoothing=knobs.roundness_smoothing)
+        )
         clear_cache(ls)
     return CloneSet(
         levelsets=tuple(lsets),

@@ -53,8 +53,16 @@ from ..geometry.levelset import LevelSet
 from .radii import _inscribed, sphericity
 from .surface import Surface, _check_levelset, _extract_3d, surface
 
-__all__ = ["Corners", "CornerSettings", "SMOOTHING_DEFAULT", "TOLERANCE_DEFAULT", "MIN_EXCESS_DEFAULT", "corners",
-           "roundness", "regularity"]
+__all__ = [
+    "Corners",
+    "CornerSettings",
+    "SMOOTHING_DEFAULT",
+    "TOLERANCE_DEFAULT",
+    "MIN_EXCESS_DEFAULT",
+    "corners",
+    "roundness",
+    "regularity",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,8 +134,11 @@ class CornerSettings:
             v = getattr(self, name)
             if v is None and name != "smoothing":
                 v = (TOLERANCE_DEFAULT if name == "tolerance" else MIN_EXCESS_DEFAULT)[self.dim]
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not (np.isfinite(v) and v >= 0):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float, np.floating, np.integer))
+                or not (np.isfinite(v) and v >= 0)
+            ):
                 raise ValueError(f"{name}: {v!r}; allowed: a finite value >= 0")
             object.__setattr__(self, name, float(v))
         n = self.n_points
@@ -222,8 +233,14 @@ def _corners_2d(ls: LevelSet, surf: Surface, r_in: float, cs: CornerSettings) ->
                 radii.append(r)
                 where.append(q[run[np.argmax(kappa[run])]])
     radii = np.array(radii, dtype=np.float64)
-    return Corners(radii, np.ones_like(radii), np.array(where, dtype=np.float64).reshape(-1, 2), r_in, len(radii),
-                   1.0 / kmax if kmax > 0 else float("inf"))
+    return Corners(
+        radii,
+        np.ones_like(radii),
+        np.array(where, dtype=np.float64).reshape(-1, 2),
+        r_in,
+        len(radii),
+        1.0 / kmax if kmax > 0 else float("inf"),
+    )
 
 
 def _smoothed_phi(phi: np.ndarray, sigma_cells: float) -> np.ndarray:
@@ -258,7 +275,10 @@ def _hessian_curvature(ls: LevelSet, verts: np.ndarray, sigma_cells: float) -> n
     hxz = (sh(1, 0, 1) - sh(1, 0, -1) - sh(-1, 0, 1) + sh(-1, 0, -1)) / (4 * g**2)
     hyz = (sh(0, 1, 1) - sh(0, 1, -1) - sh(0, -1, 1) + sh(0, -1, -1)) / (4 * g**2)
     idx = ((verts - ls.origin) / g).T
-    ip = [ndimage.map_coordinates(a, idx, order=1, mode="nearest") for a in (*grads, hxx, hyy, hzz, hxy, hxz, hyz)]
+    ip = [
+        ndimage.map_coordinates(a, idx, order=1, mode="nearest")
+        for a in (*grads, hxx, hyy, hzz, hxy, hxz, hyz)
+    ]
     gv = np.column_stack(ip[:3])
     hm = np.empty((len(verts), 3, 3))
     hm[:, 0, 0], hm[:, 1, 1], hm[:, 2, 2] = ip[3], ip[4], ip[5]
@@ -297,17 +317,30 @@ def _corners_3d(ls: LevelSet, surf: Surface, r_in: float, cs: CornerSettings) ->
     good = np.flatnonzero(excess >= cs.min_excess)
     keep = corner & np.isin(lab, good)
     top = float(kmax.max())
-    return Corners(1.0 / kmax[keep], area[keep], verts[keep], r_in, int(len(good)),
-                   1.0 / top if top > 0 else float("inf"))
+    return Corners(
+        1.0 / kmax[keep],
+        area[keep],
+        verts[keep],
+        r_in,
+        int(len(good)),
+        1.0 / top if top > 0 else float("inf"),
+    )
 
 
 def _settings(dim: int, n_points, smoothing, tolerance, min_excess) -> CornerSettings:
-    return CornerSettings(dim, SMOOTHING_DEFAULT if smoothing is None else smoothing, tolerance, min_excess,
-                          n_points)
+    return CornerSettings(
+        dim, SMOOTHING_DEFAULT if smoothing is None else smoothing, tolerance, min_excess, n_points
+    )
 
 
-def corners(levelset: LevelSet, *, n_points: int | None = None, smoothing: float | None = None,
-            tolerance: float | None = None, min_excess: float | None = None) -> Corners:
+def corners(
+    levelset: LevelSet,
+    *,
+    n_points: int | None = None,
+    smoothing: float | None = None,
+    tolerance: float | None = None,
+    min_excess: float | None = None,
+) -> Corners:
     """Detected corners and their radii of curvature (see the module docstring).
 
     smoothing:  width of the Gaussian that removes pixel and segmentation noise before the

@@ -73,7 +73,7 @@ class Descriptors:
         return out
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Descriptors":
+    def from_dict(cls, d: dict) -> Descriptors:
         kw = {}
         for f in fields(cls):
             if f.name not in d:

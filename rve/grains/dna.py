@@ -82,8 +82,9 @@ def _as_descriptors(items, mesh, n_points, name, smoothing=None) -> list[Descrip
     return out
 
 
-def extract_dna(parents, *, mesh: RadialMesh | None = None, n_points: int | None = None,
-                smoothing: float | None = None) -> MorphologicalDNA:
+def extract_dna(
+    parents, *, mesh: RadialMesh | None = None, n_points: int | None = None, smoothing: float | None = None
+) -> MorphologicalDNA:
     """The morphological DNA of parents (list of LevelSet, or of Descriptors on ``mesh``);
     ``n_points`` and ``smoothing`` are the corner settings of :func:`rve.grains.corners`."""
     items = list(parents) if not isinstance(parents, (LevelSet, Descriptors)) else [parents]
@@ -100,7 +101,9 @@ def extract_dna(parents, *, mesh: RadialMesh | None = None, n_points: int | None
     radius = np.array([d.radius_field for d in ds])
     if np.any(radius <= 0):
         bad = int(np.flatnonzero(np.any(radius <= 0, axis=1))[0])
-        raise ValueError(f"parents[{bad}]: its centroid is outside the grain (radius 0); allowed: star-shaped grains")
+        raise ValueError(
+            f"parents[{bad}]: its centroid is outside the grain (radius 0); allowed: star-shaped grains"
+        )
     ell = _ellipsoid_radius(mesh.directions(), 0.5 * dims)
     return MorphologicalDNA(
         dim=dim,

@@ -75,30 +75,50 @@ class CloningKnobs:
         if self.mesh is not None and not isinstance(self.mesh, RadialMesh):
             raise ValueError(f"CloningKnobs.mesh: {self.mesh!r}; allowed: None or a RadialMesh")
         t = self.truncation
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.floating)) or not (np.isfinite(t) and t >= 0.5):
-            raise ValueError(f"CloningKnobs.truncation: {t!r}; allowed: a finite value >= 0.5 (standard deviations)")
+        if (
+            isinstance(t, bool)
+            or not isinstance(t, (int, float, np.floating))
+            or not (np.isfinite(t) and t >= 0.5)
+        ):
+            raise ValueError(
+                f"CloningKnobs.truncation: {t!r}; allowed: a finite value >= 0.5 (standard deviations)"
+            )
         _int("output_cells", self.output_cells, 6, none_ok=True)
         _int("roundness_points", self.roundness_points, 16, none_ok=True)
         rs = self.roundness_smoothing
-        if rs is not None and (isinstance(rs, bool) or not isinstance(rs, (int, float, np.floating))
-                               or not (np.isfinite(rs) and rs >= 0)):
-            raise ValueError(f"CloningKnobs.roundness_smoothing: {rs!r}; allowed: None or a finite value >= 0")
+        if rs is not None and (
+            isinstance(rs, bool)
+            or not isinstance(rs, (int, float, np.floating))
+            or not (np.isfinite(rs) and rs >= 0)
+        ):
+            raise ValueError(
+                f"CloningKnobs.roundness_smoothing: {rs!r}; allowed: None or a finite value >= 0"
+            )
         a = self.attack
         if isinstance(a, bool) or not isinstance(a, (int, float, np.floating)) or not (0.0 < a <= 1.0):
-            raise ValueError(f"CloningKnobs.attack: {a!r}; allowed: 0 < attack <= 1 (stability of the smoother)")
+            raise ValueError(
+                f"CloningKnobs.attack: {a!r}; allowed: 0 < attack <= 1 (stability of the smoother)"
+            )
         _int("polish_iterations", self.polish_iterations, 1)
         _int("max_rounds", self.max_rounds, 0)
         if self.interpolation not in INTERPOLATIONS:
             raise ValueError(f"CloningKnobs.interpolation: {self.interpolation!r}; allowed: {INTERPOLATIONS}")
         pv = self.pca_variance
-        if pv is not None and (isinstance(pv, bool) or not isinstance(pv, (int, float, np.floating))
-                               or not (0.0 < pv <= 1.0)):
+        if pv is not None and (
+            isinstance(pv, bool) or not isinstance(pv, (int, float, np.floating)) or not (0.0 < pv <= 1.0)
+        ):
             raise ValueError(f"CloningKnobs.pca_variance: {pv!r}; allowed: None or 0 < pca_variance <= 1")
         hb = self.pca_bandwidth
-        if isinstance(hb, bool) or not isinstance(hb, (int, float, np.floating)) or not (np.isfinite(hb) and hb >= 0):
+        if (
+            isinstance(hb, bool)
+            or not isinstance(hb, (int, float, np.floating))
+            or not (np.isfinite(hb) and hb >= 0)
+        ):
             raise ValueError(f"CloningKnobs.pca_bandwidth: {hb!r}; allowed: a finite value >= 0")
         if self.pca_model is not None and self.pca_model not in PCA_MODELS:
-            raise ValueError(f"CloningKnobs.pca_model: {self.pca_model!r}; allowed: None or one of {PCA_MODELS}")
+            raise ValueError(
+                f"CloningKnobs.pca_model: {self.pca_model!r}; allowed: None or one of {PCA_MODELS}"
+            )
         if self.dtype not in ("float64", "float32"):
             raise ValueError(f"CloningKnobs.dtype: {self.dtype!r}; allowed: 'float64' or 'float32'")
 
@@ -128,7 +148,7 @@ class CloningKnobs:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "CloningKnobs":
+    def from_dict(cls, d: dict) -> CloningKnobs:
         d = dict(d)
         m = d.pop("mesh", None)
         if m is not None:

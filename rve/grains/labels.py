@@ -60,13 +60,16 @@ def read_labels(path, *, key: str | None = None) -> np.ndarray:
         raise ValueError(f"path: {p!r}: array ndim {arr.ndim}; allowed: 2 (image) or 3 (volume)")
     if not (np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool):
         if not np.all(arr == np.round(arr)):
-            raise ValueError(f"path: {p!r}: dtype {arr.dtype} with non-integer values; allowed: integer labels")
+            raise ValueError(
+                f"path: {p!r}: dtype {arr.dtype} with non-integer values; allowed: integer labels"
+            )
         arr = arr.astype(np.int64)
     return arr
 
 
-
-def mask_to_levelset(mask, spacing: float = 1.0, *, origin=None, margin: int = 3, smooth: float = 1.0) -> LevelSet:
+def mask_to_levelset(
+    mask, spacing: float = 1.0, *, origin=None, margin: int = 3, smooth: float = 1.0
+) -> LevelSet:
     """LevelSet of a binary mask (2D or 3D): EDT signed distance with the half-voxel correction.
 
     ``phi = (EDT_outside - 1/2)`` outside and ``(1/2 - EDT_inside)`` inside, times ``spacing``,

@@ -91,8 +91,9 @@ def is_library(path) -> bool:
             return False
 
 
-def save_library(path, levelsets, descriptors=None, meta=None, *, dtype=None, templates=None,
-                 template_kw=None) -> str:
+def save_library(
+    path, levelsets, descriptors=None, meta=None, *, dtype=None, templates=None, template_kw=None
+) -> str:
     """Write grains (level sets + templates + descriptors + meta) to a clone library at ``path``.
 
     levelsets: one :class:`LevelSet` per grain. templates: None (built here with
@@ -119,7 +120,9 @@ def save_library(path, levelsets, descriptors=None, meta=None, *, dtype=None, te
     if descriptors is not None:
         descriptors = list(descriptors)
         if len(descriptors) != len(lss):
-            raise ValueError(f"descriptors: {len(descriptors)} for {len(lss)} level sets; allowed: one per level set")
+            raise ValueError(
+                f"descriptors: {len(descriptors)} for {len(lss)} level sets; allowed: one per level set"
+            )
         for i, d in enumerate(descriptors):
             if not isinstance(d, Descriptors):
                 raise ValueError(f"descriptors[{i}]: {type(d).__name__}; allowed: Descriptors")
@@ -136,17 +139,23 @@ def save_library(path, levelsets, descriptors=None, meta=None, *, dtype=None, te
         "origin": np.array([ls.origin for ls in lss], dtype=np.float64).reshape(n, dim),
         "spacing": np.array([ls.spacing for ls in lss], dtype=np.float64),
         # template body frame = the level set moved so that its centroid is at 0
-        "body_shift": np.array([t.levelset.origin - ls.origin for t, ls in zip(templates, lss)]).reshape(n, dim),
+        "body_shift": np.array([t.levelset.origin - ls.origin for t, ls in zip(templates, lss)]).reshape(
+            n, dim
+        ),
         "node_flat": np.concatenate([t.nodes for t in templates]),
         "node_weight_flat": np.concatenate([t.node_weights for t in templates]),
         "node_count": np.array([t.n_nodes for t in templates], dtype=np.int64),
         "volume": np.array([t.volume for t in templates]),
         "radius": np.array([t.radius for t in templates]),
-        "inertia": np.array([np.pad(t.inertia, ((0, 3 - t.inertia.shape[0]), (0, 3 - t.inertia.shape[1])))
-                             for t in templates]),
-        "principal_moments": np.array([np.pad(t.principal_moments, (0, 3 - len(t.principal_moments)))
-                                       for t in templates]),
-        "principal_axes": np.array([np.pad(t.principal_axes, ((0, 3 - dim), (0, 3 - dim))) for t in templates]),
+        "inertia": np.array(
+            [np.pad(t.inertia, ((0, 3 - t.inertia.shape[0]), (0, 3 - t.inertia.shape[1]))) for t in templates]
+        ),
+        "principal_moments": np.array(
+            [np.pad(t.principal_moments, (0, 3 - len(t.principal_moments))) for t in templates]
+        ),
+        "principal_axes": np.array(
+            [np.pad(t.principal_axes, ((0, 3 - dim), (0, 3 - dim))) for t in templates]
+        ),
     }
     arrays["node_offset"] = np.concatenate([[0], np.cumsum(arrays["node_count"])[:-1]]).astype(np.int64)
     if descriptors is not None:
@@ -162,16 +171,27 @@ def save_library(path, levelsets, descriptors=None, meta=None, *, dtype=None, te
                 continue
             arr = np.asarray(vals)
             if arr.dtype == object:
-                raise ValueError(f"descriptors: field {name!r} has different shapes across grains; "
-                                 "allowed: descriptors on one radial mesh")
+                raise ValueError(
+                    f"descriptors: field {name!r} has different shapes across grains; "
+                    "allowed: descriptors on one radial mesh"
+                )
             arrays[f"desc.{name}"] = arr
-    head = {"format": FORMAT, "version": VERSION, "dim": dim, "count": n, "rve_version": rve_version,
-            "dtype": fdt.name, "names": [t.name for t in templates],
-            "meta": _jsonable({} if meta is None else meta)}
+    head = {
+        "format": FORMAT,
+        "version": VERSION,
+        "dim": dim,
+        "count": n,
+        "rve_version": rve_version,
+        "dtype": fdt.name,
+        "names": [t.name for t in templates],
+        "meta": _jsonable({} if meta is None else meta),
+    }
     arrays["meta"] = np.frombuffer(json.dumps(head).encode(), dtype=np.uint8)
     p = os.fspath(path)
     os.makedirs(os.path.dirname(os.path.abspath(p)), exist_ok=True)
-    return atomic_write(p, lambda fh: np.savez_compressed(fh, **arrays), binary=True, what="the clone library")
+    return atomic_write(
+        p, lambda fh: np.savez_compressed(fh, **arrays), binary=True, what="the clone library"
+    )
 
 
 def load_library(path) -> CloneLibrary:
@@ -192,26 +212,38 @@ def load_library(path) -> CloneLibrary:
             raise ValueError(f"path: {p!r}: format {head.get('format')!r}; allowed: {FORMAT!r}")
         version = int(head.get("version", -1))
         if version != VERSION:
-            raise ValueError(f"path: {p!r}: clone-library version {version}; this reader supports version "
-                             f"{VERSION} (version 1 was HDF5: regenerate it with `femdem clone`)")
+            raise ValueError(
+                f"path: {p!r}: clone-library version {version}; this reader supports version "
+                f"{VERSION} (version 1 was HDF5: regenerate it with `femdem clone`)"
+            )
         d = {k: z[k] for k in z.files}
     dim, n = int(head["dim"]), int(head["count"])
     lss, temps = [], []
     for i in range(n):
         shp = tuple(int(v) for v in d["phi_shape"][i][:dim])
         off = int(d["phi_offset"][i])
-        phi = d["phi_flat"][off: off + int(np.prod(shp))].reshape(shp)
+        phi = d["phi_flat"][off : off + int(np.prod(shp))].reshape(shp)
         ls = LevelSet(phi, d["origin"][i], float(d["spacing"][i]))
         lss.append(ls)
         body = ls.translated(d["body_shift"][i])
         no, nc = int(d["node_offset"][i]), int(d["node_count"][i])
         ishape = (1, 1) if dim == 2 else (3, 3)
-        temps.append(GrainTemplate(
-            dim=dim, levelset=body, nodes=d["node_flat"][no: no + nc], node_weights=d["node_weight_flat"][no: no + nc],
-            volume=float(d["volume"][i]), inertia=d["inertia"][i][: ishape[0], : ishape[1]],
-            principal_moments=d["principal_moments"][i][:dim], principal_axes=d["principal_axes"][i][:dim, :dim],
-            radius=float(d["radius"][i]), kind="levelset", disc_radius=float("nan"),
-            name=head.get("names", [""] * n)[i]))
+        temps.append(
+            GrainTemplate(
+                dim=dim,
+                levelset=body,
+                nodes=d["node_flat"][no : no + nc],
+                node_weights=d["node_weight_flat"][no : no + nc],
+                volume=float(d["volume"][i]),
+                inertia=d["inertia"][i][: ishape[0], : ishape[1]],
+                principal_moments=d["principal_moments"][i][:dim],
+                principal_axes=d["principal_axes"][i][:dim, :dim],
+                radius=float(d["radius"][i]),
+                kind="levelset",
+                disc_radius=float("nan"),
+                name=head.get("names", [""] * n)[i],
+            )
+        )
     descs = None
     if any(k.startswith("desc.") for k in d):
         off = d.get("desc.corner_offsets")
@@ -221,12 +253,16 @@ def load_library(path) -> CloneLibrary:
             for fld in fields(Descriptors):
                 name = fld.name
                 col = d[f"desc.{name}"]
-                row[name] = col[off[i]: off[i + 1]] if name in _RAGGED else col[i]
+                row[name] = col[off[i] : off[i + 1]] if name in _RAGGED else col[i]
             descs.append(Descriptors.from_dict(row))
-    return CloneLibrary(levelsets=lss, descriptors=descs, meta=head.get("meta", {}), version=version, templates=temps)
+    return CloneLibrary(
+        levelsets=lss, descriptors=descs, meta=head.get("meta", {}), version=version, templates=temps
+    )
 
 
-def save_clones(path, clones, *, dtype=None, extra_meta: dict | None = None, template_kw: dict | None = None) -> str:
+def save_clones(
+    path, clones, *, dtype=None, extra_meta: dict | None = None, template_kw: dict | None = None
+) -> str:
     """Save a :class:`rve.grains.CloneSet`: its level sets, descriptors and generating settings
     (method, knobs, seed, mesh), plus the target / embryo roundness and polishing rounds.
     template_kw: passed to ``GrainTemplate.from_levelset`` (e.g. ``max_node_spacing_fraction``
@@ -239,4 +275,6 @@ def save_clones(path, clones, *, dtype=None, extra_meta: dict | None = None, tem
         meta.update(extra_meta)
     if template_kw:
         meta["template_kw"] = dict(template_kw)
-    return save_library(path, clones.levelsets, clones.descriptors, meta, dtype=dtype, template_kw=template_kw)
+    return save_library(
+        path, clones.levelsets, clones.descriptors, meta, dtype=dtype, template_kw=template_kw
+    )

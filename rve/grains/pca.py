@@ -55,7 +55,6 @@ from .sampling import _balanced_picks, _kernel_bootstrap, _truncated_normal
 from .surface import clear_cache, equivalent_diameter, principal_dimensions, principal_frame
 
 
-
 def _pca(dna: MorphologicalDNA, variance: float, size: str = "separate"):
     """Linear model of the log radius fields f = log R (n, M): ``f = mean + Z @ basis + resid``.
 
@@ -147,8 +146,9 @@ def _stretched_field(values: np.ndarray, mesh: RadialMesh, T: np.ndarray, interp
     return _RadialSurface(mesh, values, interpolation).at_points(q) / nq
 
 
-def _restore_proportions(embryo: LevelSet, values: np.ndarray, smooth: np.ndarray, mesh: RadialMesh,
-                         knobs: CloningKnobs) -> tuple[LevelSet, np.ndarray]:
+def _restore_proportions(
+    embryo: LevelSet, values: np.ndarray, smooth: np.ndarray, mesh: RadialMesh, knobs: CloningKnobs
+) -> tuple[LevelSet, np.ndarray]:
     """Stretch a developed clone (its radius field ``values``) along its principal axes so that
     its principal dimensions have the proportions of its smooth part (``smooth``: the sampled
     principal components without the residual); the volume-preserving stretch keeps the size.
@@ -174,8 +174,9 @@ _MATCH_STEPS = 2  # linear maps of model "v3"'s target matching (the first one i
 _MATCH_TOL = 5e-3  # relative mismatch below which the second map is skipped
 
 
-def _match_targets(embryo: LevelSet, values: np.ndarray, target: np.ndarray, mesh: RadialMesh,
-                   knobs: CloningKnobs) -> tuple[LevelSet, np.ndarray]:
+def _match_targets(
+    embryo: LevelSet, values: np.ndarray, target: np.ndarray, mesh: RadialMesh, knobs: CloningKnobs
+) -> tuple[LevelSet, np.ndarray]:
     """Model "v3": map a developed clone (its radius field ``values``) linearly, along its principal
     axes, so that its principal dimensions have the sampled proportions and its equivalent
     diameter the sampled one (``target`` = [D, 1, I / L, S / L]). Returns (level set, field)."""

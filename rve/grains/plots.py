@@ -52,8 +52,12 @@ def plot_histograms(parents, clones, path, *, quantities=REPORT_QUANTITIES, bins
         a = np.array([float(getattr(d, q)) for d in p])
         b = np.array([float(getattr(d, q)) for d in c])
         edges = np.histogram_bin_edges(np.concatenate([a, b]), bins=bins)
-        ax.hist(a, bins=edges, density=True, histtype="step", color="tab:red", lw=1.6, label=f"parents ({len(a)})")
-        ax.hist(b, bins=edges, density=True, histtype="step", color="tab:blue", lw=1.6, label=f"clones ({len(b)})")
+        ax.hist(
+            a, bins=edges, density=True, histtype="step", color="tab:red", lw=1.6, label=f"parents ({len(a)})"
+        )
+        ax.hist(
+            b, bins=edges, density=True, histtype="step", color="tab:blue", lw=1.6, label=f"clones ({len(b)})"
+        )
         ax.set_xlabel(_LABELS.get(q, q))
         ax.set_ylabel("density")
         ax.legend(fontsize=7)

@@ -93,7 +93,9 @@ def polish(
                     best, rbest = prev, r_prev
                 for _ in range(_REFINE_STEPS):
                     t = 0.5 * (lo + hi)
-                    mix = LevelSet((1 - t) * np.asarray(prev.phi) + t * np.asarray(cur.phi), cur.origin, cur.spacing)
+                    mix = LevelSet(
+                        (1 - t) * np.asarray(prev.phi) + t * np.asarray(cur.phi), cur.origin, cur.spacing
+                    )
                     rm = roundness(mix, n_points=n_points, smoothing=smoothing)
                     if rm >= target:
                         hi = t
@@ -119,5 +121,8 @@ def _resample(ls: LevelSet, cells_across: int) -> LevelSet:
     idx = ((x - ls.origin) / ls.spacing).T
     phi = ndimage.map_coordinates(np.asarray(ls.phi, dtype=np.float64), idx, order=1, mode="nearest")
     # outside the old grid: distance grows at least linearly
-    far = np.linalg.norm(np.maximum(0, np.maximum(ls.origin - x, x - (ls.origin + ls.spacing * (np.array(ls.shape) - 1)))), axis=1)
+    far = np.linalg.norm(
+        np.maximum(0, np.maximum(ls.origin - x, x - (ls.origin + ls.spacing * (np.array(ls.shape) - 1)))),
+        axis=1,
+    )
     return LevelSet((phi + far).reshape(shape), lo_box, g)

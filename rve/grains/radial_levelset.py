@@ -77,7 +77,7 @@ class _RadialSurface:
             r = self(t)
             d = np.column_stack([np.cos(t), np.sin(t)])
             x = r[:, None] * d
-            tan = (np.roll(x, -1, axis=0) - np.roll(x, 1, axis=0))
+            tan = np.roll(x, -1, axis=0) - np.roll(x, 1, axis=0)
             nrm = np.column_stack([tan[:, 1], -tan[:, 0]])
         else:
             nth = int(np.ceil(np.pi * rmax / spacing))
@@ -150,7 +150,9 @@ def _extent_grid(pts, cells_across, margin):
     return lo, shape, g
 
 
-def radial_levelset(values, mesh: RadialMesh, *, cells_across: int = 24, interpolation: str = "linear", margin: int = 4) -> LevelSet:
+def radial_levelset(
+    values, mesh: RadialMesh, *, cells_across: int = 24, interpolation: str = "linear", margin: int = 4
+) -> LevelSet:
     """Signed-distance LevelSet of the star-shaped surface R(direction) given on ``mesh`` (centre
     at the origin, mesh frame = grid frame), on a grid of ``cells_across`` cells across its
     shortest extent (knob 1)."""
@@ -183,11 +185,14 @@ def _reinitialize(ls: LevelSet) -> LevelSet:
     surf = surface(ls)
     g = ls.spacing
     s = g / 3.0 if ls.dim == 2 else 0.75 * g
+
     def with_normals(p, sp):
         _, grad = ls.evaluate(p)
         return p, grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-300), sp
 
     fine = with_normals(surf.dense_points(s), s)
     coarse = with_normals(surf.vertices, g)
-    phi = _sdf_from_samples(ls.origin, ls.shape, g, fine, coarse, np.sign(np.asarray(ls.phi, dtype=np.float64)))
+    phi = _sdf_from_samples(
+        ls.origin, ls.shape, g, fine, coarse, np.sign(np.asarray(ls.phi, dtype=np.float64))
+    )
     return LevelSet(phi, ls.origin, g)

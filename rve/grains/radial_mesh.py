@@ -44,12 +44,12 @@ class RadialMesh:
                 )
 
     @classmethod
-    def thesis(cls) -> "RadialMesh":
+    def thesis(cls) -> RadialMesh:
         """The thesis' 3D mesh, 16 x (8 + poles) (Fig. 4.6)."""
         return cls(3, 16, 8)
 
     @classmethod
-    def default(cls, dim: int) -> "RadialMesh":
+    def default(cls, dim: int) -> RadialMesh:
         """16 x (8 + poles) in 3D, 64 angles in 2D."""
         return cls.thesis() if dim == 3 else cls(2, 64, 0)
 

@@ -39,7 +39,9 @@ def _inscribed(ls: LevelSet, surf: Surface):
 
     simplex = np.vstack([x0, x0 + 0.5 * g * np.eye(ls.dim)])
     res = optimize.minimize(
-        f, x0, method="Nelder-Mead",
+        f,
+        x0,
+        method="Nelder-Mead",
         options=dict(initial_simplex=simplex, xatol=1e-4 * g, fatol=1e-6 * g, maxiter=400),
     )
     r0 = -f(x0)

@@ -34,9 +34,9 @@ def _real_sph_harm(l_max: int, dirs: np.ndarray) -> np.ndarray:
     theta = np.arccos(np.clip(dirs[:, 2], -1.0, 1.0))
     phi = np.arctan2(dirs[:, 1], dirs[:, 0])
     cols = []
-    for l in range(l_max + 1):
-        for m in range(-l, l + 1):
-            y = sph_harm_y(l, abs(m), theta, phi)
+    for deg in range(l_max + 1):
+        for m in range(-deg, deg + 1):
+            y = sph_harm_y(deg, abs(m), theta, phi)
             if m < 0:
                 cols.append(np.sqrt(2.0) * (-1) ** m * y.imag)
             elif m == 0:
@@ -69,19 +69,26 @@ def radius_spectrum(descriptors, degrees: int = SPECTRUM_DEGREES) -> np.ndarray:
         r = r / r.mean() - 1.0
         if d.dim == 2:
             if len(r) < 2 * degrees + 1:
-                raise ValueError(f"degrees: {degrees} needs a polar mesh of >= {2 * degrees + 1} angles; "
-                                 f"allowed: degrees <= {(len(r) - 1) // 2}")
+                raise ValueError(
+                    f"degrees: {degrees} needs a polar mesh of >= {2 * degrees + 1} angles; "
+                    f"allowed: degrees <= {(len(r) - 1) // 2}"
+                )
             c = np.fft.rfft(r) / len(r)
-            out.append(2.0 * np.abs(c[1:degrees + 1]) ** 2)
+            out.append(2.0 * np.abs(c[1 : degrees + 1]) ** 2)
         else:
             key = d.mesh
             if key not in basis:
                 if d.mesh.size < (degrees + 1) ** 2:
-                    raise ValueError(f"degrees: {degrees} needs >= {(degrees + 1) ** 2} mesh directions; "
-                                     f"{d.mesh.name} has {d.mesh.size}")
+                    raise ValueError(
+                        f"degrees: {degrees} needs >= {(degrees + 1) ** 2} mesh directions; "
+                        f"{d.mesh.name} has {d.mesh.size}"
+                    )
                 basis[key] = np.linalg.pinv(_real_sph_harm(degrees, d.mesh.directions()))
             a = basis[key] @ r
-            out.append(np.array([np.sum(a[l * l:(l + 1) ** 2] ** 2) for l in range(1, degrees + 1)]) / (4 * np.pi))
+            out.append(
+                np.array([np.sum(a[deg * deg : (deg + 1) ** 2] ** 2) for deg in range(1, degrees + 1)])
+                / (4 * np.pi)
+            )
     return np.mean(out, axis=0)
 
 
@@ -134,13 +141,19 @@ class MutationReport:
             )
         gp, gc = self.gradation["parents"], self.gradation["clones"]
         lines.append(
-            f"Cu = D60/D10: parents {gp[3]:.3f}, clones {gc[3]:.3f} ({100 * self.gradation['cu_error']:.2f} %); "
-            f"Cc = D30^2/(D10 D60): parents {gp[4]:.3f}, clones {gc[4]:.3f} ({100 * self.gradation['cc_error']:.2f} %)"
+            f"Cu = D60/D10: parents {gp[3]:.3f}, clones {gc[3]:.3f} "
+            f"({100 * self.gradation['cu_error']:.2f} %); "
+            f"Cc = D30^2/(D10 D60): parents {gp[4]:.3f}, clones {gc[4]:.3f} "
+            f"({100 * self.gradation['cc_error']:.2f} %)"
         )
         if self.spectrum:
             e = self.spectrum["error"]
-            lines.append("radius-field power per degree 1.." + str(len(e)) + ", error %: "
-                         + " ".join(f"{100 * v:.1f}" for v in e))
+            lines.append(
+                "radius-field power per degree 1.."
+                + str(len(e))
+                + ", error %: "
+                + " ".join(f"{100 * v:.1f}" for v in e)
+            )
         return "\n".join(lines)
 
 
@@ -159,14 +172,24 @@ def mutation_report(parents, clones, *, quantities=REPORT_QUANTITIES) -> Mutatio
         ks = stats.ks_2samp(a, b)
         pm, cm, ps, cs = a.mean(), b.mean(), a.std(ddof=1), b.std(ddof=1)
         rows[q] = dict(
-            parent_mean=float(pm), clone_mean=float(cm), mean_error=float(abs(cm - pm) / abs(pm)),
-            parent_std=float(ps), clone_std=float(cs), std_error=float(abs(cs - ps) / ps) if ps > 0 else float("nan"),
-            ks=float(ks.statistic), ks_pvalue=float(ks.pvalue),
+            parent_mean=float(pm),
+            clone_mean=float(cm),
+            mean_error=float(abs(cm - pm) / abs(pm)),
+            parent_std=float(ps),
+            clone_std=float(cs),
+            std_error=float(abs(cs - ps) / ps) if ps > 0 else float("nan"),
+            ks=float(ks.statistic),
+            ks_pvalue=float(ks.pvalue),
         )
     dp = np.array([d.equivalent_diameter for d in p])
     dc = np.array([d.equivalent_diameter for d in c])
     gp, gc = _gradation(dp), _gradation(dc)
-    grad = {"parents": gp, "clones": gc, "cu_error": abs(gc[3] - gp[3]) / gp[3], "cc_error": abs(gc[4] - gp[4]) / gp[4]}
+    grad = {
+        "parents": gp,
+        "clones": gc,
+        "cu_error": abs(gc[3] - gp[3]) / gp[3],
+        "cc_error": abs(gc[4] - gp[4]) / gp[4],
+    }
     sp, sc = radius_spectrum(p), radius_spectrum(c)
     err = np.full_like(sp, np.nan)
     np.divide(np.abs(sc - sp), sp, out=err, where=sp > 0)

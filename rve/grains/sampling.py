@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 
 
-
 def _sample_histogram(values: np.ndarray, n: int, rng: np.random.Generator, bins="auto") -> np.ndarray:
     """Acceptance-rejection Monte Carlo from the histogram of values (thesis [76])."""
     v = np.asarray(values, dtype=np.float64)
@@ -26,8 +25,9 @@ def _sample_histogram(values: np.ndarray, n: int, rng: np.random.Generator, bins
     return out[:n]
 
 
-def _sample_smooth_bootstrap(values: np.ndarray, n: int, rng: np.random.Generator, clip=True,
-                             balanced=False) -> np.ndarray:
+def _sample_smooth_bootstrap(
+    values: np.ndarray, n: int, rng: np.random.Generator, clip=True, balanced=False
+) -> np.ndarray:
     """Variance-preserving smoothed bootstrap (Silverman bandwidth), clipped to the data range;
     ``balanced``: every value is picked equally often (up to the remainder of n / len)."""
     v = np.asarray(values, dtype=np.float64)

@@ -57,8 +57,9 @@ def touching_cluster(grains, *, gap: float = 0.0, seed=0) -> list[LevelSet]:
         target = cents[int(rng.integers(len(placed)))]
         d = rng.normal(size=ls.dim)
         d /= np.linalg.norm(d)
-        reach = max(float(np.max(np.linalg.norm(_surface_points(q) - cq, axis=1)))
-                    for q, cq in zip(placed, cents)) + float(np.max(np.linalg.norm(pts0, axis=1)))
+        reach = max(
+            float(np.max(np.linalg.norm(_surface_points(q) - cq, axis=1))) for q, cq in zip(placed, cents)
+        ) + float(np.max(np.linalg.norm(pts0, axis=1)))
         hi = 2.0 * reach + float(np.max([np.linalg.norm(cq - target) for cq in cents]))
         lo = 0.0  # at the target centre: overlapping
         tol = 1e-3 * min(ls.spacing, min(q.spacing for q in placed))
@@ -74,8 +75,7 @@ def touching_cluster(grains, *, gap: float = 0.0, seed=0) -> list[LevelSet]:
     return placed
 
 
-def synthetic_scan(grains, spacing: float, *, blur: float = 1.0, noise: float = 0.0, seed=0,
-                   margin: int = 4):
+def synthetic_scan(grains, spacing: float, *, blur: float = 1.0, noise: float = 0.0, seed=0, margin: int = 4):
     """A grey-level image (2D) / volume (3D) of the grains, as a scanner would record them.
 
     Each pixel (voxel) of size ``spacing`` gets the partial-volume value of the grains at its
@@ -115,8 +115,14 @@ def synthetic_scan(grains, spacing: float, *, blur: float = 1.0, noise: float = 
     return image, truth, origin
 
 
-def segment_scan(image, *, prefilter: float = 1.0, threshold: float | None = None,
-                 neck_ratio: float | None = 0.85, min_voxels: int = 8) -> np.ndarray:
+def segment_scan(
+    image,
+    *,
+    prefilter: float = 1.0,
+    threshold: float | None = None,
+    neck_ratio: float | None = 0.85,
+    min_voxels: int = 8,
+) -> np.ndarray:
     """Labels of the grains in a grey-level image / volume: the usual CT pipeline.
 
     1. a Gaussian of ``prefilter`` pixels against the noise;
@@ -155,7 +161,9 @@ def segment_scan(image, *, prefilter: float = 1.0, threshold: float | None = Non
     t = threshold_otsu(sm) if threshold is None else float(threshold)
     solid = ndimage.binary_fill_holes(sm > t)
     if not solid.any():
-        raise ValueError(f"threshold: {t:g} leaves no solid pixel; allowed: a value below the grains' grey level")
+        raise ValueError(
+            f"threshold: {t:g} leaves no solid pixel; allowed: a value below the grains' grey level"
+        )
     if neck_ratio is None:
         labels = ndimage.label(solid)[0]
     else:

@@ -25,8 +25,19 @@ import numpy as np
 
 from ..geometry.levelset import LevelSet
 
-__all__ = ["Surface", "surface", "clear_cache", "volume", "surface_area", "volume_surface_ratio",
-           "equivalent_diameter", "centroid", "principal_frame", "principal_dimensions", "aspect_ratio"]
+__all__ = [
+    "Surface",
+    "surface",
+    "clear_cache",
+    "volume",
+    "surface_area",
+    "volume_surface_ratio",
+    "equivalent_diameter",
+    "centroid",
+    "principal_frame",
+    "principal_dimensions",
+    "aspect_ratio",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +80,7 @@ class Surface:
         return np.einsum("bk,fkd->fbd", w, v).reshape(-1, 3)
 
 
-_SURFACE_CACHE: "weakref.WeakKeyDictionary[LevelSet, Surface]" = weakref.WeakKeyDictionary()
+_SURFACE_CACHE: weakref.WeakKeyDictionary[LevelSet, Surface] = weakref.WeakKeyDictionary()
 
 
 def _padded(ls: LevelSet) -> np.ndarray:
@@ -157,7 +168,6 @@ def surface(levelset: LevelSet) -> Surface:
     return s
 
 
-
 def _moments(surf: Surface):
     """Volume, centroid, and second central moment tensor of the enclosed region."""
     v = surf.vertices[surf.faces]
@@ -169,7 +179,12 @@ def _moments(surf: Surface):
         cy = np.sum((p[:, 1] + q[:, 1]) * cr) / (6.0 * a)
         ixx = np.sum((p[:, 0] ** 2 + p[:, 0] * q[:, 0] + q[:, 0] ** 2) * cr) / 12.0
         iyy = np.sum((p[:, 1] ** 2 + p[:, 1] * q[:, 1] + q[:, 1] ** 2) * cr) / 12.0
-        ixy = np.sum((p[:, 0] * q[:, 1] + 2 * p[:, 0] * p[:, 1] + 2 * q[:, 0] * q[:, 1] + q[:, 0] * p[:, 1]) * cr) / 24.0
+        ixy = (
+            np.sum(
+                (p[:, 0] * q[:, 1] + 2 * p[:, 0] * p[:, 1] + 2 * q[:, 0] * q[:, 1] + q[:, 0] * p[:, 1]) * cr
+            )
+            / 24.0
+        )
         c = np.array([cx, cy])
         m2 = np.array([[ixx, ixy], [ixy, iyy]]) - a * np.outer(c, c)
         return a, c, m2

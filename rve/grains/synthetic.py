@@ -100,8 +100,10 @@ def chart_shape(
         lo, hi = 1.0, 2.0
         while _core_sphericity(n, hi) > s0:
             hi *= 2.0
-        stretch = 1.0 if abs(_core_sphericity(n, 1.0) - s0) < 1e-12 else optimize.brentq(
-            lambda lam: _core_sphericity(n, lam) - s0, lo, hi, xtol=1e-12
+        stretch = (
+            1.0
+            if abs(_core_sphericity(n, 1.0) - s0) < 1e-12
+            else optimize.brentq(lambda lam: _core_sphericity(n, lam) - s0, lo, hi, xtol=1e-12)
         )
         core = _core_polygon(n, stretch)
         ri0 = _polygon_inscribed(core)

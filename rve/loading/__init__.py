@@ -9,8 +9,28 @@ imported before the scene is read) decorated with ``@register``.
 """
 
 from . import paths  # noqa: F401 - registers the built-in paths
-from .base import (AXES, PATHS, VOIGT_NAMES, LoadingPath, PathContext, StageSpec, kinds, register, stage_controls,
-                   stage_spin)
+from .base import (
+    AXES,
+    PATHS,
+    VOIGT_NAMES,
+    LoadingPath,
+    PathContext,
+    StageSpec,
+    kinds,
+    register,
+    stage_controls,
+    stage_spin,
+)
 
-__all__ = ["AXES", "PATHS", "VOIGT_NAMES", "LoadingPath", "PathContext", "StageSpec", "kinds", "register",
-           "stage_controls", "stage_spin"]
+__all__ = [
+    "AXES",
+    "PATHS",
+    "VOIGT_NAMES",
+    "LoadingPath",
+    "PathContext",
+    "StageSpec",
+    "kinds",
+    "register",
+    "stage_controls",
+    "stage_spin",
+]

@@ -21,8 +21,18 @@ import numpy as np
 
 from ..util.validation import TableReader, fail, is_number
 
-__all__ = ["AXES", "VOIGT_NAMES", "PATHS", "StageSpec", "PathContext", "LoadingPath", "register", "kinds",
-           "stage_controls", "stage_spin"]
+__all__ = [
+    "AXES",
+    "VOIGT_NAMES",
+    "PATHS",
+    "StageSpec",
+    "PathContext",
+    "LoadingPath",
+    "register",
+    "kinds",
+    "stage_controls",
+    "stage_spin",
+]
 
 AXES = ("x", "y", "z")
 VOIGT_NAMES = {2: ("xx", "yy", "xy"), 3: ("xx", "yy", "zz", "yz", "xz", "xy")}
@@ -161,8 +171,16 @@ def read_components(t: TableReader, key, dim, allow_nan):
                 raise fail(f"{fld}.{k}", x, "a finite number")
             out[names.index(k)] = float(x)
         return tuple(out)
-    if isinstance(v, list) and len(v) == nv and all(is_number(x) for x in v) and \
-            all(math.isfinite(x) or (allow_nan and math.isnan(x)) for x in v):
+    if (
+        isinstance(v, list)
+        and len(v) == nv
+        and all(is_number(x) for x in v)
+        and all(math.isfinite(x) or (allow_nan and math.isnan(x)) for x in v)
+    ):
         return tuple(float(x) for x in v)
-    raise fail(fld, v, f"a table by component ({', '.join(names)}) or a list of {nv} numbers"
-               + (" (nan = not controlled)" if allow_nan else ""))
+    raise fail(
+        fld,
+        v,
+        f"a table by component ({', '.join(names)}) or a list of {nv} numbers"
+        + (" (nan = not controlled)" if allow_nan else ""),
+    )

@@ -23,15 +23,21 @@ def _lateral(stage, dim) -> list:
 @register
 class Isotropic(LoadingPath):
     kind = "isotropic"
-    summary = ("`pressure` (a target, ramped over the increments) or `strain` (compression of every axis); "
-               "exactly one of them")
+    summary = (
+        "`pressure` (a target, ramped over the increments) or `strain` (compression of every axis); "
+        "exactly one of them"
+    )
 
     def parse(self, t, ctx):
         if t.has("pressure") == t.has("strain"):
-            raise SceneError(f"{ctx.where}: kind 'isotropic' needs exactly one of pressure (target, compression "
-                             "positive) or strain (compression of every axis); allowed: one of them")
-        return {"pressure": t.num("pressure", None, lo=0, lo_open=True),
-                "strain": t.num("strain", None, lo=-0.5, hi=0.5)}
+            raise SceneError(
+                f"{ctx.where}: kind 'isotropic' needs exactly one of pressure (target, compression "
+                "positive) or strain (compression of every axis); allowed: one of them"
+            )
+        return {
+            "pressure": t.num("pressure", None, lo=0, lo_open=True),
+            "strain": t.num("strain", None, lo=-0.5, hi=0.5),
+        }
 
     def controls(self, stage, dim):
         de, tgt = blank_controls(dim)
@@ -45,8 +51,10 @@ class Isotropic(LoadingPath):
 @register
 class Biaxial(LoadingPath):
     kind = "biaxial"
-    summary = ("`strain`: axial compression along `axis`; `confining` (the packing pressure) held on the lateral "
-               "axis. 3D: plane strain, zero strain along `fixed_axis` (the remaining axis of highest index)")
+    summary = (
+        "`strain`: axial compression along `axis`; `confining` (the packing pressure) held on the lateral "
+        "axis. 3D: plane strain, zero strain along `fixed_axis` (the remaining axis of highest index)"
+    )
     axial = True
 
     def parse(self, t, ctx):
@@ -90,16 +98,21 @@ class Triaxial(LoadingPath):
 @register
 class SimpleShear(LoadingPath):
     kind = "simple_shear"
-    summary = ("`strain` = engineering shear gamma in `plane` (\"xy\", or \"xz\", \"yz\" in 3D); `confining` (the "
-               "packing pressure) held on the plane's second axis, other components at zero strain. The velocity "
-               "gradient is that of simple shear, u_i = gamma x_j: the strain rate plus its spin, so the principal "
-               "axes rotate as in a simple-shear apparatus. Periodic cells only")
+    summary = (
+        '`strain` = engineering shear gamma in `plane` ("xy", or "xz", "yz" in 3D); `confining` (the '
+        "packing pressure) held on the plane's second axis, other components at zero strain. The velocity "
+        "gradient is that of simple shear, u_i = gamma x_j: the strain rate plus its spin, so the principal "
+        "axes rotate as in a simple-shear apparatus. Periodic cells only"
+    )
 
     def parse(self, t, ctx):
         kw = {"strain": _axial_strain(t), "confining": t.num("confining", ctx.pressure, lo=0, lo_open=True)}
         if ctx.mode == "box":
-            raise fail(f"{ctx.where}.kind", self.kind, "a normal-strain path in rve.mode = 'box' (simple shear "
-                       "needs the periodic cell)")
+            raise fail(
+                f"{ctx.where}.kind",
+                self.kind,
+                "a normal-strain path in rve.mode = 'box' (simple shear needs the periodic cell)",
+            )
         planes = ("xy",) if ctx.dim == 2 else ("xy", "xz", "yz")
         pl = t.str("plane", "xy", planes)
         kw["plane"] = (AXES.index(pl[0]), AXES.index(pl[1]))
@@ -155,9 +168,11 @@ class Undrained(LoadingPath):
 @register
 class Custom(LoadingPath):
     kind = "custom"
-    summary = ("`strain` (total over the stage) and `stress` (targets), tension positive, each a table by component "
-               "({yy = -0.01, xy = 0.002}) or a list of nv numbers (nan in a stress list = not controlled); a "
-               "component with a stress target is stress-controlled, the rest strain-controlled (missing strain = 0)")
+    summary = (
+        "`strain` (total over the stage) and `stress` (targets), tension positive, each a table by component "
+        "({yy = -0.01, xy = 0.002}) or a list of nv numbers (nan in a stress list = not controlled); a "
+        "component with a stress target is stress-controlled, the rest strain-controlled (missing strain = 0)"
+    )
 
     def parse(self, t, ctx):
         nv = 3 if ctx.dim == 2 else 6
@@ -165,11 +180,14 @@ class Custom(LoadingPath):
         sv = read_components(t, "stress", ctx.dim, True)
         kw["stress_vector"] = sv or tuple([math.nan] * nv)
         if ctx.mode == "box":
-            sh = np.asarray(kw["strain_vector"])[ctx.dim:]
-            ss = np.asarray(kw["stress_vector"])[ctx.dim:]
+            sh = np.asarray(kw["strain_vector"])[ctx.dim :]
+            ss = np.asarray(kw["stress_vector"])[ctx.dim :]
             if np.any(sh != 0) or np.any(np.isfinite(ss)):
-                raise fail(f"{ctx.where}.strain", ctx.raw.get("strain"), "no shear components in rve.mode = 'box' "
-                           "(the walls are axis-aligned)")
+                raise fail(
+                    f"{ctx.where}.strain",
+                    ctx.raw.get("strain"),
+                    "no shear components in rve.mode = 'box' (the walls are axis-aligned)",
+                )
         return kw
 
     def controls(self, stage, dim):

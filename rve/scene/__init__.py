@@ -21,8 +21,38 @@ from ..util.validation import is_number as _is_num  # noqa: F401
 from ..util.validation import show as _show  # noqa: F401
 from .grain_specs import ALL_SHAPES, SHAPES, TemplateSpec, library_info, read_library, read_mask
 from .runner import RunResult, run_rve_scene
-from .schema import KINDS, LAWS, SECTIONS, OutputSpec, RVEScene, expand_rve_preset, load_rve_scene, max_dt_safety
+from .schema import (
+    KINDS,
+    LAWS,
+    SECTIONS,
+    OutputSpec,
+    RVEScene,
+    expand_rve_preset,
+    load_rve_scene,
+    max_dt_safety,
+)
 
-__all__ = ["ALL_SHAPES", "AXES", "KINDS", "LAWS", "SECTIONS", "SHAPES", "VOIGT_NAMES", "OutputSpec", "RVEScene",
-           "RunResult", "SceneError", "StageSpec", "TemplateSpec", "expand_rve_preset", "library_info", "load_rve_scene",
-           "max_dt_safety", "read_library", "read_mask", "run_rve_scene", "stage_controls", "stage_spin"]
+__all__ = [
+    "ALL_SHAPES",
+    "AXES",
+    "KINDS",
+    "LAWS",
+    "SECTIONS",
+    "SHAPES",
+    "VOIGT_NAMES",
+    "OutputSpec",
+    "RVEScene",
+    "RunResult",
+    "SceneError",
+    "StageSpec",
+    "TemplateSpec",
+    "expand_rve_preset",
+    "library_info",
+    "load_rve_scene",
+    "max_dt_safety",
+    "read_library",
+    "read_mask",
+    "run_rve_scene",
+    "stage_controls",
+    "stage_spin",
+]

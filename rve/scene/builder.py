@@ -67,12 +67,17 @@ def build_bank(scene: RVEScene):
         try:
             if not spec.levelset:
                 make = disc_template if dim == 2 else sphere_template
-                t = make(0.5, cells_across=spec.cells_across, max_node_spacing_fraction=spec.node_spacing_fraction,
-                         name=spec.name)
+                t = make(
+                    0.5,
+                    cells_across=spec.cells_across,
+                    max_node_spacing_fraction=spec.node_spacing_fraction,
+                    name=spec.name,
+                )
             else:
                 ls = _template_levelset(spec, dim, cache)
-                t = GrainTemplate.from_levelset(ls, max_node_spacing_fraction=spec.node_spacing_fraction,
-                                                name=spec.name)
+                t = GrainTemplate.from_levelset(
+                    ls, max_node_spacing_fraction=spec.node_spacing_fraction, name=spec.name
+                )
         except ValueError as exc:
             raise SceneError(f"{spec.where} (shape {spec.shape!r}): {exc}") from None
         temps.append(t)
@@ -85,8 +90,9 @@ def estimate_rve_scene(sc: RVEScene):
     from ..util.cost import PACKING_STEPS, Estimate, rve_cost
 
     steps = min(sc.packing["max_steps"], PACKING_STEPS) + sum(
-        s.increments * (s.steps_per_increment or sc.knobs.steps_per_increment) for s in sc.path)
-    grids = sum(t.cells_across ** sc.dim * 8.0 for t in sc.templates if t.levelset)
+        s.increments * (s.steps_per_increment or sc.knobs.steps_per_increment) for s in sc.path
+    )
+    grids = sum(t.cells_across**sc.dim * 8.0 for t in sc.templates if t.levelset)
     b, sec = rve_cost(sc.dim, sc.n, steps, not sc.all_analytic, grids)
     kind = "level-set grains" if not sc.all_analytic else ("discs" if sc.dim == 2 else "spheres")
     return Estimate(b, sec, [f"{sc.n} {kind}, {len(sc.templates)} template(s), about {steps:.3g} DEM steps"])

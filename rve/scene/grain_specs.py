@@ -18,10 +18,22 @@ from ..util.validation import MISSING, SceneError, TableReader, fail
 
 __all__ = ["SHAPES", "ALL_SHAPES", "TemplateSpec", "read_grains", "library_info", "read_library", "read_mask"]
 
-SHAPES = {2: ("disc", "ellipse", "polygon", "superellipse", "image", "library"),
-          3: ("sphere", "ellipsoid", "polyhedron", "superquadric", "image", "library")}
-ALL_SHAPES = ("disc", "sphere", "ellipse", "ellipsoid", "polygon", "polyhedron", "superellipse",
-              "superquadric", "image", "library")
+SHAPES = {
+    2: ("disc", "ellipse", "polygon", "superellipse", "image", "library"),
+    3: ("sphere", "ellipsoid", "polyhedron", "superquadric", "image", "library"),
+}
+ALL_SHAPES = (
+    "disc",
+    "sphere",
+    "ellipse",
+    "ellipsoid",
+    "polygon",
+    "polyhedron",
+    "superellipse",
+    "superquadric",
+    "image",
+    "library",
+)
 
 
 @dataclass(frozen=True)
@@ -37,7 +49,6 @@ class TemplateSpec:
     levelset: bool = True  # False only for analytic discs / spheres
     file: str | None = None  # resolved path (image, library)
     where: str = ""  # the scene field it came from, for messages
-
 
 
 def library_info(path) -> dict:
@@ -100,6 +111,7 @@ def read_mask(path: str, key: str | None = None, label: int | None = None) -> np
             a = z[key or z.files[0]]
     return (a == label) if label is not None else (a != 0)
 
+
 def read_grains(raw, dim, base) -> dict:
     """The ``[grains]`` table: n, density, sizes (and their mean diameter d_mean) and the templates
     (relative ``file`` paths from ``base``)."""
@@ -144,14 +156,18 @@ def _sizes(raw, where):
         if len(s) < 2 or any(b <= a for a, b in zip(s, s[1:])):
             raise fail(f"{where}.sizes", list(s), ">= 2 ascending sizes > 0")
         if len(p) != len(s) or any(b < a for a, b in zip(p, p[1:])) or p[0] < 0 or p[-1] != 1:
-            raise fail(f"{where}.passing", list(p), f"{len(s)} non-decreasing fractions in [0, 1] ending at 1")
+            raise fail(
+                f"{where}.passing", list(p), f"{len(s)} non-decreasing fractions in [0, 1] ending at 1"
+            )
         sd, d = SizeDistribution("grading", sizes=s, passing=p), float(np.interp(0.5, p, s))
     t.done()
     return sd, d
 
 
 _SHAPE_PARAMS = {
-    "ellipse": ("a", "b"), "ellipsoid": ("a", "b", "c"), "superellipse": ("a", "b", "n"),
+    "ellipse": ("a", "b"),
+    "ellipsoid": ("a", "b", "c"),
+    "superellipse": ("a", "b", "n"),
     "superquadric": ("a", "b", "c", "e1", "e2"),
 }
 
@@ -222,18 +238,42 @@ def _template(raw, where, dim, base) -> list:
             try:
                 meta = library_info(file_path)
             except ValueError as exc:
-                raise fail(f"{where}.file", f, f"a clone library (rve.grains.library) as `femdem clone` writes ({exc})") \
-                    from None
+                raise fail(
+                    f"{where}.file",
+                    f,
+                    f"a clone library (rve.grains.library) as `femdem clone` writes ({exc})",
+                ) from None
             if meta["dim"] != dim:
                 raise fail(f"{where}.file", f, f"a {dim}D library for rve.dim = {dim} (it is {meta['dim']}D)")
             total = meta["count"]
             k = total if count is None else min(count, total)
             t.done()
             share = None if fraction is None else fraction / k
-            return [TemplateSpec(shape="library", params={"index": i}, fraction=share, name=f"{name}[{i}]",
-                                 cells_across=cells, node_spacing_fraction=nsf, levelset=True, file=file_path,
-                                 where=where) for i in range(k)]
+            return [
+                TemplateSpec(
+                    shape="library",
+                    params={"index": i},
+                    fraction=share,
+                    name=f"{name}[{i}]",
+                    cells_across=cells,
+                    node_spacing_fraction=nsf,
+                    levelset=True,
+                    file=file_path,
+                    where=where,
+                )
+                for i in range(k)
+            ]
     t.done()
-    return [TemplateSpec(shape=shape, params=params, fraction=fraction, name=name, cells_across=cells,
-                         node_spacing_fraction=nsf, levelset=levelset, file=file_path, where=where)]
-
+    return [
+        TemplateSpec(
+            shape=shape,
+            params=params,
+            fraction=fraction,
+            name=name,
+            cells_across=cells,
+            node_spacing_fraction=nsf,
+            levelset=levelset,
+            file=file_path,
+            where=where,
+        )
+    ]

@@ -24,12 +24,38 @@ from ..loading import PATHS, VOIGT_NAMES
 from ..util.files import StagedFile, atomic_write
 from .schema import RVEScene
 
-__all__ = ["BASE_COLUMNS", "TimeSeries", "columns_of", "row_of", "plot_axis", "write_plots", "scene_echo",
-           "write_json"]
+__all__ = [
+    "BASE_COLUMNS",
+    "TimeSeries",
+    "columns_of",
+    "row_of",
+    "plot_axis",
+    "write_plots",
+    "scene_echo",
+    "write_json",
+]
 
-BASE_COLUMNS = ("stage", "increment", "stage_increment", "steps", "time", "axial_strain", "volumetric_strain",
-                "p", "q", "q_over_p", "friction_angle", "void_ratio", "coordination", "sliding_fraction",
-                "n_contacts", "unbalanced_force", "kinetic_energy", "kinetic_to_elastic", "inertial_number")
+BASE_COLUMNS = (
+    "stage",
+    "increment",
+    "stage_increment",
+    "steps",
+    "time",
+    "axial_strain",
+    "volumetric_strain",
+    "p",
+    "q",
+    "q_over_p",
+    "friction_angle",
+    "void_ratio",
+    "coordination",
+    "sliding_fraction",
+    "n_contacts",
+    "unbalanced_force",
+    "kinetic_energy",
+    "kinetic_to_elastic",
+    "inertial_number",
+)
 
 
 def write_json(path, obj):
@@ -45,7 +71,6 @@ def _json_default(o):
     if dataclasses.is_dataclass(o):
         return dataclasses.asdict(o)
     return str(o)
-
 
 
 def scene_echo(scene: RVEScene) -> dict:
@@ -93,12 +118,16 @@ class TimeSeries:
                 with open(path, newline="") as fh:
                     r = list(_csv.reader(fh))
                 if r and r[0] == columns and len(r) > keep_rows:
-                    self.rows = [[float(x) for x in row] for row in r[1:1 + keep_rows]]
+                    self.rows = [[float(x) for x in row] for row in r[1 : 1 + keep_rows]]
             except (OSError, ValueError):
                 self.rows = []
             if not self.rows:
-                warnings.warn(f"restart: {path} does not hold the {keep_rows} rows recorded at the checkpoint; "
-                              "the time series starts again at the checkpoint", RuntimeWarning, stacklevel=4)
+                warnings.warn(
+                    f"restart: {path} does not hold the {keep_rows} rows recorded at the checkpoint; "
+                    "the time series starts again at the checkpoint",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
         self.file = None
         if path:
             self.file = StagedFile(path)
@@ -146,13 +175,27 @@ def row_of(cell, r, stage, inc, sinc, axis, names, diag) -> dict:
     e = cell.strain
     d = r.diagnostics
     ind = r.indicators
-    v = {"stage": stage, "increment": inc, "stage_increment": sinc, "steps": cell.sim.step_count,
-         "time": cell.sim.time, "axial_strain": -e[axis], "volumetric_strain": -float(np.sum(e[:dim])),
-         "p": d["p"], "q": d["q"], "q_over_p": d["q"] / d["p"] if d["p"] > 0 else math.nan,
-         "friction_angle": d["friction_angle"], "void_ratio": d["void_ratio"], "coordination": d["coordination"],
-         "sliding_fraction": d["sliding_fraction"], "n_contacts": d["n_contacts"],
-         "unbalanced_force": ind["unbalanced_force"], "kinetic_energy": ind["kinetic_energy"],
-         "kinetic_to_elastic": ind["kinetic_to_elastic"], "inertial_number": ind["inertial_number"]}
+    v = {
+        "stage": stage,
+        "increment": inc,
+        "stage_increment": sinc,
+        "steps": cell.sim.step_count,
+        "time": cell.sim.time,
+        "axial_strain": -e[axis],
+        "volumetric_strain": -float(np.sum(e[:dim])),
+        "p": d["p"],
+        "q": d["q"],
+        "q_over_p": d["q"] / d["p"] if d["p"] > 0 else math.nan,
+        "friction_angle": d["friction_angle"],
+        "void_ratio": d["void_ratio"],
+        "coordination": d["coordination"],
+        "sliding_fraction": d["sliding_fraction"],
+        "n_contacts": d["n_contacts"],
+        "unbalanced_force": ind["unbalanced_force"],
+        "kinetic_energy": ind["kinetic_energy"],
+        "kinetic_to_elastic": ind["kinetic_to_elastic"],
+        "inertial_number": ind["inertial_number"],
+    }
     for k, c in enumerate(names):
         v[f"e_{c}"] = e[k]
         v[f"s_{c}"] = r.stress[k]
@@ -197,8 +240,16 @@ def write_plots(scene: RVEScene, cols: dict, out_dir: str) -> list:
         out.append(p)
 
     fig("stress_strain.png", [(cols["q_over_p"], "q/p")], "q / p", "stress ratio")
-    fig("volumetric_strain.png", [(100.0 * cols["volumetric_strain"], "volumetric")],
-        "volumetric strain $-\\mathrm{tr}\\,\\varepsilon$ (%) (compression +)", "volumetric strain")
-    fig("friction_angle.png", [(cols["friction_angle"], "mobilized")], "mobilized friction angle (deg)",
-        "mobilized friction angle")
+    fig(
+        "volumetric_strain.png",
+        [(100.0 * cols["volumetric_strain"], "volumetric")],
+        "volumetric strain $-\\mathrm{tr}\\,\\varepsilon$ (%) (compression +)",
+        "volumetric strain",
+    )
+    fig(
+        "friction_angle.png",
+        [(cols["friction_angle"], "mobilized")],
+        "mobilized friction angle (deg)",
+        "mobilized friction angle",
+    )
     return out

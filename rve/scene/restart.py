@@ -20,8 +20,20 @@ __all__ = ["PROGRESS_FILE", "PHYSICS_FIELDS", "progress_record", "physics_change
 PROGRESS_FILE = "progress.json"
 
 #: scene fields that decide the physics of a run: a restart may not change them
-PHYSICS_FIELDS = ("dim", "mode", "seed", "templates", "sizes", "n", "density", "law", "stiffness_ratio", "engine",
-            "packing", "knobs")
+PHYSICS_FIELDS = (
+    "dim",
+    "mode",
+    "seed",
+    "templates",
+    "sizes",
+    "n",
+    "density",
+    "law",
+    "stiffness_ratio",
+    "engine",
+    "packing",
+    "knobs",
+)
 
 
 def progress_record(ck_dir: str, sc: RVEScene) -> tuple[dict | None, list]:
@@ -46,10 +58,11 @@ def progress_record(ck_dir: str, sc: RVEScene) -> tuple[dict | None, list]:
                     z[k]
             return rec, notes
         except Exception as exc:  # noqa: BLE001 - any unreadable record or checkpoint falls back
-            notes.append(f"{os.path.basename(path)} (or its checkpoint) is unreadable ({type(exc).__name__}); "
-                         "falling back to an older checkpoint")
+            notes.append(
+                f"{os.path.basename(path)} (or its checkpoint) is unreadable ({type(exc).__name__}); "
+                "falling back to an older checkpoint"
+            )
     return None, notes
-
 
 
 def _leaves(obj, prefix: str, out: dict) -> dict:
@@ -75,5 +88,8 @@ def physics_changes(old: dict, sc: RVEScene, done: int) -> list:
     for i in range(done + 1):
         _leaves(old.get("path", [])[i] if i < len(old.get("path", [])) else None, f"path[{i}]", a)
         _leaves(new["path"][i], f"path[{i}]", b)
-    return [f"{k}: {json.dumps(a.get(k))} -> {json.dumps(b.get(k))}" for k in sorted(set(a) | set(b))
-            if a.get(k) != b.get(k)]
+    return [
+        f"{k}: {json.dumps(a.get(k))} -> {json.dumps(b.get(k))}"
+        for k in sorted(set(a) | set(b))
+        if a.get(k) != b.get(k)
+    ]

@@ -74,12 +74,17 @@ def _release_shear(cell, pk) -> int:
     while steps < pk["max_steps"]:
         r = cell.deform(np.zeros(nv), stress_target=tgt, steps=pk["check_every"])
         steps += pk["check_every"]
-        if np.max(np.abs(r.stress - tgt)) / p < pk["tol"] and r.indicators["unbalanced_force"] < pk["unbalanced_tol"]:
+        if (
+            np.max(np.abs(r.stress - tgt)) / p < pk["tol"]
+            and r.indicators["unbalanced_force"] < pk["unbalanced_tol"]
+        ):
             cell.sim.cell.L[:] = 0.0
             return steps
     cell.sim.cell.L[:] = 0.0
-    raise RuntimeError(f"packing.shear_free: the shear stresses did not relax to zero in {pk['max_steps']} steps "
-                       f"(stress {np.round(r.stress, 6).tolist()}); raise packing.max_steps or set shear_free = false")
+    raise RuntimeError(
+        f"packing.shear_free: the shear stresses did not relax to zero in {pk['max_steps']} steps "
+        f"(stress {np.round(r.stress, 6).tolist()}); raise packing.max_steps or set shear_free = false"
+    )
 
 
 def _ramped_target(s0, tgt, mask, k, n):
@@ -91,22 +96,32 @@ def _checked_restart_record(ck_dir: str, sc: RVEScene) -> dict:
     """The progress record to restart from, or a SceneError saying why there is none."""
     state, notes = progress_record(ck_dir, sc)
     if state is None:
-        raise SceneError(f"restart: no intact checkpoint in {ck_dir!r}" + (f" ({'; '.join(notes)})" if notes else "")
-                         + "; allowed: a folder a run with output.checkpoint = true wrote into; or run "
-                         "without --restart to start from the beginning")
+        raise SceneError(
+            f"restart: no intact checkpoint in {ck_dir!r}"
+            + (f" ({'; '.join(notes)})" if notes else "")
+            + "; allowed: a folder a run with output.checkpoint = true wrote into; or run "
+            "without --restart to start from the beginning"
+        )
     for note in notes:
         warnings.warn(f"restart: {note}", RuntimeWarning, stacklevel=4)
     if state.get("scene") != sc.name:
-        raise SceneError(f"restart: the checkpoints in {ck_dir} belong to scene {state.get('scene')!r}, "
-                         f"not {sc.name!r}; allowed: the same scene, or restart = false")
+        raise SceneError(
+            f"restart: the checkpoints in {ck_dir} belong to scene {state.get('scene')!r}, "
+            f"not {sc.name!r}; allowed: the same scene, or restart = false"
+        )
     if state["done"] >= len(sc.path):
-        raise SceneError(f"restart: {ck_dir} records {state['done'] + 1} completed stages but the scene has "
-                         f"{len(sc.path)}; allowed: the scene the checkpoints were written for")
+        raise SceneError(
+            f"restart: {ck_dir} records {state['done'] + 1} completed stages but the scene has "
+            f"{len(sc.path)}; allowed: the scene the checkpoints were written for"
+        )
     changed = physics_changes(state["echo"], sc, state["done"]) if "echo" in state else []
     if changed:
-        raise SceneError("restart: the scene's physics changed since the checkpoint: " + "; ".join(changed)
-                         + "; allowed: changes to [output] and stages after the checkpoint; undo the change, "
-                         "or run without --restart to start again")
+        raise SceneError(
+            "restart: the scene's physics changed since the checkpoint: "
+            + "; ".join(changed)
+            + "; allowed: changes to [output] and stages after the checkpoint; undo the change, "
+            "or run without --restart to start again"
+        )
     return state
 
 
@@ -129,15 +144,23 @@ class _SceneRun:
 
             self.tracker = DiagnosticsTracker(list(sc.output.diagnostics), sc.dim)
         cols = columns_of(sc, self.tracker.outputs if self.tracker is not None else ())
-        self.vtu_kw = dict(surface=sc.output.vtu_surface, disc_segments=sc.output.disc_segments,
-                           sphere_points=sc.output.sphere_points)
+        self.vtu_kw = dict(
+            surface=sc.output.vtu_surface,
+            disc_segments=sc.output.disc_segments,
+            sphere_points=sc.output.sphere_points,
+        )
         self.state = _checked_restart_record(self.ck_dir, sc) if restart else None
         state = self.state
         self.csv_path = os.path.join(self.out, "rve.csv") if sc.output.csv else None
-        self.series = TimeSeries(self.csv_path, cols, keep_rows=state["rows"] if state else None,
-                                 on_first=lambda: write_json(os.path.join(self.out, "scene.json"), scene_echo(sc)))
-        self.pvd = PVDCollection(os.path.join(self.out, "vtu", "grains.pvd"),
-                                 [tuple(e) for e in state["pvd"]] if state else ())
+        self.series = TimeSeries(
+            self.csv_path,
+            cols,
+            keep_rows=state["rows"] if state else None,
+            on_first=lambda: write_json(os.path.join(self.out, "scene.json"), scene_echo(sc)),
+        )
+        self.pvd = PVDCollection(
+            os.path.join(self.out, "vtu", "grains.pvd"), [tuple(e) for e in state["pvd"]] if state else ()
+        )
         self.checkpoints = list(state["checkpoints"]) if state else []
         self.stage_info = list(state["stages"]) if state else []
         self.restarted_from = None
@@ -150,11 +173,19 @@ class _SceneRun:
         p = os.path.join(self.ck_dir, f"{tag}.npz")
         self.cell.save(p)
         self.checkpoints.append(os.path.basename(p))
-        rec = {"scene": self.sc.name, "done": done, "checkpoint": os.path.basename(p), "rows": len(self.series.rows),
-               "increment": inc, "echo": scene_echo(self.sc),
-               "pvd": self.pvd.entries, "packing": self.pack_summary, "checkpoints": self.checkpoints,
-               "stages": self.stage_info,
-               "diagnostics": self.tracker.state_dict() if self.tracker is not None else None}
+        rec = {
+            "scene": self.sc.name,
+            "done": done,
+            "checkpoint": os.path.basename(p),
+            "rows": len(self.series.rows),
+            "increment": inc,
+            "echo": scene_echo(self.sc),
+            "pvd": self.pvd.entries,
+            "packing": self.pack_summary,
+            "checkpoints": self.checkpoints,
+            "stages": self.stage_info,
+            "diagnostics": self.tracker.state_dict() if self.tracker is not None else None,
+        }
         # one record per checkpoint (to go back to any of them: copy it over progress.json), then the latest
         write_json(os.path.join(self.ck_dir, f"{tag}.progress.json"), rec)
         write_json(os.path.join(self.ck_dir, PROGRESS_FILE), rec)
@@ -196,12 +227,22 @@ class _SceneRun:
 
         def cb(steps, r):
             bar.update(steps - bar.n)
-            bar.set_postfix(p=f"{r.diagnostics['p']:.4g}", unbalanced=f"{r.indicators['unbalanced_force']:.2g}")
+            bar.set_postfix(
+                p=f"{r.diagnostics['p']:.4g}", unbalanced=f"{r.indicators['unbalanced_force']:.2g}"
+            )
 
         try:
-            summ = consolidate(cell, pk["pressure"], compaction_mu=pk["compaction_mu"], tol=pk["tol"],
-                               max_steps=pk["max_steps"], check_every=pk["check_every"],
-                               unbalanced_tol=pk["unbalanced_tol"], progress=cb, servo_gain=pk["servo_gain"])
+            summ = consolidate(
+                cell,
+                pk["pressure"],
+                compaction_mu=pk["compaction_mu"],
+                tol=pk["tol"],
+                max_steps=pk["max_steps"],
+                check_every=pk["check_every"],
+                unbalanced_tol=pk["unbalanced_tol"],
+                progress=cb,
+                servo_gain=pk["servo_gain"],
+            )
         finally:
             bar.close()
         if pk["shear_free"]:
@@ -210,9 +251,16 @@ class _SceneRun:
         cell.knobs = sc.knobs
         cell.strain[:] = 0.0
         r = cell.response()
-        self.pack_summary = {"steps": summ["steps"], "p": r.diagnostics["p"], "void_ratio": r.diagnostics["void_ratio"],
-                             "coordination": r.diagnostics["coordination"], "stress": r.stress.tolist(),
-                             "dt": cell.sim.dt, "n": cell.sim.state.n, "law": dataclasses.asdict(sc.law)}
+        self.pack_summary = {
+            "steps": summ["steps"],
+            "p": r.diagnostics["p"],
+            "void_ratio": r.diagnostics["void_ratio"],
+            "coordination": r.diagnostics["coordination"],
+            "stress": r.stress.tolist(),
+            "dt": cell.sim.dt,
+            "n": cell.sim.state.n,
+            "law": dataclasses.asdict(sc.law),
+        }
         diag = self.tracker.evaluate(cell) if self.tracker is not None else None  # the reference state
         self.series.add(row_of(cell, r, -1, 0, 0, self.axis, self.names, diag))
         self.snapshot(0)
@@ -237,8 +285,12 @@ class _SceneRun:
                 row0 = len(self.series.rows)
                 steps0 = cell.sim.step_count
                 for k in range(1, n + 1):
-                    r = cell.deform(de_tot / n, stress_target=_ramped_target(s0, tgt, mask, k, n),
-                                    steps=st.steps_per_increment, spin=spin_tot / n)
+                    r = cell.deform(
+                        de_tot / n,
+                        stress_target=_ramped_target(s0, tgt, mask, k, n),
+                        steps=st.steps_per_increment,
+                        spin=spin_tot / n,
+                    )
                     inc += 1
                     # every increment (rates refer to the previous one), written with the row
                     diag = tracker.evaluate(cell, strain_increment=r.strain) if tracker is not None else None
@@ -248,15 +300,27 @@ class _SceneRun:
                         self.snapshot(inc)
                     d = r.diagnostics
                     if self.log is not None:
-                        self.log(f"{st.name} {k}/{n} (increment {inc}): p = {d['p']:.4g}, q/p = "
-                                 f"{d['q'] / max(d['p'], 1e-300):.4f}, phi = {d['friction_angle']:.2f} deg, "
-                                 f"unbalanced = {r.indicators['unbalanced_force']:.2g}")
+                        self.log(
+                            f"{st.name} {k}/{n} (increment {inc}): p = {d['p']:.4g}, q/p = "
+                            f"{d['q'] / max(d['p'], 1e-300):.4f}, phi = {d['friction_angle']:.2f} deg, "
+                            f"unbalanced = {r.indicators['unbalanced_force']:.2g}"
+                        )
                     bar.update(1)
-                    bar.set_postfix(stage=st.name, q_p=f"{d['q'] / max(d['p'], 1e-300):.3f}",
-                                    phi=f"{d['friction_angle']:.1f}")
-                self.stage_info.append({"index": st.index, "name": st.name, "kind": st.kind,
-                                        "rows": [row0, len(self.series.rows)], "steps": cell.sim.step_count - steps0,
-                                        "final_stress": r.stress.tolist()})
+                    bar.set_postfix(
+                        stage=st.name,
+                        q_p=f"{d['q'] / max(d['p'], 1e-300):.3f}",
+                        phi=f"{d['friction_angle']:.1f}",
+                    )
+                self.stage_info.append(
+                    {
+                        "index": st.index,
+                        "name": st.name,
+                        "kind": st.kind,
+                        "rows": [row0, len(self.series.rows)],
+                        "steps": cell.sim.step_count - steps0,
+                        "final_stress": r.stress.tolist(),
+                    }
+                )
                 self.checkpoint(f"stage_{st.index:02d}_{st.name}", st.index, inc)
         finally:
             bar.close()
@@ -270,15 +334,26 @@ class _SceneRun:
         self.timings["total"] = time.perf_counter() - t_start
         pvd = self.pvd
         folder = os.path.dirname(pvd.path)
-        return RunResult(scene=self.sc, out_dir=self.out, columns=columns, csv=self.csv_path, plots=plots,
-                         vtu=[os.path.join(folder, f) for _, f in pvd.entries], pvd=pvd.path if pvd.entries else None,
-                         checkpoints=[os.path.join(self.ck_dir, c) for c in self.checkpoints],
-                         packing=self.pack_summary, stages=self.stage_info, cell=self.cell, timings=self.timings,
-                         restarted_from=self.restarted_from)
+        return RunResult(
+            scene=self.sc,
+            out_dir=self.out,
+            columns=columns,
+            csv=self.csv_path,
+            plots=plots,
+            vtu=[os.path.join(folder, f) for _, f in pvd.entries],
+            pvd=pvd.path if pvd.entries else None,
+            checkpoints=[os.path.join(self.ck_dir, c) for c in self.checkpoints],
+            packing=self.pack_summary,
+            stages=self.stage_info,
+            cell=self.cell,
+            timings=self.timings,
+            restarted_from=self.restarted_from,
+        )
 
 
-def run_rve_scene(scene, out_dir=None, progress: bool = True, restart: bool = False,
-                  preset: str | None = None, log=None) -> RunResult:
+def run_rve_scene(
+    scene, out_dir=None, progress: bool = True, restart: bool = False, preset: str | None = None, log=None
+) -> RunResult:
     """Validate and run a standalone RVE scene (TOML path, dict or :class:`RVEScene`).
 
     out_dir overrides ``output.dir``. restart=True continues from the last intact checkpoint in

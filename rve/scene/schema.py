@@ -25,8 +25,18 @@ from ..loading.base import read_axis
 from ..util.validation import MISSING, SceneError, TableReader, fail, is_number, show
 from .grain_specs import read_grains
 
-__all__ = ["RVEScene", "OutputSpec", "load_rve_scene", "expand_rve_preset", "max_dt_safety", "KINDS", "LAWS",
-           "SECTIONS", "VOIGT_NAMES", "AXES"]
+__all__ = [
+    "RVEScene",
+    "OutputSpec",
+    "load_rve_scene",
+    "expand_rve_preset",
+    "max_dt_safety",
+    "KINDS",
+    "LAWS",
+    "SECTIONS",
+    "VOIGT_NAMES",
+    "AXES",
+]
 
 #: the loading-path kinds registered when this module was imported (rve.loading.kinds() is live)
 KINDS = kinds()
@@ -87,11 +97,15 @@ class RVEScene:
 
         p = self.packing
         fr = None if self.templates[0].fraction is None else tuple(t.fraction for t in self.templates)
-        return PackingSpec(n=self.n, sizes=self.sizes, fractions=fr,
-                           initial_solid_fraction=p["initial_solid_fraction"], aspect=p["aspect"],
-                           seed=self.seed, random_orientation=p["random_orientation"])
-
-
+        return PackingSpec(
+            n=self.n,
+            sizes=self.sizes,
+            fractions=fr,
+            initial_solid_fraction=p["initial_solid_fraction"],
+            aspect=p["aspect"],
+            seed=self.seed,
+            random_orientation=p["random_orientation"],
+        )
 
 
 def expand_rve_preset(data: dict, preset: str | None = None) -> dict:
@@ -122,8 +136,9 @@ def expand_rve_preset(data: dict, preset: str | None = None) -> dict:
     if isinstance(grains, dict):
         grains.setdefault("n", k["n_grains"])
         for tpl in grains.get("templates", []) or []:
-            if isinstance(tpl, dict) and (tpl.get("shape") not in ("disc", "sphere", "library", "image", None)
-                                          or tpl.get("levelset")):
+            if isinstance(tpl, dict) and (
+                tpl.get("shape") not in ("disc", "sphere", "library", "image", None) or tpl.get("levelset")
+            ):
                 tpl.setdefault("cells_across", k["cells_across"])
                 tpl.setdefault("node_spacing_fraction", k["max_node_spacing_fraction"])
     eng = out.setdefault("engine", {})
@@ -150,7 +165,9 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
     top = TableReader(data, "")
     unknown = [k for k in data if k not in SECTIONS]
     if unknown:
-        raise SceneError(f"{unknown[0]}: unknown section {unknown[0]!r}; allowed sections: {', '.join(SECTIONS)}")
+        raise SceneError(
+            f"{unknown[0]}: unknown section {unknown[0]!r}; allowed sections: {', '.join(SECTIONS)}"
+        )
     rve = _rve_section(top.get("rve", {}), default_name)
     dim, mode = rve["dim"], rve["mode"]
     packing = _packing_section(top.get("packing", {}), dim, mode)  # first: its pressure sets the stiffness
@@ -158,17 +175,36 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
     if packing["initial_solid_fraction"] is None:
         # placement uses bounding circles / spheres: elongated or angular grains need more room
         round_ = all(tp.shape in ("disc", "sphere") for tp in grains["templates"])
-        packing["initial_solid_fraction"] = (0.5 if dim == 2 else 0.3) if round_ else (0.3 if dim == 2 else 0.15)
+        packing["initial_solid_fraction"] = (
+            (0.5 if dim == 2 else 0.3) if round_ else (0.3 if dim == 2 else 0.15)
+        )
     law, ratio = _contact_section(top.get("contact", {}), dim, packing["pressure"], grains)
     engine = _engine_section(top.get("engine", {}), dim, law)
     knobs = _cell_knobs(top.get("cell", {}))
     stages = _path(top.get("path", []), dim, mode, packing["pressure"])
     output = _output(top.get("output", {}), rve["name"], dim)
-    return RVEScene(name=rve["name"], description=rve["description"], units=rve["units"], dim=dim, mode=mode,
-                    seed=rve["seed"], templates=tuple(grains["templates"]), sizes=grains["sizes"], n=grains["n"],
-                    density=grains["density"], law=law, stiffness_ratio=ratio, engine=engine, packing=packing,
-                    knobs=knobs, path=tuple(stages), output=output, source=source, raw=data,
-                    long_run=rve["long_run"])
+    return RVEScene(
+        name=rve["name"],
+        description=rve["description"],
+        units=rve["units"],
+        dim=dim,
+        mode=mode,
+        seed=rve["seed"],
+        templates=tuple(grains["templates"]),
+        sizes=grains["sizes"],
+        n=grains["n"],
+        density=grains["density"],
+        law=law,
+        stiffness_ratio=ratio,
+        engine=engine,
+        packing=packing,
+        knobs=knobs,
+        path=tuple(stages),
+        output=output,
+        source=source,
+        raw=data,
+        long_run=rve["long_run"],
+    )
 
 
 def _read_source(scene, base_dir):
@@ -184,13 +220,17 @@ def _read_source(scene, base_dir):
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"scene = {str(p)!r}: not valid TOML ({exc}); allowed: a TOML file") from None
         except UnicodeDecodeError:
-            raise SceneError(f"scene = {str(p)!r}: not a text file (binary data); allowed: a TOML text file "
-                             "(see scenes/rve_*.toml)") from None
+            raise SceneError(
+                f"scene = {str(p)!r}: not a text file (binary data); allowed: a TOML text file "
+                "(see scenes/rve_*.toml)"
+            ) from None
         except OSError as exc:
             raise SceneError(f"scene = {str(p)!r} cannot be read ({exc.strerror})") from None
         if not data:
-            raise SceneError(f"scene = {str(p)!r} is empty; allowed: a scene with at least a [grains] table "
-                             "or a [[path]] stage (see scenes/rve_*.toml and docs/scenes.md)")
+            raise SceneError(
+                f"scene = {str(p)!r} is empty; allowed: a scene with at least a [grains] table "
+                "or a [[path]] stage (see scenes/rve_*.toml and docs/scenes.md)"
+            )
         source = str(p)
         base = p.parent if base_dir is None else Path(base_dir)
         default_name = p.stem
@@ -217,8 +257,15 @@ def _rve_section(raw, default_name) -> dict:
     units = t.str("units", "SI")
     long_run = t.bool("long_run", False)
     t.done()
-    return {"dim": dim, "mode": mode, "seed": seed, "name": name, "description": description, "units": units,
-            "long_run": long_run}
+    return {
+        "dim": dim,
+        "mode": mode,
+        "seed": seed,
+        "name": name,
+        "description": description,
+        "units": units,
+        "long_run": long_run,
+    }
 
 
 def _packing_section(raw, dim, mode) -> dict:
@@ -230,11 +277,13 @@ def _packing_section(raw, dim, mode) -> dict:
     elif is_number(cm) and math.isfinite(cm) and cm >= 0:
         compaction_mu = float(cm)
     else:
-        raise fail("packing.compaction_mu", cm, "a finite number >= 0, or \"working\" (keep contact.mu)")
+        raise fail("packing.compaction_mu", cm, 'a finite number >= 0, or "working" (keep contact.mu)')
     packing = {
-        "pressure": pressure, "compaction_mu": compaction_mu,
-        "initial_solid_fraction": t.num("initial_solid_fraction", None, lo=0, hi=0.6,
-                                        lo_open=True, hi_open=True),
+        "pressure": pressure,
+        "compaction_mu": compaction_mu,
+        "initial_solid_fraction": t.num(
+            "initial_solid_fraction", None, lo=0, hi=0.6, lo_open=True, hi_open=True
+        ),
         "tol": t.num("tol", 0.01, lo=0, lo_open=True, hi=1),
         "unbalanced_tol": t.num("unbalanced_tol", 0.02, lo=0, lo_open=True),
         "max_steps": t.int("max_steps", 400000, lo=1),
@@ -260,10 +309,15 @@ def _contact_section(raw, dim, pressure, grains):
     t = TableReader(raw, "contact")
     law_name = t.str("law", "linear" if analytic else "volumetric", LAWS)
     if law_name == "linear" and not analytic:
-        raise fail("contact.law", law_name, "'volumetric' or 'node' for level-set grains ('linear' is for "
-                    "analytic discs / spheres only)")
+        raise fail(
+            "contact.law",
+            law_name,
+            "'volumetric' or 'node' for level-set grains ('linear' is for analytic discs / spheres only)",
+        )
     ratio = t.num("stiffness_ratio", 1000.0, lo=0, lo_open=True)
-    auto_kn = ratio * pressure / d_mean if law_name == "volumetric" else ratio * pressure * d_mean ** (dim - 2)
+    auto_kn = (
+        ratio * pressure / d_mean if law_name == "volumetric" else ratio * pressure * d_mean ** (dim - 2)
+    )
     kn = t.num("kn", auto_kn, lo=0, lo_open=True)
     kt = t.num("kt", kn, lo=0, lo_open=True)
     mu = t.num("mu", 0.5, lo=0)
@@ -285,12 +339,15 @@ def _engine_section(raw, dim, law) -> dict:
     if engine["dt"] is None:
         limit = max_dt_safety(dim, engine["local_damping"], law)
         if engine["dt_safety"] > limit:
-            raise fail("engine.dt_safety" + ("" if t.has("dt_safety") else " (the default)"), engine["dt_safety"],
-                        f"0 < value <= {limit:g}, the packing stability limit dt_stable / dt_critical "
-                        f"(rve.integrate.stable_timestep) for {dim}D grains at local_damping "
-                        f"{engine['local_damping']:g} and restitution {law.restitution:g}; above it the time "
-                        "integration can gain energy without any error (docs/tradeoffs.md, 'Safe envelope'). "
-                        "Lower engine.dt_safety, or raise contact.restitution / lower engine.local_damping")
+            raise fail(
+                "engine.dt_safety" + ("" if t.has("dt_safety") else " (the default)"),
+                engine["dt_safety"],
+                f"0 < value <= {limit:g}, the packing stability limit dt_stable / dt_critical "
+                f"(rve.integrate.stable_timestep) for {dim}D grains at local_damping "
+                f"{engine['local_damping']:g} and restitution {law.restitution:g}; above it the time "
+                "integration can gain energy without any error (docs/tradeoffs.md, 'Safe envelope'). "
+                "Lower engine.dt_safety, or raise contact.restitution / lower engine.local_damping",
+            )
     t.done()
     return engine
 
@@ -299,10 +356,12 @@ def max_dt_safety(dim: int, local_damping: float, law) -> float:
     """The largest engine.dt_safety accepted: the packing stability limit dt_stable / dt_critical
     (:func:`rve.integrate.stable_timestep`, without global damping, which only lowers it) rounded
     down to 0.001, as ``rve.engine.Simulation.max_dt_safety``; ``law`` a ContactLaw (restitution)."""
-    from ..integrate import max_dt_safety as _limit, stable_timestep
+    from ..integrate import max_dt_safety as _limit
+    from ..integrate import stable_timestep
 
-    return _limit(stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=law.damping_ratio), 1.0)
-
+    return _limit(
+        stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=law.damping_ratio), 1.0
+    )
 
 
 #: bounds of [cell] numbers beyond "> 0" / ">= 0" (the same as rve.cell.CellKnobs checks)
@@ -343,7 +402,6 @@ def _cell_knobs(raw):
         raise SceneError(f"cell.{key} = {show(kw.get(key))}; {msg.split(';', 1)[-1].strip()}") from None
 
 
-
 def _path(raw, dim, mode, pressure) -> list:
     """The ``[[path]]`` stages: the keys every stage has, then its kind's own (rve.loading)."""
     if isinstance(raw, dict):
@@ -363,16 +421,19 @@ def _path(raw, dim, mode, pressure) -> list:
         inc = t.int("increments", 10, lo=1)
         spi = t.int("steps_per_increment", None, lo=1)
         axis = read_axis(t, "axis", AXES[dim - 1], dim)
-        kw = PATHS[kind].parse(t, PathContext(dim=dim, mode=mode, pressure=pressure, axis=axis, where=p, raw=r))
+        kw = PATHS[kind].parse(
+            t, PathContext(dim=dim, mode=mode, pressure=pressure, axis=axis, where=p, raw=r)
+        )
         t.done()
-        stages.append(StageSpec(index=i, name=name, kind=kind, increments=inc, axis=axis,
-                                steps_per_increment=spi, **kw))
+        stages.append(
+            StageSpec(index=i, name=name, kind=kind, increments=inc, axis=axis, steps_per_increment=spi, **kw)
+        )
     return stages
 
 
 def _nonempty(t: TableReader, key: str, v: str) -> str:
     if not v.strip():
-        raise fail(t.f(key), v, "a folder path such as \"results/run1\" (relative to the working directory)")
+        raise fail(t.f(key), v, 'a folder path such as "results/run1" (relative to the working directory)')
     return v
 
 

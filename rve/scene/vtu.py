@@ -77,13 +77,18 @@ def _cell_outline(sim) -> tuple[np.ndarray, np.ndarray]:
         h, o = sim.cell.h, np.zeros(dim)
     corners = np.array(list(np.ndindex(*(2,) * dim)), dtype=float)  # unit cube corners
     pts = o + corners @ h.T
-    edges = [(i, j) for i in range(len(corners)) for j in range(i + 1, len(corners))
-             if np.sum(np.abs(corners[i] - corners[j])) == 1]
+    edges = [
+        (i, j)
+        for i in range(len(corners))
+        for j in range(i + 1, len(corners))
+        if np.sum(np.abs(corners[i] - corners[j])) == 1
+    ]
     return pts, np.array(edges, dtype=np.int64)
 
 
-def grain_mesh(sim, surface: str = "hull", disc_segments: int = 32, sphere_points: int = 64,
-               outline: bool = True):
+def grain_mesh(
+    sim, surface: str = "hull", disc_segments: int = 32, sphere_points: int = 64, outline: bool = True
+):
     """A ``meshio.Mesh`` of the grains of a :class:`rve.engine.Simulation` (see the module doc)."""
     import meshio
 
@@ -105,8 +110,13 @@ def grain_mesh(sim, surface: str = "hull", disc_segments: int = 32, sphere_point
     # body-frame outline of each template (and its cells), computed once per template
     shapes: dict = {}
     if dim == 2:
-        circle = np.stack([np.cos(np.linspace(0, 2 * np.pi, disc_segments, endpoint=False)),
-                           np.sin(np.linspace(0, 2 * np.pi, disc_segments, endpoint=False))], axis=1)
+        circle = np.stack(
+            [
+                np.cos(np.linspace(0, 2 * np.pi, disc_segments, endpoint=False)),
+                np.sin(np.linspace(0, 2 * np.pi, disc_segments, endpoint=False)),
+            ],
+            axis=1,
+        )
     else:
         ball = _fibonacci_sphere(sphere_points)
         ball_tri = _hull_triangles(ball) if surface == "hull" else None
@@ -122,7 +132,7 @@ def grain_mesh(sim, surface: str = "hull", disc_segments: int = 32, sphere_point
                 s = (ball * r, ball_tri)
         else:
             o, c = int(b.node_offset[t]), int(b.node_count[t])
-            nodes = np.asarray(b.node_flat[o:o + c], dtype=float)
+            nodes = np.asarray(b.node_flat[o : o + c], dtype=float)
             tri = _hull_triangles(nodes) if (dim == 3 and surface == "hull") else None
             s = (nodes, tri)
         shapes[t] = s
@@ -167,10 +177,17 @@ def grain_mesh(sim, surface: str = "hull", disc_segments: int = 32, sphere_point
 
     v3 = np.zeros((n, 3))
     v3[:, :dim] = vel
-    cells = [meshio.CellBlock(kind, np.asarray(rows, dtype=np.int64)) for (kind, _), rows in blocks.items() if rows]
-    point_data = {"grain_id": gid.astype(np.int32), "template": tmpl.astype(np.int32),
-                  "velocity": per_point(v3), "omega": per_point(omega), "rotation": per_point(rotvec),
-                  "radius": per_point(radius)}
+    cells = [
+        meshio.CellBlock(kind, np.asarray(rows, dtype=np.int64)) for (kind, _), rows in blocks.items() if rows
+    ]
+    point_data = {
+        "grain_id": gid.astype(np.int32),
+        "template": tmpl.astype(np.int32),
+        "velocity": per_point(v3),
+        "omega": per_point(omega),
+        "rotation": per_point(rotvec),
+        "radius": per_point(radius),
+    }
     return meshio.Mesh(P3, cells, point_data=point_data)
 
 
@@ -190,11 +207,16 @@ def write_pvd(path, entries) -> str:
     """A ParaView collection: entries are (time, file) with file relative to the .pvd's folder."""
     from ..util.files import atomic_write
 
-    lines = ['<?xml version="1.0"?>',
-             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">', "  <Collection>"]
+    lines = [
+        '<?xml version="1.0"?>',
+        '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+        "  <Collection>",
+    ]
     for time, f in entries:
-        lines.append(f'    <DataSet timestep={quoteattr(repr(float(time)))} group="" part="0" '
-                     f'file={quoteattr(str(f))}/>')
+        lines.append(
+            f'    <DataSet timestep={quoteattr(repr(float(time)))} group="" part="0" '
+            f"file={quoteattr(str(f))}/>"
+        )
     lines += ["  </Collection>", "</VTKFile>", ""]
     path = os.fspath(path)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)

@@ -95,12 +95,19 @@ class TableReader:
         return float(v)
 
     def int(self, key, default=MISSING, lo=None, hi=None):
-        want = "an integer" + (f" >= {lo}" if lo is not None else "") + (f" <= {hi}" if hi is not None else "")
+        want = (
+            "an integer" + (f" >= {lo}" if lo is not None else "") + (f" <= {hi}" if hi is not None else "")
+        )
         self.note(key, "integer", default, want)
         v = self.get(key, default)
         if v is default and not self.has(key):
             return v
-        if not isinstance(v, int) or isinstance(v, bool) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        if (
+            not isinstance(v, int)
+            or isinstance(v, bool)
+            or (lo is not None and v < lo)
+            or (hi is not None and v > hi)
+        ):
             raise fail(self.f(key), v, want)
         return int(v)
 
@@ -112,7 +119,9 @@ class TableReader:
         return v
 
     def str(self, key, default=MISSING, choices=None):
-        self.note(key, "string", default, "one of " + ", ".join(map(repr, choices)) if choices else "a string")
+        self.note(
+            key, "string", default, "one of " + ", ".join(map(repr, choices)) if choices else "a string"
+        )
         v = self.get(key, default)
         if v is default and not self.has(key):
             return v
@@ -121,13 +130,22 @@ class TableReader:
         return v
 
     def vector(self, key, length=None, default=MISSING, positive=False):
-        want = "a list of " + (f"{length} " if length else "") + ("positive " if positive else "") + "finite numbers"
+        want = (
+            "a list of "
+            + (f"{length} " if length else "")
+            + ("positive " if positive else "")
+            + "finite numbers"
+        )
         self.note(key, "list of numbers", default, want)
         v = self.get(key, default)
         if v is default and not self.has(key):
             return v
-        if not isinstance(v, list) or not all(is_number(x) and math.isfinite(x) for x in v) or \
-                (length is not None and len(v) != length) or (positive and not all(x > 0 for x in v)):
+        if (
+            not isinstance(v, list)
+            or not all(is_number(x) and math.isfinite(x) for x in v)
+            or (length is not None and len(v) != length)
+            or (positive and not all(x > 0 for x in v))
+        ):
             raise fail(self.f(key), v, want)
         return tuple(float(x) for x in v)
 
@@ -135,8 +153,14 @@ class TableReader:
         want = f"a list of >= {min_n} points, each a list of {dim} finite numbers"
         self.note(key, "list of points", MISSING, want)
         v = self.get(key)
-        if not isinstance(v, list) or len(v) < min_n or not all(
-                isinstance(p, list) and len(p) == dim and all(is_number(x) and math.isfinite(x) for x in p) for p in v):
+        if (
+            not isinstance(v, list)
+            or len(v) < min_n
+            or not all(
+                isinstance(p, list) and len(p) == dim and all(is_number(x) and math.isfinite(x) for x in p)
+                for p in v
+            )
+        ):
             raise fail(self.f(key), v, want)
         return tuple(tuple(float(x) for x in p) for p in v)
 
@@ -144,5 +168,7 @@ class TableReader:
         unknown = sorted(set(self.data) - self.seen)
         if unknown:
             extra = f" (also {', '.join(map(repr, unknown[1:]))})" if unknown[1:] else ""
-            raise SceneError(f"{self.f(unknown[0])}: unknown key {unknown[0]!r}{extra}; allowed keys here: "
-                             f"{', '.join(sorted(self.seen)) or '(none)'}")
+            raise SceneError(
+                f"{self.f(unknown[0])}: unknown key {unknown[0]!r}{extra}; allowed keys here: "
+                f"{', '.join(sorted(self.seen)) or '(none)'}"
+            )

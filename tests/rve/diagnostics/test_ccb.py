@@ -39,7 +39,9 @@ def test_outer_face_walks_the_boundary_once_and_skips_rattlers():
 def test_ccb_of_a_sheared_box_tracks_the_wall_strain():
     """A real DEM run in a wall-bounded box: the boundary loop sees roughly the applied rate."""
     law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=7, initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=7, initial_solid_fraction=0.5
+    )
     cell = generate(disc_bank([0.5]), spec, law, mode="box", local_damping=0.3)
     consolidate(cell, 100.0, compaction_mu=0.1)
     tr = D.DiagnosticsTracker(["ccb_strain_rate"], 2)

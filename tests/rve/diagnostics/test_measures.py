@@ -69,7 +69,8 @@ def test_ccb_strain_rate_equals_imposed_affine_rate(packed):
     assert v["dilation_angle_micro"] == pytest.approx(v["dilation_angle_macro"], abs=0.05)
     # Eq. 2.11: A - B = V eps_v_dot
     assert v["cs_sum_d_ut_rate"] - v["cs_sum_d_ddelta_ur"] == pytest.approx(
-        v["ccb_area"] * (rate[0] + rate[1]), rel=2e-3)
+        v["ccb_area"] * (rate[0] + rate[1]), rel=2e-3
+    )
     cell.restore(snap)
 
 
@@ -92,6 +93,8 @@ def test_sliding_percentage_low_and_high_friction(packed):
     cell.deform(np.array([-2e-4, -2e-4, 0.0]), steps=200)
     v = tr.evaluate(cell)
     assert v["sliding_percentage"] < 3.0
-    total = sum(v[k] for k in ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static"))
+    total = sum(
+        v[k] for k in ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static")
+    )
     assert total == pytest.approx(100.0)
     cell.restore(snap)

@@ -1,4 +1,4 @@
-"""Per-contact micromechanics (rve.diagnostics.micro) on hand-built configurations where the answer is known."""
+"""Per-contact micromechanics (rve.diagnostics.micro) on hand-built configurations with known answers."""
 
 import numpy as np
 import pytest
@@ -22,7 +22,9 @@ def test_contact_frame_sums_and_p_tau_hand_built():
     assert np.allclose(np.cos(c["phi"] - c["delta"]), 0.0, atol=1e-12)
     s = D.force_sums(f, n)
     assert s["sum_fr"] == pytest.approx(6.0) and s["sum_ft"] == pytest.approx(0.75)
-    assert s["sum_f1"] == pytest.approx(np.abs(f[:, 0]).sum()) and s["sum_f2"] == pytest.approx(np.abs(f[:, 1]).sum())
+    assert s["sum_f1"] == pytest.approx(np.abs(f[:, 0]).sum()) and s["sum_f2"] == pytest.approx(
+        np.abs(f[:, 1]).sum()
+    )
     V = 7.0
     p, tau = D.contact_p_tau(d, f, n, V)
     assert p == pytest.approx(np.sum(np.linalg.norm(d, axis=1) * fr) / (2 * V))

@@ -38,13 +38,16 @@ def test_a_registered_diagnostic_is_evaluated_and_refused_where_undefined():
     assert name not in D.names()
 
 
-@pytest.mark.parametrize("kwargs, word", [
-    ({"name": "not an identifier", "outputs": ("x",)}, "identifier"),
-    ({"name": "friction_angle", "outputs": ("x",)}, "registered already"),
-    ({"name": "fresh_name", "outputs": ()}, "outputs"),
-    ({"name": "fresh_name", "outputs": ("x",), "needs": ("velocity",)}, "needs"),
-    ({"name": "fresh_name", "outputs": ("x",), "dims": (1,)}, "dims"),
-])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        ({"name": "not an identifier", "outputs": ("x",)}, "identifier"),
+        ({"name": "friction_angle", "outputs": ("x",)}, "registered already"),
+        ({"name": "fresh_name", "outputs": ()}, "outputs"),
+        ({"name": "fresh_name", "outputs": ("x",), "needs": ("velocity",)}, "needs"),
+        ({"name": "fresh_name", "outputs": ("x",), "dims": (1,)}, "dims"),
+    ],
+)
 def test_register_refuses_bad_declarations(kwargs, word):
     with pytest.raises(ValueError, match=word):
         D.register(**kwargs)

@@ -1,5 +1,4 @@
-"""Study drivers (rve.diagnostics.studies): a CSL sweep on tiny cells, run_stage on the loading paths, saved runs."""
-
+"""Study drivers (rve.diagnostics.studies): a CSL sweep on tiny cells, run_stage, saved runs."""
 
 import numpy as np
 import pytest
@@ -16,8 +15,9 @@ def _small_box(p):
 def test_critical_state_line_sweep_runs_and_fits():
     """Two pressures, tiny cells: the sweep returns one critical state per pressure and the line
     through them (two points: an exact fit)."""
-    res = D.critical_state_line(_small_box, (50.0, 200.0), axial_strain=0.03, increments=4, steps_per_increment=300,
-                                p_ref=100.0)
+    res = D.critical_state_line(
+        _small_box, (50.0, 200.0), axial_strain=0.03, increments=4, steps_per_increment=300, p_ref=100.0
+    )
     assert res["p_cs"].shape == (2,) and np.all(np.isfinite(res["e_cs"]))
     assert res["p_cs"][1] > res["p_cs"][0] > 0
     assert res["r2"] == pytest.approx(1.0)
@@ -29,9 +29,17 @@ def test_critical_state_line_sweep_runs_and_fits():
 def test_save_run_writes_the_numbers_and_every_series(tmp_path):
     import json
 
-    series = [{"axial_strain": np.linspace(0, 0.1, 5), "label": "not an array"}, {"axial_strain": np.arange(3.0)}]
-    out = {"number": np.float64(31.5), "rows": [{"mu": 0.5, "ok": np.bool_(True)}], "series": series,
-           "config": {"n": np.int64(64), "tracker": object()}, "when": object}
+    series = [
+        {"axial_strain": np.linspace(0, 0.1, 5), "label": "not an array"},
+        {"axial_strain": np.arange(3.0)},
+    ]
+    out = {
+        "number": np.float64(31.5),
+        "rows": [{"mu": 0.5, "ok": np.bool_(True)}],
+        "series": series,
+        "config": {"n": np.int64(64), "tracker": object()},
+        "when": object,
+    }
     D.save_run(out, str(tmp_path / "new"), "study")
     tmp_path = tmp_path / "new"
     data = json.loads((tmp_path / "study.json").read_text())

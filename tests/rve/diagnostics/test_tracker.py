@@ -1,4 +1,5 @@
-"""The tracker (rve.diagnostics.tracker): names refused, laziness, rates and detectors over a synthetic series, checkpoints."""
+"""The tracker (rve.diagnostics.tracker): names refused, laziness, rates and detectors over a
+synthetic series, checkpoints."""
 
 import math
 from types import SimpleNamespace
@@ -18,9 +19,21 @@ def test_unknown_and_2d_only_names_are_refused():
         D.DiagnosticsTracker(["ccb_strain_rate"], dim=3)
     tr = D.DiagnosticsTracker(["peak_sums", "fabric"], dim=3)
     assert "sum_f3" in tr.outputs and "rate_sum_f3" in tr.outputs
-    assert set(D.NAMES) >= {"friction_angle", "stress_contacts", "peak_sums", "peak", "critical_state",
-                            "ccb_strain_rate", "dilation_angle", "critical_state_criterion", "sliding",
-                            "mechanisms", "coordination", "fabric", "void_ratio"}
+    assert set(D.NAMES) >= {
+        "friction_angle",
+        "stress_contacts",
+        "peak_sums",
+        "peak",
+        "critical_state",
+        "ccb_strain_rate",
+        "dilation_angle",
+        "critical_state_criterion",
+        "sliding",
+        "mechanisms",
+        "coordination",
+        "fabric",
+        "void_ratio",
+    }
 
 
 def test_a_diagnostic_not_requested_is_not_computed(packed, monkeypatch):
@@ -92,16 +105,29 @@ def _contacts(scale):
     n = np.array([[1.0, 0.0], [0.0, 1.0]])
     f = scale * np.array([[2.0, 0.5], [-0.25, 1.0]])
     z = np.zeros(2, np.int64)
-    return ContactSet(i=np.array([0, 1]), j=np.array([2, 3]), shift=np.zeros((2, 3), np.int8), branch=n.copy(),
-                      force=f, normal=n, point=0.5 * n, kn=np.ones(2), kt=np.ones(2), n_nodes=z + 1, n_sliding=z)
+    return ContactSet(
+        i=np.array([0, 1]),
+        j=np.array([2, 3]),
+        shift=np.zeros((2, 3), np.int8),
+        branch=n.copy(),
+        force=f,
+        normal=n,
+        point=0.5 * n,
+        kn=np.ones(2),
+        kt=np.ones(2),
+        n_nodes=z + 1,
+        n_sliding=z,
+    )
 
 
 def test_rates_and_detectors_on_synthetic_series():
     sim = _StubSim(_contacts(1.0))
     cell = _StubCell(sim)
-    tr = D.DiagnosticsTracker(["peak_sums", "friction_angle", "peak", "critical_state", "strain"], 2,
-                              D.DiagnosticKnobs(peak_drop_deg=1.0, cs_window=0.04, cs_friction_tol_deg=0.5,
-                                                cs_dilatancy_tol=0.05))
+    tr = D.DiagnosticsTracker(
+        ["peak_sums", "friction_angle", "peak", "critical_state", "strain"],
+        2,
+        D.DiagnosticKnobs(peak_drop_deg=1.0, cs_window=0.04, cs_friction_tol_deg=0.5, cs_dilatancy_tol=0.05),
+    )
     des, n = 0.002, 150
     es = des * np.arange(n + 1)
     # friction: up to 30 deg at eps_s = 0.05, softening to 20 deg at 0.15, then flat

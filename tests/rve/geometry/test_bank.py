@@ -23,8 +23,11 @@ def random_points(ls, n, rng):
 
 
 def test_pack_templates_round_trip_2d(ellipse_t):
-    temps = [disc_template(0.5, cells_across=20), ellipse_t,
-             GrainTemplate.from_levelset(geometry.rounded_polygon((5, 1.0), 0.2, cells_across=30))]
+    temps = [
+        disc_template(0.5, cells_across=20),
+        ellipse_t,
+        GrainTemplate.from_levelset(geometry.rounded_polygon((5, 1.0), 0.2, cells_across=30)),
+    ]
     bank = pack_templates(temps)
     assert isinstance(bank, TemplateBank) and bank.dim == 2 and bank.n_templates == 3
     assert bank.phi_flat.dtype == np.float64 and bank.phi_offset.dtype == np.int64
@@ -40,11 +43,12 @@ def test_pack_templates_round_trip_2d(ellipse_t):
         np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12)
         assert np.any(v == OUTSIDE)
         o, c = bank.node_offset[i], bank.node_count[i]
-        np.testing.assert_array_equal(bank.node_flat[o:o + c], t.nodes)
-        np.testing.assert_array_equal(bank.node_weight_flat[o:o + c], t.node_weights)
+        np.testing.assert_array_equal(bank.node_flat[o : o + c], t.nodes)
+        np.testing.assert_array_equal(bank.node_weight_flat[o : o + c], t.node_weights)
         n = t.levelset.phi.size
-        np.testing.assert_array_equal(bank.phi_flat[bank.phi_offset[i]:bank.phi_offset[i] + n],
-                                      t.levelset.phi.ravel())
+        np.testing.assert_array_equal(
+            bank.phi_flat[bank.phi_offset[i] : bank.phi_offset[i] + n], t.levelset.phi.ravel()
+        )
         assert bank.inertia[i, 0, 0] == t.inertia[0, 0]
         assert bank.inertia_inv[i, 0, 0] == pytest.approx(1.0 / t.inertia[0, 0])
         assert bank.volume[i] == t.volume and bank.radius[i] == t.radius

@@ -33,9 +33,9 @@ def test_ellipse_area_and_inertia_within_half_percent(ellipse_t):
     assert abs(ellipse_t.volume / area - 1) < 5e-3  # measured -0.004 %
     assert abs(ellipse_t.inertia[0, 0] / izz - 1) < 5e-3  # measured +0.004 %
     assert ellipse_t.inertia.shape == (1, 1)
-    np.testing.assert_allclose(ellipse_t.principal_moments, np.sort([area * b * b / 4,
-                                                                     area * a * a / 4]),
-                               rtol=5e-3)
+    np.testing.assert_allclose(
+        ellipse_t.principal_moments, np.sort([area * b * b / 4, area * a * a / 4]), rtol=5e-3
+    )
     assert ellipse_t.kind == "levelset" and math.isnan(ellipse_t.disc_radius)
 
 
@@ -79,14 +79,14 @@ def test_centroid_recentred_and_found(ellipse_t):
     _, cen, _ = _mass_properties(tri.levelset, 1.5)
     assert np.linalg.norm(cen) < 1e-10
     # the template's nodes, too, are centred: mean of nodes ~ 0 for the symmetric ellipse
-    assert np.linalg.norm(np.average(ellipse_t.nodes, axis=0,
-                                     weights=ellipse_t.node_weights)) < 1e-3
+    assert np.linalg.norm(np.average(ellipse_t.nodes, axis=0, weights=ellipse_t.node_weights)) < 1e-3
 
 
 def test_inertia_symmetric_positive_definite(ellipsoid_t):
     box = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    ls = geometry.rounded_polyhedron(box * [1.0, 0.6, 0.4] @ rotation((0.2, 0.5, -0.3)).T, 0.1,
-                                   cells_across=20)
+    ls = geometry.rounded_polyhedron(
+        box * [1.0, 0.6, 0.4] @ rotation((0.2, 0.5, -0.3)).T, 0.1, cells_across=20
+    )
     for t in (ellipsoid_t, GrainTemplate.from_levelset(ls)):
         np.testing.assert_allclose(t.inertia, t.inertia.T, atol=1e-14 * np.abs(t.inertia).max())
         assert np.all(np.linalg.eigvalsh(t.inertia) > 0)

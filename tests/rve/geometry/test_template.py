@@ -29,8 +29,7 @@ def test_disc_template_exact():
 
 
 def test_template_arrays_readonly_and_float32(ellipse_t):
-    for arr in (ellipse_t.nodes, ellipse_t.node_weights, ellipse_t.inertia,
-                ellipse_t.levelset.phi):
+    for arr in (ellipse_t.nodes, ellipse_t.node_weights, ellipse_t.inertia, ellipse_t.levelset.phi):
         with pytest.raises(ValueError):
             arr[...] = 0
     assert ellipse_t.nodes.flags.c_contiguous and ellipse_t.nodes.dtype == np.float64
@@ -51,17 +50,24 @@ def two_discs():
     "call, word",
     [
         (lambda: GrainTemplate.from_levelset(two_discs()), "separate"),
-        (lambda: GrainTemplate.from_levelset(geometry.disc(1.0, cells_across=10, margin=1)),
-         "border"),
+        (lambda: GrainTemplate.from_levelset(geometry.disc(1.0, cells_across=10, margin=1)), "border"),
         (lambda: GrainTemplate.from_levelset(np.zeros((3, 3))), "ls"),
-        (lambda: GrainTemplate.from_levelset(geometry.disc(1.0, cells_across=10),
-                                             node_spacing=-1.0), "node_spacing"),
-        (lambda: GrainTemplate.from_levelset(geometry.disc(1.0, cells_across=10),
-                                             heaviside_eps_cells=0.0), "heaviside_eps_cells"),
+        (
+            lambda: GrainTemplate.from_levelset(geometry.disc(1.0, cells_across=10), node_spacing=-1.0),
+            "node_spacing",
+        ),
+        (
+            lambda: GrainTemplate.from_levelset(geometry.disc(1.0, cells_across=10), heaviside_eps_cells=0.0),
+            "heaviside_eps_cells",
+        ),
         (lambda: disc_template(0.0), "radius"),
         (lambda: pack_templates([]), "templates"),
-        (lambda: pack_templates([disc_template(1.0, cells_across=10),
-                                 sphere_template(1.0, cells_across=8)]), "dims"),
+        (
+            lambda: pack_templates(
+                [disc_template(1.0, cells_across=10), sphere_template(1.0, cells_across=8)]
+            ),
+            "dims",
+        ),
         (lambda: disc_template(1.0, cells_across=10).with_dtype(np.int64), "dtype"),
     ],
 )

@@ -19,7 +19,9 @@ def dna2d(parents2d):
 
 @pytest.fixture(scope="package")
 def clones2d(dna2d):
-    return {m: G.clone(dna2d, 40, method=m, knobs=G.CloningKnobs(cells_across=20), seed=11) for m in G.METHODS}
+    return {
+        m: G.clone(dna2d, 40, method=m, knobs=G.CloningKnobs(cells_across=20), seed=11) for m in G.METHODS
+    }
 
 
 @pytest.fixture(scope="package")

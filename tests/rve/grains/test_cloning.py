@@ -1,4 +1,5 @@
-"""Geometric stochastic cloning (rve.grains.cloning, thesis Ch. 4): deterministic, valid grains, the parents' statistics, knobs."""
+"""Geometric stochastic cloning (rve.grains.cloning, thesis Ch. 4): deterministic, valid grains,
+the parents' statistics, knobs."""
 
 from __future__ import annotations
 
@@ -17,7 +18,9 @@ def test_clone_is_deterministic(dna2d):
             np.testing.assert_array_equal(x.phi, y.phi)
             np.testing.assert_array_equal(x.origin, y.origin)
         c = G.clone(dna2d, 3, method=method, knobs=kn, seed=43)
-        assert not all(x.shape == y.shape and np.array_equal(x.phi, y.phi) for x, y in zip(a.levelsets, c.levelsets))
+        assert not all(
+            x.shape == y.shape and np.array_equal(x.phi, y.phi) for x, y in zip(a.levelsets, c.levelsets)
+        )
 
 
 def test_clones_are_valid_grains(clones2d):
@@ -100,6 +103,12 @@ def test_cloning_bad_inputs(dna2d, parents2d):
 
 
 def test_knobs_dict_round_trip():
-    k = G.CloningKnobs(cells_across=30, mesh=G.RadialMesh(3, 32, 16), truncation=2.0, attack=0.3,
-                       pca_model="v2", pca_variance=0.9)
+    k = G.CloningKnobs(
+        cells_across=30,
+        mesh=G.RadialMesh(3, 32, 16),
+        truncation=2.0,
+        attack=0.3,
+        pca_model="v2",
+        pca_variance=0.9,
+    )
     assert G.CloningKnobs.from_dict(k.to_dict()) == k

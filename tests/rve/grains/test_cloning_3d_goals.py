@@ -31,7 +31,9 @@ def test_kernel_bootstrap_keeps_means_and_covariance_and_pairs_antithetically():
 
 @pytest.fixture(scope="module")
 def small3d():
-    parents = G.synthetic_parents(20, dim=3, seed=0, cells_across=10, size=1.0, size_cv=0.25, rounding=(0.2, 0.8))
+    parents = G.synthetic_parents(
+        20, dim=3, seed=0, cells_across=10, size=1.0, size_cv=0.25, rounding=(0.2, 0.8)
+    )
     dna = G.extract_dna(parents, mesh=G.CloningKnobs().mesh_for(3, "pca"))
     cs = G.clone(dna, 40, method="pca", knobs=G.CloningKnobs(cells_across=10), seed=1)
     return dna, cs

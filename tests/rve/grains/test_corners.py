@@ -1,13 +1,14 @@
-"""Corners and roundness (rve.grains.corners, after Cho et al. 2006) on rounded shapes with known corner radii."""
+"""Corners and roundness (rve.grains.corners, after Cho et al. 2006) on shapes of known corner radii."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from known_shapes import rounded_box
 
 from rve import grains as G
 from rve.geometry import convex_levelset
+
+from known_shapes import rounded_box
 
 
 @pytest.mark.parametrize("r,smoothing", [(0.15, 0.0), (0.3, None), (0.5, None)])

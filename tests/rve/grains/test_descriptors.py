@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from known_shapes import ball, ellipse, ellipsoid_implicit, rounded_box
 
 from rve import grains as G
 from rve.geometry import LevelSet
 from rve.grains import chart_shape
+
+from known_shapes import ball, ellipse, ellipsoid_implicit, rounded_box
 
 
 def test_disc_known_values():

@@ -17,8 +17,12 @@ def test_min_enclosing_ball_exact():
         # optimality: no other centre does better (convex problem; local search from c)
         from scipy.optimize import minimize
 
-        res = minimize(lambda x: np.max(np.linalg.norm(p - x, axis=1)), c + 0.05, method="Nelder-Mead",
-                       options=dict(xatol=1e-10, fatol=1e-12, maxiter=5000))
+        res = minimize(
+            lambda x, p=p: np.max(np.linalg.norm(p - x, axis=1)),
+            c + 0.05,
+            method="Nelder-Mead",
+            options=dict(xatol=1e-10, fatol=1e-12, maxiter=5000),
+        )
         assert r <= res.fun + 1e-7
     # points on a circle: the circle itself
     t = rng.uniform(0, 2 * np.pi, 50)

@@ -36,16 +36,20 @@ def test_mutation_report_against_hand_computed_errors():
         assert row["std_error"] == pytest.approx(abs(cs - ps) / ps, abs=1e-2), q
     # KS distance of the diameters: the largest gap between the two empirical CDFs
     grid = np.sort(np.concatenate([sp["equivalent_diameter"], sc["equivalent_diameter"]]))
-    cdf = [np.searchsorted(np.sort(x), grid, side="right") / len(x) for x in (sp["equivalent_diameter"],
-                                                                             sc["equivalent_diameter"])]
+    cdf = [
+        np.searchsorted(np.sort(x), grid, side="right") / len(x)
+        for x in (sp["equivalent_diameter"], sc["equivalent_diameter"])
+    ]
     assert rep.rows["equivalent_diameter"]["ks"] == pytest.approx(np.max(np.abs(cdf[0] - cdf[1])), abs=1e-12)
 
     def gradation(d):
         d = np.sort(d)
+
         def pct(p):  # linear interpolation between order statistics (numpy's default)
             x = (len(d) - 1) * p / 100
             i = int(np.floor(x))
             return d[i] + (x - i) * (d[min(i + 1, len(d) - 1)] - d[i])
+
         d10, d30, d60 = pct(10), pct(30), pct(60)
         return d60 / d10, d30**2 / (d10 * d60)
 

@@ -30,8 +30,10 @@ from scipy.spatial.transform import Rotation
 from rve import geometry
 from rve import grains as G
 
-CONDITIONS = {"binary": dict(blur=0.0, noise=0.0, prefilter=0.0, threshold=0.5),
-              "noisy": dict(blur=1.0, noise=0.2, prefilter=1.0, threshold=None)}
+CONDITIONS = {
+    "binary": dict(blur=0.0, noise=0.0, prefilter=0.0, threshold=0.5),
+    "noisy": dict(blur=1.0, noise=0.2, prefilter=1.0, threshold=None),
+}
 S_CELLS = {"binary": 2.0, "noisy": 2.5}
 
 
@@ -57,8 +59,9 @@ def rounded_polygon(n_sides, rc, t):
     return v @ _rot(t).T, rc
 
 
-@pytest.mark.parametrize("cond,px", [("binary", 30), ("binary", 60), ("binary", 120), ("noisy", 60),
-                                     ("noisy", 120)])
+@pytest.mark.parametrize(
+    "cond,px", [("binary", 30), ("binary", 60), ("binary", 120), ("noisy", 60), ("noisy", 120)]
+)
 def test_disc_has_no_corner_at_every_resolution(cond, px):
     h = 1.0 / px
     for seed in range(3):
@@ -115,7 +118,9 @@ def test_sphere_and_rounded_box_3d(cond):
     rounded by 0.5 has R = 0.5 (the exact level set with the default smoothing reads 0.54, the
     definition's bias at r_c = 3.3 sigma) and S = 1 / (|(1.1, 0.8, 0.5)| + 0.5)."""
     h = 1.0 / 20
-    d = G.describe(scanned(geometry.sphere(1.0, spacing=h / 2).translated([0.3 * h, 0.1 * h, 0.6 * h]), h, cond, 7))
+    d = G.describe(
+        scanned(geometry.sphere(1.0, spacing=h / 2).translated([0.3 * h, 0.1 * h, 0.6 * h]), h, cond, 7)
+    )
     assert d.n_corners == 0 and d.roundness == 1.0
     assert d.sphericity == pytest.approx(1.0, abs=S_CELLS[cond] * h)
     box = np.array([[x, y, z] for x in (-1.1, 1.1) for y in (-0.8, 0.8) for z in (-0.5, 0.5)])

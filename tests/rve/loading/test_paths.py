@@ -10,14 +10,20 @@ from rve.scene import SceneError, load_rve_scene
 @pytest.mark.parametrize("dim", [2, 3])
 def test_stage_controls(dim):
     a = dim - 1
-    sc = load_rve_scene({"rve": {"dim": dim}, "path": [
-        {"kind": "isotropic", "pressure": 2e5},
-        {"kind": "biaxial", "strain": 0.02, "confining": 5e4},
-        {"kind": "pure_shear", "strain": 0.01},
-        {"kind": "undrained", "strain": 0.01},
-        {"kind": "simple_shear", "strain": 0.03},
-        {"kind": "custom", "strain": {"xx": 0.001, "yy": -0.002}, "stress": {"xx": -3e4}},
-    ] + ([{"kind": "triaxial", "strain": 0.02}] if dim == 3 else [])})
+    sc = load_rve_scene(
+        {
+            "rve": {"dim": dim},
+            "path": [
+                {"kind": "isotropic", "pressure": 2e5},
+                {"kind": "biaxial", "strain": 0.02, "confining": 5e4},
+                {"kind": "pure_shear", "strain": 0.01},
+                {"kind": "undrained", "strain": 0.01},
+                {"kind": "simple_shear", "strain": 0.03},
+                {"kind": "custom", "strain": {"xx": 0.001, "yy": -0.002}, "stress": {"xx": -3e4}},
+            ]
+            + ([{"kind": "triaxial", "strain": 0.02}] if dim == 3 else []),
+        }
+    )
     c = [stage_controls(s, dim) for s in sc.path]
     de, t = c[0]
     assert np.all(de == 0) and np.all(t[:dim] == -2e5) and np.all(np.isnan(t[dim:]))
@@ -45,8 +51,11 @@ def test_the_registry_lists_the_scene_kinds_in_order():
     from rve.loading import kinds
     from rve.scene import KINDS
 
-    assert kinds() == KINDS == ("isotropic", "biaxial", "triaxial", "simple_shear", "pure_shear", "undrained",
-                                "custom")
+    assert (
+        kinds()
+        == KINDS
+        == ("isotropic", "biaxial", "triaxial", "simple_shear", "pure_shear", "undrained", "custom")
+    )
 
 
 def test_a_registered_path_is_read_and_driven_by_a_scene():
@@ -81,5 +90,7 @@ def test_a_registered_path_is_read_and_driven_by_a_scene():
             register(HalfLateral)
     finally:
         PATHS.pop("half_lateral_test")
-    with pytest.raises(SceneError, match=r"path\[0\]\.kind = 'half_lateral_test'; allowed: one of 'isotropic'"):
+    with pytest.raises(
+        SceneError, match=r"path\[0\]\.kind = 'half_lateral_test'; allowed: one of 'isotropic'"
+    ):
         load_rve_scene({"path": [{"kind": "half_lateral_test", "strain": 0.02}]})

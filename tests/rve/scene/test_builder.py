@@ -15,17 +15,29 @@ def test_template_bank_from_every_2d_source(tmp_path):
     yy, xx = np.mgrid[0:40, 0:40]
     np.save(tmp_path / "grain.npy", ((xx - 20) / 14.0) ** 2 + ((yy - 20) / 9.0) ** 2 <= 1)
     from rve import grains
-    lib = grains.save_library(tmp_path / "lib.npz", [geometry.ellipse(1.0, 0.7, cells_across=16),
-                                                      geometry.superellipse(1.0, 0.8, 4.0, cells_across=16)])
+
+    lib = grains.save_library(
+        tmp_path / "lib.npz",
+        [geometry.ellipse(1.0, 0.7, cells_across=16), geometry.superellipse(1.0, 0.8, 4.0, cells_across=16)],
+    )
     kw = {"cells_across": 16}
-    sc = load_rve_scene({"grains": {"templates": [
-        {"shape": "disc"}, {"shape": "disc", "levelset": True, **kw}, _ellipse(**kw),
-        {"shape": "polygon", "sides": 5, "corner_radius": 0.1, **kw},
-        {"shape": "polygon", "vertices": [[0, 0], [2, 0], [1.5, 1], [0.2, 0.8]], **kw},
-        {"shape": "superellipse", "a": 1, "b": 0.6, "n": 3, **kw},
-        {"shape": "image", "file": "grain.npy", "smooth": 1.0},
-        {"shape": "library", "file": str(lib)},
-    ]}}, base_dir=tmp_path)
+    sc = load_rve_scene(
+        {
+            "grains": {
+                "templates": [
+                    {"shape": "disc"},
+                    {"shape": "disc", "levelset": True, **kw},
+                    _ellipse(**kw),
+                    {"shape": "polygon", "sides": 5, "corner_radius": 0.1, **kw},
+                    {"shape": "polygon", "vertices": [[0, 0], [2, 0], [1.5, 1], [0.2, 0.8]], **kw},
+                    {"shape": "superellipse", "a": 1, "b": 0.6, "n": 3, **kw},
+                    {"shape": "image", "file": "grain.npy", "smooth": 1.0},
+                    {"shape": "library", "file": str(lib)},
+                ]
+            }
+        },
+        base_dir=tmp_path,
+    )
     assert len(sc.templates) == 9 and sc.law.law == "volumetric"
     bank = build_bank(sc)
     assert bank.n_templates == 9
@@ -41,8 +53,18 @@ def test_three_d_polyhedron_template():
     from rve.scene.builder import build_bank
 
     cube = [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
-    sc = load_rve_scene({"rve": {"dim": 3}, "grains": {"templates": [
-        {"shape": "polyhedron", "vertices": cube, "corner_radius": 0.2, "cells_across": 12}]}})
+    sc = load_rve_scene(
+        {
+            "rve": {"dim": 3},
+            "grains": {
+                "templates": [
+                    {"shape": "polyhedron", "vertices": cube, "corner_radius": 0.2, "cells_across": 12}
+                ]
+            },
+        }
+    )
     bank = build_bank(sc)
     assert bank.n_templates == 1 and not bank.is_disc[0]
-    assert bank.volume[0] == pytest.approx(8 + 6 * 4 * 0.2 + 3 * np.pi * 0.2**2 * 2 + 4 / 3 * np.pi * 0.2**3, rel=0.03)
+    assert bank.volume[0] == pytest.approx(
+        8 + 6 * 4 * 0.2 + 3 * np.pi * 0.2**2 * 2 + 4 / 3 * np.pi * 0.2**3, rel=0.03
+    )

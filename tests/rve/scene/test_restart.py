@@ -10,11 +10,16 @@ import pytest
 
 from rve.scene import SceneError, run_rve_scene
 
-SCENE = {"rve": {"dim": 2, "seed": 3, "name": "restart_rve"}, "grains": {"n": 16},
-         "cell": {"steps_per_increment": 60},
-         "path": [{"kind": "isotropic", "name": "iso", "strain": 0.001, "increments": 1},
-                  {"kind": "biaxial", "name": "shear", "strain": 0.003, "increments": 2}],
-         "output": {"plots": False, "vtu": False}}
+SCENE = {
+    "rve": {"dim": 2, "seed": 3, "name": "restart_rve"},
+    "grains": {"n": 16},
+    "cell": {"steps_per_increment": 60},
+    "path": [
+        {"kind": "isotropic", "name": "iso", "strain": 0.001, "increments": 1},
+        {"kind": "biaxial", "name": "shear", "strain": 0.003, "increments": 2},
+    ],
+    "output": {"plots": False, "vtu": False},
+}
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +35,10 @@ def test_changed_physics_is_refused(first, tmp_path):
     shutil.copytree(out, tmp_path / "o")
     sc = copy.deepcopy(SCENE)
     sc["contact"] = {"mu": 0.3}
-    with pytest.raises(SceneError, match=r"physics changed since the checkpoint: law.mu: 0.5 -> 0.3; allowed.*without --restart"):
+    with pytest.raises(
+        SceneError,
+        match=r"physics changed since the checkpoint: law.mu: 0.5 -> 0.3; allowed.*without --restart",
+    ):
         run_rve_scene(sc, out_dir=tmp_path / "o", progress=False, restart=True)
 
 
@@ -41,7 +49,7 @@ def test_corrupt_progress_falls_back(first, tmp_path):
     o = tmp_path / "o"
     shutil.copytree(out, o)
     (o / "checkpoints" / "progress.json").write_text("{garbage")
-    (o / "checkpoints" / "stage_01_shear.npz").write_bytes(b"")   # the newest checkpoint is broken too
+    (o / "checkpoints" / "stage_01_shear.npz").write_bytes(b"")  # the newest checkpoint is broken too
     with pytest.warns(RuntimeWarning, match="falling back"):
         again = run_rve_scene(SCENE, out_dir=o, progress=False, restart=True)
     assert again.restarted_from.endswith("stage_00_iso.npz")

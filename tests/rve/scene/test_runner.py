@@ -1,4 +1,5 @@
-"""Scene runs (rve.scene.runner) end to end on tiny packings: the CSV, VTU snapshots, restarts, box mode, level-set grains."""
+"""Scene runs (rve.scene.runner) end to end on tiny packings: the CSV, VTU snapshots, restarts, box
+mode, level-set grains."""
 
 import csv
 import json
@@ -22,8 +23,13 @@ TINY = {
     "path": [
         {"name": "iso", "kind": "isotropic", "pressure": 150e3, "increments": 3},
         {"name": "shear", "kind": "biaxial", "strain": 0.01, "increments": 4, "confining": 150e3},
-        {"name": "probe", "kind": "custom", "strain": {"xy": 0.002}, "stress": {"xx": -150e3, "yy": -150e3},
-         "increments": 2},
+        {
+            "name": "probe",
+            "kind": "custom",
+            "strain": {"xy": 0.002},
+            "stress": {"xx": -150e3, "yy": -150e3},
+            "increments": 2,
+        },
     ],
     "output": {"vtu_every": 2, "diagnostics": DIAGNOSTICS},
 }
@@ -44,9 +50,24 @@ def test_tiny_scene_runs_end_to_end(tiny_run):
     with open(out / "rve.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 1 + 3 + 4 + 2 == len(res["p"])
-    for col in ("e_xx", "e_yy", "e_xy", "s_xx", "s_yy", "s_xy", "p", "q", "friction_angle", "void_ratio",
-                "coordination", "sliding_fraction", "unbalanced_force", "kinetic_energy", "axial_strain",
-                "volumetric_strain"):
+    for col in (
+        "e_xx",
+        "e_yy",
+        "e_xy",
+        "s_xx",
+        "s_yy",
+        "s_xy",
+        "p",
+        "q",
+        "friction_angle",
+        "void_ratio",
+        "coordination",
+        "sliding_fraction",
+        "unbalanced_force",
+        "kinetic_energy",
+        "axial_strain",
+        "volumetric_strain",
+    ):
         assert col in rows[0], col
     assert [int(r["stage"]) for r in rows] == [-1, 0, 0, 0, 1, 1, 1, 1, 2, 2]
     # physics: the packing is at the consolidation pressure with no shear stress (shear_free),
@@ -63,14 +84,23 @@ def test_tiny_scene_runs_end_to_end(tiny_run):
     pr = res.stage_rows("probe")
     assert res["e_xy"][pr][-1] - res["e_xy"][sh][-1] == pytest.approx(0.002, rel=1e-9)
     # tracker outputs as columns; a key that repeats a base column is prefixed
-    for col in ("diag_void_ratio", "porosity", "fabric_anisotropy", "friction_angle_peak",
-                "dilation_angle_macro", "dilation_angle_micro"):
+    for col in (
+        "diag_void_ratio",
+        "porosity",
+        "fabric_anisotropy",
+        "friction_angle_peak",
+        "dilation_angle_macro",
+        "dilation_angle_micro",
+    ):
         assert col in rows[0], col
     assert np.allclose(res["diag_void_ratio"], res["void_ratio"], rtol=1e-9)
     assert np.isnan(res["dilation_angle_macro"][0]) and np.all(np.isfinite(res["dilation_angle_macro"][1:]))
     # plots
-    assert sorted(Path(p).name for p in res.plots) == ["friction_angle.png", "stress_strain.png",
-                                                       "volumetric_strain.png"]
+    assert sorted(Path(p).name for p in res.plots) == [
+        "friction_angle.png",
+        "stress_strain.png",
+        "volumetric_strain.png",
+    ]
     for p in res.plots:
         assert Path(p).read_bytes()[:4] == b"\x89PNG"
     # the echo of the validated scene has every default filled in
@@ -148,12 +178,14 @@ def test_box_mode(tmp_path):
     """Wall-bounded box: consolidation by force-controlled walls, then a drained biaxial stage."""
     from rve.scene import run_rve_scene
 
-    sc = {"rve": {"mode": "box", "seed": 2, "name": "box"},
-          "grains": {"n": 30, "sizes": {"kind": "uniform", "low": 0.8e-3, "high": 1.2e-3}},
-          # the walls servo their forces; the contact stress then differs from the target by 1-2 %
-          "packing": {"tol": 0.03, "max_steps": 40000},
-          "path": [{"kind": "biaxial", "strain": 0.006, "increments": 3, "steps_per_increment": 150}],
-          "output": {"plots": False, "vtu": False, "checkpoint": False}}
+    sc = {
+        "rve": {"mode": "box", "seed": 2, "name": "box"},
+        "grains": {"n": 30, "sizes": {"kind": "uniform", "low": 0.8e-3, "high": 1.2e-3}},
+        # the walls servo their forces; the contact stress then differs from the target by 1-2 %
+        "packing": {"tol": 0.03, "max_steps": 40000},
+        "path": [{"kind": "biaxial", "strain": 0.006, "increments": 3, "steps_per_increment": 150}],
+        "output": {"plots": False, "vtu": False, "checkpoint": False},
+    }
     res = run_rve_scene(sc, out_dir=tmp_path, progress=False)
     assert res.cell.mode == "box" and len(res.cell.sim.walls) == 4
     assert res["p"][0] == pytest.approx(100e3, rel=0.03)
@@ -166,12 +198,18 @@ def test_level_set_grains_run(tmp_path):
     """A few ellipses and pentagons (volumetric law) through packing and two increments."""
     from rve.scene import run_rve_scene
 
-    sc = {"rve": {"seed": 1, "name": "ls"},
-          "grains": {"n": 12, "templates": [_ellipse(b=0.6, cells_across=20, fraction=0.5),
-                                            {"shape": "polygon", "sides": 5, "corner_radius": 0.1,
-                                             "cells_across": 20, "fraction": 0.5}]},
-          "path": [{"kind": "biaxial", "strain": 0.004, "increments": 2, "steps_per_increment": 100}],
-          "output": {"plots": False, "checkpoint": False}}
+    sc = {
+        "rve": {"seed": 1, "name": "ls"},
+        "grains": {
+            "n": 12,
+            "templates": [
+                _ellipse(b=0.6, cells_across=20, fraction=0.5),
+                {"shape": "polygon", "sides": 5, "corner_radius": 0.1, "cells_across": 20, "fraction": 0.5},
+            ],
+        },
+        "path": [{"kind": "biaxial", "strain": 0.004, "increments": 2, "steps_per_increment": 100}],
+        "output": {"plots": False, "checkpoint": False},
+    }
     res = run_rve_scene(sc, out_dir=tmp_path, progress=False)
     assert res.cell.sim.uses_levelsets and res.scene.law.law == "volumetric"
     assert res["p"][0] == pytest.approx(100e3, rel=0.02)
@@ -199,9 +237,13 @@ def test_packing_servo_gain_reaches_consolidate(tmp_path, monkeypatch):
         raise Stop
 
     monkeypatch.setattr(rve.packing, "consolidate", spy)
-    scene = {"rve": {"dim": 2}, "grains": {"n": 8}, "packing": {"servo_gain": 0.037},
-             "path": [{"kind": "isotropic", "pressure": 1e5, "increments": 1}],
-             "output": {"dir": str(tmp_path)}}
+    scene = {
+        "rve": {"dim": 2},
+        "grains": {"n": 8},
+        "packing": {"servo_gain": 0.037},
+        "path": [{"kind": "isotropic", "pressure": 1e5, "increments": 1}],
+        "output": {"dir": str(tmp_path)},
+    }
     with pytest.raises(Stop):
         run_rve_scene(scene, progress=False)
     assert seen["servo_gain"] == 0.037
