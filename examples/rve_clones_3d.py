@@ -3,16 +3,16 @@
 The thesis' Chapter 4 clones grains so that an RVE is "limited only by the user's computational
 power". This example runs that whole chain in 3D at a size one core can afford:
 
-1. SYNTHETIC parents (:func:`rve.parents.synthetic_parents`: rounded convex fragments, moderately
+1. SYNTHETIC parents (:func:`rve.grains.synthetic_parents`: rounded convex fragments, moderately
    elongated and flattened) - no scans of real grains are at hand;
-2. PCA clones of them (:func:`rve.cloning.clone`, method "pca"), of which those with elongation
-   L / S <= ``max_elongation`` are kept (:func:`rve.cloning.select_clones`): very elongated
+2. PCA clones of them (:func:`rve.grains.clone`, method "pca"), of which those with elongation
+   L / S <= ``max_elongation`` are kept (:func:`rve.grains.select_clones`): very elongated
    grains need large bounding spheres (a lower solid fraction to place them, many neighbours) and
    many surface nodes;
-3. a clone library (:func:`rve.clonelib.save_clones`, .npz v2) whose grain templates carry surface
+3. a clone library (:func:`rve.grains.save_clones`, .npz v2) whose grain templates carry surface
    nodes at ``node_spacing`` x the equivalent diameter (the cost knob: 0.08 d, the default below
    the thesis' d/10, gives 800-3300 nodes per clone at these shapes; 0.15 d about 490, 0.2 d about
-   280), read back with :func:`rve.clonelib.load_library` as ``femdem`` and ``rve.scene`` do;
+   280), read back with :func:`rve.grains.load_library` as ``femdem`` and ``rve.scene`` do;
 4. a periodic packing drawn from the library's templates (:func:`rve.packing.generate`, random
    sequential addition by bounding spheres at a low initial solid fraction, equivalent diameters
    uniform in 0.8-1.2), consolidated isotropically to p = 100 with compaction friction 0.1
@@ -44,11 +44,11 @@ L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 %
 about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees
 (37.0 at the end), void ratio 0.51 and coordination 7.75 after consolidation, net dilation of
 6.8 % at the end, lateral stresses within 2.9 % - measured before the corner detection of
-:mod:`rve.morphology` was tied to the grain size (2027-01), which changed the roundness the
+:mod:`rve.morphology` (now rve.grains) was tied to the grain size (2027-01), which changed the roundness the
 clones are polished to; not re-run since. Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones,
 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the contact
 cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a shared
-machine): 32.7 degrees, still rising. ``tests/rve/test_clones_3d.py`` asserts SMOKE_RANGE, a
+machine): 32.7 degrees, still rising. ``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a
 positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
 stresses within 10 %. The kept clones are not the parents' population: the filter removes the
 most elongated third (see the mutation report the example prints).
@@ -72,37 +72,75 @@ try:
     import rve  # noqa: F401
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from rve.cloning import CloningKnobs, clone, extract_dna, mutation_report, select_clones
-from rve.clonelib import load_library, save_clones
 from rve.contact import ContactLaw
+from rve.geometry import pack_templates
+from rve.grains import (
+    CloningKnobs,
+    clone,
+    extract_dna,
+    load_library,
+    mutation_report,
+    save_clones,
+    select_clones,
+    synthetic_parents,
+)
 from rve.homogenize import invariants
 from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
-from rve.parents import synthetic_parents
-from rve.template import pack_templates
 
 SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
 
 
-def _smoke(smoke) -> bool:
-    if smoke is None:
-        smoke = os.environ.get("FEMDEM_SMOKE", "0") not in ("", "0")
-    return bool(smoke)
-
-
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
-    small = _smoke(smoke)
-    common = {"pressure": 100.0, "mu": 0.5, "compaction_mu": 0.1, "stiffness_ratio": 4000.0, "d_low": 0.8,
-              "d_high": 1.2, "initial_solid_fraction": 0.1, "max_elongation": 2.2, "local_damping": 0.3,
-              "consolidation_gain": 0.01, "shear_gain": 0.02, "consolidation_tol": 0.02, "unbalanced_tol": 0.05,
-              "inertial_number": 1e-3, "cells_across": 12, "seed": 0,
-              "parents_kw": {"size": 1.0, "size_cv": 0.2, "elongation": (0.6, 1.0), "flatness": (0.6, 1.0),
-                             "rounding": (0.3, 0.8)}}
+    from rve.util.smoke import smoke_requested
+
+    small = smoke_requested(smoke)
+    common = {
+        "pressure": 100.0,
+        "mu": 0.5,
+        "compaction_mu": 0.1,
+        "stiffness_ratio": 4000.0,
+        "d_low": 0.8,
+        "d_high": 1.2,
+        "initial_solid_fraction": 0.1,
+        "max_elongation": 2.2,
+        "local_damping": 0.3,
+        "consolidation_gain": 0.01,
+        "shear_gain": 0.02,
+        "consolidation_tol": 0.02,
+        "unbalanced_tol": 0.05,
+        "inertial_number": 1e-3,
+        "cells_across": 12,
+        "seed": 0,
+        "parents_kw": {
+            "size": 1.0,
+            "size_cv": 0.2,
+            "elongation": (0.6, 1.0),
+            "flatness": (0.6, 1.0),
+            "rounding": (0.3, 0.8),
+        },
+    }
     if small:
-        cfg = {**common, "n_parents": 12, "n_clones": 16, "n_templates": 6, "node_spacing": 0.2, "n_grains": 24,
-               "axial_strain": 0.03, "increments": 6}
+        cfg = {
+            **common,
+            "n_parents": 12,
+            "n_clones": 16,
+            "n_templates": 6,
+            "node_spacing": 0.2,
+            "n_grains": 24,
+            "axial_strain": 0.03,
+            "increments": 6,
+        }
     else:
-        cfg = {**common, "n_parents": 24, "n_clones": 32, "n_templates": 12, "node_spacing": 0.15, "n_grains": 64,
-               "axial_strain": 0.20, "increments": 40}
+        cfg = {
+            **common,
+            "n_parents": 24,
+            "n_clones": 32,
+            "n_templates": 12,
+            "node_spacing": 0.15,
+            "n_grains": 64,
+            "axial_strain": 0.20,
+            "increments": 40,
+        }
     cfg["out_dir"] = out_dir or ("results/rve_clones_3d" + ("_smoke" if small else ""))
     return cfg
 
@@ -110,20 +148,33 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
 def make_library(cfg: dict) -> dict:
     """Parents -> PCA clones -> elongation filter -> clone library on disk -> loaded back."""
     t = time.perf_counter()
-    parents = synthetic_parents(cfg["n_parents"], dim=3, seed=cfg["seed"], cells_across=cfg["cells_across"],
-                                **cfg["parents_kw"])
+    parents = synthetic_parents(
+        cfg["n_parents"], dim=3, seed=cfg["seed"], cells_across=cfg["cells_across"], **cfg["parents_kw"]
+    )
     knobs = CloningKnobs(cells_across=cfg["cells_across"])
     dna = extract_dna(parents, mesh=knobs.mesh_for(3, "pca"))
     clones = clone(dna, cfg["n_clones"], method="pca", knobs=knobs, seed=cfg["seed"] + 1)
     kept = select_clones(clones, max_elongation=cfg["max_elongation"], count=cfg["n_templates"])
     os.makedirs(cfg["out_dir"], exist_ok=True)
     path = os.path.join(cfg["out_dir"], "clones_3d.npz")
-    save_clones(path, kept, template_kw={"max_node_spacing_fraction": cfg["node_spacing"]},
-                extra_meta={"max_elongation": cfg["max_elongation"], "parents": "synthetic_parents"})
+    save_clones(
+        path,
+        kept,
+        template_kw={"max_node_spacing_fraction": cfg["node_spacing"]},
+        extra_meta={"max_elongation": cfg["max_elongation"], "parents": "synthetic_parents"},
+    )
     lib = load_library(path)
-    return {"path": path, "library": lib, "dna": dna, "clones": clones, "kept": kept,
-            "report_all": mutation_report(dna, clones), "report_kept": mutation_report(dna, kept),
-            "nodes": np.array([tp.n_nodes for tp in lib.templates]), "seconds": time.perf_counter() - t}
+    return {
+        "path": path,
+        "library": lib,
+        "dna": dna,
+        "clones": clones,
+        "kept": kept,
+        "report_all": mutation_report(dna, clones),
+        "report_kept": mutation_report(dna, kept),
+        "nodes": np.array([tp.n_nodes for tp in lib.templates]),
+        "seconds": time.perf_counter() - t,
+    }
 
 
 def make_cell(cfg: dict, lib):
@@ -131,12 +182,24 @@ def make_cell(cfg: dict, lib):
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
     kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean  # volumetric law, 3D: force / length^3
     law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
-    spec = PackingSpec(n=cfg["n_grains"], sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-                       seed=cfg["seed"], initial_solid_fraction=cfg["initial_solid_fraction"])
-    cell = generate(pack_templates(lib.templates), spec, law, mode="periodic", local_damping=cfg["local_damping"])
+    spec = PackingSpec(
+        n=cfg["n_grains"],
+        sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
+        seed=cfg["seed"],
+        initial_solid_fraction=cfg["initial_solid_fraction"],
+    )
+    cell = generate(
+        pack_templates(lib.templates), spec, law, mode="periodic", local_damping=cfg["local_damping"]
+    )
     t = time.perf_counter()
-    summ = consolidate(cell, cfg["pressure"], compaction_mu=cfg["compaction_mu"], tol=cfg["consolidation_tol"],
-                       unbalanced_tol=cfg["unbalanced_tol"], servo_gain=cfg["consolidation_gain"])
+    summ = consolidate(
+        cell,
+        cfg["pressure"],
+        compaction_mu=cfg["compaction_mu"],
+        tol=cfg["consolidation_tol"],
+        unbalanced_tol=cfg["unbalanced_tol"],
+        servo_gain=cfg["consolidation_gain"],
+    )
     summ["seconds"] = time.perf_counter() - t
     cell.strain[:] = 0.0
     cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])  # the lateral stress servo
@@ -155,8 +218,18 @@ def triaxial(cell, cfg: dict) -> dict:
     de[2] = -de_ax
     target = np.full(6, np.nan)
     target[:2] = -p
-    rows = {"axial_strain": [], "volumetric_strain": [], "s_xx": [], "s_yy": [], "s_zz": [], "p": [], "q": [],
-            "friction_angle": [], "void_ratio": [], "coordination": []}
+    rows = {
+        "axial_strain": [],
+        "volumetric_strain": [],
+        "s_xx": [],
+        "s_yy": [],
+        "s_zz": [],
+        "p": [],
+        "q": [],
+        "friction_angle": [],
+        "void_ratio": [],
+        "coordination": [],
+    }
 
     def record(r):
         s = r.stress_tensor
@@ -188,39 +261,69 @@ def run(cfg: dict | None = None) -> dict:
     cell, cons = make_cell(cfg, lib["library"])
     shear = triaxial(cell, cfg)
     lateral = np.stack([shear["s_xx"], shear["s_yy"]])
-    return {"config": cfg, "library": lib, "consolidation": cons, "shear": shear, "cell": cell,
-            "phi_peak": float(np.max(shear["friction_angle"])),
-            "lateral_stress_error": float(np.max(np.abs(-lateral / cfg["pressure"] - 1.0))),
-            "seconds": {"library": lib["seconds"], "consolidation": cons["seconds"], "shear": shear["seconds"],
-                        "total": time.perf_counter() - t0}}
+    return {
+        "config": cfg,
+        "library": lib,
+        "consolidation": cons,
+        "shear": shear,
+        "cell": cell,
+        "phi_peak": float(np.max(shear["friction_angle"])),
+        "number": float(np.max(shear["friction_angle"])),
+        "lateral_stress_error": float(np.max(np.abs(-lateral / cfg["pressure"] - 1.0))),
+        "seconds": {
+            "library": lib["seconds"],
+            "consolidation": cons["seconds"],
+            "shear": shear["seconds"],
+            "total": time.perf_counter() - t0,
+        },
+    }
 
 
 def summary(out: dict) -> dict:
     lib, cons, sh = out["library"], out["consolidation"], out["shear"]
     rk = lib["report_kept"].rows
-    return {"templates": len(lib["library"].templates), "clones_generated": len(lib["clones"]),
-            "elongation_kept_max": float(lib["kept"].elongation.max()),
-            "elongation_all": lib["clones"].elongation.round(3).tolist(),
-            "nodes_mean": float(lib["nodes"].mean()), "nodes_max": int(lib["nodes"].max()),
-            "grains": out["config"]["n_grains"], "consolidation_steps": cons["steps"], "p_consolidated": cons["p"],
-            "void_ratio_consolidated": cons["void_ratio"], "coordination_consolidated": cons["coordination"],
-            "shear_steps": sh["steps"], "phi_peak": out["phi_peak"], "phi_end": float(sh["friction_angle"][-1]),
-            "volumetric_strain_end": float(sh["volumetric_strain"][-1]),
-            "lateral_stress_error": out["lateral_stress_error"],
-            "aspect_ratio_mean_error_kept": rk["aspect_ratio"]["mean_error"],
-            "aspect_ratio_mean_error_all": lib["report_all"].rows["aspect_ratio"]["mean_error"],
-            "seconds": out["seconds"]}
+    return {
+        "templates": len(lib["library"].templates),
+        "clones_generated": len(lib["clones"]),
+        "elongation_kept_max": float(lib["kept"].elongation.max()),
+        "elongation_all": lib["clones"].elongation.round(3).tolist(),
+        "nodes_mean": float(lib["nodes"].mean()),
+        "nodes_max": int(lib["nodes"].max()),
+        "grains": out["config"]["n_grains"],
+        "consolidation_steps": cons["steps"],
+        "p_consolidated": cons["p"],
+        "void_ratio_consolidated": cons["void_ratio"],
+        "coordination_consolidated": cons["coordination"],
+        "shear_steps": sh["steps"],
+        "phi_peak": out["phi_peak"],
+        "phi_end": float(sh["friction_angle"][-1]),
+        "volumetric_strain_end": float(sh["volumetric_strain"][-1]),
+        "lateral_stress_error": out["lateral_stress_error"],
+        "aspect_ratio_mean_error_kept": rk["aspect_ratio"]["mean_error"],
+        "aspect_ratio_mean_error_all": lib["report_all"].rows["aspect_ratio"]["mean_error"],
+        "seconds": out["seconds"],
+    }
 
 
 def plot(out: dict, path: str):
     from rve.diagnostics import plot_drained
 
     sh, cfg = out["shear"], out["config"]
-    title = (f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
-             f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
-             f"peak friction angle {out['phi_peak']:.1f} deg")
-    return plot_drained(sh["axial_strain"], sh["q"] / sh["p"], sh["volumetric_strain"], sh["friction_angle"],
-                        title=title, peak=out["phi_peak"], path=path, dpi=110)
+    title = (
+        f"3D triaxial, {cfg['n_grains']} grains from {len(out['library']['library'].templates)} PCA clones "
+        f"(L/S <= {cfg['max_elongation']}, nodes at {cfg['node_spacing']} d): "
+        f"peak friction angle {out['phi_peak']:.1f} deg"
+    )
+    return plot_drained(
+        sh["axial_strain"],
+        sh["q"] / sh["p"],
+        sh["volumetric_strain"],
+        sh["friction_angle"],
+        title=title,
+        peak=out["phi_peak"],
+        path=path,
+        dpi=110,
+    )
 
 
 if __name__ == "__main__":
