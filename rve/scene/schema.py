@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..engine import laws as _laws
 from ..loading import AXES, PATHS, VOIGT_NAMES, PathContext, StageSpec, kinds
 from ..loading.base import read_axis
 from ..util.validation import MISSING, SceneError, TableReader, fail, is_number, show
@@ -40,7 +41,8 @@ __all__ = [
 
 #: the loading-path kinds registered when this module was imported (rve.loading.kinds() is live)
 KINDS = kinds()
-LAWS = ("linear", "volumetric", "node")
+#: the engine's contact laws (rve.engine.laws.TABLE): a new law file is a new scene value
+LAWS = tuple(_laws.TABLE)
 SECTIONS = ("rve", "grains", "contact", "engine", "packing", "cell", "path", "output")
 
 
@@ -179,7 +181,8 @@ def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:
             (0.5 if dim == 2 else 0.3) if round_ else (0.3 if dim == 2 else 0.15)
         )
     law, ratio = _contact_section(top.get("contact", {}), dim, packing["pressure"], grains)
-    engine = _engine_section(top.get("engine", {}), dim, law)
+    levelset = any(tp.levelset for tp in grains["templates"])
+    engine = _engine_section(top.get("engine", {}), dim, law, levelset)
     knobs = _cell_knobs(top.get("cell", {}))
     stages = _path(top.get("path", []), dim, mode, packing["pressure"])
     output = _output(top.get("output", {}), rve["name"], dim)
@@ -308,16 +311,20 @@ def _contact_section(raw, dim, pressure, grains):
     d_mean = grains["d_mean"]
     t = TableReader(raw, "contact")
     law_name = t.str("law", "linear" if analytic else "volumetric", LAWS)
-    if law_name == "linear" and not analytic:
+    if not _laws.TABLE[law_name].LEVELSET and not analytic:
+        allowed = " or ".join(repr(n) for n, m in _laws.TABLE.items() if m.LEVELSET)
         raise fail(
             "contact.law",
             law_name,
-            "'volumetric' or 'node' for level-set grains ('linear' is for analytic discs / spheres only)",
+            f"{allowed} for level-set grains ({law_name!r} is for analytic discs / spheres only)",
         )
     ratio = t.num("stiffness_ratio", 1000.0, lo=0, lo_open=True)
-    auto_kn = (
-        ratio * pressure / d_mean if law_name == "volumetric" else ratio * pressure * d_mean ** (dim - 2)
-    )
+    if law_name == "volumetric":
+        auto_kn = ratio * pressure / d_mean  # k_n d / p = ratio (force per volume / area)
+    elif law_name == "hertz":
+        auto_kn = ratio * pressure  # the modulus E / (1 - nu^2) = ratio x p
+    else:
+        auto_kn = ratio * pressure * d_mean ** (dim - 2)  # k_n / (p d^(dim-2)) = ratio
     kn = t.num("kn", auto_kn, lo=0, lo_open=True)
     kt = t.num("kt", kn, lo=0, lo_open=True)
     mu = t.num("mu", 0.5, lo=0)
@@ -326,7 +333,7 @@ def _contact_section(raw, dim, pressure, grains):
     return ContactLaw(law_name, kn=kn, kt=kt, mu=mu, restitution=restitution), ratio
 
 
-def _engine_section(raw, dim, law) -> dict:
+def _engine_section(raw, dim, law, levelset) -> dict:
     t = TableReader(raw, "engine")
     engine = {
         "dt": t.num("dt", None, lo=0, lo_open=True),
@@ -337,7 +344,7 @@ def _engine_section(raw, dim, law) -> dict:
         "max_overlap": t.num("max_overlap", 0.25, lo=0, lo_open=True, hi=1),
     }
     if engine["dt"] is None:
-        limit = max_dt_safety(dim, engine["local_damping"], law)
+        limit = max_dt_safety(dim, engine["local_damping"], law, levelset)
         if engine["dt_safety"] > limit:
             raise fail(
                 "engine.dt_safety" + ("" if t.has("dt_safety") else " (the default)"),
@@ -352,16 +359,17 @@ def _engine_section(raw, dim, law) -> dict:
     return engine
 
 
-def max_dt_safety(dim: int, local_damping: float, law) -> float:
+def max_dt_safety(dim: int, local_damping: float, law, levelset: bool = False) -> float:
     """The largest engine.dt_safety accepted: the packing stability limit dt_stable / dt_critical
     (:func:`rve.integrate.stable_timestep`, without global damping, which only lowers it) rounded
-    down to 0.001, as ``rve.engine.Simulation.max_dt_safety``; ``law`` a ContactLaw (restitution)."""
+    down to 0.001, as ``rve.engine.Simulation.max_dt_safety``; ``law`` a ContactLaw (restitution),
+    whose damping ratio is the engine's for this dimension and grain kind
+    (``ContactLaw.damping_ratio_for``)."""
     from ..integrate import max_dt_safety as _limit
     from ..integrate import stable_timestep
 
-    return _limit(
-        stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=law.damping_ratio), 1.0
-    )
+    zeta = law.damping_ratio_for(dim, levelset)
+    return _limit(stable_timestep(1.0, dim, local_damping=local_damping, damping_ratio=zeta), 1.0)
 
 
 #: bounds of [cell] numbers beyond "> 0" / ">= 0" (the same as rve.cell.CellKnobs checks)

@@ -66,7 +66,11 @@ BAD = [
         {"grains": {"templates": [_ellipse()]}, "contact": {"law": "linear"}},
         r"contact\.law = 'linear'; allowed: 'volumetric' or 'node' for level-set grains",
     ),
-    ({"contact": {"law": "hertz"}}, r"contact\.law = 'hertz'"),
+    (
+        {"grains": {"templates": [_ellipse()]}, "contact": {"law": "hertz"}},
+        r"contact\.law = 'hertz'; allowed: 'volumetric' or 'node' for level-set grains",
+    ),
+    ({"contact": {"law": "jkr"}}, r"contact\.law = 'jkr'; allowed: one of"),
     ({"contact": {"mu": -1}}, r"contact\.mu = -1; allowed: a finite number >= 0"),
     ({"contact": {"restitution": 0}}, r"contact\.restitution = 0"),
     ({"engine": {"local_damping": 1.5}}, r"engine\.local_damping = 1\.5"),
@@ -206,30 +210,31 @@ def test_cell_max_servo_strain():
 
 
 @pytest.mark.parametrize(
-    "dim, restitution, local_damping, limit",
+    "dim, restitution, local_damping, limit, shape",
     [
-        (2, 0.5, 0.3, 0.31),
-        (3, 0.5, 0.3, 0.259),
-        (2, 0.1, 0.3, 0.121),
-        (2, 1.0, 0.0, 0.353),
-        (3, 0.3, 0.7, 0.172),
+        (2, 0.5, 0.3, 0.31, "disc"),
+        (3, 0.5, 0.3, 0.259, "sphere"),
+        (2, 0.1, 0.3, 0.121, "disc"),
+        (2, 1.0, 0.0, 0.353, "disc"),
+        (3, 0.3, 0.7, 0.172, "sphere"),
+        # level-set grains: the volumetric law's own damping ratio (F ~ delta^2 in 2D) is lower
+        (2, 0.1, 0.3, 0.132, "ellipse"),
     ],
 )
-def test_dt_safety_limit_is_the_engines(dim, restitution, local_damping, limit):
+def test_dt_safety_limit_is_the_engines(dim, restitution, local_damping, limit, shape):
     """The scene accepts dt_safety up to exactly the engine's max_dt_safety (the table in
     docs/tradeoffs.md) and refuses 0.001 above it; the engine builds the limit value."""
     from rve.packing import generate
     from rve.scene import max_dt_safety
     from rve.scene.builder import build_bank
 
-    shape = "disc" if dim == 2 else "sphere"
     base = {
         "rve": {"dim": dim},
-        "grains": {"n": 4, "templates": [{"shape": shape}]},
+        "grains": {"n": 4, "templates": [_ellipse() if shape == "ellipse" else {"shape": shape}]},
         "contact": {"restitution": restitution},
     }
     sc = load_rve_scene({**base, "engine": {"dt_safety": limit, "local_damping": local_damping}})
-    assert max_dt_safety(dim, local_damping, sc.law) == limit
+    assert max_dt_safety(dim, local_damping, sc.law, levelset=shape == "ellipse") == limit
     cell = generate(
         build_bank(sc),
         sc.packing_spec(),
@@ -259,3 +264,17 @@ def test_presets_fit_the_time_step_limit():
     for preset in ("fast", "balanced", "accurate"):
         for dim in (2, 3):
             load_rve_scene({"rve": {"dim": dim, "preset": preset}})
+
+
+def test_hertz_discs_scene():
+    """Every engine law is a scene value: Hertz-Mindlin for discs, its modulus from the stiffness
+    ratio (k_n = E / (1 - nu^2) = stiffness_ratio x p), and the engine built from it runs that law."""
+    from rve.packing import generate
+    from rve.scene.builder import build_bank
+
+    sc = load_rve_scene({"grains": {"n": 4, "templates": [{"shape": "disc"}]},
+                         "packing": {"pressure": 50.0}, "contact": {"law": "hertz", "stiffness_ratio": 2000.0}})
+    assert sc.law.law == "hertz" and sc.law.kn == pytest.approx(2000.0 * 50.0)
+    cell = generate(build_bank(sc), sc.packing_spec(), sc.law, density=sc.density, mode=sc.mode,
+                    **{k: v for k, v in sc.engine.items() if v is not None})
+    assert cell.sim.law.law == "hertz"
