@@ -85,11 +85,10 @@ def _say(msg: str) -> None:
 
 
 def _scene_errors() -> tuple:
-    from femdem.validate import SceneError as FemSceneError
-    from rve.scene import SceneError as RveSceneError
     from rve.util.cost import CostError
+    from rve.util.validation import SceneError
 
-    return RveSceneError, FemSceneError, CostError
+    return SceneError, CostError
 
 
 def classify(exc: BaseException) -> tuple[int, str, bool]:

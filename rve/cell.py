@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .engine import PeriodicCell, Simulation, Wall
+from .util.files import atomic_write
 from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
                          stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
@@ -493,7 +494,7 @@ class Cell:
         # the cell's own data travel in a side-car JSON written atomically after the simulation
         meta = {"format": "femdem-rve-cell", "version": 1, "mode": self.mode, "strain": self.strain.tolist(),
                 "knobs": asdict(self.knobs)}
-        _atomic_text(str(path) + ".cell.json", json.dumps(meta))
+        atomic_write(str(path) + ".cell.json", json.dumps(meta), what="a cell file")
 
     @classmethod
     def load(cls, path) -> "Cell":
@@ -509,17 +510,6 @@ class Cell:
 
 def _strain_of_rate(L, dt) -> np.ndarray:
     return tensor_to_strain_voigt(L * dt)
-
-
-def _atomic_text(path, text):
-    import os
-    import tempfile
-
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def box_walls(lo, hi, kn=None, kt=None) -> list:

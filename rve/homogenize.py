@@ -6,52 +6,23 @@ Conventions used throughout femdem:
   ``<sigma> = (1/V) sum_c d^c (x) f^c`` with compression positive; with ``f^c`` the force on the
   grain j at the end of the branch vector ``d^c`` (from i to j) a compressive contact pushes j
   along +d, so here ``sigma_ij = -(1/V) sum_c d_i f_j``.
-* Voigt order, 2D: (xx, yy, xy); 3D: (xx, yy, zz, yz, xz, xy). Strain vectors carry the
-  engineering shear strains (2 eps_xy, ...); stress vectors the tensor components.
+* Voigt order (:mod:`rve.util.voigt`, the one convention of both packages), 2D: (xx, yy, xy);
+  3D: (xx, yy, zz, yz, xz, xy). Strain vectors carry the engineering shear strains
+  (2 eps_xy, ...); stress vectors the tensor components.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-VOIGT = {2: [(0, 0), (1, 1), (0, 1)], 3: [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]}
-
-
-def n_voigt(dim: int) -> int:
-    return 3 if dim == 2 else 6
-
-
-def strain_to_tensor(e_voigt, dim: int) -> np.ndarray:
-    """Engineering-shear Voigt strain -> symmetric tensor."""
-    e = np.asarray(e_voigt, dtype=np.float64)
-    if e.shape != (n_voigt(dim),):
-        raise ValueError(f"strain increment: shape {e.shape}; allowed: ({n_voigt(dim)},) in Voigt order")
-    t = np.zeros((dim, dim))
-    for k, (a, b) in enumerate(VOIGT[dim]):
-        if a == b:
-            t[a, a] = e[k]
-        else:
-            t[a, b] = t[b, a] = 0.5 * e[k]
-    return t
-
-
-def tensor_to_stress_voigt(s) -> np.ndarray:
-    dim = s.shape[0]
-    sym = 0.5 * (s + s.T)
-    return np.array([sym[a, b] for a, b in VOIGT[dim]])
-
-
-def tensor_to_strain_voigt(e) -> np.ndarray:
-    dim = e.shape[0]
-    sym = 0.5 * (e + e.T)
-    return np.array([sym[a, b] * (1.0 if a == b else 2.0) for a, b in VOIGT[dim]])
-
-
-def stress_voigt_to_tensor(s, dim) -> np.ndarray:
-    t = np.zeros((dim, dim))
-    for k, (a, b) in enumerate(VOIGT[dim]):
-        t[a, b] = t[b, a] = s[k]
-    return t
+from .util.voigt import (  # noqa: F401  (the one Voigt convention; these names stay importable here)
+    VOIGT,
+    n_voigt,
+    strain_to_tensor,
+    stress_voigt_to_tensor,
+    tensor_to_strain_voigt,
+    tensor_to_stress_voigt,
+)
 
 
 def contact_stress(branch, force, volume) -> np.ndarray:

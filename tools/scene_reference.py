@@ -1,7 +1,7 @@
 """Write docs/scenes.md, the scene reference, from the validators themselves.
 
-Every scene key is read by a typed reader of :class:`femdem.validate.Table` (FE² scenes) or
-``rve.scene._Table`` (RVE scenes), which knows its type, default and allowed values. With their
+Every scene key, of the FE² scenes and of the RVE scenes alike, is read by a typed reader of
+:class:`rve.util.validation.Table`, which knows its type, default and allowed values. With their
 ``recorder`` switched on, this script validates the example scenes (scenes/*.toml) and one small
 scene per variant (every BC type, loading-path kind, grain shape, size distribution) and writes
 what the readers recorded; the material parameters come from each model's ``PARAMS`` schema and
@@ -23,6 +23,8 @@ import tomllib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+
+from rve.util.validation import Table  # noqa: E402
 DOC = os.path.join(ROOT, "docs", "scenes.md")
 
 #: units of the dimensional keys (SI; any consistent set works, 2D forces are per unit thickness)
@@ -197,7 +199,7 @@ def _fe2_variants():
     v("kind = rectangle / box", mesh={"kind": "box", "min": [0, 0, 0], "max": [1, 1, 1], "cells": [1, 1, 1]},
       bcs=[{"type": "affine", "gradient": [[0, 0, 0], [0, 0, 0], [0, 0, -1e-3]]}])
     v("kind = file", mesh={"kind": "file", "path": here, "dim": 2, "xdmf_mesh_name": "mesh"})
-    return _Loader(__import__("femdem.validate", fromlist=["Table"]).Table, load_scene), out
+    return _Loader(Table, load_scene), out
 
 
 def _rve_variants():
@@ -233,7 +235,7 @@ def _rve_variants():
                {"shape": "polyhedron", "vertices": [[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]},
                {"shape": "superquadric", "a": 1.0, "b": 1.0, "c": 1.0, "e1": 0.5, "e2": 0.5}]
     v("shape (3D)", rve={"dim": 3}, grains={"n": 10, "templates": shapes3})
-    return _Loader(rs._Table, rs.load_rve_scene), out
+    return _Loader(Table, rs.load_rve_scene), out
 
 
 def _preset_cells(knob: str) -> str:

@@ -2,7 +2,7 @@
 
 Layout of a checkpoint folder::
 
-    ckpt_<tag>_r<rank>of<size>.npz     one per rank, written to a temporary name (fsync'ed), renamed
+    ckpt_<tag>_r<rank>of<size>.npz     one per rank, rve.util.files.atomic_write (fsync'ed, renamed)
     latest.json                        {"tag", "size", "tags": [...]} (rank 0, atomic, after a barrier)
 
 A checkpoint holds the rank's owned displacement dofs, the committed quadrature-point stress and
@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .collective import on_every_rank, on_rank0
-from rve.util.files import atomic_write, file_mode, remove_quietly
+from rve.util.files import atomic_write, remove_quietly
 
 __all__ = ["save_checkpoint", "load_checkpoint", "flatten_state", "unflatten_state",
            "CheckpointError", "has_checkpoint"]
@@ -93,22 +93,13 @@ def save_checkpoint(folder: str | os.PathLike, tag: str, arrays: dict[str, np.nd
     comm.barrier()
     rank, size = comm.rank, comm.size
     path = _rank_file(folder, tag, rank, size)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     payload = dict(arrays)
     payload["__meta__"] = np.array(json.dumps(meta))
 
     def write():
-        with open(tmp, "wb") as f:
-            np.savez(f, **payload)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
+        atomic_write(path, lambda fh: np.savez(fh, **payload), binary=True, fsync=True, what="a checkpoint")
 
-    def cleanup():
-        remove_quietly(tmp)
-
-    on_every_rank(comm, write, str(path), "a checkpoint", cleanup=cleanup)
+    on_every_rank(comm, write, str(path), "a checkpoint")
 
     def point_latest():
         latest = folder / "latest.json"

@@ -22,7 +22,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..validate import REQUIRED, SceneError, fail
+from ..validate import REQUIRED, SceneError, fail, missing
 
 __all__ = ["MaterialPointModel", "PointContext", "Param", "validate_params", "Region",
            "check_response"]
@@ -161,8 +161,8 @@ def validate_params(schema: Sequence[Param], params: Mapping[str, Any], where: s
         if p.name in params:
             out[p.name] = _convert(p, f"{where}.{p.name}", params[p.name])
         elif p.default is REQUIRED:
-            raise SceneError(f"{where}.{p.name} is missing: it is required"
-                             f"{' for model ' + repr(model) if model else ''} ({p.doc})")
+            raise missing(f"{where}.{p.name}", f"it is required{' for model ' + repr(model) if model else ''} "
+                          f"({p.doc})")
         else:
             out[p.name] = p.default
     return out

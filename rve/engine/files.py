@@ -1,15 +1,16 @@
-"""A whole simulation in one .npz file (bank, state, history, knobs), written atomically."""
+"""A whole simulation in one .npz file (bank, state, history, knobs), written atomically
+(:func:`rve.util.files.atomic_savez`, the one atomic writer)."""
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import fields
 
 import numpy as np
 
 from ..template import TemplateBank
+from ..util.files import atomic_savez
 from .laws import ContactLaw
 from .state import PeriodicCell, State
 from .walls import Wall
@@ -39,7 +40,8 @@ def save(sim, path):
                    "name": w.name} for w in sim.walls],
     }
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    atomic_savez(path, arrays)
+    os.makedirs(os.path.dirname(os.path.abspath(os.fspath(path))), exist_ok=True)
+    atomic_savez(path, arrays, what="a simulation")
 
 
 def load(cls, path):
@@ -66,19 +68,3 @@ def load(cls, path):
               pair_capacity=int(sc[3]), wall_capacity=int(sc[4]), parallel_threshold=k["parallel_threshold"])
     sim.load_state_arrays(data)
     return sim
-
-
-def atomic_savez(path, arrays: dict):
-    """np.savez to a temporary file in the same folder, then os.replace: never a torn file."""
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp.npz")
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise

@@ -151,8 +151,8 @@ def _sizes(raw, where):
         std = t.num("std", lo=0)
         sd, d = SizeDistribution("lognormal", mean=mean, std=std), mean
     else:
-        s = t.vector("sizes", positive=True)
-        p = t.vector("passing")
+        s = tuple(t.vector("sizes", positive=True))
+        p = tuple(t.vector("passing"))
         if len(s) < 2 or any(b <= a for a, b in zip(s, s[1:])):
             raise fail(f"{where}.sizes", list(s), ">= 2 ascending sizes > 0")
         if len(p) != len(s) or any(b < a for a, b in zip(p, p[1:])) or p[0] < 0 or p[-1] != 1:

@@ -291,7 +291,7 @@ def _packing_section(raw, dim, mode) -> dict:
         "unbalanced_tol": t.num("unbalanced_tol", 0.02, lo=0, lo_open=True),
         "max_steps": t.int("max_steps", 400000, lo=1),
         "check_every": t.int("check_every", 200, lo=1),
-        "aspect": t.vector("aspect", dim, None, positive=True),
+        "aspect": _tuple(t.vector("aspect", None, length=dim, positive=True)),
         "random_orientation": t.bool("random_orientation", True),
         "shear_free": t.bool("shear_free", mode == "periodic"),
         "servo_gain": t.num("servo_gain", 0.1, lo=0, hi=1, lo_open=True, hi_open=True),
@@ -437,6 +437,10 @@ def _path(raw, dim, mode, pressure) -> list:
             StageSpec(index=i, name=name, kind=kind, increments=inc, axis=axis, steps_per_increment=spi, **kw)
         )
     return stages
+
+
+def _tuple(v):
+    return None if v is None else tuple(v)
 
 
 def _nonempty(t: TableReader, key: str, v: str) -> str:

@@ -1,4 +1,5 @@
-"""Bottom layer shared by ``rve`` and ``femdem``: atomic files, messages, the numba cache probe.
+"""Bottom layer shared by ``rve`` and ``femdem``: validation (one reader, one ``SceneError``, one
+message style), the Voigt convention, atomic files, cost estimates, the numba cache probe.
 
 Pure Python (numpy at most); nothing here imports the engine.
 """

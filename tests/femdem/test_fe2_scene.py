@@ -43,43 +43,43 @@ _DELETE = object()
 
 CASES = [
     # (path, bad value, regex the message must match)
-    ("mesh.kind", "sphere", r"mesh\.kind = 'sphere': expected one of 'rectangle', 'box'"),
-    ("mesh.cells", [2, 0], r"mesh\.cells = \[2, 0\]: expected a list of 2 integers >= 1"),
-    ("mesh.max", [1, -1], r"mesh\.max = \[1\.0, -1\.0\]: expected componentwise >"),
-    ("mesh.cell_type", "hexahedron", r"mesh\.cell_type = 'hexahedron': expected one of"),
+    ("mesh.kind", "sphere", r"mesh\.kind = 'sphere'; allowed: one of 'rectangle', 'box'"),
+    ("mesh.cells", [2, 0], r"mesh\.cells = \[2, 0\]; allowed: a list of 2 integers >= 1"),
+    ("mesh.max", [1, -1], r"mesh\.max = \[1\.0, -1\.0\]; allowed: componentwise >"),
+    ("mesh.cell_type", "hexahedron", r"mesh\.cell_type = 'hexahedron'; allowed: one of"),
     ("mesh.colour", "red", r"mesh\.colour: unknown key 'colour'"),
-    ("materials.soil.nu", 0.7, r"materials\.soil\.nu = 0\.7: expected a Poisson ratio"),
-    ("materials.soil.model", "granite", r"materials\.soil\.model = 'granite': expected one of"),
+    ("materials.soil.nu", 0.7, r"materials\.soil\.nu = 0\.7; allowed: a Poisson ratio"),
+    ("materials.soil.model", "granite", r"materials\.soil\.model = 'granite'; allowed: one of"),
     ("materials.soil.E", _DELETE, r"materials\.soil\.E is missing"),
-    ("bcs.0.side", "up", r"bcs\[0\]\.side = 'up': expected one of 'left', 'right', 'bottom'"),
+    ("bcs.0.side", "up", r"bcs\[0\]\.side = 'up'; allowed: one of 'left', 'right', 'bottom'"),
     ("bcs.0.side", "front", r"bcs\[0\]\.side = 'front'"),
-    ("bcs.0.type", "spring", r"bcs\[0\]\.type = 'spring': expected one of 'displacement'"),
-    ("bcs.1.displacement", "a lot", r"bcs\[1\]\.displacement = 'a lot': expected a finite num"),
+    ("bcs.0.type", "spring", r"bcs\[0\]\.type = 'spring'; allowed: one of 'displacement'"),
+    ("bcs.1.displacement", "a lot", r"bcs\[1\]\.displacement = 'a lot'; allowed: a finite num"),
     ("bcs.1.schedule", [[1, 0], [0, 1]], r"bcs\[1\]\.schedule = .*increasing load factors"),
-    ("bcs.1.rough", 1, r"bcs\[1\]\.rough = 1: expected true or false"),
-    ("bcs.1.tangential", [0.0], r"bcs\[1\]\.tangential = \[0\.0\]: expected nothing for a smoo"),
-    ("bcs.1.component", "x", r"bcs\[1\]\.component = 'x': expected 'y' \(the normal of side"),
-    ("load.steps", 0, r"load\.steps = 0: expected an integer >= 1"),
-    ("load.final", 0.0, r"load\.final = 0\.0: expected a non-zero"),
-    ("solver.tangent", "secant", r"solver\.tangent = 'secant': expected one of 'full', 'modif"),
-    ("solver.cut_factor", 1.5, r"solver\.cut_factor = 1\.5: expected a finite number > 0"),
-    ("solver.degree", 3, r"solver\.degree = 3: expected an integer >= 1 <= 2"),
+    ("bcs.1.rough", 1, r"bcs\[1\]\.rough = 1; allowed: true or false"),
+    ("bcs.1.tangential", [0.0], r"bcs\[1\]\.tangential = \[0\.0\]; allowed: nothing for a smoo"),
+    ("bcs.1.component", "x", r"bcs\[1\]\.component = 'x'; allowed: 'y' \(the normal of side"),
+    ("load.steps", 0, r"load\.steps = 0; allowed: an integer >= 1"),
+    ("load.final", 0.0, r"load\.final = 0\.0; allowed: a non-zero"),
+    ("solver.tangent", "secant", r"solver\.tangent = 'secant'; allowed: one of 'full', 'modif"),
+    ("solver.cut_factor", 1.5, r"solver\.cut_factor = 1\.5; allowed: a finite number > 0"),
+    ("solver.degree", 3, r"solver\.degree = 3; allowed: an integer >= 1 <= 2"),
     ("solver.max_iter", 3, r"solver\.max_iter: unknown key 'max_iter'.*max_iterations"),
     ("output.reactions", ["top", "top"], r"output\.reactions = .*distinct"),
     ("output.reactions", ["boundary"], r"output\.reactions\[0\] = 'boundary'"),
-    ("output.plot_y", "F_left_q", r"output\.plot_y = 'F_left_q': expected one of the CSV"),
-    ("checkpoint", {"every": -1}, r"checkpoint\.every = -1: expected an integer >= 0"),
+    ("output.plot_y", "F_left_q", r"output\.plot_y = 'F_left_q'; allowed: one of the CSV"),
+    ("checkpoint", {"every": -1}, r"checkpoint\.every = -1; allowed: an integer >= 0"),
     ("extra", {}, r"extra: unknown key 'extra'"),
     ("bcs", [{"type": "pressure", "side": "left", "value": 1.0}],
      r"bcs = .*at least one displacement, platen or affine BC"),
     ("regions", [{"name": "a", "material": "clay"}],
-     r"regions\[0\]\.material = 'clay': expected one of 'soil'"),
+     r"regions\[0\]\.material = 'clay'; allowed: one of 'soil'"),
     ("regions", [{"name": "a", "material": "soil", "where": {"type": "band", "point": [0, 0],
                                                             "normal": [0, 0], "width": 1}}],
-     r"regions\[0\]\.where\.normal = \[0\.0, 0\.0\]: expected a non-zero vector"),
+     r"regions\[0\]\.where\.normal = \[0\.0, 0\.0\]; allowed: a non-zero vector"),
     ("regions", [{"name": "a", "material": "soil", "where": {"type": "ball", "center": [0, 0, 0],
                                                             "radius": 1}}],
-     r"regions\[0\]\.where\.center = \[0, 0, 0\]: expected a list of numbers of length 2"),
+     r"regions\[0\]\.where\.center = \[0, 0, 0\]; allowed: a list of numbers of length 2"),
 ]
 
 
@@ -98,7 +98,7 @@ def test_base_scene_is_valid():
 
 
 def test_missing_mesh_file_named(tmp_path):
-    with pytest.raises(SceneError, match=r"mesh\.path = 'nope\.msh': expected an existing"):
+    with pytest.raises(SceneError, match=r"mesh\.path = 'nope\.msh'; allowed: an existing"):
         load_scene(_with("mesh", {"kind": "file", "path": "nope.msh", "dim": 2}))
 
 
@@ -109,7 +109,7 @@ def test_schedules_and_factors():
     s = sc.bcs[1].schedule
     assert s(0.25) == 0.5 and s(2.0) == 1.0
     assert sc.load.factors == (0.5, 1.0, 0.5)
-    with pytest.raises(SceneError, match=r"load\.steps = 3: expected nothing when `factors`"):
+    with pytest.raises(SceneError, match=r"load\.steps = 3; allowed: nothing when `factors`"):
         load_scene(_with("load", {"factors": [1.0], "steps": 3}))
 
 
