@@ -66,12 +66,16 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
             est.bytes += share * 2_000
             continue
         p = mat.params
-        ls = p["grains"] != "disc"
-        b, s = rve_cost(dim, p["n_grains"], p["steps_per_increment"] * UPDATES_PER_STEP * steps, ls)
+        from .materials.dem import rve_spec
+
+        spec = rve_spec(p, dim)
+        ls = not spec.all_analytic
+        n = spec.n
+        b, s = rve_cost(dim, n, spec.knobs.steps_per_increment * UPDATES_PER_STEP * steps, ls)
         packings = share if p["variation"] == "seed" else 1
-        _, s_pack = rve_cost(dim, p["n_grains"], PACKING_STEPS, ls)
+        _, s_pack = rve_cost(dim, n, PACKING_STEPS, ls)
         est.bytes += 2 * share * b  # committed and trial cells
         est.seconds += share * s + packings * s_pack
-        est.lines.append(f"region {r.name}: about {int(share)} RVEs of {p['n_grains']} "
+        est.lines.append(f"region {r.name}: about {int(share)} RVEs of {n} "
                          f"{'level-set grains' if ls else ('discs' if dim == 2 else 'spheres')}")
     return est

@@ -549,12 +549,15 @@ def expand_presets(data: dict, preset: str | None = None) -> dict:
     The preset comes from ``preset`` (the CLI's ``--preset``, which wins), else from
     ``scene.preset``; a ``dem`` material may name its own with ``preset = "..."``. A preset only
     fills what the scene leaves unset: every knob can still be set by hand. It sets the ``dem``
-    knobs of DEM_PRESET_KNOBS and ``solver.rtol`` (the preset's newton_rtol); its level-set knobs
-    (node spacing, float32 grids) apply to RVE scenes (femdem rve), not to FE² materials.
+    knobs of DEM_PRESET_KNOBS (a material with an ``rve`` table: that table, by the RVE scenes'
+    expander ``rve.scene.schema.expand_rve_preset``) and ``solver.rtol`` (the preset's
+    newton_rtol, :mod:`femdem.presets`).
     """
     import copy
 
-    from rve.presets import PRESETS, apply_preset
+    from rve.scene.schema import expand_rve_preset
+
+    from .presets import PRESETS, apply_preset
 
     out = copy.deepcopy(data)
     meta = out.get("scene") if isinstance(out.get("scene"), dict) else None
@@ -576,6 +579,9 @@ def expand_presets(data: dict, preset: str | None = None) -> dict:
             if name is None or m.get("model") != "dem":
                 if own is not None and m.get("model") != "dem":
                     raise fail(f"materials.{mname}.preset", own, "a preset on a 'dem' material only")
+                continue
+            if isinstance(m.get("rve"), dict):  # an RVE table: the RVE scenes' expander
+                m["rve"] = expand_rve_preset(m["rve"], name)
                 continue
             knobs = apply_preset(name)
             for k in DEM_PRESET_KNOBS:

@@ -22,9 +22,11 @@ Knobs (names follow the ``dem`` material-point model's parameters where it has t
 ``relax``                      relax to equilibrium after each increment       (bool)
 ``unbalanced_tol``             relaxation tolerance (unbalanced-force ratio)   (> 0)
 ``tangent``                    "contact", "contact_all" or "perturbation"
-``newton_rtol``                FE² Newton relative tolerance ([solver] rtol)   (0 < r < 1)
 
-This module only computes dictionaries; scenes and the CLI map them onto their fields.
+These are the RVE's knobs; the FE² solver's own (``newton_rtol``) is added by
+:mod:`femdem.presets` (``rve`` never imports ``femdem``). This module only computes
+dictionaries; scenes and the CLI map them onto their fields (one expander,
+:func:`rve.scene.schema.expand_rve_preset`, fills an RVE's tables).
 """
 
 from __future__ import annotations
@@ -82,7 +84,6 @@ KNOBS = {
     "relax": _bool,
     "unbalanced_tol": _real_in(0.0, 1.0),
     "tangent": _choice("contact", "contact_all", "perturbation"),
-    "newton_rtol": _real_in(0.0, 1.0, hi_open=True),
 }
 
 PRESETS = {
@@ -98,7 +99,6 @@ PRESETS = {
         "relax": False,
         "unbalanced_tol": 0.1,
         "tangent": "contact",
-        "newton_rtol": 5e-2,
     },
     # the default for production runs: the reference's loading rate in time (dt 0.2 dt_crit,
     # 200 steps per increment) and a coarser grid; errors near the RVE's sample-to-sample scatter
@@ -112,7 +112,6 @@ PRESETS = {
         "relax": False,
         "unbalanced_tol": 0.02,
         "tangent": "contact",
-        "newton_rtol": 2e-2,
     },
     # the benchmark's reference (grains x2): for convergence checks and published numbers
     "accurate": {
@@ -125,7 +124,6 @@ PRESETS = {
         "relax": False,
         "unbalanced_tol": 0.01,
         "tangent": "contact",
-        "newton_rtol": 2e-2,
     },
 }
 

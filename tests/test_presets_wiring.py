@@ -8,7 +8,7 @@ import tomllib
 
 import pytest
 
-from rve.presets import PRESETS
+from femdem.presets import PRESETS
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 

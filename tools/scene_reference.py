@@ -239,7 +239,7 @@ def _rve_variants():
 
 
 def _preset_cells(knob: str) -> str:
-    from rve.presets import PRESETS, apply_preset
+    from femdem.presets import PRESETS, apply_preset
 
     return " / ".join(_show(apply_preset(name)[knob]) for name in PRESETS)
 

@@ -4,7 +4,8 @@ Models are looked up by the name a scene gives (``[materials.X] model = "linear_
 registry entry is a class (or factory) with
 
 - ``PARAMS``: a sequence of :class:`~femdem.materials.base.Param` (validated before any work),
-- optionally ``check_params(params, where)``: checks across parameters, raising ``SceneError``,
+- optionally ``check_params(params, where[, given])``: checks across parameters, raising
+  ``SceneError`` (``given``, when it takes it: the keys the scene set, before defaults),
 - a constructor ``cls(dim, n_points, context=PointContext, **params)`` returning an object that
   obeys :class:`~femdem.materials.base.MaterialPointModel`.
 
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
 from typing import Any
 
 from .base import MaterialPointModel, Param, PointContext, Region, check_response, validate_params
@@ -80,7 +82,10 @@ def validate(name: str, params: dict, where: str) -> dict:
     out = validate_params(schema, params, where, model=name)
     cross = getattr(factory, "check_params", None)
     if cross is not None:  # checks across parameters (d_min <= d_max, files that must exist)
-        cross(out, where)
+        if "given" in inspect.signature(cross).parameters:
+            cross(out, where, given=frozenset(params))
+        else:
+            cross(out, where)
     return out
 
 

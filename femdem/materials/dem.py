@@ -14,6 +14,13 @@ without running DEM. The strain is kept as pending and applied to the cell at it
 so the RVE never loses strain; the error of the linear prediction is bounded by the change of
 the tangent over ``adaptive_strain`` (docs/tradeoffs.md measures it).
 
+The RVE is described by a ``rve`` table (``[materials.X.rve]``) with the keys of an RVE scene:
+its ``grains``, ``contact``, ``engine``, ``packing`` and ``cell`` tables (:mod:`rve.scene.spec`,
+docs/scenes.md), built by the RVE scenes' own builder (:func:`rve.scene.builder.build_cell`); so
+an RVE that runs under ``femdem rve`` can be placed at a Gauss point. The older flat keys
+(``n_grains``, ``d_min``, ``kn``, ``grains = "polygon"``, ...: :data:`ALIASES`) still work: they
+are translated into such a table (:func:`legacy_rve_table`) and may not be mixed with one.
+
 Packings: ``variation = "none"`` consolidates one packing per rank (seed ``seed``) and copies it
 to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
 ``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
@@ -23,6 +30,7 @@ clone library (``grains = "library"``, ``library = path``).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -30,7 +38,69 @@ import numpy as np
 from ..voigt import voigt_size
 from .base import Param, PointContext
 
-__all__ = ["DEMModel"]
+__all__ = ["DEMModel", "ALIASES", "legacy_rve_table"]
+
+#: the flat keys of the older vocabulary -> the key of the ``rve`` table they stand for
+ALIASES = {
+    "n_grains": "grains.n", "grains": "grains.templates", "aspect_ratio": "grains.templates[0].b",
+    "library": "grains.templates[0].file", "cells_across": "grains.templates[0].cells_across",
+    "d_min": "grains.sizes.low", "d_max": "grains.sizes.high", "density": "grains.density",
+    "kn": "contact.kn", "kt": "contact.kt", "mu": "contact.mu", "restitution": "contact.restitution",
+    "pressure": "packing.pressure", "compaction_mu": "packing.compaction_mu",
+    "local_damping": "engine.local_damping", "dt_safety": "engine.dt_safety",
+    "steps_per_increment": "cell.steps_per_increment", "relax": "cell.relax",
+    "unbalanced_tol": "cell.unbalanced_tol", "tangent": "cell.tangent",
+}
+
+#: the older vocabulary's grain shapes: a unit-diameter template per dimension
+_LEGACY_HEXAGON = {"shape": "polygon", "sides": 6, "circumradius": 0.4, "corner_radius": 0.1}
+_LEGACY_TETRAHEDRON = {"shape": "polyhedron", "corner_radius": 0.12,
+                       "vertices": [[0.35 * a for a in v]
+                                    for v in ([1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1])]}
+
+
+def legacy_rve_table(p: dict, dim: int) -> dict:
+    """The ``rve`` table (RVE-scene keys) that the flat keys of :data:`ALIASES` in ``p`` describe:
+    one template (exact discs / spheres, ellipses / ellipsoids of minor/major ``aspect_ratio``, a
+    rounded hexagon / tetrahedron, or the templates stored in a clone library), uniform sizes in
+    [d_min, d_max], the linear law for discs and the volumetric one otherwise, an initial solid
+    fraction of 0.45 (2D) / 0.3 (3D) for discs and 0.55 times that for the bounding circles of
+    other grains, no shear release."""
+    g = p["grains"]
+    ca = p["cells_across"]
+    if g == "disc":
+        tpl = {"shape": "disc" if dim == 2 else "sphere"}
+    elif g == "ellipse":
+        b = 0.5 * p["aspect_ratio"]
+        tpl = ({"shape": "ellipse", "a": 0.5, "b": b} if dim == 2
+               else {"shape": "ellipsoid", "a": 0.5, "b": b, "c": b})
+        tpl["cells_across"] = ca
+    elif g == "polygon":
+        tpl = dict(_LEGACY_HEXAGON if dim == 2 else _LEGACY_TETRAHEDRON, cells_across=ca)
+    else:
+        tpl = {"shape": "library", "file": p["library"], "stored": True}
+    return {
+        "grains": {"n": p["n_grains"], "density": p["density"], "templates": [tpl],
+                   "sizes": {"kind": "uniform", "low": p["d_min"], "high": p["d_max"]}},
+        "contact": {"law": "linear" if g == "disc" else "volumetric", "kn": p["kn"], "kt": p["kt"],
+                    "mu": p["mu"], "restitution": p["restitution"]},
+        "engine": {"dt_safety": p["dt_safety"], "local_damping": p["local_damping"]},
+        "packing": {"pressure": p["pressure"], "compaction_mu": p["compaction_mu"], "shear_free": False,
+                    "initial_solid_fraction": (0.45 if dim == 2 else 0.3) * (1.0 if g == "disc" else 0.55)},
+        "cell": {"steps_per_increment": p["steps_per_increment"], "relax": p["relax"],
+                 "unbalanced_tol": p["unbalanced_tol"], "tangent": p["tangent"]},
+    }
+
+
+def rve_spec(p: dict, dim: int):
+    """The :class:`rve.scene.spec.RVESpec` of validated parameters ``p`` (their ``rve`` table, or
+    the table of their flat keys); messages name the fields under the material's table."""
+    from rve.scene.spec import read_rve_spec
+
+    where = p.get("_where", "materials.dem")
+    if p.get("rve") is not None:
+        return read_rve_spec(p["rve"], dim, seed=p["seed"], where=f"{where}.rve")
+    return read_rve_spec(legacy_rve_table(p, dim), dim, seed=p["seed"], where=where)
 
 
 def _min_op():
@@ -59,6 +129,9 @@ class DEMModel:
     """FE² material-point model backed by DEM RVEs (see module docstring)."""
 
     PARAMS = (
+        Param("rve", "any", default=None,
+              doc="the RVE as the tables of an RVE scene (grains, contact, engine, packing, cell; "
+                  "keys and defaults as in an RVE scene); replaces the flat keys below it"),
         Param("n_grains", "int", default=64, check=lambda v: None if v >= 4 else "at least 4 grains",
               doc="grains per RVE"),
         Param("grains", "str", default="disc", choices=("disc", "ellipse", "polygon", "library"),
@@ -124,23 +197,38 @@ class DEMModel:
                   "it the RVE's dynamic noise would dominate the secant"),
     )
 
+    # the flat keys say which rve key they stand for (docs/scenes.md)
+    PARAMS = tuple(dataclasses.replace(p, doc=f"{p.doc} (flat key: rve.{ALIASES[p.name]} without an "
+                                                 "rve table)") if p.name in ALIASES else p for p in PARAMS)
+
     @staticmethod
-    def check_params(p: dict, where: str) -> None:
-        """Checks across parameters, before any work (``where``: the scene table)."""
+    def check_params(p: dict, where: str, given=()) -> None:
+        """Checks across parameters, before any work (``where``: the scene table; ``given``: the
+        keys the scene set). An ``rve`` table excludes the flat keys of :data:`ALIASES`."""
         import os
 
         from ..validate import fail
 
-        if p["d_min"] > p["d_max"]:
+        p["_where"] = where
+        if p["rve"] is not None:
+            if not isinstance(p["rve"], dict):
+                raise fail(f"{where}.rve", p["rve"],
+                           "a table of the RVE tables grains, contact, engine, packing, cell")
+            clash = sorted(k for k in given if k in ALIASES)
+            if clash:
+                k = clash[0]
+                raise fail(f"{where}.{k}", p[k],
+                           f"nothing when {where}.rve is given (set {where}.rve.{ALIASES[k]})")
+        elif p["d_min"] > p["d_max"]:
             raise fail(f"{where}.d_min", p["d_min"], f"a diameter <= {where}.d_max = {p['d_max']:g}")
-        if p["grains"] == "library" and not os.path.isfile(p["library"]):
+        if p["rve"] is None and p["grains"] == "library" and not os.path.isfile(p["library"]):
             raise fail(f"{where}.library", p["library"], "an existing clone-library file (femdem clone writes one) "
                        "when grains = 'library'")
         if p["packing_file"] and not os.path.isfile(p["packing_file"]):
             raise fail(f"{where}.packing_file", p["packing_file"], "an existing file written by rve.cell.Cell.save")
 
     def __init__(self, dim: int, n_points: int, context: PointContext | None = None, **params):
-        from rve.cell import Cell, CellKnobs
+        from rve.cell import Cell
 
         self.dim = int(dim)
         self.n_points = int(n_points)
@@ -148,8 +236,9 @@ class DEMModel:
         self.params = dict(params)
         self.context = context or PointContext.empty()
         p = self.params
-        self.knobs = CellKnobs(steps_per_increment=p["steps_per_increment"], relax=p["relax"],
-                               unbalanced_tol=p["unbalanced_tol"], tangent=p["tangent"])
+        self.params.setdefault("rve", None)
+        self.spec = rve_spec(p, self.dim)
+        self.knobs = self.spec.knobs
         t0 = time.perf_counter()
         self.cells: list[Cell] = []
         if self.n_points:
@@ -235,51 +324,10 @@ class DEMModel:
                              self.cells[k].sim)
 
     # -------------------------------------------------------------- packing
-    def _bank(self):
-        from rve.engine import disc_bank
-        from rve.template import GrainTemplate, pack_templates
-
-        p = self.params
-        if p["grains"] == "disc":
-            return disc_bank([0.5], dim=self.dim)
-        if p["grains"] == "library":
-            from rve.clonelib import load_library
-
-            lib = load_library(p["library"])
-            if lib.levelsets[0].dim != self.dim:
-                raise ValueError(f"library: {p['library']!r} holds {lib.levelsets[0].dim}D grains; "
-                                 f"allowed: {self.dim}D grains for this {self.dim}D mesh")
-            return pack_templates(lib.templates)
-        from rve import shapes
-
-        ca = p["cells_across"]
-        if p["grains"] == "ellipse":
-            ls = shapes.ellipse(0.5, 0.5 * p["aspect_ratio"], cells_across=ca) if self.dim == 2 else \
-                shapes.ellipsoid(0.5, 0.5 * p["aspect_ratio"], 0.5 * p["aspect_ratio"], cells_across=ca)
-        else:
-            if self.dim == 2:
-                ls = shapes.rounded_polygon((6, 0.4), corner_radius=0.1, cells_across=ca)
-            else:
-                v = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) * 0.35
-                ls = shapes.rounded_polyhedron(v, corner_radius=0.12, cells_across=ca)
-        return pack_templates([GrainTemplate.from_levelset(ls)])
-
     def _consolidated(self, seed: int):
-        from rve.contact import ContactLaw
-        from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+        from rve.scene.builder import build_cell
 
-        p = self.params
-        law = ContactLaw("linear" if p["grains"] == "disc" else "volumetric", kn=p["kn"], kt=p["kt"],
-                         mu=p["mu"], restitution=p["restitution"])
-        spec = PackingSpec(n=p["n_grains"], sizes=SizeDistribution("uniform", low=p["d_min"], high=p["d_max"]),
-                           seed=seed, initial_solid_fraction=(0.45 if self.dim == 2 else 0.3) * (
-                               1.0 if p["grains"] == "disc" else 0.55))  # bounding circles of non-round grains
-        cell = generate(self._bank(), spec, law, density=p["density"], dt_safety=p["dt_safety"],
-                        local_damping=p["local_damping"])
-        consolidate(cell, p["pressure"], compaction_mu=p["compaction_mu"])
-        cell.knobs = self.knobs
-        cell.strain[:] = 0.0
-        return cell
+        return build_cell(self.spec, seed)[0]
 
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
@@ -347,7 +395,7 @@ class DEMModel:
         p = self.params
         sim = self.cells[k].sim
         pc = self._committed_resp[k].diagnostics["p"]
-        n = p["steps_per_increment"]
+        n = self.knobs.steps_per_increment
         if pc > 0:
             dmean = 2.0 * float(np.mean(sim.radius))
             rho = float(np.mean(sim.state.density))

@@ -1,19 +1,26 @@
-"""The grains of a scene: its template bank (analytic discs / spheres, or level sets), and its cost.
+"""The one RVE builder: an :class:`~rve.scene.spec.RVESpec` -> its template bank -> a consolidated cell.
 
 :func:`build_bank` makes one template per ``[[grains.templates]]`` entry (a library entry is one
-template per grain of the library); :func:`estimate_rve_scene` bounds the memory and time of a run
-before any work.
+template per grain of the library); :func:`build_cell` generates the packing
+(:func:`rve.packing.generate`), consolidates it isotropically to ``packing.pressure``
+(:func:`rve.packing.consolidate`), releases its shear stresses (``packing.shear_free``) and
+returns the cell with the spec's cell knobs and zero strain. The RVE scenes
+(:mod:`rve.scene.runner`) and the FE² ``dem`` material (:mod:`femdem.materials.dem`) build their
+cells with it. :func:`estimate_rve_scene` bounds the memory and time of a run before any work.
 """
 
 from __future__ import annotations
+
+import dataclasses
+import time
 
 import numpy as np
 
 from ..util.validation import SceneError
 from .grain_specs import read_library, read_mask
-from .schema import RVEScene
+from .spec import RVESpec
 
-__all__ = ["build_bank", "estimate_rve_scene"]
+__all__ = ["build_bank", "build_cell", "release_shear", "estimate_rve_scene"]
 
 
 def _template_levelset(spec, dim, cache):
@@ -51,7 +58,7 @@ def _template_levelset(spec, dim, cache):
     raise ValueError(f"shape {s!r}")
 
 
-def build_bank(scene: RVEScene):
+def build_bank(scene: RVESpec):
     """The template bank of a scene: :func:`rve.engine.disc_bank` when every grain is an analytic
     disc / sphere, else a :class:`rve.geometry.TemplateBank` of level-set templates (analytic
     ones as exact disc / sphere templates)."""
@@ -65,7 +72,9 @@ def build_bank(scene: RVEScene):
     temps, cache = [], {}
     for spec in scene.templates:
         try:
-            if not spec.levelset:
+            if spec.params.get("stored"):  # a library's own templates (nodes and mass as written)
+                t = _stored_template(spec, cache)
+            elif not spec.levelset:
                 make = disc_template if dim == 2 else sphere_template
                 t = make(
                     0.5,
@@ -84,7 +93,76 @@ def build_bank(scene: RVEScene):
     return pack_templates(temps)
 
 
-def estimate_rve_scene(sc: RVEScene):
+def _stored_template(spec, cache):
+    key = ("stored", spec.file)
+    if key not in cache:
+        from ..grains.library import load_library
+
+        cache[key] = load_library(spec.file).templates
+    return cache[key][spec.params["index"]]
+
+
+def release_shear(cell, pk) -> int:
+    """Periodic cell: servo every component (normal -pressure, shear 0) until within tolerance."""
+    nv, dim, p = cell.nv, cell.dim, pk["pressure"]
+    tgt = np.zeros(nv)
+    tgt[:dim] = -p
+    steps = 0
+    while steps < pk["max_steps"]:
+        r = cell.deform(np.zeros(nv), stress_target=tgt, steps=pk["check_every"])
+        steps += pk["check_every"]
+        if (
+            np.max(np.abs(r.stress - tgt)) / p < pk["tol"]
+            and r.indicators["unbalanced_force"] < pk["unbalanced_tol"]
+        ):
+            cell.sim.cell.L[:] = 0.0
+            return steps
+    cell.sim.cell.L[:] = 0.0
+    raise RuntimeError(
+        f"packing.shear_free: the shear stresses did not relax to zero in {pk['max_steps']} steps "
+        f"(stress {np.round(r.stress, 6).tolist()}); raise packing.max_steps or set shear_free = false"
+    )
+
+
+def build_cell(spec: RVESpec, seed: int | None = None, *, bank=None, progress=None, timings=None):
+    """The consolidated cell of ``spec`` (packing seed ``seed``, default ``spec.seed``) and the
+    consolidation summary (steps, p, void ratio, ...): bank (:func:`build_bank`, or ``bank``
+    when given), random packing, isotropic consolidation to ``packing.pressure``, shear release
+    when ``packing.shear_free``; the cell has the spec's knobs and zero strain. ``progress(steps,
+    response)`` is called while consolidating; ``timings`` (a dict) receives the seconds of the
+    templates and of the packing."""
+    from ..packing import consolidate, generate
+
+    t0 = time.perf_counter()
+    if bank is None:
+        bank = build_bank(spec)
+    t1 = time.perf_counter()
+    sim_kw = {k: v for k, v in spec.engine.items() if v is not None}
+    cell = generate(bank, spec.packing_spec(seed), spec.law, density=spec.density, mode=spec.mode, **sim_kw)
+    pk = spec.packing
+    cell.knobs = dataclasses.replace(cell.knobs, servo_gain=pk["servo_gain"])
+    summary = consolidate(
+        cell,
+        pk["pressure"],
+        compaction_mu=pk["compaction_mu"],
+        tol=pk["tol"],
+        max_steps=pk["max_steps"],
+        check_every=pk["check_every"],
+        unbalanced_tol=pk["unbalanced_tol"],
+        progress=progress,
+        servo_gain=pk["servo_gain"],
+    )
+    if pk["shear_free"]:
+        summary["steps"] += release_shear(cell, pk)
+    cell.knobs = spec.knobs
+    cell.strain[:] = 0.0
+    if timings is not None:
+        timings["templates"] = t1 - t0
+        timings["packing"] = time.perf_counter() - t1
+    return cell, summary
+
+
+def estimate_rve_scene(sc):
     """An :class:`rve.util.cost.Estimate` of a validated scene: memory of its grains and templates,
     time of its packing and loading path (grains x steps at the engine's measured rate)."""
     from ..util.cost import PACKING_STEPS, Estimate, rve_cost

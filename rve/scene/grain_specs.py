@@ -235,6 +235,9 @@ def _template(raw, where, dim, base) -> list:
                 raise fail(f"{where}.file", f, f"a {dim}D mask for rve.dim = {dim} (the file holds {nd}D)")
         else:
             count = t.int("count", None, lo=1)
+            # the templates as the library stores them (nodes, mass properties), not rebuilt
+            # from its level sets at this template's node spacing
+            stored = t.bool("stored", False)
             try:
                 meta = library_info(file_path)
             except ValueError as exc:
@@ -252,7 +255,7 @@ def _template(raw, where, dim, base) -> list:
             return [
                 TemplateSpec(
                     shape="library",
-                    params={"index": i},
+                    params={"index": i, "stored": True} if stored else {"index": i},
                     fraction=share,
                     name=f"{name}[{i}]",
                     cells_across=cells,

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..loading import VOIGT_NAMES, stage_controls, stage_spin
 from ..util.validation import SceneError
-from .builder import build_bank
+from .builder import build_cell
 from .outputs import TimeSeries, columns_of, plot_axis, row_of, scene_echo, write_json, write_plots
 from .restart import PROGRESS_FILE, physics_changes, progress_record
 from .schema import RVEScene, load_rve_scene
@@ -63,28 +63,6 @@ class RunResult:
         if isinstance(name_or_index, str):
             idx = [s["name"] for s in self.stages].index(name_or_index)
         return self.columns["stage"] == idx
-
-
-def _release_shear(cell, pk) -> int:
-    """Periodic cell: servo every component (normal -pressure, shear 0) until within tolerance."""
-    nv, dim, p = cell.nv, cell.dim, pk["pressure"]
-    tgt = np.zeros(nv)
-    tgt[:dim] = -p
-    steps = 0
-    while steps < pk["max_steps"]:
-        r = cell.deform(np.zeros(nv), stress_target=tgt, steps=pk["check_every"])
-        steps += pk["check_every"]
-        if (
-            np.max(np.abs(r.stress - tgt)) / p < pk["tol"]
-            and r.indicators["unbalanced_force"] < pk["unbalanced_tol"]
-        ):
-            cell.sim.cell.L[:] = 0.0
-            return steps
-    cell.sim.cell.L[:] = 0.0
-    raise RuntimeError(
-        f"packing.shear_free: the shear stresses did not relax to zero in {pk['max_steps']} steps "
-        f"(stress {np.round(r.stress, 6).tolist()}); raise packing.max_steps or set shear_free = false"
-    )
 
 
 def _ramped_target(s0, tgt, mask, k, n):
@@ -211,18 +189,7 @@ class _SceneRun:
         """Build, generate and consolidate the packing; its row, snapshot and checkpoint. (0, 0)."""
         from tqdm.auto import tqdm
 
-        from ..packing import consolidate, generate
-
         sc = self.sc
-        t0 = time.perf_counter()
-        bank = build_bank(sc)
-        self.timings["templates"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        sim_kw = {k: v for k, v in sc.engine.items() if v is not None}
-        cell = generate(bank, sc.packing_spec(), sc.law, density=sc.density, mode=sc.mode, **sim_kw)
-        self.cell = cell
-        pk = sc.packing
-        cell.knobs = dataclasses.replace(cell.knobs, servo_gain=pk["servo_gain"])
         bar = tqdm(desc=f"{sc.name}: packing", unit="step", disable=not self.progress, leave=False)
 
         def cb(steps, r):
@@ -232,24 +199,10 @@ class _SceneRun:
             )
 
         try:
-            summ = consolidate(
-                cell,
-                pk["pressure"],
-                compaction_mu=pk["compaction_mu"],
-                tol=pk["tol"],
-                max_steps=pk["max_steps"],
-                check_every=pk["check_every"],
-                unbalanced_tol=pk["unbalanced_tol"],
-                progress=cb,
-                servo_gain=pk["servo_gain"],
-            )
+            cell, summ = build_cell(sc, progress=cb, timings=self.timings)
         finally:
             bar.close()
-        if pk["shear_free"]:
-            summ["steps"] += _release_shear(cell, pk)
-        self.timings["packing"] = time.perf_counter() - t0
-        cell.knobs = sc.knobs
-        cell.strain[:] = 0.0
+        self.cell = cell
         r = cell.response()
         self.pack_summary = {
             "steps": summ["steps"],

@@ -30,7 +30,7 @@ def test_presets_are_ordered_from_fast_to_accurate():
     f, b, a = (PRESETS[n] for n in NAMES)
     for k in ("n_grains", "cells_across", "steps_per_increment"):
         assert f[k] <= b[k] <= a[k], k
-    for k in ("max_node_spacing_fraction", "dt_safety", "newton_rtol"):
+    for k in ("max_node_spacing_fraction", "dt_safety"):
         assert f[k] >= b[k] >= a[k], k
     assert [f["levelset_dtype"], a["levelset_dtype"]] == ["float32", "float64"]
 
@@ -70,7 +70,7 @@ def test_unknown_knob_is_named():
 @pytest.mark.parametrize("knob,value", [("n_grains", 3), ("n_grains", 10.0), ("n_grains", True),
                                         ("cells_across", 2), ("dt_safety", 0.0), ("dt_safety", 1.5),
                                         ("dt_safety", float("nan")), ("levelset_dtype", "float16"),
-                                        ("relax", 1), ("tangent", "secant"), ("newton_rtol", 1.0),
+                                        ("relax", 1), ("tangent", "secant"),
                                         ("max_node_spacing_fraction", 0.0), ("unbalanced_tol", -0.1),
                                         ("steps_per_increment", 0)])
 def test_bad_values_are_refused_naming_the_knob(knob, value):

@@ -69,7 +69,7 @@ def test_a_failing_rerun_keeps_the_old_csv(first, tmp_path, monkeypatch):
     def fails(*a, **k):
         raise RuntimeError("simulated: the packing does not consolidate")
 
-    monkeypatch.setattr(runner, "build_bank", fails)
+    monkeypatch.setattr(runner, "build_cell", fails)
     with pytest.raises(RuntimeError, match="simulated"):
         run_rve_scene(SCENE, out_dir=o, progress=False)
     assert ((o / "rve.csv").read_bytes(), (o / "scene.json").read_bytes()) == before

@@ -97,7 +97,10 @@ BAD = [
     ({"packing": {"pressure": 0}}, r"packing\.pressure = 0; allowed: a finite number > 0"),
     ({"packing": {"compaction_mu": "low"}}, r"packing\.compaction_mu = 'low'"),
     ({"packing": {"initial_solid_fraction": 0.9}}, r"packing\.initial_solid_fraction = 0\.9"),
-    ({"packing": {"aspect": [1, 2, 3]}}, r"packing\.aspect = \[1, 2, 3\]; allowed: a list of positive numbers of length 2"),
+    (
+        {"packing": {"aspect": [1, 2, 3]}},
+        r"packing\.aspect = \[1, 2, 3\]; allowed: a list of positive numbers of length 2",
+    ),
     ({"rve": {"mode": "box"}, "packing": {"shear_free": True}}, r"packing\.shear_free = True"),
     ({"cell": {"tangent": "secant"}}, r"cell\.tangent = 'secant'"),
     ({"cell": {"steps_per_increment": 0}}, r"cell\.steps_per_increment = 0; allowed: an integer >= 1"),
