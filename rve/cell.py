@@ -143,6 +143,7 @@ class Cell:
                              f"found {len(sim.walls)}")
         self.strain = np.zeros(self.nv)  # accumulated macroscopic strain (engineering shear)
         self._committed = None
+        self._in_trial = False  # a trial() since the last commit() / rollback()
         self.history = []
 
     # ---------------------------------------------------------------- geometry
@@ -319,6 +320,46 @@ class Cell:
             taken += self.relax(stress_target)
         return self.response(tangent=tangent, strain=self.strain - e_start, steps=taken)
 
+    # ---------------------------------------------------------------- FE² hand-over
+    def steps_for(self, strain_increment, pressure: float, max_inertial_number: float) -> int:
+        """DEM steps for a strain increment: ``knobs.steps_per_increment``, or more where the
+        inertial number of the imposed rate, I = (|de|_max / (n dt)) d_mean sqrt(rho / p), would
+        exceed ``max_inertial_number`` (``pressure`` p: the mean pressure the increment starts
+        from, compression positive; none when p <= 0)."""
+        n = self.knobs.steps_per_increment
+        if pressure > 0:
+            sim = self.sim
+            dmean = 2.0 * float(np.mean(sim.radius))
+            rho = float(np.mean(sim.state.density))
+            need = (float(np.max(np.abs(strain_increment))) * dmean * np.sqrt(rho / pressure)
+                    / (max_inertial_number * sim.dt))
+            n = max(n, int(np.ceil(need)))
+        return n
+
+    def trial(self, strain_increment, *, pressure: float, max_inertial_number: float) -> Response:
+        """A trial increment from the committed state, the FE² material point's one call.
+
+        A pending trial (one since the last :meth:`commit` / :meth:`rollback`) is rolled back
+        first; the increment (Voigt, measured from the committed state) is applied over
+        :meth:`steps_for` steps; with ``knobs.tangent = "perturbation"`` the tangent is probed
+        from the committed state and the trial state restored (the probes' DEM steps are in
+        ``indicators["probe_steps"]``). :meth:`commit` keeps the trial, :meth:`rollback` drops it;
+        an exception (an overlap) leaves it pending, to be rolled back."""
+        if self._committed is None:
+            raise RuntimeError("Cell.trial: nothing committed yet")
+        if self._in_trial:
+            self.rollback()
+        self._in_trial = True
+        r = self.deform(strain_increment, steps=self.steps_for(strain_increment, pressure, max_inertial_number))
+        if r.tangent is None:  # perturbation tangent from the committed state
+            snap = self.snapshot()
+            self.restore(self._committed)
+            r.tangent, probe_steps = self.perturbation_tangent(return_steps=True)
+            self.restore(snap)
+            r.indicators["probe_steps"] = probe_steps
+        self._in_trial = True
+        return r
+
     def _spin_tensor(self, spin) -> np.ndarray:
         """The skew tensor W (dim, dim) of a ``deform`` spin (see there)."""
         dim = self.dim
@@ -482,11 +523,13 @@ class Cell:
 
     def commit(self):
         self._committed = self.snapshot()
+        self._in_trial = False
 
     def rollback(self):
         if self._committed is None:
             raise RuntimeError("Cell.rollback: nothing committed yet")
         self.restore(self._committed)
+        self._in_trial = False
 
     def save(self, path):
         """The cell (simulation + cell knobs + accumulated strain) in one file, atomically."""

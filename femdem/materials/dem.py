@@ -361,10 +361,9 @@ class DEMModel:
                 self.tangent_updates += 1
                 continue
             else:
-                if self._trial[k]:
-                    cell.rollback()
-                try:
-                    r = cell.deform(total, steps=self._steps_for(k, total))
+                try:  # the cell rolls its pending trial back, bounds the rate, probes the tangent
+                    r = cell.trial(total, pressure=self._committed_resp[k].diagnostics["p"],
+                                   max_inertial_number=self.params["max_inertial_number"])
                 except (OverlapError, CellTooSmallError) as err:
                     # an iterate too large for the packing: a non-finite answer makes the solver
                     # cut the step (the cell is restored by rollback)
@@ -373,13 +372,7 @@ class DEMModel:
                     stress[k] = np.nan
                     tangent[k] = np.nan
                     continue
-                self.dem_steps += r.steps
-                if r.tangent is None:  # perturbation tangent from the committed state
-                    snap = cell.snapshot()
-                    cell.rollback()
-                    r.tangent, probe_steps = cell.perturbation_tangent(return_steps=True)
-                    self.dem_steps += probe_steps  # the probes are DEM work too
-                    cell.restore(snap)
+                self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
                 self._trial[k] = True
                 self.rve_updates += 1
             self._trial_resp[k] = r
@@ -390,18 +383,9 @@ class DEMModel:
         return stress, tangent
 
     def _steps_for(self, k, de) -> int:
-        """DEM steps for the increment de: steps_per_increment, or more where the inertial
-        number I = (|de|_max / (n dt)) d_mean sqrt(rho / p) would exceed max_inertial_number."""
-        p = self.params
-        sim = self.cells[k].sim
-        pc = self._committed_resp[k].diagnostics["p"]
-        n = self.knobs.steps_per_increment
-        if pc > 0:
-            dmean = 2.0 * float(np.mean(sim.radius))
-            rho = float(np.mean(sim.state.density))
-            need = float(np.max(np.abs(de))) * dmean * np.sqrt(rho / pc) / (p["max_inertial_number"] * sim.dt)
-            n = max(n, int(np.ceil(need)))
-        return n
+        """DEM steps for point k's increment de (:meth:`rve.cell.Cell.steps_for`)."""
+        return self.cells[k].steps_for(de, self._committed_resp[k].diagnostics["p"],
+                                       self.params["max_inertial_number"])
 
     def _restart_secants(self):
         """The secant pairs of a new step start at the committed state (zero strain)."""

@@ -265,6 +265,41 @@ def test_perturbation_tangent_reports_the_steps_of_its_probes(packed):
     assert np.array_equal(cell.sim.state.pos, snap["sim"]["state"].pos)  # state restored
 
 
+def test_steps_for_bounds_the_inertial_number_of_the_imposed_rate(packed):
+    """n = max(steps_per_increment, |de|_max d_mean sqrt(rho / p) / (I_max dt)), derived on paper
+    from I = rate d sqrt(rho / p) with rate = |de|_max / (n dt)."""
+    import math
+
+    cell, _ = packed
+    sim = cell.sim
+    d, rho, dt = 2 * float(np.mean(sim.radius)), float(np.mean(sim.state.density)), sim.dt
+    n0 = cell.knobs.steps_per_increment
+    de = np.array([0.0, -1e-2, 0.0])
+    want = math.ceil(1e-2 * d * math.sqrt(rho / 100.0) / (1e-3 * dt))
+    assert want > n0  # the bound is what decides here
+    assert cell.steps_for(de, 100.0, 1e-3) == want
+    assert cell.steps_for(de * 1e-9, 100.0, 1e-3) == n0
+    assert cell.steps_for(de, 0.0, 1e-3) == n0  # no pressure, no bound
+
+
+def test_a_trial_starts_from_the_committed_state(packed):
+    """trial() = rollback of the pending trial + deform over steps_for steps: a second trial
+    repeats the first bit for bit, and equals the hand-written sequence; rollback drops it."""
+    cell, _ = packed
+    snap = cell.snapshot()
+    cell.commit()
+    de = np.array([-2e-4, 0.0, 0.0])
+    r1 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)
+    r2 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)   # rolls r1 back first
+    assert np.array_equal(r1.stress, r2.stress) and r1.steps == r2.steps
+    cell.rollback()
+    r3 = cell.deform(de, steps=cell.steps_for(de, 100.0, 1e-3))
+    assert np.array_equal(r1.stress, r3.stress)
+    cell.rollback()
+    assert np.array_equal(cell.sim.state.pos, snap["sim"]["state"].pos)
+    cell.restore(snap)
+
+
 def test_fast_stress_equals_the_contact_list_stress(packed):
     """Cell.stress_tensor sums branch (x) force in one compiled loop (Simulation.branch_force_sum)
     instead of building the contact list: the same numbers as Eq. 2.1 over contacts(), across
