@@ -154,32 +154,37 @@ def _templates(levelsets, cfg):
 
 
 def make_cell(templates, cfg: dict, seed: int):
-    """A periodic RVE of the templates, consolidated to the confining pressure."""
-    from rve.contact import ContactLaw
-    from rve.geometry import pack_templates
-    from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
+    """A periodic RVE of the templates, consolidated to the confining pressure (the RVE builder of
+    the scenes, rve.scene.build_cell, with the grains given as templates)."""
+    from rve.scene import build_cell, read_rve_spec
 
-    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
-    kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean
-    law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
-    spec = PackingSpec(
-        n=cfg["n_grains"],
-        sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-        seed=seed,
-        initial_solid_fraction=cfg["initial_solid_fraction"],
-    )
-    cell = generate(pack_templates(templates), spec, law, mode="periodic", local_damping=cfg["local_damping"])
-    summ = consolidate(
-        cell,
-        cfg["pressure"],
-        compaction_mu=cfg["compaction_mu"],
-        tol=cfg["consolidation_tol"],
-        unbalanced_tol=cfg["unbalanced_tol"],
-        servo_gain=cfg["consolidation_gain"],
-        max_steps=600000,
-        stall_checks=cfg["stall_checks"],
-    )
-    cell.strain[:] = 0.0
+    tables = {
+        "grains": {
+            "n": cfg["n_grains"],
+            "density": 1.0,
+            "sizes": {"kind": "uniform", "low": cfg["d_low"], "high": cfg["d_high"]},
+        },
+        "contact": {
+            "law": "volumetric",
+            "stiffness_ratio": cfg["stiffness_ratio"],
+            "mu": cfg["mu"],
+            "restitution": 0.5,
+        },
+        "engine": {"local_damping": cfg["local_damping"]},
+        "packing": {
+            "pressure": cfg["pressure"],
+            "compaction_mu": cfg["compaction_mu"],
+            "initial_solid_fraction": cfg["initial_solid_fraction"],
+            "tol": cfg["consolidation_tol"],
+            "unbalanced_tol": cfg["unbalanced_tol"],
+            "servo_gain": cfg["consolidation_gain"],
+            "max_steps": 600000,
+            "stall_checks": cfg["stall_checks"],
+            "shear_free": False,
+        },
+    }
+    spec = read_rve_spec(tables, cfg["dim"], seed=seed, templates=templates)
+    cell, summ = build_cell(spec)
     if cfg["dim"] == 3:
         cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])
     return cell, summ

@@ -72,8 +72,6 @@ try:
     import rve  # noqa: F401
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from rve.contact import ContactLaw
-from rve.geometry import pack_templates
 from rve.grains import (
     CloningKnobs,
     clone,
@@ -85,7 +83,6 @@ from rve.grains import (
     synthetic_parents,
 )
 from rve.homogenize import invariants
-from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
 
 SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
 
@@ -178,30 +175,38 @@ def make_library(cfg: dict) -> dict:
 
 
 def make_cell(cfg: dict, lib):
-    """A periodic packing of the library's templates, consolidated to the confining pressure."""
-    d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
-    kn = cfg["stiffness_ratio"] * cfg["pressure"] / d_mean  # volumetric law, 3D: force / length^3
-    law = ContactLaw("volumetric", kn=kn, kt=kn, mu=cfg["mu"], restitution=0.5)
-    spec = PackingSpec(
-        n=cfg["n_grains"],
-        sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-        seed=cfg["seed"],
-        initial_solid_fraction=cfg["initial_solid_fraction"],
-    )
-    cell = generate(
-        pack_templates(lib.templates), spec, law, mode="periodic", local_damping=cfg["local_damping"]
-    )
-    t = time.perf_counter()
-    summ = consolidate(
-        cell,
-        cfg["pressure"],
-        compaction_mu=cfg["compaction_mu"],
-        tol=cfg["consolidation_tol"],
-        unbalanced_tol=cfg["unbalanced_tol"],
-        servo_gain=cfg["consolidation_gain"],
-    )
-    summ["seconds"] = time.perf_counter() - t
-    cell.strain[:] = 0.0
+    """A periodic packing of the library's templates, consolidated to the confining pressure (the
+    RVE builder of the scenes, rve.scene.build_cell, with the library's stored templates)."""
+    from rve.scene import build_cell, read_rve_spec
+
+    tables = {
+        "grains": {
+            "n": cfg["n_grains"],
+            "density": 1.0,
+            "sizes": {"kind": "uniform", "low": cfg["d_low"], "high": cfg["d_high"]},
+        },
+        # volumetric law, 3D: kn = stiffness_ratio x pressure / d_mean, force / length^3
+        "contact": {
+            "law": "volumetric",
+            "stiffness_ratio": cfg["stiffness_ratio"],
+            "mu": cfg["mu"],
+            "restitution": 0.5,
+        },
+        "engine": {"local_damping": cfg["local_damping"]},
+        "packing": {
+            "pressure": cfg["pressure"],
+            "compaction_mu": cfg["compaction_mu"],
+            "initial_solid_fraction": cfg["initial_solid_fraction"],
+            "tol": cfg["consolidation_tol"],
+            "unbalanced_tol": cfg["unbalanced_tol"],
+            "servo_gain": cfg["consolidation_gain"],
+            "shear_free": False,
+        },
+    }
+    spec = read_rve_spec(tables, 3, seed=cfg["seed"], templates=lib.templates)
+    timings = {}
+    cell, summ = build_cell(spec, timings=timings)
+    summ["seconds"] = timings["packing"]
     cell.knobs = dataclasses.replace(cell.knobs, servo_gain=cfg["shear_gain"])  # the lateral stress servo
     return cell, summ
 

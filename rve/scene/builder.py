@@ -72,7 +72,9 @@ def build_bank(scene: RVESpec):
     temps, cache = [], {}
     for spec in scene.templates:
         try:
-            if spec.params.get("stored"):  # a library's own templates (nodes and mass as written)
+            if spec.shape == "template":  # built elsewhere (read_rve_spec's templates)
+                t = spec.params["template"]
+            elif spec.params.get("stored"):  # a library's own templates (nodes and mass as written)
                 t = _stored_template(spec, cache)
             elif not spec.levelset:
                 make = disc_template if dim == 2 else sphere_template
@@ -151,6 +153,7 @@ def build_cell(spec: RVESpec, seed: int | None = None, *, bank=None, progress=No
         unbalanced_tol=pk["unbalanced_tol"],
         progress=progress,
         servo_gain=pk["servo_gain"],
+        stall_checks=pk["stall_checks"],
     )
     if pk["shear_free"]:
         summary["steps"] += release_shear(cell, pk)

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..engine import laws as _laws
 from ..util.validation import SceneError, Table, TableReader, fail, is_number, show
-from .grain_specs import read_grains
+from .grain_specs import TemplateSpec, read_grains
 
 __all__ = ["RVESpec", "SPEC_SECTIONS", "LAWS", "read_rve_spec", "spec_fields", "max_dt_safety"]
 
@@ -72,11 +72,29 @@ class RVESpec:
         )
 
 
-def spec_fields(top: Table, dim: int, mode: str, base) -> dict:
+def spec_fields(top: Table, dim: int, mode: str, base, templates=None) -> dict:
     """The RVESpec fields (but ``seed``) from the tables of ``top``, read in the order packing
-    (its pressure sets the stiffness), grains, contact, engine, cell."""
+    (its pressure sets the stiffness), grains, contact, engine, cell; ``templates``: see
+    :func:`read_rve_spec`."""
     packing = _packing_section(top.get("packing", {}), dim, mode)
-    grains = read_grains(top.get("grains", {}), dim, base)
+    raw_grains = top.get("grains", {})
+    grains = read_grains(raw_grains, dim, base)
+    if templates is not None:
+        if isinstance(raw_grains, dict) and "templates" in raw_grains:
+            raise fail(
+                top.field("grains.templates"), raw_grains["templates"], "nothing when the templates are given"
+            )
+        grains["templates"] = [
+            TemplateSpec(
+                shape="template",
+                params={"template": t},
+                fraction=None,
+                name=t.name or f"template{i}",
+                levelset=t.kind == "levelset",
+                where=top.field(f"grains.templates[{i}]"),
+            )
+            for i, t in enumerate(templates)
+        ]
     if packing["initial_solid_fraction"] is None:
         # placement uses bounding circles / spheres: elongated or angular grains need more room
         round_ = all(tp.shape in ("disc", "sphere") for tp in grains["templates"])
@@ -103,12 +121,14 @@ def spec_fields(top: Table, dim: int, mode: str, base) -> dict:
 
 
 def read_rve_spec(
-    data, dim: int, *, mode: str = "periodic", seed: int = 0, base=None, where: str = ""
+    data, dim: int, *, mode: str = "periodic", seed: int = 0, base=None, where: str = "", templates=None
 ) -> RVESpec:
     """An :class:`RVESpec` from a dict of the tables of :data:`SPEC_SECTIONS` (keys as in an RVE
     scene). ``where`` is the dotted field of the dict (``materials.sand.rve``): every message
     names its fields under it. Relative files (images, libraries) are taken from ``base`` (default:
-    the working directory). Raises :class:`SceneError`."""
+    the working directory). ``templates``: grain templates built elsewhere (a list of
+    :class:`rve.geometry.GrainTemplate`, e.g. clones), used instead of ``grains.templates``, in
+    equal shares. Raises :class:`SceneError`."""
     top = Table(data, where)
     unknown = [k for k in top.data if k not in SPEC_SECTIONS]
     if unknown:
@@ -117,7 +137,7 @@ def read_rve_spec(
             f"allowed tables here: {', '.join(SPEC_SECTIONS)}"
         )
     try:
-        fields = spec_fields(top, dim, mode, Path.cwd() if base is None else Path(base))
+        fields = spec_fields(top, dim, mode, Path.cwd() if base is None else Path(base), templates)
     except SceneError as exc:
         if not where:
             raise
@@ -153,6 +173,7 @@ def _packing_section(raw, dim, mode) -> dict:
         "random_orientation": t.bool("random_orientation", True),
         "shear_free": t.bool("shear_free", mode == "periodic"),
         "servo_gain": t.num("servo_gain", 0.1, lo=0, hi=1, lo_open=True, hi_open=True),
+        "stall_checks": t.int("stall_checks", None, lo=1),
     }
     if packing["shear_free"] and mode == "box":
         raise fail("packing.shear_free", True, "false in rve.mode = 'box' (the walls carry no shear)")
