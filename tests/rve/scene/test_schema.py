@@ -275,9 +275,20 @@ def test_hertz_discs_scene():
     from rve.packing import generate
     from rve.scene.builder import build_bank
 
-    sc = load_rve_scene({"grains": {"n": 4, "templates": [{"shape": "disc"}]},
-                         "packing": {"pressure": 50.0}, "contact": {"law": "hertz", "stiffness_ratio": 2000.0}})
+    sc = load_rve_scene(
+        {
+            "grains": {"n": 4, "templates": [{"shape": "disc"}]},
+            "packing": {"pressure": 50.0},
+            "contact": {"law": "hertz", "stiffness_ratio": 2000.0},
+        }
+    )
     assert sc.law.law == "hertz" and sc.law.kn == pytest.approx(2000.0 * 50.0)
-    cell = generate(build_bank(sc), sc.packing_spec(), sc.law, density=sc.density, mode=sc.mode,
-                    **{k: v for k, v in sc.engine.items() if v is not None})
+    cell = generate(
+        build_bank(sc),
+        sc.packing_spec(),
+        sc.law,
+        density=sc.density,
+        mode=sc.mode,
+        **{k: v for k, v in sc.engine.items() if v is not None},
+    )
     assert cell.sim.law.law == "hertz"
