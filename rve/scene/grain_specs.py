@@ -151,8 +151,8 @@ def _sizes(raw, where):
         std = t.num("std", lo=0)
         sd, d = SizeDistribution("lognormal", mean=mean, std=std), mean
     else:
-        s = t.vector("sizes", positive=True)
-        p = t.vector("passing")
+        s = tuple(t.vector("sizes", positive=True))
+        p = tuple(t.vector("passing"))
         if len(s) < 2 or any(b <= a for a, b in zip(s, s[1:])):
             raise fail(f"{where}.sizes", list(s), ">= 2 ascending sizes > 0")
         if len(p) != len(s) or any(b < a for a, b in zip(p, p[1:])) or p[0] < 0 or p[-1] != 1:
@@ -235,6 +235,9 @@ def _template(raw, where, dim, base) -> list:
                 raise fail(f"{where}.file", f, f"a {dim}D mask for rve.dim = {dim} (the file holds {nd}D)")
         else:
             count = t.int("count", None, lo=1)
+            # the templates as the library stores them (nodes, mass properties), not rebuilt
+            # from its level sets at this template's node spacing
+            stored = t.bool("stored", False)
             try:
                 meta = library_info(file_path)
             except ValueError as exc:
@@ -252,7 +255,7 @@ def _template(raw, where, dim, base) -> list:
             return [
                 TemplateSpec(
                     shape="library",
-                    params={"index": i},
+                    params={"index": i, "stored": True} if stored else {"index": i},
                     fraction=share,
                     name=f"{name}[{i}]",
                     cells_across=cells,
