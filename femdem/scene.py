@@ -203,6 +203,26 @@ class SolverOptions:
             point's strain (any Voigt component) by more than this is scaled down to it; on the
             first iterate only the part correcting the committed out-of-balance force (the
             Dirichlet lifting is applied whole). 0 (off).
+        method: macro driver. "newton" (the Newton-Raphson substeps above) or
+            "dynamic_relaxation" (femdem/relaxation.py: explicit central differences in
+            pseudo-time with a lumped, scaled mass and damping, one RVE update per macro step and
+            no Newton to stall past a peak; the Newton knobs are then unused). Default "newton".
+        relaxation_steps: dynamic relaxation: macro steps over which each load step's load is
+            ramped (each is one update of every material point). 20.
+        relaxation_damping: "viscous" (mass-proportional, relaxation_zeta of the critical damping
+            of the adaptive lowest-frequency estimate), "kinetic" (velocities zeroed at each peak
+            of the kinetic energy) or "local" (Cundall: the out-of-balance force reduced by
+            relaxation_alpha of its size against the velocity). Default "viscous".
+        relaxation_zeta: fraction of critical damping of "viscous" (> 0). 1.0.
+        relaxation_alpha: local damping coefficient of "local", in (0, 1). 0.7.
+        relaxation_mass_safety: beta of the scaled mass M_ii = beta / 4 sum_j |K_ij| (pseudo-time
+            step 1; > 1 keeps central differences stable by Gershgorin's bound). Default 1.2, and
+            4 with relaxation_damping = "local" (its sign switch needs omega_max <= 1).
+        relaxation_rtol: after the ramp, macro steps at the step's final load continue until
+            ||R_free|| <= relaxation_rtol F_ref (F_ref = max(||f_int||, ||f_ext||)), at most
+            relaxation_max_extra of them; the step's residual_ratio column records where it ended.
+            0.05.
+        relaxation_max_extra: most extra macro steps per load step (0: the ramp only). 20.
     """
 
     degree: int = 1
@@ -222,6 +242,14 @@ class SolverOptions:
     line_search: bool = False
     line_search_max: int = 4
     max_strain_correction: float = 0.0
+    method: str = "newton"
+    relaxation_steps: int = 20
+    relaxation_damping: str = "viscous"
+    relaxation_zeta: float = 1.0
+    relaxation_alpha: float = 0.7
+    relaxation_mass_safety: float | None = None
+    relaxation_rtol: float = 0.05
+    relaxation_max_extra: int = 20
 
 
 @dataclass(frozen=True)
@@ -463,6 +491,15 @@ def _solver(t: Table | None) -> SolverOptions:
     ls = t.boolean("line_search", False)
     lsmax = t.integer("line_search_max", 4, minimum=0, maximum=20)
     trust = t.number("max_strain_correction", 0.0, minimum=0.0)
+    method = t.string("method", "newton", choices=("newton", "dynamic_relaxation"))
+    dr_steps = t.integer("relaxation_steps", 20, minimum=1, maximum=1_000_000)
+    dr_damp = t.string("relaxation_damping", "viscous", choices=("viscous", "kinetic", "local"))
+    dr_zeta = t.number("relaxation_zeta", 1.0, minimum=0.0, exclusive_min=True, maximum=10.0)
+    dr_alpha = t.number("relaxation_alpha", 0.7, minimum=0.0, maximum=1.0, exclusive_min=True,
+                        exclusive_max=True)
+    dr_beta = t.number("relaxation_mass_safety", None, minimum=1.0, exclusive_min=True, maximum=100.0)
+    dr_rtol = t.number("relaxation_rtol", 0.05, minimum=0.0, maximum=1.0)
+    dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
     popt = {}
     pt = t.table("petsc", None)
     if pt is not None:
@@ -474,7 +511,8 @@ def _solver(t: Table | None) -> SolverOptions:
         pt.done()
     t.done()
     return SolverOptions(degree, qd, tangent, atol, rtol, maxit, divf, glim, cut, grow, mininc,
-                         popt, noise, stag, ls, lsmax, trust)
+                         popt, noise, stag, ls, lsmax, trust, method, dr_steps, dr_damp, dr_zeta,
+                         dr_alpha, dr_beta, dr_rtol, dr_extra)
 
 
 def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:

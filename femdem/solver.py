@@ -134,6 +134,11 @@ class FE2Solver:
         self.trust_cuts = 0       # corrections shortened by max_strain_correction (this run)
         self.history: list[dict] = []
         self._initialized = False
+        self.relaxation = None    # the dynamic-relaxation driver (solver.method)
+        if self.opts.method == "dynamic_relaxation":
+            from .relaxation import DynamicRelaxation
+
+            self.relaxation = DynamicRelaxation(pb, self.opts)
 
     def __getattr__(self, name):
         if name in _PROBLEM_ATTRS:
@@ -149,6 +154,8 @@ class FE2Solver:
     def _load_step(self, lam_target: float, timers: dict) -> dict:
         """Advance the committed state from self.lam to lam_target (with cuts). Returns stats."""
         o, pb = self.opts, self.problem
+        if self.relaxation is not None:
+            return self._relaxation_step(lam_target, timers)
         sub = newton.first_increment(self.sub, abs(lam_target - self.lam))
         substeps = iterations = noisy = 0
         back0, trust0 = self.backtracks, self.trust_cuts
@@ -190,14 +197,32 @@ class FE2Solver:
                 raise ConvergenceError(
                     f"load step {self.step + 1} (load factor {self.lam:.6g} -> {lam_target:.6g}) "
                     f"did not converge: the increment would drop to {new_sub:.3g} < "
-                    f"solver.min_load_increment = {o.min_load_increment:g}. Last attempts:\n"
-                    f"{lines}\nCommitted state (load factor {self.lam:.6g}) saved to {ck}; "
-                    f"change the solver knobs and run again with --restart (restart=True) to continue.")
+                    f"solver.min_load_increment = {o.min_load_increment:g}; committed state (load factor "
+                    f"{self.lam:.6g}) saved to {ck}: change the solver knobs (past a peak: solver.method = "
+                    f"\"dynamic_relaxation\") and run again with --restart (restart=True) to continue. "
+                    f"Last attempts:\n{lines}")
             sub = new_sub
             self.sub = sub
         return {"substeps": substeps, "iterations": iterations, "residuals": residuals,
                 "cuts": len(failures), "noise_substeps": noisy, "residual_ratio": worst,
                 "backtracks": self.backtracks - back0, "trust_cuts": self.trust_cuts - trust0}
+
+    def _relaxation_step(self, lam_target: float, timers: dict) -> dict:
+        """One load step by dynamic relaxation (femdem.relaxation); every macro step commits."""
+        stats = self.relaxation.load_step(self.lam, lam_target, timers, self.step + 1)
+        if stats.pop("ok"):
+            self.lam = lam_target
+            return stats
+        # a point answered a non-finite stress: back to the last committed macro step
+        self.problem.rollback()
+        self.lam = stats["lam_committed"]
+        ck = self._failure_checkpoint()
+        raise ConvergenceError(
+            f"load step {self.step + 1}: dynamic relaxation stopped at load factor {self.lam:.6g} "
+            f"(macro step {stats['substeps']}): non-finite stress or tangent from the material model"
+            f"{' of region(s) ' + stats['who'] if stats['who'] else ' (on another rank)'}; committed "
+            f"state saved to {ck}; use more load steps or a larger solver.relaxation_steps (a smaller "
+            f"increment per macro step) and run again with --restart")
 
     # ---------------------------------------------------------------------------------------
     # measurements and outputs

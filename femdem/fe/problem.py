@@ -324,6 +324,40 @@ class FE2Problem:
             self.boundary.assemble_external(self.f_ext)
         self._assemble_residual()
 
+    # ---------------------------------------------------------------------------------------
+    # the operations of a dynamic-relaxation macro step (femdem.relaxation)
+    # ---------------------------------------------------------------------------------------
+    def assemble_committed_tangent(self):
+        """K <- the committed tangent."""
+        self.C_mat.x.array[:] = self.C_c
+        self._assemble_matrix()
+
+    def tangent_abs_row_sums(self) -> np.ndarray:
+        """sum_j |K_ij| of the owned rows of the assembled K (Dirichlet rows and columns are
+        zeroed in K, so a free row sums over the free-free block)."""
+        indptr, _, data = self.A.getValuesCSR()
+        c = np.concatenate([[0.0], np.cumsum(np.abs(data))])
+        sums = c[indptr[1:]] - c[indptr[:-1]]
+        n = self.n_owned_dofs
+        if sums.size != n:
+            raise RuntimeError(f"tangent matrix has {sums.size} owned rows, expected {n}")
+        return sums
+
+    def advance(self, v: np.ndarray, lam: float):
+        """u <- u + v on the free owned dofs and u <- g(lam) on the Dirichlet dofs; f_ext(lam)."""
+        self.boundary.set_load(lam)
+        if self.boundary.has_neumann:
+            self.boundary.assemble_external(self.f_ext)
+        n = self.n_owned_dofs
+        owned = self.u.x.array[:n]
+        owned[self.free] += v[self.free]
+        fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
+        self.u.x.scatter_forward()
+
+    def reference_force(self) -> float:
+        """max(||f_int||, ||f_ext||) of the current state."""
+        return max(self.f_int.norm(), self.f_ext.norm() if self.boundary.has_neumann else 0.0)
+
     def _restore_committed(self):
         self.u.x.array[:] = self.u_c.x.array
         self.sig.x.array[:] = self.sig_c

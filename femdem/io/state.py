@@ -63,6 +63,8 @@ def save_run_checkpoint(solver, tag: str | None = None) -> str:
     for r in pb.regions:
         for k, v in flatten_state(r.model.state_dict() or {}).items():
             arrays[f"model::{r.name}::{k}"] = v
+    if getattr(solver, "relaxation", None) is not None:
+        arrays.update(solver.relaxation.state())
     physics = scene_physics(scene)
     meta = {
         "step": solver.step,
@@ -124,4 +126,6 @@ def load_run_checkpoint(solver) -> dict:
         r.model.load_state_dict(state)
     pb.sig.x.array[:] = pb.sig_c
     pb.C.x.array[:] = pb.C_c
+    if getattr(solver, "relaxation", None) is not None:
+        solver.relaxation.load_state(arrays)
     return meta
