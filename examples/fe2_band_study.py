@@ -1,0 +1,304 @@
+"""The biaxial shear band against theory: band angle and width, the classical bounds from the
+same packing's RVE-alone biaxial test, and inside- against outside-band RVE diagnostics.
+
+1. The element test: the band scene's specimen as ONE homogeneous element pair (a 1 x 1
+   triangle mesh: two RVEs of the `sand` packing, the same BCs, driver and load path) is the
+   RVE-alone plane-strain biaxial test of that packing. From it: the peak friction angle
+   phi = asin((s1 - s3) / (s1 + s3)) (largest over the steps) and the dilation angle
+   psi = asin(-d eps_v / d gamma) (largest over the steps up to the peak; eps_v = eps_a + eps_l,
+   gamma = eps_a - eps_l, compression positive), and the classical band inclinations to the
+   minor principal stress direction (the horizontal here):
+   Roscoe 45 + psi/2 <= Arthur 45 + (phi + psi)/4 <= Coulomb 45 + phi/2.
+2. The band run (scenes/fe2_biaxial_band.toml at ``--cells``/``--grains``, to ``--strain`` with
+   the driver of ``--method``): at the last step femdem.localization.shear_band gives the band
+   cells (shear strain > ``--threshold`` x median), the band's inclination (the gamma-weighted major
+   axis of its cells) and its elongation; the width is (band cells' area) x cos(theta) / specimen
+   width (band area over its length across the specimen). At every step the RVE diagnostics are
+   averaged over the final band's cells and over the rest: void ratio, coordination, sliding
+   fraction, mobilized friction angle.
+
+    python examples/fe2_band_study.py --smoke            # seconds-to-a-minute size of the test
+    python examples/fe2_band_study.py --cells 4 8 --grains 32 --strain 0.1 --steps 20 --write
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import os
+import re
+import sys
+import time
+import tomllib
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.join(HERE, "..")
+sys.path.insert(0, ROOT)
+os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
+
+import numpy as np  # noqa: E402
+
+SCENE = os.path.join(ROOT, "scenes", "fe2_biaxial_band.toml")
+DOC = os.path.join(ROOT, "docs", "localization.md")
+DIAGS = ("rve_void_ratio", "rve_coordination", "rve_sliding_fraction", "rve_friction_angle")
+ELEMENT_REFINE = 4  # load steps of the element test per load step of the band run (2 RVEs: cheap)
+SMOKE = dict(cells=(2, 4), grains=16, strain=0.06, steps=6, relaxation_steps=5, spi=30)
+
+
+def setup(
+    cells,
+    grains,
+    strain,
+    steps,
+    out_dir,
+    method="dynamic_relaxation",
+    relaxation_steps=10,
+    steps_per_increment=None,
+) -> dict:
+    """The band scene at a size (the imperfection widened to hold a cell midpoint on coarse
+    meshes: max(7 mm, 0.6 x the cell diagonal)), to axial ``strain`` over ``steps`` load steps."""
+    with open(SCENE, "rb") as f:
+        sc = tomllib.load(f)
+    sc["mesh"]["cells"] = list(cells)
+    lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
+    ly = sc["mesh"]["max"][1] - sc["mesh"]["min"][1]
+    diag = math.hypot(lx / cells[0], ly / cells[1])
+    sc["regions"][0]["where"]["radius"] = max(0.007, 0.6 * diag)
+    for m in sc["materials"].values():
+        m["n_grains"] = grains
+        if steps_per_increment:
+            m["steps_per_increment"] = steps_per_increment
+    for b in sc["bcs"]:
+        if b["type"] == "platen" and b["side"] == "top":
+            b["displacement"] = -strain * ly
+    sc["load"]["steps"] = steps
+    if method == "dynamic_relaxation":
+        sc["solver"] = {"method": method, "relaxation_steps": relaxation_steps}
+    sc["output"].update(
+        {"dir": out_dir, "fields": False, "plot": False, "reactions": ["top", "left", "right"]}
+    )
+    sc["checkpoint"]["every"] = 0
+    return sc
+
+
+def element_scene(band: dict, out_dir: str) -> dict:
+    """The RVE-alone biaxial test of the band scene's packing: one homogeneous 1 x 1 triangle pair,
+    ELEMENT_REFINE times as many load steps."""
+    sc = copy.deepcopy(band)
+    sc["mesh"]["cells"] = [1, 1]
+    sc["mesh"]["cell_type"] = "triangle"
+    sc["materials"] = {"sand": sc["materials"]["sand"]}
+    sc["regions"] = [{"name": "specimen", "material": "sand", "where": {"type": "all"}}]
+    sc["output"]["dir"] = out_dir
+    sc["load"]["steps"] = ELEMENT_REFINE * band["load"]["steps"]  # psi needs the finer strain steps
+    return sc
+
+
+def _curves(h, sc):
+    lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
+    ly = sc["mesh"]["max"][1] - sc["mesh"]["min"][1]
+    p_c = sc["materials"]["sand"]["pressure"]
+    ea = np.array([-r["u_top_y"] / ly for r in h])
+    el = np.array([-(r["u_right_x"] - r["u_left_x"]) / lx for r in h])  # lateral: the width's change
+    s1 = np.array([-r["F_top_y"] / lx for r in h])
+    return ea, el, s1, p_c
+
+
+def element_test(sc: dict, comm=None) -> dict:
+    from femdem.scene import load_scene
+    from femdem.solver import ConvergenceError, FE2Solver
+
+    solver = FE2Solver(load_scene(sc), comm)
+    try:
+        solver.run(progress=False)
+    except ConvergenceError as exc:  # a stop is reported with what was reached
+        print(f"element test stopped: {str(exc).splitlines()[0][:120]}")
+    ea, el, s1, p_c = _curves(solver.history, sc)
+    phi = np.degrees(np.arcsin((s1 - p_c) / (s1 + p_c)))
+    k = int(np.argmax(phi))
+    dv, dg = np.diff(ea + el), np.diff(ea - el)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sin_psi = np.where(dg > 0, -dv / dg, np.nan)
+    psi = float(np.degrees(np.arcsin(np.clip(np.nanmax(sin_psi[: max(k, 1)]), -1, 1))))
+    return {
+        "phi_peak": float(phi[k]),
+        "strain_at_peak": float(100 * ea[k]),
+        "psi": psi,
+        "roscoe": 45 + psi / 2,
+        "arthur": 45 + (phi[k] + psi) / 4,
+        "coulomb": 45 + phi[k] / 2,
+        "axial_strain": 100 * ea,
+        "phi": phi,
+    }
+
+
+def band_run(sc: dict, threshold: float, comm=None) -> dict:
+    from femdem.localization import shear_band
+    from femdem.scene import load_scene
+    from femdem.solver import ConvergenceError, FE2Solver
+
+    solver = FE2Solver(load_scene(sc), comm)
+    per_step = []
+    record = solver._record
+
+    def record_with_fields(stats, timers):  # the cell diagnostics of every committed step
+        row = record(stats, timers)
+        per_step.append(solver.problem.cell_fields())
+        return row
+
+    solver._record = record_with_fields
+    why = "end of the load path"
+    t0 = time.process_time()
+    try:
+        solver.run(progress=False)
+    except ConvergenceError as exc:
+        why = str(exc).splitlines()[0][:120]
+    cpu = time.process_time() - t0
+    pb = solver.problem
+    _, eps, _ = per_step[-1]
+    band = shear_band(pb.cell_centroids, eps, threshold=threshold, comm=comm)
+    from femdem.localization import shear_strain
+
+    gam = shear_strain(eps)
+    inside = gam > threshold * np.median(gam)
+    lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
+    theta = abs(band["angle"])
+    width = (
+        float(pb.cell_volume[inside].sum()) * math.cos(math.radians(theta)) / lx
+        if band["n_cells"] >= 3
+        else math.nan
+    )
+    diag = {k: ([], []) for k in DIAGS}
+    for _, _, d in per_step:
+        for k in DIAGS:
+            a = np.asarray(d.get(k, np.full(inside.size, np.nan)))
+            diag[k][0].append(float(np.nanmean(a[inside])) if inside.any() else math.nan)
+            diag[k][1].append(float(np.nanmean(a[~inside])) if (~inside).any() else math.nan)
+    ea, el, s1, p_c = _curves(solver.history, sc)
+    q = (s1 - p_c) / 1e3
+    kpk = int(np.argmax(q))
+    return {
+        "why": why,
+        "cpu": cpu,
+        "axial_strain": 100 * ea,
+        "q": q,
+        "peak_q": float(q[kpk]),
+        "peak_strain": float(100 * ea[kpk]),
+        "softening": float(100 * (q[kpk] - q[-1]) / q[kpk]),
+        "angle": theta,
+        "kinematic_angle": abs(band["kinematic_angle"]),
+        "elongation": band["elongation"],
+        "n_band": int(inside.sum()),
+        "n_cells": int(inside.size),
+        "width_mm": 1e3 * width,
+        "cell_mm": 1e3 * lx / sc["mesh"]["cells"][0],
+        "diag": diag,
+        "n_points": int(pb.comm.allreduce(sum(r.n_points for r in pb.regions))),
+        "updates": sum(int(r.get("iterations", 0)) + int(r.get("backtracks", 0)) for r in solver.history),
+    }
+
+
+def report(args, band: dict, el: dict) -> str:
+    load = os.getloadavg()
+    m = "dynamic relaxation" if args.method == "dynamic_relaxation" else "Newton (scene knobs)"
+    lines = [
+        f"band scene {args.cells[0]} x {args.cells[1]} quadrilaterals, {args.grains}-disc RVEs "
+        f"(seed of the scene), {m}, {args.strain * 100:g} % axial strain over {args.steps} load steps; "
+        f"load average {load[0]:.1f}; band run {band['cpu']:.0f} CPU s, {band['updates']} RVE updates "
+        f"of all points; stopped by: {band['why']}",
+        "",
+        f"- load curve: peak q = {band['peak_q']:.2f} kPa at {band['peak_strain']:.2f} % axial strain, "
+        f"softening to the end {band['softening']:.1f} % of the peak",
+        f"- element (RVE-alone) biaxial test of the same packing: phi_peak = {el['phi_peak']:.1f} deg "
+        f"at {el['strain_at_peak']:.2f} %, psi = {el['psi']:.1f} deg",
+        f"- band: {band['n_band']} of {band['n_cells']} cells above {args.threshold:g} x the median "
+        f"shear strain; inclination to the horizontal {band['angle']:.1f} deg (kinematic "
+        f"{band['kinematic_angle']:.1f} deg), elongation {band['elongation']:.2f}; width "
+        f"{band['width_mm']:.1f} mm = {band['width_mm'] / band['cell_mm']:.2f} cell widths",
+        f"- cost: {band['cpu'] / max(band['updates'] * band['n_points'], 1) * 1e3:.0f} ms CPU per RVE "
+        f"update ({band['n_points']} RVEs x {band['updates']} updates); the full size (8 x 16 "
+        f"quadrilaterals: 512 RVEs) with as many macro steps would take about "
+        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 3600:.1f} CPU hours, "
+        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 2 / 3600:.1f} h on 2 free cores (an "
+        "estimate, not run; a finer mesh also relaxes more slowly)",
+        f"- bounds: Roscoe 45 + psi/2 = {el['roscoe']:.1f}, Arthur 45 + (phi + psi)/4 = "
+        f"{el['arthur']:.1f}, Coulomb 45 + phi/2 = {el['coulomb']:.1f} deg; the band "
+        + (
+            "lies inside [Roscoe, Coulomb]"
+            if el["roscoe"] <= band["angle"] <= el["coulomb"]
+            else "lies OUTSIDE [Roscoe, Coulomb]"
+        ),
+        "",
+        "| axial strain (%) | q (kPa) | void ratio in / out | coordination in / out | sliding fraction in / out "
+        "| friction angle in / out (deg) |",
+        "|---|---|---|---|---|---|",
+    ]
+    d = band["diag"]
+    for i, e in enumerate(band["axial_strain"]):
+        cells = [f"{d[k][0][i]:.3f} / {d[k][1][i]:.3f}" for k in DIAGS[:3]]
+        cells.append(f"{d[DIAGS[3]][0][i]:.1f} / {d[DIAGS[3]][1][i]:.1f}")
+        lines.append(f"| {e:.2f} | {band['q'][i]:.2f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_block(name: str, text: str, path: str = DOC) -> None:
+    with open(path) as f:
+        doc = f.read()
+    begin, end = f"<!-- fe2_band_study:{name} -->", f"<!-- /fe2_band_study:{name} -->"
+    block = f"{begin}\n{text}\n{end}"
+    if begin in doc:
+        doc = re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda _: block, doc, flags=re.S)
+    else:
+        doc = doc.rstrip() + "\n\n" + block + "\n"
+    with open(path + ".tmp", "w") as f:
+        f.write(doc)
+    os.replace(path + ".tmp", path)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true")
+    ap.add_argument("--cells", type=int, nargs=2, default=[4, 8])
+    ap.add_argument("--grains", type=int, default=32)
+    ap.add_argument("--strain", type=float, default=0.1)
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--method", default="dynamic_relaxation", choices=("dynamic_relaxation", "newton"))
+    ap.add_argument("--relaxation-steps", type=int, default=10)
+    ap.add_argument("--threshold", type=float, default=2.0)
+    ap.add_argument("--out", default=os.path.join(ROOT, "results", "fe2_band_study"))
+    ap.add_argument(
+        "--write", default=None, metavar="NAME", help="write the report into docs/localization.md"
+    )
+    args = ap.parse_args(argv)
+    spi = None
+    if args.smoke:
+        args.cells, args.grains, args.strain, args.steps = (
+            list(SMOKE["cells"]),
+            SMOKE["grains"],
+            SMOKE["strain"],
+            SMOKE["steps"],
+        )
+        args.relaxation_steps, spi = SMOKE["relaxation_steps"], SMOKE["spi"]
+    sc = setup(
+        args.cells,
+        args.grains,
+        args.strain,
+        args.steps,
+        os.path.join(args.out, "band"),
+        args.method,
+        args.relaxation_steps,
+        spi,
+    )
+    el = element_test(element_scene(sc, os.path.join(args.out, "element")))
+    band = band_run(sc, args.threshold)
+    text = report(args, band, el)
+    print(text)
+    if args.write:
+        write_block(args.write, text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
