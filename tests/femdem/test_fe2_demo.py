@@ -1,14 +1,28 @@
-"""The main job (make demo) at smoke size: its documented number."""
+"""The main job (make demo) at smoke size: its platen response against bounds derived on paper
+(tests/femdem/fe2_bounds.py) and its plot."""
 
 import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
 import fe2_demo  # noqa: E402
+from fe2_bounds import axial_modulus_bound, platen_series  # noqa: E402
+
+from femdem.scene import load_scene  # noqa: E402
+from femdem.solver import FE2Solver  # noqa: E402
 
 
-def test_demo_smoke_peak_stress_ratio(tmp_path):
-    out = fe2_demo.run(fe2_demo.setup(smoke=True, out_dir=str(tmp_path)), progress=False)
-    # the platen force rises above the confining pressure: 0 < (s1 - s3)/(s1 + s3) < 1
-    assert 0.02 < out["peak_stress_ratio"] < 0.9
+def test_demo_smoke_platen_response_within_bounds(tmp_path):
+    scene = fe2_demo.setup(smoke=True, out_dir=str(tmp_path))
+    solver = FE2Solver(load_scene(scene))
+    res = solver.run(progress=False)
+    s, e = platen_series(res.history, scene)
+    p = scene["materials"]["sand"]["pressure"]
+    # step 0: every RVE is consolidated isotropically to p, so the platen carries p
+    assert abs(s[0] - p) <= 1e-3 * p
+    # the first step's secant modulus: positive, at most the affine bound of the packing
+    assert 0.0 < (s[1] - s[0]) / e[1] <= axial_modulus_bound(solver)
+    # before the peak (0.2 % axial strain) the platen stress rises in every step
+    assert s[2] > s[1] > s[0]
+    out = {"result": res, "u": -res.displacement("top", "y"), "stress_ratio": (s - p) / (s + p)}
     assert fe2_demo.plot(out, str(tmp_path / "p.png"))

@@ -1,12 +1,23 @@
-"""The tiny 3D FE² triaxial example at smoke size."""
+"""The tiny 3D FE² triaxial example at smoke size: its platen response against bounds derived
+on paper (tests/femdem/fe2_bounds.py)."""
 
 import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
 import fe2_triaxial_3d  # noqa: E402
+from fe2_bounds import axial_modulus_bound, platen_series  # noqa: E402
+
+from femdem.scene import load_scene  # noqa: E402
+from femdem.solver import FE2Solver  # noqa: E402
 
 
 def test_triaxial_3d_smoke(tmp_path):
-    out = fe2_triaxial_3d.run(fe2_triaxial_3d.setup(smoke=True, out_dir=str(tmp_path)), progress=False)
-    assert 0.0 < out["final_stress_ratio"] < 1.0
+    scene = fe2_triaxial_3d.setup(smoke=True, out_dir=str(tmp_path))
+    solver = FE2Solver(load_scene(scene))
+    res = solver.run(progress=False)
+    s, e = platen_series(res.history, scene)
+    p = scene["materials"]["sand"]["pressure"]
+    assert abs(s[0] - p) <= 1e-3 * p  # consolidated isotropically to p
+    assert 0.0 < (s[1] - s[0]) / e[1] <= axial_modulus_bound(solver)
+    assert s[2] > s[1] > s[0]  # pre-peak: the axial stress rises
