@@ -201,6 +201,12 @@ def main(argv=None) -> int:
         action="store_true",
         help="take a driver's run from OUT/<driver>.json when it exists (runs split over processes)",
     )
+    ap.add_argument(
+        "--max-wall",
+        type=float,
+        default=0.0,
+        help="seconds per driver (serial runs only), then report it up to its last committed step",
+    )
     ap.add_argument("--write", default=None, metavar="NAME", help="write the table into docs/localization.md")
     args = ap.parse_args(argv)
     from femdem._fenics import MPI

@@ -28,6 +28,7 @@ import copy
 import math
 import os
 import re
+import signal
 import sys
 import time
 import tomllib
@@ -44,7 +45,9 @@ SCENE = os.path.join(ROOT, "scenes", "fe2_biaxial_band.toml")
 DOC = os.path.join(ROOT, "docs", "localization.md")
 DIAGS = ("rve_void_ratio", "rve_coordination", "rve_sliding_fraction", "rve_friction_angle")
 ELEMENT_REFINE = 4  # load steps of the element test per load step of the band run (2 RVEs: cheap)
-SMOKE = dict(cells=(2, 4), grains=16, strain=0.06, steps=6, relaxation_steps=5, spi=30)
+# the test's size: 32 RVEs of 32 discs pass their peak and soften by 8 %; the mesh is too coarse
+# for a band (no cell above 2 x the median shear strain: the band angle is checked at 4 x 8)
+SMOKE = dict(cells=(2, 4), grains=32, strain=0.08, steps=8, relaxation_steps=5, spi=None)
 
 
 def setup(
@@ -122,7 +125,13 @@ def element_test(sc: dict, comm=None) -> dict:
     with np.errstate(divide="ignore", invalid="ignore"):
         sin_psi = np.where(dg > 0, -dv / dg, np.nan)
     psi = float(np.degrees(np.arcsin(np.clip(np.nanmax(sin_psi[: max(k, 1)]), -1, 1))))
+    q = s1 - p_c
+    low = k + int(np.argmin(q[k:]))  # the lowest point after the peak, and the highest after that
+    fall = float(100 * (q[k] - q[low]) / q[k]) if q[k] > 0 else 0.0
+    rise = float(100 * (np.max(q[low:]) - q[low]) / q[k]) if q[k] > 0 else 0.0
     return {
+        "fall_after_peak": fall,
+        "rise_after_fall": rise,
         "phi_peak": float(phi[k]),
         "strain_at_peak": float(100 * ea[k]),
         "psi": psi,
@@ -134,7 +143,11 @@ def element_test(sc: dict, comm=None) -> dict:
     }
 
 
-def band_run(sc: dict, threshold: float, comm=None) -> dict:
+class _WallLimit(Exception):
+    """--max-wall reached: the band is analysed at its last committed load step."""
+
+
+def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> dict:
     from femdem.localization import shear_band
     from femdem.scene import load_scene
     from femdem.solver import ConvergenceError, FE2Solver
@@ -151,10 +164,22 @@ def band_run(sc: dict, threshold: float, comm=None) -> dict:
     solver._record = record_with_fields
     why = "end of the load path"
     t0 = time.process_time()
+
+    def out_of_time(signum, frame):
+        raise _WallLimit()
+
+    old = signal.signal(signal.SIGALRM, out_of_time)
+    if max_wall:
+        signal.alarm(int(max_wall))
     try:
         solver.run(progress=False)
     except ConvergenceError as exc:
         why = str(exc).splitlines()[0][:120]
+    except _WallLimit:
+        why = f"the wall limit of {max_wall:.0f} s, inside load step {solver.step + 1}"
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
     cpu = time.process_time() - t0
     pb = solver.problem
     _, eps, _ = per_step[-1]
@@ -200,6 +225,12 @@ def band_run(sc: dict, threshold: float, comm=None) -> dict:
     }
 
 
+def _inside(angle: float, el: dict) -> str:
+    return (
+        "inside [Roscoe, Coulomb]" if el["roscoe"] <= angle <= el["coulomb"] else "OUTSIDE [Roscoe, Coulomb]"
+    )
+
+
 def report(args, band: dict, el: dict) -> str:
     load = os.getloadavg()
     m = "dynamic relaxation" if args.method == "dynamic_relaxation" else "Newton (scene knobs)"
@@ -212,7 +243,8 @@ def report(args, band: dict, el: dict) -> str:
         f"- load curve: peak q = {band['peak_q']:.2f} kPa at {band['peak_strain']:.2f} % axial strain, "
         f"softening to the end {band['softening']:.1f} % of the peak",
         f"- element (RVE-alone) biaxial test of the same packing: phi_peak = {el['phi_peak']:.1f} deg "
-        f"at {el['strain_at_peak']:.2f} %, psi = {el['psi']:.1f} deg",
+        f"at {el['strain_at_peak']:.2f} %, psi = {el['psi']:.1f} deg; its q falls after the peak by "
+        f"{el['fall_after_peak']:.0f} % of the peak and rises after that by {el['rise_after_fall']:.0f} %",
         f"- band: {band['n_band']} of {band['n_cells']} cells above {args.threshold:g} x the median "
         f"shear strain; inclination to the horizontal {band['angle']:.1f} deg (kinematic "
         f"{band['kinematic_angle']:.1f} deg), elongation {band['elongation']:.2f}; width "
@@ -220,16 +252,14 @@ def report(args, band: dict, el: dict) -> str:
         f"- cost: {band['cpu'] / max(band['updates'] * band['n_points'], 1) * 1e3:.0f} ms CPU per RVE "
         f"update ({band['n_points']} RVEs x {band['updates']} updates); the full size (8 x 16 "
         f"quadrilaterals: 512 RVEs) with as many macro steps would take about "
-        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 3600:.1f} CPU hours, "
-        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 2 / 3600:.1f} h on 2 free cores (an "
+        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 60:.0f} CPU minutes, "
+        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 2 / 60:.0f} min on 2 free cores (an "
         "estimate, not run; a finer mesh also relaxes more slowly)",
         f"- bounds: Roscoe 45 + psi/2 = {el['roscoe']:.1f}, Arthur 45 + (phi + psi)/4 = "
-        f"{el['arthur']:.1f}, Coulomb 45 + phi/2 = {el['coulomb']:.1f} deg; the band "
-        + (
-            "lies inside [Roscoe, Coulomb]"
-            if el["roscoe"] <= band["angle"] <= el["coulomb"]
-            else "lies OUTSIDE [Roscoe, Coulomb]"
-        ),
+        f"{el['arthur']:.1f}, Coulomb 45 + phi/2 = {el['coulomb']:.1f} deg; the geometric angle lies "
+        + _inside(band["angle"], el)
+        + ", the kinematic angle "
+        + _inside(band["kinematic_angle"], el),
         "",
         "| axial strain (%) | q (kPa) | void ratio in / out | coordination in / out | sliding fraction in / out "
         "| friction angle in / out (deg) |",
@@ -266,6 +296,12 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--method", default="dynamic_relaxation", choices=("dynamic_relaxation", "newton"))
     ap.add_argument("--relaxation-steps", type=int, default=10)
+    ap.add_argument(
+        "--max-wall",
+        type=float,
+        default=0.0,
+        help="seconds for the band run (serial only), then analyse its last committed step",
+    )
     ap.add_argument("--threshold", type=float, default=2.0)
     ap.add_argument("--out", default=os.path.join(ROOT, "results", "fe2_band_study"))
     ap.add_argument(
@@ -292,7 +328,7 @@ def main(argv=None) -> int:
         spi,
     )
     el = element_test(element_scene(sc, os.path.join(args.out, "element")))
-    band = band_run(sc, args.threshold)
+    band = band_run(sc, args.threshold, max_wall=args.max_wall)
     text = report(args, band, el)
     print(text)
     if args.write:
