@@ -81,7 +81,10 @@ SMOKE_SHAPES = ((0.5, 0.1), (1.0, 1.0))
 _BASE: dict = {}  # shape index -> (cell, snapshot at p_ref); filled before forking workers
 
 
-def setup(smoke: bool | None = None) -> dict:
+def setup(smoke: bool | None = None, seeds=None, workers: int | None = None, **overrides) -> dict:
+    """Configuration; ``seeds`` (packing seeds, one sample per shape and seed), ``workers`` and any
+    other key of the configuration (``n``, ``pressures``, ``axial_strain``, ``inertial_number``,
+    ...) given as a keyword override the size's defaults (smoke: seed 0; full: seeds 0, 1, 2)."""
     from rve.util.smoke import smoke_requested
 
     smoke = smoke_requested(smoke)
@@ -95,7 +98,6 @@ def setup(smoke: bool | None = None) -> dict:
         "initial_solid_fraction": 0.2,
         "cells_across": 32,
         "local_damping": 0.3,
-        "seed": 0,
         "reconsolidation_gain": 0.01,
         "consolidation_tol": 0.02,
         "unbalanced_tol": 0.1,
@@ -105,8 +107,9 @@ def setup(smoke: bool | None = None) -> dict:
         "stall_checks": 50,
     }
     if smoke:
-        return {
+        cfg = {
             **common,
+            "seeds": (0,),
             "shapes": SMOKE_SHAPES,
             "pressures": (50.0, 200.0),
             "n": 80,
@@ -115,16 +118,28 @@ def setup(smoke: bool | None = None) -> dict:
             "inertial_number": 4e-3,
             "workers": 1,
         }
-    return {
-        **common,
-        "shapes": FULL_SHAPES,
-        "pressures": D.csl_pressures(P_REF),
-        "n": 200,
-        "axial_strain": 0.25,
-        "increments": 50,
-        "inertial_number": 2e-3,
-        "workers": int(os.environ.get("FEMDEM_WORKERS", "1")),
-    }
+    else:
+        cfg = {
+            **common,
+            "seeds": (0, 1, 2),
+            "shapes": FULL_SHAPES,
+            "pressures": D.csl_pressures(P_REF),
+            "n": 200,
+            "axial_strain": 0.25,
+            "increments": 50,
+            "inertial_number": 2e-3,
+            "workers": int(os.environ.get("FEMDEM_WORKERS", "1")),
+        }
+    if seeds is not None:
+        cfg["seeds"] = tuple(int(x) for x in seeds)
+    for key, v in overrides.items():
+        if key not in cfg:
+            raise ValueError(f"setup: unknown configuration key {key!r}; allowed: {sorted(cfg)}")
+        if v is not None:
+            cfg[key] = type(cfg[key])(v) if not isinstance(cfg[key], tuple) else tuple(v)
+    if workers is not None:
+        cfg["workers"] = int(workers)
+    return cfg
 
 
 def grain(sphericity: float, roundness: float, cells_across: int):
@@ -158,12 +173,13 @@ def _consolidate(cell, p, cfg, servo_gain=0.1) -> dict:
     return out
 
 
-def prepare(cfg: dict, k: int, template) -> dict:
-    """Generate and consolidate shape k's sample at p_ref; keep it (and a snapshot) in _BASE."""
+def prepare(cfg: dict, k: int, template, seed: int = 0) -> dict:
+    """Generate (packing seed ``seed``) and consolidate shape k's sample at p_ref; keep it (and a
+    snapshot) in _BASE[(k, seed)]."""
     spec = PackingSpec(
         n=cfg["n"],
         sizes=SizeDistribution("uniform", low=cfg["d_low"], high=cfg["d_high"]),
-        seed=cfg["seed"],
+        seed=seed,
         initial_solid_fraction=cfg["initial_solid_fraction"],
         aspect=(1.0, 1.0),
     )
@@ -173,14 +189,15 @@ def prepare(cfg: dict, k: int, template) -> dict:
     t = time.perf_counter()
     summ = _consolidate(cell, cfg["p_ref"], cfg)
     summ["seconds"] = time.perf_counter() - t
-    _BASE[k] = (cell, cell.snapshot())
+    _BASE[(k, seed)] = (cell, cell.snapshot())
     return summ
 
 
 def _one_test(job) -> dict:
-    """Shape k at pressure p: re-consolidate from the p_ref state, shear to critical state."""
-    k, p, cfg = job
-    cell, snap = _BASE[k]
+    """Shape k, seed's sample at pressure p: re-consolidate from the p_ref state, shear to
+    critical state."""
+    k, seed, p, cfg = job
+    cell, snap = _BASE[(k, seed)]
     cell.restore(snap)
     t = time.perf_counter()
     stalled, unbalanced = False, float("nan")
@@ -207,7 +224,7 @@ def _one_test(job) -> dict:
     )
     if cfg.get("verbose"):
         print(
-            f"  shape {k} p {p:.4g}: p_cs {summ['p_cs']:.4g} e_cs {summ['e_cs']:.4f} "
+            f"  shape {k} seed {seed} p {p:.4g}: p_cs {summ['p_cs']:.4g} e_cs {summ['e_cs']:.4f} "
             f"Phi_cs {summ['phi_cv']:.2f} "
             f"(CS found {summ['cs_found']}), {summ['steps']} steps, {summ['seconds']:.0f} s",
             flush=True,
@@ -215,24 +232,52 @@ def _one_test(job) -> dict:
     return {"summary": summ, "series": {k2: v for k2, v in s.items() if isinstance(v, np.ndarray)}}
 
 
+#: two-sided confidence level of the slopes' intervals (and 1 - the significance level of a trend)
+CONFIDENCE = 0.95
+
+
 def _linear(x, y) -> dict:
+    """Least-squares line y = slope x + intercept (scipy.stats.linregress) with the slope's
+    two-sided ``CONFIDENCE`` interval (t distribution, n - 2 degrees of freedom) and the p-value
+    of the null hypothesis slope = 0."""
+    from scipy import stats
+
     x, y = np.asarray(x, float), np.asarray(y, float)
-    slope, icpt = np.polyfit(x, y, 1)
-    res = y - (slope * x + icpt)
-    ss = float(np.sum((y - y.mean()) ** 2))
+    n = len(x)
+    if n < 3 or np.ptp(x) == 0:  # two points: the line goes through them, no uncertainty to give
+        slope, icpt = np.polyfit(x, y, 1) if n == 2 and np.ptp(x) > 0 else (float("nan"), float("nan"))
+        return {
+            "slope": float(slope),
+            "intercept": float(icpt),
+            "r2": float("nan"),
+            "n": n,
+            "stderr": float("nan"),
+            "ci": (float("nan"), float("nan")),
+            "p_value": float("nan"),
+        }
+    r = stats.linregress(x, y)
+    half = float(stats.t.ppf(0.5 + 0.5 * CONFIDENCE, n - 2)) * float(r.stderr)
     return {
-        "slope": float(slope),
-        "intercept": float(icpt),
-        "r2": 1.0 - float(np.sum(res**2)) / ss if ss > 0 else 1.0,
+        "slope": float(r.slope),
+        "intercept": float(r.intercept),
+        "r2": float(r.rvalue) ** 2,
+        "n": n,
+        "stderr": float(r.stderr),
+        "ci": (float(r.slope) - half, float(r.slope) + half),
+        "p_value": float(r.pvalue),
     }
+
+
+QUANTITIES = ("lambda", "Gamma", "e_100", "Phi_cs")
 
 
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
+    seeds = tuple(cfg["seeds"])
     shapes = []
     for k, (s_t, r_t) in enumerate(cfg["shapes"]):
         ls, tmpl, desc = grain(s_t, r_t, cfg["cells_across"])
-        cons = prepare(cfg, k, tmpl)
+        cons = {seed: prepare(cfg, k, tmpl, seed) for seed in seeds}
         shapes.append(
             {
                 "target": (s_t, r_t),
@@ -246,58 +291,110 @@ def run(cfg: dict) -> dict:
             }
         )
     t1 = time.perf_counter()
-    jobs = [(k, float(p), cfg) for k in range(len(shapes)) for p in cfg["pressures"]]
+    jobs = [(k, seed, float(p), cfg) for k in range(len(shapes)) for seed in seeds for p in cfg["pressures"]]
     tests = D.parallel_map(_one_test, jobs, cfg["workers"])
     t2 = time.perf_counter()
-    rows = []
+    rows, points = [], []
     for k, sh in enumerate(shapes):
-        mine = [t for (kk, _, _), t in zip(jobs, tests) if kk == k]
-        summ = [t["summary"] for t in mine]
-        pcs = np.array([s["p_cs"] for s in summ])
-        ecs = np.array([s["e_cs"] for s in summ])
-        phis = np.array([s["phi_cv"] for s in summ])
-        fit = D.fit_csl(pcs, ecs, THESIS_P_REF)
-        e100 = fit["Gamma"] - fit["lambda"] * math.log10(P_REF / THESIS_P_REF)
-        rows.append(
-            {
+        per_seed = []
+        for seed in seeds:
+            summ = [t["summary"] for (kk, ss, _, _), t in zip(jobs, tests) if kk == k and ss == seed]
+            pcs = np.array([s["p_cs"] for s in summ])
+            ecs = np.array([s["e_cs"] for s in summ])
+            phis = np.array([s["phi_cv"] for s in summ])
+            fit = D.fit_csl(pcs, ecs, THESIS_P_REF)
+            e100 = fit["Gamma"] - fit["lambda"] * math.log10(P_REF / THESIS_P_REF)
+            one = {
                 "shape": k,
-                "S_target": sh["target"][0],
-                "R_target": sh["target"][1],
-                "S": sh["sphericity"],
-                "R": sh["roundness"],
+                "seed": seed,
                 "rho": sh["regularity"],
-                "aspect_ratio": sh["aspect_ratio"],
-                "nodes": sh["nodes"],
                 "lambda": fit["lambda"],
                 "Gamma": fit["Gamma"],
                 "e_100": e100,
-                "csl_r2": fit["r2"],
                 "Phi_cs": float(np.mean(phis)),
-                "Phi_cs_std": float(np.std(phis)),
+                "csl_r2": fit["r2"],
                 "p_cs": pcs,
                 "e_cs": ecs,
                 "phi_cs_each": phis,
                 "cs_found": np.array([s["cs_found"] for s in summ]),
                 "stalled": int(sum(s["consolidation_stalled"] for s in summ))
-                + int(bool(sh["consolidation"]["stalled"])),
-                "e0_ref": sh["consolidation"]["void_ratio"],
-                "seconds": sh["consolidation"]["seconds"] + sum(s["seconds"] for s in summ),
+                + int(bool(sh["consolidation"][seed]["stalled"])),
+                "e0_ref": sh["consolidation"][seed]["void_ratio"],
+                "seconds": sh["consolidation"][seed]["seconds"] + sum(s["seconds"] for s in summ),
             }
-        )
+            per_seed.append(one)
+            points.append(one)
+        row = {
+            "shape": k,
+            "S_target": sh["target"][0],
+            "R_target": sh["target"][1],
+            "S": sh["sphericity"],
+            "R": sh["roundness"],
+            "rho": sh["regularity"],
+            "aspect_ratio": sh["aspect_ratio"],
+            "nodes": sh["nodes"],
+            "seeds": len(seeds),
+            "per_seed": per_seed,
+            # pooled over seeds (one sample of each seed, every pressure)
+            "p_cs": np.concatenate([o["p_cs"] for o in per_seed]),
+            "e_cs": np.concatenate([o["e_cs"] for o in per_seed]),
+            "phi_cs_each": np.concatenate([o["phi_cs_each"] for o in per_seed]),
+            "cs_found": np.concatenate([o["cs_found"] for o in per_seed]),
+            "stalled": int(sum(o["stalled"] for o in per_seed)),
+            "e0_ref": float(np.mean([o["e0_ref"] for o in per_seed])),
+            "seconds": float(sum(o["seconds"] for o in per_seed)),
+            "csl_r2": float(np.mean([o["csl_r2"] for o in per_seed])),
+        }
+        for q in QUANTITIES:  # mean over seeds and its seed standard deviation (ddof 1)
+            v = np.array([o[q] for o in per_seed])
+            row[q] = float(v.mean())
+            row[q + "_std"] = float(v.std(ddof=1)) if len(v) > 1 else float("nan")
+        # Phi_cs spread over the pressures (mean over seeds of the per-seed spread)
+        row["Phi_cs_pressure_std"] = float(np.mean([np.std(o["phi_cs_each"]) for o in per_seed]))
+        rows.append(row)
     order = np.argsort([r["rho"] for r in rows])
     rows = [rows[i] for i in order]
     rho = [r["rho"] for r in rows]
-    trend = {q: _linear(rho, [r[q] for r in rows]) for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
-    ends = {q: rows[-1][q] - rows[0][q] for q in ("lambda", "Gamma", "e_100", "Phi_cs")}
+    # the trend: a line against rho through every (shape, seed) sample ("points"), and through the
+    # shapes' seed means ("means": n = number of shapes; it carries the shapes' own departures
+    # from a line, which no number of seeds removes, so it is the stricter test)
+    trend = {q: _linear([o["rho"] for o in points], [o[q] for o in points]) for q in QUANTITIES}
+    trend_means = {q: _linear(rho, [r[q] for r in rows]) for q in QUANTITIES}
+    alpha = 1.0 - CONFIDENCE
+
+    def verdict(q):
+        # established: the slope differs from zero at the CONFIDENCE level through the samples and
+        # (where there are three shapes or more) through the shape means, with one sign
+        fits = [trend[q]] + ([trend_means[q]] if len(rows) > 2 else [])
+        if all(f["p_value"] < alpha for f in fits):
+            if all(f["slope"] < 0 for f in fits):
+                return "decreases (established)"
+            if all(f["slope"] > 0 for f in fits):
+                return "increases (established)"
+        return "not established"
+
+    ends = {q: rows[-1][q] - rows[0][q] for q in QUANTITIES}
+    cs_found = np.concatenate([r["cs_found"] for r in rows])
+    drop_each = [
+        next(o for o in rows[0]["per_seed"] if o["seed"] == s)["Phi_cs"]
+        - next(o for o in rows[-1]["per_seed"] if o["seed"] == s)["Phi_cs"]
+        for s in seeds
+    ]
     return {
-        "number": rows[0]["Phi_cs"] - rows[-1]["Phi_cs"],
+        "number": float(np.mean(drop_each)),
+        "number_each_seed": drop_each,
         "rows": rows,
+        "points": points,
         "trend": trend,
+        "trend_means": trend_means,
+        "verdict": {q: verdict(q) for q in QUANTITIES},
+        "confidence": CONFIDENCE,
+        "cs_found": (int(cs_found.sum()), int(cs_found.size)),
         "stalled_consolidations": int(sum(r["stalled"] for r in rows)),
         "most_minus_least_regular": ends,
         "decreasing": {q: trend[q]["slope"] < 0 for q in trend},
         "series": [t["series"] for t in tests],
-        "jobs": [(k, p) for k, p, _ in jobs],
+        "jobs": [(k, seed, p) for k, seed, p, _ in jobs],
         "levelsets": [shapes[i]["levelset"] for i in order],
         "config": cfg,
         "seconds": {"shapes_and_consolidation": t1 - t0, "tests": t2 - t1, "total": t2 - t0},
@@ -323,21 +420,53 @@ def save(out: dict, path: str):
         json.dump(clean(keep), f, indent=1)
 
 
+def _pm(v, sd, fmt):
+    return f"{v:{fmt}}" + ("" if not math.isfinite(sd) else f" ± {sd:{fmt}}")
+
+
 def table(out: dict) -> str:
+    """The doc tables: per shape the seed mean ± seed standard deviation; the slopes with their
+    confidence intervals and p-values; the verdicts."""
+    ns = out["rows"][0]["seeds"]
     lines = [
-        "| S | R | rho | lambda | Gamma (p_ref 1.78 Pa) | e_cs at p = 100 | Phi_cs [deg] | CSL R^2 |",
-        "|---|---|---|---|---|---|---|---|",
+        "| S | R | ρ | λ | Γ (1.78 Pa) | e_cs at p = 100 | Φ_cs [deg] | CSL R² | critical state found |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in out["rows"]:
         lines.append(
-            f"| {r['S']:.2f} | {r['R']:.2f} | {r['rho']:.2f} | {r['lambda']:.4f} | {r['Gamma']:.3f} | "
-            f"{r['e_100']:.3f} | {r['Phi_cs']:.1f} +/- {r['Phi_cs_std']:.1f} | {r['csl_r2']:.2f} |"
+            f"| {r['S']:.2f} | {r['R']:.2f} | {r['rho']:.2f} | {_pm(r['lambda'], r['lambda_std'], '.4f')} | "
+            f"{_pm(r['Gamma'], r['Gamma_std'], '.3f')} | {_pm(r['e_100'], r['e_100_std'], '.3f')} | "
+            f"{_pm(r['Phi_cs'], r['Phi_cs_std'], '.1f')} | {r['csl_r2']:.2f} | "
+            f"{int(np.sum(r['cs_found']))} of {np.size(r['cs_found'])} |"
         )
-    tr = out["trend"]
-    lines.append("")
-    lines.append(
-        "slopes against rho: " + ", ".join(f"{q} {tr[q]['slope']:+.4g} (R^2 {tr[q]['r2']:.2f})" for q in tr)
-    )
+    conf = round(100 * out["confidence"])
+    lines += [
+        "",
+        f"(mean ± standard deviation over {ns} seeds; λ, Γ and e_cs from one CSL fit per seed over "
+        f"its {len(out['config']['pressures'])} pressures, Φ_cs the mean over the pressures; "
+        "CSL R² the seed mean)",
+        "",
+        f"| | slope through the {len(out['points'])} samples [{conf} % CI], p | R² | "
+        f"slope through the {len(out['rows'])} shape means [{conf} % CI], p | R² | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for q in QUANTITIES:
+        a, b = out["trend"][q], out["trend_means"][q]
+        lines.append(
+            f"| {q} | {a['slope']:+.4g} [{a['ci'][0]:+.3g}, {a['ci'][1]:+.3g}], p = {a['p_value']:.2g} | "
+            f"{a['r2']:.2f} | {b['slope']:+.4g} [{b['ci'][0]:+.3g}, {b['ci'][1]:+.3g}], "
+            f"p = {b['p_value']:.2g} | "
+            f"{b['r2']:.2f} | {out['verdict'][q]} |"
+        )
+    f, t = out["cs_found"]
+    each = ", ".join(f"{x:.1f}" for x in out["number_each_seed"])
+    sd = float(np.std(out["number_each_seed"], ddof=1)) if ns > 1 else float("nan")
+    lines += [
+        "",
+        f"critical-state window found in {f} of {t} tests; consolidations accepted as stalled: "
+        f"{out['stalled_consolidations']}; phi_cs_drop (least minus most regular) "
+        f"{_pm(out['number'], sd, '.1f')} deg over {ns} seeds ({each})",
+    ]
     return "\n".join(lines)
 
 
@@ -356,14 +485,29 @@ def plot(out: dict, path: str):
         (axs[0, 2], "Phi_cs", "Phi_cs [deg]"),
     ):
         y = np.array([r[q] for r in rows])
-        a.plot(rho, y, "o", label="this study (idealized, chart shapes)")
+        a.plot(
+            [o["rho"] for o in out["points"]],
+            [o[q] for o in out["points"]],
+            ".",
+            color="0.6",
+            label="one sample (shape, seed)",
+        )
+        a.errorbar(
+            rho,
+            y,
+            yerr=[r[q + "_std"] for r in rows],
+            fmt="o",
+            capsize=3,
+            label=f"seed mean ± sd ({rows[0]['seeds']} seeds)",
+        )
         t = out["trend"][q]
         xx = np.array([rho.min(), rho.max()])
         a.plot(
             xx,
             t["slope"] * xx + t["intercept"],
             "-",
-            label=f"fit: slope {t['slope']:+.3g}, R^2 {t['r2']:.2f}",
+            label=f"fit: slope {t['slope']:+.3g} [{t['ci'][0]:+.2g}, {t['ci'][1]:+.2g}], "
+            f"p {t['p_value']:.2g}",
         )
         th = THESIS_IDEAL
         a.plot(th["rho"], th[q], "k--", lw=1, label="thesis, idealized (Sec. 3.4 end points)")
@@ -386,9 +530,10 @@ def plot(out: dict, path: str):
     a.legend(fontsize="x-small")
     a = axs[1, 1]
     rho_of = {r["shape"]: r["rho"] for r in rows}
-    p_show = min({p for _, p in out["jobs"]}, key=lambda p: abs(math.log(p / P_REF)))
-    for (k, p), s in zip(out["jobs"], out["series"]):
-        if p == p_show:
+    p_show = min({p for _, _, p in out["jobs"]}, key=lambda p: abs(math.log(p / P_REF)))
+    seed0 = out["config"]["seeds"][0]
+    for (k, seed, p), s in zip(out["jobs"], out["series"]):
+        if p == p_show and seed == seed0:
             a.plot(s["equivalent_strain"], s["friction_angle"], lw=0.8, label=f"rho {rho_of[k]:.2f}")
     a.set_xlabel("equivalent strain")
     a.set_ylabel(f"mobilized friction angle, lateral stress {p_show:.3g} [deg]")
@@ -419,16 +564,43 @@ def plot(out: dict, path: str):
     fig.savefig(path, dpi=110)
 
 
-if __name__ == "__main__":
-    cfg = {**setup(), "verbose": True}
+def main(argv=None):
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir", nargs="?", default=".")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds 0 .. N-1 (full default 3, smoke 1)")
+    ap.add_argument("--n", type=int, default=None, help="grains per sample (full default 200, smoke 80)")
+    ap.add_argument(
+        "--pressures",
+        type=lambda t: tuple(float(x) for x in t.split(",")),
+        default=None,
+        help="comma-separated lateral stresses (full default: the thesis' 8.7 ... 696 kPa scaled, "
+        "10 ... 800)",
+    )
+    ap.add_argument("--axial-strain", type=float, default=None, help="full default 0.25, smoke 0.20")
+    ap.add_argument("--inertial-number", type=float, default=None, help="full default 2e-3, smoke 4e-3")
+    ap.add_argument("--workers", type=int, default=None, help="processes for the tests")
+    args = ap.parse_args(argv)
+    seeds = None if args.seeds is None else range(args.seeds)
+    cfg = setup(
+        seeds=seeds,
+        workers=args.workers,
+        n=args.n,
+        pressures=args.pressures,
+        axial_strain=args.axial_strain,
+        inertial_number=args.inertial_number,
+    )
+    cfg = {**cfg, "verbose": True}
     out = run(cfg)
+    os.makedirs(args.out_dir, exist_ok=True)
+    save(out, os.path.join(args.out_dir, "ch3_morphology_study.json"))
     print(table(out))
-    print("decreasing with rho:", out["decreasing"])
-    print("consolidations accepted as stalled (stall_checks):", out["stalled_consolidations"])
     print("most minus least regular:", {k: round(v, 4) for k, v in out["most_minus_least_regular"].items()})
-    print(f"phi_cs_drop (least minus most regular): {out['number']:.2f} deg")
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
-    d = sys.argv[1] if len(sys.argv) > 1 else "."
-    os.makedirs(d, exist_ok=True)
-    save(out, os.path.join(d, "ch3_morphology_study.json"))
-    plot(out, os.path.join(d, "ch3_morphology_study.png"))
+    plot(out, os.path.join(args.out_dir, "ch3_morphology_study.png"))
+    return out
+
+
+if __name__ == "__main__":
+    main()

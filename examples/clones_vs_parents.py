@@ -284,11 +284,21 @@ def run(cfg: dict | None = None, workers: int = 1) -> dict:
         sd = float(d.std(ddof=1)) if n > 1 else float("nan")
         spread = (lambda x: float(x.std(ddof=1))) if n > 1 else (lambda x: float("nan"))
         t = float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0 else float("nan")
+        if n > 1 and sd > 0:  # paired t test: the 95 % interval of the mean difference, its p-value
+            from scipy import stats as st
+
+            half = float(st.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+            ci = (float(d.mean()) - half, float(d.mean()) + half)
+            p_value = float(2.0 * st.t.sf(abs(t), n - 1))
+        else:
+            ci, p_value = (float("nan"), float("nan")), float("nan")
         stats[q] = {
             "parents": (float(a.mean()), spread(a)),
             "clones": (float(b.mean()), spread(b)),
             "difference": (float(d.mean()), sd),
             "t": t,
+            "ci95": ci,
+            "p_value": p_value,
             "n": n,
         }
     return {"config": cfg, "seeds": res, "stats": stats}
@@ -312,7 +322,14 @@ def summary(out: dict) -> str:
         (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["clones"], s["difference"]
         lines.append(
             f"{q}: parents {pm:.2f} +- {ps:.2f}, clones {cm:.2f} +- {cs:.2f}, "
-            f"clones - parents {dm:+.2f} +- {ds:.2f} deg (t = {s['t']:.2f}, {s['n']} seeds)"
+            f"clones - parents {dm:+.2f} +- {ds:.2f} deg, 95 % CI [{s['ci95'][0]:+.2f}, {s['ci95'][1]:+.2f}] "
+            f"(t = {s['t']:.2f}, p = {s['p_value']:.2g}, {s['n']} seeds)"
+        )
+    for kind in ("parents", "clones"):
+        n_pk = sum(r[kind]["peak_reached"] for r in out["seeds"])
+        n_cs = sum(r[kind]["cs_found"] for r in out["seeds"])
+        lines.append(
+            f"{kind}: peak passed in {n_pk} of {len(out['seeds'])} RVEs, critical state found in {n_cs}"
         )
     return "\n".join(lines)
 
@@ -322,5 +339,9 @@ if __name__ == "__main__":
     ap.add_argument("--dim", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--n-grains", type=int, default=None, help="grains per RVE (full default: 2D 400, 3D 64)")
     a = ap.parse_args()
-    print(summary(run(setup(dim=a.dim, seeds=range(a.seeds)), workers=a.workers)))
+    cfg = setup(dim=a.dim, seeds=range(a.seeds))
+    if a.n_grains is not None:
+        cfg["n_grains"] = a.n_grains
+    print(summary(run(cfg, workers=a.workers)))
