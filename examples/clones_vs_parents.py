@@ -340,8 +340,12 @@ if __name__ == "__main__":
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--n-grains", type=int, default=None, help="grains per RVE (full default: 2D 400, 3D 64)")
+    ap.add_argument("--axial-strain", type=float, default=None, help="full default 0.25 (2D), 0.20 (3D)")
     a = ap.parse_args()
     cfg = setup(dim=a.dim, seeds=range(a.seeds))
     if a.n_grains is not None:
         cfg["n_grains"] = a.n_grains
+    if a.axial_strain is not None:  # the same strain per increment as the full size
+        cfg["increments"] = max(1, round(cfg["increments"] * a.axial_strain / cfg["axial_strain"]))
+        cfg["axial_strain"] = a.axial_strain
     print(summary(run(cfg, workers=a.workers)))
