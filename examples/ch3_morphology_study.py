@@ -78,7 +78,7 @@ THESIS_IDEAL = {"rho": (0.2, 0.9), "lambda": (0.038, 0.025), "Gamma": (0.43, 0.3
 # (sphericity, roundness) targets across the chart, regularity 0.3 ... 1.0
 FULL_SHAPES = ((0.5, 0.1), (0.7, 0.3), (0.5, 0.7), (0.9, 0.5), (0.9, 0.9), (1.0, 1.0))
 SMOKE_SHAPES = ((0.5, 0.1), (1.0, 1.0))
-_BASE: dict = {}  # shape index -> (cell, snapshot at p_ref); filled before forking workers
+_BASE: dict = {}  # (shape index, seed) -> (cell, snapshot at p_ref), in the process that runs its tests
 
 
 def setup(smoke: bool | None = None, seeds=None, workers: int | None = None, **overrides) -> dict:
@@ -271,13 +271,26 @@ def _linear(x, y) -> dict:
 QUANTITIES = ("lambda", "Gamma", "e_100", "Phi_cs")
 
 
+def _sample(job) -> dict:
+    """One (shape, seed) sample: generate and consolidate it at p_ref, then every pressure's test
+    from that state (the unit of parallel work: the consolidated cell stays in its process)."""
+    k, seed, cfg = job
+    cons = prepare(cfg, k, _TEMPLATES[k], seed)
+    tests = [_one_test((k, seed, float(p), cfg)) for p in cfg["pressures"]]
+    del _BASE[(k, seed)]
+    return {"consolidation": cons, "tests": tests}
+
+
+_TEMPLATES: dict = {}  # shape index -> its GrainTemplate; filled before forking workers
+
+
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
     seeds = tuple(cfg["seeds"])
     shapes = []
     for k, (s_t, r_t) in enumerate(cfg["shapes"]):
         ls, tmpl, desc = grain(s_t, r_t, cfg["cells_across"])
-        cons = {seed: prepare(cfg, k, tmpl, seed) for seed in seeds}
+        _TEMPLATES[k] = tmpl
         shapes.append(
             {
                 "target": (s_t, r_t),
@@ -287,12 +300,17 @@ def run(cfg: dict) -> dict:
                 "aspect_ratio": desc.aspect_ratio,
                 "nodes": tmpl.n_nodes,
                 "levelset": ls,
-                "consolidation": cons,
+                "consolidation": {},
             }
         )
     t1 = time.perf_counter()
-    jobs = [(k, seed, float(p), cfg) for k in range(len(shapes)) for seed in seeds for p in cfg["pressures"]]
-    tests = D.parallel_map(_one_test, jobs, cfg["workers"])
+    units = [(k, seed, cfg) for k in range(len(shapes)) for seed in seeds]
+    done = D.parallel_map(_sample, units, cfg["workers"])
+    jobs, tests = [], []
+    for (k, seed, _), res in zip(units, done):
+        shapes[k]["consolidation"][seed] = res["consolidation"]
+        jobs += [(k, seed, float(p), cfg) for p in cfg["pressures"]]
+        tests += res["tests"]
     t2 = time.perf_counter()
     rows, points = [], []
     for k, sh in enumerate(shapes):
@@ -397,7 +415,7 @@ def run(cfg: dict) -> dict:
         "jobs": [(k, seed, p) for k, seed, p, _ in jobs],
         "levelsets": [shapes[i]["levelset"] for i in order],
         "config": cfg,
-        "seconds": {"shapes_and_consolidation": t1 - t0, "tests": t2 - t1, "total": t2 - t0},
+        "seconds": {"shapes": t1 - t0, "samples_and_tests": t2 - t1, "total": t2 - t0},
     }
 
 
@@ -610,6 +628,9 @@ def main(argv=None):
     )
     ap.add_argument("--axial-strain", type=float, default=None, help="full default 0.25, smoke 0.20")
     ap.add_argument("--inertial-number", type=float, default=None, help="full default 2e-3, smoke 4e-3")
+    ap.add_argument(
+        "--increments", type=int, default=None, help="recorded increments (full default 50, smoke 20)"
+    )
     ap.add_argument("--workers", type=int, default=None, help="processes for the tests")
     ap.add_argument(
         "--write", metavar="DOC", default=None, help="regenerate the block of DOC (docs/morphology.md)"
@@ -636,6 +657,7 @@ def main(argv=None):
         pressures=args.pressures,
         axial_strain=args.axial_strain,
         inertial_number=args.inertial_number,
+        increments=args.increments,
     )
     cfg = {**cfg, "verbose": True}
     out = run(cfg)
