@@ -341,8 +341,11 @@ if __name__ == "__main__":
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--n-grains", type=int, default=None, help="grains per RVE (full default: 2D 400, 3D 64)")
     ap.add_argument("--axial-strain", type=float, default=None, help="full default 0.25 (2D), 0.20 (3D)")
+    ap.add_argument("--inertial-number", type=float, default=None, help="full default 2e-3 (2D), 1e-3 (3D)")
     a = ap.parse_args()
     cfg = setup(dim=a.dim, seeds=range(a.seeds))
+    if a.inertial_number is not None:
+        cfg["inertial_number"] = a.inertial_number
     if a.n_grains is not None:
         cfg["n_grains"] = a.n_grains
     if a.axial_strain is not None:  # the same strain per increment as the full size
