@@ -13,7 +13,11 @@ script runs the smoke size at each seed and prints, per example, the numbers the
   ``seed`` = 0 .. N-1 (parents, clones and packing all change with it): per seed phi_peak, the
   friction angle after the first increment, the lateral-stress error.
 
-Run: ``python benchmarks/smoke_seed_scatter.py ch3 --seeds 6`` or ``... clones3d --seeds 4``.
+- ``ch3-json``: the ch3 smoke numbers of each seed read from a saved full run that contains the
+  smoke's configuration (no new run; see :func:`ch3_from_json`).
+
+Run: ``python benchmarks/smoke_seed_scatter.py ch3 --seeds 6``, ``... ch3-json --json
+RUN/ch3_morphology_study.json`` or ``... clones3d --seeds 4``.
 """
 
 from __future__ import annotations
@@ -56,6 +60,47 @@ def ch3(n_seeds: int):
     print(f"critical-state window found in {f} of {t} tests")
 
 
+def ch3_from_json(path: str):
+    """The smoke-size numbers of seeds 0 .. N-1 read from a saved full run of
+    ch3_morphology_study whose configuration contains the smoke's (80 grains, 20 % axial strain in
+    20 increments, inertial number 4e-3, the pressures 50 and 200 among its pressures): each test
+    starts from the sample's restored p_ref state, so the smoke's tests are these tests (checked:
+    seeds 0 and 1 of shape 0 at p = 50 give the smoke's numbers to the last digit)."""
+    import json
+    import math
+
+    from rve import diagnostics as D
+
+    mod = load_example("ch3_morphology_study")
+    smoke = mod.setup(smoke=True)
+    with open(path) as f:
+        out = json.load(f)
+    c = out["config"]
+    for key in ("n", "axial_strain", "increments", "inertial_number", "mu", "stiffness_ratio", "p_ref"):
+        assert c[key] == smoke[key], (key, c[key], smoke[key])
+    press = [float(p) for p in c["pressures"]]
+    idx = [press.index(p) for p in smoke["pressures"]]
+    rows = {(r["S_target"], r["R_target"]): r for r in out["rows"]}
+    least, most = (rows[tuple(sh)]["per_seed"] for sh in smoke["shapes"])
+
+    def smoke_numbers(o):
+        pcs = np.asarray(o["p_cs"])[idx]
+        ecs = np.asarray(o["e_cs"])[idx]
+        fit = D.fit_csl(pcs, ecs, mod.THESIS_P_REF)
+        e100 = fit["Gamma"] - fit["lambda"] * math.log10(mod.P_REF / mod.THESIS_P_REF)
+        return float(np.mean(np.asarray(o["phi_cs_each"])[idx])), e100
+
+    a = [smoke_numbers(o) for o in least]
+    b = [smoke_numbers(o) for o in most]
+    print(f"ch3_morphology_study smoke numbers from {path}, seeds {[o['seed'] for o in least]}")
+    _stats("phi_cs_drop [deg]", [x[0] - y[0] for x, y in zip(a, b)])
+    _stats("Phi_cs least regular [deg]", [x[0] for x in a])
+    _stats("Phi_cs disc [deg]", [y[0] for y in b])
+    _stats("e_100 least regular", [x[1] for x in a])
+    _stats("e_100 disc", [y[1] for y in b])
+    _stats("e_100 least regular - disc", [x[1] - y[1] for x, y in zip(a, b)])
+
+
 def clones3d(n_seeds: int):
     mod = load_example("rve_clones_3d")
     peak, first, lat, secs = [], [], [], []
@@ -82,7 +127,11 @@ def clones3d(n_seeds: int):
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("which", choices=("ch3", "clones3d"))
+    ap.add_argument("which", choices=("ch3", "ch3-json", "clones3d"))
     ap.add_argument("--seeds", type=int, default=6)
+    ap.add_argument("--json", help="ch3-json: a full run's ch3_morphology_study.json")
     a = ap.parse_args()
-    (ch3 if a.which == "ch3" else clones3d)(a.seeds)
+    if a.which == "ch3-json":
+        ch3_from_json(a.json)
+    else:
+        (ch3 if a.which == "ch3" else clones3d)(a.seeds)
