@@ -15,7 +15,7 @@ Here (idealized grains only; no scans of the real ones are at hand):
    Minkowski offset: prescribed S and R, exact signed distance); S, R and rho are then measured on
    the level set with :mod:`rve.grains` (Eq. 3.1, Cho et al.'s roundness) and those are the
    values plotted;
-2. one periodic 2D sample per shape (equivalent diameters uniform in 0.7-1.3, so discs do not
+2. one periodic 2D sample per shape and packing seed (equivalent diameters uniform in 0.7-1.3, so discs do not
    crystallize; the volumetric contact law of LS-DEM, k_n = k_t = 3000 p_ref / d, mu = 0.5) is
    generated and consolidated isotropically to p_ref = 100 with compaction friction 0.1 (stress
    within 2 %, unbalanced-force ratio below 0.1: angular grains at k_n / p = 3000 jitter about
@@ -32,18 +32,33 @@ Here (idealized grains only; no scans of the real ones are at hand):
    the CSL is fitted by :func:`rve.diagnostics.fit_csl`; Phi_cs of a shape is the mean over its
    pressures; Gamma is given at the thesis' reference (1.78 Pa scaled, 2.05e-3 scene units) and,
    better conditioned, as e_cs at p = 100 (``e_100``);
-5. lambda, Gamma and Phi_cs are fitted linearly against rho; the trend check is the sign of the
-   three slopes (and of the difference between the least and the most regular shape).
+5. each seed is its own sample of every shape (packing seeds ``seeds``); lambda, Gamma, e_100 and
+   Phi_cs of a shape are the means over its seeds with their seed standard deviation. Each is
+   fitted linearly against rho (``scipy.stats.linregress``) through every (shape, seed) sample
+   and through the shapes' seed means; the slope comes with its 95 % confidence interval
+   (``CONFIDENCE``) and the p-value of "slope = 0", and a trend counts as established when both
+   fits give p < 0.05 with one sign (the shape means carry each shape's own departure from a
+   line, which no number of seeds removes, so they are the stricter test).
 
 **The documented number**: ``phi_cs_drop``, Phi_cs of the least regular shape minus that of the
-most regular one (degrees; the thesis' idealized grains: about 27 - 16 = 11 over rho 0.2-0.9).
-Full size (6 shapes, 7 pressures, 200 grains, 25 % axial strain, 42 tests; 627 s on one core):
-phi_cs_drop = 15.6 degrees (32.5 at rho 0.31 -> 16.9 for the disc), and all three parameters
-decrease with rho (linear-fit slopes: lambda -0.021, Gamma -0.13, Phi_cs -23 degrees per unit
-rho; one re-consolidation accepted as stalled); the table is in docs/morphology.md. Smoke size
-(``FEMDEM_SMOKE=1``: the least and most regular shapes, 2 pressures, 80 grains, 20 % axial
-strain, about 16 s): 14.2 degrees when written; ``tests/examples/test_ch3_morphology_study.py``
-asserts SMOKE_RANGE. The smoke size does not resolve lambda (two pressures; its sign flips between seeds).
+most regular one (degrees; mean over the seeds; the thesis' idealized grains: about 27 - 16 = 11
+over rho 0.2-0.9). The run of docs/morphology.md (6 shapes x 3 seeds x the 5 pressures 50-800,
+80 grains, 20 % axial strain, inertial number 4e-3, 90 tests, 956 s in 2 processes on a loaded
+machine)::
+
+    python examples/ch3_morphology_study.py OUT --seeds 3 --n 80 --pressures 50,100,200,400,800 \
+        --axial-strain 0.2 --inertial-number 4e-3 --increments 20 --workers 2 --write docs/morphology.md
+
+gives phi_cs_drop = 13.8 +- 1.0 degrees (3 seeds), and lambda, Gamma and Phi_cs decrease with rho
+at 95 % confidence (e_cs at p = 100 does not); the tables are in docs/morphology.md. The default
+full size (``setup()``: 200 grains, the thesis' 7 pressures, 25 % at inertial number 2e-3, 3
+seeds, 126 tests) was not run on the current code: on the shared machine it would have taken
+hours. Smoke size (``FEMDEM_SMOKE=1``: the least and most regular shapes, the pressures 50 and
+200, 80 grains, 20 % axial strain, seed 0; about 16 s alone, 110 s on the loaded machine): 11.9
+degrees; over seeds 0-2 11.7 +- 1.6 (their tests are the full run's tests at those shapes and
+pressures: ``python benchmarks/smoke_seed_scatter.py ch3-json``), and
+``tests/examples/test_ch3_morphology_study.py`` asserts the smoke numbers within 4 sd of that
+scatter. The smoke size does not resolve lambda (two pressures; its sign flips between seeds).
 
 Run it: ``python examples/ch3_morphology_study.py [out_dir]`` (writes ch3_morphology_study.png
 and .json), or ``FEMDEM_SMOKE=1 python examples/ch3_morphology_study.py``.
@@ -70,7 +85,9 @@ from rve.geometry import GrainTemplate, pack_templates
 from rve.grains import chart_shape
 from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
 
-SMOKE_RANGE = (4.0, 40.0)  # phi_cs_drop [deg] at the smoke size (see the module docstring)
+# phi_cs_drop [deg] at the smoke size: mean +- 4 sd of seeds 0-2 (11.68 +- 1.59; the scatter is
+# printed by benchmarks/smoke_seed_scatter.py ch3-json; tests/examples/test_ch3_morphology_study.py)
+SMOKE_RANGE = (5.3, 18.0)
 P_REF = 100.0  # scene pressure that stands for 87 kPa
 THESIS_P_REF = 1.78e-3 * P_REF / 87.0  # the thesis' 1.78 Pa, scaled like the pressures
 # the thesis' idealized grains, Sec. 3.4: (rho, lambda, Gamma, Phi_cs) at the ends of its fits

@@ -1,11 +1,21 @@
 """The Chapter 3 morphology study (examples/ch3_morphology_study.py) at its smoke size.
 
 Two chart shapes, the least regular (S 0.5, R 0.1: an elongated angular hexagon) and the most
-regular (a disc), each brought to critical state at two pressures. The thesis' trend that could
-fail here: the critical-state friction angle drops as the regularity grows (Sec. 3.4: about
-27 -> 16 degrees over rho 0.2 -> 0.9 for idealized grains). Also: the measured descriptors sit
-where the chart put them, the critical state lines are finite, and the angular grains stay looser
-at critical state than the discs.
+regular (a disc), each sheared at the lateral stresses 50 and 200 from its consolidated state
+(80 grains, 20 % axial strain, seed 0). The thesis' trend that could fail here: the critical-state
+friction angle drops as the regularity grows (Sec. 3.4: about 27 -> 16 degrees over
+rho 0.2 -> 0.9 for idealized grains), and the angular grains stay looser than the discs.
+
+The bounds are the smoke size's own seed scatter, not picked: ``SCATTER`` holds mean and sample
+standard deviation over packing seeds 0-2 (``python benchmarks/smoke_seed_scatter.py ch3-json
+--json RUN/ch3_morphology_study.json`` on the full run of docs/morphology.md, which contains the
+smoke's configuration; its seeds 0 and 1 reproduce separate smoke runs to the last digit), and a
+number must lie within ``K`` standard deviations of its mean. The seed-to-seed differences are a
+sample's chaotic trajectory, the same scatter a change of the engine's arithmetic produces, so a
+correct change stays inside and a broken contact law or servo leaves it. The "Phi_cs" of the
+smoke size is the mean friction angle over the last quarter of the test: the critical-state window
+of ``summarize_test`` is found in few of its tests (the residual strength it reads is past the
+peak: the test asserts that).
 """
 
 import math
@@ -13,13 +23,33 @@ import math
 import numpy as np
 import pytest
 
+#: (mean, sample standard deviation) over packing seeds 0-2 at the smoke size (see the docstring)
+SCATTER = {
+    "phi_cs_drop": (11.68, 1.59),  # seeds 0-2: 11.87, 9.995, 13.16
+    "Phi_cs_least": (31.86, 2.65),  # 31.2, 29.61, 34.77
+    "Phi_cs_disc": (20.19, 1.24),  # 19.33, 19.61, 21.61
+    "e_100_least": (0.2582, 0.0192),  # 0.2755, 0.2614, 0.2375
+    "e_100_disc": (0.2273, 0.00582),  # 0.2206, 0.2315, 0.2297
+}
+K = 4.0  # half-width of a band in seed standard deviations (3 seeds: the sd itself is uncertain)
 
-def test_smoke_number_phi_cs_drops_with_regularity(example):
+
+def _within(name, value):
+    mean, sd = SCATTER[name]
+    assert abs(value - mean) <= K * sd, f"{name} = {value:.4g}, seeds 0-2: {mean:.4g} +- {sd:.3g} (K = {K})"
+
+
+def test_smoke_phi_cs_drops_with_regularity_within_the_seed_scatter(example):
     ex = example("ch3_morphology_study")
     out = ex.out
+    least, most = out["rows"]
+    _within("phi_cs_drop", out["number"])
+    _within("Phi_cs_least", least["Phi_cs"])
+    _within("Phi_cs_disc", most["Phi_cs"])
+    # the trend itself, by a margin: the drop's band (mean - K sd = 5.3 deg) stays above zero
+    assert out["number"] > 0.0 and out["decreasing"]["Phi_cs"]
     lo, hi = ex.module.SMOKE_RANGE
     assert lo <= out["number"] <= hi, out["number"]
-    assert out["decreasing"]["Phi_cs"]
 
 
 def test_shapes_are_where_the_chart_put_them(example):
@@ -30,14 +60,24 @@ def test_shapes_are_where_the_chart_put_them(example):
     assert least["rho"] < 0.35 and most["rho"] > 0.99
 
 
-def test_critical_state_lines_are_finite_and_physical(example):
+def test_angular_grains_stay_looser_at_critical_state(example):
     out = example("ch3_morphology_study").out
+    least, most = out["rows"]
+    _within("e_100_least", least["e_100"])
+    _within("e_100_disc", most["e_100"])
+    assert least["e_100"] > most["e_100"]  # at each of seeds 0-2 (by 0.055, 0.030, 0.008)
     for r in out["rows"]:
         assert math.isfinite(r["lambda"]) and math.isfinite(r["Gamma"])
-        # |lambda| small: two pressures and 80 grains resolve neither its sign nor the trend
-        # (the sample's e_cs fluctuates by about +/- 0.01; the full size is in docs/morphology.md)
-        assert abs(r["lambda"]) < 0.15
-        assert 0.1 < r["e_100"] < 0.5  # void ratio of a dense 2D packing at p = 100
-        assert np.all(r["p_cs"] > 0) and 5.0 < r["Phi_cs"] < 50.0
-    # the angular, elongated grains stay looser at critical state than the discs
-    assert out["rows"][0]["e_100"] > out["rows"][1]["e_100"]
+        # lambda is not asserted: two pressures and 80 grains do not resolve it (docs/morphology.md)
+
+
+def test_smoke_tests_pass_their_peak(example):
+    """The residual strength read as Phi_cs is past the peak: each test's friction angle peaks
+    before its last quarter and its last-quarter mean lies below the peak."""
+    out = example("ch3_morphology_study").out
+    for s in out["series"]:
+        phi = np.asarray(s["friction_angle"])
+        n = len(phi)
+        k = int(np.nanargmax(phi))
+        assert k < 0.75 * n, (k, n)
+        assert np.mean(phi[int(0.75 * n) :]) < phi[k]
