@@ -20,17 +20,26 @@ one case. Here, for each seed s:
    over the last quarter of the test; ``cs_found`` says which).
 
 Printed: per seed Phi_peak and Phi_cs of both RVEs; over the seeds the mean +- standard deviation
-of each, and of the paired difference clones - parents with its t statistic (the difference
-divided by its standard error): within the seed scatter when |t| < 2.
+of each, and of the paired difference clones - parents with its 95 % confidence interval, t
+statistic (the difference divided by its standard error) and two-sided p-value (paired t test):
+the clones' friction is the parents' within the seed scatter when the interval holds 0.
 
 **Sizes.** The smoke size (``FEMDEM_SMOKE=1``, or ``setup(smoke=True)``) is a test that the chain
 runs: 2D 60 grains to 12 % axial strain, 3D 32 grains to 3 %; at that size a 2D sample mostly
 passes its peak (7 of 8 RVEs of seeds 0-3) but does not reach a critical state, a 3D one does not
-pass its peak. The full size, which
-this session did not run (the DEM engine was being changed beside it):
+pass its peak. The default full size (2D 400 grains to 25 % at inertial number 2e-3, 3D 64 grains
+to 20 %) was not run: on the shared machine (load 10-15 on 2 cores) it would have taken hours.
+The runs of docs/morphology.md, the largest that fitted:
 
-    python examples/clones_vs_parents.py --dim 2 --seeds 5     # 400 grains, 25 % axial strain
-    python examples/clones_vs_parents.py --dim 3 --seeds 3     # 64 grains, 20 % axial strain
+    python examples/clones_vs_parents.py --dim 2 --seeds 5 --n-grains 200 --axial-strain 0.2 \
+        --inertial-number 4e-3                       # 2D: 200 grains, 40 parents / 40 clones
+    python examples/clones_vs_parents.py --dim 3 --seeds 3 --n-grains 32 --axial-strain 0.1
+                                                     # 3D: 32 grains, 24 parents, 10 %
+
+2D (5 seeds): Phi_peak parents 36.20 +- 1.06, clones 33.04 +- 2.57 deg, difference -3.16 +- 2.76
+(95 % CI -6.58 to +0.26, p = 0.062); Phi_cs parents 30.99 +- 0.76, clones 27.40 +- 2.38,
+difference -3.59 +- 2.89 (CI -7.18 to -0.00, p = 0.05). Every RVE passed its peak; the
+critical-state window was found in 2 of 5 of each kind.
 
 (``--workers N`` runs the seeds in N processes.)
 """
