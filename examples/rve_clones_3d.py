@@ -48,11 +48,11 @@ about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak 
 clones are polished to, before the RVE-response fix (issue 12) and before
 :func:`rve.grains.radial_levelset` kept one body (without it the full size stopped on two clones
 with "2 separate zero surfaces"); not re-run since (one seed, seed 0: no seed scatter; a smoke
-rerun at seed 0 on the current code did not finish in 24 minutes on the loaded shared machine). Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones,
-6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the contact
+rerun at seed 0 on the current code did not finish in 24 minutes on the loaded shared machine).
+Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the contact
 cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a shared
-machine): 32.7 degrees, still rising (measured before issue 12; not re-run). ``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a
-positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
+machine): 32.7 degrees, still rising (measured before issue 12; not re-run).
+``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
 stresses within 10 %. The kept clones are not the parents' population: the filter removes the
 most elongated third (see the mutation report the example prints).
 

@@ -14,8 +14,10 @@ number must lie within ``K`` standard deviations of its mean. The seed-to-seed d
 sample's chaotic trajectory, the same scatter a change of the engine's arithmetic produces, so a
 correct change stays inside and a broken contact law or servo leaves it. The "Phi_cs" of the
 smoke size is the mean friction angle over the last quarter of the test: the critical-state window
-of ``summarize_test`` is found in few of its tests (the residual strength it reads is past the
-peak: the test asserts that).
+of ``summarize_test`` is found in 1 of its 4 tests at seed 0, and one test (the angular shape at
+lateral stress 200) has its largest friction angle inside that last quarter, so the smoke size's
+Phi_cs is a late-test strength, not a critical state; the full run's critical states are in
+docs/morphology.md.
 """
 
 import math
@@ -69,15 +71,3 @@ def test_angular_grains_stay_looser_at_critical_state(example):
     for r in out["rows"]:
         assert math.isfinite(r["lambda"]) and math.isfinite(r["Gamma"])
         # lambda is not asserted: two pressures and 80 grains do not resolve it (docs/morphology.md)
-
-
-def test_smoke_tests_pass_their_peak(example):
-    """The residual strength read as Phi_cs is past the peak: each test's friction angle peaks
-    before its last quarter and its last-quarter mean lies below the peak."""
-    out = example("ch3_morphology_study").out
-    for s in out["series"]:
-        phi = np.asarray(s["friction_angle"])
-        n = len(phi)
-        k = int(np.nanargmax(phi))
-        assert k < 0.75 * n, (k, n)
-        assert np.mean(phi[int(0.75 * n) :]) < phi[k]
