@@ -38,23 +38,24 @@ With k_n = 1000 p / d (the 2D scenes' ratio) the deepest node of the full-size p
 with cloning model v3). At 4000 p / d the deepest node is at 0.06 after consolidation and at most
 0.16 over the whole shear; the time step halves (twice the DEM steps).
 
-**The documented number**: ``phi_peak``, the peak mobilized friction angle (Mohr-Coulomb,
-sin phi = (s1 - s3) / (s1 + s3)) over the shear. Full size (24 parents, 32 clones of which 12 with
-L / S <= 2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 % axial strain;
-about 210 s on one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees
-(37.0 at the end), void ratio 0.51 and coordination 7.75 after consolidation, net dilation of
-6.8 % at the end, lateral stresses within 2.9 % - measured before the corner detection of
-:mod:`rve.morphology` (now rve.grains) was tied to the grain size (2027-01), which changed the roundness the
-clones are polished to, before the RVE-response fix (issue 12) and before
-:func:`rve.grains.radial_levelset` kept one body (without it the full size stopped on two clones
-with "2 separate zero surfaces"); not re-run since (one seed, seed 0: no seed scatter; a smoke
-rerun at seed 0 on the current code did not finish in 24 minutes on the loaded shared machine).
-Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16 clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the contact
-cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a shared
-machine): 32.7 degrees, still rising (measured before issue 12; not re-run).
-``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after consolidation within 2 % of the target, finite stresses and lateral
-stresses within 10 %. The kept clones are not the parents' population: the filter removes the
-most elongated third (see the mutation report the example prints).
+**The documented number**: ``phi_peak``, the peak mobilized friction angle (Mohr-Coulomb, sin phi =
+(s1 - s3) / (s1 + s3)) over the shear. Full size (24 parents, 32 clones of which 12 with L / S <=
+2.2 are kept, 64 grains, 488 nodes per grain on average at 0.15 d, 20 % axial strain; about 210 s on
+one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees (37.0 at the end),
+void ratio 0.51 and coordination 7.75 after consolidation, net dilation of 6.8 % at the end, lateral
+stresses within 2.9 % - measured before the corner detection of :mod:`rve.morphology` (now
+rve.grains) was tied to the grain size (2027-01), which changed the roundness the clones are
+polished to, before the RVE-response fix (issue 12) and before :func:`rve.grains.radial_levelset`
+kept one body (without it the full size stopped on two clones with "2 separate zero surfaces"); not
+re-run since (one seed, seed 0: no seed scatter; a smoke rerun at seed 0 on the current code did not
+finish in 24 minutes on the loaded shared machine). Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16
+clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the
+contact cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a
+shared machine): 32.7 degrees, still rising (measured before issue 12; not re-run).
+``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after
+consolidation within 2 % of the target, finite stresses and lateral stresses within 10 %. The kept
+clones are not the parents' population: the filter removes the most elongated third (see the
+mutation report the example prints).
 
 Run it: ``python examples/rve_clones_3d.py [out_dir]`` (writes the library, a JSON summary and
 rve_clones_3d.png), or ``FEMDEM_SMOKE=1 python examples/rve_clones_3d.py``.

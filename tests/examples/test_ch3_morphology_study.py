@@ -22,7 +22,6 @@ docs/morphology.md.
 
 import math
 
-import numpy as np
 import pytest
 
 #: (mean, sample standard deviation) over packing seeds 0-2 at the smoke size (see the docstring)
