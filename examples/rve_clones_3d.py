@@ -51,7 +51,8 @@ re-run since (one seed, seed 0: no seed scatter; a smoke rerun at seed 0 on the 
 finish in 24 minutes on the loaded shared machine). Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16
 clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the
 contact cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a
-shared machine): 32.7 degrees, still rising (measured before issue 12; not re-run).
+shared machine): 32.7 degrees, still rising (main's commit 1d3f2fb reports the same number,
+32.670722510625936, on commit e9a96dd, after issue 12 and before the radial_levelset fix).
 ``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after
 consolidation within 2 % of the target, finite stresses and lateral stresses within 10 %. The kept
 clones are not the parents' population: the filter removes the most elongated third (see the
