@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = tuple(sorted(p.stem for p in (ROOT / "examples").glob("*.py") if not p.stem.startswith("fe2_")))
 
 #: setup() keywords besides smoke=True: the size the tests need where it is below the example's own
-SETUP = {"clones_vs_parents": {"dim": 2, "seeds": (1,)}}
+SETUP = {"clones_vs_parents": {"dim": 2, "seeds": (0,)}}
 
 
 def load_example(name: str):
