@@ -1,5 +1,7 @@
 """Seed scatter of the Chapter 3 / Chapter 4 examples at their smoke sizes: where the test bounds
-of tests/examples/test_ch3_morphology_study.py and tests/examples/test_rve_clones_3d.py come from.
+of tests/examples/test_ch3_morphology_study.py come from (``ch3-json``), and those that
+tests/examples/test_rve_clones_3d.py still lacks (``clones3d``: written for it, but its seed 0
+did not finish in 24 minutes on the loaded machine, so its 15-60 degree range is unchanged).
 
 A test of a smoke run asserts the run's number within a band; the band is the smoke size's own
 seed scatter (mean +- k standard deviations over seeds 0 .. N-1), not a range picked by eye. This
