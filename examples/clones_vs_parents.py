@@ -39,8 +39,10 @@ The runs of docs/morphology.md, the largest that fitted:
 2D (5 seeds): Phi_peak parents 36.20 +- 1.06, clones 33.04 +- 2.57 deg, difference -3.16 +- 2.76
 (95 % CI -6.58 to +0.26, p = 0.062); Phi_cs parents 30.99 +- 0.76, clones 27.40 +- 2.38,
 difference -3.59 +- 2.89 (CI -7.18 to -0.00, p = 0.05). Every RVE passed its peak; the
-critical-state window was found in 2 of 5 of each kind. 3D (3 seeds, 32 grains, 10 %): started
-but not finished within the session (9 CPU minutes in an hour on the loaded machine); not measured.
+critical-state window was found in 2 of 5 of each kind. 3D (3 seeds, 32 grains, 10 %): Phi_peak
+parents 43.37 +- 2.23, clones 38.98 +- 1.24, difference -4.38 +- 2.89 (CI -11.56 to +2.79,
+p = 0.12); Phi at the end (last quarter; no critical state, 2 of 3 parent RVEs not past their peak)
+parents 42.36 +- 1.94, clones 36.50 +- 2.03, difference -5.86 +- 3.72 (CI -15.11 to +3.39, p = 0.11).
 
 (``--workers N`` runs the seeds in N processes.)
 """
