@@ -521,6 +521,12 @@ class Cell:
         self.sim.load_state_arrays(d)
         self.strain = np.array(d["cell.strain"])
 
+    @property
+    def in_trial(self) -> bool:
+        """Whether a :meth:`trial` is pending (one since the last :meth:`commit` / :meth:`rollback`;
+        also after a trial that raised)."""
+        return self._in_trial
+
     def commit(self):
         self._committed = self.snapshot()
         self._in_trial = False

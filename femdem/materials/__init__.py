@@ -14,7 +14,7 @@ one) are imported only when a scene uses them::
 
     register("linear_elastic", LinearElastic)
 
-# The DEM adapter (femdem/materials/dem.py, class DEMModel) registers lazily once it exists, so
+# The DEM adapter (femdem/materials/dem/, class DEMModel) registers lazily once it exists, so
 # that importing femdem does not import the rve engine.
 if importlib.util.find_spec(__name__ + ".dem") is not None:  # pragma: no cover - until it exists
     register("dem", __name__ + ".dem:DEMModel")
@@ -98,7 +98,7 @@ def create(name: str, dim: int, n_points: int, params: dict,
 
 register("linear_elastic", LinearElastic)
 
-# The DEM adapter (femdem/materials/dem.py, class DEMModel) registers lazily once it exists, so
+# The DEM adapter (femdem/materials/dem/, class DEMModel) registers lazily once it exists, so
 # that importing femdem does not import the rve engine.
 if importlib.util.find_spec(__name__ + ".dem") is not None:  # pragma: no cover - until it exists
     register("dem", __name__ + ".dem:DEMModel")

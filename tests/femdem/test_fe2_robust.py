@@ -80,7 +80,7 @@ def _dem(**kw):
 
 def test_broyden_tangent_satisfies_the_secant_equation_and_rolls_back():
     m = _dem(tangent_update="broyden")
-    B0 = m._B_c[0].copy()
+    B0 = m.points[0].secant.B_c.copy()
     d1 = np.array([[2e-5, -5e-5, 1e-5]])
     d2 = np.array([[3e-5, -8e-5, -1e-5]])
     s1, t1 = m.update(d1)
@@ -89,27 +89,27 @@ def test_broyden_tangent_satisfies_the_secant_equation_and_rolls_back():
     # B_2 (d2 - d1) = s2 - s1 exactly (rank-1 secant update)
     np.testing.assert_allclose(t2[0] @ (d2 - d1)[0], (s2 - s1)[0], rtol=1e-9, atol=1e-9)
     # and B_1 d1 = s1 - s_committed
-    s_c = m._committed_resp[0].stress
+    s_c = m.points[0].committed.stress
     np.testing.assert_allclose(t1[0] @ d1[0], s1[0] - s_c, rtol=1e-9, atol=1e-9)
     m.rollback()
-    np.testing.assert_array_equal(m._B[0], B0)
+    np.testing.assert_array_equal(m.points[0].secant.B, B0)
     m.update(d1)
     m.commit()
     st = m.state_dict()
     m2 = _dem(tangent_update="broyden")
     m2.load_state_dict(st)
-    np.testing.assert_array_equal(m2._B_c[0], m._B_c[0])
+    np.testing.assert_array_equal(m2.points[0].secant.B_c, m.points[0].secant.B_c)
 
 
 def test_a_large_increment_is_applied_quasi_statically():
     m = _dem(max_inertial_number=1e-3)
-    small = m._steps_for(0, np.array([1e-7, 0, 0]))
-    big = m._steps_for(0, np.array([1e-2, 0, 0]))
+    small = m.points[0].steps_for(np.array([1e-7, 0, 0]), m.params["max_inertial_number"])
+    big = m.points[0].steps_for(np.array([1e-2, 0, 0]), m.params["max_inertial_number"])
     assert small == 30
     assert big > 10 * small
     # the bound itself: I = (de / (n dt)) d sqrt(rho / p) <= max_inertial_number
     sim = m.cells[0].sim
-    p = m._committed_resp[0].diagnostics["p"]
+    p = m.points[0].committed.diagnostics["p"]
     I = 1e-2 / (big * sim.dt) * 2 * np.mean(sim.radius) * np.sqrt(np.mean(sim.state.density) / p)
     assert I <= 1e-3 * (1 + 1e-12)
 

@@ -1,0 +1,171 @@
+"""The ``dem`` material-point model: one LS-DEM RVE (:class:`rve.cell.Cell`) per Gauss point.
+
+:class:`DEMModel` is the registry entry (``model = "dem"``; its Param schema is :mod:`.params`);
+it builds the region's cells and runs the FE² contract over its points. What one point keeps is
+in :mod:`.point`, the Broyden tangent in :mod:`.secant`, the adaptive predictor in
+:mod:`.adaptive`, the VTU snapshots in :mod:`.snapshots`, the checkpoint layout in :mod:`.state`,
+the RVE description (``rve`` table or flat keys) in :mod:`.rve_table`.
+
+``update(de)`` hands each point's strain since its committed state to its cell
+(:meth:`rve.cell.Cell.trial`: the cell rolls a pending trial back, bounds the rate by the
+inertial number and probes the tangent) and returns the homogenized stress (thesis Eq. 2.1) and
+the selected tangent; ``commit()`` keeps the trials, ``rollback()`` drops them. Every RVE is a
+deterministic function of its packing seed and the strain path, so results do not depend on the
+number of MPI ranks.
+
+Packings: ``variation = "none"`` consolidates one packing per rank (seed ``seed``) and copies it
+to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
+``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
+can also come from a file written by :meth:`rve.cell.Cell.save` (``packing_file``), or from a
+clone library (``grains = "library"``, ``library = path``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ...voigt import voigt_size
+from ..base import PointContext
+from . import state
+from .adaptive import AdaptivePredictor
+from .params import PARAMS, check_params
+from .point import PointRecord
+from .rve_table import rve_spec
+from .secant import BroydenSecant
+from .snapshots import SnapshotWriter
+
+__all__ = ["DEMModel"]
+
+
+class DEMModel:
+    """FE² material-point model backed by DEM RVEs (see module docstring)."""
+
+    PARAMS = PARAMS
+    check_params = staticmethod(check_params)
+
+    def __init__(self, dim: int, n_points: int, context: PointContext | None = None, **params):
+        from rve.cell import Cell
+
+        self.dim = int(dim)
+        self.n_points = int(n_points)
+        self.nv = voigt_size(self.dim)
+        self.params = dict(params)
+        self.context = context or PointContext.empty()
+        p = self.params
+        self.params.setdefault("rve", None)
+        self.spec = rve_spec(p, self.dim)
+        self.knobs = self.spec.knobs
+        t0 = time.perf_counter()
+        self.cells: list[Cell] = []
+        if self.n_points:
+            if p["packing_file"]:
+                base = Cell.load(p["packing_file"])
+                base.knobs = self.knobs
+                self.cells = [base.clone() for _ in range(self.n_points)]
+            elif p["variation"] == "none":
+                base = self._consolidated(p["seed"])
+                self.cells = [base.clone() for _ in range(self.n_points)]
+            else:
+                gids = np.asarray(self.context.global_ids, dtype=np.int64)
+                self.cells = [self._consolidated(p["seed"] + int(g)) for g in gids]
+        self.setup_seconds = time.perf_counter() - t0
+        for c in self.cells:
+            c.commit()
+        self.points = [PointRecord(c, self.nv) for c in self.cells]
+        self.dem_steps = 0
+        self.last_error = ""  # the last RVE failure (an OverlapError answered with NaN)
+        self.rve_updates = 0
+        self.tangent_updates = 0
+        self._commits = 0
+        self.predictor = AdaptivePredictor(p["adaptive_strain"], p["adaptive_friction_ratio"])
+        self._broyden = p["tangent_update"] == "broyden"
+        if self._broyden:
+            for pt in self.points:
+                pt.secant = BroydenSecant(pt.committed.tangent, pt.committed.stress, p["broyden_min_strain"])
+        self._snapshots = SnapshotWriter(
+            p["snapshot_points"], p["snapshot_every"], p["snapshot_dir"], self.context, self.n_points
+        )
+        if p["diagnostics"]:
+            from rve.diagnostics import DiagnosticsTracker
+
+            self._trackers = [DiagnosticsTracker(list(p["diagnostics"]), self.dim) for _ in self.cells]
+        else:
+            self._trackers = []
+
+    def _consolidated(self, seed: int):
+        from rve.scene.builder import build_cell
+
+        return build_cell(self.spec, seed)[0]
+
+    # -------------------------------------------------------------- contract
+    def update(self, strain_increment):
+        from rve.engine import OverlapError
+        from rve.neighbors import CellTooSmallError
+
+        de = np.asarray(strain_increment, dtype=float)
+        if de.shape != (self.n_points, self.nv):
+            raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
+        stress = np.empty((self.n_points, self.nv))
+        tangent = np.empty((self.n_points, self.nv, self.nv))
+        max_inertial = self.params["max_inertial_number"]
+        for k, pt in enumerate(self.points):
+            total = pt.pending + de[k]  # the strain the cell has not seen, from its committed state
+            pt.predicted = False
+            if not np.any(total):
+                pt.drop_trial()
+                r = pt.trial = pt.committed
+            elif self.predictor.applies(pt, total):
+                # advanced by the committed tangent; the cell sees the strain at its next DEM run
+                pt.predict(total)
+                stress[k], tangent[k] = self.predictor.predict(pt, total)
+                self.tangent_updates += 1
+                continue
+            else:
+                try:  # the cell rolls its pending trial back, bounds the rate, probes the tangent
+                    r = pt.run_trial(total, max_inertial)
+                except (OverlapError, CellTooSmallError) as err:
+                    # an iterate too large for the packing: a non-finite answer makes the solver
+                    # cut the step (the cell is restored by rollback)
+                    self.last_error = f"point {k}: {err}"
+                    stress[k] = np.nan
+                    tangent[k] = np.nan
+                    continue
+                self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
+                self.rve_updates += 1
+            stress[k] = r.stress
+            tangent[k] = r.tangent if r.tangent is not None else pt.committed_tangent()
+            if pt.secant is not None:
+                tangent[k] = pt.secant.update(total, stress[k])
+        return stress, tangent
+
+    def commit(self):
+        for pt in self.points:
+            pt.commit()
+        for t, cell in zip(self._trackers, self.cells):
+            t.evaluate(cell)
+        self._commits += 1
+        self._snapshots.write(self.cells, self._commits)
+
+    def rollback(self):
+        for pt in self.points:
+            pt.rollback()
+
+    def state_dict(self):
+        return state.state_dict(self.points, self.nv, self._broyden)
+
+    def load_state_dict(self, d):
+        state.load_state_dict(self.points, self.nv, self._broyden, d)
+
+    def diagnostics(self):
+        keys = ("void_ratio", "coordination", "friction_angle", "sliding_fraction", "p", "q")
+        out = {
+            ("rve_" + k): np.array([pt.committed.diagnostics[k] for pt in self.points], dtype=float)
+            for k in keys
+        }
+        out["rve_unbalanced"] = np.array([pt.committed.indicators["unbalanced_force"] for pt in self.points])
+        for t_idx, t in enumerate(self._trackers):
+            for name, v in getattr(t, "last", {}).items():
+                out.setdefault("rve_" + name, np.full(self.n_points, np.nan))[t_idx] = v
+        return out
