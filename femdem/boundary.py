@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._fenics import PETSc, fem, mesh, ufl
-from .meshing import locate_boundary_facets
-from .predicates import Geometry, side_predicate
+from .meshing import group_entities, locate_boundary_facets
+from .predicates import SIDES, Geometry, Predicate, side_predicate
 from .scene import COMPONENTS, BCSpec
 from .validate import SceneError
 
@@ -89,9 +89,14 @@ class Boundary:
             if s.is_dirichlet and s.nodes:
                 d = _Dirichlet(s, [])
                 for comp, val in s.values:
-                    Vc, _ = V.sub(comp).collapse()
-                    dofs = fem.locate_dofs_geometrical((V.sub(comp), Vc),
-                                                       lambda x: s.where(x, geo))[0]
+                    if s.where.kind == "group":   # the nodes of a physical group's entities
+                        edim, ents = group_entities(msh, s.where)
+                        msh.topology.create_connectivity(edim, msh.topology.dim)
+                        dofs = fem.locate_dofs_topological(V.sub(comp), edim, ents)
+                    else:
+                        Vc, _ = V.sub(comp).collapse()
+                        dofs = fem.locate_dofs_geometrical((V.sub(comp), Vc),
+                                                           lambda x: s.where(x, geo))[0]
                     self._check_nonempty(dofs, where, "nodes")
                     c = fem.Constant(msh, 0.0)
                     d.bcs.append(fem.dirichletbc(c, dofs, V.sub(comp)))
@@ -172,13 +177,15 @@ class Boundary:
 
 
 class ReactionProbe:
-    """Force and mean displacement of one named side, per component."""
+    """Force and mean displacement of one named side (or physical group of facets), per component."""
 
     def __init__(self, V, side: str, geo: Geometry):
         msh = V.mesh
         self.side = side
         fdim = msh.topology.dim - 1
-        facets = locate_boundary_facets(msh, side_predicate(side), geo)
+        pred = (side_predicate(side) if side in SIDES or side == "boundary"
+                else Predicate("group", {"name": side}))
+        facets = locate_boundary_facets(msh, pred, geo)
         dim = msh.geometry.dim
         self.components = COMPONENTS[:dim]
         self.weights = []

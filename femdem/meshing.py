@@ -1,7 +1,12 @@
 """Macroscale meshes: built-in rectangles/boxes or files.
 
 - XDMF files are read by DOLFINx (``io.XDMFFile.read_mesh``);
-- gmsh ``.msh`` and every other meshio format: rank 0 reads the file with meshio, the cells go to
+- a gmsh ``.msh`` with named physical groups: rank 0 reads it with gmsh, ``dolfinx.io.gmsh``
+  distributes the cells and the tags of the groups (cells, facets, lower entities). The groups
+  (:func:`mesh_groups`) select regions (:func:`cell_mask`), BC facets
+  (:func:`locate_boundary_facets`) and nodes (:func:`group_entities`). Every cell must be in
+  exactly one physical group of the mesh's dimension (a dolfinx.io.gmsh rule);
+- every other ``.msh`` and meshio format: rank 0 reads the file with meshio, the cells go to
   ``mesh.create_mesh`` (VTK -> DOLFINx vertex order) and DOLFINx partitions them.
   :func:`convert_to_xdmf` writes such a mesh as XDMF (via DOLFINx; meshio's own XDMF writer needs
   h5py, which cannot share a process with the HDF5 of the DOLFINx wheel).
@@ -14,15 +19,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import weakref
+
 import numpy as np
 
 from ._fenics import MPI, dolfinx, io, mesh, ufl
+from .groups import describe_groups, physical_groups
 from .predicates import Geometry, Predicate
 from .scene import MeshSpec
 from .validate import SceneError
 
 __all__ = ["build_mesh", "check_mesh", "bounding_geometry", "locate_boundary_facets", "convert_to_xdmf",
-           "read_meshio_arrays"]
+           "read_meshio_arrays", "MeshGroups", "mesh_groups", "group_entities", "cell_mask"]
 
 _CELL_TYPES = {"triangle": mesh.CellType.triangle, "quadrilateral": mesh.CellType.quadrilateral,
                "tetrahedron": mesh.CellType.tetrahedron, "hexahedron": mesh.CellType.hexahedron}
@@ -85,6 +93,99 @@ def _read_meshio(path: str, dim: int, comm):
     return mesh.create_mesh(comm, cells, domain, pts)
 
 
+class MeshGroups:
+    """The physical groups of a mesh read from gmsh: ``groups`` (name -> femdem.groups.PhysicalGroup)
+    and ``tags`` (entity dimension -> dolfinx MeshTags of that dimension, or None)."""
+
+    def __init__(self, groups: dict, tags: dict):
+        self.groups = dict(groups)
+        self.tags = dict(tags)
+
+    def entities(self, name: str) -> tuple[int, np.ndarray]:
+        """(dimension, local entity indices, sorted) of the group ``name`` on this rank."""
+        g = self.groups[name]
+        t = self.tags.get(g.dim)
+        if t is None:
+            return g.dim, np.zeros(0, dtype=np.int32)
+        return g.dim, np.sort(t.indices[t.values == g.tag]).astype(np.int32)
+
+
+#: the groups of each mesh read from a gmsh file (kept beside the DOLFINx mesh, dropped with it)
+_GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def mesh_groups(msh) -> MeshGroups | None:
+    """The physical groups of ``msh`` (None unless it was read from a gmsh file with named groups)."""
+    return _GROUPS.get(msh)
+
+
+def group_entities(msh, predicate: Predicate) -> tuple[int, np.ndarray]:
+    """(dimension, local indices) of the entities of a ``group`` predicate (collective-free)."""
+    groups = mesh_groups(msh)
+    name = predicate.params["name"]
+    if groups is None or name not in groups.groups:
+        known = describe_groups(groups.groups) if groups is not None else "none (not read from a gmsh file)"
+        raise SceneError(f"where = {{type = 'group', name = {name!r}}}: the mesh has no such physical group; "
+                         f"allowed: one of its groups: {known}")
+    return groups.entities(name)
+
+
+def cell_mask(msh, predicate: Predicate, geo: Geometry, cells: np.ndarray, midpoints: np.ndarray) -> np.ndarray:
+    """Boolean mask over ``cells`` (local indices, midpoints (n, 3)): the cells a region selects
+    (a group: its cells; any other predicate: evaluated at the midpoints)."""
+    if predicate.kind == "group":
+        _, ents = group_entities(msh, predicate)
+        return np.isin(np.asarray(cells), ents)
+    return np.asarray(predicate(np.asarray(midpoints).T, geo), dtype=bool)
+
+
+def _read_gmsh(path: str, dim: int, comm):
+    """A gmsh .msh with named physical groups, read by gmsh on rank 0 and distributed by
+    dolfinx.io.gmsh with its tags (collective). Returns the mesh (groups registered)."""
+    try:
+        import gmsh
+    except ImportError:
+        gmsh = None
+    if gmsh is None:
+        raise SceneError(f"mesh.path = {path!r}: a gmsh mesh with physical groups needs the `gmsh` Python "
+                         "package (pip install gmsh; make setup installs it)")
+    from dolfinx.io import gmsh as dgmsh
+
+    err = None
+    if comm.rank == 0:
+        try:
+            gmsh.initialize(interruptible=False)
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.model.add("femdem")
+            gmsh.merge(str(path))
+        except Exception as e:  # noqa: BLE001 - reported on every rank below
+            err = str(e).strip().splitlines()[-1][:160] if str(e).strip() else type(e).__name__
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        if comm.rank == 0 and gmsh.isInitialized():
+            gmsh.finalize()
+        raise SceneError(f"mesh.path = {path!r}: gmsh could not read it ({err}); allowed: a gmsh .msh file")
+    try:
+        data = dgmsh.model_to_mesh(gmsh.model, comm, 0, gdim=dim)
+    except (RuntimeError, KeyError, AssertionError) as e:
+        raise SceneError(f"mesh.path = {path!r}: DOLFINx could not build a mesh from its physical groups "
+                         f"({str(e).strip()[:160]}); allowed: a .msh whose every {dim}D cell is in exactly one "
+                         f"physical group of dimension {dim}, linear or higher-order Lagrange cells") from None
+    finally:
+        if comm.rank == 0 and gmsh.isInitialized():
+            gmsh.finalize()
+    msh = data.mesh
+    tdim = msh.topology.dim
+    tags = {tdim: data.cell_tags, tdim - 1: data.facet_tags}
+    if tdim >= 2:
+        tags[tdim - 2] = data.ridge_tags
+    if tdim >= 3:
+        tags[tdim - 3] = data.peak_tags
+    names = comm.bcast(physical_groups(path) if comm.rank == 0 else None, root=0)
+    _GROUPS[msh] = MeshGroups(names, tags)
+    return msh
+
+
 def convert_to_xdmf(path: str, dim: int, out: str | None = None, comm=MPI.COMM_WORLD) -> str:
     """Convert a meshio-readable mesh file to XDMF written by DOLFINx (collective).
 
@@ -118,7 +219,12 @@ def build_mesh(spec: MeshSpec, comm=MPI.COMM_WORLD):
                              f"{spec.xdmf_mesh_name!r} from it ({str(exc).strip().splitlines()[-1][:120]}); "
                              "allowed: an XDMF mesh file written by DOLFINx or meshio (mesh.xdmf_mesh_name "
                              "names the grid)") from None
-    else:  # gmsh .msh and every other meshio format
+    elif path.lower().endswith(".msh") and physical_groups(path):
+        msh = _read_gmsh(path, spec.dim, comm)
+        if msh.geometry.cmaps[0].degree != 1:
+            raise SceneError(f"mesh.path = {path!r}: cells of geometric degree {msh.geometry.cmaps[0].degree}; "
+                             "allowed: linear cells (gmsh Mesh.ElementOrder = 1)")
+    else:  # a .msh without named groups and every other meshio format
         msh = _read_meshio(path, spec.dim, comm)
     if msh.geometry.dim != spec.dim or msh.topology.dim != spec.dim:
         raise SceneError(f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
@@ -220,7 +326,14 @@ def bounding_geometry(msh, rel_tol: float) -> Geometry:
 
 
 def locate_boundary_facets(msh, predicate: Predicate, geo: Geometry) -> np.ndarray:
-    """Local indices of exterior facets all of whose vertices satisfy ``predicate``."""
+    """Local indices of exterior facets all of whose vertices satisfy ``predicate`` (a ``group``
+    predicate: the facets of that physical group)."""
     fdim = msh.topology.dim - 1
     msh.topology.create_connectivity(fdim, msh.topology.dim)
+    if predicate.kind == "group":
+        d, ents = group_entities(msh, predicate)
+        if d != fdim:
+            raise SceneError(f"where = {{type = 'group', name = {predicate.params['name']!r}}}: a {d}D group; "
+                             f"allowed: a group of {fdim}D facets")
+        return ents
     return mesh.locate_entities_boundary(msh, fdim, lambda x: predicate(x, geo)).astype(np.int32)

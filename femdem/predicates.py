@@ -25,6 +25,10 @@ all their vertices. Scene form (``where = {...}``):
 - ``{type = "halfspace", point = [...], normal = [...]}``       n.(x - p) >= 0
 - ``{type = "plane", point = [...], normal = [...]}``           |n.(x - p)| <= tol (facets)
 - ``{type = "side", name = "top"}``
+- ``{type = "group", name = "footing"}``  a physical group of a gmsh ``.msh`` mesh (see
+  :mod:`femdem.groups`): for regions a group of cells (the mesh's dimension), for boundary
+  conditions and reactions a group of facets (one dimension less), for ``nodes = true`` any lower
+  dimension. Selected by the mesh's tags, not by coordinates (no tolerance).
 """
 
 from __future__ import annotations
@@ -105,23 +109,61 @@ class Predicate:
         if self.kind == "ball":
             c = _pad3(p["center"])
             return np.linalg.norm(x - c[:, None], axis=0) <= p["radius"] + t
+        if self.kind == "group":
+            raise ValueError(f"the group predicate {p['name']!r} selects mesh entities by their tags "
+                             "(femdem.meshing.cell_mask / locate_boundary_facets), not points")
         raise ValueError(f"unknown predicate kind {self.kind!r}")  # pragma: no cover
 
     def describe(self) -> str:
         return self.kind if not self.params else f"{self.kind} {self.params}"
 
 
-PREDICATE_KINDS = ("all", "box", "band", "ball", "halfspace", "plane", "side")
+PREDICATE_KINDS = ("all", "box", "band", "ball", "halfspace", "plane", "side", "group")
+
+#: what a selection is for -> the allowed dimensions of a group (dim: the mesh's dimension)
+_GROUP_USES = {"cells": lambda d: (d,), "facets": lambda d: (d - 1,), "nodes": lambda d: tuple(range(d))}
+_USE_WORDS = {"cells": "cells", "facets": "boundary facets", "nodes": "nodes"}
 
 
 def side_predicate(name: str) -> Predicate:
     return Predicate("boundary") if name == "boundary" else Predicate("side", {"name": name})
 
 
-def parse_predicate(data, field_name: str, dim: int) -> Predicate:
-    """Validate a ``where = {...}`` table (see module docstring) for a mesh of dimension ``dim``."""
+def parse_group(field_name: str, name, dim: int, groups: dict | None, use: str,
+                mesh_path: str | None = None) -> dict:
+    """Check a physical-group name for ``use`` ("cells", "facets" or "nodes"); returns the
+    predicate's parameters. ``groups``: :func:`femdem.groups.physical_groups` of the mesh file."""
+    from .groups import describe_groups
+
+    dims = _GROUP_USES[use](dim)
+    fit = sorted(g.name for g in (groups or {}).values() if g.dim in dims)
+    where = f"mesh.path = {mesh_path!r}" if mesh_path else "the mesh"
+    if not groups:
+        raise fail(field_name, name, f"a physical group of the mesh, but {where} has no named physical groups "
+                   "(a group selection needs mesh.kind = 'file' with a gmsh .msh that names its groups)")
+    if not isinstance(name, str) or name not in groups or groups[name].dim not in dims:
+        what = f"{'/'.join(f'{d}D' for d in dims)} {_USE_WORDS[use]}"
+        got = (f"; {name!r} is a {groups[name].dim}D group" if isinstance(name, str) and name in groups else "")
+        raise fail(field_name, name, f"one of the physical groups of {what} in {where}: "
+                   f"{', '.join(map(repr, fit)) if fit else 'none'}{got} (the file's groups: "
+                   f"{describe_groups(groups)})")
+    g = groups[name]
+    return {"name": g.name, "dim": g.dim, "tag": g.tag}
+
+
+def parse_predicate(data, field_name: str, dim: int, groups: dict | None = None, use: str = "cells",
+                    mesh_path: str | None = None) -> Predicate:
+    """Validate a ``where = {...}`` table (see module docstring) for a mesh of dimension ``dim``.
+
+    ``groups`` (the mesh file's physical groups) and ``use`` ("cells", "facets", "nodes") check a
+    ``group`` selection; ``mesh_path`` names the file in its messages."""
     t = Table(data, field_name)
     kind = t.string("type", choices=PREDICATE_KINDS)
+    if kind == "group":
+        name = t.raw("name", kind="string", allowed="the name of a physical group of the mesh file")
+        prm = parse_group(t.field("name"), name, dim, groups, use, mesh_path)
+        t.done()
+        return Predicate("group", prm)
     if kind == "all":
         t.done()
         return Predicate("all")
@@ -160,4 +202,4 @@ def parse_side(field_name: str, value, dim: int, allow_boundary: bool = True) ->
     return value
 
 
-__all__ += ["sides_for", "parse_side", "PREDICATE_KINDS"]
+__all__ += ["sides_for", "parse_side", "parse_group", "PREDICATE_KINDS"]

@@ -15,17 +15,20 @@ Schema (defaults in parentheses; see ``scenes/fe2_*.toml`` for complete examples
                                       "quadrilateral", "hexahedron"; aliases tri, quad, tet, hex),
                                       diagonal ("right"; triangles: left, right, crossed,
                                       left/right, right/left)
-                       file: path (.xdmf read by DOLFINx; gmsh .msh or any other meshio format
-                             read by meshio on rank 0 and distributed by DOLFINx), dim (2 | 3,
-                             required), xdmf_mesh_name ("mesh")
+                       file: path (.xdmf read by DOLFINx; a gmsh .msh with named physical
+                             groups read by dolfinx.io.gmsh with its cell and facet tags; any other
+                             .msh or meshio format read by meshio on rank 0 and distributed by
+                             DOLFINx), dim (2 | 3, required), xdmf_mesh_name ("mesh")
                        tolerance (1e-8, relative to the bounding-box diagonal)
     [materials.NAME]   model = registered model name ("linear_elastic", ...); other keys are the
                        model's parameters, validated by the model's PARAMS schema
     [[regions]]        name, material (a [materials] key), where (predicate, see
                        femdem.predicates); a cell takes the first region whose predicate holds at
-                       its midpoint. Omitted: one region "all" (needs exactly one material).
+                       its midpoint (a `group` predicate: the cells of that physical group).
+                       Omitted: one region "all" (needs exactly one material).
     [[bcs]]            type = "displacement" | "platen" | "affine" | "pressure" | "traction";
-                       side (named side) or where (predicate on facet vertices);
+                       side (named side) or where (predicate on facet vertices, or a physical
+                       group of facets: where = {type = "group", name = "footing"});
                        schedule ("ramp" | "constant" | [[load_factor, multiplier], ...])
                        displacement: value = {x = .., y = .., z = ..} (components to prescribe),
                                      nodes (false; true: select dofs whose coordinates satisfy
@@ -55,7 +58,9 @@ from pathlib import Path
 from typing import Any
 
 from . import materials as _materials
-from .predicates import Predicate, parse_predicate, parse_side, side_axis, side_predicate, sides_for
+from .groups import physical_groups
+from .predicates import (SIDES, Predicate, parse_predicate, parse_side, side_axis, side_predicate,
+                         sides_for)
 from .validate import REQUIRED, SceneError, Table, check_matrix, check_vector, fail
 
 __all__ = ["Scene", "MeshSpec", "MaterialSpec", "RegionSpec", "BCSpec", "Schedule", "LoadSpec",
@@ -294,6 +299,10 @@ def _mesh(t: Table, base_dir: str) -> MeshSpec:
         full = path if os.path.isabs(path) else os.path.join(base_dir, path)
         if not os.path.isfile(full):
             raise fail(t.field("path"), path, f"an existing mesh file (looked for {full})")
+        try:
+            physical_groups(full)
+        except (OSError, ValueError) as e:
+            raise fail(t.field("path"), path, f"a gmsh .msh file whose physical groups can be read ({e})") from None
         t.done()
         return MeshSpec("file", dim, path=full, xdmf_mesh_name=name, tolerance=tol)
     dim = 2 if kind == "rectangle" else 3
@@ -340,7 +349,7 @@ def _component(fieldname: str, v: Any, dim: int) -> int:
     return COMPONENTS.index(v)
 
 
-def _bc(t: Table, dim: int, index: int) -> BCSpec:
+def _bc(t: Table, dim: int, index: int, groups: dict | None = None, mesh_path: str | None = None) -> BCSpec:
     kinds = ("displacement", "platen", "affine", "pressure", "traction")
     kind = t.string("type", choices=kinds)
     has_side, has_where = t.has("side"), t.has("where")
@@ -351,7 +360,9 @@ def _bc(t: Table, dim: int, index: int) -> BCSpec:
     side = None
     where = None
     if has_where:
-        where = parse_predicate(t.raw("where"), t.field("where"), dim)
+        # a group of facets (one dimension less than the mesh); any lower dimension with nodes = true
+        use = "nodes" if kind == "displacement" and t.data.get("nodes") is True else "facets"
+        where = parse_predicate(t.raw("where"), t.field("where"), dim, groups, use, mesh_path)
     else:
         side = t.custom("side", default_side if default_side else None,
                         lambda f, v: parse_side(f, v, dim))
@@ -477,7 +488,8 @@ def _solver(t: Table | None) -> SolverOptions:
                          popt, noise, stag, ls, lsmax, trust)
 
 
-def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:
+def _output(t: Table | None, name: str, dim: int, bcs: tuple, groups: dict | None = None,
+            mesh_path: str | None = None) -> OutputSpec:
     t = t if t is not None else Table({}, "output")
     d = t.string("dir", f"results/{name}")
     if not d.strip():
@@ -490,11 +502,20 @@ def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:
         if b.is_dirichlet and b.side not in (None, "boundary") and b.side not in dirichlet_sides:
             dirichlet_sides.append(b.side)
 
+    facet_groups = [g.name for g in (groups or {}).values() if g.dim == dim - 1 and g.name not in SIDES]
+
     def _sides(f, v):
         if not isinstance(v, list):
-            raise fail(f, v, f"a list of side names ({', '.join(sides_for(dim))})")
+            raise fail(f, v, f"a list of side names ({', '.join(sides_for(dim) + facet_groups)})")
         out = []
         for k, s in enumerate(v):
+            if isinstance(s, str) and s in facet_groups:
+                out.append(s)   # a physical group of facets (a footing, a wall)
+                continue
+            if facet_groups and s not in sides_for(dim):
+                raise fail(f"{f}[{k}]", s, f"one of {', '.join(map(repr, sides_for(dim)))} (named sides of the "
+                           f"{dim}D bounding box) or of the facet groups {', '.join(map(repr, facet_groups))} "
+                           f"of mesh.path = {mesh_path!r}")
             out.append(parse_side(f"{f}[{k}]", s, dim, allow_boundary=False))
         if len(set(out)) != len(out):
             raise fail(f, v, "distinct side names")
@@ -520,6 +541,11 @@ def _output(t: Table | None, name: str, dim: int, bcs: tuple) -> OutputSpec:
     if px is None and reactions:
         platens = [b.side for b in bcs if b.kind == "platen" and b.side in reactions and b.values[0][1] != 0]
         side = platens[0] if platens else reactions[0]
+        if side in facet_groups:
+            # a group (a footing): its displacement and force along the platen's component, as they are
+            comp = next((COMPONENTS[b.values[0][0]] for b in bcs if b.kind == "platen" and b.where is not None
+                         and b.where.kind == "group" and b.where.params["name"] == side), COMPONENTS[dim - 1])
+            px, py, side = f"u_{side}_{comp}", f"F_{side}_{comp}", None
     log_steps = t.boolean("log_steps", True)
     t.done()
     return OutputSpec(d, fields_, every, reactions, csv, plot and bool(reactions), px, py,
@@ -633,6 +659,7 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
 
     mesh_spec = _mesh(top.table("mesh"), base)
     dim = mesh_spec.dim
+    groups = physical_groups(mesh_spec.path) if mesh_spec.kind == "file" else {}
 
     mats_t = top.table("materials")
     materials: dict[str, MaterialSpec] = {}
@@ -659,7 +686,8 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
             if any(r.name == rname for r in regions):
                 raise fail(rt.field("name"), rname, "a region name not used before")
             mat = rt.string("material", choices=tuple(materials))
-            where = parse_predicate(rt.raw("where", {"type": "all"}), rt.field("where"), dim)
+            where = parse_predicate(rt.raw("where", {"type": "all"}), rt.field("where"), dim, groups, "cells",
+                                    mesh_spec.path)
             rt.done()
             regions.append(RegionSpec(rname, mat, where))
     else:
@@ -668,13 +696,13 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
                              f"({', '.join(materials)}) [[regions]] must say which goes where")
         regions.append(RegionSpec("all", next(iter(materials)), Predicate("all")))
 
-    bcs = tuple(_bc(bt, dim, k) for k, bt in enumerate(top.list_of_tables("bcs", [])))
+    bcs = tuple(_bc(bt, dim, k, groups, mesh_spec.path) for k, bt in enumerate(top.list_of_tables("bcs", [])))
     if not any(b.is_dirichlet for b in bcs):
         raise fail("bcs", [b.kind for b in bcs], "at least one displacement, platen or affine BC"
                    " (a pure traction problem has rigid-body modes)")
     load = _load(top.table("load", None))
     solver = _solver(top.table("solver", None))
-    output = _output(top.table("output", None), name, dim, bcs)
+    output = _output(top.table("output", None), name, dim, bcs, groups, mesh_spec.path)
     ckpt = _checkpoint(top.table("checkpoint", None))
     top.done()
     return Scene(name, desc, mesh_spec, materials, tuple(regions), bcs, load, solver, output,

@@ -65,7 +65,7 @@ from .io.checkpoint import CheckpointError, flatten_state, load_checkpoint, save
 from .io.collective import on_rank0
 from .io.restart import check_restart, physics_hash, scene_physics
 from .materials.base import PointContext, Region, check_response
-from .meshing import bounding_geometry, build_mesh
+from .meshing import bounding_geometry, build_mesh, cell_mask
 from .scene import Scene, SolverOptions, load_scene, scene_summary
 from .validate import SceneError
 from .voigt import voigt_size
@@ -262,7 +262,7 @@ class FE2Solver:
         owner = -np.ones(self.n_cells, dtype=np.int64)
         regions: list[Region] = []
         for k, rs in enumerate(self.scene.regions):
-            mask = np.asarray(rs.where(mids.T, self.geo), dtype=bool) & (owner < 0)
+            mask = cell_mask(msh, rs.where, self.geo, self.owned_cells, mids) & (owner < 0)
             owner[mask] = k
         missing = int(np.count_nonzero(owner < 0))
         missing_total = self.comm.allreduce(missing)
