@@ -66,14 +66,17 @@ _KINDS = {"bcs": "type", "path": "kind", "grains.templates": "shape", "mesh": "k
 #: defaults and allowed values that depend on the scene (not constants of the reader)
 OVERRIDES = {"scene.name": ("the file's stem", None), "rve.name": ("the file's stem (\"rve\" for a dict)", None),
              "output.dir": ("\"results/<name>\"", None), "regions[].material": (None, "a key of [materials]"),
-             "output.reactions": ("every side with a Dirichlet BC", "a list of side names"),
+             "output.reactions": ("every side with a Dirichlet BC", "a list of side names or of the mesh's "
+                                  "physical groups of facets"),
              "contact.law": ("\"linear\" (every grain an analytic disc / sphere), else \"volumetric\"", None),
              "packing.initial_solid_fraction": ("0.5 / 0.3 (2D / 3D discs, spheres), 0.3 / 0.15 otherwise", None),
              "path[].confining": ("packing.pressure", None), "contact.kn": ("from contact.stiffness_ratio", None),
              "contact.kt": ("= kn", None), "path[].axis": ("\"y\" in 2D, \"z\" in 3D", None),
              "bcs[].schedule": ("\"ramp\"", "\"ramp\", \"constant\" or [[load_factor, multiplier], ...] (load "
                                 "factors increasing)"),
-             "mesh.cells": (None, "dim integers >= 1"), "bcs[].gradient": (None, "a dim x dim list of numbers"),
+             "mesh.cells": (None, "dim integers >= 1"),
+             "mesh.path": (None, "a mesh file (kind = file): .xdmf; gmsh .msh (its named physical groups select "
+                           "regions and BCs: where = {type = \"group\", name = ...}); other meshio formats"), "bcs[].gradient": (None, "a dim x dim list of numbers"),
              "bcs[].component": ("the normal of `side`", "\"x\", \"y\" or \"z\" (required with `where`)"),
              "bcs[].side": (None, "a side name (left, right, bottom, top, back, front) or \"boundary\"; or `where`"),
              "bcs[].where": (None, "a predicate table {type = ...} (femdem/predicates.py); or `side`"),
@@ -197,6 +200,13 @@ def _fe2_variants():
     v("kind = rectangle / box", mesh={"kind": "box", "min": [0, 0, 0], "max": [1, 1, 1], "cells": [1, 1, 1]},
       bcs=[{"type": "affine", "gradient": [[0, 0, 0], [0, 0, 0], [0, 0, -1e-3]]}])
     v("kind = file", mesh={"kind": "file", "path": here, "dim": 2, "xdmf_mesh_name": "mesh"})
+    groups = os.path.join(ROOT, "tests", "bad_inputs", "groups.msh")   # a gmsh mesh with physical groups
+    v("kind = file", mesh={"kind": "file", "path": groups, "dim": 2},
+      regions=[{"name": "upper", "material": "m", "where": {"type": "group", "name": "upper"}},
+               {"name": "rest", "material": "m", "where": {"type": "all"}}],
+      bcs=[{"type": "platen", "where": {"type": "group", "name": "base"}, "component": "y", "displacement": 0.0},
+           {"type": "platen", "where": {"type": "group", "name": "lid"}, "component": "y", "displacement": -1e-3}],
+      output={"dir": "r", "reactions": ["lid", "base"]})
     return _Loader(__import__("femdem.validate", fromlist=["Table"]).Table, load_scene), out
 
 
