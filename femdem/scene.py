@@ -237,8 +237,9 @@ class OutputSpec:
         dir: output folder (relative to the working directory). Default "results/<scene.name>".
         fields: write XDMF fields (displacement, DG0 stress/strain and diagnostics). True.
         fields_every: write fields every N load steps (and at the last). 1.
-        reactions: named sides whose reaction force (all components) and mean displacement go
-            into the CSV. Default: every side with a Dirichlet BC.
+        reactions: named sides (or physical groups of facets of a gmsh mesh, e.g. a footing) whose
+            reaction force (all components) and mean displacement go into the CSV. Default: every
+            side with a Dirichlet BC.
         csv: write ``reactions.csv`` (rewritten after every step). True.
         plot: write ``reactions.png`` at the end. True.
         plot_x, plot_y: CSV columns plotted as they are. Default (neither given): the axial
