@@ -99,13 +99,14 @@ def setup(
         scene["checkpoint"]["every"] = 0
         scene["output"]["plot"] = False
     if final is not None:
-        n = scene["load"]["steps"] * final / scene["load"].get("final", 1.0)
-        if abs(n - round(n)) > 1e-9 or round(n) < 1:
+        # the scene's own load factors (computed as femdem.scene does) up to `final`
+        steps, last = scene["load"]["steps"], scene["load"].get("final", 1.0)
+        n = steps * final / last
+        if abs(n - round(n)) > 1e-6 or round(n) < 1:
             raise SystemExit(
-                f"--final {final}: expected a multiple of the scene's load step "
-                f"{scene['load'].get('final', 1.0) / scene['load']['steps']:g}"
+                f"--final {final}: expected a multiple of the scene's load step {last / steps:g}"
             )
-        scene["load"]["steps"], scene["load"]["final"] = int(round(n)), final
+        scene["load"] = {"factors": [last * k / steps for k in range(1, int(round(n)) + 1)]}
     scene["output"]["dir"] = out_dir
     scene["mesh"]["path"] = os.path.abspath(os.path.join(out_dir, "fe2_footing.msh"))
     return {
