@@ -293,8 +293,8 @@ def run(config: dict, progress: bool = True, restart: bool = False) -> dict:
         if scene["output"].get("plot", True):
             _plot(os.path.join(out_dir, "footing_curve.png"), out)
     comm.barrier()
-    if getattr(solver, "frames", None):
-        _write_shear_fields(os.path.join(out_dir, "shear_strain.xdmf"), solver, solver.frames)
+    frames = getattr(solver, "frames", None) or [(solver.step, solver.lam, solver._cell_fields()[1])]
+    _write_shear_fields(os.path.join(out_dir, "shear_strain.xdmf"), solver, frames)
     return out
 
 
