@@ -97,7 +97,10 @@ BAD = [
     ({"packing": {"pressure": 0}}, r"packing\.pressure = 0; allowed: a finite number > 0"),
     ({"packing": {"compaction_mu": "low"}}, r"packing\.compaction_mu = 'low'"),
     ({"packing": {"initial_solid_fraction": 0.9}}, r"packing\.initial_solid_fraction = 0\.9"),
-    ({"packing": {"aspect": [1, 2, 3]}}, r"packing\.aspect = \[1, 2, 3\]; allowed: a list of 2 positive"),
+    (
+        {"packing": {"aspect": [1, 2, 3]}},
+        r"packing\.aspect = \[1, 2, 3\]; allowed: a list of positive numbers of length 2",
+    ),
     ({"rve": {"mode": "box"}, "packing": {"shear_free": True}}, r"packing\.shear_free = True"),
     ({"cell": {"tangent": "secant"}}, r"cell\.tangent = 'secant'"),
     ({"cell": {"steps_per_increment": 0}}, r"cell\.steps_per_increment = 0; allowed: an integer >= 1"),
@@ -272,9 +275,20 @@ def test_hertz_discs_scene():
     from rve.packing import generate
     from rve.scene.builder import build_bank
 
-    sc = load_rve_scene({"grains": {"n": 4, "templates": [{"shape": "disc"}]},
-                         "packing": {"pressure": 50.0}, "contact": {"law": "hertz", "stiffness_ratio": 2000.0}})
+    sc = load_rve_scene(
+        {
+            "grains": {"n": 4, "templates": [{"shape": "disc"}]},
+            "packing": {"pressure": 50.0},
+            "contact": {"law": "hertz", "stiffness_ratio": 2000.0},
+        }
+    )
     assert sc.law.law == "hertz" and sc.law.kn == pytest.approx(2000.0 * 50.0)
-    cell = generate(build_bank(sc), sc.packing_spec(), sc.law, density=sc.density, mode=sc.mode,
-                    **{k: v for k, v in sc.engine.items() if v is not None})
+    cell = generate(
+        build_bank(sc),
+        sc.packing_spec(),
+        sc.law,
+        density=sc.density,
+        mode=sc.mode,
+        **{k: v for k, v in sc.engine.items() if v is not None},
+    )
     assert cell.sim.law.law == "hertz"
