@@ -20,17 +20,29 @@ one case. Here, for each seed s:
    over the last quarter of the test; ``cs_found`` says which).
 
 Printed: per seed Phi_peak and Phi_cs of both RVEs; over the seeds the mean +- standard deviation
-of each, and of the paired difference clones - parents with its t statistic (the difference
-divided by its standard error): within the seed scatter when |t| < 2.
+of each, and of the paired difference clones - parents with its 95 % confidence interval, t
+statistic (the difference divided by its standard error) and two-sided p-value (paired t test):
+the clones' friction is the parents' within the seed scatter when the interval holds 0.
 
 **Sizes.** The smoke size (``FEMDEM_SMOKE=1``, or ``setup(smoke=True)``) is a test that the chain
 runs: 2D 60 grains to 12 % axial strain, 3D 32 grains to 3 %; at that size a 2D sample mostly
 passes its peak (7 of 8 RVEs of seeds 0-3) but does not reach a critical state, a 3D one does not
-pass its peak. The full size, which
-this session did not run (the DEM engine was being changed beside it):
+pass its peak. The default full size (2D 400 grains to 25 % at inertial number 2e-3, 3D 64 grains
+to 20 %) was not run: on the shared machine (load 10-15 on 2 cores) it would have taken hours.
+The runs of docs/morphology.md, the largest that fitted:
 
-    python examples/clones_vs_parents.py --dim 2 --seeds 5     # 400 grains, 25 % axial strain
-    python examples/clones_vs_parents.py --dim 3 --seeds 3     # 64 grains, 20 % axial strain
+    python examples/clones_vs_parents.py --dim 2 --seeds 5 --n-grains 200 --axial-strain 0.2 \
+        --inertial-number 4e-3                       # 2D: 200 grains, 40 parents / 40 clones
+    python examples/clones_vs_parents.py --dim 3 --seeds 3 --n-grains 32 --axial-strain 0.1
+                                                     # 3D: 32 grains, 24 parents, 10 %
+
+2D (5 seeds): Phi_peak parents 36.20 +- 1.06, clones 33.04 +- 2.57 deg, difference -3.16 +- 2.76
+(95 % CI -6.58 to +0.26, p = 0.062); Phi_cs parents 30.99 +- 0.76, clones 27.40 +- 2.38,
+difference -3.59 +- 2.89 (CI -7.18 to -0.00, p = 0.05). Every RVE passed its peak; the
+critical-state window was found in 2 of 5 of each kind. 3D (3 seeds, 32 grains, 10 %): Phi_peak
+parents 43.37 +- 2.23, clones 38.98 +- 1.24, difference -4.38 +- 2.89 (CI -11.56 to +2.79,
+p = 0.12); Phi at the end (last quarter; no critical state, 2 of 3 parent RVEs not past their peak)
+parents 42.36 +- 1.94, clones 36.50 +- 2.03, difference -5.86 +- 3.72 (CI -15.11 to +3.39, p = 0.11).
 
 (``--workers N`` runs the seeds in N processes.)
 """
@@ -289,11 +301,21 @@ def run(cfg: dict | None = None, workers: int = 1) -> dict:
         sd = float(d.std(ddof=1)) if n > 1 else float("nan")
         spread = (lambda x: float(x.std(ddof=1))) if n > 1 else (lambda x: float("nan"))
         t = float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0 else float("nan")
+        if n > 1 and sd > 0:  # paired t test: the 95 % interval of the mean difference, its p-value
+            from scipy import stats as st
+
+            half = float(st.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+            ci = (float(d.mean()) - half, float(d.mean()) + half)
+            p_value = float(2.0 * st.t.sf(abs(t), n - 1))
+        else:
+            ci, p_value = (float("nan"), float("nan")), float("nan")
         stats[q] = {
             "parents": (float(a.mean()), spread(a)),
             "clones": (float(b.mean()), spread(b)),
             "difference": (float(d.mean()), sd),
             "t": t,
+            "ci95": ci,
+            "p_value": p_value,
             "n": n,
         }
     return {"config": cfg, "seeds": res, "stats": stats}
@@ -317,7 +339,14 @@ def summary(out: dict) -> str:
         (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["clones"], s["difference"]
         lines.append(
             f"{q}: parents {pm:.2f} +- {ps:.2f}, clones {cm:.2f} +- {cs:.2f}, "
-            f"clones - parents {dm:+.2f} +- {ds:.2f} deg (t = {s['t']:.2f}, {s['n']} seeds)"
+            f"clones - parents {dm:+.2f} +- {ds:.2f} deg, 95 % CI [{s['ci95'][0]:+.2f}, {s['ci95'][1]:+.2f}] "
+            f"(t = {s['t']:.2f}, p = {s['p_value']:.2g}, {s['n']} seeds)"
+        )
+    for kind in ("parents", "clones"):
+        n_pk = sum(r[kind]["peak_reached"] for r in out["seeds"])
+        n_cs = sum(r[kind]["cs_found"] for r in out["seeds"])
+        lines.append(
+            f"{kind}: peak passed in {n_pk} of {len(out['seeds'])} RVEs, critical state found in {n_cs}"
         )
     return "\n".join(lines)
 
@@ -327,5 +356,16 @@ if __name__ == "__main__":
     ap.add_argument("--dim", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--n-grains", type=int, default=None, help="grains per RVE (full default: 2D 400, 3D 64)")
+    ap.add_argument("--axial-strain", type=float, default=None, help="full default 0.25 (2D), 0.20 (3D)")
+    ap.add_argument("--inertial-number", type=float, default=None, help="full default 2e-3 (2D), 1e-3 (3D)")
     a = ap.parse_args()
-    print(summary(run(setup(dim=a.dim, seeds=range(a.seeds)), workers=a.workers)))
+    cfg = setup(dim=a.dim, seeds=range(a.seeds))
+    if a.inertial_number is not None:
+        cfg["inertial_number"] = a.inertial_number
+    if a.n_grains is not None:
+        cfg["n_grains"] = a.n_grains
+    if a.axial_strain is not None:  # the same strain per increment as the full size
+        cfg["increments"] = max(1, round(cfg["increments"] * a.axial_strain / cfg["axial_strain"]))
+        cfg["axial_strain"] = a.axial_strain
+    print(summary(run(cfg, workers=a.workers)))
