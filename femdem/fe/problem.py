@@ -31,7 +31,7 @@ from .._fenics import MPI, PETSc, fem, ufl
 from .. import materials as _materials
 from ..boundary import Boundary, check_bc_sizes
 from ..materials.base import PointContext, Region, check_response
-from ..meshing import bounding_geometry, build_mesh
+from ..meshing import bounding_geometry, build_mesh, cell_mask
 from ..scene import Scene, SolverOptions
 from ..validate import SceneError
 from ..voigt import voigt_size
@@ -162,7 +162,7 @@ class FE2Problem:
         owner = -np.ones(self.n_cells, dtype=np.int64)
         regions: list[Region] = []
         for k, rs in enumerate(self.scene.regions):
-            mask = np.asarray(rs.where(mids.T, self.geo), dtype=bool) & (owner < 0)
+            mask = cell_mask(msh, rs.where, self.geo, self.owned_cells, mids) & (owner < 0)
             owner[mask] = k
         missing = int(np.count_nonzero(owner < 0))
         missing_total = self.comm.allreduce(missing)
