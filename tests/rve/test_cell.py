@@ -132,11 +132,15 @@ def test_snapshot_restore_is_bit_identical(packed):
     cell, _ = packed
     snap = cell.snapshot()
     de = np.array([-1e-3, 5e-4, 2e-4])
+    pos0 = cell.sim.state.pos.copy()
     r1 = cell.deform(de, steps=100)
+    pos1 = cell.sim.state.pos.copy()
+    assert not np.array_equal(pos1, pos0)  # the increment moved the grains
     cell.restore(snap)
+    assert np.array_equal(cell.sim.state.pos, pos0)  # restore() put them back
     r2 = cell.deform(de, steps=100)
     assert np.array_equal(r1.stress, r2.stress)
-    assert np.array_equal(cell.sim.state.pos, cell.sim.state.pos)
+    assert np.array_equal(cell.sim.state.pos, pos1)  # and the second run ends where the first did
     cell.restore(snap)
 
 
@@ -174,36 +178,67 @@ def test_save_load_round_trip(packed, tmp_path):
     cell.restore(snap)
 
 
-def test_hill_mandel_work_equals_energy_change():
-    """Frictionless, undamped: sum of V sigma : D dt over the loading = change of E_el + E_kin."""
-    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.0)
-    spec = PackingSpec(n=50, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2, initial_solid_fraction=0.5)
-    cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
-    consolidate(cell, 50.0, compaction_mu=None)
-    sim = cell.sim
-    sim.local_damping = 0.0
-    e0 = sim.elastic_energy() + sim.kinetic_energy()
-    de = np.array([-2e-3, 1e-3, 1e-3])
-    n = 400
+def _power_integral(cell, de, n=400):
+    """Drive the cell by the constant velocity gradient that reaches the Voigt strain de in n
+    steps; returns (int V sigma : L dt by the trapezoid rule over every step, the change of
+    elastic + kinetic energy, V sigma at the start, V sigma at the end)."""
     from rve.homogenize import strain_to_tensor
 
-    L = strain_to_tensor(de, 2) / (n * sim.dt)
+    sim = cell.sim
+    dim = sim.state.dim
+    sim.compute_forces()
+    e0 = sim.elastic_energy() + sim.kinetic_energy()
+    vs0 = cell.volume() * cell.stress_tensor()
+    L = strain_to_tensor(de, dim) / (n * sim.dt)
     work = 0.0
     for _ in range(n):
         sim.cell.L = L
         sim.compute_forces()
-        sig = cell.stress_tensor()
-        V0 = cell.volume()
+        p0 = cell.volume() * np.sum(cell.stress_tensor() * L)
         sim.step()
-        sig1 = cell.stress_tensor()
-        work += 0.5 * (V0 * np.sum(sig * L) + cell.volume() * np.sum(sig1 * L)) * sim.dt
+        work += 0.5 * (p0 + cell.volume() * np.sum(cell.stress_tensor() * L)) * sim.dt
     sim.cell.L[:] = 0
     e1 = sim.elastic_energy() + sim.kinetic_energy()
-    macro = V0 * np.sum(cell.stress_tensor() * strain_to_tensor(de, 2))
-    assert work == pytest.approx(e1 - e0, rel=0.02)
-    assert abs(macro) > 0  # the macroscopic work is not trivially zero
-    # macroscopic sigma : de over the increment (average of the end points) is close to the work
-    assert work == pytest.approx(macro, rel=0.5)
+    return work, e1 - e0, vs0, cell.volume() * cell.stress_tensor()
+
+
+def test_hill_mandel_work_equals_energy_change():
+    """Frictionless, undamped: sum of V sigma : D dt over the loading = change of E_el + E_kin
+    (Hill-Mandel: the macroscopic power is the microscopic one). Exact in continuous time; what
+    remains is the leapfrog's O(dt^2) energy error: measured 2e-6 ... 1.3e-4 relative over packing
+    seeds 0-4 at this size, so 1e-3. (The end-point estimate V sigma_end : de is no Hill-Mandel
+    statement here: the undamped packing's stress oscillates during the increment and the
+    end points alone miss the work by 0.5-13 % over those seeds; the trapezoid of the end points
+    is checked on a lattice, where it is exact to the geometric nonlinearity, below.)"""
+    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.0)
+    spec = PackingSpec(n=50, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2, initial_solid_fraction=0.5)
+    cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
+    consolidate(cell, 50.0, compaction_mu=None)
+    cell.sim.local_damping = 0.0
+    work, de_energy, _, _ = _power_integral(cell, np.array([-2e-3, 1e-3, 1e-3]))
+    assert work > 1.0  # the loading did work (about 4.5 here)
+    assert work == pytest.approx(de_energy, rel=1e-3)
+
+
+@pytest.mark.parametrize("kind", ["hex", "fcc"])
+@pytest.mark.parametrize("size", [2e-3, 2e-4])
+def test_clapeyron_on_a_lattice_end_point_work(kind, size):
+    """A lattice of elastic springs (no slip, no dashpot) deforms affinely and stays at rest:
+    the stress is linear in the strain up to the geometric nonlinearity (the branches turn and
+    stretch, the volume changes: terms of relative size |de|), so the macroscopic work of the
+    increment is the trapezoid of its end points, 1/2 (V0 sigma0 + V1 sigma1) : de (Clapeyron),
+    to within |de| of the work; and the work is the elastic energy stored, as above. (Measured:
+    trapezoid 5e-4 / 1e-5 ... 6e-5 relative at |de| = 2e-3 / 2e-4; energy 4e-7.)"""
+    from rve.homogenize import strain_to_tensor
+
+    cell, _ = lattice_cell(kind, 1e5, 6e4, 1.0, squeeze=1e-3)
+    dim = cell.sim.state.dim
+    de = size * np.array([-1.0, 0.5, 0.5] if dim == 2 else [-1.0, 0.5, 0.5, 0.0, 0.0, 0.0])
+    work, de_energy, vs0, vs1 = _power_integral(cell, de)
+    trap = 0.5 * np.sum((vs0 + vs1) * strain_to_tensor(de, dim))
+    assert work == pytest.approx(de_energy, rel=1e-5)
+    assert abs(trap - work) <= size * abs(work)
+    assert cell.sim.kinetic_energy() < 1e-12 * work  # it stayed at rest: the response is quasi-static
 
 
 def test_box_mode_contact_stress_equals_wall_reactions():

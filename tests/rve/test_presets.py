@@ -1,10 +1,14 @@
 """Presets (rve.presets): contents, ordering, validation, and that every preset runs."""
 
+import json
+import os
+import re
 import warnings
 
 import numpy as np
 import pytest
 
+import rve.presets
 from rve import shapes
 from rve.cell import CellKnobs
 from rve.contact import ContactLaw
@@ -35,15 +39,42 @@ def test_presets_are_ordered_from_fast_to_accurate():
     assert [f["levelset_dtype"], a["levelset_dtype"]] == ["float32", "float64"]
 
 
+def _numbers(text):
+    return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", text)]
+
+
 def test_every_preset_states_its_measured_error_and_cost():
     """The notes are formatted from rve/preset_notes.json, which benchmarks/bench_tradeoffs.py
-    --write generates: rve/presets.py itself carries no measured number."""
+    --write generates: rve/presets.py itself carries no measured number. Every number a note
+    states is the json's (to the digits shown), and the json's numbers are consistent with how
+    the benchmark produced them: d peak = |mean peak of the preset - mean peak of the reference|
+    over the same packings (bench_tradeoffs.summarize), and the DEM steps are the preset's own
+    steps_per_increment times one common number of increments (no relaxation at any preset)."""
+    with open(os.path.join(os.path.dirname(rve.presets.__file__), "preset_notes.json")) as f:
+        notes = json.load(f)
+    ref = notes["reference"]
+    assert set(notes["presets"]) == set(NAMES)
+    increments = set()
     for name in NAMES:
-        note = PRESET_NOTES[name]
-        assert note["error"] and note["cost"], name
-        assert "deg" in note["error"] and "%" in note["error"]
-        assert "CPU" in note["cost"]
-        assert note["measured"].startswith("benchmarks/bench_tradeoffs.py --write, ")
+        r, note = notes["presets"][name], PRESET_NOTES[name]
+        assert _numbers(note["error"]) == [round(r["phi_peak"], 1), round(r["phi_peak_sd"], 1),
+                                           round(ref["phi_peak"], 1), round(ref["phi_peak_sd"], 1),
+                                           notes["n_seeds"], round(r["d_peak"], 1), round(r["d_res"], 1),
+                                           round(r["curve"], 1)], name
+        assert _numbers(note["cost"]) == [round(r["cpu"], 2), round(r["setup_cpu"], 2), 6,
+                                          round(ref["cpu"], 2), round(ref["setup_cpu"], 2), int(r["steps"]),
+                                          round(r["mem_kb"])], name
+        assert note["measured"] == f"{notes['generated_by']}, {notes['date']}"
+        assert notes["generated_by"] == "benchmarks/bench_tradeoffs.py --write"
+        assert r["d_peak"] == pytest.approx(abs(r["phi_peak"] - ref["phi_peak"]), abs=1e-12), name
+        assert not PRESETS[name]["relax"]
+        n_inc, rem = divmod(int(r["steps"]), PRESETS[name]["steps_per_increment"])
+        assert rem == 0, name
+        increments.add(n_inc)
+        assert r["phi_peak_sd"] >= 0 and r["cpu"] > 0 and r["setup_cpu"] > 0
+    assert len(increments) == 1  # the same loading for every preset
+    # the reference (bench_tradeoffs.REF: 400 steps per increment, no relaxation) over the same increments
+    assert ref["steps"] == 400 * increments.pop()
 
 
 def test_apply_preset_returns_a_copy_with_overrides():
