@@ -12,6 +12,18 @@ from rve.grains import chart_shape
 from known_shapes import ball, ellipse, ellipsoid_implicit, rounded_box
 
 
+def assert_roundness_measures_one(ls, atol):
+    """R = 1 of a disc / sphere as a measurement, not the no-corner convention: the detector at
+    its most sensitive (tolerance 0, min_excess 0) takes the discretization noise for corners,
+    and the radii it fits to them are r_in, so R reads 1 (measured: 0.9987 for the disc at 20
+    cells across r_in, 0.9994 for the sphere at 10); a curvature or circle fit off by a factor
+    would read R far from 1 here."""
+    c = G.corners(ls, tolerance=0.0, min_excess=0.0)
+    assert c.count > 0 and len(c.radii) > 0
+    np.testing.assert_allclose(c.radii / c.r_in, 1.0, atol=atol)
+    assert G.roundness(ls, tolerance=0.0, min_excess=0.0) == pytest.approx(1.0, abs=atol)
+
+
 def test_disc_known_values():
     ls = ball(1.0, 0.05)
     d = G.describe(ls)
@@ -20,7 +32,8 @@ def test_disc_known_values():
     # "corner" of radius r_in, Wadell's reading), so no stretch is sharper and R = 1
     c = G.corners(ls)
     assert c.min_radius / c.r_in == pytest.approx(1.0, abs=2e-3)
-    assert d.n_corners == 0 and d.roundness == 1.0
+    assert d.n_corners == 0 and d.roundness == 1.0  # the default detector finds no corner
+    assert_roundness_measures_one(ls, atol=3e-3)
     assert d.regularity == pytest.approx(1.0, abs=1e-3)
     assert d.aspect_ratio == pytest.approx(1.0, abs=2e-3)
     assert d.volume == pytest.approx(np.pi, rel=2e-3)
@@ -38,6 +51,7 @@ def test_sphere_known_values():
     c = G.corners(ls)  # measured: the largest principal curvature is 1 / r_in everywhere
     assert c.min_radius / c.r_in == pytest.approx(1.0, abs=5e-3)
     assert d.n_corners == 0 and d.roundness == 1.0
+    assert_roundness_measures_one(ls, atol=5e-3)
     assert d.volume == pytest.approx(4 / 3 * np.pi, rel=1e-2)
     assert d.surface_area == pytest.approx(4 * np.pi, rel=1e-2)
     assert d.radius_field.shape == (G.RadialMesh.thesis().size,) == (130,)
