@@ -305,3 +305,123 @@ def ellipse_pair_depth_integral(a, b, xi, ti, xj, tj, n_quad=200):
 
     xi, xj = np.asarray(xi, float), np.asarray(xj, float)
     return 0.5 * (one_way(xj, tj, xi, ti) - one_way(xi, ti, xj, tj))
+
+
+# ------------------------------------------------------------------------------------------------
+# Naive twins of the remaining numba kernels (issue 18): broad phase, level-set interpolation,
+# stress sum, rebuild criterion, step maps, rotations, node sampling, enclosing ball. Each is the
+# definition written out with no cell lists, offsets, unrolled corners or early exits; the tests
+# are tests/rve/engine/test_naive_twins.py and call the kernels through their public functions.
+# ------------------------------------------------------------------------------------------------
+
+
+def verlet_pairs(pos, radius, h, periodic, skin):
+    """Every (i < j, S) with |x_j + h S - x_i| < r_i + r_j + skin, S in {-1, 0, 1} along each
+    periodic axis (0 along a walled one): all pairs, all images, no bins."""
+    import itertools
+
+    pos, h = np.asarray(pos, float), np.asarray(h, float)
+    n, dim = pos.shape
+    shifts = [s for s in itertools.product((-1, 0, 1), repeat=dim) if all(p or c == 0 for p, c in zip(periodic, s))]
+    out = set()
+    for i in range(n):
+        for j in range(i + 1, n):
+            for s in shifts:
+                if np.linalg.norm(pos[j] + h @ np.array(s, float) - pos[i]) < radius[i] + radius[j] + skin:
+                    out.add((i, j, tuple(s) + (0,) * (3 - dim)))
+    return out
+
+
+def multilinear(phi, origin, g, p):
+    """phi and grad phi at p by (bi/tri)linear interpolation written as the weighted sum over the
+    2^dim corners of the grid cell holding p, weights prod_a (1 - t_a or t_a), the gradient the
+    derivative of those weights; outside the grid (1e30, 0)."""
+    import itertools
+
+    phi = np.asarray(phi, float)
+    dim = phi.ndim
+    x = (np.asarray(p, float) - np.asarray(origin, float)) / g
+    if np.any(x < 0) or np.any(x > np.array(phi.shape) - 1):
+        return 1.0e30, np.zeros(dim)
+    base = np.minimum(np.floor(x).astype(int), np.array(phi.shape) - 2)
+    t = x - base
+    val, grad = 0.0, np.zeros(dim)
+    for corner in itertools.product((0, 1), repeat=dim):
+        c = np.array(corner)
+        w = np.where(c == 1, t, 1 - t)
+        f = phi[tuple(base + c)]
+        val += f * np.prod(w)
+        for a in range(dim):
+            dw = np.prod(np.delete(w, a)) * (1.0 if c[a] else -1.0) / g
+            grad[a] += f * dw
+    return val, grad
+
+
+def branch_force_sum(pos, pi, pj, ps, h, force, nc):
+    """sum over the pairs in contact (nc > 0) of the outer product branch (x) force."""
+    dim = pos.shape[1]
+    acc = np.zeros((dim, dim))
+    for c in range(len(pi)):
+        if nc[c] > 0:
+            d = pos[pj[c]] + h @ ps[c, :dim] - pos[pi[c]]
+            acc += np.outer(d, force[c])
+    return acc
+
+
+def must_rebuild(pos, build_pos, h, build_h, skin, cutoff):
+    """The Verlet list's validity test: 2 x the largest displacement relative to the affine map
+    F = h h_build^-1, plus |F - I|_Frobenius x cutoff, exceeds the skin."""
+    F = np.asarray(h, float) @ np.linalg.inv(build_h)
+    rel = np.asarray(pos, float) - np.asarray(build_pos, float) @ F.T
+    return 2 * np.linalg.norm(rel, axis=1).max() + np.linalg.norm(F - np.eye(len(F))) * cutoff > skin
+
+
+def rotation_2d(angle):
+    return np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+
+def rotation_of_quaternion(q):
+    """Rodrigues: the rotation by 2 acos(q0) about (q1, q2, q3) / |(q1, q2, q3)|, scalar first."""
+    q = np.asarray(q, float) / np.linalg.norm(q)
+    s = np.linalg.norm(q[1:])
+    if s == 0:
+        return np.eye(3)
+    axis, angle = q[1:] / s, 2 * np.arctan2(s, q[0])
+    K = np.cross(np.eye(3), axis)
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def farthest_points(cand, n_vert, first, radius):
+    """Greedy farthest-point sampling: start at ``first``, then repeatedly pick, among rows
+    0..n_vert-1, the one with the largest distance to the nearest pick (the first such row on a
+    tie), until every row lies within ``radius`` of a pick (or no eligible row is left)."""
+    cand = np.asarray(cand, float)
+    picks = [first]
+    while True:
+        dist = np.min(np.linalg.norm(cand[:, None, :] - cand[picks][None, :, :], axis=2), axis=1)
+        if dist.max() <= radius or dist[:n_vert].max() <= 0.0:
+            return picks
+        picks.append(int(np.argmax(dist[:n_vert])))
+
+
+def min_ball_brute(pts):
+    """Smallest enclosing ball by exhaustion: the smallest among the balls through every 2 .. dim+1
+    points (the circumscribed ball of their affine hull) that contains all points."""
+    import itertools
+
+    pts = np.asarray(pts, float)
+    dim = pts.shape[1]
+    best = (None, np.inf)
+    for k in range(2, dim + 2):
+        for idx in itertools.combinations(range(len(pts)), k):
+            p = pts[list(idx)]
+            a = p[1:] - p[0]  # centre c = p0 + a^T y with |c - p_i| equal: (a a^T) y = |a|^2 / 2
+            try:
+                y = np.linalg.solve(a @ a.T, 0.5 * np.sum(a * a, axis=1))
+            except np.linalg.LinAlgError:
+                continue
+            c = p[0] + a.T @ y
+            r = np.linalg.norm(p[0] - c)
+            if r < best[1] and np.all(np.linalg.norm(pts - c, axis=1) <= r * (1 + 1e-12) + 1e-12):
+                best = (c, r)
+    return best
