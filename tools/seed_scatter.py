@@ -33,6 +33,7 @@ def seeds_of(text: str) -> list[int]:
 
 def main(argv=None) -> int:
     import numpy as np
+
     from example_runs import load_example
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

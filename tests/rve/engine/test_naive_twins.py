@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm as scipy_expm
 
-import naive
 from rve.engine.integrate import affine_maps, expm, quat_to_matrix, rotations_2d
 from rve.engine.neighbors import build_verlet
 from rve.engine.step import branch_force_sum, must_rebuild
 from rve.geometry import LevelSet
 from rve.geometry.nodes import _farthest_points
 from rve.grains import min_enclosing_ball
+
+import naive
 
 SEEDS = range(6)
 
