@@ -38,14 +38,23 @@ def test_check_vector():
     err(lambda: check_vector("v", "12"), "v = '12': expected a list of numbers")
     err(lambda: check_vector("v", [1, True]), "v = [1, True]: expected a list of numbers")
     err(lambda: check_vector("v", [1, math.nan]), "v = [1, nan]: expected a list of numbers (finite)")
-    err(lambda: check_vector("v", [math.inf], 1), "v = [inf]: expected a list of numbers of length 1 (finite)")
+    err(
+        lambda: check_vector("v", [math.inf], 1), "v = [inf]: expected a list of numbers of length 1 (finite)"
+    )
 
 
 def test_check_matrix():
     assert check_matrix("m", [[1, 2], (3, 4.5)], 2, 2) == [[1.0, 2.0], [3.0, 4.5]]
     want = "expected a 2 x 2 list of lists of finite numbers"
-    for bad in ([[1, 2]], [[1, 2], [3]], [[1, 2], [3, math.inf]], [[1, 2], "ab"], "ab", [[1, 2], [3, False]],
-                [[1, 2], [3, 4], [5, 6]]):
+    for bad in (
+        [[1, 2]],
+        [[1, 2], [3]],
+        [[1, 2], [3, math.inf]],
+        [[1, 2], "ab"],
+        "ab",
+        [[1, 2], [3, False]],
+        [[1, 2], [3, 4], [5, 6]],
+    ):
         err(lambda bad=bad: check_matrix("m", bad, 2, 2), f"m = {bad!r}: {want}")
 
 
@@ -73,7 +82,12 @@ def test_table_basics_and_unknown_keys():
         ({"minimum": 0.0, "exclusive_min": True}, [1e-300], [0.0, -1], "a finite number > 0.0"),
         ({"maximum": 1.0}, [1.0, -5], [1.0000001], "a finite number <= 1.0"),
         ({"maximum": 1.0, "exclusive_max": True}, [0.999], [1.0, 2], "a finite number < 1.0"),
-        ({"minimum": 0, "maximum": 1, "exclusive_min": True}, [0.5, 1], [0, 1.5], "a finite number > 0 and <= 1"),
+        (
+            {"minimum": 0, "maximum": 1, "exclusive_min": True},
+            [0.5, 1],
+            [0, 1.5],
+            "a finite number > 0 and <= 1",
+        ),
     ],
 )
 def test_number(kw, good, bad, want):
@@ -104,8 +118,10 @@ def test_integer_boolean_string():
     err(lambda: t.string("n", choices=["a", "b"]), "n = 3: expected a string, one of 'a', 'b'")
     err(lambda: t.string("s", choices=["a", "b"]), "s = 'abc': expected one of 'a', 'b'")
     assert t.string("al", choices=["new"], aliases={"old": "new"}) == "new"
-    err(lambda: t.string("s", choices=["new"], aliases={"old": "new", "x": "other", "new": "new"}),
-        "s = 'abc': expected one of 'new', 'old'")
+    err(
+        lambda: t.string("s", choices=["new"], aliases={"old": "new", "x": "other", "new": "new"}),
+        "s = 'abc': expected one of 'new', 'old'",
+    )
 
 
 def test_vector_table_list_of_tables_custom():
@@ -123,7 +139,10 @@ def test_vector_table_list_of_tables_custom():
     assert t.list_of_tables("noarr", None) == []
     assert [x.path for x in t.list_of_tables("noarr2", [{}])] == ["top.noarr2[0]"]
     err(lambda: t.list_of_tables("bad"), "top.bad = 3: expected an array of tables ([[...]] in TOML)")
-    err(lambda: Table({"arr": [1]}, "p").list_of_tables("arr"), "p.arr[0] = 1: expected a table (TOML [section] or inline {...})")
+    err(
+        lambda: Table({"arr": [1]}, "p").list_of_tables("arr"),
+        "p.arr[0] = 1: expected a table (TOML [section] or inline {...})",
+    )
     assert t.custom("c", 0, lambda f, v: (f, v * 2)) == ("top.c", 10)
     assert t.custom("noc", "d", lambda f, v: 1 / 0) == "d"
     t.done()

@@ -18,7 +18,14 @@ def test_sizes_pairs_labels_and_shear_factors():
     assert V.voigt_size(2) == 3 and V.voigt_size(3) == 6
     assert V.voigt_pairs(2) == ((0, 0), (1, 1), (0, 1))
     assert V.voigt_pairs(3) == ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
-    assert V.STRAIN_LABELS[2] == ("xx", "yy", "2xy") and V.STRESS_LABELS[3] == ("xx", "yy", "zz", "yz", "xz", "xy")
+    assert V.STRAIN_LABELS[2] == ("xx", "yy", "2xy") and V.STRESS_LABELS[3] == (
+        "xx",
+        "yy",
+        "zz",
+        "yz",
+        "xz",
+        "xy",
+    )
     np.testing.assert_array_equal(V.shear_factors(2), [1.0, 1.0, 2.0])
     np.testing.assert_array_equal(V.shear_factors(3), [1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
     for d in (1, 4, "2", None):
@@ -75,15 +82,20 @@ def test_tangent_is_the_derivative_in_voigt_strain(d):
     for _ in range(3):  # and it acts as Dv does
         e = sym(rng.normal(size=(d, d)))
         np.testing.assert_allclose(
-            V.stress_to_voigt(np.einsum("pijkl,kl->pij", c, e)), Dv @ V.strain_to_voigt(e), rtol=1e-12, atol=1e-12
+            V.stress_to_voigt(np.einsum("pijkl,kl->pij", c, e)),
+            Dv @ V.strain_to_voigt(e),
+            rtol=1e-12,
+            atol=1e-12,
         )
 
 
 @pytest.mark.parametrize("d", [2, 3])
 def test_isotropic_tangent_by_hand(d):
     lam, mu = 3.0, 2.0
-    I = np.eye(d)
-    C = lam * np.einsum("ij,kl->ijkl", I, I) + mu * (np.einsum("ik,jl->ijkl", I, I) + np.einsum("il,jk->ijkl", I, I))
+    eye = np.eye(d)
+    C = lam * np.einsum("ij,kl->ijkl", eye, eye) + mu * (
+        np.einsum("ik,jl->ijkl", eye, eye) + np.einsum("il,jk->ijkl", eye, eye)
+    )
     n = d * (d + 1) // 2
     ref = np.zeros((n, n))
     ref[:d, :d] = lam
@@ -96,16 +108,28 @@ def test_isotropic_tangent_by_hand(d):
 @pytest.mark.parametrize(
     "call,message",
     [
-        (lambda: V.strain_to_voigt(np.zeros((2, 3))), r"eps has shape \(2, 3\): expected \(\.\.\., d, d\) with d = 2 or 3"),
+        (
+            lambda: V.strain_to_voigt(np.zeros((2, 3))),
+            r"eps has shape \(2, 3\): expected \(\.\.\., d, d\) with d = 2 or 3",
+        ),
         (lambda: V.strain_to_voigt(np.zeros(3)), r"eps has shape \(3,\)"),
         (lambda: V.stress_to_voigt(np.zeros((4, 4))), r"sigma has shape \(4, 4\)"),
-        (lambda: V.voigt_to_strain(np.zeros(4)), r"strain has shape \(4,\): expected \(\.\.\., 3\) or \(\.\.\., 6\)"),
+        (
+            lambda: V.voigt_to_strain(np.zeros(4)),
+            r"strain has shape \(4,\): expected \(\.\.\., 3\) or \(\.\.\., 6\)",
+        ),
         (lambda: V.voigt_to_strain(np.float64(1.0)), r"strain has shape \(\)"),
         (lambda: V.voigt_to_stress(np.zeros((2, 5))), r"stress has shape \(2, 5\)"),
-        (lambda: V.tensor4_to_voigt(np.zeros((2, 2, 2))), r"tangent has shape \(2, 2, 2\): expected \(\.\.\., d, d, d, d\)"),
+        (
+            lambda: V.tensor4_to_voigt(np.zeros((2, 2, 2))),
+            r"tangent has shape \(2, 2, 2\): expected \(\.\.\., d, d, d, d\)",
+        ),
         (lambda: V.tensor4_to_voigt(np.zeros((2, 2, 2, 3))), r"tangent has shape \(2, 2, 2, 3\)"),
         (lambda: V.tensor4_to_voigt(np.zeros((4, 4, 4, 4))), r"tangent has shape \(4, 4, 4, 4\)"),
-        (lambda: V.voigt_to_tensor4(np.zeros((3, 6))), r"tangent has shape \(3, 6\): expected \(\.\.\., nv, nv\)"),
+        (
+            lambda: V.voigt_to_tensor4(np.zeros((3, 6))),
+            r"tangent has shape \(3, 6\): expected \(\.\.\., nv, nv\)",
+        ),
         (lambda: V.voigt_to_tensor4(np.zeros(3)), r"tangent has shape \(3,\)"),
         (lambda: V.voigt_to_tensor4(np.zeros((4, 4))), r"tangent has shape \(4, 4\)"),
     ],

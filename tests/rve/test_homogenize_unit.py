@@ -47,7 +47,9 @@ def test_contact_stress_is_eq_2_1_tension_positive():
     np.testing.assert_allclose(s, -np.array([[3.0, 2.0], [1.0, 8.0]]) / 2.0)
     assert np.all(np.diag(s) < 0)  # compressive contacts give negative normal stress
     np.testing.assert_array_equal(H.contact_stress(np.zeros((0, 3)), np.zeros((0, 3)), 1.0), np.zeros((3, 3)))
-    assert H.stress_asymmetry(s) == pytest.approx(np.sqrt(2 * 0.25**2) / np.linalg.norm([1.5, 0.75, 0.75, 4.0]))
+    assert H.stress_asymmetry(s) == pytest.approx(
+        np.sqrt(2 * 0.25**2) / np.linalg.norm([1.5, 0.75, 0.75, 4.0])
+    )
     assert H.stress_asymmetry(np.zeros((2, 2))) == 0.0
     assert H.stress_asymmetry(np.diag([1.0, 2.0])) == 0.0
 
@@ -60,8 +62,12 @@ def test_contact_tangent_of_the_hexagonal_lattice():
     n = np.column_stack([np.cos(ang), np.sin(ang)])
     D = H.contact_tangent(d * n, n, np.full(3, kn), np.full(3, kt), np.sqrt(3) / 2 * d * d)
     lam, mu = np.sqrt(3) / 4 * (kn - kt), np.sqrt(3) / 4 * (kn + kt)
-    np.testing.assert_allclose(D, [[lam + 2 * mu, lam, 0.0], [lam, lam + 2 * mu, 0.0], [0.0, 0.0, mu]], atol=1e-14)
-    np.testing.assert_array_equal(H.contact_tangent(np.zeros((0, 3)), np.zeros((0, 3)), [], [], 1.0), np.zeros((6, 6)))
+    np.testing.assert_allclose(
+        D, [[lam + 2 * mu, lam, 0.0], [lam, lam + 2 * mu, 0.0], [0.0, 0.0, mu]], atol=1e-14
+    )
+    np.testing.assert_array_equal(
+        H.contact_tangent(np.zeros((0, 3)), np.zeros((0, 3)), [], [], 1.0), np.zeros((6, 6))
+    )
 
 
 def test_contact_tangent_simple_cubic_and_definition():
@@ -109,6 +115,10 @@ def test_invariants_2d_by_hand():
     assert inv["friction_angle"] == pytest.approx(30.0)
     assert H.invariants(np.diag([100.0, 100.0]))["friction_angle"] == 0.0  # tension: no friction angle
     assert H.invariants(np.diag([-100.0, -100.0]))["friction_angle"] == pytest.approx(0.0, abs=1e-6)
+    zero = H.invariants(np.zeros((2, 2)))
+    assert zero["friction_angle"] == 0.0 and zero["p"] == 0.0 and zero["q"] == 0.0
+    # one principal stress in tension: (L1 - L2) / (L1 + L2) > 1 is read as 90 degrees
+    assert H.invariants(np.diag([-300.0, 100.0]))["friction_angle"] == 90.0
 
 
 def test_invariants_3d_by_hand():
@@ -123,4 +133,5 @@ def test_invariants_3d_by_hand():
     assert H.invariants(s)["q"] == pytest.approx(np.sqrt(1.5 * np.sum(dev * dev)))
     lam = np.sort(-np.linalg.eigvalsh(s))
     assert H.invariants(s)["friction_angle"] == pytest.approx(
-        np.degrees(np.arcsin((lam[-1] - lam[0]) / (lam[-1] + lam[0]))))
+        np.degrees(np.arcsin((lam[-1] - lam[0]) / (lam[-1] + lam[0])))
+    )

@@ -21,7 +21,14 @@ def test_fail_show_is_number():
     e = fail("a.b", 3, "an integer")
     assert isinstance(e, ValueError) and e.collective and str(e) == "a.b = 3; allowed: an integer"
     assert show("x" * 98) == repr("x" * 98) and show("x" * 99) == repr("x" * 99)[:97] + "..."
-    assert [is_number(v) for v in (1, 1.5, True, "1", None, math.nan)] == [True, True, False, False, False, True]
+    assert [is_number(v) for v in (1, 1.5, True, "1", None, math.nan)] == [
+        True,
+        True,
+        False,
+        False,
+        False,
+        True,
+    ]
 
 
 def test_reader_basics_and_unknown_keys():
@@ -85,18 +92,31 @@ def test_vector_and_points():
     assert t.vector("v", positive=True) == (1.0, 2.0)
     err(lambda: t.vector("v", length=3), "g.v = [1, 2]; allowed: a list of 3 finite numbers")
     err(lambda: t.vector("neg", positive=True), "g.neg = [1, -1]; allowed: a list of positive finite numbers")
-    err(lambda: t.vector("neg", length=2, positive=True), "g.neg = [1, -1]; allowed: a list of 2 positive finite numbers")
+    err(
+        lambda: t.vector("neg", length=2, positive=True),
+        "g.neg = [1, -1]; allowed: a list of 2 positive finite numbers",
+    )
     err(lambda: t.vector("t"), "g.t = (1, 2); allowed: a list of finite numbers")
     for bad in ([1, math.inf], [1, "a"], [True]):
-        err(lambda bad=bad: TableReader({"v": bad}, "g").vector("v"), f"g.v = {bad!r}; allowed: a list of finite numbers")
-    err(lambda: TableReader({"v": [0.0]}, "g").vector("v", positive=True),
-        "g.v = [0.0]; allowed: a list of positive finite numbers")
+        err(
+            lambda bad=bad: TableReader({"v": bad}, "g").vector("v"),
+            f"g.v = {bad!r}; allowed: a list of finite numbers",
+        )
+    err(
+        lambda: TableReader({"v": [0.0]}, "g").vector("v", positive=True),
+        "g.v = [0.0]; allowed: a list of positive finite numbers",
+    )
     assert t.vector("nov", default=(1.0,)) == (1.0,)
     assert t.points("p", 2, 2) == ((0.0, 1.0), (2.5, 3.0))
     want = "a list of >= 3 points, each a list of 2 finite numbers"
     err(lambda: t.points("p", 2, 3), f"g.p = [[0, 1], [2.5, 3]]; allowed: {want}")
-    for bad in ([[0, 1], [2, 3], [4]], [[0, 1], [2, 3], (4, 5)], [[0, 1], [2, 3], [4, math.nan]], "abc",
-                [[0, 1], [2, 3], [4, True]]):
+    for bad in (
+        [[0, 1], [2, 3], [4]],
+        [[0, 1], [2, 3], (4, 5)],
+        [[0, 1], [2, 3], [4, math.nan]],
+        "abc",
+        [[0, 1], [2, 3], [4, True]],
+    ):
         err(lambda bad=bad: TableReader({"p": bad}, "g").points("p", 2, 3), f"g.p = {bad!r}; allowed: {want}")
     err(lambda: TableReader({}, "g").points("p", 2, 3), "g.p is missing; allowed: it is required here")
 

@@ -95,7 +95,9 @@ def test_rates_and_moving_average():
     np.testing.assert_array_equal(rates([0.0, 1.0, 3.0], [0.0, 2.0, 8.0]), [np.nan, 2.0, 3.0])
     np.testing.assert_array_equal(moving_average([1.0, np.nan, 3.0, 5.0]), [1.0, 2.0, 4.0, 4.0])
     np.testing.assert_array_equal(moving_average([1.0, 2.0, 6.0], k=1), [1.0, 2.0, 6.0])
-    np.testing.assert_array_equal(moving_average([1.0, 2.0, 6.0, 7.0, 9.0], k=5), [3.0, 4.0, 5.0, 6.0, 22.0 / 3])
+    np.testing.assert_array_equal(
+        moving_average([1.0, 2.0, 6.0, 7.0, 9.0], k=5), [3.0, 4.0, 5.0, 6.0, 22.0 / 3]
+    )
     assert np.all(np.isnan(moving_average([np.nan, np.nan])))
 
 
@@ -119,8 +121,15 @@ def test_summarize_test_by_hand():
     p = np.linspace(100.0, 120.0, N)
     psi = np.array([0.0] * 8 + [3.0, 9.0, 6.0] + [0.0] * (N - 11))
     sliding = np.linspace(0.0, 19.0, N)
-    series = {"equivalent_strain": ES, "volumetric_strain": EV, "friction_angle": PHI, "void_ratio": void,
-              "p": p, "dilation_angle_micro": psi, "sliding_percentage": sliding}
+    series = {
+        "equivalent_strain": ES,
+        "volumetric_strain": EV,
+        "friction_angle": PHI,
+        "void_ratio": void,
+        "p": p,
+        "dilation_angle_micro": psi,
+        "sliding_percentage": sliding,
+    }
     s = summarize_test(series, knobs())
     assert s["phi_peak"] == 35.0 and s["strain_at_peak"] == ES[7]
     assert s["cs_found"] and s["strain_at_cs"] == ES[10]
@@ -134,14 +143,21 @@ def test_summarize_test_by_hand():
     assert not s2["cs_found"] and np.isnan(s2["strain_at_cs"])
     assert s2["e_cs"] == pytest.approx(void[15:].mean())
     assert summarize_test(series, knobs(cs_min_points=6), residual_fraction=0.5)["p_cs"] == pytest.approx(
-        p[10:].mean())
+        p[10:].mean()
+    )
     # without the micro dilation angle: the windowed macro one (0 outside the dilating stretch)
     bare = {k: series[k] for k in ("equivalent_strain", "volumetric_strain", "friction_angle")}
     s3 = summarize_test(bare, knobs())
     assert np.isnan(s3["psi_max"])  # its default window, 0.01, holds one sample of this grid
     es = 1e-3 * np.arange(200)
-    fine = {"equivalent_strain": es, "friction_angle": np.full(200, 30.0),
-            "volumetric_strain": 2 * np.sin(np.radians(-5.0)) * es + 2 * np.sin(np.radians(12.0)) * np.maximum(es - 0.1, 0)}
-    assert summarize_test(fine, knobs())["psi_max"] == pytest.approx(7.0, abs=0.1)  # asin(sin 12 - sin 5) = 7.0
+    fine = {
+        "equivalent_strain": es,
+        "friction_angle": np.full(200, 30.0),
+        "volumetric_strain": 2 * np.sin(np.radians(-5.0)) * es
+        + 2 * np.sin(np.radians(12.0)) * np.maximum(es - 0.1, 0),
+    }
+    assert summarize_test(fine, knobs())["psi_max"] == pytest.approx(
+        7.0, abs=0.1
+    )  # asin(sin 12 - sin 5) = 7.0
     assert np.isnan(s3["e_cs"]) and np.isnan(s3["p_cs"]) and "sliding_cs" not in s3
     assert np.isnan(summarize_test({**bare, "dilation_angle_micro": np.full(N, np.nan)}, knobs())["psi_max"])

@@ -38,7 +38,9 @@ def test_ellipse_descriptors(ell):
     np.testing.assert_allclose(d.principal_dimensions, [2 * A, 2 * B], rtol=3e-3)
     assert d.aspect_ratio == pytest.approx(B / A, rel=3e-3)
     assert abs(d.principal_axes[:, 0] @ [1.0, 0.0]) == pytest.approx(1.0, abs=1e-6)  # the long axis is x
-    assert d.inscribed_radius == pytest.approx(B, rel=2e-3) and d.circumscribed_radius == pytest.approx(A, rel=2e-3)
+    assert d.inscribed_radius == pytest.approx(B, rel=2e-3) and d.circumscribed_radius == pytest.approx(
+        A, rel=2e-3
+    )
     np.testing.assert_allclose(d.inscribed_center, 0.0, atol=0.02)
     np.testing.assert_allclose(d.circumscribed_center, 0.0, atol=2e-3)
     np.testing.assert_allclose(d.centroid, 0.0, atol=1e-9)
@@ -118,11 +120,14 @@ def test_ellipsoid_descriptors():
     assert d.equivalent_diameter == pytest.approx(2 * (a * b * c) ** (1 / 3), rel=5e-3)
     np.testing.assert_allclose(d.principal_dimensions, [2 * a, 2 * b, 2 * c], rtol=2e-2)
     assert d.aspect_ratio == pytest.approx(c / a, rel=3e-2)
-    assert d.inscribed_radius == pytest.approx(c, rel=2e-2) and d.circumscribed_radius == pytest.approx(a, rel=2e-2)
-    # the radius field in the principal frame: the long axis at (Phi = 0, Theta = pi / 2), the short at the poles
+    assert d.inscribed_radius == pytest.approx(c, rel=2e-2) and d.circumscribed_radius == pytest.approx(
+        a, rel=2e-2
+    )
+    # the radius field in the principal frame (longest axis first): the ellipsoid's polar radius
     u = mesh.directions()
-    np.testing.assert_allclose(d.radius_field, 1 / np.sqrt((u[:, 0] / a) ** 2 + (u[:, 1] / b) ** 2 + (u[:, 2] / c) ** 2),
-                               rtol=3e-2)
+    np.testing.assert_allclose(
+        d.radius_field, 1 / np.sqrt((u[:, 0] / a) ** 2 + (u[:, 1] / b) ** 2 + (u[:, 2] / c) ** 2), rtol=3e-2
+    )
     with pytest.raises(ValueError, match=r"mesh: .*; allowed: a RadialMesh with dim=3"):
         describe(ls, mesh=G.RadialMesh.default(2))
 

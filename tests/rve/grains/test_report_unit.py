@@ -16,19 +16,48 @@ from rve.grains.report import mutation_report, radius_spectrum
 def desc(ar=0.5, rd=0.5, d=1.0, vs=0.2, sph=0.7, field=None, mesh=None, dim=2):
     mesh = mesh or G.RadialMesh.default(dim)
     z = np.zeros(dim)
-    return Descriptors(dim=dim, volume=1.0, surface_area=1.0, volume_surface_ratio=vs, equivalent_diameter=d,
-                       centroid=z, principal_axes=np.eye(dim), principal_dimensions=np.ones(dim), aspect_ratio=ar,
-                       inscribed_radius=1.0, inscribed_center=z, circumscribed_radius=1.0, circumscribed_center=z,
-                       sphericity=sph, roundness=rd, regularity=0.5 * (sph + rd), corner_radii=np.zeros(0),
-                       corner_weights=np.zeros(0), n_corners=0,
-                       radius_field=np.ones(mesh.size) if field is None else field, mesh=mesh)
+    return Descriptors(
+        dim=dim,
+        volume=1.0,
+        surface_area=1.0,
+        volume_surface_ratio=vs,
+        equivalent_diameter=d,
+        centroid=z,
+        principal_axes=np.eye(dim),
+        principal_dimensions=np.ones(dim),
+        aspect_ratio=ar,
+        inscribed_radius=1.0,
+        inscribed_center=z,
+        circumscribed_radius=1.0,
+        circumscribed_center=z,
+        sphericity=sph,
+        roundness=rd,
+        regularity=0.5 * (sph + rd),
+        corner_radii=np.zeros(0),
+        corner_weights=np.zeros(0),
+        n_corners=0,
+        radius_field=np.ones(mesh.size) if field is None else field,
+        mesh=mesh,
+    )
 
 
-PAR = dict(ar=[0.4, 0.6, 0.8], rd=[0.3, 0.5, 0.55], d=[1.0, 2.0, 4.0], vs=[0.1, 0.2, 0.3], sph=[0.6, 0.7, 0.9])
-CLO = dict(ar=[0.5, 0.5, 0.7, 0.9], rd=[0.3, 0.6, 0.6, 0.7], d=[1.5, 2.0, 2.5, 5.0], vs=[0.2, 0.2, 0.2, 0.3],
-           sph=[0.6, 0.6, 0.8, 0.8])
-NAMES = {"ar": "aspect_ratio", "rd": "roundness", "d": "equivalent_diameter", "vs": "volume_surface_ratio",
-         "sph": "sphericity"}
+PAR = dict(
+    ar=[0.4, 0.6, 0.8], rd=[0.3, 0.5, 0.55], d=[1.0, 2.0, 4.0], vs=[0.1, 0.2, 0.3], sph=[0.6, 0.7, 0.9]
+)
+CLO = dict(
+    ar=[0.5, 0.5, 0.7, 0.9],
+    rd=[0.3, 0.6, 0.6, 0.7],
+    d=[1.5, 2.0, 2.5, 5.0],
+    vs=[0.2, 0.2, 0.2, 0.3],
+    sph=[0.6, 0.6, 0.8, 0.8],
+)
+NAMES = {
+    "ar": "aspect_ratio",
+    "rd": "roundness",
+    "d": "equivalent_diameter",
+    "vs": "volume_surface_ratio",
+    "sph": "sphericity",
+}
 
 
 def make(table, n):
@@ -44,7 +73,9 @@ def test_report_rows_by_hand():
         r = rep.rows[q]
         assert r["parent_mean"] == pytest.approx(a.mean()) and r["clone_mean"] == pytest.approx(b.mean())
         assert r["mean_error"] == pytest.approx(abs(b.mean() - a.mean()) / a.mean())
-        assert r["parent_std"] == pytest.approx(a.std(ddof=1)) and r["clone_std"] == pytest.approx(b.std(ddof=1))
+        assert r["parent_std"] == pytest.approx(a.std(ddof=1)) and r["clone_std"] == pytest.approx(
+            b.std(ddof=1)
+        )
         assert r["std_error"] == pytest.approx(abs(b.std(ddof=1) - a.std(ddof=1)) / a.std(ddof=1))
         # KS distance: the largest gap of the two empirical CDFs on the pooled values
         grid = np.concatenate([a, b])
@@ -73,10 +104,14 @@ def test_table_and_zero_spread():
     t = rep.table().splitlines()
     assert t[0] == "mutation report: 3 parents, 4 clones"
     r = rep.rows["aspect_ratio"]
-    assert t[2] == (f"{'aspect_ratio':<22}{r['parent_mean']:>12.4g}{r['clone_mean']:>12.4g}{100 * r['mean_error']:>8.2f}"
-                    f"{r['parent_std']:>12.4g}{r['clone_std']:>12.4g}{100 * r['std_error']:>8.2f}"
-                    f"{r['ks']:>7.3f}{r['ks_pvalue']:>7.3f}")
-    assert t[-2].startswith("Cu = D60/D10: parents 2.000, clones 1.455 (27.27 %); Cc = D30^2/(D10 D60): parents 0.889")
+    assert t[2] == (
+        f"{'aspect_ratio':<22}{r['parent_mean']:>12.4g}{r['clone_mean']:>12.4g}{100 * r['mean_error']:>8.2f}"
+        f"{r['parent_std']:>12.4g}{r['clone_std']:>12.4g}{100 * r['std_error']:>8.2f}"
+        f"{r['ks']:>7.3f}{r['ks_pvalue']:>7.3f}"
+    )
+    assert t[-2].startswith(
+        "Cu = D60/D10: parents 2.000, clones 1.455 (27.27 %); Cc = D30^2/(D10 D60): parents 0.889"
+    )
     assert t[-1].startswith("radius-field power per degree 1..8, error %: ")
     same = [desc(ar=0.5), desc(ar=0.5)]
     rep2 = mutation_report(same, [desc(ar=0.6), desc(ar=0.4)], quantities=("aspect_ratio",))
@@ -102,11 +137,15 @@ def test_spectrum_2d_single_modes():
         ref = np.zeros(8)
         ref[k - 1] = e * e / 2
         np.testing.assert_allclose(p, ref, atol=1e-15)
-    two = radius_spectrum([desc(field=1 + 0.1 * np.cos(2 * th), mesh=mesh), desc(field=np.ones(mesh.size), mesh=mesh)],
-                          degrees=3)
+    two = radius_spectrum(
+        [desc(field=1 + 0.1 * np.cos(2 * th), mesh=mesh), desc(field=np.ones(mesh.size), mesh=mesh)],
+        degrees=3,
+    )
     np.testing.assert_allclose(two, [0.0, 0.005 / 2, 0.0], atol=1e-15)  # the mean over the grains
     small = G.RadialMesh(2, 8)
-    with pytest.raises(ValueError, match=r"degrees: 4 needs a polar mesh of >= 9 angles; allowed: degrees <= 3"):
+    with pytest.raises(
+        ValueError, match=r"degrees: 4 needs a polar mesh of >= 9 angles; allowed: degrees <= 3"
+    ):
         radius_spectrum([desc(field=np.ones(8), mesh=small)], degrees=4)
     assert radius_spectrum([desc(field=np.ones(8), mesh=small)], degrees=3).shape == (3,)
     with pytest.raises(ValueError, match="descriptors: empty"):
