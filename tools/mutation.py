@@ -44,11 +44,24 @@ MODULES = {
     "report": ("rve/grains/report.py", ["tests/rve/grains/test_report_unit.py"]),
     "femdem-validate": ("femdem/validate.py", ["tests/femdem/test_validate_unit.py"]),
     "rve-validation": ("rve/util/validation.py", ["tests/rve/test_validation_unit.py"]),
+    "newton": ("femdem/newton.py", ["tests/femdem/test_newton_decisions.py"]),
 }
 
 #: modules scored on some of their functions only (the rest needs DOLFINx objects; the FE² tests
 #: exercise it): key -> function names
-ONLY = {}
+ONLY = {
+    "newton": [
+        "tolerances",
+        "best_residual",
+        "trailing_growth",
+        "on_failure",
+        "after_iterate",
+        "first_increment",
+        "next_load",
+        "after_attempt",
+        "Tolerances.ratio",
+    ]
+}
 
 #: numba kernel modules: line coverage only (mutmut cannot mutate through @njit), JIT disabled
 KERNELS = {
@@ -77,9 +90,12 @@ def scratch_copy(dest):
 
 
 def mutmut_config(source, tests):
+    """Both packages copied whole into mutmut's tree (so that every import resolves there), the one
+    module mutated."""
     return (
         "\n[tool.mutmut]\n"
-        f"source_paths = [{json.dumps(source)}]\n"
+        'source_paths = ["femdem", "rve"]\n'
+        f"only_mutate = [{json.dumps(source)}]\n"
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}\n"
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:xdist"]\n'
     )

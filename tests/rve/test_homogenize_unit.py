@@ -51,6 +51,11 @@ def test_contact_stress_is_eq_2_1_tension_positive():
         np.sqrt(2 * 0.25**2) / np.linalg.norm([1.5, 0.75, 0.75, 4.0])
     )
     assert H.stress_asymmetry(np.zeros((2, 2))) == 0.0
+    # one contact, and stresses far below 1 (no unit is special)
+    np.testing.assert_allclose(
+        H.contact_stress(branch[:1], force[:1], 2.0), -np.array([[3.0, 2.0], [0.0, 0.0]]) / 2.0
+    )
+    assert H.stress_asymmetry(1e-3 * s) == pytest.approx(H.stress_asymmetry(s), rel=1e-12)
     assert H.stress_asymmetry(np.diag([1.0, 2.0])) == 0.0
 
 
@@ -115,6 +120,8 @@ def test_invariants_2d_by_hand():
     assert inv["friction_angle"] == pytest.approx(30.0)
     assert H.invariants(np.diag([100.0, 100.0]))["friction_angle"] == 0.0  # tension: no friction angle
     assert H.invariants(np.diag([-100.0, -100.0]))["friction_angle"] == pytest.approx(0.0, abs=1e-6)
+    small = H.invariants(1e-3 * s)  # the same state at a thousandth of the stress: the same angle
+    assert small["friction_angle"] == pytest.approx(30.0) and small["p"] == pytest.approx(0.2)
     zero = H.invariants(np.zeros((2, 2)))
     assert zero["friction_angle"] == 0.0 and zero["p"] == 0.0 and zero["q"] == 0.0
     # one principal stress in tension: (L1 - L2) / (L1 + L2) > 1 is read as 90 degrees
