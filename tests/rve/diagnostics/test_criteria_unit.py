@@ -77,6 +77,9 @@ def test_critical_state_onset_by_hand():
     assert detect_critical_state(ES[:5], 30 + 1.01 * drift * ES[:5], EV[:5], knobs(), after_peak=False) == -1
     assert detect_critical_state(ES[:5], PHI[:5], 0.05 * ES[:5], knobs(), after_peak=False) == 0
     assert detect_critical_state(ES[:5], PHI[:5], -0.0501 * ES[:5], knobs(), after_peak=False) == -1
+    # the windows are spans of strain, not absolute strains: a test starting at eps_s = 0.5 is the same
+    assert detect_critical_state(ES + 0.5, PHI, EV, knobs()) == 10
+    assert detect_critical_state(ES[:4] + 0.5, PHI[:4], EV[:4], knobs(), after_peak=False) == -1
 
 
 def test_critical_state_default_knobs_and_window_start():
@@ -114,6 +117,9 @@ def test_dilation_series_is_the_angle_of_a_linear_dilation():
     np.testing.assert_allclose(out2[12:], -20.0, rtol=1e-12)
     assert np.all(np.isnan(dilation_series(ES, ev, window=0.5 * STEP)))
     np.testing.assert_allclose(dilation_series(ES, 4.0 * ES, window=W), 90.0)  # clipped: sin psi = 1
+    np.testing.assert_allclose(dilation_series(ES, -4.0 * ES, window=W), -90.0)  # and at -1
+    # samples at one strain (a window with no strain span): no slope, NaN
+    assert np.all(np.isnan(dilation_series(np.zeros(5), np.arange(5.0), window=W)))
 
 
 def test_summarize_test_by_hand():
@@ -138,6 +144,15 @@ def test_summarize_test_by_hand():
     assert s["psi_max"] == pytest.approx(6.0)  # 3-point average (3 + 9 + 6) / 3 at sample 9
     assert summarize_test(series, knobs(), smooth=1)["psi_max"] == 9.0
     assert s["sliding_cs"] == pytest.approx(sliding[10:].mean()) and s["sliding_max"] == 19.0
+    # a test at critical state from its first sample (no peak): the onset is sample 0
+    flat = {
+        "equivalent_strain": ES,
+        "volumetric_strain": np.zeros(N),
+        "friction_angle": np.full(N, 30.0),
+        "void_ratio": void,
+    }
+    s0 = summarize_test(flat, knobs())
+    assert s0["cs_found"] and s0["strain_at_cs"] == 0.0 and s0["e_cs"] == pytest.approx(void.mean())
     # no critical state: the residual is the mean over the last quarter, floor(0.75 N) on
     s2 = summarize_test(series, knobs(cs_min_points=6))
     assert not s2["cs_found"] and np.isnan(s2["strain_at_cs"])
