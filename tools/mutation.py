@@ -285,13 +285,26 @@ def main(argv=None):
                     f,
                     indent=1,
                 )
-        row["coverage"] = line_coverage(src, tests)
+        if "coverage" not in row:
+            row["coverage"] = line_coverage(src, tests)
+            if os.path.exists(cache):
+                with open(cache) as f:
+                    saved = json.load(f)
+                with open(cache, "w") as f:
+                    json.dump({**saved, "coverage": row["coverage"]}, f, indent=1)
         rows.append(row)
     if not a.modules:
-        for src, tests in KERNELS.values():
-            rows.append(
-                {"source": src, "tests": tests, "killed": None, "coverage": line_coverage(src, tests, False)}
-            )
+        for key, (src, tests) in KERNELS.items():
+            cache = os.path.join(CACHE, f"{key.split()[0]}-kernel.json")
+            if a.cached and os.path.exists(cache):
+                with open(cache) as f:
+                    cov = json.load(f)["coverage"]
+            else:
+                cov = line_coverage(src, tests, False)
+                os.makedirs(CACHE, exist_ok=True)
+                with open(cache, "w") as f:
+                    json.dump({"coverage": cov, "date": time.strftime("%Y-%m-%d %H:%M")}, f)
+            rows.append({"source": src, "tests": tests, "killed": None, "coverage": cov})
     text = table(rows)
     head = (
         f"Measured {time.strftime('%Y-%m-%d')} by `python tools/mutation.py` (mutmut, each module against "
