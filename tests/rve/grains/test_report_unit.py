@@ -175,3 +175,82 @@ def test_spectrum_3d_spherical_harmonics():
     coarse = G.RadialMesh(3, 8, 4)
     with pytest.raises(ValueError, match=r"degrees: 8 needs >= 81 mesh directions"):
         radius_spectrum([desc(field=np.ones(coarse.size), mesh=coarse, dim=3)])
+
+
+def test_table_lines_and_spectrum_block_exactly():
+    """The header, the gradation line and the spectrum line, character for character; the spectrum
+    block holds the two mean spectra and their relative error, NaN where the parents' power is 0."""
+    mesh = G.RadialMesh.default(2)
+    th = 2 * np.pi * np.arange(mesh.size) / mesh.size
+    par = [desc(d=1.0 + i, field=1 + 0.1 * np.cos(2 * th), mesh=mesh) for i in range(3)]
+    clo = [
+        desc(d=1.5 + i, field=1 + 0.05 * np.cos(2 * th) + 0.02 * np.cos(3 * th), mesh=mesh) for i in range(3)
+    ]
+    rep = mutation_report(par, clo)
+    sp, sc = rep.spectrum["parents"], rep.spectrum["clones"]
+    np.testing.assert_allclose(sp[:3], [0.0, 0.005, 0.0], atol=1e-15)
+    np.testing.assert_allclose(sc[:3], [0.0, 0.00125, 0.0002], atol=1e-15)
+    assert rep.spectrum["error"][1] == pytest.approx(0.75)
+    round_parents = [desc(d=1.0 + i, mesh=mesh) for i in range(3)]  # r = 0 exactly: no power anywhere
+    assert np.all(np.isnan(mutation_report(round_parents, clo).spectrum["error"]))
+    lines = rep.table().splitlines()
+    assert lines[1] == (
+        f"{'quantity':<22}{'parent mean':>12}{'clone mean':>12}{'err %':>8}"
+        f"{'parent std':>12}{'clone std':>12}{'err %':>8}{'KS':>7}{'p':>7}"
+    )
+    g = rep.gradation
+    assert lines[-2] == (
+        f"Cu = D60/D10: parents {g['parents'][3]:.3f}, clones {g['clones'][3]:.3f} ({100 * g['cu_error']:.2f} %); "
+        f"Cc = D30^2/(D10 D60): parents {g['parents'][4]:.3f}, clones {g['clones'][4]:.3f} "
+        f"({100 * g['cc_error']:.2f} %)"
+    )
+    e = rep.spectrum["error"]
+    assert lines[-1] == "radius-field power per degree 1..8, error %: " + " ".join(
+        f"{100 * v:.1f}" for v in e
+    )
+    assert "75.0" in lines[-1]
+
+
+def test_spectrum_degree_limits_and_messages():
+    mesh9 = G.RadialMesh(2, 9)  # 9 angles: modes up to 4
+    assert radius_spectrum([desc(field=np.ones(9), mesh=mesh9)], degrees=4).shape == (4,)
+    assert radius_spectrum([desc(field=np.ones(9), mesh=mesh9)], degrees=1).shape == (1,)
+    with pytest.raises(ValueError, match=r"^descriptors: empty; allowed: a non-empty list of Descriptors$"):
+        radius_spectrum([])
+    with pytest.raises(
+        ValueError, match=r"^degrees: 5 needs a polar mesh of >= 11 angles; allowed: degrees <= 4$"
+    ):
+        radius_spectrum([desc(field=np.ones(9), mesh=mesh9)], degrees=5)
+    m3 = G.RadialMesh(3, 8, 2)  # 8 x (2 + poles) = 18 directions: degree 3 needs 16
+    assert m3.size == 18
+    assert radius_spectrum([desc(field=np.ones(18), mesh=m3, dim=3)], degrees=3).shape == (3,)
+    with pytest.raises(ValueError, match=r"^degrees: 4 needs >= 25 mesh directions; "):
+        radius_spectrum([desc(field=np.ones(18), mesh=m3, dim=3)], degrees=4)
+    with pytest.raises(ValueError, match=r"^parents\[0\]: str; allowed: LevelSet or Descriptors$"):
+        mutation_report(["a", "b"], [desc(), desc()])
+    with pytest.raises(ValueError, match=r"^clones\[1\]: int; allowed: LevelSet or Descriptors$"):
+        mutation_report([desc(), desc()], [desc(), 3])
+
+
+@pytest.mark.parametrize("deg,m", [(2, 1), (2, -2), (3, -1), (3, 3)])
+def test_spectrum_3d_real_harmonics_with_m(deg, m):
+    """r = 1 + e Y_lm for m != 0 (the real harmonics sqrt(2) (-1)^m Re/Im Y_l|m|, unit norm):
+    e^2 / (4 pi) in degree l, the rest near 0; the sign of Y_lm does not matter, its norm does."""
+    from scipy.special import sph_harm_y
+
+    mesh = G.RadialMesh.thesis()
+    u = mesh.directions()
+    theta, phi = np.arccos(np.clip(u[:, 2], -1, 1)), np.arctan2(u[:, 1], u[:, 0])
+    y = sph_harm_y(deg, abs(m), theta, phi)
+    ylm = np.sqrt(2.0) * (y.imag if m < 0 else y.real)
+    e = 0.05
+    p = radius_spectrum([desc(field=1 + e * ylm, mesh=mesh, dim=3)])
+    assert p[deg - 1] == pytest.approx(e * e / (4 * np.pi), rel=0.05)
+    assert np.all(np.delete(p, deg - 1) < 1e-3 * p[deg - 1])
+    # a mixture of degrees 1 and 4 (a clone and its parent on different meshes compare)
+    z = u[:, 2]
+    y10 = np.sqrt(3 / (4 * np.pi)) * z
+    q = radius_spectrum([desc(field=1 + e * ylm + 0.03 * y10, mesh=mesh, dim=3)], degrees=4)
+    assert q[0] == pytest.approx(0.03**2 / (4 * np.pi), rel=0.05) and q[deg - 1] == pytest.approx(
+        p[deg - 1], rel=0.05
+    )
