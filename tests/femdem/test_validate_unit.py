@@ -178,3 +178,34 @@ def test_recorder_notes_every_typed_read():
     ]
     Table({"y": 1}, "q").number("y")  # recorder off: nothing appended
     assert len(rec) == len(notes) + sum(r[1] == "value" for r in rec)
+
+
+def test_message_edges_and_value_records():
+    """A repr of exactly 121 characters is cut; two unknown keys name the second in '(also ...)';
+    every read also records (field, 'value', default, '') (raw's and custom's kinds default to
+    'value'); REQUIRED shows as REQUIRED."""
+    s = "z" * 119  # repr: 121 characters
+    assert str(fail("f", s, "ok")) == f"f = {repr(s)[:117]}...: expected ok"
+    t = Table({"a": 1, "b": 2}, "s")
+    err(t.done, "s.a: unknown key 'a' (also 'b'); allowed keys here: (none)")
+    rec = []
+    Table.recorder = rec
+    try:
+        t = Table({"x": 1.0}, "s")
+        t.raw("x")
+        t.raw("y", 2)
+        t.custom("z", 3, lambda f, v: v)
+        t.vector("v", [1.0])
+    finally:
+        Table.recorder = None
+    assert rec == [
+        ("s.x", "value", REQUIRED, ""),
+        ("s.x", "value", REQUIRED, ""),
+        ("s.y", "value", 2, ""),
+        ("s.y", "value", 2, ""),
+        ("s.z", "value", 3, ""),
+        ("s.z", "value", 3, ""),
+        ("s.v", "list of numbers", [1.0], "finite numbers"),
+        ("s.v", "value", [1.0], ""),
+    ]
+    assert repr(REQUIRED) == "REQUIRED"
