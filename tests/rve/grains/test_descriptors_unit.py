@@ -130,6 +130,12 @@ def test_ellipsoid_descriptors():
     )
     with pytest.raises(ValueError, match=r"mesh: .*; allowed: a RadialMesh with dim=3"):
         describe(ls, mesh=G.RadialMesh.default(2))
+    # the 3D corner detector is the one used (the public roundness takes the same path by dimension)
+    c3 = G.corners(ls)
+    assert d.n_corners == c3.count and d.roundness == pytest.approx(G.roundness(ls), rel=1e-12)
+    back = Descriptors.from_dict(d.to_dict())
+    assert back.mesh == mesh and back.mesh.n_polar == 4
+    assert describe(ls).mesh == G.RadialMesh.default(3)  # no mesh given: the 3D default
 
 
 def test_round_trip_table_and_many(ell):
@@ -144,6 +150,7 @@ def test_round_trip_table_and_many(ell):
     del dd["roundness"]
     with pytest.raises(ValueError, match=r"Descriptors: missing field 'roundness'"):
         Descriptors.from_dict(dd)
+    assert [x.radius_field.shape for x in describe_many([ell], mesh=G.RadialMesh(2, 8))] == [(8,)]
     two = describe_many([ell, geometry.disc(0.5, spacing=0.02)])
     assert len(two) == 2 and two[1].sphericity == pytest.approx(1.0, abs=5e-3)
     t = descriptor_table(two)
