@@ -148,3 +148,17 @@ def test_recorder_notes_every_typed_read():
     ]
     assert ("s.g", "value", 4, "") in rec and ("s.x", "value", None, "") in rec
     assert MISSING is not None
+
+
+def test_two_unknown_keys_and_defaults_in_the_records():
+    err(TableReader({"a": 1, "b": 2}, "s").done, "s.a: unknown key 'a' (also 'b'); allowed keys here: (none)")
+    rec = []
+    TableReader.recorder = rec
+    try:
+        t = TableReader({}, "s")
+        t.num("x", 0.5)
+        t.vector("v", 2, (1.0, 2.0))
+    finally:
+        TableReader.recorder = None
+    assert ("s.x", "number", 0.5, "a finite number") in rec
+    assert ("s.v", "list of numbers", (1.0, 2.0), "a list of 2 finite numbers") in rec
