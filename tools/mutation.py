@@ -44,7 +44,10 @@ MODULES = {
     "report": ("rve/grains/report.py", ["tests/rve/grains/test_report_unit.py"]),
     "femdem-validate": ("femdem/validate.py", ["tests/femdem/test_validate_unit.py"]),
     "rve-validation": ("rve/util/validation.py", ["tests/rve/test_validation_unit.py"]),
-    "newton": ("femdem/newton.py", ["tests/femdem/test_newton_decisions.py"]),
+    "newton": (
+        "femdem/newton.py",
+        ["tests/femdem/test_newton_decisions.py", "tests/femdem/test_newton_decisions_edges.py"],
+    ),
 }
 
 #: modules scored on some of their functions only (the rest needs DOLFINx objects; the FE² tests
