@@ -40,7 +40,7 @@ MODULES = {
     "homogenize": ("rve/homogenize.py", ["tests/rve/test_homogenize_unit.py"]),
     "criteria": ("rve/diagnostics/criteria.py", ["tests/rve/diagnostics/test_criteria_unit.py"]),
     "descriptors": ("rve/grains/descriptors.py", ["tests/rve/grains/test_descriptors_unit.py"]),
-    "radii": ("rve/grains/radii.py", ["tests/rve/grains/test_descriptors_unit.py"]),
+    "radii": ("rve/grains/radii.py", ["tests/rve/grains/test_radii_unit.py"]),
     "report": ("rve/grains/report.py", ["tests/rve/grains/test_report_unit.py"]),
     "femdem-validate": ("femdem/validate.py", ["tests/femdem/test_validate_unit.py"]),
     "rve-validation": ("rve/util/validation.py", ["tests/rve/test_validation_unit.py"]),
