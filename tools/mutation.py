@@ -66,12 +66,11 @@ ONLY = {
     ]
 }
 
-#: numba kernel modules: line coverage only (mutmut cannot mutate through @njit), JIT disabled
-KERNELS = {
-    "neighbors (kernel)": ("rve/engine/neighbors.py", ["tests/rve/engine/test_naive_twins.py"]),
-    "levelset (kernel)": ("rve/geometry/levelset.py", ["tests/rve/engine/test_naive_twins.py"]),
-    "enclosing_ball (kernel)": ("rve/grains/enclosing_ball.py", ["tests/rve/engine/test_naive_twins.py"]),
-}
+#: numba kernel modules: line coverage with NUMBA_DISABLE_JIT=1 (mutmut cannot mutate through @njit).
+#: Empty: with the JIT disabled rve.engine does not import (rve/engine/step.py builds its serial
+#: twins from the kernels' ``.py_func``, which plain functions lack), so no kernel row is measured;
+#: the kernels are checked against their naive twins instead (docs/testing.md).
+KERNELS: dict = {}
 
 #: each module's last result (so that --cached can assemble the table from runs made one at a time)
 CACHE = os.path.join(tempfile.gettempdir(), "femdem-mutation-results")
@@ -247,6 +246,7 @@ def main(argv=None):
     ap.add_argument("--survivors", action="store_true", help="print the surviving mutants' diffs")
     ap.add_argument("--coverage-only", action="store_true", help="line coverage only, no mutation run")
     ap.add_argument("--write", action="store_true", help="rewrite the table in docs/testing.md (all modules)")
+    ap.add_argument("--kernels", action="store_true", help="the kernel rows' line coverage alone")
     ap.add_argument("--keep", help="scratch folder to keep (one module)")
     ap.add_argument(
         "--cached",
@@ -255,7 +255,7 @@ def main(argv=None):
     )
     ap.add_argument("--jobs", type=int, default=1, help="mutants run at once (default 1: a shared machine)")
     a = ap.parse_args(argv)
-    keys = a.modules or list(MODULES)
+    keys = [] if a.kernels else (a.modules or list(MODULES))
     bad = [k for k in keys if k not in MODULES]
     if bad:
         ap.error(f"module {bad[0]!r}: unknown; allowed: {sorted(MODULES)}")
@@ -309,10 +309,10 @@ def main(argv=None):
                     json.dump({"coverage": cov, "date": time.strftime("%Y-%m-%d %H:%M")}, f)
             rows.append({"source": src, "tests": tests, "killed": None, "coverage": cov})
     text = table(rows)
+    note = "; counts of each module's last run" if a.cached else ""
     head = (
         f"Measured {time.strftime('%Y-%m-%d')} by `python tools/mutation.py` (mutmut, each module against "
-        f"its own tests; load {load0[0]:.1f} at the start). Kernel rows: line coverage with "
-        "NUMBA_DISABLE_JIT=1, no mutation run."
+        f"its own tests; load {load0[0]:.1f} at the start{note})."
     )
     print(head + "\n\n" + text)
     for src, names in survivors.items():
