@@ -200,7 +200,8 @@ def test_table_lines_and_spectrum_block_exactly():
     )
     g = rep.gradation
     assert lines[-2] == (
-        f"Cu = D60/D10: parents {g['parents'][3]:.3f}, clones {g['clones'][3]:.3f} ({100 * g['cu_error']:.2f} %); "
+        f"Cu = D60/D10: parents {g['parents'][3]:.3f}, clones {g['clones'][3]:.3f} "
+        f"({100 * g['cu_error']:.2f} %); "
         f"Cc = D30^2/(D10 D60): parents {g['parents'][4]:.3f}, clones {g['clones'][4]:.3f} "
         f"({100 * g['cc_error']:.2f} %)"
     )
