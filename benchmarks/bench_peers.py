@@ -1,0 +1,272 @@
+"""femdem against LAMMPS on the peers' own test: a periodic drained triaxial of polydisperse spheres.
+
+The scene (issue 14): spheres of radius 1 mm +- 30 % (uniform), density 2650, linear contacts
+k_n = 2e5 N/m, k_t = 1e5 N/m, mu = 0.5, a normal dashpot of damping ratio 0.2 / pi, dt = 1.276e-6 s,
+one thread. A seeded gas (solid fraction 0.4) is consolidated isotropically to p = 100 kPa by
+femdem's servo (``rve.packing.consolidate``; cached under ``--cache``); its positions, mapped
+into the orthogonal box of the cell's diagonal, are the start of both peers (at rest, no shear
+history). N = 10000 is the N = 1250 packing tiled 2 x 2 x 2 (a periodic packing stays one when
+tiled), so that the benchmark does not need an hour of consolidation. Then the drained shear:
+axial true strain rate 1/s (compression along z), the lateral stresses held at 100 kPa:
+
+* femdem: ``Cell.deform`` with the lateral normal stresses servo-controlled (mixed control) and
+  every other component strain-controlled;
+* LAMMPS (``lmp``, Debian's ``lammps`` package, only when it is on the PATH: never a
+  dependency of femdem or its tests): ``pair_style gran/hooke/history`` with the same k_n, k_t,
+  mu, no tangential damping, gamma_n = 2 zeta sqrt(k_n / m_eff) of two mean spheres (LAMMPS'
+  dashpot is per unit effective mass: the damping ratio is the reference pair's), ``fix
+  nve/sphere``, ``fix deform`` (z, trate -1, remap x) and ``fix press/berendsen`` on x and y,
+  the same skin (0.1 x the smallest radius) with a check every step. The input is written by
+  this script (``--keep`` leaves it in the cache folder). Its time is LAMMPS' own "Loop time".
+
+The two peers run interleaved (femdem, LAMMPS, femdem, ...) ``--repeats`` times so that both see
+the same load of the shared machine; the table prints the medians and the ranges of particle-
+steps per second, their ratio, and os.getloadavg() before each run.
+
+    python benchmarks/bench_peers.py                 # N = 500, 1000, 10000
+    python benchmarks/bench_peers.py --sizes 500 --steps 1000
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+for _v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from rve.cell import Cell, CellKnobs  # noqa: E402
+from rve.engine import ContactLaw, PeriodicCell, Simulation, State, disc_bank  # noqa: E402
+from rve.engine.laws.damping import restitution  # noqa: E402
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate  # noqa: E402
+
+R_MEAN = 1.0e-3
+R_SPREAD = 0.3
+RHO = 2650.0
+KN, KT, MU = 2.0e5, 1.0e5, 0.5
+ZETA = 0.2 / np.pi
+DT = 1.276e-6
+PRESSURE = 1.0e5
+RATE = 1.0  # axial true strain rate, 1/s
+GAS_FRACTION = 0.4
+
+
+def law() -> ContactLaw:
+    return ContactLaw("linear", kn=KN, kt=KT, mu=MU, restitution=float(restitution(ZETA, 1.0)))
+
+
+def _consolidated(n: int, seed: int, cache: str) -> dict:
+    """(side (3,), positions (n, 3) in [0, side), radii (n,)) of the consolidated packing."""
+    path = os.path.join(cache, f"peers_n{n}_s{seed}.npz")
+    if os.path.exists(path):
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    bank = disc_bank([0.5], dim=3)
+    spec = PackingSpec(
+        n=n,
+        sizes=SizeDistribution("uniform", low=2 * R_MEAN * (1 - R_SPREAD), high=2 * R_MEAN * (1 + R_SPREAD)),
+        seed=seed,
+        initial_solid_fraction=GAS_FRACTION,
+    )
+    cell = generate(bank, spec, law(), density=RHO, dt=DT)
+    t0 = time.perf_counter()
+    s = consolidate(
+        cell, PRESSURE, compaction_mu=None, tol=0.03, unbalanced_tol=0.05, check_every=500, max_steps=200000
+    )
+    print(
+        f"  consolidated N = {n} (seed {seed}) in {s['steps']} steps, {time.perf_counter() - t0:.0f} s: "
+        f"p = {s['p']:.4g}, e = {s['void_ratio']:.3f}, z = {s['coordination']:.2f}",
+        file=sys.stderr,
+    )
+    sim = cell.sim
+    h = sim.cell.h
+    frac = np.mod(sim.state.pos @ np.linalg.inv(h).T, 1.0)
+    side = np.diag(h).copy()
+    data = {"side": side, "pos": frac * side, "radius": sim.radius.copy()}
+    os.makedirs(cache, exist_ok=True)
+    np.savez(path, **data)
+    return data
+
+
+def packing(n: int, seed: int, cache: str) -> dict:
+    if n == 10000:
+        base = _consolidated(1250, seed, cache)
+        shifts = np.array(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij")).reshape(3, -1).T
+        pos = np.concatenate([base["pos"] + s * base["side"] for s in shifts])
+        return {"side": 2 * base["side"], "pos": pos, "radius": np.tile(base["radius"], 8)}
+    return _consolidated(n, seed, cache)
+
+
+def femdem_cell(p: dict) -> Cell:
+    bank = disc_bank([0.5], dim=3)
+    st = State.create(p["pos"], scale=2.0 * p["radius"], density=RHO, law=law())
+    sim = Simulation(bank, st, law(), cell=PeriodicCell(np.diag(p["side"])), dt=DT)
+    return Cell(sim, CellKnobs(), mode="periodic")
+
+
+def femdem_run(p: dict, steps: int) -> float:
+    """Seconds of ``steps`` drained-triaxial steps (after a short warm-up run)."""
+    cell = femdem_cell(p)
+    target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
+    de = np.zeros(6)
+    de[2] = -RATE * DT * 20
+    cell.deform(de, stress_target=target, steps=20)  # compile / warm up
+    de[2] = -RATE * DT * steps
+    t0 = time.perf_counter()
+    cell.deform(de, stress_target=target, steps=steps)
+    return time.perf_counter() - t0
+
+
+def _r(v) -> str:
+    """A float as LAMMPS reads it back exactly."""
+    return repr(float(v))
+
+
+def lammps_input(p: dict, folder: str, steps: int) -> str:
+    n = p["pos"].shape[0]
+    data = os.path.join(folder, "gas.data")
+    with open(data, "w") as f:
+        f.write(f"femdem bench_peers packing\n\n{n} atoms\n1 atom types\n\n")
+        for a, ax in enumerate("xyz"):
+            f.write(f"0.0 {_r(p['side'][a])} {ax}lo {ax}hi\n")
+        f.write("\nAtoms # sphere\n\n")
+        for k in range(n):
+            x = p["pos"][k]
+            f.write(f"{k + 1} 1 {_r(2 * p['radius'][k])} {_r(RHO)} {_r(x[0])} {_r(x[1])} {_r(x[2])}\n")
+    m = RHO * 4.0 / 3.0 * np.pi * R_MEAN**3
+    gamma_n = 2.0 * ZETA * np.sqrt(KN / (0.5 * m))
+    skin = 0.1 * float(p["radius"].min())
+    inp = os.path.join(folder, "triax.in")
+    with open(inp, "w") as f:
+        f.write(f"""# written by femdem benchmarks/bench_peers.py
+units si
+atom_style sphere
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+newton off
+read_data {data}
+pair_style gran/hooke/history {_r(KN)} {_r(KT)} {_r(gamma_n)} 0.0 {_r(MU)} 0
+pair_coeff * *
+neighbor {_r(skin)} bin
+neigh_modify delay 0 every 1 check yes
+timestep {_r(DT)}
+fix integ all nve/sphere
+fix axial all deform 1 z trate {_r(-RATE)} remap x
+fix lateral all press/berendsen x {_r(PRESSURE)} {_r(PRESSURE)} {_r(1000 * DT)} y {_r(PRESSURE)} {_r(PRESSURE)} \
+{_r(1000 * DT)} couple none modulus 1.0e8 dilate all
+thermo {10 * steps}
+run 20
+run {steps}
+""")
+    return inp
+
+
+def lammps_run(lmp: str, inp: str, folder: str) -> float:
+    log = os.path.join(folder, "log.lammps")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    r = subprocess.run(
+        [lmp, "-in", inp, "-log", log, "-screen", "none"], env=env, capture_output=True, text=True
+    )
+    with open(log) as f:
+        text = f.read()
+    times = re.findall(r"Loop time of ([0-9.eE+-]+) on 1 procs for (\d+) steps", text)
+    if r.returncode != 0 or len(times) < 2:
+        err = [line for line in text.splitlines() if "ERROR" in line]
+        raise RuntimeError(f"lmp failed (rc {r.returncode}): {err or r.stderr[-500:]}")
+    return float(times[-1][0])
+
+
+def _cpu() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or platform.machine()
+
+
+def _fmt(v) -> str:
+    v = np.asarray(v) / 1e6
+    return f"{np.median(v):.2f} ({v.min():.2f}-{v.max():.2f})"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", default="500,1000,10000")
+    ap.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="timed steps per run (default: 2e6 particle-steps per run, at least 100 steps)",
+    )
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "femdem_bench_peers"))
+    ap.add_argument("--no-lammps", action="store_true", help="femdem alone even if lmp is on the PATH")
+    a = ap.parse_args(argv)
+    lmp = None if a.no_lammps else shutil.which("lmp")
+    sizes = [int(s) for s in a.sizes.split(",")]
+    rows = []
+    for n in sizes:
+        p = packing(n, a.seed, a.cache)
+        steps = a.steps or max(100, int(2e6 // n))
+        folder = os.path.join(a.cache, f"lmp_n{n}")
+        os.makedirs(folder, exist_ok=True)
+        inp = lammps_input(p, folder, steps) if lmp else None
+        fem, lam, loads = [], [], []
+        for r in range(a.repeats):
+            loads.append(os.getloadavg()[0])
+            fem.append(n * steps / femdem_run(p, steps))
+            if lmp:
+                loads.append(os.getloadavg()[0])
+                lam.append(n * steps / lammps_run(lmp, inp, folder))
+            print(
+                f"  N = {n} repeat {r}: femdem {fem[-1] / 1e6:.2f} M"
+                + (f", LAMMPS {lam[-1] / 1e6:.2f} M" if lmp else "")
+                + f" particle-steps/s, load {loads[-1]:.2f}",
+                file=sys.stderr,
+                flush=True,
+            )
+        rows.append((n, steps, fem, lam, loads))
+    print(
+        f"\nMachine: {_cpu()}, {os.cpu_count()} cores; one thread per peer (NUMBA_NUM_THREADS = "
+        f"OMP_NUM_THREADS = 1); python {platform.python_version()}; "
+        f"LAMMPS: {lmp or 'not on the PATH (femdem alone)'}"
+    )
+    print(
+        f"Periodic drained triaxial of polydisperse spheres (r = 1 mm +- 30 %, k_n = {KN:g}, k_t = {KT:g}, "
+        f"mu = {MU}, zeta = 0.2/pi, dt = {DT:g} s, lateral {PRESSURE:g} Pa, axial rate {RATE:g}/s); "
+        f"{a.repeats} interleaved repeats, medians (ranges) in M particle-steps/s\n"
+    )
+    if lmp:
+        print("| N | steps | femdem | LAMMPS gran/hooke/history | femdem / LAMMPS | load (1 min) |")
+        print("|---:|---:|---:|---:|---:|---:|")
+    else:
+        print("| N | steps | femdem | load (1 min) |")
+        print("|---:|---:|---:|---:|")
+    for n, steps, fem, lam, loads in rows:
+        load = f"{min(loads):.2f}-{max(loads):.2f}"
+        if lmp:
+            ratio = np.asarray(fem) / np.asarray(lam)
+            print(
+                f"| {n} | {steps} | {_fmt(fem)} | {_fmt(lam)} | {np.median(ratio):.2f} "
+                f"({ratio.min():.2f}-{ratio.max():.2f}) | {load} |"
+            )
+        else:
+            print(f"| {n} | {steps} | {_fmt(fem)} | {load} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
