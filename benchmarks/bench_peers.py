@@ -15,9 +15,10 @@ axial true strain rate 1/s (compression along z), the lateral stresses held at 1
   dependency of femdem or its tests): ``pair_style gran/hooke/history`` with the same k_n, k_t,
   mu, no tangential damping, gamma_n = 2 zeta sqrt(k_n / m_eff) of two mean spheres (LAMMPS'
   dashpot is per unit effective mass: the damping ratio is the reference pair's), ``fix
-  nve/sphere``, ``fix deform`` (z, trate -1, remap x) and ``fix press/berendsen`` on x and y,
+  nve/sphere``, ``fix deform`` (z, trate -1, remap x) and ``fix press/berendsen`` on x and y
+  (Pdamp = 100 dt, modulus 3e6 Pa: tuned so that it holds the lateral stress as femdem's servo does),
   the same skin (0.1 x the smallest radius) with a check every step. The input is written by
-  this script (``--keep`` leaves it in the cache folder). Its time is LAMMPS' own "Loop time".
+  this script into the cache folder. Its time is LAMMPS' own "Loop time".
 
 The two peers run interleaved (femdem, LAMMPS, femdem, ...) ``--repeats`` times so that both see
 the same load of the shared machine; the table prints the medians and the ranges of particle-
@@ -115,8 +116,9 @@ def femdem_cell(p: dict) -> Cell:
     return Cell(sim, CellKnobs(), mode="periodic")
 
 
-def femdem_run(p: dict, steps: int) -> float:
-    """Seconds of ``steps`` drained-triaxial steps (after a short warm-up run)."""
+def femdem_run(p: dict, steps: int):
+    """(seconds of ``steps`` drained-triaxial steps after a short warm-up run, the normal
+    stresses at the end, compression positive)."""
     cell = femdem_cell(p)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
@@ -124,8 +126,8 @@ def femdem_run(p: dict, steps: int) -> float:
     cell.deform(de, stress_target=target, steps=20)  # compile / warm up
     de[2] = -RATE * DT * steps
     t0 = time.perf_counter()
-    cell.deform(de, stress_target=target, steps=steps)
-    return time.perf_counter() - t0
+    r = cell.deform(de, stress_target=target, steps=steps)
+    return time.perf_counter() - t0, -r.stress[:3]
 
 
 def _r(v) -> str:
@@ -147,6 +149,9 @@ def lammps_input(p: dict, folder: str, steps: int) -> str:
     m = RHO * 4.0 / 3.0 * np.pi * R_MEAN**3
     gamma_n = 2.0 * ZETA * np.sqrt(KN / (0.5 * m))
     skin = 0.1 * float(p["radius"].min())
+    # the lateral servo: Berendsen on x and y with a time constant of 100 steps and a modulus that
+    # holds 100 kPa as femdem's servo does (the same volume after 1000 steps within 0.01 %)
+    pt, pdamp = _r(PRESSURE), _r(100 * DT)
     inp = os.path.join(folder, "triax.in")
     with open(inp, "w") as f:
         f.write(f"""# written by femdem benchmarks/bench_peers.py
@@ -164,16 +169,17 @@ neigh_modify delay 0 every 1 check yes
 timestep {_r(DT)}
 fix integ all nve/sphere
 fix axial all deform 1 z trate {_r(-RATE)} remap x
-fix lateral all press/berendsen x {_r(PRESSURE)} {_r(PRESSURE)} {_r(1000 * DT)} y {_r(PRESSURE)} {_r(PRESSURE)} \
-{_r(1000 * DT)} couple none modulus 1.0e8 dilate all
-thermo {10 * steps}
+fix lateral all press/berendsen x {pt} {pt} {pdamp} y {pt} {pt} {pdamp} couple none modulus 3.0e6 dilate all
+thermo {steps}
+thermo_style custom step pxx pyy pzz vol
 run 20
 run {steps}
 """)
     return inp
 
 
-def lammps_run(lmp: str, inp: str, folder: str) -> float:
+def lammps_run(lmp: str, inp: str, folder: str):
+    """(LAMMPS' loop time of the timed run, its pxx, pyy, pzz at the end)."""
     log = os.path.join(folder, "log.lammps")
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run(
@@ -185,7 +191,8 @@ def lammps_run(lmp: str, inp: str, folder: str) -> float:
     if r.returncode != 0 or len(times) < 2:
         err = [line for line in text.splitlines() if "ERROR" in line]
         raise RuntimeError(f"lmp failed (rc {r.returncode}): {err or r.stderr[-500:]}")
-    return float(times[-1][0])
+    last = text.split("Loop time")[-2].strip().splitlines()[-1].split()
+    return float(times[-1][0]), np.array([float(v) for v in last[1:4]])
 
 
 def _cpu() -> str:
@@ -227,10 +234,12 @@ def main(argv=None):
         fem, lam, loads = [], [], []
         for r in range(a.repeats):
             loads.append(os.getloadavg()[0])
-            fem.append(n * steps / femdem_run(p, steps))
+            t, sf = femdem_run(p, steps)
+            fem.append(n * steps / t)
             if lmp:
                 loads.append(os.getloadavg()[0])
-                lam.append(n * steps / lammps_run(lmp, inp, folder))
+                t, sl = lammps_run(lmp, inp, folder)
+                lam.append(n * steps / t)
             print(
                 f"  N = {n} repeat {r}: femdem {fem[-1] / 1e6:.2f} M"
                 + (f", LAMMPS {lam[-1] / 1e6:.2f} M" if lmp else "")
