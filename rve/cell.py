@@ -20,13 +20,16 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .engine import PeriodicCell, Simulation, Wall
+from .engine.servo import Servo
 from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
-                         stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
+                         stress_asymmetry, tangent_from_sum, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
 TANGENTS = ("contact", "contact_all", "perturbation")
 
 #: the servo's reference time is max(dt, SERVO_TIME_FRACTION x dt_critical) (Cell.servo_time)
 SERVO_TIME_FRACTION = 0.2
+#: steps between two refreshes of the servo's model (modulus estimate, feed-forward)
+SERVO_MODEL_EVERY = 20
 
 
 @dataclass(frozen=True)
@@ -194,10 +197,12 @@ class Cell:
             out[a] = -push / area
         return out
 
-    def modulus_estimate(self) -> np.ndarray:
-        """Diagonal of the contact tangent, floored by the grains' own stiffness scale."""
-        c = self.sim.contacts(fresh=False)
-        D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
+    def modulus_estimate(self, D=None) -> np.ndarray:
+        """Diagonal of the contact tangent, floored by the grains' own stiffness scale (D: that
+        tangent if the caller has it, of ``contacts(fresh=False)``)."""
+        if D is None:
+            c = self.sim.contacts(fresh=False)
+            D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
         st = self.sim.state
         r = float(np.mean(self.sim.radius))
         k = float(np.mean(st.kn))
@@ -208,9 +213,8 @@ class Cell:
 
     def _servo_model(self, mask, rate_e):
         """Modulus estimates and the feed-forward rates of the stress-controlled components."""
-        c = self.sim.contacts(fresh=False)
-        D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
-        M = self.modulus_estimate()
+        D = tangent_from_sum(self.sim.contact_stiffness_sum(fresh=False), self.volume())
+        M = self.modulus_estimate(D)
         Dm = D[np.ix_(mask, mask)] + np.diag(np.maximum(M[mask] - np.diag(D)[mask], 0.0))
         ff = np.zeros(self.nv)
         free = ~mask
@@ -250,23 +254,44 @@ class Cell:
         mask = np.isfinite(t)
         return mask, np.where(mask, t, 0.0)
 
-    def _servo_steps(self, n, L0, mask, target, rate_e):
+    def _servo_steps(self, n, L0, mask, target, rate_e, compiled=None):
         """n DEM steps with the strain-controlled velocity gradient L0 and the servo on the
         stress-controlled components (mask): feed-forward (hold the stress against the imposed
         strain rate, from the contact tangent) plus servo_gain x (target - stress) / modulus per
-        servo time, capped at servo_rate_cap()."""
-        dim, dt = self.dim, self.sim.dt
+        servo time, capped at servo_rate_cap(). The model (modulus, feed-forward) is refreshed
+        every SERVO_MODEL_EVERY steps.
+
+        compiled (None: whenever the simulation can): the steps between two refreshes of the
+        model run in one compiled call (rve.engine.servo, the same law bit for bit); a step that
+        needs Python (a rebuild, a velocity gradient to check) is taken here."""
         tau = self.servo_time()
         cap = self.servo_rate_cap()
-        for s in range(n):
-            if s % 20 == 0:
+        if compiled is None:
+            compiled = self.mode == "periodic" and self.sim.can_servo_compiled()
+        s = 0
+        while s < n:
+            if s % SERVO_MODEL_EVERY == 0:
                 M, ff = self._servo_model(mask, rate_e)
-            sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
-            rate = np.clip(ff + self.knobs.servo_gain * (target - sig) / M / tau, -cap, cap)
-            L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), dim)
-            self._apply_rate(L)
-            self.sim.step()
-            self.strain += _strain_of_rate(L, dt)
+            if compiled:
+                k = min(n, (s // SERVO_MODEL_EVERY + 1) * SERVO_MODEL_EVERY) - s
+                self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
+                sv = Servo(mask, target, ff, M, float(self.knobs.servo_gain), float(tau), float(cap),
+                           np.ascontiguousarray(L0, dtype=np.float64), self.strain)
+                done, _ = self.sim.step_servo(k, sv)
+                s += done
+                if done == k:
+                    continue
+            self._servo_step(L0, mask, target, M, ff, tau, cap)
+            s += 1
+
+    def _servo_step(self, L0, mask, target, M, ff, tau, cap):
+        """One servo-controlled step in Python (the law of rve.engine.servo.chunk_servo)."""
+        sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
+        rate = np.clip(ff + self.knobs.servo_gain * (target - sig) / M / tau, -cap, cap)
+        L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), self.dim)
+        self._apply_rate(L)
+        self.sim.step()
+        self.strain += _strain_of_rate(L, self.sim.dt)
 
     def stress_error(self, mask, target) -> float:
         """Largest |stress - target| of the stress-controlled components, relative to the

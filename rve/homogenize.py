@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .engine.step import stiffness_sum
+
 VOIGT = {2: [(0, 0), (1, 1), (0, 1)], 3: [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]}
 
 
@@ -79,13 +81,19 @@ def contact_tangent(branch, normal, kn, kt, volume) -> np.ndarray:
     Particle rotations and non-affine relaxation are ignored (an upper bound).
     """
     dim = branch.shape[1]
-    nv = n_voigt(dim)
     if branch.shape[0] == 0:
-        return np.zeros((nv, nv))
-    eye = np.eye(dim)
-    K = kn[:, None, None] * np.einsum("ci,cj->cij", normal, normal) + kt[:, None, None] * (
-        eye[None] - np.einsum("ci,cj->cij", normal, normal))
-    C = np.einsum("ci,cjk,cl->ijkl", branch, K, branch) / volume
+        return np.zeros((n_voigt(dim), n_voigt(dim)))
+    C = stiffness_sum(np.ascontiguousarray(branch, dtype=np.float64), np.ascontiguousarray(normal, dtype=np.float64),
+                      np.ascontiguousarray(kn, dtype=np.float64), np.ascontiguousarray(kt, dtype=np.float64))
+    return tangent_from_sum(C, volume)
+
+
+def tangent_from_sum(C, volume) -> np.ndarray:
+    """The Voigt tangent of :func:`contact_tangent` from its sum C_ijkl = sum_c d_i K_jk d_l
+    (rve.engine.step.stiffness_sum, or Simulation.contact_stiffness_sum without a contact list)."""
+    dim = C.shape[0]
+    nv = n_voigt(dim)
+    C = C / volume
     C = 0.25 * (C + C.transpose(1, 0, 2, 3) + C.transpose(0, 1, 3, 2) + C.transpose(1, 0, 3, 2))
     idx = VOIGT[dim]
     D = np.empty((nv, nv))

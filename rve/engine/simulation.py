@@ -18,9 +18,12 @@ from __future__ import annotations
 
 from dataclasses import fields
 
+import numba as nb
 import numpy as np
 
 from . import files
+from . import lean as _lean
+from . import servo as _servo
 from . import step as _s
 from .integrate import critical_timestep, max_dt_safety, stable_timestep
 from .laws import TABLE, ContactLaw
@@ -168,6 +171,7 @@ class Simulation:
         dim = st.dim
         self.mass = st.density * b.volume[t] * s**dim
         self.radius = b.radius[t] * s
+        self._rdisc = b.disc_radius[t] * s  # the lean disc/sphere path's contact radius
         if dim == 2:
             self.inertia = st.density * b.inertia[t, 0, 0] * s**4
             self.inertia_inv = 1.0 / self.inertia
@@ -465,6 +469,9 @@ class Simulation:
         in one compiled call (no Python per step), leaving it only to rebuild the neighbour list,
         to grow the contact buffers or to report an overlap."""
         n = int(n)
+        if n > 0 and self._use_lean():
+            self._step_lean(n)
+            return
         if self.fused and not self.walls and self.state.n < self.parallel_threshold and n > 0:
             self._step_fused(n)
             return
@@ -495,6 +502,56 @@ class Simulation:
         self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
         self.cell.L = np.ascontiguousarray(self.cell.L, dtype=np.float64)
         return bool(np.any(self.cell.L))
+
+    def _use_lean(self) -> bool:
+        """The lean disc/sphere chunks (rve.engine.lean): fused, no walls, no level-set grains,
+        and serial kernels (below parallel_threshold, or one numba thread anyway)."""
+        return (self.fused and not self.walls and not self.uses_levelsets
+                and (self.state.n < self.parallel_threshold or nb.get_num_threads() == 1))
+
+    def _step_lean(self, n: int):
+        """n steps in lean chunks: the history _hist[0] updated in place (no swap)."""
+        moving = self._own_cell_arrays()
+        remaining = n
+        while remaining > 0:
+            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
+            ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+            done, status = _lean.chunk_lean(remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving)
+            self.time += done * self.dt
+            self.step_count += done
+            remaining -= done
+            self._forces_valid = False
+            self._forces_viscous = True
+            if status == _s.STATUS_REBUILD:
+                self._rebuild()
+            elif status == _s.STATUS_OVERLAP:
+                self.compute_forces()  # raises OverlapError with the details
+
+    def can_servo_compiled(self) -> bool:
+        """Whether :meth:`step_servo` can run (the lean path: discs/spheres, no walls)."""
+        return self._use_lean()
+
+    def step_servo(self, n: int, servo) -> tuple[int, int]:
+        """Up to n steps with the cell's stress servo in the compiled loop
+        (:mod:`rve.engine.servo`; ``servo`` a :class:`rve.engine.servo.Servo`, its strain updated
+        in place). Returns (steps done, status): fewer than n when the next step needs Python
+        (a rebuild, a velocity gradient to check: ``Cell._servo_steps`` takes it). The stress of
+        the first step is the last evaluation's: the caller makes sure there is one
+        (``_ensure_forces(False)``, as ``Cell.stress_tensor(fresh=False)`` does)."""
+        self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
+        self.cell.L = np.array(self.cell.L, dtype=np.float64)
+        g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
+        ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+        done, status = _servo.chunk_servo(int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo)
+        for _ in range(done):  # as many additions as ``step`` makes, one per step
+            self.time += self.dt
+        self.step_count += done
+        if done:
+            self._forces_valid = False
+            self._forces_viscous = True
+        if status == _s.STATUS_OVERLAP:
+            self.compute_forces()  # raises OverlapError with the details
+        return done, status
 
     def _step_fused(self, n: int):
         moving = self._own_cell_arrays()
@@ -623,6 +680,16 @@ class Simulation:
         pi, pj, ps = self._pairs
         return _s.branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
                                    self._pout["f"], self._pout["nc"])
+
+    def contact_stiffness_sum(self, fresh: bool = True) -> np.ndarray:
+        """sum over the pairs in contact of d_i K_jk d_l (dim^4; rve.homogenize.tangent_from_sum
+        makes the contact tangent of it), without building the contact list (the servo's model
+        reads it every SERVO_MODEL_EVERY steps)."""
+        self._ensure_forces(fresh)
+        pi, pj, ps = self._pairs
+        o = self._pout
+        return _s.branch_stiffness_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
+                                       o["nrm"], o["kn"], o["kt"], o["nc"])
 
     def node_checks(self) -> int:
         """Level-set evaluations (node-in-grid checks) in the last force evaluation."""

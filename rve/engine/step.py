@@ -196,6 +196,49 @@ def branch_force_sum(pos, pi, pj, ps, h, out_f, out_nc):
     return acc
 
 
+@nb.njit(cache=True, inline="always")
+def _stiffness_add(C, d, n, kn, kt):
+    """C_ijkl += d_i K_jk d_l, K = kn n (x) n + kt (I - n (x) n) (one contact, in a fixed order)."""
+    dim = d.shape[0]
+    for j in range(dim):
+        for k in range(dim):
+            nn = n[j] * n[k]
+            K = kn * nn + kt * ((1.0 if j == k else 0.0) - nn)
+            for i in range(dim):
+                dK = d[i] * K
+                for l in range(dim):
+                    C[i, j, k, l] += dK * d[l]
+
+
+@nb.njit(cache=True)
+def stiffness_sum(branch, normal, kn, kt):
+    """sum_c d_i K_jk d_l over a contact list (rve.homogenize.contact_tangent), contacts in order."""
+    dim = branch.shape[1]
+    C = np.zeros((dim, dim, dim, dim))
+    for c in range(branch.shape[0]):
+        _stiffness_add(C, branch[c], normal[c], kn[c], kt[c])
+    return C
+
+
+@nb.njit(cache=True)
+def branch_stiffness_sum(pos, pi, pj, ps, h, nrm, kn, kt, nc):
+    """:func:`stiffness_sum` over the pairs in contact (nc > 0) of a force evaluation's outputs,
+    the branch vectors as :func:`branch_force_sum` makes them (no contact list built)."""
+    dim = pos.shape[1]
+    C = np.zeros((dim, dim, dim, dim))
+    d = np.empty(dim)
+    for c in range(pi.shape[0]):
+        if nc[c] <= 0:
+            continue
+        for a in range(dim):
+            sh = 0.0
+            for b in range(dim):
+                sh += h[a, b] * ps[c, b]
+            d[a] = pos[pj[c], a] + sh - pos[pi[c], a]
+        _stiffness_add(C, d, nrm[c], kn[c], kt[c])
+    return C
+
+
 forces_threaded = serial_twin(forces, "forces_threaded", _rot2=rotations_2d, _rot3=rotations_3d, _pairs2=pairs_2d,
                               _pairs3=pairs_3d, _walls=walls)
 advance_threaded = serial_twin(advance, "advance_threaded", _leap2=leapfrog_2d, _leap3=leapfrog_3d)

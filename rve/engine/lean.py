@@ -1,0 +1,418 @@
+"""The lean disc/sphere path: pair forces of discs and spheres with no level-set work (issue 14, P1).
+
+The same contact law as the disc branch of :mod:`rve.engine.pairs`, term for term (the same
+inline functions of :mod:`rve.engine.laws`), so that its numbers are the general kernel's bit for
+bit; what it leaves out is work the scene does not need:
+
+* no template, level-set or ``is_disc`` reads: the disc radius of every grain (``Lean.rdisc``)
+  is computed once per rebuild; a material shared by every grain (``Lean.const``) is combined
+  once (the same harmonic mean and minimum, evaluated in Python) instead of per pair;
+* forces and torques are summed into the grains in the pair loop, in pair order: for every
+  grain the same additions, in the same order, as the CSR gather of the general path (whose
+  grain -> pair incidence is sorted by pair), and race-free (the loop is serial);
+* the shear history is one buffer updated in place (a disc pair has one contact: its slot is
+  read and rewritten, no double buffer and no search for the old key);
+* no rotation matrices (a disc/sphere contact does not turn with its grains);
+* per-pair outputs only when asked for: ``mode`` OUT_NONE writes none, OUT_FORCE the force and
+  the contact flag (what the stress of a servo reads), OUT_ALL every output of the general kernel
+  (energy, contact point, normal, stiffnesses; the last step of a chunk, so that
+  ``Simulation.contacts(fresh=False)`` reads what it read before);
+* the overlap bound is checked in the loop (``overlap_exceeded`` of the general path).
+
+``chunk_lean`` is the fused loop of steps over this kernel, with the cell's stress servo inside
+(:mod:`rve.engine.servo`) when a servo record is active.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from . import laws
+from .laws.common import coulomb, damping, dashpot, shear_energy, shear_force
+from .step import STATUS_DONE, STATUS_OVERLAP, STATUS_REBUILD, advance, must_rebuild
+
+OUT_NONE = 0
+OUT_FORCE = 1
+OUT_ALL = 2
+
+
+@nb.njit(cache=True)
+def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
+    """2D disc pairs (rdisc: disc radius per grain; mat: :func:`materials`); g.force and g.torque
+    are overwritten with the sums, hist is updated in place. Returns True when an overlap exceeds
+    bound x the smaller bounding radius (the general path's ``overlap_exceeded``)."""
+    pos = g.pos
+    vel = g.vel
+    omg = g.omega
+    mass = g.mass
+    radius = g.radius
+    force = g.force
+    torque = g.torque
+    kn_g = g.kn
+    kt_g = g.kt
+    mu_g = g.mu
+    pi = pr.i
+    pj = pr.j
+    ps = pr.shift
+    h = cell.h
+    L = cell.L_last
+    spin = 0.5 * (L[1, 0] - L[0, 1])
+    law = kb.law
+    zeta = kb.zeta
+    dt = kb.dt
+    hn = hist.n
+    hkey = hist.key
+    hft = hist.ft
+    const, kn_c, kt_c, mu_c = mat
+    over = False
+    for k in range(force.shape[0]):
+        force[k, 0] = 0.0
+        force[k, 1] = 0.0
+        torque[k, 0] = 0.0
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        shx = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1]
+        shy = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1]
+        xi0 = pos[i, 0]
+        xi1 = pos[i, 1]
+        xj0 = pos[j, 0] + shx
+        xj1 = pos[j, 1] + shy
+        bx = xj0 - xi0
+        by = xj1 - xi1
+        dist = np.sqrt(bx * bx + by * by)
+        ri = rdisc[i]
+        rj = rdisc[j]
+        if dist < ri + rj and dist > 0.0:
+            if const:
+                kn = kn_c
+                kt = kt_c
+                mu = mu_c
+            else:
+                kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
+                kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
+                mu = min(mu_g[i], mu_g[j])
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            nx = bx / dist
+            ny = by / dist
+            delta = ri + rj - dist
+            if delta > bound * min(radius[i], radius[j]):
+                over = True
+            fn, ka = laws.pair_normal(law, kn, ri, rj, dist, 2)
+            kta = laws.tangential_stiffness(law, kt, ka, kn)
+            c = ri - 0.5 * delta
+            px = xi0 + c * nx
+            py = xi1 + c * ny
+            rix = px - xi0
+            riy = py - xi1
+            rjx = px - xj0
+            rjy = py - xj1
+            wi = omg[i, 0] + spin
+            wj = omg[j, 0] + spin
+            vrx = (vel[j, 0] - wj * rjy) - (vel[i, 0] - wi * riy) + L[0, 0] * bx + L[0, 1] * by
+            vry = (vel[j, 1] + wj * rjx) - (vel[i, 1] + wi * rix) + L[1, 0] * bx + L[1, 1] * by
+            vn = vrx * nx + vry * ny
+            found = hn[p] > 0 and hkey[p, 0] == 0
+            ox = hft[p, 0, 0] if found else 0.0
+            oy = hft[p, 0, 1] if found else 0.0
+            ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0)
+            fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+            ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
+            hn[p] = 1
+            hkey[p, 0] = 0
+            hft[p, 0, 0] = ftx
+            hft[p, 0, 1] = fty
+            fjx = fnd * nx + ftx
+            fjy = fnd * ny + fty
+            tqj = rjx * fjy - rjy * fjx
+            tqi = -(rix * fjy - riy * fjx)
+            force[i, 0] -= fjx
+            force[i, 1] -= fjy
+            torque[i, 0] += tqi
+            force[j, 0] += fjx
+            force[j, 1] += fjy
+            torque[j, 0] += tqj
+            if mode != OUT_NONE:
+                out.f[p, 0] = fjx
+                out.f[p, 1] = fjy
+                out.nc[p] = 1
+            if mode == OUT_ALL:
+                out.ti[p, 0] = tqi
+                out.tj[p, 0] = tqj
+                out.cp[p, 0] = px / 1.0
+                out.cp[p, 1] = py / 1.0
+                nrm = np.sqrt(nx * nx + ny * ny)
+                out.nrm[p, 0] = nx / nrm
+                out.nrm[p, 1] = ny / nrm
+                out.kn[p] = ka
+                out.kt[p] = 0.0 if sl else kta
+                out.nsl[p] = 1 if sl else 0
+                out.en[p] = laws.energy(law, fn, delta, 2) + shear_energy(ftx, fty, ftz, kta)
+                out.dmax[p] = delta
+                out.nchk[p] = 0
+        else:
+            hn[p] = 0
+            if mode != OUT_NONE:
+                out.f[p, 0] = 0.0
+                out.f[p, 1] = 0.0
+                out.nc[p] = 0
+            if mode == OUT_ALL:
+                out.ti[p, 0] = 0.0
+                out.tj[p, 0] = 0.0
+                out.cp[p, 0] = 0.5 * (xi0 + xj0)
+                out.cp[p, 1] = 0.5 * (xi1 + xj1)
+                out.nrm[p, 0] = 0.0
+                out.nrm[p, 1] = 0.0
+                out.kn[p] = 0.0
+                out.kt[p] = 0.0
+                out.nsl[p] = 0
+                out.en[p] = 0.0
+                out.dmax[p] = 0.0
+                out.nchk[p] = 0
+    return over
+
+
+@nb.njit(cache=True)
+def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
+    """3D sphere pairs; as :func:`disc_pairs_2d`."""
+    pos = g.pos
+    vel = g.vel
+    omg = g.omega
+    mass = g.mass
+    radius = g.radius
+    force = g.force
+    torque = g.torque
+    kn_g = g.kn
+    kt_g = g.kt
+    mu_g = g.mu
+    pi = pr.i
+    pj = pr.j
+    ps = pr.shift
+    h = cell.h
+    L = cell.L_last
+    spin0 = 0.5 * (L[2, 1] - L[1, 2])
+    spin1 = 0.5 * (L[0, 2] - L[2, 0])
+    spin2 = 0.5 * (L[1, 0] - L[0, 1])
+    law = kb.law
+    zeta = kb.zeta
+    dt = kb.dt
+    hn = hist.n
+    hkey = hist.key
+    hft = hist.ft
+    const, kn_c, kt_c, mu_c = mat
+    over = False
+    for k in range(force.shape[0]):
+        for a in range(3):
+            force[k, a] = 0.0
+            torque[k, a] = 0.0
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        s0 = ps[p, 0]
+        s1 = ps[p, 1]
+        s2 = ps[p, 2]
+        shx = h[0, 0] * s0 + h[0, 1] * s1 + h[0, 2] * s2
+        shy = h[1, 0] * s0 + h[1, 1] * s1 + h[1, 2] * s2
+        shz = h[2, 0] * s0 + h[2, 1] * s1 + h[2, 2] * s2
+        xi0 = pos[i, 0]
+        xi1 = pos[i, 1]
+        xi2 = pos[i, 2]
+        xj0 = pos[j, 0] + shx
+        xj1 = pos[j, 1] + shy
+        xj2 = pos[j, 2] + shz
+        bx = xj0 - xi0
+        by = xj1 - xi1
+        bz = xj2 - xi2
+        dist = np.sqrt(bx * bx + by * by + bz * bz)
+        ri = rdisc[i]
+        rj = rdisc[j]
+        if dist < ri + rj and dist > 0.0:
+            if const:
+                kn = kn_c
+                kt = kt_c
+                mu = mu_c
+            else:
+                kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
+                kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
+                mu = min(mu_g[i], mu_g[j])
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            nx = bx / dist
+            ny = by / dist
+            nz = bz / dist
+            delta = ri + rj - dist
+            if delta > bound * min(radius[i], radius[j]):
+                over = True
+            fn, ka = laws.pair_normal(law, kn, ri, rj, dist, 3)
+            kta = laws.tangential_stiffness(law, kt, ka, kn)
+            c = ri - 0.5 * delta
+            px = xi0 + c * nx
+            py = xi1 + c * ny
+            pz = xi2 + c * nz
+            rix = px - xi0
+            riy = py - xi1
+            riz = pz - xi2
+            rjx = px - xj0
+            rjy = py - xj1
+            rjz = pz - xj2
+            wi0 = omg[i, 0] + spin0
+            wi1 = omg[i, 1] + spin1
+            wi2 = omg[i, 2] + spin2
+            wj0 = omg[j, 0] + spin0
+            wj1 = omg[j, 1] + spin1
+            wj2 = omg[j, 2] + spin2
+            vrx = (
+                (vel[j, 0] + wj1 * rjz - wj2 * rjy)
+                - (vel[i, 0] + wi1 * riz - wi2 * riy)
+                + L[0, 0] * bx
+                + L[0, 1] * by
+                + L[0, 2] * bz
+            )
+            vry = (
+                (vel[j, 1] + wj2 * rjx - wj0 * rjz)
+                - (vel[i, 1] + wi2 * rix - wi0 * riz)
+                + L[1, 0] * bx
+                + L[1, 1] * by
+                + L[1, 2] * bz
+            )
+            vrz = (
+                (vel[j, 2] + wj0 * rjy - wj1 * rjx)
+                - (vel[i, 2] + wi0 * riy - wi1 * rix)
+                + L[2, 0] * bx
+                + L[2, 1] * by
+                + L[2, 2] * bz
+            )
+            vn = vrx * nx + vry * ny + vrz * nz
+            found = hn[p] > 0 and hkey[p, 0] == 0
+            ox = hft[p, 0, 0] if found else 0.0
+            oy = hft[p, 0, 1] if found else 0.0
+            oz = hft[p, 0, 2] if found else 0.0
+            wn = 0.5 * ((wi0 + wj0) * nx + (wi1 + wj1) * ny + (wi2 + wj2) * nz)
+            ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt, wn)
+            ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
+            fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+            hn[p] = 1
+            hkey[p, 0] = 0
+            hft[p, 0, 0] = ftx
+            hft[p, 0, 1] = fty
+            hft[p, 0, 2] = ftz
+            f0 = fnd * nx + ftx
+            f1 = fnd * ny + fty
+            f2 = fnd * nz + ftz
+            tj0 = rjy * f2 - rjz * f1
+            tj1 = rjz * f0 - rjx * f2
+            tj2 = rjx * f1 - rjy * f0
+            ti0 = -(riy * f2 - riz * f1)
+            ti1 = -(riz * f0 - rix * f2)
+            ti2 = -(rix * f1 - riy * f0)
+            force[i, 0] -= f0
+            force[i, 1] -= f1
+            force[i, 2] -= f2
+            torque[i, 0] += ti0
+            torque[i, 1] += ti1
+            torque[i, 2] += ti2
+            force[j, 0] += f0
+            force[j, 1] += f1
+            force[j, 2] += f2
+            torque[j, 0] += tj0
+            torque[j, 1] += tj1
+            torque[j, 2] += tj2
+            if mode != OUT_NONE:
+                out.f[p, 0] = f0
+                out.f[p, 1] = f1
+                out.f[p, 2] = f2
+                out.nc[p] = 1
+            if mode == OUT_ALL:
+                out.ti[p, 0] = ti0
+                out.ti[p, 1] = ti1
+                out.ti[p, 2] = ti2
+                out.tj[p, 0] = tj0
+                out.tj[p, 1] = tj1
+                out.tj[p, 2] = tj2
+                out.cp[p, 0] = px / 1.0
+                out.cp[p, 1] = py / 1.0
+                out.cp[p, 2] = pz / 1.0
+                nrm = np.sqrt(nx * nx + ny * ny + nz * nz)
+                out.nrm[p, 0] = nx / nrm
+                out.nrm[p, 1] = ny / nrm
+                out.nrm[p, 2] = nz / nrm
+                out.kn[p] = ka
+                out.kt[p] = 0.0 if sl else kta
+                out.nsl[p] = 1 if sl else 0
+                out.en[p] = laws.energy(law, fn, delta, 3) + shear_energy(ftx, fty, ftz, kta)
+                out.dmax[p] = delta
+                out.nchk[p] = 0
+        else:
+            hn[p] = 0
+            if mode != OUT_NONE:
+                out.f[p, 0] = 0.0
+                out.f[p, 1] = 0.0
+                out.f[p, 2] = 0.0
+                out.nc[p] = 0
+            if mode == OUT_ALL:
+                for a in range(3):
+                    out.ti[p, a] = 0.0
+                    out.tj[p, a] = 0.0
+                    out.nrm[p, a] = 0.0
+                out.cp[p, 0] = 0.5 * (xi0 + xj0)
+                out.cp[p, 1] = 0.5 * (xi1 + xj1)
+                out.cp[p, 2] = 0.5 * (xi2 + xj2)
+                out.kn[p] = 0.0
+                out.kt[p] = 0.0
+                out.nsl[p] = 0
+                out.en[p] = 0.0
+                out.dmax[p] = 0.0
+                out.nchk[p] = 0
+    return over
+
+
+@nb.njit(cache=True)
+def materials(g):
+    """(const, kn, kt, mu): const when every grain has the same k_n, k_t and mu; then the pair
+    values, combined as the general kernel combines them per pair (harmonic means, minimum)."""
+    kn = g.kn
+    kt = g.kt
+    mu = g.mu
+    n = kn.shape[0]
+    if n == 0:
+        return False, 0.0, 0.0, 0.0
+    for k in range(1, n):
+        if kn[k] != kn[0] or kt[k] != kt[0] or mu[k] != mu[0]:
+            return False, 0.0, 0.0, 0.0
+    return (
+        True,
+        2.0 * kn[0] * kn[0] / (kn[0] + kn[0]),
+        2.0 * kt[0] * kt[0] / (kt[0] + kt[0]),
+        min(mu[0], mu[0]),
+    )
+
+
+@nb.njit(cache=True)
+def forces_lean(g, pr, cell, kb, rdisc, bound, hist, out, mode):
+    """One lean force evaluation; returns the overlap flag."""
+    mat = materials(g)
+    if g.pos.shape[1] == 2:
+        return disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode)
+    return disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode)
+
+
+@nb.njit(cache=True)
+def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell):
+    """Up to nsteps steps of discs/spheres without walls; the history in place. The last step
+    writes every per-pair output (what ``contacts(fresh=False)`` reads), the others none.
+    Returns (steps done, status) as :func:`rve.engine.step.chunk`; on STATUS_OVERLAP the forces
+    and the history of the step not taken have been evaluated."""
+    mat = materials(g)
+    dim = g.pos.shape[1]
+    for k in range(nsteps):
+        if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
+            return k, STATUS_REBUILD
+        mode = OUT_ALL if k == nsteps - 1 else OUT_NONE
+        if dim == 2:
+            over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
+        else:
+            over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
+        if over:
+            return k, STATUS_OVERLAP
+        advance(g, cell, kb, moving_cell)
+    return nsteps, STATUS_DONE

@@ -1,0 +1,93 @@
+"""The cell's stress servo inside the compiled loop of steps (issue 14, goal 2).
+
+The servo law is :meth:`rve.cell.Cell._servo_steps`' (feed-forward plus ``servo_gain`` x
+(target - stress) / modulus per servo time, capped), evaluated here with the same operations in
+the same order, so that a compiled servo step is the Python one bit for bit:
+
+1. the stress of the last force evaluation, -sum(branch (x) force) / det(h), the branch vectors
+   of the current positions (``Cell.stress_tensor(fresh=False)``);
+2. the servo rate of the stress-controlled components, the velocity gradient L = L0 + that rate;
+3. one lean step (:mod:`rve.engine.lean`) under L, and the cell's strain += (L dt) in Voigt form.
+
+The servo's model (the modulus estimate M and the feed-forward ff, from the contact tangent) is
+the caller's: it is refreshed between chunks. A chunk stops *before* a step that needs Python:
+a neighbour-list rebuild (STATUS_REBUILD) or a velocity gradient large enough that
+``Cell._apply_rate`` must check it (STATUS_SERVO_CHECK); the caller takes that step itself.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numba as nb
+import numpy as np
+
+from .lean import OUT_ALL, OUT_FORCE, disc_pairs_2d, disc_pairs_3d, materials
+from .step import STATUS_DONE, STATUS_OVERLAP, STATUS_REBUILD, advance, branch_force_sum, must_rebuild
+
+#: the chunk stopped before a step whose velocity gradient Cell._apply_rate must check
+STATUS_SERVO_CHECK = 5
+
+#: mask (nv,) bool: stress-controlled components; target, ff, M (nv,); gain, tau, cap: scalars;
+#: L0 (dim, dim) the strain-controlled velocity gradient; strain (nv,) updated in place
+Servo = namedtuple("Servo", ["mask", "target", "ff", "M", "gain", "tau", "cap", "L0", "strain"])
+
+_VA = np.array([[0, 1, 0, 0, 0, 0], [0, 1, 2, 1, 0, 0]], np.int64)  # Voigt pairs (rve.homogenize.VOIGT)
+_VB = np.array([[0, 1, 1, 0, 0, 0], [0, 1, 2, 2, 2, 1]], np.int64)
+
+
+@nb.njit(cache=True)
+def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv):
+    """Up to nsteps servo-controlled lean steps. Returns (steps done, status)."""
+    mat = materials(g)
+    dim = g.pos.shape[1]
+    nv = 3 if dim == 2 else 6
+    va = _VA[dim - 2]
+    vb = _VB[dim - 2]
+    L = cell.L
+    dt = kb.dt
+    for k in range(nsteps):
+        if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
+            return k, STATUS_REBUILD
+        acc = branch_force_sum(g.pos, pr.i, pr.j, pr.shift, cell.h, out.f, out.nc)
+        V = np.linalg.det(cell.h)
+        Lnew = sv.L0.copy()
+        for a in range(nv):
+            i = va[a]
+            j = vb[a]
+            sig = 0.5 * (-acc[i, j] / V + -acc[j, i] / V)
+            rate = sv.ff[a] + sv.gain * (sv.target[a] - sig) / sv.M[a] / sv.tau
+            rate = min(max(rate, -sv.cap), sv.cap)
+            e = rate if sv.mask[a] else 0.0
+            if i == j:
+                Lnew[i, i] = sv.L0[i, i] + e
+            else:
+                Lnew[i, j] = sv.L0[i, j] + 0.5 * e
+                Lnew[j, i] = sv.L0[j, i] + 0.5 * e
+        big = 0.0
+        for i in range(dim):
+            for j in range(dim):
+                big = max(big, abs(Lnew[i, j]))
+        big *= dt
+        if big >= 1.0 / dim or not np.isfinite(big):
+            return k, STATUS_SERVO_CHECK
+        moving = False
+        for i in range(dim):
+            for j in range(dim):
+                L[i, j] = Lnew[i, j]
+                if Lnew[i, j] != 0.0:
+                    moving = True
+        mode = OUT_ALL if k == nsteps - 1 else OUT_FORCE
+        if dim == 2:
+            over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
+        else:
+            over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
+        if over:
+            return k, STATUS_OVERLAP
+        advance(g, cell, kb, moving)
+        for a in range(nv):
+            i = va[a]
+            j = vb[a]
+            sym = 0.5 * (Lnew[i, j] * dt + Lnew[j, i] * dt)
+            sv.strain[a] += sym * (1.0 if i == j else 2.0)
+    return nsteps, STATUS_DONE
