@@ -34,6 +34,7 @@ import numba as nb  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rve import shapes  # noqa: E402
 from rve.boundaries import PeriodicCell  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
@@ -144,23 +145,37 @@ def _cpu() -> str:
     return cpu
 
 
-def control_cost(n, steps=4000):
-    """us per DEM step of a drained biaxial increment on the Chapter 2 disc packing (periodic, n
-    discs, consolidated to p = 100): pure strain control (one compiled call per increment) and
-    mixed control (the lateral stress servoed: one servo update, stress read and velocity gradient,
-    per step)."""
-    from rve.packing import chapter2_recipe
+def control_cost(n, steps=4000, spheres=False, repeats=3):
+    """us per DEM step of a drained increment: 2D, the Chapter 2 disc packing (periodic, n discs,
+    consolidated to p = 100), a biaxial; ``spheres``, bench_peers' drained triaxial packing of n
+    spheres (100 kPa). Pure strain control (one compiled call per increment) against mixed control
+    (the lateral stresses servoed every step: in the compiled loop for discs/spheres, its model
+    refreshed every 20 steps). Medians of ``repeats`` interleaved runs."""
+    if spheres:
+        import bench_peers
 
-    cell, _ = chapter2_recipe(n=n, mode="periodic", seed=0, pressure=100.0, mu=0.5)
+        cell = bench_peers.femdem_cell(bench_peers.packing(n, 0, bench_peers.default_cache()))
+        de = np.zeros(6)
+        de[2] = -bench_peers.RATE * bench_peers.DT * steps
+        mixed = np.array([-bench_peers.PRESSURE, -bench_peers.PRESSURE] + [np.nan] * 4)
+    else:
+        from rve.packing import chapter2_recipe
+
+        cell, _ = chapter2_recipe(n=n, mode="periodic", seed=0, pressure=100.0, mu=0.5)
+        de = np.array([0.0, -1e-3, 0.0])
+        mixed = np.array([-100.0, np.nan, np.nan])
     snap = cell.snapshot()
-    de = np.array([0.0, -1e-3, 0.0])
-    out = {"n": n}
-    for label, target in (("strain", None), ("mixed", np.array([-100.0, np.nan, np.nan]))):
-        cell.restore(snap)
-        cell.deform(de, stress_target=target, steps=50)  # warm up
-        t0 = time.perf_counter()
-        cell.deform(de, stress_target=target, steps=steps)
-        out[label] = 1e6 * (time.perf_counter() - t0) / steps
+    out = {"n": n, "kind": "spheres" if spheres else "discs", "load": os.getloadavg()[0]}
+    times = {"strain": [], "mixed": []}
+    for _ in range(repeats):
+        for label, target in (("strain", None), ("mixed", mixed)):
+            cell.restore(snap)
+            cell.deform(de * 50 / steps, stress_target=target, steps=50)  # warm up
+            t0 = time.perf_counter()
+            cell.deform(de, stress_target=target, steps=steps)
+            times[label].append(1e6 * (time.perf_counter() - t0) / steps)
+    out.update({k: float(np.median(v)) for k, v in times.items()})
+    out["ratios"] = np.array(times["mixed"]) / np.array(times["strain"])
     return out
 
 
@@ -174,12 +189,15 @@ def main():
     a = ap.parse_args()
     if a.control:
         print(f"Machine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
-              f"python {platform.python_version()}; Chapter 2 discs, periodic, dt = 0.2 dt_crit, 4000 steps\n")
-        print("| discs | strain control, us/step | mixed control, us/step | ratio |")
-        print("|---:|---:|---:|---:|")
-        for n in (64, 400):
-            r = control_cost(n)
-            print(f"| {n} | {r['strain']:.0f} | {r['mixed']:.0f} | {r['mixed'] / r['strain']:.1f} |")
+              f"python {platform.python_version()}; discs: Chapter 2 packing, periodic biaxial, dt = 0.2 dt_crit, "
+              "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved runs\n")
+        print("| grains | kind | strain control, us/step | mixed control, us/step | mixed / strain (range) | load |")
+        print("|---:|---|---:|---:|---:|---:|")
+        for n, sph, steps in ((64, False, 4000), (400, False, 4000), (10000, True, 400)):
+            r = control_cost(n, steps=steps, spheres=sph)
+            q = r["ratios"]
+            print(f"| {n} | {r['kind']} | {r['strain']:.0f} | {r['mixed']:.0f} | {np.median(q):.2f} "
+                  f"({q.min():.2f}-{q.max():.2f}) | {r['load']:.1f} |", flush=True)
         return
     sizes = [500] if a.quick else [500, 1000, 10000]
     rows = []

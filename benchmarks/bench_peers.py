@@ -117,17 +117,17 @@ def femdem_cell(p: dict) -> Cell:
 
 
 def femdem_run(p: dict, steps: int):
-    """(seconds of ``steps`` drained-triaxial steps after a short warm-up run, the normal
-    stresses at the end, compression positive)."""
+    """(wall and CPU seconds of ``steps`` drained-triaxial steps after a short warm-up run, the
+    normal stresses at the end, compression positive)."""
     cell = femdem_cell(p)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
     de[2] = -RATE * DT * 20
     cell.deform(de, stress_target=target, steps=20)  # compile / warm up
     de[2] = -RATE * DT * steps
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = cell.deform(de, stress_target=target, steps=steps)
-    return time.perf_counter() - t0, -r.stress[:3]
+    return time.perf_counter() - t0, time.process_time() - c0, -r.stress[:3]
 
 
 def _r(v) -> str:
@@ -179,7 +179,8 @@ run {steps}
 
 
 def lammps_run(lmp: str, inp: str, folder: str):
-    """(LAMMPS' loop time of the timed run, its pxx, pyy, pzz at the end)."""
+    """(LAMMPS' loop time of the timed run, that times its "% CPU use", its pxx, pyy, pzz at the
+    end)."""
     log = os.path.join(folder, "log.lammps")
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run(
@@ -192,7 +193,93 @@ def lammps_run(lmp: str, inp: str, folder: str):
         err = [line for line in text.splitlines() if "ERROR" in line]
         raise RuntimeError(f"lmp failed (rc {r.returncode}): {err or r.stderr[-500:]}")
     last = text.split("Loop time")[-2].strip().splitlines()[-1].split()
-    return float(times[-1][0]), np.array([float(v) for v in last[1:4]])
+    cpu = re.findall(r"([0-9.]+)% CPU use", text)
+    wall = float(times[-1][0])
+    return wall, wall * float(cpu[-1]) / 100.0, np.array([float(v) for v in last[1:4]])
+
+
+def breakdown(p: dict, steps: int = 200) -> dict:
+    """CPU us per step of the parts of a drained-triaxial step (compiled loops of ``steps`` calls on the
+    state after a short run): the lean pair kernel, the integration, the rebuild check, the
+    servo's stress sum and model; and the whole mixed-control step."""
+    import numba as nb
+
+    from rve.engine import lean, servo
+    from rve.engine import step as S
+    from rve.engine.records import BuildRef
+
+    cell = femdem_cell(p)
+    target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
+    de = np.zeros(6)
+    de[2] = -RATE * DT * 50
+    cell.deform(de, stress_target=target, steps=50)
+    sim = cell.sim
+    sim._ensure_forces(False)
+    g, _, pr, c, kb, out, _, _, _, (A, _), _ = sim._records()
+    ref = BuildRef(sim._build_pos, sim._build_hinv, sim.skin, sim._cutoff, sim.max_overlap)
+
+    @nb.njit
+    def pairs(k, g, pr, c, kb, rd, hist, out):
+        for _ in range(k):
+            lean.forces_lean(g, pr, c, kb, rd, 0.25, hist, out, lean.OUT_NONE)
+
+    @nb.njit
+    def integrate(k, g, c, kb):
+        sph = lean.plain_spheres(g, kb)
+        for _ in range(k):
+            lean.advance_lean(g, c, kb, True, sph, True)
+
+    @nb.njit
+    def check(k, g, c, ref):
+        s = 0
+        for _ in range(k):
+            s += S.must_rebuild(g.pos, ref.pos, c.h, ref.hinv, ref.skin, ref.cutoff)
+        return s
+
+    @nb.njit
+    def stress(k, g, pr, c, out):
+        for _ in range(k):
+            S.branch_force_sum(g.pos, pr.i, pr.j, pr.shift, c.h, out.f, out.nc)
+
+    @nb.njit
+    def model(k, g, pr, c, out, mask, rate_e, M, ff):
+        for _ in range(k):
+            C = S.branch_stiffness_sum(g.pos, pr.i, pr.j, pr.shift, c.h, out.nrm, out.kn, out.kt, out.nc)
+            servo.servo_model(C, np.linalg.det(c.h), 1.0, mask, rate_e, M, ff)
+
+    mask = np.isfinite(target)
+    rate_e = np.zeros(6)
+    rate_e[2] = -RATE
+    parts = {
+        "pair kernel": (pairs, (g, pr, c, kb, sim._rdisc, A, out)),
+        "integration": (integrate, (g, c, kb)),
+        "rebuild check": (check, (g, c, ref)),
+        "servo stress": (stress, (g, pr, c, out)),
+        "servo model": (model, (g, pr, c, out, mask, rate_e, np.zeros(6), np.zeros(6))),
+    }
+    res = {}
+    st = sim.state
+    saved = [a.copy() for a in (st.pos, st.vel, st.orient, st.angmom, st.omega, A.n, A.ft, c.h)]
+    for name, (f, args) in parts.items():
+        f(1, *args)
+        t0 = time.process_time()
+        f(steps, *args)
+        res[name] = 1e6 * (time.process_time() - t0) / steps
+        for a, b in zip((st.pos, st.vel, st.orient, st.angmom, st.omega, A.n, A.ft, c.h), saved):
+            a[...] = b
+    sim._invalidate_records()
+    de[2] = -RATE * DT * 1000
+    t0 = time.process_time()
+    cell.deform(de, stress_target=target, steps=1000)
+    res["whole mixed step"] = 1e6 * (time.process_time() - t0) / 1000
+    res["pairs"] = int(pr.i.shape[0])
+    res["contacts"] = int((out.nc > 0).sum())
+    res["rebuilds per 1000 steps"] = sim.n_rebuilds
+    return res
+
+
+def default_cache() -> str:
+    return os.path.join(tempfile.gettempdir(), "femdem_bench_peers")
 
 
 def _cpu() -> str:
@@ -208,6 +295,27 @@ def _fmt(v) -> str:
     return f"{np.median(v):.2f} ({v.min():.2f}-{v.max():.2f})"
 
 
+def _table(rows, lmp, kf, kl):
+    if lmp:
+        print("| N | steps | femdem | LAMMPS gran/hooke/history | femdem / LAMMPS | load (1 min) |")
+        print("|---:|---:|---:|---:|---:|---:|")
+    else:
+        print("| N | steps | femdem | load (1 min) |")
+        print("|---:|---:|---:|---:|")
+    for r in rows:
+        n, steps, loads = r[0], r[1], r[4]
+        fem, lam = r[kf], r[kl]
+        load = f"{min(loads):.2f}-{max(loads):.2f}"
+        if lmp:
+            ratio = np.asarray(fem) / np.asarray(lam)
+            print(
+                f"| {n} | {steps} | {_fmt(fem)} | {_fmt(lam)} | {np.median(ratio):.2f} "
+                f"({ratio.min():.2f}-{ratio.max():.2f}) | {load} |"
+            )
+        else:
+            print(f"| {n} | {steps} | {_fmt(fem)} | {load} |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="500,1000,10000")
@@ -219,9 +327,27 @@ def main(argv=None):
     )
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "femdem_bench_peers"))
+    ap.add_argument("--cache", default=default_cache())
     ap.add_argument("--no-lammps", action="store_true", help="femdem alone even if lmp is on the PATH")
+    ap.add_argument("--breakdown", action="store_true", help="where femdem's time goes, per step, at each N")
     a = ap.parse_args(argv)
+    if a.breakdown:
+        print(f"Machine: {_cpu()}, {os.cpu_count()} cores; one numba thread; load {os.getloadavg()[0]:.1f}\n")
+        print(
+            "| N | pairs | contacts | pair kernel | integration | rebuild check | servo stress | servo model "
+            "(per refresh, every 20 steps) | whole mixed step | rebuilds / 1000 steps |"
+        )
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for n in [int(s) for s in a.sizes.split(",")]:
+            r = breakdown(packing(n, a.seed, a.cache))
+            print(
+                f"| {n} | {r['pairs']} | {r['contacts']} | {r['pair kernel']:.0f} | {r['integration']:.0f} | "
+                f"{r['rebuild check']:.1f} | {r['servo stress']:.0f} | {r['servo model']:.0f} | "
+                f"{r['whole mixed step']:.0f} | {r['rebuilds per 1000 steps']} |",
+                flush=True,
+            )
+        print(f"\n(CPU us per step, process_time; load at the end: {os.getloadavg()[0]:.1f})")
+        return 0
     lmp = None if a.no_lammps else shutil.which("lmp")
     sizes = [int(s) for s in a.sizes.split(",")]
     rows = []
@@ -231,15 +357,17 @@ def main(argv=None):
         folder = os.path.join(a.cache, f"lmp_n{n}")
         os.makedirs(folder, exist_ok=True)
         inp = lammps_input(p, folder, steps) if lmp else None
-        fem, lam, loads = [], [], []
+        fem, lam, loads, fem_cpu, lam_cpu = [], [], [], [], []
         for r in range(a.repeats):
             loads.append(os.getloadavg()[0])
-            t, sf = femdem_run(p, steps)
+            t, c, sf = femdem_run(p, steps)
             fem.append(n * steps / t)
+            fem_cpu.append(n * steps / c)
             if lmp:
                 loads.append(os.getloadavg()[0])
-                t, sl = lammps_run(lmp, inp, folder)
+                t, c, sl = lammps_run(lmp, inp, folder)
                 lam.append(n * steps / t)
+                lam_cpu.append(n * steps / c)
             print(
                 f"  N = {n} repeat {r}: femdem {fem[-1] / 1e6:.2f} M"
                 + (f", LAMMPS {lam[-1] / 1e6:.2f} M" if lmp else "")
@@ -247,7 +375,7 @@ def main(argv=None):
                 file=sys.stderr,
                 flush=True,
             )
-        rows.append((n, steps, fem, lam, loads))
+        rows.append((n, steps, fem, lam, loads, fem_cpu, lam_cpu))
     print(
         f"\nMachine: {_cpu()}, {os.cpu_count()} cores; one thread per peer (NUMBA_NUM_THREADS = "
         f"OMP_NUM_THREADS = 1); python {platform.python_version()}; "
@@ -258,22 +386,13 @@ def main(argv=None):
         f"mu = {MU}, zeta = 0.2/pi, dt = {DT:g} s, lateral {PRESSURE:g} Pa, axial rate {RATE:g}/s); "
         f"{a.repeats} interleaved repeats, medians (ranges) in M particle-steps/s\n"
     )
-    if lmp:
-        print("| N | steps | femdem | LAMMPS gran/hooke/history | femdem / LAMMPS | load (1 min) |")
-        print("|---:|---:|---:|---:|---:|---:|")
-    else:
-        print("| N | steps | femdem | load (1 min) |")
-        print("|---:|---:|---:|---:|")
-    for n, steps, fem, lam, loads in rows:
-        load = f"{min(loads):.2f}-{max(loads):.2f}"
-        if lmp:
-            ratio = np.asarray(fem) / np.asarray(lam)
-            print(
-                f"| {n} | {steps} | {_fmt(fem)} | {_fmt(lam)} | {np.median(ratio):.2f} "
-                f"({ratio.min():.2f}-{ratio.max():.2f}) | {load} |"
-            )
-        else:
-            print(f"| {n} | {steps} | {_fmt(fem)} | {load} |")
+    print("\nWall clock (what each peer took; both share the machine's load):\n")
+    _table(rows, lmp, 2, 3)
+    print(
+        "\nCPU time (process_time for femdem, LAMMPS' loop time x its '% CPU use'): less sensitive to the "
+        "load, which takes the CPU away from either peer for part of its run:\n"
+    )
+    _table(rows, lmp, 5, 6)
     return 0
 
 

@@ -203,13 +203,14 @@ class Cell:
         if D is None:
             c = self.sim.contacts(fresh=False)
             D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
-        st = self.sim.state
+        return np.maximum(np.diag(D), self._modulus_floor())
+
+    def _modulus_floor(self) -> float:
+        """The grains' own stiffness scale below which a modulus estimate is not taken."""
         r = float(np.mean(self.sim.radius))
-        k = float(np.mean(st.kn))
-        law = self.sim.law.law
-        keq = {"volumetric": k * r ** (self.dim - 1) * 0.1, "hertz": k * r * 0.1}.get(law, k)
-        floor = 0.05 * keq / r ** (self.dim - 2)
-        return np.maximum(np.diag(D), floor)
+        k = float(np.mean(self.sim.state.kn))
+        keq = {"volumetric": k * r ** (self.dim - 1) * 0.1, "hertz": k * r * 0.1}.get(self.sim.law.law, k)
+        return 0.05 * keq / r ** (self.dim - 2)
 
     def _servo_model(self, mask, rate_e):
         """Modulus estimates and the feed-forward rates of the stress-controlled components."""
@@ -261,26 +262,38 @@ class Cell:
         servo time, capped at servo_rate_cap(). The model (modulus, feed-forward) is refreshed
         every SERVO_MODEL_EVERY steps.
 
-        compiled (None: whenever the simulation can): the steps between two refreshes of the
-        model run in one compiled call (rve.engine.servo, the same law bit for bit); a step that
-        needs Python (a rebuild, a velocity gradient to check) is taken here."""
+        compiled (None: whenever the simulation can): the steps run in compiled chunks
+        (rve.engine.servo, the same law and model bit for bit), from one step that needs Python
+        (a rebuild, a velocity gradient to check) to the next."""
         tau = self.servo_time()
         cap = self.servo_rate_cap()
         if compiled is None:
             compiled = self.mode == "periodic" and self.sim.can_servo_compiled()
-        s = 0
-        while s < n:
+        if compiled:
+            self._servo_steps_compiled(n, L0, mask, target, rate_e, tau, cap)
+            return
+        for s in range(n):
             if s % SERVO_MODEL_EVERY == 0:
                 M, ff = self._servo_model(mask, rate_e)
-            if compiled:
-                k = min(n, (s // SERVO_MODEL_EVERY + 1) * SERVO_MODEL_EVERY) - s
-                self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
-                sv = Servo(mask, target, ff, M, float(self.knobs.servo_gain), float(tau), float(cap),
-                           np.ascontiguousarray(L0, dtype=np.float64), self.strain)
-                done, _ = self.sim.step_servo(k, sv)
-                s += done
-                if done == k:
-                    continue
+            self._servo_step(L0, mask, target, M, ff, tau, cap)
+
+    def _servo_steps_compiled(self, n, L0, mask, target, rate_e, tau, cap):
+        """_servo_steps in compiled chunks (rve.engine.servo.chunk_servo, which refreshes the
+        model itself); the steps it leaves to Python are taken by _servo_step."""
+        M = np.zeros(self.nv)
+        ff = np.zeros(self.nv)
+        sv = Servo(mask, target, ff, M, float(self.knobs.servo_gain), float(tau), float(cap),
+                   np.ascontiguousarray(L0, dtype=np.float64), self.strain, self._modulus_floor(),
+                   np.ascontiguousarray(rate_e, dtype=np.float64), 0, SERVO_MODEL_EVERY)
+        s = 0
+        while s < n:
+            self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
+            done, _ = self.sim.step_servo(n - s, sv._replace(s0=s))
+            s += done
+            if s == n:
+                break
+            if s % SERVO_MODEL_EVERY == 0:
+                M[:], ff[:] = self._servo_model(mask, rate_e)
             self._servo_step(L0, mask, target, M, ff, tau, cap)
             s += 1
 

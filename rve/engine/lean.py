@@ -30,6 +30,7 @@ import numpy as np
 
 from . import laws
 from .laws.common import coulomb, damping, dashpot, shear_energy, shear_force
+from .integrate import _qmul, _rotvec_quat, affine_maps
 from .step import STATUS_DONE, STATUS_OVERLAP, STATUS_REBUILD, advance, must_rebuild
 
 OUT_NONE = 0
@@ -397,13 +398,14 @@ def forces_lean(g, pr, cell, kb, rdisc, bound, hist, out, mode):
 
 
 @nb.njit(cache=True)
-def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell):
+def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell, orientation):
     """Up to nsteps steps of discs/spheres without walls; the history in place. The last step
     writes every per-pair output (what ``contacts(fresh=False)`` reads), the others none.
     Returns (steps done, status) as :func:`rve.engine.step.chunk`; on STATUS_OVERLAP the forces
     and the history of the step not taken have been evaluated."""
     mat = materials(g)
     dim = g.pos.shape[1]
+    spheres = plain_spheres(g, kb)
     for k in range(nsteps):
         if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
             return k, STATUS_REBUILD
@@ -414,5 +416,112 @@ def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell):
             over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
         if over:
             return k, STATUS_OVERLAP
-        advance(g, cell, kb, moving_cell)
+        advance_lean(g, cell, kb, moving_cell, spheres, orientation)
     return nsteps, STATUS_DONE
+
+
+@nb.njit(cache=True)
+def plain_spheres(g, kb):
+    """Are the grains spheres with every degree of freedom free, isotropic inertia and no local or
+    global damping? Then :func:`leapfrog_spheres` is the general 3D leapfrog."""
+    if g.pos.shape[1] != 3 or kb.alpha != 0.0 or kb.cglob != 0.0:
+        return False
+    for k in range(g.pos.shape[0]):
+        for a in range(6):
+            if not g.dof_free[k, a]:
+                return False
+        Ii = g.inertia_inv[k]
+        if not (
+            Ii[0, 1] == 0.0
+            and Ii[0, 2] == 0.0
+            and Ii[1, 2] == 0.0
+            and Ii[1, 0] == 0.0
+            and Ii[2, 0] == 0.0
+            and Ii[2, 1] == 0.0
+            and Ii[0, 0] == Ii[1, 1]
+            and Ii[1, 1] == Ii[2, 2]
+        ):
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def leapfrog_spheres(g, cell, kb, orientation):
+    """rve.engine.integrate.leapfrog_3d for :func:`plain_spheres` grains, term for term, without
+    the per-grain tests it makes; ``orientation`` False leaves the quaternions as they are (a
+    sphere's orientation enters no force: Simulation's ``sphere_orientation`` knob)."""
+    pos = g.pos
+    vel = g.vel
+    quat = g.orient
+    angmom = g.angmom
+    omg = g.omega
+    force = g.force
+    torque = g.torque
+    mass = g.mass
+    inertia_inv = g.inertia_inv
+    gravity = kb.gravity
+    F = cell.F
+    R3 = cell.R
+    L = cell.L
+    sx = 0.5 * (L[2, 1] - L[1, 2])
+    sy = 0.5 * (L[0, 2] - L[2, 0])
+    sz = 0.5 * (L[1, 0] - L[0, 1])
+    dt = kb.dt
+    g0 = gravity[0]
+    g1 = gravity[1]
+    g2 = gravity[2]
+    for k in range(pos.shape[0]):
+        m = mass[k]
+        x0 = pos[k, 0]
+        x1 = pos[k, 1]
+        x2 = pos[k, 2]
+        v0 = vel[k, 0] + (force[k, 0] + g0 * m) / m * dt
+        v1 = vel[k, 1] + (force[k, 1] + g1 * m) / m * dt
+        v2 = vel[k, 2] + (force[k, 2] + g2 * m) / m * dt
+        w0 = R3[0, 0] * v0 + R3[0, 1] * v1 + R3[0, 2] * v2
+        w1 = R3[1, 0] * v0 + R3[1, 1] * v1 + R3[1, 2] * v2
+        w2 = R3[2, 0] * v0 + R3[2, 1] * v1 + R3[2, 2] * v2
+        vel[k, 0] = w0
+        vel[k, 1] = w1
+        vel[k, 2] = w2
+        pos[k, 0] = F[0, 0] * x0 + F[0, 1] * x1 + F[0, 2] * x2 + w0 * dt
+        pos[k, 1] = F[1, 0] * x0 + F[1, 1] * x1 + F[1, 2] * x2 + w1 * dt
+        pos[k, 2] = F[2, 0] * x0 + F[2, 1] * x1 + F[2, 2] * x2 + w2 * dt
+        Lx = angmom[k, 0] + torque[k, 0] * dt
+        Ly = angmom[k, 1] + torque[k, 1] * dt
+        Lz = angmom[k, 2] + torque[k, 2] * dt
+        angmom[k, 0] = Lx
+        angmom[k, 1] = Ly
+        angmom[k, 2] = Lz
+        i0 = inertia_inv[k, 0, 0]
+        wx = i0 * Lx
+        wy = i0 * Ly
+        wz = i0 * Lz
+        omg[k, 0] = wx
+        omg[k, 1] = wy
+        omg[k, 2] = wz
+        if orientation:
+            d0, d1, d2, d3 = _rotvec_quat(wx + sx, wy + sy, wz + sz, dt)
+            r0, r1, r2, r3 = _qmul(d0, d1, d2, d3, quat[k, 0], quat[k, 1], quat[k, 2], quat[k, 3])
+            nq = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+            quat[k, 0] = r0 / nq
+            quat[k, 1] = r1 / nq
+            quat[k, 2] = r2 / nq
+            quat[k, 3] = r3 / nq
+
+
+@nb.njit(cache=True)
+def advance_lean(g, cell, kb, moving_cell, spheres, orientation):
+    """rve.engine.step.advance, with :func:`leapfrog_spheres` when ``spheres`` (plain_spheres)."""
+    if not spheres:
+        advance(g, cell, kb, moving_cell)
+        return
+    if moving_cell:
+        affine_maps(cell.L, kb.dt, cell.F, cell.R)
+    else:
+        cell.F[:, :] = np.eye(cell.F.shape[0])
+        cell.R[:, :] = cell.F
+    leapfrog_spheres(g, cell, kb, orientation)
+    if moving_cell:
+        cell.h[:, :] = cell.F @ cell.h
+    cell.L_last[:, :] = cell.L

@@ -9,8 +9,9 @@ the same order, so that a compiled servo step is the Python one bit for bit:
 2. the servo rate of the stress-controlled components, the velocity gradient L = L0 + that rate;
 3. one lean step (:mod:`rve.engine.lean`) under L, and the cell's strain += (L dt) in Voigt form.
 
-The servo's model (the modulus estimate M and the feed-forward ff, from the contact tangent) is
-the caller's: it is refreshed between chunks. A chunk stops *before* a step that needs Python:
+The servo's model (the modulus estimate M and the feed-forward ff, from the contact tangent of
+the last evaluation: ``Cell._servo_model``) is refreshed in the loop too, every ``every`` steps
+(:func:`servo_model`, the same operations). A chunk stops *before* a step that needs Python:
 a neighbour-list rebuild (STATUS_REBUILD) or a velocity gradient large enough that
 ``Cell._apply_rate`` must check it (STATUS_SERVO_CHECK); the caller takes that step itself.
 """
@@ -22,22 +23,78 @@ from collections import namedtuple
 import numba as nb
 import numpy as np
 
-from .lean import OUT_ALL, OUT_FORCE, disc_pairs_2d, disc_pairs_3d, materials
-from .step import STATUS_DONE, STATUS_OVERLAP, STATUS_REBUILD, advance, branch_force_sum, must_rebuild
+from .lean import OUT_ALL, OUT_FORCE, advance_lean, disc_pairs_2d, disc_pairs_3d, materials, plain_spheres
+from .step import (
+    STATUS_DONE,
+    STATUS_OVERLAP,
+    STATUS_REBUILD,
+    branch_force_sum,
+    branch_stiffness_sum,
+    must_rebuild,
+)
 
 #: the chunk stopped before a step whose velocity gradient Cell._apply_rate must check
 STATUS_SERVO_CHECK = 5
 
-#: mask (nv,) bool: stress-controlled components; target, ff, M (nv,); gain, tau, cap: scalars;
-#: L0 (dim, dim) the strain-controlled velocity gradient; strain (nv,) updated in place
-Servo = namedtuple("Servo", ["mask", "target", "ff", "M", "gain", "tau", "cap", "L0", "strain"])
+#: mask (nv,) bool: stress-controlled components; target (nv,); ff, M (nv,): the model, refreshed
+#: in place; gain, tau, cap: scalars; L0 (dim, dim) the strain-controlled velocity gradient;
+#: strain (nv,) updated in place; floor: the modulus floor (Cell._modulus_floor); rate_e (nv,) the
+#: strain-controlled rates (the feed-forward's); s0: the increment's step index at the chunk's
+#: start; every: steps between two refreshes of the model (at step indices that are multiples)
+Servo = namedtuple(
+    "Servo",
+    ["mask", "target", "ff", "M", "gain", "tau", "cap", "L0", "strain", "floor", "rate_e", "s0", "every"],
+)
 
 _VA = np.array([[0, 1, 0, 0, 0, 0], [0, 1, 2, 1, 0, 0]], np.int64)  # Voigt pairs (rve.homogenize.VOIGT)
 _VB = np.array([[0, 1, 1, 0, 0, 0], [0, 1, 2, 2, 2, 1]], np.int64)
 
 
 @nb.njit(cache=True)
-def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv):
+def servo_model(C, V, floor, mask, rate_e, M, ff):
+    """Cell._servo_model from the stiffness sum C (Simulation.contact_stiffness_sum) and the
+    volume V: the contact tangent D (rve.homogenize.tangent_from_sum), M = max(diag D, floor),
+    ff on the stress-controlled components = -Dm^-1 D[mask, free] rate_e[free] with Dm the
+    tangent's stress-controlled block, its diagonal raised to M. Writes M and ff."""
+    dim = C.shape[0]
+    nv = 3 if dim == 2 else 6
+    va = _VA[dim - 2]
+    vb = _VB[dim - 2]
+    Cs = C / V
+    D = np.empty((nv, nv))
+    for a in range(nv):
+        i = va[a]
+        j = vb[a]
+        for b in range(nv):
+            k = va[b]
+            l = vb[b]
+            D[a, b] = 0.25 * (((Cs[i, j, k, l] + Cs[j, i, k, l]) + Cs[i, j, l, k]) + Cs[j, i, l, k])
+    for a in range(nv):
+        M[a] = D[a, a] if D[a, a] >= floor else floor
+        ff[a] = 0.0
+    idx = np.flatnonzero(mask)
+    free = np.flatnonzero(~mask)
+    m = idx.shape[0]
+    if free.shape[0] == 0 or m == 0:
+        return
+    Dm = np.empty((m, m))
+    rhs = np.zeros(m)
+    for ii in range(m):
+        a = idx[ii]
+        for jj in range(m):
+            b = idx[jj]
+            Dm[ii, jj] = D[a, b] + (max(M[a] - D[a, a], 0.0) if ii == jj else 0.0)
+        acc = 0.0
+        for bb in range(free.shape[0]):
+            acc += D[a, free[bb]] * rate_e[free[bb]]
+        rhs[ii] = acc
+    x = np.linalg.solve(Dm, rhs)
+    for ii in range(m):
+        ff[idx[ii]] = -x[ii]
+
+
+@nb.njit(cache=True)
+def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation):
     """Up to nsteps servo-controlled lean steps. Returns (steps done, status)."""
     mat = materials(g)
     dim = g.pos.shape[1]
@@ -46,9 +103,14 @@ def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv):
     vb = _VB[dim - 2]
     L = cell.L
     dt = kb.dt
+    every = sv.every
+    spheres = plain_spheres(g, kb)
     for k in range(nsteps):
         if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
             return k, STATUS_REBUILD
+        if (sv.s0 + k) % every == 0:
+            C = branch_stiffness_sum(g.pos, pr.i, pr.j, pr.shift, cell.h, out.nrm, out.kn, out.kt, out.nc)
+            servo_model(C, np.linalg.det(cell.h), sv.floor, sv.mask, sv.rate_e, sv.M, sv.ff)
         acc = branch_force_sum(g.pos, pr.i, pr.j, pr.shift, cell.h, out.f, out.nc)
         V = np.linalg.det(cell.h)
         Lnew = sv.L0.copy()
@@ -77,14 +139,15 @@ def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv):
                 L[i, j] = Lnew[i, j]
                 if Lnew[i, j] != 0.0:
                     moving = True
-        mode = OUT_ALL if k == nsteps - 1 else OUT_FORCE
+        # every output where the next step refreshes the model or Python reads them
+        mode = OUT_ALL if k == nsteps - 1 or (sv.s0 + k + 1) % every == 0 else OUT_FORCE
         if dim == 2:
             over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
         else:
             over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
         if over:
             return k, STATUS_OVERLAP
-        advance(g, cell, kb, moving)
+        advance_lean(g, cell, kb, moving, spheres, orientation)
         for a in range(nv):
             i = va[a]
             j = vb[a]

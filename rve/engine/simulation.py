@@ -93,12 +93,17 @@ class Simulation:
                     the serial twins run (thread start-up costs more than a small system's work;
                     under MPI set NUMBA_NUM_THREADS=1 anyway).
       fused         run small wall-free systems in compiled chunks of steps (True).
+      sphere_orientation  integrate the orientation (quaternion) of spheres (True). A sphere's
+                    orientation enters no force, torque or stress; False leaves the quaternions
+                    of spheres as they are on the lean path (rve.engine.lean: wall-free sphere
+                    systems), which saves about a third of its integration step. Not saved in
+                    files (a loaded simulation has the default).
     """
 
     def __init__(self, bank, state: State, law: ContactLaw | None = None, cell: PeriodicCell | None = None,
                  walls=(), dt=None, dt_safety=0.2, local_damping=0.0, global_damping=0.0, gravity=None,
                  skin=None, max_overlap=0.25, overlap_ref=0.05, rot_iterations=3, pair_capacity=None,
-                 wall_capacity=None, parallel_threshold=2000, fused=True):
+                 wall_capacity=None, parallel_threshold=2000, fused=True, sphere_orientation=True):
         self.bank = bank
         self.state = state
         self._rec = None  # the kernels' records (see _records)
@@ -141,6 +146,7 @@ class Simulation:
         self.step_count = 0
         self.parallel_threshold = int(parallel_threshold)
         self.fused = bool(fused)
+        self.sphere_orientation = bool(sphere_orientation)
         self._select_kernels()
         self._update_mass()
         rmin = float(np.min(self.radius)) if state.n else 1.0
@@ -550,7 +556,8 @@ class Simulation:
         while remaining > 0:
             g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
             ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-            done, status = _lean.chunk_lean(remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving)
+            done, status = _lean.chunk_lean(remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving,
+                                            self.sphere_orientation)
             self.time += done * self.dt
             self.step_count += done
             remaining -= done
@@ -576,7 +583,8 @@ class Simulation:
         self.cell.L = np.array(self.cell.L, dtype=np.float64)
         g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
         ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-        done, status = _servo.chunk_servo(int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo)
+        done, status = _servo.chunk_servo(int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo,
+                                          self.sphere_orientation)
         for _ in range(done):  # as many additions as ``step`` makes, one per step
             self.time += self.dt
         self.step_count += done

@@ -172,9 +172,9 @@ def test_compiled_servo_is_the_python_servo_step_by_step(dim, monkeypatch):
     p = -float(np.mean(cell.response().stress[:dim]))
     assert p > 0
     target = np.full(nv, np.nan)
-    target[0] = -1.3 * p  # a target away from the current stress: the servo works
+    target[: dim - 1] = -1.3 * p  # lateral targets away from the current stress: the servo works
     de = np.zeros(nv)
-    de[1] = -2e-3
+    de[dim - 1] = -2e-3
     snap = cell.snapshot()
     twin = cell.clone()
     twin.restore(snap)
