@@ -29,8 +29,8 @@ import numba as nb
 import numpy as np
 
 from . import laws
-from .laws.common import coulomb, damping, dashpot, shear_energy, shear_force
 from .integrate import _qmul, _rotvec_quat, affine_maps
+from .laws.common import coulomb, damping, dashpot, shear_energy, shear_force
 from .step import STATUS_DONE, STATUS_OVERLAP, STATUS_REBUILD, advance, must_rebuild
 
 OUT_NONE = 0
