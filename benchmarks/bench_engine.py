@@ -171,9 +171,9 @@ def control_cost(n, steps=4000, spheres=False, repeats=3):
         for label, target in (("strain", None), ("mixed", mixed)):
             cell.restore(snap)
             cell.deform(de * 50 / steps, stress_target=target, steps=50)  # warm up
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             cell.deform(de, stress_target=target, steps=steps)
-            times[label].append(1e6 * (time.perf_counter() - t0) / steps)
+            times[label].append(1e6 * (time.process_time() - t0) / steps)
     out.update({k: float(np.median(v)) for k, v in times.items()})
     out["ratios"] = np.array(times["mixed"]) / np.array(times["strain"])
     return out
@@ -190,7 +190,8 @@ def main():
     if a.control:
         print(f"Machine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
               f"python {platform.python_version()}; discs: Chapter 2 packing, periodic biaxial, dt = 0.2 dt_crit, "
-              "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved runs\n")
+              "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved runs, CPU time "
+              "(process_time)\n")
         print("| grains | kind | strain control, us/step | mixed control, us/step | mixed / strain (range) | load |")
         print("|---:|---|---:|---:|---:|---:|")
         for n, sph, steps in ((64, False, 4000), (400, False, 4000), (10000, True, 400)):

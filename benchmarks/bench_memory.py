@@ -62,8 +62,8 @@ def main():
     from rve.packing import chapter2_recipe
 
     print(
-        "| cell | grains | pairs in contact | snapshot, B/grain | of it history | live, B/grain | live / snapshot "
-        "| bank (shared), kB |"
+        "| cell | grains | pairs in contact | snapshot, B/grain | of it history | live, B/grain "
+        "| live / snapshot | bank (shared), kB |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     cell, _ = chapter2_recipe(n=32, mode="periodic", seed=0, pressure=100.0, mu=0.5)

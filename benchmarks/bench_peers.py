@@ -357,6 +357,7 @@ def main(argv=None):
         folder = os.path.join(a.cache, f"lmp_n{n}")
         os.makedirs(folder, exist_ok=True)
         inp = lammps_input(p, folder, steps) if lmp else None
+        femdem_run(p, min(steps, 200))  # load every compiled kernel the runs take (rebuilds included)
         fem, lam, loads, fem_cpu, lam_cpu = [], [], [], [], []
         for r in range(a.repeats):
             loads.append(os.getloadavg()[0])
