@@ -178,9 +178,45 @@ def chunk(nsteps, g, b, pr, cell, kb, hA, hB, out, w, whA, whB, wout, csr, ref, 
 
 @nb.njit(cache=True)
 def branch_force_sum(pos, pi, pj, ps, h, out_f, out_nc):
-    """sum_c d^c (x) f^c over the pairs in contact (nc > 0), d^c = x_j + h s - x_i."""
+    """sum_c d^c (x) f^c over the pairs in contact (nc > 0), d^c = x_j + h s - x_i (the servo reads
+    it every step: unrolled per dimension, the same operations in the same order)."""
     dim = pos.shape[1]
     acc = np.zeros((dim, dim))
+    if dim == 3:
+        a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
+        for c in range(pi.shape[0]):
+            if out_nc[c] <= 0:
+                continue
+            s0 = ps[c, 0]
+            s1 = ps[c, 1]
+            s2 = ps[c, 2]
+            i = pi[c]
+            j = pj[c]
+            d0 = pos[j, 0] + (h[0, 0] * s0 + h[0, 1] * s1 + h[0, 2] * s2) - pos[i, 0]
+            d1 = pos[j, 1] + (h[1, 0] * s0 + h[1, 1] * s1 + h[1, 2] * s2) - pos[i, 1]
+            d2 = pos[j, 2] + (h[2, 0] * s0 + h[2, 1] * s1 + h[2, 2] * s2) - pos[i, 2]
+            f0 = out_f[c, 0]
+            f1 = out_f[c, 1]
+            f2 = out_f[c, 2]
+            a00 += d0 * f0
+            a01 += d0 * f1
+            a02 += d0 * f2
+            a10 += d1 * f0
+            a11 += d1 * f1
+            a12 += d1 * f2
+            a20 += d2 * f0
+            a21 += d2 * f1
+            a22 += d2 * f2
+        acc[0, 0] = a00
+        acc[0, 1] = a01
+        acc[0, 2] = a02
+        acc[1, 0] = a10
+        acc[1, 1] = a11
+        acc[1, 2] = a12
+        acc[2, 0] = a20
+        acc[2, 1] = a21
+        acc[2, 2] = a22
+        return acc
     d = np.empty(dim)
     for c in range(pi.shape[0]):
         if out_nc[c] <= 0:
