@@ -67,8 +67,8 @@ def servo_model(C, V, floor, mask, rate_e, M, ff):
         j = vb[a]
         for b in range(nv):
             k = va[b]
-            l = vb[b]
-            D[a, b] = 0.25 * (((Cs[i, j, k, l] + Cs[j, i, k, l]) + Cs[i, j, l, k]) + Cs[j, i, l, k])
+            m_ = vb[b]
+            D[a, b] = 0.25 * (((Cs[i, j, k, m_] + Cs[j, i, k, m_]) + Cs[i, j, m_, k]) + Cs[j, i, m_, k])
     for a in range(nv):
         M[a] = D[a, a] if D[a, a] >= floor else floor
         ff[a] = 0.0

@@ -242,8 +242,8 @@ def _stiffness_add(C, d, n, kn, kt):
             K = kn * nn + kt * ((1.0 if j == k else 0.0) - nn)
             for i in range(dim):
                 dK = d[i] * K
-                for l in range(dim):
-                    C[i, j, k, l] += dK * d[l]
+                for q in range(dim):
+                    C[i, j, k, q] += dK * d[q]
 
 
 @nb.njit(cache=True)
