@@ -20,14 +20,17 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .engine import PeriodicCell, Simulation, Wall
+from .engine.servo import Servo
 from .util.files import atomic_write
 from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
-                         stress_asymmetry, tensor_to_stress_voigt, tensor_to_strain_voigt)
+                         stress_asymmetry, tangent_from_sum, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
 TANGENTS = ("contact", "contact_all", "perturbation")
 
 #: the servo's reference time is max(dt, SERVO_TIME_FRACTION x dt_critical) (Cell.servo_time)
 SERVO_TIME_FRACTION = 0.2
+#: steps between two refreshes of the servo's model (modulus estimate, feed-forward)
+SERVO_MODEL_EVERY = 20
 
 
 @dataclass(frozen=True)
@@ -196,23 +199,25 @@ class Cell:
             out[a] = -push / area
         return out
 
-    def modulus_estimate(self) -> np.ndarray:
-        """Diagonal of the contact tangent, floored by the grains' own stiffness scale."""
-        c = self.sim.contacts(fresh=False)
-        D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
-        st = self.sim.state
+    def modulus_estimate(self, D=None) -> np.ndarray:
+        """Diagonal of the contact tangent, floored by the grains' own stiffness scale (D: that
+        tangent if the caller has it, of ``contacts(fresh=False)``)."""
+        if D is None:
+            c = self.sim.contacts(fresh=False)
+            D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
+        return np.maximum(np.diag(D), self._modulus_floor())
+
+    def _modulus_floor(self) -> float:
+        """The grains' own stiffness scale below which a modulus estimate is not taken."""
         r = float(np.mean(self.sim.radius))
-        k = float(np.mean(st.kn))
-        law = self.sim.law.law
-        keq = {"volumetric": k * r ** (self.dim - 1) * 0.1, "hertz": k * r * 0.1}.get(law, k)
-        floor = 0.05 * keq / r ** (self.dim - 2)
-        return np.maximum(np.diag(D), floor)
+        k = float(np.mean(self.sim.state.kn))
+        keq = {"volumetric": k * r ** (self.dim - 1) * 0.1, "hertz": k * r * 0.1}.get(self.sim.law.law, k)
+        return 0.05 * keq / r ** (self.dim - 2)
 
     def _servo_model(self, mask, rate_e):
         """Modulus estimates and the feed-forward rates of the stress-controlled components."""
-        c = self.sim.contacts(fresh=False)
-        D = contact_tangent(c.branch, c.normal, c.kn, c.kt, self.volume())
-        M = self.modulus_estimate()
+        D = tangent_from_sum(self.sim.contact_stiffness_sum(fresh=False), self.volume())
+        M = self.modulus_estimate(D)
         Dm = D[np.ix_(mask, mask)] + np.diag(np.maximum(M[mask] - np.diag(D)[mask], 0.0))
         ff = np.zeros(self.nv)
         free = ~mask
@@ -252,23 +257,56 @@ class Cell:
         mask = np.isfinite(t)
         return mask, np.where(mask, t, 0.0)
 
-    def _servo_steps(self, n, L0, mask, target, rate_e):
+    def _servo_steps(self, n, L0, mask, target, rate_e, compiled=None):
         """n DEM steps with the strain-controlled velocity gradient L0 and the servo on the
         stress-controlled components (mask): feed-forward (hold the stress against the imposed
         strain rate, from the contact tangent) plus servo_gain x (target - stress) / modulus per
-        servo time, capped at servo_rate_cap()."""
-        dim, dt = self.dim, self.sim.dt
+        servo time, capped at servo_rate_cap(). The model (modulus, feed-forward) is refreshed
+        every SERVO_MODEL_EVERY steps.
+
+        compiled (None: whenever the simulation can): the steps run in compiled chunks
+        (rve.engine.servo, the same law and model bit for bit), from one step that needs Python
+        (a rebuild, a velocity gradient to check) to the next."""
         tau = self.servo_time()
         cap = self.servo_rate_cap()
+        if compiled is None:
+            compiled = self.mode == "periodic" and self.sim.can_servo_compiled()
+        if compiled:
+            self._servo_steps_compiled(n, L0, mask, target, rate_e, tau, cap)
+            return
         for s in range(n):
-            if s % 20 == 0:
+            if s % SERVO_MODEL_EVERY == 0:
                 M, ff = self._servo_model(mask, rate_e)
-            sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
-            rate = np.clip(ff + self.knobs.servo_gain * (target - sig) / M / tau, -cap, cap)
-            L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), dim)
-            self._apply_rate(L)
-            self.sim.step()
-            self.strain += _strain_of_rate(L, dt)
+            self._servo_step(L0, mask, target, M, ff, tau, cap)
+
+    def _servo_steps_compiled(self, n, L0, mask, target, rate_e, tau, cap):
+        """_servo_steps in compiled chunks (rve.engine.servo.chunk_servo, which refreshes the
+        model itself); the steps it leaves to Python are taken by _servo_step."""
+        M = np.zeros(self.nv)
+        ff = np.zeros(self.nv)
+        sv = Servo(mask, target, ff, M, float(self.knobs.servo_gain), float(tau), float(cap),
+                   np.ascontiguousarray(L0, dtype=np.float64), self.strain, self._modulus_floor(),
+                   np.ascontiguousarray(rate_e, dtype=np.float64), 0, SERVO_MODEL_EVERY)
+        s = 0
+        while s < n:
+            self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
+            done, _ = self.sim.step_servo(n - s, sv._replace(s0=s))
+            s += done
+            if s == n:
+                break
+            if s % SERVO_MODEL_EVERY == 0:
+                M[:], ff[:] = self._servo_model(mask, rate_e)
+            self._servo_step(L0, mask, target, M, ff, tau, cap)
+            s += 1
+
+    def _servo_step(self, L0, mask, target, M, ff, tau, cap):
+        """One servo-controlled step in Python (the law of rve.engine.servo.chunk_servo)."""
+        sig = tensor_to_stress_voigt(self.stress_tensor(fresh=False))
+        rate = np.clip(ff + self.knobs.servo_gain * (target - sig) / M / tau, -cap, cap)
+        L = L0 + strain_to_tensor(np.where(mask, rate, 0.0), self.dim)
+        self._apply_rate(L)
+        self.sim.step()
+        self.strain += _strain_of_rate(L, self.sim.dt)
 
     def stress_error(self, mask, target) -> float:
         """Largest |stress - target| of the stress-controlled components, relative to the

@@ -18,9 +18,12 @@ from __future__ import annotations
 
 from dataclasses import fields
 
+import numba as nb
 import numpy as np
 
 from . import files
+from . import lean as _lean
+from . import servo as _servo
 from . import step as _s
 from .integrate import critical_timestep, max_dt_safety, stable_timestep
 from .laws import TABLE, ContactLaw
@@ -32,6 +35,40 @@ from .state import ContactSet, OverlapError, PeriodicCell, State
 _EMPTY1 = np.zeros(0)
 _EMPTY3 = np.zeros((0, 3, 3))
 _NO_WALLS = WallSet(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+
+
+def compact_history(h: dict) -> dict:
+    """The contacts of a history buffer (n (S...), key (S..., cap), ft (S..., cap, dim)): slot
+    (flat index of the slots with n > 0, int64), n (their counts, int32), key (int64) and ft
+    (float64, (sum n, dim)) of their contacts in order. Copies."""
+    n = h["n"].reshape(-1)
+    slot = np.flatnonzero(n > 0)
+    cnt = n[slot]
+    cap = h["key"].shape[-1]
+    key = h["key"].reshape(-1, cap)[slot]
+    ft = h["ft"].reshape(-1, cap, h["ft"].shape[-1])[slot]
+    take = np.arange(cap)[None, :] < cnt[:, None]
+    return {"slot": slot.astype(np.int64), "n": cnt.astype(np.int32), "key": key[take].astype(np.int64),
+            "ft": ft[take].astype(np.float64)}
+
+
+def expand_history(c: dict, h: dict):
+    """Write a compact history (compact_history) into a zeroed buffer h of a capacity at least
+    its largest count."""
+    cap = h["key"].shape[-1]
+    n = h["n"].reshape(-1)
+    key = h["key"].reshape(-1, cap)
+    ft = h["ft"].reshape(-1, cap, h["ft"].shape[-1])
+    slot = np.asarray(c["slot"], np.int64)
+    cnt = np.asarray(c["n"], np.int64)
+    if slot.size and cnt.max() > cap:
+        raise ValueError(f"history: {cnt.max()} contacts in one slot, above the capacity {cap}")
+    n[slot] = cnt
+    take = np.arange(cap)[None, :] < cnt[:, None]
+    rows = np.repeat(slot, cnt)
+    cols = np.nonzero(take)[1]
+    key[rows, cols] = c["key"]
+    ft[rows, cols] = c["ft"]
 
 
 class Simulation:
@@ -56,12 +93,17 @@ class Simulation:
                     the serial twins run (thread start-up costs more than a small system's work;
                     under MPI set NUMBA_NUM_THREADS=1 anyway).
       fused         run small wall-free systems in compiled chunks of steps (True).
+      sphere_orientation  integrate the orientation (quaternion) of spheres (True). A sphere's
+                    orientation enters no force, torque or stress; False leaves the quaternions
+                    of spheres as they are on the lean path (rve.engine.lean: wall-free sphere
+                    systems), which saves about a third of its integration step. Not saved in
+                    files (a loaded simulation has the default).
     """
 
     def __init__(self, bank, state: State, law: ContactLaw | None = None, cell: PeriodicCell | None = None,
                  walls=(), dt=None, dt_safety=0.2, local_damping=0.0, global_damping=0.0, gravity=None,
                  skin=None, max_overlap=0.25, overlap_ref=0.05, rot_iterations=3, pair_capacity=None,
-                 wall_capacity=None, parallel_threshold=2000, fused=True):
+                 wall_capacity=None, parallel_threshold=2000, fused=True, sphere_orientation=True):
         self.bank = bank
         self.state = state
         self._rec = None  # the kernels' records (see _records)
@@ -104,6 +146,7 @@ class Simulation:
         self.step_count = 0
         self.parallel_threshold = int(parallel_threshold)
         self.fused = bool(fused)
+        self.sphere_orientation = bool(sphere_orientation)
         self._select_kernels()
         self._update_mass()
         rmin = float(np.min(self.radius)) if state.n else 1.0
@@ -168,6 +211,7 @@ class Simulation:
         dim = st.dim
         self.mass = st.density * b.volume[t] * s**dim
         self.radius = b.radius[t] * s
+        self._rdisc = b.disc_radius[t] * s  # the lean disc/sphere path's contact radius
         if dim == 2:
             self.inertia = st.density * b.inertia[t, 0, 0] * s**4
             self.inertia_inv = 1.0 / self.inertia
@@ -465,6 +509,9 @@ class Simulation:
         in one compiled call (no Python per step), leaving it only to rebuild the neighbour list,
         to grow the contact buffers or to report an overlap."""
         n = int(n)
+        if n > 0 and self._use_lean():
+            self._step_lean(n)
+            return
         if self.fused and not self.walls and self.state.n < self.parallel_threshold and n > 0:
             self._step_fused(n)
             return
@@ -495,6 +542,58 @@ class Simulation:
         self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
         self.cell.L = np.ascontiguousarray(self.cell.L, dtype=np.float64)
         return bool(np.any(self.cell.L))
+
+    def _use_lean(self) -> bool:
+        """The lean disc/sphere chunks (rve.engine.lean): fused, no walls, no level-set grains,
+        and serial kernels (below parallel_threshold, or one numba thread anyway)."""
+        return (self.fused and not self.walls and not self.uses_levelsets
+                and (self.state.n < self.parallel_threshold or nb.get_num_threads() == 1))
+
+    def _step_lean(self, n: int):
+        """n steps in lean chunks: the history _hist[0] updated in place (no swap)."""
+        moving = self._own_cell_arrays()
+        remaining = n
+        while remaining > 0:
+            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
+            ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+            done, status = _lean.chunk_lean(remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving,
+                                            self.sphere_orientation)
+            self.time += done * self.dt
+            self.step_count += done
+            remaining -= done
+            self._forces_valid = False
+            self._forces_viscous = True
+            if status == _s.STATUS_REBUILD:
+                self._rebuild()
+            elif status == _s.STATUS_OVERLAP:
+                self.compute_forces()  # raises OverlapError with the details
+
+    def can_servo_compiled(self) -> bool:
+        """Whether :meth:`step_servo` can run (the lean path: discs/spheres, no walls)."""
+        return self._use_lean()
+
+    def step_servo(self, n: int, servo) -> tuple[int, int]:
+        """Up to n steps with the cell's stress servo in the compiled loop
+        (:mod:`rve.engine.servo`; ``servo`` a :class:`rve.engine.servo.Servo`, its strain updated
+        in place). Returns (steps done, status): fewer than n when the next step needs Python
+        (a rebuild, a velocity gradient to check: ``Cell._servo_steps`` takes it). The stress of
+        the first step is the last evaluation's: the caller makes sure there is one
+        (``_ensure_forces(False)``, as ``Cell.stress_tensor(fresh=False)`` does)."""
+        self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
+        self.cell.L = np.array(self.cell.L, dtype=np.float64)
+        g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
+        ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+        done, status = _servo.chunk_servo(int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo,
+                                          self.sphere_orientation)
+        for _ in range(done):  # as many additions as ``step`` makes, one per step
+            self.time += self.dt
+        self.step_count += done
+        if done:
+            self._forces_valid = False
+            self._forces_viscous = True
+        if status == _s.STATUS_OVERLAP:
+            self.compute_forces()  # raises OverlapError with the details
+        return done, status
 
     def _step_fused(self, n: int):
         moving = self._own_cell_arrays()
@@ -624,6 +723,16 @@ class Simulation:
         return _s.branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
                                    self._pout["f"], self._pout["nc"])
 
+    def contact_stiffness_sum(self, fresh: bool = True) -> np.ndarray:
+        """sum over the pairs in contact of d_i K_jk d_l (dim^4; rve.homogenize.tangent_from_sum
+        makes the contact tangent of it), without building the contact list (the servo's model
+        reads it every SERVO_MODEL_EVERY steps)."""
+        self._ensure_forces(fresh)
+        pi, pj, ps = self._pairs
+        o = self._pout
+        return _s.branch_stiffness_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
+                                       o["nrm"], o["kn"], o["kt"], o["nc"])
+
     def node_checks(self) -> int:
         """Level-set evaluations (node-in-grid checks) in the last force evaluation."""
         return int(self._pout["nchk"].sum())
@@ -656,12 +765,16 @@ class Simulation:
 
     # ------------------------------------------------------------------ snapshots and files
     def snapshot(self) -> dict:
-        """Everything that defines the future of the run, copied (cheap: arrays only)."""
+        """Everything that defines the future of the run, copied (cheap: arrays only).
+
+        The shear history is the current buffer's contacts only (issue 14, P6): for each pair /
+        grain-wall slot with node contacts, their keys and forces (``compact_history``); the
+        other buffer of the double buffer is scratch that the next evaluation overwrites."""
         snap = {"state": self.state.copy(), "time": self.time, "step_count": self.step_count,
                 "h": self.cell.h.copy(), "L": self.cell.L.copy(), "L_last": self._L_last.copy(), "dt": self.dt,
                 "pairs": tuple(a.copy() for a in self._pairs),
-                "hist": [{k: v.copy() for k, v in h.items()} for h in self._hist],
-                "whist": [{k: v.copy() for k, v in h.items()} for h in self._whist],
+                "hist": compact_history(self._hist[0]),
+                "whist": compact_history(self._whist[0]),
                 "build_pos": self._build_pos.copy(), "build_h": self._build_h.copy(),
                 "walls": [(w.point.copy(), w.velocity.copy(), w.target_force) for w in self.walls],
                 "pair_capacity": self.pair_capacity, "wall_capacity": self.wall_capacity}
@@ -680,9 +793,10 @@ class Simulation:
         self.pair_capacity = snap["pair_capacity"]
         self.wall_capacity = snap["wall_capacity"]
         self._pairs = tuple(a.copy() for a in snap["pairs"])
-        self._hist = [{k: v.copy() for k, v in h.items()} for h in snap["hist"]]
-        self._whist = [{k: v.copy() for k, v in h.items()} for h in snap["whist"]]
-        _, self._pout = self._alloc_pair_buffers(self._pairs[0].shape[0])
+        self._hist, self._pout = self._alloc_pair_buffers(self._pairs[0].shape[0])
+        self._whist = [self._wall_hist(len(self.walls)), self._wall_hist(len(self.walls))]
+        expand_history(snap["hist"], self._hist[0])
+        expand_history(snap["whist"], self._whist[0])
         self._csr = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
         self._invalidate_records()
         self._update_mass()
@@ -704,12 +818,9 @@ class Simulation:
             arrays[k] = snap[k]
         for n, a in zip(("pi", "pj", "ps"), snap["pairs"]):
             arrays[f"pairs.{n}"] = a
-        for s, h in enumerate(snap["hist"]):
-            for k, v in h.items():
-                arrays[f"hist{s}.{k}"] = v
-        for s, h in enumerate(snap["whist"]):
-            for k, v in h.items():
-                arrays[f"whist{s}.{k}"] = v
+        for name in ("hist", "whist"):
+            for k, v in snap[name].items():
+                arrays[f"{name}.{k}"] = v
         arrays["scalars"] = np.array([snap["time"], snap["step_count"], snap["dt"], snap["pair_capacity"],
                                       snap["wall_capacity"]], dtype=np.float64)
         walls = snap["walls"]
@@ -720,8 +831,16 @@ class Simulation:
         return arrays
 
     def load_state_arrays(self, data: dict):
-        """Inverse of :meth:`state_arrays` (same grains and walls)."""
+        """Inverse of :meth:`state_arrays` (same grains and walls). Also reads the arrays of
+        files from before issue 14, which held both history buffers in full (hist0.*, hist1.*:
+        the first is the current one)."""
         sc = np.asarray(data["scalars"])
+
+        def hist(name):
+            if f"{name}.slot" in data:
+                return {k: np.array(data[f"{name}.{k}"]) for k in ("slot", "n", "key", "ft")}
+            return compact_history({k: np.array(data[f"{name}0.{k}"]) for k in ("n", "key", "ft")})
+
         snap = {"state": State(**{f.name: np.array(data[f"state.{f.name}"]) for f in fields(State)}),
                 "time": float(sc[0]), "step_count": int(sc[1]), "dt": float(sc[2]),
                 "pair_capacity": int(sc[3]), "wall_capacity": int(sc[4]),
@@ -729,8 +848,7 @@ class Simulation:
                 # files from before issue 12 have no L_last: their force evaluations used L
                 "L_last": np.array(data["L_last"] if "L_last" in data else data["L"]),
                 "pairs": (np.array(data["pairs.pi"]), np.array(data["pairs.pj"]), np.array(data["pairs.ps"])),
-                "hist": [{k: np.array(data[f"hist{s}.{k}"]) for k in ("n", "key", "ft")} for s in range(2)],
-                "whist": [{k: np.array(data[f"whist{s}.{k}"]) for k in ("n", "key", "ft")} for s in range(2)],
+                "hist": hist("hist"), "whist": hist("whist"),
                 "build_pos": np.array(data["build_pos"]), "build_h": np.array(data["build_h"]),
                 "walls": [(np.array(p), np.array(v), None if not np.isfinite(t) else float(t))
                           for p, v, t in zip(data["walls.point"], data["walls.velocity"], data["walls.target"])]}
