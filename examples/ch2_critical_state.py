@@ -52,27 +52,31 @@ from rve import diagnostics as D
 from rve.packing import chapter2_recipe
 
 NAMES = D.CHAPTER2_NAMES + D.CHAPTER2_CCB_NAMES
-SMOKE_RANGE = (5.0, 80.0)  # sliding % at critical state, mu min minus mu max, smoke size (34.4 when written)
 _BASE: dict = {}
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
+THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
+#: the size of the seed study of docs/diagnostics.md (``--seeds``): what two shared cores finish
+SEEDS_SIZE = {"n": 400, "increments": 50, "field_mu": None}
 
 
 def setup(smoke: bool | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     if smoke_requested(smoke):
+        # the suite's sample: small, but sheared far enough to reach critical state at each mu
+        # (tests/examples/test_ch2_critical_state.py; its bands come from --smoke --seeds runs)
         return {
             "n": 100,
-            "mus": (0.1, 0.9),
-            "axial_strain": 0.05,
-            "increments": 10,
+            "mus": (0.1, 0.5, 0.9),
+            "axial_strain": 0.25,
+            "increments": 25,
             "strain_rate": 0.05,
             "pressure": 100.0,
             "mode": MODE,
             "seed": 1,
             "hold_steps": 500,
             "workers": 1,
-            "field_mu": 0.9,
+            "field_mu": None,
         }
     return {
         "n": 1438,
@@ -117,6 +121,11 @@ def _shear(mu: float) -> dict:
         "mechanical_coordination",
     ):
         summ[k + "_cs"] = float(np.nanmean(s[k][after]))
+    # before the onset (from the first evaluation with a CCB interval): the Eq. 2.12 residual's mean
+    before = ~after
+    summ["cs_criterion_residual_pre"] = (
+        float(np.nanmean(s["cs_criterion_residual"][before])) if before.any() else float("nan")
+    )
     summ["mu"] = mu
     summ["seconds"] = time.perf_counter() - t
     return {"summary": summ, "series": s}
@@ -125,7 +134,12 @@ def _shear(mu: float) -> dict:
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
     cell, consolidation = chapter2_recipe(
-        n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"], mu=0.5
+        n=cfg["n"],
+        mode=cfg["mode"],
+        seed=cfg["seed"],
+        pressure=cfg["pressure"],
+        mu=0.5,
+        aspect=cfg.get("aspect", (1.0, 1.0)),
     )
     _BASE.update({"cfg": cfg, "cell": cell, "snap": cell.snapshot()})
     t1 = time.perf_counter()
@@ -211,8 +225,90 @@ def plot(out: dict, path: str, path_fields: str | None = None):
             fig.savefig(path_fields, dpi=110)
 
 
-if __name__ == "__main__":
-    cfg = setup()
+def run_seeds(cfg: dict, seeds) -> dict:
+    """``run`` once per seed (a fresh sample each); rows by mu with mean +/- std over the seeds."""
+    outs = [run({**cfg, "seed": int(s)}) for s in seeds]
+    return {"seeds": [int(s) for s in seeds], "runs": outs, "config": cfg}
+
+
+#: the columns of the seeds table: (key in a row, heading, digits)
+COLUMNS = (
+    ("strain_at_cs", "CS onset eps_s", 3),
+    ("phi_peak", "Phi_peak [deg]", 2),
+    ("phi_cv", "Phi_cv [deg]", 2),
+    ("e_cs", "e_cs", 4),
+    ("sliding_cs", "sliding at CS [%]", 1),
+    ("sliding_max", "max sliding [%]", 1),
+    ("percentage_rolling_cs", "rolling at CS [%]", 1),
+    ("percentage_rotation_cs", "rotation at CS [%]", 1),
+    ("cs_criterion_residual_pre", "Eq. 2.12 residual before onset", 2),
+    ("cs_criterion_residual_cs", "Eq. 2.12 residual at CS", 2),
+    ("ccb_rate_error_cs", "CCB rate error at CS", 2),
+)
+
+
+def seeds_table(res: dict) -> str:
+    cfg, runs = res["config"], res["runs"]
+    mus = [r["mu"] for r in runs[0]["rows"]]
+    lines = [
+        "| mu | " + " | ".join(h for _, h, _ in COLUMNS) + " | CS found |",
+        "|---" * (len(COLUMNS) + 2) + "|",
+    ]
+    for k, mu in enumerate(mus):
+        rr = [run["rows"][k] for run in runs]
+        cells = [D.format_mean_std([r[key] for r in rr], d) for key, _, d in COLUMNS]
+        lines.append(f"| {mu} | " + " | ".join(cells) + f" | {sum(bool(r['cs_found']) for r in rr)}/{len(rr)} |")
+    num = [run["number"] for run in runs]
+    secs = sum(run["seconds"]["consolidation"] + run["seconds"]["tests"] for run in runs)
+    lines += [
+        "",
+        f"Sliding at CS, mu = {mus[0]} minus mu = {mus[-1]}: **{D.format_mean_std(num, 1)}** percentage points. "
+        f"Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); {cfg['n']} discs, "
+        f"{cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments "
+        f"at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). Printed by `python examples/ch2_critical_state.py "
+        f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']}"
+        + (" --smoke" if cfg["n"] == 100 and cfg["increments"] == 25 else "")
+        + (" --mode box" if cfg["mode"] == "box" else "")
+        + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
+        + "`.",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    import argparse
+
+    ap = argparse.ArgumentParser(description="thesis Figs. 2.12, 2.14, 2.15")
+    ap.add_argument("out_dir", nargs="?", default=".")
+    ap.add_argument("--seeds", type=int, nargs="+", help="one run per seed; prints mean +/- std")
+    ap.add_argument("--n", type=int, help="discs (default 1438; 400 with --seeds)")
+    ap.add_argument("--mode", choices=("periodic", "box"), default=MODE)
+    ap.add_argument("--aspect", choices=("square", "thesis"), default="square",
+                    help="box side ratio: square or the thesis' 25.3 x 22.15")
+    ap.add_argument("--smoke", action="store_true", help="the suite's size (with --seeds: its bands)")
+    ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
+    a = ap.parse_args(argv)
+    cfg = setup(smoke=a.smoke or None)
+    cfg["mode"] = a.mode
+    cfg["aspect"] = THESIS_ASPECT if a.aspect == "thesis" else (1.0, 1.0)
+    if a.seeds:
+        if not a.smoke:
+            cfg.update(SEEDS_SIZE)
+        if a.n:
+            cfg["n"] = a.n
+        res = run_seeds(cfg, a.seeds)
+        text = seeds_table(res)
+        print(text)
+        D.save_run({"runs": [{k: v for k, v in r.items() if k != "series"} for r in res["runs"]],
+                    "series": [s for r in res["runs"] for s in r["series"]]}, a.out_dir, "ch2_critical_state_seeds")
+        if a.write:
+            block = "ch2_critical_state" + ("_box" if cfg["mode"] == "box" else "") + ("_smoke" if a.smoke else "")
+            D.write_doc_block(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs",
+                                           "diagnostics.md"), block, text)
+        return
+    if a.n:
+        cfg["n"] = a.n
     out = run(cfg)
     for r in out["rows"]:
         print(
@@ -220,11 +316,16 @@ if __name__ == "__main__":
             f"psi_max {r['psi_max']:.2f}, CS onset eps_s {r['strain_at_cs']:.3f} (found {r['cs_found']}), "
             f"sliding at CS {r['sliding_cs']:.2f} % "
             f"(max {r['sliding_max']:.2f} %), rolling {r['percentage_rolling_cs']:.1f} %, rotation "
-            f"{r['percentage_rotation_cs']:.1f} %, Eq. 2.12 residual {r['cs_criterion_residual_cs']:.3f}, "
+            f"{r['percentage_rotation_cs']:.1f} %, Eq. 2.12 residual {r['cs_criterion_residual_cs']:.3f} "
+            f"(before the onset {r['cs_criterion_residual_pre']:.3f}), "
             f"CCB rate error {r['ccb_rate_error_cs']:.3f}, e_cs {r['e_cs']:.4f}, {r['seconds']:.0f} s"
         )
     print(f"sliding at CS, mu min - mu max: {out['number']:.2f} percentage points")
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
-    d = sys.argv[1] if len(sys.argv) > 1 else "."
+    d = a.out_dir
     D.save_run(out, d, "ch2_critical_state")
     plot(out, os.path.join(d, "ch2_critical_state.png"), os.path.join(d, "ch2_fluctuations.png"))
+
+
+if __name__ == "__main__":
+    main()

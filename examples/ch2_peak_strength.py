@@ -45,6 +45,7 @@ from rve.packing import chapter2_recipe
 
 NAMES = ("friction_angle", "stress_contacts", "peak_sums", "peak", "sliding", "strain", "void_ratio")
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
+THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
 SMOKE_RANGE = (20.0, 45.0)  # Phi_peak [deg] of the 100-disc smoke run (33.7 when written)
 
 
@@ -78,7 +79,12 @@ def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
     # the sample: consolidated isotropically (frictionless while compressing: a dense packing)
     cell, consolidation = chapter2_recipe(
-        n=cfg["n"], mode=cfg["mode"], seed=cfg["seed"], pressure=cfg["pressure"], mu=cfg["mu"]
+        n=cfg["n"],
+        mode=cfg["mode"],
+        seed=cfg["seed"],
+        pressure=cfg["pressure"],
+        mu=cfg["mu"],
+        aspect=cfg.get("aspect", (1.0, 1.0)),
     )
     t1 = time.perf_counter()
     # the drained biaxial test, diagnostics after each increment
@@ -144,8 +150,100 @@ def plot(out: dict, path: str):
     fig.savefig(path, dpi=120)
 
 
-if __name__ == "__main__":
+SUMS = ("sum_fr", "sum_ft", "sum_f1", "sum_f2")
+
+
+def peak_lags(out: dict, smooth_percent: float = 0.25) -> dict:
+    """Axial strain [%] of each Eq. 2.5 sum's maximum minus that of Phi's: raw argmax, and the
+    argmax of each series smoothed by a centred moving average over ``smooth_percent`` axial strain
+    (the same for Phi and the sums)."""
+    s = out["series"]
+    ax = 100.0 * s["axial_strain"]
+    d = float(np.median(np.diff(ax)))
+    w = max(1, int(round(smooth_percent / d)) | 1)
+    sm = (lambda x: D.moving_average(np.asarray(x, float), w)) if w > 1 else (lambda x: np.asarray(x, float))
+    phi, phis = s["friction_angle"], sm(s["friction_angle"])
+    res = {"increment_percent": d, "smooth_points": w}
+    for k in SUMS:
+        res[k] = float(ax[int(np.nanargmax(s[k]))] - ax[int(np.nanargmax(phi))])
+        res[k + "_smoothed"] = float(ax[int(np.nanargmax(sm(s[k])))] - ax[int(np.nanargmax(phis))])
+    return res
+
+
+def run_seeds(cfg: dict, seeds) -> dict:
+    outs = []
+    for sd in seeds:
+        o = run({**cfg, "seed": int(sd)})
+        o["lags"] = peak_lags(o)
+        outs.append(o)
+    return {"seeds": [int(x) for x in seeds], "runs": outs, "config": cfg}
+
+
+def seeds_table(res: dict) -> str:
+    cfg, runs = res["config"], res["runs"]
+    f = D.format_mean_std
+    lines = [
+        f"| | mean +/- std over {len(runs)} seeds |",
+        "|---|---|",
+        f"| initial void ratio | {f([r['consolidation']['void_ratio'] if isinstance(r['consolidation'], dict) and 'void_ratio' in r['consolidation'] else r['series']['void_ratio'][0] for r in runs], 3)} |",
+        f"| Phi_peak [deg] | {f([r['number'] for r in runs], 2)} |",
+        f"| axial strain at the peak [%] | {f([r['axial_strain_at_peak_percent'] for r in runs], 2)} |",
+    ]
+    for k, lab in zip(SUMS, ("sum f_r", "sum \\|f_t\\|", "sum \\|f_1\\|", "sum \\|f_2\\|")):
+        lines.append(
+            f"| lag of the maximum of {lab} behind Phi's [% axial strain]: raw / smoothed | "
+            f"{f([r['lags'][k] for r in runs], 2)} / {f([r['lags'][k + '_smoothed'] for r in runs], 2)} |"
+        )
+    for k, lab in (("sum_f1", "sum \\|f_1\\|"), ("sum_f2", "sum \\|f_2\\|")):
+        lines.append(f"| final / maximum of {lab} | {f([r['final_over_max'][k] for r in runs], 3)} |")
+    lg = runs[0]["lags"]
+    secs = sum(r["seconds"]["consolidation"] + r["seconds"]["test"] for r in runs)
+    lines += [
+        "",
+        f"Seeds {', '.join(map(str, res['seeds']))}; {cfg['n']} discs, {cfg['mode']} cell"
+        + (" (25.3 x 22.15)" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
+        + f", mu = {cfg['mu']}, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments "
+        f"({lg['increment_percent']:.3f} % each; smoothed: centred moving average over {lg['smooth_points']} "
+        f"points) at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). Printed by `python examples/ch2_peak_strength.py "
+        f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']} --increments {cfg['increments']} "
+        f"--axial-strain {cfg['axial_strain']}"
+        + (" --mode box" if cfg["mode"] == "box" else "")
+        + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
+        + "`.",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    import argparse
+
+    ap = argparse.ArgumentParser(description="thesis Figs. 2.4-2.6")
+    ap.add_argument("out_dir", nargs="?", default=".")
+    ap.add_argument("--seeds", type=int, nargs="+", help="one run per seed; prints mean +/- std")
+    ap.add_argument("--n", type=int, help="discs (default 1438)")
+    ap.add_argument("--increments", type=int, help="increments (default 48)")
+    ap.add_argument("--axial-strain", type=float, help="total axial strain (default 0.12)")
+    ap.add_argument("--mode", choices=("periodic", "box"), default=MODE)
+    ap.add_argument("--aspect", choices=("square", "thesis"), default="square",
+                    help="box side ratio: square or the thesis' 25.3 x 22.15")
+    ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
+    a = ap.parse_args(argv)
     cfg = setup()
+    cfg["mode"] = a.mode
+    cfg["aspect"] = THESIS_ASPECT if a.aspect == "thesis" else (1.0, 1.0)
+    for k, v in (("n", a.n), ("increments", a.increments), ("axial_strain", a.axial_strain)):
+        if v:
+            cfg[k] = v
+    if a.seeds:
+        res = run_seeds(cfg, a.seeds)
+        text = seeds_table(res)
+        print(text)
+        if a.write:
+            block = "ch2_peak_strength" + ("_box" if cfg["mode"] == "box" else "")
+            D.write_doc_block(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs",
+                                           "diagnostics.md"), block, text)
+        return
     out = run(cfg)
     print(
         f"{cfg['n']} discs: Phi_peak = {out['number']:.2f} deg at "
@@ -156,8 +254,13 @@ if __name__ == "__main__":
         "axial strain [%] at the maximum of each Eq. 2.5 sum:",
         {k: round(v, 2) for k, v in out["sum_peaks_axial_percent"].items()},
     )
+    print("lags behind Phi's maximum [% axial strain]:", {k: round(v, 3) for k, v in peak_lags(out).items()})
     print("final / maximum:", {k: round(v, 3) for k, v in out["final_over_max"].items()})
     print("seconds:", {k: round(v, 1) for k, v in out["seconds"].items()})
-    d = sys.argv[1] if len(sys.argv) > 1 else "."
+    d = a.out_dir
     D.save_run(out, d, "ch2_peak_strength")
     plot(out, os.path.join(d, "ch2_peak_strength.png"))
+
+
+if __name__ == "__main__":
+    main()

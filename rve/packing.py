@@ -276,10 +276,11 @@ def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
 
 
 def chapter2_recipe(n=1438, mode="box", seed=0, pressure=100.0, mu=0.5, kn=7.5e4, kt=7.5e4, density=1.0,
-                    dense=True, **sim_kw):
+                    dense=True, aspect=(1.0, 1.0), **sim_kw):
     """The thesis' Chapter 2 sample: polydisperse discs, mean diameter 0.6, +/-66.74 %,
     mu = 0.5, k_n = k_t = 7.5e4, hydrostatic pressure 100 (consistent units).
 
+    aspect: the cell's side ratios (width, height); the thesis' Fig. 2.10 core is 25.3 x 22.15.
     Returns (cell, summary) after consolidation (low friction while compressing when dense).
     """
     from .engine import disc_bank
@@ -287,7 +288,7 @@ def chapter2_recipe(n=1438, mode="box", seed=0, pressure=100.0, mu=0.5, kn=7.5e4
     law = ContactLaw("linear", kn=kn, kt=kt, mu=mu, restitution=0.5)
     bank = disc_bank([0.5], dim=2)  # unit-diameter disc template, scaled per grain
     sizes = SizeDistribution("uniform", low=0.6 * (1 - 0.6674), high=0.6 * (1 + 0.6674))
-    spec = PackingSpec(n=n, sizes=sizes, seed=seed, initial_solid_fraction=0.5, aspect=(1.0, 1.0))
+    spec = PackingSpec(n=n, sizes=sizes, seed=seed, initial_solid_fraction=0.5, aspect=tuple(aspect))
     sim_kw.setdefault("local_damping", 0.3)
     cell = generate(bank, spec, law, density=density, mode=mode, **sim_kw)
     summary = consolidate(cell, pressure, compaction_mu=0.0 if dense else None)

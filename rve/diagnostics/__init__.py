@@ -28,7 +28,7 @@ from .criteria import (
     summarize_test,
 )
 from .csl import CSL_PRESSURES_KPA, csl_pressures, fit_csl
-from .dilatancy import STRESS_DILATANCY_MODELS, stress_dilatancy, stress_dilatancy_table
+from .dilatancy import STRESS_DILATANCY_MODELS, THESIS_TABLE_2_1, stress_dilatancy, stress_dilatancy_table
 from .evaluation import Evaluation
 from .knobs import DiagnosticKnobs
 from .micro import (
@@ -50,7 +50,10 @@ from .studies import (
     parallel_map,
     run_biaxial,
     run_stage,
+    format_mean_std,
     save_run,
+    seed_stats,
+    write_doc_block,
 )
 from .tracker import STATE_VERSION, DiagnosticsTracker
 from .velocity import fluctuating_velocity
@@ -65,6 +68,7 @@ __all__ = [
     "CHAPTER2_CCB_NAMES",
     "CSL_PRESSURES_KPA",
     "STRESS_DILATANCY_MODELS",
+    "THESIS_TABLE_2_1",
     "Diagnostic",
     "DiagnosticKnobs",
     "DiagnosticsTracker",
@@ -98,6 +102,9 @@ __all__ = [
     "run_biaxial",
     "run_stage",
     "save_run",
+    "seed_stats",
+    "format_mean_std",
+    "write_doc_block",
     "stress_dilatancy",
     "stress_dilatancy_table",
     "summarize_test",

@@ -198,6 +198,36 @@ def _sliding(ev):
     return {"sliding_percentage": 100.0 * float(c.n_sliding.sum()) / nodes if nodes else 0.0}
 
 
+#: the thresholds of ``sliding_thresholds``: a contact counts when |f_t| >= (1 - eps) mu f_n
+SLIDING_EPS = (0.0, 0.01, 0.05, 0.10)
+SLIDING_THRESHOLD_KEYS = tuple(f"sliding_eps{int(round(100 * e)):02d}" for e in SLIDING_EPS) + (
+    "sliding_force_weighted",
+)
+
+
+@register("sliding_thresholds", SLIDING_THRESHOLD_KEYS)
+def _sliding_thresholds(ev):
+    """Percentage of grain-grain contacts whose friction is mobilized to within eps of the
+    Coulomb limit, |f_t| >= (1 - eps) mu f_n (pair mu = the smaller of the two grains'; f of the
+    pair's resultant), for each eps of SLIDING_EPS, and the normal-force-weighted percentage of
+    the contacts at the limit (sum f_n over the engine's sliding contacts / sum f_n)."""
+    c = ev.contacts
+    if c.n == 0:
+        return {k: float("nan") for k in SLIDING_THRESHOLD_KEYS}
+    fn = np.einsum("ij,ij->i", c.force, c.normal)
+    ft = np.linalg.norm(c.force - fn[:, None] * c.normal, axis=1)
+    mu = ev.sim.state.mu
+    lim = np.minimum(mu[c.i], mu[c.j]) * np.abs(fn)
+    ok = lim > 0
+    ratio = np.where(ok, ft / np.where(ok, lim, 1.0), 0.0)
+    # (1 - 1e-9): a force capped at the limit by the engine reads as at the limit after rounding
+    out = {k: 100.0 * float(np.mean(ratio >= (1.0 - e) * (1.0 - 1e-9))) for k, e in zip(SLIDING_THRESHOLD_KEYS, SLIDING_EPS)}
+    w = np.abs(fn)
+    flag = c.n_sliding > 0
+    out["sliding_force_weighted"] = 100.0 * float(w[flag].sum() / w.sum()) if w.sum() > 0 else float("nan")
+    return out
+
+
 @register(
     "mechanisms",
     ("percentage_sliding", "percentage_rolling", "percentage_rotation", "percentage_static"),

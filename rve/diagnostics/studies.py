@@ -28,6 +28,9 @@ __all__ = [
     "parallel_map",
     "critical_state_line",
     "save_run",
+    "seed_stats",
+    "format_mean_std",
+    "write_doc_block",
 ]
 
 
@@ -285,3 +288,39 @@ def critical_state_line(
         **fit,
         "series": [r[2] for r in res],
     }
+
+
+# ============================================================================ over seeds
+
+
+def seed_stats(values) -> tuple[float, float, int]:
+    """(mean, sample standard deviation, count) of the finite values (std NaN for one value)."""
+    x = np.asarray(values, float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan"), float("nan"), 0
+    return float(x.mean()), (float(x.std(ddof=1)) if x.size > 1 else float("nan")), int(x.size)
+
+
+def format_mean_std(values, digits=2, unit="") -> str:
+    """``"m +/- s"`` of :func:`seed_stats` (just ``m`` for one value, ``n/a`` for none)."""
+    m, s, n = seed_stats(values)
+    if n == 0:
+        return "n/a"
+    if n == 1:
+        return f"{m:.{digits}f}{unit}"
+    return f"{m:.{digits}f} +/- {s:.{digits}f}{unit}"
+
+
+def write_doc_block(path: str, name: str, text: str):
+    """Replace what lies between ``<!-- name:begin -->`` and ``<!-- name:end -->`` in ``path``
+    by ``text`` (the Chapter 2 examples' ``--write``); a missing marker is one plain error."""
+    from ..util.files import atomic_write
+
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    with open(path) as fh:
+        src = fh.read()
+    if begin not in src or end not in src or src.index(end) < src.index(begin):
+        raise ValueError(f"write_doc_block: {path} has no block {begin} ... {end}; add the two markers")
+    a, b = src.index(begin) + len(begin), src.index(end)
+    atomic_write(path, src[:a] + "\n" + text.rstrip("\n") + "\n" + src[b:], what="a doc block")

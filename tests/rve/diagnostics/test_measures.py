@@ -98,3 +98,28 @@ def test_sliding_percentage_low_and_high_friction(packed):
     )
     assert total == pytest.approx(100.0)
     cell.restore(snap)
+
+
+def test_sliding_thresholds_against_a_naive_count(packed):
+    """sliding_thresholds on a sheared packing: each percentage equals a direct count over the
+    contact list (|f_t| >= (1 - eps) mu f_n, computed here from the forces), eps = 0 counts the
+    engine's sliding flags (discs: one node per contact), the counts grow with eps, and the
+    force-weighted share is the f_n-weighted mean of the flags."""
+    cell = packed
+    snap = cell.snapshot()
+    cell.sim.state.mu[:] = 0.2
+    cell.deform(np.array([0.0, 0.0, 2e-3]), steps=200)
+    tr = D.DiagnosticsTracker(["sliding", "sliding_thresholds"], 2)
+    v = tr.evaluate(cell)
+    c = cell.sim.contacts()
+    fn = np.array([f @ n for f, n in zip(c.force, c.normal)])
+    ft = np.array([np.linalg.norm(f - (f @ n) * n) for f, n in zip(c.force, c.normal)])
+    ratio = ft / (0.2 * fn)
+    for eps in (0.0, 0.01, 0.05, 0.10):
+        naive = 100.0 * np.count_nonzero(ratio >= (1 - eps) * (1 - 1e-9)) / c.n
+        assert v[f"sliding_eps{int(round(100 * eps)):02d}"] == pytest.approx(naive, abs=1e-9)
+    assert 0.0 < v["sliding_eps00"] == pytest.approx(v["sliding_percentage"], abs=1e-9)
+    assert v["sliding_eps00"] <= v["sliding_eps01"] <= v["sliding_eps05"] <= v["sliding_eps10"]
+    fl = c.n_sliding > 0
+    assert v["sliding_force_weighted"] == pytest.approx(100.0 * fn[fl].sum() / fn.sum(), rel=1e-12)
+    cell.restore(snap)
