@@ -40,10 +40,9 @@ try:
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from rve import diagnostics as D
-from rve.packing import chapter2_recipe
-
 from rve.diagnostics.measures import SLIDING_EPS as EPS
 from rve.diagnostics.measures import SLIDING_THRESHOLD_KEYS as SLIDING_KEYS
+from rve.packing import chapter2_recipe
 
 THESIS = {0.1: 22.0, 0.5: 4.0, 0.9: 2.0}
 THESIS_ASPECT = (25.3, 22.15)
@@ -105,11 +104,36 @@ def one(job) -> list[dict]:
             row[k] = float(np.nanmean(s[k][after]))
         rows.append(row)
         print(
-            f"  {variant} seed {seed} mu {mu}: flag {row['flag']:.2f} %, eps.05 {row['sliding_eps05']:.2f} %, "
+            f"  {variant} seed {seed} mu {mu}: flag {row['flag']:.2f} %, "
+            f"eps.05 {row['sliding_eps05']:.2f} %, "
             f"fw {row['sliding_force_weighted']:.2f} %, Phi_cv {row['phi_cv']:.2f}, cs {row['cs_found']}, "
             f"{row['seconds']:.0f} s",
             flush=True,
         )
+    return rows
+
+
+def sweep_rows(path: str, mus) -> list[dict]:
+    """The periodic variant's rows from a ``ch2_friction_sweep.py --seeds`` run: the same tests
+    (recipe, seeds, strain, increments, rate, hold) with the sliding thresholds evaluated."""
+    data = json.load(open(path))
+    rows = []
+    for run in data["runs"]:
+        for r in run["rows"]:
+            if not any(abs(r["mu"] - m) < 1e-9 for m in mus):
+                continue
+            row = {
+                "variant": "periodic",
+                "seed": run["seed"],
+                "mu": r["mu"],
+                "cs_found": r["cs_found"],
+                "phi_cv": r["phi_cv"],
+                "phi_peak": r["phi_peak"],
+                "flag": r["sliding_cs"],
+            }
+            for k in SLIDING_KEYS:
+                row[k] = r[k + "_cs"]
+            rows.append(row)
     return rows
 
 
@@ -167,6 +191,11 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", default=None, help="write the rows here")
     ap.add_argument("--from-json", default=None, help="print the table of rows written before")
+    ap.add_argument(
+        "--add-sweep",
+        default=None,
+        help="also the periodic rows of a `ch2_friction_sweep.py --seeds` run (ch2_friction_sweep_seeds.json)",
+    )
     ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
     a = ap.parse_args(argv)
     cfg = {
@@ -189,6 +218,8 @@ def main(argv=None):
         cfg["loadavg"] = os.getloadavg()
         if a.json:
             json.dump({"rows": rows, "config": cfg}, open(a.json, "w"), indent=1)
+    if a.add_sweep:
+        rows = sweep_rows(a.add_sweep, cfg["mus"]) + [r for r in rows if r["variant"] != "periodic"]
     text = table(rows, cfg)
     print(text)
     if a.write:

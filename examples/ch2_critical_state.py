@@ -27,13 +27,17 @@ mu = 0.1, 0.5, 0.9, and concludes that below ~10 % sliding the residual strength
 depends on mu.
 
 **The documented number**: sliding percentage at critical state for mu = 0.1 minus that for
-mu = 0.9 (percentage points; the thesis' is ~20). Full size (1438 discs, 25 % axial strain, two
-tests at a time on 2 cores, 141 s): 31.8 (36.4 %, 10.5 %, 4.6 % for mu = 0.1, 0.5, 0.9);
-see docs/diagnostics.md. The smoke run
-(``FEMDEM_SMOKE=1``: 100 discs, 5 % axial strain) asserts SMOKE_RANGE (a positive difference).
+mu = 0.9 (percentage points; the thesis' is ~20). docs/diagnostics.md gives it as a mean over
+seeds (``--seeds``; its table there comes from the friction sweep's ``--seeds`` run, the same
+tests with the same diagnostics). The 1438-disc single-seed numbers this text quoted were
+measured before the RVE-response fix of issue 12 and were not rerun. The smoke size
+(``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1, 0.5, 0.9, 25 % axial strain at a rate of 0.05) reaches
+critical state at each mu: tests/examples/test_ch2_critical_state.py checks the chapter's
+outcomes on it within bands from ``--smoke --seeds`` runs.
 
 Run it: ``python examples/ch2_critical_state.py [out_dir]`` (writes ch2_critical_state.png and
-ch2_fluctuations.png).
+ch2_fluctuations.png), or ``python examples/ch2_critical_state.py --seeds 0 1 2 [--smoke]`` for a
+seed table.
 """
 
 from __future__ import annotations
@@ -126,6 +130,7 @@ def _shear(mu: float) -> dict:
     summ["cs_criterion_residual_pre"] = (
         float(np.nanmean(s["cs_criterion_residual"][before])) if before.any() else float("nan")
     )
+    summ["equivalent_strain_final"] = float(es[-1])
     summ["mu"] = mu
     summ["seconds"] = time.perf_counter() - t
     return {"summary": summ, "series": s}

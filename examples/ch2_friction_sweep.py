@@ -19,13 +19,17 @@ against the measured Phi_peak; the thesis finds Bolton's the most accurate and t
 strength independent of mu above ~0.4.
 
 **The documented number**: Phi_peak(mu = 0.9) - Phi_peak(mu = 0.1), the gain of peak strength over
-the sweep. Full size (1438 discs, 25 % axial strain, two tests at a time on 2 cores: 291 s, a
-test alone takes 47-63 s): 16.5 deg (Phi_peak 15.3 deg at mu = 0.1 to 31.8 deg at mu = 0.9);
-see docs/diagnostics.md for the measured table.
-The smoke run (``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1 and 0.5) asserts SMOKE_RANGE (a positive
-gain).
+the sweep. docs/diagnostics.md gives it, the sweep's table and Table 2.1 beside the thesis' two
+rows as means over seeds from ``--seeds`` (400 discs; the same tests also give the doc's
+critical-state and sliding tables; ``--write`` rewrites those blocks). The 1438-disc
+single-seed numbers this text quoted were measured before the RVE-response fix of issue 12 and
+were not rerun. The smoke size (``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1 and 0.5, 4 % axial
+strain) only runs end to end; the suite's Chapter 2 outcomes are tested on
+tests/examples/test_ch2_critical_state.py's sample, which reaches critical state.
 
-Run it: ``python examples/ch2_friction_sweep.py [out_dir]`` (writes ch2_friction_sweep.png).
+Run it: ``python examples/ch2_friction_sweep.py [out_dir]`` (writes ch2_friction_sweep.png), or
+``python examples/ch2_friction_sweep.py --seeds 0 1 2 --mus 0.1 0.3 0.5 0.7 0.9 [--mode box --aspect
+thesis] [--write]`` for the seed tables.
 """
 
 from __future__ import annotations
@@ -60,7 +64,6 @@ EXTRA_CS = (
     "sliding_force_weighted",
 )
 _SEEDS: dict = {}  # seed -> consolidated sample, for run_seeds' forked workers
-SMOKE_RANGE = (2.0, 30.0)  # Phi_peak(mu max) - Phi_peak(mu min) [deg], smoke size (9.5 when written)
 _BASE: dict = {}  # the consolidated sample, shared with forked workers
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
 THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis

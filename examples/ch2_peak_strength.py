@@ -16,16 +16,17 @@ RVE of FE²; ``FEMDEM_CH2_MODE=box`` runs the thesis' wall-bounded container ins
 diagnostics ``friction_angle``, ``stress_contacts`` (p and tau_max from the contact frames, the
 expressions after Eq. 2.3), ``peak_sums`` (Eq. 2.5 with rates) and ``peak``.
 
-**The documented number**: the peak friction angle Phi_peak. Full size (1438 discs, 12 % axial
-strain at an axial strain rate of 0.02 per unit time, inertial number ~1e-3, periodic cell):
-Phi_peak = 26.6 deg at 1.0 % axial strain (thesis: 29.25 deg at 3.56 %; our box,
-``FEMDEM_CH2_MODE=box``: 29.3 deg at 1.5 %, 130 s), with the four Eq. 2.5 sums peaking
-within 0.5 % axial strain (two increments) of it and sum |f_2| losing 15 % of its maximum by the
-end against 0.3 % for sum |f_1|; 36 s on one core, 12 s of it consolidation (see
-docs/diagnostics.md). At smoke size (``FEMDEM_SMOKE=1``: 100 discs) the test
-asserts SMOKE_RANGE.
+**The documented number**: the peak friction angle Phi_peak. docs/diagnostics.md gives it as a
+mean over seeds with the lag of each Eq. 2.5 sum's maximum behind Phi's, from ``--seeds``
+(400 discs at fine increments; ``--write`` rewrites the doc's block). The 1438-disc single-seed
+numbers this text quoted were measured before the RVE-response fix of issue 12 and were not
+rerun. The smoke size (``FEMDEM_SMOKE=1``: 100 discs, 4 % axial strain) only runs end to end: it
+is too small and too short for a peak-strength claim (the suite's Chapter 2 outcomes are tested
+on tests/examples/test_ch2_critical_state.py's sample).
 
-Run it: ``python examples/ch2_peak_strength.py [out_dir]`` (writes ch2_peak_strength.png).
+Run it: ``python examples/ch2_peak_strength.py [out_dir]`` (writes ch2_peak_strength.png), or
+``python examples/ch2_peak_strength.py --seeds 0 1 2 --n 400 --increments 240 --axial-strain 0.06
+[--mode box --aspect thesis] [--write]`` for the seed table.
 """
 
 from __future__ import annotations
@@ -46,7 +47,6 @@ from rve.packing import chapter2_recipe
 NAMES = ("friction_angle", "stress_contacts", "peak_sums", "peak", "sliding", "strain", "void_ratio")
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
 THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
-SMOKE_RANGE = (20.0, 45.0)  # Phi_peak [deg] of the 100-disc smoke run (33.7 when written)
 
 
 def setup(smoke: bool | None = None) -> dict:

@@ -1,4 +1,4 @@
-"""Study drivers (rve.diagnostics.studies): a CSL sweep on tiny cells, run_stage, saved runs."""
+"""Study drivers (rve.diagnostics.studies): a CSL sweep on tiny cells, run_stage, saved runs, seed tables."""
 
 import numpy as np
 import pytest
@@ -12,18 +12,43 @@ def _small_box(p):
     return chapter2_recipe(n=40, mode="box", seed=2, pressure=p)[0]
 
 
-def test_critical_state_line_sweep_runs_and_fits():
-    """Two pressures, tiny cells: the sweep returns one critical state per pressure and the line
-    through them (two points: an exact fit)."""
+def test_critical_state_line_sweep_against_independent_references():
+    """Three pressures, tiny cells (too short for a critical state: this checks the plumbing).
+    The states come back in the order of the lateral stresses with p_cs above each (a drained
+    compression test: p = sigma_lateral / (1 - sin Phi) > sigma_lateral), and the fitted line and
+    its r^2 equal an independent least-squares fit (numpy.polyfit) through the reported points --
+    three points, so r^2 < 1 in general."""
+    lateral = (50.0, 100.0, 200.0)
     res = D.critical_state_line(
-        _small_box, (50.0, 200.0), axial_strain=0.03, increments=4, steps_per_increment=300, p_ref=100.0
+        _small_box, lateral, axial_strain=0.03, increments=4, steps_per_increment=300, p_ref=100.0
     )
-    assert res["p_cs"].shape == (2,) and np.all(np.isfinite(res["e_cs"]))
-    assert res["p_cs"][1] > res["p_cs"][0] > 0
-    assert res["r2"] == pytest.approx(1.0)
-    line = res["Gamma"] - res["lambda"] * np.log10(res["p_cs"] / 100.0)
-    assert np.allclose(line, res["e_cs"])
-    assert 0 < res["Phi_cs"] < 60
+    assert res["p_cs"].shape == (3,) and np.all(np.isfinite(res["e_cs"]))
+    assert np.all(res["p_cs"] > np.array(lateral)) and np.all(np.diff(res["p_cs"]) > 0)
+    assert np.array_equal(res["pressures"], lateral)
+    x = np.log10(res["p_cs"] / 100.0)
+    slope, icpt = np.polyfit(x, res["e_cs"], 1)
+    assert res["lambda"] == pytest.approx(-slope, rel=1e-9, abs=1e-12)
+    assert res["Gamma"] == pytest.approx(icpt, rel=1e-12)
+    pred = icpt + slope * x
+    r2 = 1 - np.sum((res["e_cs"] - pred) ** 2) / np.sum((res["e_cs"] - res["e_cs"].mean()) ** 2)
+    assert res["r2"] == pytest.approx(r2, rel=1e-9)
+    assert res["Phi_cs"] == pytest.approx(float(np.mean(res["phi_cs_each"])), rel=1e-12)
+
+
+def test_seed_stats_and_the_doc_block(tmp_path):
+    """mean and sample std of the finite values; the block between the markers is replaced and
+    nothing else; a missing marker is one plain error naming the file."""
+    m, s, n = D.seed_stats([1.0, 2.0, 4.0, float("nan")])
+    assert (m, n) == (pytest.approx(7 / 3), 3)
+    assert s == pytest.approx(np.sqrt(((1 - 7 / 3) ** 2 + (2 - 7 / 3) ** 2 + (4 - 7 / 3) ** 2) / 2))
+    assert D.format_mean_std([1.0, 3.0], 1) == "2.0 +/- 1.4" and D.format_mean_std([2.0]) == "2.00"
+    assert D.format_mean_std([]) == "n/a"
+    doc = tmp_path / "d.md"
+    doc.write_text("head\n<!-- t:begin -->\nold\n<!-- t:end -->\ntail\n")
+    D.write_doc_block(str(doc), "t", "new | table")
+    assert doc.read_text() == "head\n<!-- t:begin -->\nnew | table\n<!-- t:end -->\ntail\n"
+    with pytest.raises(ValueError, match="has no block <!-- u:begin -->"):
+        D.write_doc_block(str(doc), "u", "x")
 
 
 def test_save_run_writes_the_numbers_and_every_series(tmp_path):
