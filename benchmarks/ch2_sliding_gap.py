@@ -117,13 +117,14 @@ def sweep_rows(path: str, mus) -> list[dict]:
     """The periodic variant's rows from a ``ch2_friction_sweep.py --seeds`` run: the same tests
     (recipe, seeds, strain, increments, rate, hold) with the sliding thresholds evaluated."""
     data = json.load(open(path))
+    variant = "box" if data["config"]["mode"] == "box" else "periodic"
     rows = []
     for run in data["runs"]:
         for r in run["rows"]:
             if not any(abs(r["mu"] - m) < 1e-9 for m in mus):
                 continue
             row = {
-                "variant": "periodic",
+                "variant": variant,
                 "seed": run["seed"],
                 "mu": r["mu"],
                 "cs_found": r["cs_found"],
@@ -153,7 +154,7 @@ def table(rows: list[dict], cfg: dict) -> str:
     lines = [head]
     variants = [v for v in VARIANTS if any(r["variant"] == v for r in rows)]
     for v in variants:
-        for mu in cfg["mus"]:
+        for mu in sorted({r["mu"] for r in rows if r["variant"] == v}):
             rr = [r for r in rows if r["variant"] == v and r["mu"] == mu]
             if not rr:
                 continue
@@ -167,10 +168,12 @@ def table(rows: list[dict], cfg: dict) -> str:
     seeds = sorted({r["seed"] for r in rows})
     lines.append("")
     lines.append(
-        f"mean +/- std over {len(seeds)} seeds ({', '.join(map(str, seeds))}); {cfg['n']} discs, "
+        f"Mean +/- std over the seeds of each row (CS found: x of the row's seed count; seeds "
+        f"{', '.join(map(str, seeds))}); {cfg['n']} discs, "
         f"{100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments at a rate of "
         f"{cfg['rate']}; box aspect {'25.3 x 22.15' if cfg['aspect'] == 'thesis' else 'square'}; stiffN: "
-        "k_n = k_t = N x 7.5e4 (periodic); printed by `benchmarks/ch2_sliding_gap.py`."
+        "k_n = k_t = N x 7.5e4 (periodic cell); the periodic and box rows are the friction sweep's "
+        f"tests (`--add-sweep`). Printed by `python benchmarks/ch2_sliding_gap.py {' '.join(sys.argv[1:])}`."
     )
     return "\n".join(lines)
 
@@ -181,7 +184,7 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=400)
     ap.add_argument("--mus", type=float, nargs="+", default=[0.1, 0.5, 0.9])
     ap.add_argument(
-        "--variants", nargs="+", default=["periodic", "box", "stiff4", "stiff16"], choices=list(VARIANTS)
+        "--variants", nargs="*", default=["periodic", "box", "stiff4", "stiff16"], choices=list(VARIANTS)
     )
     ap.add_argument("--aspect", choices=("thesis", "square"), default="thesis")
     ap.add_argument("--axial-strain", type=float, default=0.25)
@@ -193,6 +196,7 @@ def main(argv=None):
     ap.add_argument("--from-json", default=None, help="print the table of rows written before")
     ap.add_argument(
         "--add-sweep",
+        nargs="+",
         default=None,
         help="also the periodic rows of a `ch2_friction_sweep.py --seeds` run (ch2_friction_sweep_seeds.json)",
     )
@@ -219,7 +223,9 @@ def main(argv=None):
         if a.json:
             json.dump({"rows": rows, "config": cfg}, open(a.json, "w"), indent=1)
     if a.add_sweep:
-        rows = sweep_rows(a.add_sweep, cfg["mus"]) + [r for r in rows if r["variant"] != "periodic"]
+        swept = [r for path in a.add_sweep for r in sweep_rows(path, cfg["mus"])]
+        have = {r["variant"] for r in swept}
+        rows = swept + [r for r in rows if r["variant"] not in have]
     text = table(rows, cfg)
     print(text)
     if a.write:

@@ -127,9 +127,11 @@ def _shear(mu: float) -> dict:
         summ[k + "_cs"] = float(np.nanmean(s[k][after]))
     # before the onset (from the first evaluation with a CCB interval): the Eq. 2.12 residual's mean
     before = ~after
-    summ["cs_criterion_residual_pre"] = (
-        float(np.nanmean(s["cs_criterion_residual"][before])) if before.any() else float("nan")
-    )
+    res = s["cs_criterion_residual"]
+    summ["cs_criterion_residual_pre"] = float(np.nanmean(res[before])) if before.any() else float("nan")
+    # the criterion's distance from A = B: mean |A - B| / (|A| + |B|) before and after the onset
+    summ["cs_criterion_abs_pre"] = float(np.nanmean(np.abs(res[before]))) if before.any() else float("nan")
+    summ["cs_criterion_abs_cs"] = float(np.nanmean(np.abs(res[after])))
     summ["equivalent_strain_final"] = float(es[-1])
     summ["mu"] = mu
     summ["seconds"] = time.perf_counter() - t
@@ -248,6 +250,8 @@ COLUMNS = (
     ("percentage_rotation_cs", "rotation at CS [%]", 1),
     ("cs_criterion_residual_pre", "Eq. 2.12 residual before onset", 2),
     ("cs_criterion_residual_cs", "Eq. 2.12 residual at CS", 2),
+    ("cs_criterion_abs_pre", "mean \\|residual\\| before onset", 2),
+    ("cs_criterion_abs_cs", "mean \\|residual\\| at CS", 2),
     ("ccb_rate_error_cs", "CCB rate error at CS", 2),
 )
 

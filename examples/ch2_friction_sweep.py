@@ -130,7 +130,10 @@ def _shear(mu: float) -> dict:
         if k in s:
             summ[k + "_cs"] = float(np.nanmean(s[k][after]))
     if "cs_criterion_residual" in s:
-        summ["cs_criterion_residual_pre"] = float(np.nanmean(s["cs_criterion_residual"][~after]))
+        res = s["cs_criterion_residual"]
+        summ["cs_criterion_residual_pre"] = float(np.nanmean(res[~after]))
+        summ["cs_criterion_abs_pre"] = float(np.nanmean(np.abs(res[~after])))
+        summ["cs_criterion_abs_cs"] = float(np.nanmean(np.abs(res[after])))
     summ["psi_max_macro"] = D.summarize_test(s, psi_key="dilation_angle_macro")["psi_max"]
     summ["taylor_error_tan"] = D.stress_dilatancy(summ["phi_peak"], summ["phi_cv"], summ["psi_max"])["taylor"][
         "error_percent_tan"
@@ -281,7 +284,8 @@ def seeds_table(res: dict) -> str:
         f"Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); {cfg['n']} discs, "
         f"{cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments "
         f"at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
-        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). Printed by `python examples/ch2_friction_sweep.py "
+        f"{res.get('loadavg', os.getloadavg())[0]:.1f} on {os.cpu_count()} cores). "
+        f"Printed by `python examples/ch2_friction_sweep.py "
         f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']} --mus {' '.join(map(str, mus))}"
         + (" --mode box" if cfg["mode"] == "box" else "")
         + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
@@ -318,6 +322,7 @@ CS_COLUMNS = (
     ("sliding_max", "max sliding [%]", 1),
     ("percentage_rolling_cs", "rolling / rotation at CS [%]", 1),
     ("cs_criterion_residual_pre", "Eq. 2.12 residual before / after the onset", 2),
+    ("cs_criterion_abs_pre", "mean \\|residual\\| before / after", 2),
     ("ccb_rate_error_cs", "CCB rate error at CS", 2),
 )
 THESIS_SLIDING = {0.1: "~22", 0.5: "~4", 0.9: "~2"}
@@ -344,6 +349,10 @@ def critical_state_table(res: dict, mus=(0.1, 0.5, 0.9)) -> str:
                 cells.append(f"{f([r[key] for r in rr], d)} / {f([r['percentage_rotation_cs'] for r in rr], d)}")
             elif key == "cs_criterion_residual_pre":
                 cells.append(f"{f([r[key] for r in rr], d)} / {f([r['cs_criterion_residual_cs'] for r in rr], d)}")
+            elif key == "cs_criterion_abs_pre":
+                pre = [r.get(key, float("nan")) for r in rr]
+                post = [r.get("cs_criterion_abs_cs", float("nan")) for r in rr]
+                cells.append(f"{f(pre, d)} / {f(post, d)}")
             else:
                 cells.append(f([r.get(key, float("nan")) for r in rr], d))
         lines.append(
@@ -369,29 +378,41 @@ def main(argv=None):
     ap.add_argument("--mode", choices=("periodic", "box"), default=MODE)
     ap.add_argument("--aspect", choices=("square", "thesis"), default="square",
                     help="box side ratio: square or the thesis' 25.3 x 22.15")
-    ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
+    ap.add_argument("--from-json", help="print (and --write) the tables of a saved --seeds run")
+    ap.add_argument("--write", action="store_true", help="rewrite the blocks in docs/diagnostics.md")
+    ap.add_argument("--block", help="with --write: the friction-sweep block's name (default ch2_friction_sweep[_box])")
     a = ap.parse_args(argv)
     cfg = setup()
     cfg["mode"] = a.mode
     cfg["aspect"] = THESIS_ASPECT if a.aspect == "thesis" else (1.0, 1.0)
     if a.mus:
         cfg["mus"] = tuple(a.mus)
-    if a.seeds:
+    if a.seeds or a.from_json:
         cfg.update(SEEDS_SIZE)
         if a.n:
             cfg["n"] = a.n
-        res = run_seeds(cfg, a.seeds)
+        if a.from_json:
+            import json
+
+            with open(a.from_json) as fh:
+                res = json.load(fh)
+            cfg = res["config"]
+        else:
+            res = run_seeds(cfg, a.seeds)
+            res["loadavg"] = os.getloadavg()
         text = seeds_table(res)
         print(text)
         cs_text = critical_state_table(res)
         print()
         print(cs_text)
-        D.save_run(res, a.out_dir, "ch2_friction_sweep_seeds")
+        if not a.from_json:
+            D.save_run(res, a.out_dir, "ch2_friction_sweep_seeds")
         if a.write:
             suffix = "_box" if cfg["mode"] == "box" else ""
             doc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md")
-            D.write_doc_block(doc, "ch2_friction_sweep" + suffix, text)
-            D.write_doc_block(doc, "ch2_critical_state" + suffix, cs_text)
+            D.write_doc_block(doc, a.block or ("ch2_friction_sweep" + suffix), text)
+            if any(m in cfg["mus"] for m in (0.1, 0.5, 0.9)):
+                D.write_doc_block(doc, (a.block + "_cs") if a.block else ("ch2_critical_state" + suffix), cs_text)
         return
     if a.n:
         cfg["n"] = a.n

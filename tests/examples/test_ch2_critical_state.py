@@ -40,9 +40,10 @@ def test_sliding_at_critical_state_falls_with_mu(rows):
 
 def test_eq_2_12_residual_falls_after_the_onset(rows):
     """Eq. 2.11-2.12: A = sum |d| u_t_dot approaches B = sum |d| delta_dot u_r once the volume
-    stops changing, so the normalized residual (A - B)/(|A| + |B|) is smaller after the onset."""
+    stops changing, so the normalized residual |A - B|/(|A| + |B|) is smaller after the onset
+    (means over the evaluations before and after it)."""
     for mu, r in rows.items():
-        assert abs(r["cs_criterion_residual_cs"]) < abs(r["cs_criterion_residual_pre"]), mu
+        assert r["cs_criterion_abs_cs"] < r["cs_criterion_abs_pre"], mu
 
 
 def test_residual_friction_independent_of_mu_above_04(rows):
