@@ -223,7 +223,7 @@ def main(argv=None):
         if a.json:
             json.dump({"rows": rows, "config": cfg}, open(a.json, "w"), indent=1)
     if a.add_sweep:
-        swept = [r for path in a.add_sweep for r in sweep_rows(path, cfg["mus"])]
+        swept = [r for path in a.add_sweep for r in sweep_rows(path, tuple(THESIS))]
         have = {r["variant"] for r in swept}
         rows = swept + [r for r in rows if r["variant"] not in have]
     text = table(rows, cfg)
