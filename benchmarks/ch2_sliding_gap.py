@@ -90,7 +90,7 @@ def one(job) -> list[dict]:
         cs = summ["strain_at_cs"]
         after = es >= cs if np.isfinite(cs) else es >= es[int(0.75 * es.shape[0])]
         row = {
-            "variant": variant,
+            "variant": f"{variant} ({cfg['n']} discs, rate {cfg['rate']})",
             "seed": seed,
             "mu": mu,
             "cs_found": bool(summ["cs_found"]),
@@ -117,7 +117,8 @@ def sweep_rows(path: str, mus) -> list[dict]:
     """The periodic variant's rows from a ``ch2_friction_sweep.py --seeds`` run: the same tests
     (recipe, seeds, strain, increments, rate, hold) with the sliding thresholds evaluated."""
     data = json.load(open(path))
-    variant = "box" if data["config"]["mode"] == "box" else "periodic"
+    c = data["config"]
+    variant = f"sweep {'box 25.3 x 22.15' if c['mode'] == 'box' else 'periodic'} ({c['n']} discs, rate {c['strain_rate']})"
     rows = []
     for run in data["runs"]:
         for r in run["rows"]:
@@ -152,7 +153,7 @@ def table(rows: list[dict], cfg: dict) -> str:
         "Phi_cv [deg] | CS found | thesis |\n|---|---|---|---|---|---|---|---|---|---|"
     )
     lines = [head]
-    variants = [v for v in VARIANTS if any(r["variant"] == v for r in rows)]
+    variants = list(dict.fromkeys(r["variant"] for r in rows))
     for v in variants:
         for mu in sorted({r["mu"] for r in rows if r["variant"] == v}):
             rr = [r for r in rows if r["variant"] == v and r["mu"] == mu]
@@ -169,10 +170,10 @@ def table(rows: list[dict], cfg: dict) -> str:
     lines.append("")
     lines.append(
         f"Mean +/- std over the seeds of each row (CS found: x of the row's seed count; seeds "
-        f"{', '.join(map(str, seeds))}); {cfg['n']} discs, "
-        f"{100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments at a rate of "
-        f"{cfg['rate']}; box aspect {'25.3 x 22.15' if cfg['aspect'] == 'thesis' else 'square'}; stiffN: "
-        "k_n = k_t = N x 7.5e4 (periodic cell); the periodic and box rows are the friction sweep's "
+        f"{', '.join(map(str, seeds))}). This script's rows: {100 * cfg['axial_strain']:.0f} % axial strain in "
+        f"{cfg['increments']} increments, hold {cfg['hold_steps']} steps, box aspect "
+        f"{'25.3 x 22.15' if cfg['aspect'] == 'thesis' else 'square'}; stiffN: "
+        "k_n = k_t = N x 7.5e4 (periodic cell). The sweep rows are the friction sweep's "
         f"tests (`--add-sweep`). Printed by `python benchmarks/ch2_sliding_gap.py {' '.join(sys.argv[1:])}`."
     )
     return "\n".join(lines)
@@ -224,8 +225,7 @@ def main(argv=None):
             json.dump({"rows": rows, "config": cfg}, open(a.json, "w"), indent=1)
     if a.add_sweep:
         swept = [r for path in a.add_sweep for r in sweep_rows(path, tuple(THESIS))]
-        have = {r["variant"] for r in swept}
-        rows = swept + [r for r in rows if r["variant"] not in have]
+        rows = swept + rows
     text = table(rows, cfg)
     print(text)
     if a.write:
