@@ -266,7 +266,9 @@ def seeds_table(res: dict) -> str:
     for k, mu in enumerate(mus):
         rr = [run["rows"][k] for run in runs]
         cells = [D.format_mean_std([r[key] for r in rr], d) for key, _, d in COLUMNS]
-        lines.append(f"| {mu} | " + " | ".join(cells) + f" | {sum(bool(r['cs_found']) for r in rr)}/{len(rr)} |")
+        lines.append(
+            f"| {mu} | " + " | ".join(cells) + f" | {sum(bool(r['cs_found']) for r in rr)}/{len(rr)} |"
+        )
     num = [run["number"] for run in runs]
     secs = sum(run["seconds"]["consolidation"] + run["seconds"]["tests"] for run in runs)
     lines += [
@@ -293,8 +295,12 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, nargs="+", help="one run per seed; prints mean +/- std")
     ap.add_argument("--n", type=int, help="discs (default 1438; 400 with --seeds)")
     ap.add_argument("--mode", choices=("periodic", "box"), default=MODE)
-    ap.add_argument("--aspect", choices=("square", "thesis"), default="square",
-                    help="box side ratio: square or the thesis' 25.3 x 22.15")
+    ap.add_argument(
+        "--aspect",
+        choices=("square", "thesis"),
+        default="square",
+        help="box side ratio: square or the thesis' 25.3 x 22.15",
+    )
     ap.add_argument("--smoke", action="store_true", help="the suite's size (with --seeds: its bands)")
     ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
     a = ap.parse_args(argv)
@@ -309,12 +315,25 @@ def main(argv=None):
         res = run_seeds(cfg, a.seeds)
         text = seeds_table(res)
         print(text)
-        D.save_run({"runs": [{k: v for k, v in r.items() if k != "series"} for r in res["runs"]],
-                    "series": [s for r in res["runs"] for s in r["series"]]}, a.out_dir, "ch2_critical_state_seeds")
+        D.save_run(
+            {
+                "runs": [{k: v for k, v in r.items() if k != "series"} for r in res["runs"]],
+                "series": [s for r in res["runs"] for s in r["series"]],
+            },
+            a.out_dir,
+            "ch2_critical_state_seeds",
+        )
         if a.write:
-            block = "ch2_critical_state" + ("_box" if cfg["mode"] == "box" else "") + ("_smoke" if a.smoke else "")
-            D.write_doc_block(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs",
-                                           "diagnostics.md"), block, text)
+            block = (
+                "ch2_critical_state"
+                + ("_box" if cfg["mode"] == "box" else "")
+                + ("_smoke" if a.smoke else "")
+            )
+            D.write_doc_block(
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md"),
+                block,
+                text,
+            )
         return
     if a.n:
         cfg["n"] = a.n

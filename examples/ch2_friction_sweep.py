@@ -135,9 +135,9 @@ def _shear(mu: float) -> dict:
         summ["cs_criterion_abs_pre"] = float(np.nanmean(np.abs(res[~after])))
         summ["cs_criterion_abs_cs"] = float(np.nanmean(np.abs(res[after])))
     summ["psi_max_macro"] = D.summarize_test(s, psi_key="dilation_angle_macro")["psi_max"]
-    summ["taylor_error_tan"] = D.stress_dilatancy(summ["phi_peak"], summ["phi_cv"], summ["psi_max"])["taylor"][
-        "error_percent_tan"
-    ]
+    summ["taylor_error_tan"] = D.stress_dilatancy(summ["phi_peak"], summ["phi_cv"], summ["psi_max"])[
+        "taylor"
+    ]["error_percent_tan"]
     summ["mu"] = mu
     summ["seconds"] = time.perf_counter() - t
     return {"summary": summ, "series": s}
@@ -216,7 +216,11 @@ def run_seeds(cfg: dict, seeds) -> dict:
     for sd in seeds:
         c = {**cfg, "seed": int(sd)}
         cell, cons[int(sd)] = chapter2_recipe(
-            n=c["n"], mode=c["mode"], seed=c["seed"], pressure=c["pressure"], mu=0.5,
+            n=c["n"],
+            mode=c["mode"],
+            seed=c["seed"],
+            pressure=c["pressure"],
+            mu=0.5,
             aspect=c.get("aspect", (1.0, 1.0)),
         )
         _SEEDS[int(sd)] = {"cfg": c, "cell": cell, "snap": cell.snapshot()}
@@ -232,16 +236,22 @@ def run_seeds(cfg: dict, seeds) -> dict:
         mus = np.array([r["mu"] for r in rows])
         cv = np.array([r["phi_cv"] for r in rows])
         hi = mus >= 0.4 - 1e-9
-        runs.append({
-            "seed": int(sd),
-            "number": rows[-1]["phi_peak"] - rows[0]["phi_peak"],
-            "rows": recs,
-            "phi_cv_spread_mu_ge_0.4": float(np.ptp(cv[hi])) if hi.sum() > 1 else float("nan"),
-            "consolidation": cons[int(sd)],
-        })
-    return {"seeds": [int(s) for s in seeds], "runs": runs, "config": cfg,
-            "series": [t["series"] for t in tests],
-            "seconds": {"consolidation": t1 - t0, "tests": t2 - t1}}
+        runs.append(
+            {
+                "seed": int(sd),
+                "number": rows[-1]["phi_peak"] - rows[0]["phi_peak"],
+                "rows": recs,
+                "phi_cv_spread_mu_ge_0.4": float(np.ptp(cv[hi])) if hi.sum() > 1 else float("nan"),
+                "consolidation": cons[int(sd)],
+            }
+        )
+    return {
+        "seeds": [int(s) for s in seeds],
+        "runs": runs,
+        "config": cfg,
+        "series": [t["series"] for t in tests],
+        "seconds": {"consolidation": t1 - t0, "tests": t2 - t1},
+    }
 
 
 def seeds_table(res: dict) -> str:
@@ -265,7 +275,10 @@ def seeds_table(res: dict) -> str:
             + " | ".join(D.format_mean_std([r[key] for r in rr], 2) for key, _ in cols)
             + f" | {sum(bool(r['cs_found']) for r in rr)}/{len(rr)} |"
         )
-    means = {m: [float(np.mean([r[m + "_error"] for r in run["rows"]])) for run in runs] for m in ("sawtooth", "bolton")}
+    means = {
+        m: [float(np.mean([r[m + "_error"] for r in run["rows"]])) for run in runs]
+        for m in ("sawtooth", "bolton")
+    }
     means["taylor_tan"] = [float(np.mean([r["taylor_error_tan"] for r in run["rows"]])) for run in runs]
     lines.append(
         "| mean over mu | | | | | "
@@ -274,7 +287,11 @@ def seeds_table(res: dict) -> str:
     )
     num = [run["number"] for run in runs]
     spread = [run["phi_cv_spread_mu_ge_0.4"] for run in runs]
-    cv_std = [float(np.std([run["rows"][k]["phi_cv"] for run in runs], ddof=1)) for k in range(len(mus))] if len(runs) > 1 else [float("nan")]
+    cv_std = (
+        [float(np.std([run["rows"][k]["phi_cv"] for run in runs], ddof=1)) for k in range(len(mus))]
+        if len(runs) > 1
+        else [float("nan")]
+    )
     secs = res["seconds"]["consolidation"] + res["seconds"]["tests"]
     lines += [
         "",
@@ -299,7 +316,9 @@ def seeds_table(res: dict) -> str:
     for mu, th in D.THESIS_TABLE_2_1.items():
         pk, cv, psi = th["angles"]
         e = th["errors"]
-        lines.append(f"| {mu} | thesis | {pk} | {cv} | {psi} | {cv / pk:.2f} | {e[0]} % | {e[1]} % | {e[2]} % |")
+        lines.append(
+            f"| {mu} | thesis | {pk} | {cv} | {psi} | {cv / pk:.2f} | {e[0]} % | {e[1]} % | {e[2]} % |"
+        )
         if mu in mus:
             k = mus.index(mu)
             rr = [run["rows"][k] for run in runs]
@@ -346,9 +365,13 @@ def critical_state_table(res: dict, mus=(0.1, 0.5, 0.9)) -> str:
         cells = []
         for key, _, d in CS_COLUMNS:
             if key == "percentage_rolling_cs":
-                cells.append(f"{f([r[key] for r in rr], d)} / {f([r['percentage_rotation_cs'] for r in rr], d)}")
+                cells.append(
+                    f"{f([r[key] for r in rr], d)} / {f([r['percentage_rotation_cs'] for r in rr], d)}"
+                )
             elif key == "cs_criterion_residual_pre":
-                cells.append(f"{f([r[key] for r in rr], d)} / {f([r['cs_criterion_residual_cs'] for r in rr], d)}")
+                cells.append(
+                    f"{f([r[key] for r in rr], d)} / {f([r['cs_criterion_residual_cs'] for r in rr], d)}"
+                )
             elif key == "cs_criterion_abs_pre":
                 pre = [r.get(key, float("nan")) for r in rr]
                 post = [r.get("cs_criterion_abs_cs", float("nan")) for r in rr]
@@ -362,8 +385,11 @@ def critical_state_table(res: dict, mus=(0.1, 0.5, 0.9)) -> str:
     if mus[0] in all_mus and mus[-1] in all_mus:
         a, b = all_mus.index(mus[0]), all_mus.index(mus[-1])
         nums = [run["rows"][a]["sliding_cs"] - run["rows"][b]["sliding_cs"] for run in runs]
-        lines += ["", f"Sliding at CS, mu = {mus[0]} minus mu = {mus[-1]}: **{f(nums, 1)}** percentage points "
-                  f"(thesis ~20); the same tests as the table above."]
+        lines += [
+            "",
+            f"Sliding at CS, mu = {mus[0]} minus mu = {mus[-1]}: **{f(nums, 1)}** percentage points "
+            f"(thesis ~20); the same tests as the table above.",
+        ]
     return "\n".join(lines)
 
 
@@ -376,11 +402,17 @@ def main(argv=None):
     ap.add_argument("--n", type=int, help="discs (default 1438; 400 with --seeds)")
     ap.add_argument("--mus", type=float, nargs="+", help="friction coefficients (default 0.1 ... 0.9)")
     ap.add_argument("--mode", choices=("periodic", "box"), default=MODE)
-    ap.add_argument("--aspect", choices=("square", "thesis"), default="square",
-                    help="box side ratio: square or the thesis' 25.3 x 22.15")
+    ap.add_argument(
+        "--aspect",
+        choices=("square", "thesis"),
+        default="square",
+        help="box side ratio: square or the thesis' 25.3 x 22.15",
+    )
     ap.add_argument("--from-json", help="print (and --write) the tables of a saved --seeds run")
     ap.add_argument("--write", action="store_true", help="rewrite the blocks in docs/diagnostics.md")
-    ap.add_argument("--block", help="with --write: the friction-sweep block's name (default ch2_friction_sweep[_box])")
+    ap.add_argument(
+        "--block", help="with --write: the friction-sweep block's name (default ch2_friction_sweep[_box])"
+    )
     a = ap.parse_args(argv)
     cfg = setup()
     cfg["mode"] = a.mode
@@ -412,7 +444,9 @@ def main(argv=None):
             doc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md")
             D.write_doc_block(doc, a.block or ("ch2_friction_sweep" + suffix), text)
             if any(m in cfg["mus"] for m in (0.1, 0.5, 0.9)):
-                D.write_doc_block(doc, (a.block + "_cs") if a.block else ("ch2_critical_state" + suffix), cs_text)
+                D.write_doc_block(
+                    doc, (a.block + "_cs") if a.block else ("ch2_critical_state" + suffix), cs_text
+                )
         return
     if a.n:
         cfg["n"] = a.n

@@ -225,8 +225,12 @@ def main(argv=None):
     ap.add_argument("--increments", type=int, help="increments (default 48)")
     ap.add_argument("--axial-strain", type=float, help="total axial strain (default 0.12)")
     ap.add_argument("--mode", choices=("periodic", "box"), default=MODE)
-    ap.add_argument("--aspect", choices=("square", "thesis"), default="square",
-                    help="box side ratio: square or the thesis' 25.3 x 22.15")
+    ap.add_argument(
+        "--aspect",
+        choices=("square", "thesis"),
+        default="square",
+        help="box side ratio: square or the thesis' 25.3 x 22.15",
+    )
     ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
     a = ap.parse_args(argv)
     cfg = setup()
@@ -241,8 +245,11 @@ def main(argv=None):
         print(text)
         if a.write:
             block = "ch2_peak_strength" + ("_box" if cfg["mode"] == "box" else "")
-            D.write_doc_block(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs",
-                                           "diagnostics.md"), block, text)
+            D.write_doc_block(
+                os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md"),
+                block,
+                text,
+            )
         return
     out = run(cfg)
     print(

@@ -221,7 +221,10 @@ def _sliding_thresholds(ev):
     ok = lim > 0
     ratio = np.where(ok, ft / np.where(ok, lim, 1.0), 0.0)
     # (1 - 1e-9): a force capped at the limit by the engine reads as at the limit after rounding
-    out = {k: 100.0 * float(np.mean(ratio >= (1.0 - e) * (1.0 - 1e-9))) for k, e in zip(SLIDING_THRESHOLD_KEYS, SLIDING_EPS)}
+    out = {
+        k: 100.0 * float(np.mean(ratio >= (1.0 - e) * (1.0 - 1e-9)))
+        for k, e in zip(SLIDING_THRESHOLD_KEYS, SLIDING_EPS)
+    }
     w = np.abs(fn)
     flag = c.n_sliding > 0
     out["sliding_force_weighted"] = 100.0 * float(w[flag].sum() / w.sum()) if w.sum() > 0 else float("nan")
