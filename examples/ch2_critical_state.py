@@ -31,9 +31,10 @@ mu = 0.9 (percentage points; the thesis' is ~20). docs/diagnostics.md gives it a
 seeds (``--seeds``; its table there comes from the friction sweep's ``--seeds`` run, the same
 tests with the same diagnostics). The 1438-disc single-seed numbers this text quoted were
 measured before the RVE-response fix of issue 12 and were not rerun. The smoke size
-(``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1, 0.5, 0.9, 25 % axial strain at a rate of 0.05) reaches
-critical state at each mu: tests/examples/test_ch2_critical_state.py checks the chapter's
-outcomes on it within bands from ``--smoke --seeds`` runs.
+(``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1, 0.5, 0.9, 25 % axial strain at a rate of 0.05) is
+sheared far into the residual regime: tests/examples/test_ch2_critical_state.py checks on it the
+outcomes this size resolves, within bands from ``--smoke --seeds`` runs (its critical-state onset
+is detected in only about half the tests at this size).
 
 Run it: ``python examples/ch2_critical_state.py [out_dir]`` (writes ch2_critical_state.png and
 ch2_fluctuations.png), or ``python examples/ch2_critical_state.py --seeds 0 1 2 [--smoke]`` for a
@@ -67,8 +68,9 @@ def setup(smoke: bool | None = None) -> dict:
     from rve.util.smoke import smoke_requested
 
     if smoke_requested(smoke):
-        # the suite's sample: small, but sheared far enough to reach critical state at each mu
-        # (tests/examples/test_ch2_critical_state.py; its bands come from --smoke --seeds runs)
+        # the suite's sample, sheared far into the residual regime at each mu
+        # (tests/examples/test_ch2_critical_state.py; its bands come from --smoke --seeds runs;
+        # at this size the critical-state onset is detected in only about half the tests)
         return {
             "n": 100,
             "mus": (0.1, 0.5, 0.9),
