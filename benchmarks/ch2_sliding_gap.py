@@ -194,7 +194,7 @@ def main(argv=None):
     ap.add_argument("--hold-steps", type=int, default=2000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", default=None, help="write the rows here")
-    ap.add_argument("--from-json", default=None, help="print the table of rows written before")
+    ap.add_argument("--from-json", nargs="+", default=None, help="print the table of rows written before")
     ap.add_argument(
         "--add-sweep",
         nargs="+",
@@ -213,8 +213,11 @@ def main(argv=None):
         "aspect": a.aspect,
     }
     if a.from_json:
-        data = json.load(open(a.from_json))
-        rows, cfg = data["rows"], data["config"]
+        rows = []
+        for path in a.from_json:
+            data = json.load(open(path))
+            rows += data["rows"]
+            cfg = data["config"]
     else:
         t = time.perf_counter()
         jobs = [(v, s, cfg) for v in a.variants for s in a.seeds]
