@@ -118,7 +118,8 @@ def sweep_rows(path: str, mus) -> list[dict]:
     (recipe, seeds, strain, increments, rate, hold) with the sliding thresholds evaluated."""
     data = json.load(open(path))
     c = data["config"]
-    variant = f"sweep {'box 25.3 x 22.15' if c['mode'] == 'box' else 'periodic'} ({c['n']} discs, rate {c['strain_rate']})"
+    where = "box 25.3 x 22.15" if c["mode"] == "box" else "periodic"
+    variant = f"sweep {where} ({c['n']} discs, rate {c['strain_rate']})"
     rows = []
     for run in data["runs"]:
         for r in run["rows"]:
@@ -170,8 +171,8 @@ def table(rows: list[dict], cfg: dict) -> str:
     lines.append("")
     lines.append(
         f"Mean +/- std over the seeds of each row (CS found: x of the row's seed count; seeds "
-        f"{', '.join(map(str, seeds))}). This script's rows: {100 * cfg['axial_strain']:.0f} % axial strain in "
-        f"{cfg['increments']} increments, hold {cfg['hold_steps']} steps, box aspect "
+        f"{', '.join(map(str, seeds))}). This script's rows: {100 * cfg['axial_strain']:.0f} % axial "
+        f"strain in {cfg['increments']} increments, hold {cfg['hold_steps']} steps, box aspect "
         f"{'25.3 x 22.15' if cfg['aspect'] == 'thesis' else 'square'}; stiffN: "
         "k_n = k_t = N x 7.5e4 (periodic cell). The sweep rows are the friction sweep's "
         f"tests (`--add-sweep`). Printed by `python benchmarks/ch2_sliding_gap.py {' '.join(sys.argv[1:])}`."
@@ -199,7 +200,7 @@ def main(argv=None):
         "--add-sweep",
         nargs="+",
         default=None,
-        help="also the periodic rows of a `ch2_friction_sweep.py --seeds` run (ch2_friction_sweep_seeds.json)",
+        help="also the rows of `ch2_friction_sweep.py --seeds` runs (their ch2_friction_sweep_seeds.json)",
     )
     ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
     a = ap.parse_args(argv)

@@ -275,11 +275,12 @@ def seeds_table(res: dict) -> str:
     secs = sum(run["seconds"]["consolidation"] + run["seconds"]["tests"] for run in runs)
     lines += [
         "",
-        f"Sliding at CS, mu = {mus[0]} minus mu = {mus[-1]}: **{D.format_mean_std(num, 1)}** percentage points. "
-        f"Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); {cfg['n']} discs, "
-        f"{cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments "
-        f"at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
-        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). Printed by `python examples/ch2_critical_state.py "
+        f"Sliding at CS, mu = {mus[0]} minus mu = {mus[-1]}: **{D.format_mean_std(num, 1)}** "
+        f"percentage points. Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); "
+        f"{cfg['n']} discs, {cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in "
+        f"{cfg['increments']} increments at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in "
+        f"all (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). "
+        f"Printed by `python examples/ch2_critical_state.py "
         f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']}"
         + (" --smoke" if cfg["n"] == 100 and cfg["increments"] == 25 else "")
         + (" --mode box" if cfg["mode"] == "box" else "")

@@ -299,7 +299,8 @@ def seeds_table(res: dict) -> str:
         f"max - min of Phi_cv over mu >= 0.4 within a seed: {D.format_mean_std(spread, 2)} deg, against a "
         f"seed-to-seed std of Phi_cv at one mu of {np.nanmean(cv_std):.2f} deg (mean over mu). "
         f"Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); {cfg['n']} discs, "
-        f"{cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments "
+        f"{cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} "
+        f"increments "
         f"at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
         f"{res.get('loadavg', os.getloadavg())[0]:.1f} on {os.cpu_count()} cores). "
         f"Printed by `python examples/ch2_friction_sweep.py "
@@ -322,7 +323,7 @@ def seeds_table(res: dict) -> str:
         if mu in mus:
             k = mus.index(mu)
             rr = [run["rows"][k] for run in runs]
-            f = lambda key, d=2: D.format_mean_std([r[key] for r in rr], d)  # noqa: E731
+            f = lambda key, d=2, rr=rr: D.format_mean_std([r[key] for r in rr], d)  # noqa: E731
             lines.append(
                 f"| {mu} | femdem | {f('phi_peak')} | {f('phi_cv')} | {f('psi_max')} | "
                 f"{D.format_mean_std([r['phi_cv'] / r['phi_peak'] for r in rr], 2)} | "

@@ -185,7 +185,7 @@ def seeds_table(res: dict) -> str:
     lines = [
         f"| | mean +/- std over {len(runs)} seeds |",
         "|---|---|",
-        f"| initial void ratio | {f([r['consolidation']['void_ratio'] if isinstance(r['consolidation'], dict) and 'void_ratio' in r['consolidation'] else r['series']['void_ratio'][0] for r in runs], 3)} |",
+        f"| initial void ratio | {f([r['consolidation']['void_ratio'] for r in runs], 3)} |",
         f"| Phi_peak [deg] | {f([r['number'] for r in runs], 2)} |",
         f"| axial strain at the peak [%] | {f([r['axial_strain_at_peak_percent'] for r in runs], 2)} |",
     ]
@@ -202,10 +202,12 @@ def seeds_table(res: dict) -> str:
         "",
         f"Seeds {', '.join(map(str, res['seeds']))}; {cfg['n']} discs, {cfg['mode']} cell"
         + (" (25.3 x 22.15)" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
-        + f", mu = {cfg['mu']}, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} increments "
+        + f", mu = {cfg['mu']}, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} "
+        f"increments "
         f"({lg['increment_percent']:.3f} % each; smoothed: centred moving average over {lg['smooth_points']} "
         f"points) at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
-        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). Printed by `python examples/ch2_peak_strength.py "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). "
+        f"Printed by `python examples/ch2_peak_strength.py "
         f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']} --increments {cfg['increments']} "
         f"--axial-strain {cfg['axial_strain']}"
         + (" --mode box" if cfg["mode"] == "box" else "")

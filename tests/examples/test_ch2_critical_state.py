@@ -16,7 +16,6 @@ of Phi_cv, about 4 deg for mu >= 0.5, is too wide to test that Phi_cv stops depe
 0.4; both are checked on the 400-disc runs of docs/diagnostics.md instead.
 """
 
-import numpy as np
 import pytest
 
 K = 3.0
