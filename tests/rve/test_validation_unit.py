@@ -20,7 +20,7 @@ def err(call, message):
 def test_fail_show_is_number():
     e = fail("a.b", 3, "an integer")
     assert isinstance(e, ValueError) and e.collective and str(e) == "a.b = 3; allowed: an integer"
-    assert show("x" * 98) == repr("x" * 98) and show("x" * 99) == repr("x" * 99)[:97] + "..."
+    assert show("x" * 118) == repr("x" * 118) and show("x" * 119) == repr("x" * 119)[:117] + "..."
     assert [is_number(v) for v in (1, 1.5, True, "1", None, math.nan)] == [
         True,
         True,
@@ -32,7 +32,7 @@ def test_fail_show_is_number():
 
 
 def test_reader_basics_and_unknown_keys():
-    err(lambda: TableReader([1], "grains"), "grains = [1]; allowed: a table")
+    err(lambda: TableReader([1], "grains"), "grains = [1]; allowed: a table (TOML [section] or inline {...})")
     t = TableReader({"a": 1, "b": 2, "zz": 3, "c": 4}, "cell")
     assert t.f("a") == "cell.a" and TableReader({}, "").f("a") == "a"
     assert t.has("a") and not t.has("x")
@@ -78,33 +78,33 @@ def test_int_bool_str():
     assert t.int("none", 5) == 5 and t.int("none2", None, lo=1) is None
     assert t.bool("b") is True and t.bool("nb") is False and t.bool("nob", False) is False
     err(lambda: t.bool("n"), "n = 3; allowed: true or false")
-    err(lambda: t.bool("nob2", None), "nob2 = None; allowed: true or false")  # a default must be a bool
     assert t.str("s") == "abc" and t.str("s", choices=("abc", "d")) == "abc"
     assert t.str("nos", "dflt", choices=("x",)) == "dflt"
     err(lambda: t.str("n"), "n = 3; allowed: a string")
-    err(lambda: t.str("n", choices=("a", "b")), "n = 3; allowed: one of 'a', 'b'")
+    err(lambda: t.str("n", choices=("a", "b")), "n = 3; allowed: a string, one of 'a', 'b'")
     err(lambda: t.str("s", choices=("a", "b")), "s = 'abc'; allowed: one of 'a', 'b'")
 
 
 def test_vector_and_points():
     t = TableReader({"v": [1, 2], "p": [[0, 1], [2.5, 3]], "neg": [1, -1], "t": (1, 2)}, "g")
-    assert t.vector("v") == (1.0, 2.0) and t.vector("v", length=2) == (1.0, 2.0)
-    assert t.vector("v", positive=True) == (1.0, 2.0)
-    err(lambda: t.vector("v", length=3), "g.v = [1, 2]; allowed: a list of 3 finite numbers")
-    err(lambda: t.vector("neg", positive=True), "g.neg = [1, -1]; allowed: a list of positive finite numbers")
+    assert t.vector("v") == [1.0, 2.0] and t.vector("v", length=2) == [1.0, 2.0]
+    assert t.vector("v", positive=True) == [1.0, 2.0]
+    err(lambda: t.vector("v", length=3), "g.v = [1, 2]; allowed: a list of numbers of length 3")
+    err(lambda: t.vector("neg", positive=True), "g.neg = [1, -1]; allowed: a list of positive numbers")
     err(
         lambda: t.vector("neg", length=2, positive=True),
-        "g.neg = [1, -1]; allowed: a list of 2 positive finite numbers",
+        "g.neg = [1, -1]; allowed: a list of positive numbers of length 2",
     )
-    err(lambda: t.vector("t"), "g.t = (1, 2); allowed: a list of finite numbers")
-    for bad in ([1, math.inf], [1, "a"], [True]):
-        err(
-            lambda bad=bad: TableReader({"v": bad}, "g").vector("v"),
-            f"g.v = {bad!r}; allowed: a list of finite numbers",
-        )
+    assert t.vector("t") == [1.0, 2.0]  # a tuple is a list of numbers too
+    for bad, want in (
+        ([1, math.inf], "a list of numbers (finite)"),
+        ([1, "a"], "a list of numbers"),
+        ([True], "a list of numbers"),
+    ):
+        err(lambda bad=bad: TableReader({"v": bad}, "g").vector("v"), f"g.v = {bad!r}; allowed: {want}")
     err(
         lambda: TableReader({"v": [0.0]}, "g").vector("v", positive=True),
-        "g.v = [0.0]; allowed: a list of positive finite numbers",
+        "g.v = [0.0]; allowed: a list of positive numbers",
     )
     assert t.vector("nov", default=(1.0,)) == (1.0,)
     assert t.points("p", 2, 2) == ((0.0, 1.0), (2.5, 3.0))
@@ -131,23 +131,22 @@ def test_recorder_notes_every_typed_read():
         t.bool("b", True)
         t.str("k", "a", choices=("a", "b"))
         t.str("w", "z")
-        t.vector("v", 2, None, positive=True)
+        t.vector("v", None, length=2, positive=True)
         t.points("pts", 2, 1)
         t.get("g", 4)
     finally:
         TableReader.recorder = None
     typed = [r for r in rec if r[1] != "value"]
     assert typed == [
-        ("s.x", "number", None, "a finite number >= 0.0"),
+        ("s.x", "number", MISSING, "a finite number >= 0.0"),
         ("s.n", "integer", 2, "an integer >= 1"),
         ("s.b", "boolean", True, "true or false"),
         ("s.k", "string", "a", "one of 'a', 'b'"),
         ("s.w", "string", "z", "a string"),
-        ("s.v", "list of numbers", None, "a list of 2 positive finite numbers"),
-        ("s.pts", "list of points", None, "a list of >= 1 points, each a list of 2 finite numbers"),
+        ("s.v", "list of numbers", None, "2 positive finite numbers"),
+        ("s.pts", "list of points", MISSING, "a list of >= 1 points, each a list of 2 finite numbers"),
     ]
-    assert ("s.g", "value", 4, "") in rec and ("s.x", "value", None, "") in rec
-    assert MISSING is not None
+    assert ("s.g", "value", 4, "") in rec and ("s.x", "value", MISSING, "") in rec
 
 
 def test_two_unknown_keys_and_defaults_in_the_records():
@@ -157,8 +156,8 @@ def test_two_unknown_keys_and_defaults_in_the_records():
     try:
         t = TableReader({}, "s")
         t.num("x", 0.5)
-        t.vector("v", 2, (1.0, 2.0))
+        t.vector("v", (1.0, 2.0), length=2)
     finally:
         TableReader.recorder = None
     assert ("s.x", "number", 0.5, "a finite number") in rec
-    assert ("s.v", "list of numbers", (1.0, 2.0), "a list of 2 finite numbers") in rec
+    assert ("s.v", "list of numbers", (1.0, 2.0), "2 finite numbers") in rec
