@@ -176,26 +176,8 @@ def radial_levelset(
     coarse = (*surf.samples(g, rmax), g)
     x = _grid_coords(lo, shape, g)
     sign = np.where(np.linalg.norm(x, axis=1) < surf.at_points(x), -1.0, 1.0)
-    one = _one_body(sign.reshape(shape)).ravel()
-    phi = _sdf_from_samples(lo, shape, g, fine, coarse, one)
-    if np.array_equal(one, sign):
-        return LevelSet(phi, lo, g)
-    # a spike thinner than the grid was cut off: the distance to the body that remains
-    return _reinitialize(LevelSet(phi, lo, g))
-
-
-def _one_body(sign: np.ndarray) -> np.ndarray:
-    """The sign field of one grain: the largest face-connected inside region (sign < 0), with the
-    outside regions that do not reach the grid border (cavities) filled. A star-shaped surface is
-    one body, but its grid samples fall apart where a spike is thinner than a cell; the pieces
-    would be separate zero surfaces (rve.geometry.nodes refuses such a level set)."""
-    inside = sign < 0
-    lab, n = ndimage.label(inside)
-    if n > 1:
-        sizes = np.bincount(lab.ravel())[1:]
-        inside = lab == 1 + int(np.argmax(sizes))
-    inside = ndimage.binary_fill_holes(inside)
-    return np.where(inside, -1.0, 1.0)
+    phi = _sdf_from_samples(lo, shape, g, fine, coarse, sign)
+    return LevelSet(phi, lo, g)
 
 
 def _reinitialize(ls: LevelSet) -> LevelSet:
