@@ -33,7 +33,10 @@ import sys
 import time
 import tomllib
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+if __name__ == "__main__":
+    # one numba thread per rank, set before numba is imported; only when run as a script: an
+    # importer (the test) keeps its own thread count (numba refuses a change once threads run)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.join(HERE, "..")
 sys.path.insert(0, ROOT)
