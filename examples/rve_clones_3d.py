@@ -45,14 +45,14 @@ one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees 
 void ratio 0.51 and coordination 7.75 after consolidation, net dilation of 6.8 % at the end, lateral
 stresses within 2.9 % - measured before the corner detection of :mod:`rve.morphology` (now
 rve.grains) was tied to the grain size (2027-01), which changed the roundness the clones are
-polished to, before the RVE-response fix (issue 12) and before :func:`rve.grains.radial_levelset`
-kept one body (without it the full size stopped on two clones with "2 separate zero surfaces"); not
-re-run since (one seed, seed 0: no seed scatter; a smoke rerun at seed 0 on the current code did not
-finish in 24 minutes on the loaded shared machine). Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16
+polished to, and before the RVE-response fix (issue 12); not re-run since (one seed, seed 0: no
+seed scatter). The full size stops today on two clones with "2 separate zero surfaces" (a clone's
+spike thinner than a grid cell; a one-body fix, 8485ba6, stalled the smoke consolidation and was
+reverted, 8b2cbd1). Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16
 clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the
 contact cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a
 shared machine): 32.7 degrees, still rising (main's commit 1d3f2fb reports the same number,
-32.670722510625936, on commit e9a96dd, after issue 12 and before the radial_levelset fix).
+32.670722510625936, on commit e9a96dd, after issue 12).
 ``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after
 consolidation within 2 % of the target, finite stresses and lateral stresses within 10 %. The kept
 clones are not the parents' population: the filter removes the most elongated third (see the
