@@ -18,10 +18,9 @@ import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
 import fe2_footing  # noqa: E402
+import gmsh  # noqa: E402,F401  (a dependency: a missing gmsh fails, it is not skipped)
 
 from femdem import footing as F  # noqa: E402
-
-pytest.importorskip("gmsh")
 
 
 def test_curve_summary_finds_peak_and_plateau():

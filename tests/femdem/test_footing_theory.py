@@ -70,7 +70,8 @@ def test_davis_angle():
 def test_footing_mesh_groups_have_the_right_lengths(tmp_path):
     """The facet groups of the gmsh footing mesh, read back through DOLFINx, have the lengths of
     the sides they name, and the soil group covers the rectangle's area."""
-    pytest.importorskip("gmsh")
+    import gmsh  # noqa: F401  (a dependency: a missing gmsh fails, it is not skipped)
+
     from femdem._fenics import fem, ufl
     from femdem.meshing import build_mesh, mesh_groups
     from femdem.scene import MeshSpec

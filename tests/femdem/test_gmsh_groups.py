@@ -1,12 +1,11 @@
 """gmsh meshes with physical groups: regions, boundary conditions and reactions named by group."""
 
+import gmsh  # noqa: E402  (a dependency: a missing gmsh fails, it is not skipped)
 import numpy as np
 import pytest
 
 from femdem.groups import physical_groups
 from femdem.scene import SceneError, load_scene
-
-gmsh = pytest.importorskip("gmsh")
 
 
 def two_layer_msh(path, h=0.25, quads=False):

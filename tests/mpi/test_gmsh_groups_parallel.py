@@ -9,14 +9,13 @@ import sys
 import tempfile
 
 import numpy as np
-import pytest
 
 from femdem._fenics import MPI
 from femdem.scene import load_scene
 from femdem.solver import FE2Solver
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "femdem"))
-pytest.importorskip("gmsh")
+import gmsh  # noqa: E402,F401  (a dependency: a missing gmsh fails, it is not skipped)
 from test_gmsh_groups import _scene, two_layer_msh  # noqa: E402
 
 COMM = MPI.COMM_WORLD

@@ -48,8 +48,8 @@ def test_verlet_list_is_every_pair_within_the_cutoff(dim, periodic, seed):
     radius = rng.uniform(0.2, 0.6, n)
     skin = float(rng.uniform(0.0, 0.3))
     cutoff = 2 * radius.max() + skin
-    if any(np.diag(h)[a] <= cutoff for a in range(dim) if per[a]):
-        pytest.skip("cell too small for this draw")  # refused by the kernel's caller, tested elsewhere
+    # the draw keeps every periodic width above the cutoff (diagonal >= 3 > 2 * 0.6 + 0.3)
+    assert all(np.diag(h)[a] > cutoff for a in range(dim) if per[a])
     pi, pj, ps = build_verlet(pos, radius, h, per, skin)
     got = [(int(i), int(j), tuple(int(x) for x in s)) for i, j, s in zip(pi, pj, ps)]
     ref = naive.verlet_pairs(pos, radius, h, per, skin)
