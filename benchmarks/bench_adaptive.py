@@ -24,12 +24,12 @@ SCENE = os.path.join(HERE, "..", "scenes", "fe2_demo.toml")
 
 
 def run(bound: float, steps: int, out: str, reversal: bool = False) -> dict:
-    from femdem.solver import FE2Solver
     from femdem.scene import load_scene
+    from femdem.solver import FE2Solver
 
     with open(SCENE, "rb") as f:
         d = tomllib.load(f)
-    if reversal:     # load to 1, unload to 0.4, reload to 1: points unload far from failure
+    if reversal:  # load to 1, unload to 0.4, reload to 1: points unload far from failure
         up = [k / steps for k in range(1, steps + 1)]
         down = [1.0 - 0.6 * k / steps for k in range(1, steps + 1)]
         back = [0.4 + 0.6 * k / steps for k in range(1, steps + 1)]
@@ -45,11 +45,15 @@ def run(bound: float, steps: int, out: str, reversal: bool = False) -> dict:
     res = sol.run(progress=False)
     cpu = time.process_time() - t0
     models = [r.model for r in sol.regions]
-    return {"bound": bound, "F": -res.reaction("top", "y"), "cpu": cpu,
-            "dem_steps": sum(m.dem_steps for m in models),
-            "rve_updates": sum(m.rve_updates for m in models),
-            "tangent_updates": sum(m.tangent_updates for m in models),
-            "iterations": int(sum(h.get("iterations", 0) for h in res.history))}
+    return {
+        "bound": bound,
+        "F": -res.reaction("top", "y"),
+        "cpu": cpu,
+        "dem_steps": sum(m.dem_steps for m in models),
+        "rve_updates": sum(m.rve_updates for m in models),
+        "tangent_updates": sum(m.tangent_updates for m in models),
+        "iterations": int(sum(h.get("iterations", 0) for h in res.history)),
+    }
 
 
 def main(argv=None):
@@ -57,8 +61,11 @@ def main(argv=None):
     ap.add_argument("--bounds", type=float, nargs="+", default=[0.0, 2e-4, 5e-4, 1e-3])
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--out", default="/tmp/femdem_bench_adaptive")
-    ap.add_argument("--reversal", action="store_true",
-                    help="load to the scene's platen strain, unload to 0.4 of it, reload (3 x --steps load steps)")
+    ap.add_argument(
+        "--reversal",
+        action="store_true",
+        help="load to the scene's platen strain, unload to 0.4 of it, reload (3 x --steps load steps)",
+    )
     a = ap.parse_args(argv)
     rows = [run(b, a.steps, os.path.join(a.out, f"b{b:g}"), a.reversal) for b in a.bounds]
     ref = rows[0]
@@ -67,16 +74,25 @@ def main(argv=None):
         d = tomllib.load(f)
     top = [b for b in d["bcs"] if b.get("side") == "top" and "displacement" in b][0]
     e = 100.0 * abs(top["displacement"]) / (d["mesh"]["max"][1] - d["mesh"]["min"][1])
-    path = (f"3 x {a.steps} load steps: {e:.3g} %, back to {0.4 * e:.3g} %, again to {e:.3g} % axial strain"
-            if a.reversal else f"{a.steps} load steps to {e:.3g} % axial strain")
-    print(f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {path}); machine: {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} cores, numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}")
-    print("| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s | force-curve error |")
+    path = (
+        f"3 x {a.steps} load steps: {e:.3g} %, back to {0.4 * e:.3g} %, again to {e:.3g} % axial strain"
+        if a.reversal
+        else f"{a.steps} load steps to {e:.3g} % axial strain"
+    )
+    print(
+        f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {path}); machine: {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}"
+    )
+    print(
+        "| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s | force-curve error |"
+    )
     print("|---|---|---|---|---|---|---|")
     for r in rows:
         err = np.max(np.abs(r["F"] - ref["F"])) / span if span > 0 else 0.0
-        print(f"| {r['bound']:g} | {r['iterations']} | {r['rve_updates']} | {r['tangent_updates']} | "
-              f"{r['dem_steps']} | {r['cpu']:.1f} | {100 * err:.2f} % |")
+        print(
+            f"| {r['bound']:g} | {r['iterations']} | {r['rve_updates']} | {r['tangent_updates']} | "
+            f"{r['dem_steps']} | {r['cpu']:.1f} | {100 * err:.2f} % |"
+        )
     return 0
 
 

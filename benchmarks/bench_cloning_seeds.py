@@ -49,8 +49,9 @@ def role(method: str, model: str | None, q: str) -> str:
 
 
 def one(dim, seed, method, n_parents, n_clones, cells, smoothing):
-    parents = synthetic_parents(n_parents, dim=dim, seed=seed, cells_across=cells, size=1.0, size_cv=0.25,
-                                rounding=(0.2, 0.8))
+    parents = synthetic_parents(
+        n_parents, dim=dim, seed=seed, cells_across=cells, size=1.0, size_cv=0.25, rounding=(0.2, 0.8)
+    )
     knobs = CloningKnobs(cells_across=cells, roundness_smoothing=smoothing)
     dna = extract_dna(parents, mesh=knobs.mesh_for(dim, method), smoothing=smoothing)
     t0 = time.perf_counter()
@@ -86,8 +87,11 @@ def main(argv=None):
     n_p = a.parents or n_p
     n_c = a.clones or n_c
     cells = a.cells or cells
-    print(f"{a.dim}D, {n_p} parents, {n_c} clones, {cells} cells, {a.seeds} seeds, roundness smoothing "
-          f"{a.roundness_smoothing if a.roundness_smoothing is not None else 'default'}", flush=True)
+    print(
+        f"{a.dim}D, {n_p} parents, {n_c} clones, {cells} cells, {a.seeds} seeds, roundness smoothing "
+        f"{a.roundness_smoothing if a.roundness_smoothing is not None else 'default'}",
+        flush=True,
+    )
     for method in a.methods:
         rows, secs = [], []
         model = None
@@ -95,29 +99,47 @@ def main(argv=None):
             r, t, model = one(a.dim, seed, method, n_p, n_c, cells, a.roundness_smoothing)
             rows.append(r)
             secs.append(t)
-            print(f"  {method} seed {seed}: {t:.0f} s; " + ", ".join(f"{k} {100 * v:+.2f}%" for k, v in r.items()
-                                                                  if not k.startswith("power")), flush=True)
+            print(
+                f"  {method} seed {seed}: {t:.0f} s; "
+                + ", ".join(f"{k} {100 * v:+.2f}%" for k, v in r.items() if not k.startswith("power")),
+                flush=True,
+            )
         keys = list(rows[0])
-        print(f"\n{a.dim}D, method {method!r}" + (f" (model {model})" if model else "")
-              + f": signed relative error, % (mean +- std over {a.seeds} seeds)")
+        print(
+            f"\n{a.dim}D, method {method!r}"
+            + (f" (model {model})" if model else "")
+            + f": signed relative error, % (mean +- std over {a.seeds} seeds)"
+        )
         print("| quantity | role | mean error | std error |")
         print("|---|---|---|---|")
         for q in REPORT_QUANTITIES:
             m = np.array([x[q + ".mean"] for x in rows]) * 100
             s = np.array([x[q + ".std"] for x in rows]) * 100
-            print(f"| {q} | {role(method, model, q)} | {m.mean():+.2f} +- {m.std(ddof=1):.2f} | "
-                  f"{s.mean():+.2f} +- {s.std(ddof=1):.2f} |")
+            print(
+                f"| {q} | {role(method, model, q)} | {m.mean():+.2f} +- {m.std(ddof=1):.2f} | "
+                f"{s.mean():+.2f} +- {s.std(ddof=1):.2f} |"
+            )
         for q in ("cu", "cc"):
             v = np.array([x[q] for x in rows]) * 100
-            print(f"| {q.upper()[0]}_{q[1]} | {role(method, model, q)} | {v.mean():+.2f} +- "
-                  f"{v.std(ddof=1):.2f} | |")
+            print(
+                f"| {q.upper()[0]}_{q[1]} | {role(method, model, q)} | {v.mean():+.2f} +- "
+                f"{v.std(ddof=1):.2f} | |"
+            )
         pk = [k for k in keys if k.startswith("power.")]
         power = [np.array([x[k] for x in rows]) * 100 for k in pk]
-        print("| radius power, degree " + " / ".join(k.split(".")[1] for k in pk) + " | free | "
-              + " / ".join(f"{v.mean():+.0f}+-{v.std(ddof=1):.0f}" for v in power) + " | |")
+        print(
+            "| radius power, degree "
+            + " / ".join(k.split(".")[1] for k in pk)
+            + " | free | "
+            + " / ".join(f"{v.mean():+.0f}+-{v.std(ddof=1):.0f}" for v in power)
+            + " | |"
+        )
         e = np.array([x["embryos rounder than target"] for x in rows]) * 100
-        print(f"embryos rounder than their target: {e.mean():.0f} +- {e.std(ddof=1):.0f} %; "
-              f"{np.mean(secs):.0f} +- {np.std(secs, ddof=1):.0f} s per seed (clone + report)\n", flush=True)
+        print(
+            f"embryos rounder than their target: {e.mean():.0f} +- {e.std(ddof=1):.0f} %; "
+            f"{np.mean(secs):.0f} +- {np.std(secs, ddof=1):.0f} s per seed (clone + report)\n",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -59,12 +59,15 @@ def case(kind, n, seed=0):
         bank, dim, law = disc_bank([0.5], dim=3), 3, ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5)
         spacing = 0.99
     elif kind == "ls2d":
-        tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=30), max_node_spacing_fraction=0.1)
+        tpl = GrainTemplate.from_levelset(
+            shapes.ellipse(0.5, 0.35, cells_across=30), max_node_spacing_fraction=0.1
+        )
         bank, dim, law = pack_templates([tpl]), 2, ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5)
         spacing = 0.99 * np.array([1.0, 0.7])  # aligned ellipses, 1 % overlap along both axes
     else:
-        tpl = GrainTemplate.from_levelset(shapes.ellipsoid(0.5, 0.4, 0.35, cells_across=20),
-                                          max_node_spacing_fraction=0.1)
+        tpl = GrainTemplate.from_levelset(
+            shapes.ellipsoid(0.5, 0.4, 0.35, cells_across=20), max_node_spacing_fraction=0.1
+        )
         bank, dim, law = pack_templates([tpl]), 3, ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5)
         spacing = 0.99 * np.array([1.0, 0.8, 0.7])  # aligned ellipsoids, 1 % overlap along the axes
     pos, side = lattice(n, dim, spacing, rng)
@@ -93,9 +96,16 @@ def measure(kind, n, min_seconds=2.0):
     c = sim.contacts()
     z = 2 * c.n / sim.state.n
     nodes = int(bank.node_count.max()) if not np.all(bank.is_disc) else 0
-    return {"kind": kind, "n": sim.state.n, "nodes": nodes, "z": z, "steps": steps,
-            "pps": sim.state.n * steps / dt, "checks": checks / dt if checks else 0.0,
-            "us_step": 1e6 * dt / steps}
+    return {
+        "kind": kind,
+        "n": sim.state.n,
+        "nodes": nodes,
+        "z": z,
+        "steps": steps,
+        "pps": sim.state.n * steps / dt,
+        "checks": checks / dt if checks else 0.0,
+        "us_step": 1e6 * dt / steps,
+    }
 
 
 @nb.njit(cache=True)
@@ -118,7 +128,11 @@ def _lookup_loop3(phi_flat, nx, ny, nz, ox, oy, oz, g, pts):
 
 def bare_lookup_ns(dim, n=2_000_000, repeats=5):
     """ns per (bi/tri)linear phi + gradient lookup, grid in cache, random points near the surface."""
-    ls = shapes.ellipse(0.5, 0.35, cells_across=30) if dim == 2 else shapes.ellipsoid(0.5, 0.4, 0.35, cells_across=20)
+    ls = (
+        shapes.ellipse(0.5, 0.35, cells_across=30)
+        if dim == 2
+        else shapes.ellipsoid(0.5, 0.4, 0.35, cells_across=20)
+    )
     rng = np.random.default_rng(0)
     d = rng.normal(size=(n, dim))
     pts = 0.45 * d / np.linalg.norm(d, axis=1)[:, None]
@@ -184,21 +198,31 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--kinds", default="disc2d,ls2d,sphere3d,ls3d")
-    ap.add_argument("--control", action="store_true",
-                    help="only the strain- vs mixed-control table (Cell.deform on 64 and 400 discs)")
+    ap.add_argument(
+        "--control",
+        action="store_true",
+        help="only the strain- vs mixed-control table (Cell.deform on 64 and 400 discs)",
+    )
     a = ap.parse_args()
     if a.control:
-        print(f"Machine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
-              f"python {platform.python_version()}; discs: Chapter 2 packing, periodic biaxial, dt = 0.2 dt_crit, "
-              "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved runs, CPU time "
-              "(process_time)\n")
-        print("| grains | kind | strain control, us/step | mixed control, us/step | mixed / strain (range) | load |")
+        print(
+            f"Machine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
+            f"python {platform.python_version()}; discs: Chapter 2 packing, periodic biaxial, dt = 0.2 dt_crit, "
+            "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved runs, CPU time "
+            "(process_time)\n"
+        )
+        print(
+            "| grains | kind | strain control, us/step | mixed control, us/step | mixed / strain (range) | load |"
+        )
         print("|---:|---|---:|---:|---:|---:|")
         for n, sph, steps in ((64, False, 4000), (400, False, 4000), (10000, True, 400)):
             r = control_cost(n, steps=steps, spheres=sph)
             q = r["ratios"]
-            print(f"| {n} | {r['kind']} | {r['strain']:.0f} | {r['mixed']:.0f} | {np.median(q):.2f} "
-                  f"({q.min():.2f}-{q.max():.2f}) | {r['load']:.1f} |", flush=True)
+            print(
+                f"| {n} | {r['kind']} | {r['strain']:.0f} | {r['mixed']:.0f} | {np.median(q):.2f} "
+                f"({q.min():.2f}-{q.max():.2f}) | {r['load']:.1f} |",
+                flush=True,
+            )
         return
     sizes = [500] if a.quick else [500, 1000, 10000]
     rows = []
@@ -207,17 +231,23 @@ def main():
             rows.append(measure(kind, n, min_seconds=1.0 if a.quick else 3.0))
             r = rows[-1]
             print(f"  {r['kind']:9s} n={r['n']:6d} {r['pps'] / 1e6:7.3f} M particle-steps/s", file=sys.stderr)
-    print(f"\nMachine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
-          f"python {platform.python_version()}; periodic cell, mu = 0.5, dt = 0.2 dt_crit\n")
+    print(
+        f"\nMachine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
+        f"python {platform.python_version()}; periodic cell, mu = 0.5, dt = 0.2 dt_crit\n"
+    )
     print("| grains | kind | nodes/grain | coordination | M particle-steps/s | us/step | M node checks/s |")
     print("|---:|---|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['n']} | {r['kind']} | {r['nodes']} | {r['z']:.2f} | {r['pps'] / 1e6:.3f} | "
-              f"{r['us_step']:.0f} | {r['checks'] / 1e6:.1f} |")
+        print(
+            f"| {r['n']} | {r['kind']} | {r['nodes']} | {r['z']:.2f} | {r['pps'] / 1e6:.3f} | "
+            f"{r['us_step']:.0f} | {r['checks'] / 1e6:.1f} |"
+        )
     bare_lookup_ns(2, n=1000, repeats=1)  # compile
     bare_lookup_ns(3, n=1000, repeats=1)
-    print(f"\nBare level-set lookup (phi + gradient, grid in cache, best of 5 x 2e6 points): "
-          f"2D {bare_lookup_ns(2):.1f} ns, 3D {bare_lookup_ns(3):.1f} ns")
+    print(
+        f"\nBare level-set lookup (phi + gradient, grid in cache, best of 5 x 2e6 points): "
+        f"2D {bare_lookup_ns(2):.1f} ns, 3D {bare_lookup_ns(3):.1f} ns"
+    )
 
 
 if __name__ == "__main__":

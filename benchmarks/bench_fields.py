@@ -42,12 +42,14 @@ def main(argv=None) -> int:
         for k in range(a.steps):
             w.write(k, k / a.steps, stress, stress, diags)
         t_new = (time.perf_counter() - t0) / a.steps
-        size_new = sum(os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(os.path.join(tmp, "new"))
-                       for f in fs)
+        size_new = sum(
+            os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(os.path.join(tmp, "new")) for f in fs
+        )
         T = fem.functionspace(msh, ("DG", 0, (2, 2)))
         S = fem.functionspace(msh, ("DG", 0))
-        fs = [fem.Function(T, name="stress"), fem.Function(T, name="strain")] + \
-             [fem.Function(S, name=k) for k in diags]
+        fs = [fem.Function(T, name="stress"), fem.Function(T, name="strain")] + [
+            fem.Function(S, name=k) for k in diags
+        ]
         t0 = time.perf_counter()
         with io.XDMFFile(msh.comm, os.path.join(tmp, "old.xdmf"), "w") as f:
             f.write_mesh(msh)
@@ -56,11 +58,17 @@ def main(argv=None) -> int:
                 for g in fs:
                     f.write_function(g, k / a.steps)
         t_old = (time.perf_counter() - t0) / a.steps
-        size_old = os.path.getsize(os.path.join(tmp, "old.h5")) + os.path.getsize(os.path.join(tmp, "old.xdmf"))
+        size_old = os.path.getsize(os.path.join(tmp, "old.h5")) + os.path.getsize(
+            os.path.join(tmp, "old.xdmf")
+        )
     if msh.comm.rank == 0:
-        print(f"{2 * a.cells ** 2} triangles, {a.steps} steps, {msh.comm.size} rank(s)")
-        print(f"one open XDMF file:        {1e3 * t_old:8.2f} ms/step  {size_old / a.steps / 1e3:8.1f} kB/step")
-        print(f"file per step + index:     {1e3 * t_new:8.2f} ms/step  {size_new / a.steps / 1e3:8.1f} kB/step")
+        print(f"{2 * a.cells**2} triangles, {a.steps} steps, {msh.comm.size} rank(s)")
+        print(
+            f"one open XDMF file:        {1e3 * t_old:8.2f} ms/step  {size_old / a.steps / 1e3:8.1f} kB/step"
+        )
+        print(
+            f"file per step + index:     {1e3 * t_new:8.2f} ms/step  {size_new / a.steps / 1e3:8.1f} kB/step"
+        )
         print(f"ratio (new / old):         {t_new / t_old:8.2f}        {size_new / size_old:8.2f}")
     return 0
 

@@ -28,8 +28,8 @@ import json
 import math
 import os
 import platform
-import signal
 import re
+import signal
 import sys
 import time
 import tomllib

@@ -37,8 +37,10 @@ from rve import shapes
 
 RES_2D = (15, 30, 60, 120)
 RES_3D = (10, 20)
-CONDITIONS = {"binary": dict(blur=0.0, noise=0.0, prefilter=0.0, threshold=0.5),
-              "noisy": dict(blur=1.0, noise=0.2, prefilter=1.0, threshold=None)}
+CONDITIONS = {
+    "binary": dict(blur=0.0, noise=0.0, prefilter=0.0, threshold=0.5),
+    "noisy": dict(blur=1.0, noise=0.2, prefilter=1.0, threshold=None),
+}
 
 
 def _rot2(t):
@@ -58,11 +60,19 @@ def _hexagon(rc):
 def shapes_2d():
     """name -> (builder(spacing, rotation) -> LevelSet, S_true, R_true or None, n_corners_true)."""
     out = {"disc": (lambda g, t: shapes.disc(1.0, spacing=g), 1.0, 1.0, 0)}
-    for name, (v, rc) in (("square r0.2", _square(0.2)), ("square r0.4", _square(0.4)),
-                          ("square r0.7", _square(0.7)), ("hexagon r0.4", _hexagon(0.4))):
+    for name, (v, rc) in (
+        ("square r0.2", _square(0.2)),
+        ("square r0.4", _square(0.4)),
+        ("square r0.7", _square(0.7)),
+        ("hexagon r0.4", _hexagon(0.4)),
+    ):
         r_cir = float(np.max(np.linalg.norm(v, axis=1))) + rc
-        out[name] = ((lambda v, rc: lambda g, t: P.convex_levelset(v @ _rot2(t).T, rc, spacing=g))(v, rc),
-                     1.0 / r_cir, rc, len(v))
+        out[name] = (
+            (lambda v, rc: lambda g, t: P.convex_levelset(v @ _rot2(t).T, rc, spacing=g))(v, rc),
+            1.0 / r_cir,
+            rc,
+            len(v),
+        )
     out["ellipse 0.6"] = (lambda g, t: _ellipse(1.0 / 0.6, 1.0, g, t), 0.6, None, 2)
     return out
 
@@ -91,8 +101,12 @@ def shapes_3d():
     return {
         "sphere": (lambda g, rot: shapes.sphere(1.0, spacing=g), 1.0, 1.0, 0),
         "ellipsoid": (lambda g, rot: shapes.ellipsoid(1.0 / 0.5, 0.7 / 0.5, 1.0, spacing=g), 0.5, None, None),
-        "rounded box": (lambda g, rot: P.convex_levelset(box @ rot.T, 0.5, spacing=g),
-                        1.0 / (np.linalg.norm([1.1, 0.8, 0.5]) + 0.5), 0.5, 1),
+        "rounded box": (
+            lambda g, rot: P.convex_levelset(box @ rot.T, 0.5, spacing=g),
+            1.0 / (np.linalg.norm([1.1, 0.8, 0.5]) + 0.5),
+            0.5,
+            1,
+        ),
     }
 
 
@@ -115,8 +129,10 @@ def run(dims=(2, 3), seeds=5, smoothing=M.SMOOTHING_DEFAULT):
         n_seeds = seeds if dim == 2 else max(2, seeds // 2)
         for name, (build, s_true, r_true, n_true) in table.items():
             r_in_true = 1.0
-            ref = M.describe(build(r_in_true / (240 if dim == 2 else 30), np.eye(3) if dim == 3 else 0.0),
-                             smoothing=smoothing)
+            ref = M.describe(
+                build(r_in_true / (240 if dim == 2 else 30), np.eye(3) if dim == 3 else 0.0),
+                smoothing=smoothing,
+            )
             if r_true is None:
                 r_true = ref.roundness
             for px in resolutions:
@@ -125,23 +141,40 @@ def run(dims=(2, 3), seeds=5, smoothing=M.SMOOTHING_DEFAULT):
                     vals = []
                     for sd in range(n_seeds):
                         rng = np.random.default_rng(1000 * sd + px)
-                        rot = (rng.uniform(0, 2 * np.pi) if dim == 2
-                               else Rotation.random(random_state=rng).as_matrix())
+                        rot = (
+                            rng.uniform(0, 2 * np.pi)
+                            if dim == 2
+                            else Rotation.random(random_state=rng).as_matrix()
+                        )
                         ls = build(h / 2, rot).translated(rng.uniform(0, h, dim))
                         d = scan_descriptors(ls, h, cond, sd, smoothing)
                         vals.append((d.roundness - r_true, d.sphericity - s_true, d.n_corners))
                     v = np.array(vals)
-                    rows.append(dict(dim=dim, shape=name, px=px, cond=cond, n=len(v), r_true=r_true,
-                                     s_true=s_true, n_true=n_true, r_exact=ref.roundness - r_true,
-                                     dR=(v[:, 0].mean(), v[:, 0].std(ddof=1)),
-                                     dS=(v[:, 1].mean(), v[:, 1].std(ddof=1)),
-                                     nc=(v[:, 2].mean(), v[:, 2].std(ddof=1))))
+                    rows.append(
+                        dict(
+                            dim=dim,
+                            shape=name,
+                            px=px,
+                            cond=cond,
+                            n=len(v),
+                            r_true=r_true,
+                            s_true=s_true,
+                            n_true=n_true,
+                            r_exact=ref.roundness - r_true,
+                            dR=(v[:, 0].mean(), v[:, 0].std(ddof=1)),
+                            dS=(v[:, 1].mean(), v[:, 1].std(ddof=1)),
+                            nc=(v[:, 2].mean(), v[:, 2].std(ddof=1)),
+                        )
+                    )
                     r = rows[-1]
-                    print(f"{dim}D {name:13s} r_in {px:4d} px {cond:6s}: "
-                          f"R-R_true {r['dR'][0]:+.3f} +- {r['dR'][1]:.3f}  "
-                          f"S-S_true {r['dS'][0]:+.4f} +- {r['dS'][1]:.4f}  corners {r['nc'][0]:.1f} +- "
-                          f"{r['nc'][1]:.1f} (true {n_true})  [exact LS: R-R_true {r['r_exact']:+.3f}; "
-                          f"{r['n']} seeds]", flush=True)
+                    print(
+                        f"{dim}D {name:13s} r_in {px:4d} px {cond:6s}: "
+                        f"R-R_true {r['dR'][0]:+.3f} +- {r['dR'][1]:.3f}  "
+                        f"S-S_true {r['dS'][0]:+.4f} +- {r['dS'][1]:.4f}  corners {r['nc'][0]:.1f} +- "
+                        f"{r['nc'][1]:.1f} (true {n_true})  [exact LS: R-R_true {r['r_exact']:+.3f}; "
+                        f"{r['n']} seeds]",
+                        flush=True,
+                    )
     return rows
 
 

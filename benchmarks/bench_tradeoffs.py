@@ -58,9 +58,9 @@ import numpy as np  # noqa: E402
 from rve import shapes  # noqa: E402
 from rve.cell import CellKnobs  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
-from rve.packing import PackingSpec, SizeDistribution, consolidate, generate  # noqa: E402
 from rve.engine import OverlapError  # noqa: E402
 from rve.integrate import stable_timestep  # noqa: E402
+from rve.packing import PackingSpec, SizeDistribution, consolidate, generate  # noqa: E402
 from rve.presets import PRESETS  # noqa: E402
 from rve.template import GrainTemplate, pack_templates  # noqa: E402
 
@@ -81,12 +81,30 @@ CONSOLIDATION_GAIN = 0.1
 LATERAL_GAIN = 0.2
 # the largest dt_safety the engine accepts for these grains (rve.engine.Simulation.max_dt_safety:
 # the packing stability limit dt_stable / dt_critical, rounded down to 0.001): 0.31 in 2D
-MAX_DT_SAFETY = math.floor(1000.0 * stable_timestep(
-    1.0, 2, local_damping=LOCAL_DAMPING, damping_ratio=ContactLaw("volumetric", **LAW).damping_ratio_for(2, True))) / 1000.0
+MAX_DT_SAFETY = (
+    math.floor(
+        1000.0
+        * stable_timestep(
+            1.0,
+            2,
+            local_damping=LOCAL_DAMPING,
+            damping_ratio=ContactLaw("volumetric", **LAW).damping_ratio_for(2, True),
+        )
+    )
+    / 1000.0
+)
 
 # the reference: every knob at its finest value (quick mode: the same but 32 grains, 200 steps)
-REF = {"n_grains": 64, "max_node_spacing_fraction": 0.04, "cells_across": 40, "levelset_dtype": "float64",
-       "dt_safety": 0.1, "steps_per_increment": 400, "relax": False, "unbalanced_tol": 0.01}
+REF = {
+    "n_grains": 64,
+    "max_node_spacing_fraction": 0.04,
+    "cells_across": 40,
+    "levelset_dtype": "float64",
+    "dt_safety": 0.1,
+    "steps_per_increment": 400,
+    "relax": False,
+    "unbalanced_tol": 0.01,
+}
 REF_QUICK = {**REF, "n_grains": 32, "steps_per_increment": 200}
 
 SWEEPS = {
@@ -159,18 +177,30 @@ def packing(knobs, seed, cache, paired=False):
         tracemalloc.start()
         bank, tpl = _bank(knobs)
         law = ContactLaw("volumetric", **LAW)
-        spec = PackingSpec(n=int(knobs["n_grains"]), sizes=SizeDistribution("uniform", low=0.8, high=1.2),
-                           seed=seed, initial_solid_fraction=0.35)
+        spec = PackingSpec(
+            n=int(knobs["n_grains"]),
+            sizes=SizeDistribution("uniform", low=0.8, high=1.2),
+            seed=seed,
+            initial_solid_fraction=0.35,
+        )
         cell = generate(bank, spec, law, dt_safety=float(knobs["dt_safety"]), local_damping=LOCAL_DAMPING)
         peak_mb = tracemalloc.get_traced_memory()[1] / 1e6
         tracemalloc.stop()
         summary = consolidate(cell, P, compaction_mu=0.05, servo_gain=CONSOLIDATION_GAIN)
         cell.strain[:] = 0.0
         mem_kb = (_nbytes(cell.snapshot()) + _nbytes(bank)) / 1e3
-        cache[key] = {"cell": cell, "snap": cell.snapshot(), "setup_cpu": time.process_time() - t0,
-                      "setup_steps": summary["steps"], "e0": summary["void_ratio"], "peak_mb": peak_mb,
-                      "mem_kb": mem_kb, "nodes": tpl.n_nodes, "phi_kb": bank.phi_flat.nbytes / 1e3,
-                      "bank": bank}
+        cache[key] = {
+            "cell": cell,
+            "snap": cell.snapshot(),
+            "setup_cpu": time.process_time() - t0,
+            "setup_steps": summary["steps"],
+            "e0": summary["void_ratio"],
+            "peak_mb": peak_mb,
+            "mem_kb": mem_kb,
+            "nodes": tpl.n_nodes,
+            "phi_kb": bank.phi_flat.nbytes / 1e3,
+            "bank": bank,
+        }
     pk = cache[key]
     if paired and cache.get("ref_knobs") is not None and knobs["n_grains"] == cache["ref_knobs"]["n_grains"]:
         pkey = ("paired",) + key
@@ -184,8 +214,14 @@ def packing(knobs, seed, cache, paired=False):
             st = rc.sim.state.copy()
             st.vel[:] = 0.0
             st.omega[:] = 0.0
-            sim = Simulation(pk["bank"], st, rc.sim.law, cell=PeriodicCell(rc.sim.cell.h.copy()),
-                             dt_safety=float(knobs["dt_safety"]), local_damping=LOCAL_DAMPING)
+            sim = Simulation(
+                pk["bank"],
+                st,
+                rc.sim.law,
+                cell=PeriodicCell(rc.sim.cell.h.copy()),
+                dt_safety=float(knobs["dt_safety"]),
+                local_damping=LOCAL_DAMPING,
+            )
             cell = Cell(sim, CellKnobs(servo_gain=CONSOLIDATION_GAIN))
             target = np.array([-P, -P, 0.0])
             for _ in range(100):
@@ -233,18 +269,35 @@ def biaxial(knobs, seed, n_inc, cache, jitter=0.0, paired=False):
     cpu = time.process_time() - t0
     phi = np.array(phi)
     tail = max(1, int(round(0.3 * n_inc)))
-    return {"eps": np.array(eps), "qp": np.array(qp), "phi": phi, "phi_peak": float(phi.max()),
-            "phi_res": float(phi[-tail:].mean()), "e_end": float(e[-1]), "e0": pk["e0"], "cpu": cpu,
-            "steps": steps, "updates": n_inc, "setup_cpu": pk["setup_cpu"], "setup_steps": pk["setup_steps"],
-            "mem_kb": pk["mem_kb"], "peak_mb": pk["peak_mb"], "nodes": pk["nodes"], "phi_kb": pk["phi_kb"],
-            "inertial": float(np.median(inertial))}
+    return {
+        "eps": np.array(eps),
+        "qp": np.array(qp),
+        "phi": phi,
+        "phi_peak": float(phi.max()),
+        "phi_res": float(phi[-tail:].mean()),
+        "e_end": float(e[-1]),
+        "e0": pk["e0"],
+        "cpu": cpu,
+        "steps": steps,
+        "updates": n_inc,
+        "setup_cpu": pk["setup_cpu"],
+        "setup_steps": pk["setup_steps"],
+        "mem_kb": pk["mem_kb"],
+        "peak_mb": pk["peak_mb"],
+        "nodes": pk["nodes"],
+        "phi_kb": pk["phi_kb"],
+        "inertial": float(np.median(inertial)),
+    }
 
 
 def compare(run, ref):
     scale = float(np.max(ref["qp"]))
-    return {"d_peak": abs(run["phi_peak"] - ref["phi_peak"]), "d_res": abs(run["phi_res"] - ref["phi_res"]),
-            "curve": 100.0 * float(np.sqrt(np.mean((run["qp"] - ref["qp"]) ** 2))) / scale,
-            "d_e": abs(run["e_end"] - ref["e_end"])}
+    return {
+        "d_peak": abs(run["phi_peak"] - ref["phi_peak"]),
+        "d_res": abs(run["phi_res"] - ref["phi_res"]),
+        "curve": 100.0 * float(np.sqrt(np.mean((run["qp"] - ref["qp"]) ** 2))) / scale,
+        "d_e": abs(run["e_end"] - ref["e_end"]),
+    }
 
 
 JITTER = 1e-6
@@ -258,8 +311,20 @@ def summarize(runs, refs) -> dict:
     for key, name in (("phi_peak", "d_peak"), ("phi_res", "d_res"), ("e_end", "d_e")):
         row[name] = abs(float(np.mean([r[key] for r in runs])) - float(np.mean([r[key] for r in refs])))
     row["curve"] = float(np.mean([compare(r, f)["curve"] for r, f in zip(runs, refs)]))
-    for name in ("phi_peak", "phi_res", "e_end", "cpu", "steps", "updates", "setup_cpu", "mem_kb",
-                 "peak_mb", "inertial", "nodes", "phi_kb"):
+    for name in (
+        "phi_peak",
+        "phi_res",
+        "e_end",
+        "cpu",
+        "steps",
+        "updates",
+        "setup_cpu",
+        "mem_kb",
+        "peak_mb",
+        "inertial",
+        "nodes",
+        "phi_kb",
+    ):
         row[name] = float(np.mean([r[name] for r in runs]))
     row["phi_peak_sd"] = float(np.std([r["phi_peak"] for r in runs])) if len(runs) > 1 else float("nan")
     return row
@@ -285,13 +350,25 @@ def rve_sweeps(quick, seeds, n_inc, log, only=None):
         sweeps = {k: sweeps[k] for k in only}
     cache = {"ref_knobs": ref_knobs}
     for dtype in ("float64", "float32"):  # warm-up: compile (or load) the kernels before measuring
-        biaxial({**ref_knobs, "n_grains": 8, "cells_across": 12, "levelset_dtype": dtype, "steps_per_increment": 5},
-                0, 1, {})
+        biaxial(
+            {
+                **ref_knobs,
+                "n_grains": 8,
+                "cells_across": 12,
+                "levelset_dtype": dtype,
+                "steps_per_increment": 5,
+            },
+            0,
+            1,
+            {},
+        )
     refs = {}
     for s in seeds:
         refs[s] = biaxial(ref_knobs, s, n_inc, cache)
-        log(f"reference seed {s}: peak {refs[s]['phi_peak']:.2f} res {refs[s]['phi_res']:.2f} "
-            f"cpu {refs[s]['cpu']:.1f}s")
+        log(
+            f"reference seed {s}: peak {refs[s]['phi_peak']:.2f} res {refs[s]['phi_res']:.2f} "
+            f"cpu {refs[s]['cpu']:.1f}s"
+        )
     rows = []
     prefs = {}  # the reference through the transplant of paired runs
     for knob, values in sweeps.items():
@@ -308,14 +385,17 @@ def rve_sweeps(quick, seeds, n_inc, log, only=None):
             row = summarize(runs, [base[s] for s in seeds])
             row.update({"knob": knob, "value": v, "is_ref": k == ref_knobs})
             rows.append(row)
-            log(f"{knob}={v}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
-                f"cpu {row['cpu']:.1f}s")
+            log(
+                f"{knob}={v}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
+                f"cpu {row['cpu']:.1f}s"
+            )
     if only:
         return ref_knobs, refs, rows, None, None, []
     # error floor: the reference with every grain displaced by JITTER x d before loading. A
     # small RVE is chaotic: any change of any knob moves its trajectory at least this much.
-    floor = summarize([biaxial(ref_knobs, s, n_inc, cache, jitter=JITTER) for s in seeds],
-                      [refs[s] for s in seeds])
+    floor = summarize(
+        [biaxial(ref_knobs, s, n_inc, cache, jitter=JITTER) for s in seeds], [refs[s] for s in seeds]
+    )
     if len(seeds) > 1:
         floor["seed_sd"] = float(np.std([refs[s]["phi_peak"] for s in seeds]))
     log(f"floor: d_peak {floor['d_peak']:.2f} d_res {floor['d_res']:.2f} curve {floor['curve']:.1f}%")
@@ -337,8 +417,10 @@ def rve_sweeps(quick, seeds, n_inc, log, only=None):
         row = summarize(runs, [refs[s] for s in pseeds])
         row.update({"knob": "preset", "value": name, "is_ref": False, "n_seeds": len(pseeds)})
         presets.append(row)
-        log(f"preset {name}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
-            f"cpu {row['cpu']:.1f}s")
+        log(
+            f"preset {name}: d_peak {row['d_peak']:.2f} d_res {row['d_res']:.2f} curve {row['curve']:.1f}% "
+            f"cpu {row['cpu']:.1f}s"
+        )
     ref_all = summarize([refs[s] for s in pseeds], [refs[s] for s in pseeds])
     ref_all.update({"knob": "reference", "value": f"{len(pseeds)} seeds", "is_ref": True})
     presets.insert(0, ref_all)
@@ -355,8 +437,13 @@ def tangent_table(ref_knobs, seed, n_inc, cache, quick):
     cell.knobs = CellKnobs(**kn)
     target = np.array([-P, np.nan, np.nan])
     stops = {"start": 0, "peak": max(1, n_inc // 5), "end": n_inc}
-    kinds = [("contact", None, None), ("contact_all", None, None), ("perturbation", 1e-5, n_ref),
-             ("perturbation", 1e-4, n_ref // 4), ("perturbation", 5e-5, 2 * n_ref)]
+    kinds = [
+        ("contact", None, None),
+        ("contact_all", None, None),
+        ("perturbation", 1e-5, n_ref),
+        ("perturbation", 1e-4, n_ref // 4),
+        ("perturbation", 5e-5, 2 * n_ref),
+    ]
     if quick:
         kinds = kinds[:4]
     names = [k if h is None else f"{k} (probe {h:g}, {st} steps)" for k, h, st in kinds]
@@ -371,7 +458,11 @@ def tangent_table(ref_knobs, seed, n_inc, cache, quick):
         for (k, h, st), name in zip(kinds, names):
             cell.knobs = CellKnobs(**kn, perturbation=h or 1e-5)
             t0 = time.process_time()
-            D = cell.perturbation_tangent(steps=st) if k == "perturbation" else cell.response(tangent=k).tangent
+            D = (
+                cell.perturbation_tangent(steps=st)
+                if k == "perturbation"
+                else cell.response(tangent=k).tangent
+            )
             rows[name]["cpu"].append(time.process_time() - t0)
             rows[name]["err"].append(100.0 * np.linalg.norm(D - D_ref) / np.linalg.norm(D_ref))
         cell.knobs = CellKnobs(**kn)
@@ -389,11 +480,20 @@ def tangent_table(ref_knobs, seed, n_inc, cache, quick):
 # some meshes: the tables show it)
 FE2_REF = {"cells": [4, 8], "steps": 20, "rtol": 2e-2, "tangent": "contact", "relax": True}
 FE2_REF_QUICK = {"cells": [3, 6], "steps": 10, "rtol": 2e-2, "tangent": "contact", "relax": True}
-FE2_SWEEPS = {"cells": [[1, 2], [2, 4], [3, 6], [4, 8]], "steps": [2, 5, 10, 20, 40],
-              "rtol": [1e-1, 5e-2, 2e-2, 1e-2], "tangent": ["contact", "contact_all", "perturbation"],
-              "relax": [False, True]}
-FE2_SWEEPS_QUICK = {"cells": [[1, 2], [2, 4], [3, 6]], "steps": [2, 5, 10], "rtol": [1e-1, 2e-2, 1e-2],
-                    "tangent": ["contact", "contact_all"], "relax": [False, True]}
+FE2_SWEEPS = {
+    "cells": [[1, 2], [2, 4], [3, 6], [4, 8]],
+    "steps": [2, 5, 10, 20, 40],
+    "rtol": [1e-1, 5e-2, 2e-2, 1e-2],
+    "tangent": ["contact", "contact_all", "perturbation"],
+    "relax": [False, True],
+}
+FE2_SWEEPS_QUICK = {
+    "cells": [[1, 2], [2, 4], [3, 6]],
+    "steps": [2, 5, 10],
+    "rtol": [1e-1, 2e-2, 1e-2],
+    "tangent": ["contact", "contact_all"],
+    "relax": [False, True],
+}
 
 
 def fe2_scene(knobs, quick, out_dir):
@@ -425,18 +525,27 @@ def fe2_run(knobs, quick, out_dir):
         s = FE2Solver(load_scene(fe2_scene(knobs, quick, out_dir)))
         res = s.run(progress=False)
     except Exception as e:  # a setting that does not converge is a measurement too
-        return {"failed": f"{type(e).__name__}: {str(e).splitlines()[0][:80]}", "cpu": time.process_time() - t0}
+        return {
+            "failed": f"{type(e).__name__}: {str(e).splitlines()[0][:80]}",
+            "cpu": time.process_time() - t0,
+        }
     cpu = time.process_time() - t0
     lam = res.load_factors
     F = -res.reaction("top", "y")
     models = [r.model for r in s.regions]
-    return {"lam": lam, "F": F, "cpu": cpu, "its": int(sum(h.get("iterations", 0) for h in res.history)),
-            "cuts": int(sum(h.get("cuts", 0) for h in res.history)),
-            "updates": int(sum(getattr(m, "rve_updates", 0) for m in models)),
-            "steps": int(sum(getattr(m, "dem_steps", 0) for m in models)),
-            "rves": int(sum(getattr(m, "n_points", 0) for m in models)),
-            "rve_mb": sum(_nbytes(c.snapshot()) for m in models for c in getattr(m, "cells", [])) / 1e6,
-            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3, "rss0_mb": rss0}
+    return {
+        "lam": lam,
+        "F": F,
+        "cpu": cpu,
+        "its": int(sum(h.get("iterations", 0) for h in res.history)),
+        "cuts": int(sum(h.get("cuts", 0) for h in res.history)),
+        "updates": int(sum(getattr(m, "rve_updates", 0) for m in models)),
+        "steps": int(sum(getattr(m, "dem_steps", 0) for m in models)),
+        "rves": int(sum(getattr(m, "n_points", 0) for m in models)),
+        "rve_mb": sum(_nbytes(c.snapshot()) for m in models for c in getattr(m, "cells", [])) / 1e6,
+        "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3,
+        "rss0_mb": rss0,
+    }
 
 
 def fe2_error(run, ref):
@@ -486,9 +595,11 @@ def machine() -> str:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
-    return (f"{cpu}, {os.cpu_count()} logical cores (load average {load:.1f} when started), "
-            f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
-            f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS')}")
+    return (
+        f"{cpu}, {os.cpu_count()} logical cores (load average {load:.1f} when started), "
+        f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "
+        f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS')}"
+    )
 
 
 def fmt(v, nd=2):
@@ -512,47 +623,76 @@ def rve_row(r) -> str:
     if r["knob"] == "dt_safety" and not r["is_ref"]:
         v += f" ({int(round(r['steps'] / r['updates']))} steps/inc)"
     pk = fmt(r["phi_peak"]) + (f" +- {r['phi_peak_sd']:.2f}" if r["phi_peak_sd"] == r["phi_peak_sd"] else "")
-    return (f"| {r['knob']} | {v} | {pk} | {fmt(r['d_peak'])} | {fmt(r['d_res'])} | {fmt(r['curve'], 1)} | "
-            f"{fmt(r['d_e'], 3)} | {fmt(r['cpu'])} | {int(r['steps'])} | {int(r['updates'])} | "
-            f"{fmt(r['inertial'], 4)} | {fmt(r['setup_cpu'])} | {fmt(r['mem_kb'], 0)} | {fmt(r['peak_mb'], 1)} |")
+    return (
+        f"| {r['knob']} | {v} | {pk} | {fmt(r['d_peak'])} | {fmt(r['d_res'])} | {fmt(r['curve'], 1)} | "
+        f"{fmt(r['d_e'], 3)} | {fmt(r['cpu'])} | {int(r['steps'])} | {int(r['updates'])} | "
+        f"{fmt(r['inertial'], 4)} | {fmt(r['setup_cpu'])} | {fmt(r['mem_kb'], 0)} | {fmt(r['peak_mb'], 1)} |"
+    )
 
 
 def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=()) -> str:
     r0 = refs[seeds[0]]
-    lines = [f"Reference: {ref_knobs}; {n_inc} increments of {DE:g} axial strain ({n_inc * DE:.0%}), "
-             f"lateral stress held at -{P:g}; seeds {list(seeds)}. d peak, d residual, d void ratio: "
-             f"|mean over seeds (setting) - mean (reference)|; q/p curve error: mean over seeds of the RMS "
-             f"difference to the reference of the same packing. Knobs of the grains and the time step (node "
-             f"spacing, grid, dtype, dt_safety) start from the reference packing with the template or time step "
-             f"replaced and re-equilibrated, and are compared with the reference knobs through the same "
-             f"transplant (the same sample; their set-up cost is that of a packing from scratch); n_grains is "
-             f"a new sample. Reference values (seed {seeds[0]}): peak friction angle "
-             f"{r0['phi_peak']:.2f} deg, residual {r0['phi_res']:.2f} deg, void ratio {r0['e0']:.3f} -> "
-             f"{r0['e_end']:.3f}.", ""]
+    lines = [
+        f"Reference: {ref_knobs}; {n_inc} increments of {DE:g} axial strain ({n_inc * DE:.0%}), "
+        f"lateral stress held at -{P:g}; seeds {list(seeds)}. d peak, d residual, d void ratio: "
+        f"|mean over seeds (setting) - mean (reference)|; q/p curve error: mean over seeds of the RMS "
+        f"difference to the reference of the same packing. Knobs of the grains and the time step (node "
+        f"spacing, grid, dtype, dt_safety) start from the reference packing with the template or time step "
+        f"replaced and re-equilibrated, and are compared with the reference knobs through the same "
+        f"transplant (the same sample; their set-up cost is that of a packing from scratch); n_grains is "
+        f"a new sample. Reference values (seed {seeds[0]}): peak friction angle "
+        f"{r0['phi_peak']:.2f} deg, residual {r0['phi_res']:.2f} deg, void ratio {r0['e0']:.3f} -> "
+        f"{r0['e_end']:.3f}.",
+        "",
+    ]
     f = floor
-    lines += [] if f is None else [f"**Error floor** (the reference with every grain displaced by {JITTER:g} d before loading: the "
-              f"RVE is chaotic, any change of any knob moves the trajectory at least this much): peak "
-              f"{f['d_peak']:.2f} deg, residual {f['d_res']:.2f} deg, q/p curve {f['curve']:.1f} %, void ratio "
-              f"{f['d_e']:.3f}" + (f"; seed-to-seed scatter of the peak angle (sd) {f['seed_sd']:.2f} deg"
-                                   if "seed_sd" in f else "") + ". Errors at or below it are noise, not the knob.", ""]
-    head = ("| knob | value | peak phi [deg] | d peak [deg] | d residual [deg] | q/p curve err [%] | d void ratio "
-            "| CPU load [s] | DEM steps | RVE updates | inertial no. | CPU set-up [s] | RVE mem [KB] | "
-            "peak set-up [MB] |")
+    lines += (
+        []
+        if f is None
+        else [
+            f"**Error floor** (the reference with every grain displaced by {JITTER:g} d before loading: the "
+            f"RVE is chaotic, any change of any knob moves the trajectory at least this much): peak "
+            f"{f['d_peak']:.2f} deg, residual {f['d_res']:.2f} deg, q/p curve {f['curve']:.1f} %, void ratio "
+            f"{f['d_e']:.3f}"
+            + (
+                f"; seed-to-seed scatter of the peak angle (sd) {f['seed_sd']:.2f} deg"
+                if "seed_sd" in f
+                else ""
+            )
+            + ". Errors at or below it are noise, not the knob.",
+            "",
+        ]
+    )
+    head = (
+        "| knob | value | peak phi [deg] | d peak [deg] | d residual [deg] | q/p curve err [%] | d void ratio "
+        "| CPU load [s] | DEM steps | RVE updates | inertial no. | CPU set-up [s] | RVE mem [KB] | "
+        "peak set-up [MB] |"
+    )
     lines += [head, "|" + "---|" * (head.count("|") - 1)]
     lines += [rve_row(r) for r in rows]
     if presets:
         n_p = presets[-1].get("n_seeds", len(seeds))
-        lines += ["", f"Presets (rve/presets.py) through the same test, against the same reference, over {n_p} "
-                  "seeds:", "",
-                  head, "|" + "---|" * (head.count("|") - 1)] + [rve_row(r) for r in presets]
+        lines += [
+            "",
+            f"Presets (rve/presets.py) through the same test, against the same reference, over {n_p} seeds:",
+            "",
+            head,
+            "|" + "---|" * (head.count("|") - 1),
+        ] + [rve_row(r) for r in presets]
     if tangents is None:
         return "\n".join(lines)
-    lines += ["", f"Tangents at {', '.join(tangents['stops'])} of the reference test (seed {seeds[0]}), against the "
-              f"{tangents['ref']} tangent (the default perturbation probe is 1e-5):", "",
-              "| tangent | Frobenius error [%] (" + ", ".join(tangents["stops"]) + ") | CPU per evaluation [s] |",
-              "|---|---|---|"]
+    lines += [
+        "",
+        f"Tangents at {', '.join(tangents['stops'])} of the reference test (seed {seeds[0]}), against the "
+        f"{tangents['ref']} tangent (the default perturbation probe is 1e-5):",
+        "",
+        "| tangent | Frobenius error [%] (" + ", ".join(tangents["stops"]) + ") | CPU per evaluation [s] |",
+        "|---|---|---|",
+    ]
     for name, d in tangents["rows"].items():
-        lines.append(f"| {name} | " + ", ".join(f"{e:.0f}" for e in d["err"]) + f" | {np.mean(d['cpu']):.2g} |")
+        lines.append(
+            f"| {name} | " + ", ".join(f"{e:.0f}" for e in d["err"]) + f" | {np.mean(d['cpu']):.2g} |"
+        )
     return "\n".join(lines)
 
 
@@ -567,18 +707,26 @@ def demo_strain() -> float:
 
 
 def fe2_tables(ref_knobs, ref, rows, quick) -> str:
-    lines = [f"Scene scenes/fe2_demo.toml (P1 triangles, top platen {demo_strain():.3g} % axial strain, sides at 10 kPa, weak "
-             f"band){' with 16-grain RVEs' if quick else ''}; reference {ref_knobs}: {ref['rves']} RVEs, top force "
-             f"{ref['F'][0]:.0f} -> {ref['F'][-1]:.0f} N/m.", "",
-             "| knob | value | reaction curve err [%] | CPU [s] | Newton its | cuts | RVE updates | DEM steps | "
-             "RVE states [MB] | process peak RSS [MB] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Scene scenes/fe2_demo.toml (P1 triangles, top platen {demo_strain():.3g} % axial strain, sides at 10 kPa, weak "
+        f"band){' with 16-grain RVEs' if quick else ''}; reference {ref_knobs}: {ref['rves']} RVEs, top force "
+        f"{ref['F'][0]:.0f} -> {ref['F'][-1]:.0f} N/m.",
+        "",
+        "| knob | value | reaction curve err [%] | CPU [s] | Newton its | cuts | RVE updates | DEM steps | "
+        "RVE states [MB] | process peak RSS [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         v = fmt(r["value"]) + (" (ref)" if r["is_ref"] else "")
         if "failed" in r:
-            lines.append(f"| {r['knob']} | {v} | failed: {r['failed']} | {fmt(r['cpu'])} | - | - | - | - | - | - |")
+            lines.append(
+                f"| {r['knob']} | {v} | failed: {r['failed']} | {fmt(r['cpu'])} | - | - | - | - | - | - |"
+            )
             continue
-        lines.append(f"| {r['knob']} | {v} | {fmt(r['err'])} | {fmt(r['cpu'])} | {r['its']} | {r['cuts']} | "
-                     f"{r['updates']} | {r['steps']} | {fmt(r['rve_mb'], 1)} | {fmt(r['rss_mb'], 0)} |")
+        lines.append(
+            f"| {r['knob']} | {v} | {fmt(r['err'])} | {fmt(r['cpu'])} | {r['its']} | {r['cuts']} | "
+            f"{r['updates']} | {r['steps']} | {fmt(r['rve_mb'], 1)} | {fmt(r['rss_mb'], 0)} |"
+        )
     return "\n".join(lines)
 
 
@@ -586,7 +734,9 @@ def pareto(points):
     """Indices of the non-dominated (cost, error) points (lower is better for both)."""
     idx = []
     for i, (c, e) in enumerate(points):
-        if not any((c2 <= c and e2 <= e) and (c2 < c or e2 < e) for j, (c2, e2) in enumerate(points) if j != i):
+        if not any(
+            (c2 <= c and e2 <= e) and (c2 < c or e2 < e) for j, (c2, e2) in enumerate(points) if j != i
+        ):
             idx.append(i)
     return sorted(idx, key=lambda i: points[i][0])
 
@@ -602,8 +752,10 @@ def plots(rows, fe2_rows, img_dir, presets=(), floor=None) -> list:
     os.makedirs(img_dir, exist_ok=True)
     out = []
     fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.6))
-    for ax, key, label in ((axes[0], "curve", "q/p curve error [% of peak q/p]"),
-                           (axes[1], "d_peak", "peak friction angle error [deg]")):
+    for ax, key, label in (
+        (axes[0], "curve", "q/p curve error [% of peak q/p]"),
+        (axes[1], "d_peak", "peak friction angle error [deg]"),
+    ):
         pts = []
         for knob in dict.fromkeys(r["knob"] for r in rows):
             rs = [r for r in rows if r["knob"] == knob and not r["is_ref"]]
@@ -616,13 +768,17 @@ def plots(rows, fe2_rows, img_dir, presets=(), floor=None) -> list:
         front = pareto(pts)
         ax.plot([pts[i][0] for i in front], [pts[i][1] for i in front], "k--", lw=1, label="Pareto front")
         if floor:
-            ax.axhline(max(floor[key], 1e-2), color="grey", lw=1, ls=":", label=f"error floor ({JITTER:g} d jitter)")
+            ax.axhline(
+                max(floor[key], 1e-2), color="grey", lw=1, ls=":", label=f"error floor ({JITTER:g} d jitter)"
+            )
         for r in presets:
             if "failed" in r or r["knob"] != "preset":
                 continue
             c, e = r["cpu"] + r["setup_cpu"], max(r[key], 1e-2)
             ax.plot([c], [e], "*", ms=14, color="k")
-            ax.annotate(f"preset {r['value']}", (c, e), fontsize=8, xytext=(5, -10), textcoords="offset points")
+            ax.annotate(
+                f"preset {r['value']}", (c, e), fontsize=8, xytext=(5, -10), textcoords="offset points"
+            )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("CPU seconds (loading; + set-up for packing knobs and presets)")
@@ -673,7 +829,17 @@ BEGIN = "<!-- BEGIN bench_tradeoffs (generated by benchmarks/bench_tradeoffs.py 
 END = "<!-- END bench_tradeoffs -->"
 
 
-PRESET_NOTES_FIELDS = ("phi_peak", "phi_peak_sd", "d_peak", "d_res", "curve", "cpu", "setup_cpu", "steps", "mem_kb")
+PRESET_NOTES_FIELDS = (
+    "phi_peak",
+    "phi_peak_sd",
+    "d_peak",
+    "d_res",
+    "curve",
+    "cpu",
+    "setup_cpu",
+    "steps",
+    "mem_kb",
+)
 
 
 def write_preset_notes(path, presets, date):
@@ -682,10 +848,16 @@ def write_preset_notes(path, presets, date):
     import json
 
     ref = presets[0]
-    notes = {"generated_by": "benchmarks/bench_tradeoffs.py --write", "date": date,
-             "n_seeds": presets[-1].get("n_seeds"), "reference": {k: ref[k] for k in PRESET_NOTES_FIELDS},
-             "presets": {r["value"]: ({"failed": r["failed"]} if "failed" in r else
-                                      {k: r[k] for k in PRESET_NOTES_FIELDS}) for r in presets[1:]}}
+    notes = {
+        "generated_by": "benchmarks/bench_tradeoffs.py --write",
+        "date": date,
+        "n_seeds": presets[-1].get("n_seeds"),
+        "reference": {k: ref[k] for k in PRESET_NOTES_FIELDS},
+        "presets": {
+            r["value"]: ({"failed": r["failed"]} if "failed" in r else {k: r[k] for k in PRESET_NOTES_FIELDS})
+            for r in presets[1:]
+        },
+    }
     with open(path, "w") as f:
         json.dump(notes, f, indent=1, default=float)
         f.write("\n")
@@ -706,12 +878,23 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=None, help="packing seeds (default 3, quick 1)")
     ap.add_argument("--increments", type=int, default=None, help="biaxial increments (default 30, quick 25)")
     ap.add_argument("--no-fe2", action="store_true", help="skip the FE² part")
-    ap.add_argument("--knob", action="append", choices=sorted(SWEEPS), default=None,
-                    help="run only this RVE sweep (repeatable): its rows and their reference; no error floor, "
-                         "tangents, presets or FE² (not with --write)")
-    ap.add_argument("--write", action="store_true", help="rewrite docs/tradeoffs.md's tables and docs/img/*.png")
-    ap.add_argument("--out", default="/tmp/femdem_bench_tradeoffs", help="folder for FE² outputs and results.json")
-    ap.add_argument("--replot", metavar="JSON", help="only redo docs/tradeoffs.md and the plots from a results.json")
+    ap.add_argument(
+        "--knob",
+        action="append",
+        choices=sorted(SWEEPS),
+        default=None,
+        help="run only this RVE sweep (repeatable): its rows and their reference; no error floor, "
+        "tangents, presets or FE² (not with --write)",
+    )
+    ap.add_argument(
+        "--write", action="store_true", help="rewrite docs/tradeoffs.md's tables and docs/img/*.png"
+    )
+    ap.add_argument(
+        "--out", default="/tmp/femdem_bench_tradeoffs", help="folder for FE² outputs and results.json"
+    )
+    ap.add_argument(
+        "--replot", metavar="JSON", help="only redo docs/tradeoffs.md and the plots from a results.json"
+    )
     a = ap.parse_args(argv)
     if a.knob and a.write:
         ap.error("--knob runs a part of the tables: --write would replace the full tables with it")
@@ -721,7 +904,11 @@ def main(argv=None) -> int:
         with open(a.replot) as f:
             d = json.load(f)
         imgs = plots(d["rows"], d["fe2_rows"], os.path.join(ROOT, "docs", "img"), d["presets"], d["floor"])
-        text = d["text"] + "\n\n" + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)
+        text = (
+            d["text"]
+            + "\n\n"
+            + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)
+        )
         write_doc(os.path.join(ROOT, "docs", "tradeoffs.md"), text)
         return 0
     seeds = list(range(a.seeds if a.seeds else (1 if a.quick else 3)))
@@ -734,23 +921,43 @@ def main(argv=None) -> int:
     mode = ("--quick" if a.quick else "full") + (f", only {', '.join(a.knob)}" if a.knob else "")
     header = f"Machine: {machine()}. Mode: {mode}; run {time.strftime('%Y-%m-%d')}."
     ref_knobs, refs, rows, floor, tangents, presets = rve_sweeps(a.quick, seeds, n_inc, log, only=a.knob)
-    parts = [header, "", "### RVE: drained biaxial test, one knob at a time", "",
-             rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets)]
+    parts = [
+        header,
+        "",
+        "### RVE: drained biaxial test, one knob at a time",
+        "",
+        rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets),
+    ]
     fe2_rows = []
     if not (a.no_fe2 or a.knob):
         fref_knobs, fref, fe2_rows = fe2_sweeps(a.quick, a.out, log)
-        parts += ["", "### FE²: macro mesh, load step, Newton tolerance, RVE tangent, RVE relaxation", "",
-                  fe2_tables(fref_knobs, fref, fe2_rows, a.quick)]
+        parts += [
+            "",
+            "### FE²: macro mesh, load step, Newton tolerance, RVE tangent, RVE relaxation",
+            "",
+            fe2_tables(fref_knobs, fref, fe2_rows, a.quick),
+        ]
     parts += ["", f"Total wall time {time.time() - t_start:.0f} s."]
     text = "\n".join(parts)
     print(text)
     import json
 
     os.makedirs(a.out, exist_ok=True)
-    keep = lambda rs: [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rs]  # noqa: E731
+    keep = lambda rs: [
+        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rs
+    ]  # noqa: E731
     with open(os.path.join(a.out, "results.json"), "w") as f:
-        json.dump({"rows": keep(rows), "fe2_rows": keep(fe2_rows), "presets": keep(presets), "floor": floor,
-                   "text": text}, f, default=float)
+        json.dump(
+            {
+                "rows": keep(rows),
+                "fe2_rows": keep(fe2_rows),
+                "presets": keep(presets),
+                "floor": floor,
+                "text": text,
+            },
+            f,
+            default=float,
+        )
     if a.write:
         imgs = plots(rows, fe2_rows, os.path.join(ROOT, "docs", "img"), presets, floor)
         text += "\n\n" + "\n".join(f"![{os.path.basename(p)}](img/{os.path.basename(p)})" for p in imgs)

@@ -96,8 +96,9 @@ def t_phase():
             for dts in (0.2, 0.05):
                 for e_nom in (1.0, 0.5):
                     law = ContactLaw(name, kn=kn, kt=kn, mu=0.0, restitution=e_nom)
-                    probe = Simulation(disc_bank([R], dim), State.create(np.zeros((1, dim)), law=law), law,
-                                       dt_safety=dts)
+                    probe = Simulation(
+                        disc_bank([R], dim), State.create(np.zeros((1, dim)), law=law), law, dt_safety=dts
+                    )
                     step = 2 * 0.5 * probe.dt  # relative motion per step
                     es, ks, ns = [], [], []
                     for u in np.linspace(0.0, 1.0, 40, endpoint=False):
@@ -107,31 +108,62 @@ def t_phase():
                         ns.append(n)
                     es, ks = np.array(es), np.array(ks)
                     rel = es / e_nom - 1
-                    cell = (f"{100 * ks.min() - 100:+.2f} to {100 * ks.max() - 100:+.2f} %" if e_nom == 1.0
-                            else "")
+                    cell = (
+                        f"{100 * ks.min() - 100:+.2f} to {100 * ks.max() - 100:+.2f} %"
+                        if e_nom == 1.0
+                        else ""
+                    )
                     spread = f"{100 * rel.min():+.2f} / {100 * rel.max():+.2f}"
-                    rows.append((dim, name, dts, e_nom, f"{np.mean(ns):.1f}", f"{es.mean():.4f}",
-                                 f"{100 * rel.std():.2f}", spread, cell))
-    return ("Binary collisions of equal discs/spheres (d = 1, density 1, head-on at relative speed 1), the "
-            "contact starting at 40 phases within a step; steps in contact, mean restitution, its scatter "
-            "(std and range relative to the nominal) and, at e = 1, the kinetic energy after / before:\n\n"
-            + table(("dim", "law", "dt / dt_crit", "nominal e", "steps in contact", "mean e", "sd [%]",
-                     "min / max [%]", "energy change at e = 1"), rows))
+                    rows.append(
+                        (
+                            dim,
+                            name,
+                            dts,
+                            e_nom,
+                            f"{np.mean(ns):.1f}",
+                            f"{es.mean():.4f}",
+                            f"{100 * rel.std():.2f}",
+                            spread,
+                            cell,
+                        )
+                    )
+    return (
+        "Binary collisions of equal discs/spheres (d = 1, density 1, head-on at relative speed 1), the "
+        "contact starting at 40 phases within a step; steps in contact, mean restitution, its scatter "
+        "(std and range relative to the nominal) and, at e = 1, the kinetic energy after / before:\n\n"
+        + table(
+            (
+                "dim",
+                "law",
+                "dt / dt_crit",
+                "nominal e",
+                "steps in contact",
+                "mean e",
+                "sd [%]",
+                "min / max [%]",
+                "energy change at e = 1",
+            ),
+            rows,
+        )
+    )
 
 
 def t_calibration():
     rows = []
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.0, restitution=0.5)
     for dim in (2, 3):
-        banks = [("analytic " + ("discs" if dim == 2 else "spheres"), disc_bank([R], dim)),
-                 ("level set, 0.04 d", ls_bank(dim, 0.04, 60 if dim == 2 else 40))]
+        banks = [
+            ("analytic " + ("discs" if dim == 2 else "spheres"), disc_bank([R], dim)),
+            ("level set, 0.04 d", ls_bank(dim, 0.04, 60 if dim == 2 else 40)),
+        ]
         for label, bank in banks:
             vals = [collide(bank, dim, law, dt_safety=dts, gap=1e-3)[0] for dts in (0.2, 0.05, 0.01)]
             rows.append((dim, label, *(f"{x:.4f}" for x in vals)))
-    return ("Measured restitution of a volumetric collision, nominal 0.5 (the damping ratio of the "
-            "delta^(3/2) / delta^2 collision, rve/engine/laws/damping.py; the linear spring's gave "
-            "0.472 / 0.456 as dt -> 0):\n\n"
-            + table(("dim", "grains", "dt = 0.2 dt_crit", "0.05", "0.01"), rows))
+    return (
+        "Measured restitution of a volumetric collision, nominal 0.5 (the damping ratio of the "
+        "delta^(3/2) / delta^2 collision, rve/engine/laws/damping.py; the linear spring's gave "
+        "0.472 / 0.456 as dt -> 0):\n\n" + table(("dim", "grains", "dt = 0.2 dt_crit", "0.05", "0.01"), rows)
+    )
 
 
 def _pair_force(bank, dim, delta, v, law, orient=None, wall=False):
@@ -155,27 +187,54 @@ def _pair_force(bank, dim, delta, v, law, orient=None, wall=False):
 def t_dashpot():
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.0, restitution=0.5)
     rows = []
-    for dim, wall, spacings in ((2, False, [(0.04, 60), (0.02, 100), (0.01, 160), (0.005, 240)]),
-                                (2, True, [(0.04, 60), (0.01, 160), (0.005, 240)]),
-                                (3, False, [(0.04, 40), (0.02, 60)])):
+    for dim, wall, spacings in (
+        (2, False, [(0.04, 60), (0.02, 100), (0.01, 160), (0.005, 240)]),
+        (2, True, [(0.04, 60), (0.01, 160), (0.005, 240)]),
+        (3, False, [(0.04, 40), (0.02, 60)]),
+    ):
         delta = 0.01 if (wall or dim == 3) else 0.02
         an = disc_bank([R], dim)
-        ref = _pair_force(an, dim, delta, 0.1, law, wall=wall)[0][0] - _pair_force(an, dim, delta, 0.0, law,
-                                                                                    wall=wall)[0][0]
+        ref = (
+            _pair_force(an, dim, delta, 0.1, law, wall=wall)[0][0]
+            - _pair_force(an, dim, delta, 0.0, law, wall=wall)[0][0]
+        )
         e_ref = collide(an, dim, law, dt_safety=0.02, gap=1e-3, wall=wall)[0]
         for frac, cells in spacings:
             b = ls_bank(dim, frac, cells)
             f1, n, _ = _pair_force(b, dim, delta, 0.1, law, wall=wall)
             f0 = _pair_force(b, dim, delta, 0.0, law, wall=wall)[0]
             e = collide(b, dim, law, dt_safety=0.02, gap=1e-3, wall=wall)[0]
-            rows.append((dim, "wall" if wall else "pair", f"{delta / R:.0%}", frac, n,
-                         f"{(f1[0] - f0[0]) / ref:.4f}", f"{e:.4f}", f"{e_ref:.4f}"))
-    return ("The dashpot of level-set contacts (the pair's, shared among the nodes): viscous part of the "
-            "normal force at approach speed 0.2 (0.1 on a wall) over the analytic pair's, and the "
-            "restitution of a head-on collision (nominal 0.5, dt 0.02 dt_crit) beside the analytic "
-            "pair's:\n\n"
-            + table(("dim", "contact", "overlap / r", "node spacing / d", "nodes", "damping / analytic",
-                     "restitution", "analytic"), rows))
+            rows.append(
+                (
+                    dim,
+                    "wall" if wall else "pair",
+                    f"{delta / R:.0%}",
+                    frac,
+                    n,
+                    f"{(f1[0] - f0[0]) / ref:.4f}",
+                    f"{e:.4f}",
+                    f"{e_ref:.4f}",
+                )
+            )
+    return (
+        "The dashpot of level-set contacts (the pair's, shared among the nodes): viscous part of the "
+        "normal force at approach speed 0.2 (0.1 on a wall) over the analytic pair's, and the "
+        "restitution of a head-on collision (nominal 0.5, dt 0.02 dt_crit) beside the analytic "
+        "pair's:\n\n"
+        + table(
+            (
+                "dim",
+                "contact",
+                "overlap / r",
+                "node spacing / d",
+                "nodes",
+                "damping / analytic",
+                "restitution",
+                "analytic",
+            ),
+            rows,
+        )
+    )
 
 
 def t_resolution():
@@ -202,23 +261,38 @@ def t_resolution():
                 need.setdefault(o, frac)
         rows.append((frac, *cells))
     chord = {o: 2 * np.sqrt(R * o * R - (o * R) ** 2 / 4) for o in overlaps}
-    lines = [f"overlap {o:.1%} of r (chord {chord[o]:.3f} d): node spacing <= {need[o]} d "
-             f"({chord[o] / need[o]:.1f} spacings across the chord)" if o in need else
-             f"overlap {o:.1%} of r: not within 5 % at 0.01 d" for o in overlaps]
-    return ("The normal force of two level-set discs (volumetric law, 200 grid cells across) against the "
-            "analytic lens force, at 20 random orientations: error range in % (mean number of contacting "
-            "nodes):\n\n"
-            + table(("node spacing / d", *(f"overlap {o:.1%} of r" for o in overlaps)), rows)
-            + "\n\nThe coarsest node spacing that keeps every orientation within 5 %:\n\n"
-            + "\n".join(f"- {x}" for x in lines))
+    lines = [
+        f"overlap {o:.1%} of r (chord {chord[o]:.3f} d): node spacing <= {need[o]} d "
+        f"({chord[o] / need[o]:.1f} spacings across the chord)"
+        if o in need
+        else f"overlap {o:.1%} of r: not within 5 % at 0.01 d"
+        for o in overlaps
+    ]
+    return (
+        "The normal force of two level-set discs (volumetric law, 200 grid cells across) against the "
+        "analytic lens force, at 20 random orientations: error range in % (mean number of contacting "
+        "nodes):\n\n"
+        + table(("node spacing / d", *(f"overlap {o:.1%} of r" for o in overlaps)), rows)
+        + "\n\nThe coarsest node spacing that keeps every orientation within 5 %:\n\n"
+        + "\n".join(f"- {x}" for x in lines)
+    )
 
 
 def t_torques():
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5)
     rng = np.random.default_rng(1)
     rows = []
-    for frac, cells in ((0.08, 24), (0.04, 40), (0.02, 80), (0.01, 160), (0.08, 160), (0.04, 160), (0.02, 160),
-                        (0.01, 40), (0.01, 80)):
+    for frac, cells in (
+        (0.08, 24),
+        (0.04, 40),
+        (0.02, 80),
+        (0.01, 160),
+        (0.08, 160),
+        (0.04, 160),
+        (0.02, 160),
+        (0.01, 40),
+        (0.01, 80),
+    ):
         b = ls_bank(2, frac, cells)
         ts = []
         for _ in range(40):
@@ -228,21 +302,28 @@ def t_torques():
             ts.append(np.abs(tq[:, 0]).max() / (np.linalg.norm(f) * R))
         ts = np.array(ts)
         rows.append((frac, cells, f"{np.median(ts):.1e}", f"{ts.max():.1e}"))
-    return ("Spurious torque of two level-set discs in a purely normal contact (overlap 0.5-2 % of r, 40 "
-            "random orientations): |tau| / (F r), which an exact disc does not have:\n\n"
-            + table(("node spacing / d", "grid cells across", "median", "max"), rows))
+    return (
+        "Spurious torque of two level-set discs in a purely normal contact (overlap 0.5-2 % of r, 40 "
+        "random orientations): |tau| / (F r), which an exact disc does not have:\n\n"
+        + table(("node spacing / d", "grid cells across", "median", "max"), rows)
+    )
 
 
 def t_settling():
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
     rows = []
     for cells in (4, 6, 8, 12, 24):
-        tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.25, cells_across=cells),
-                                          max_node_spacing_fraction=0.08)
+        tpl = GrainTemplate.from_levelset(
+            shapes.ellipse(0.5, 0.25, cells_across=cells), max_node_spacing_fraction=0.08
+        )
         ok = []
         for seed in range(6):
-            spec = PackingSpec(n=10, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
-                               initial_solid_fraction=0.225)
+            spec = PackingSpec(
+                n=10,
+                sizes=SizeDistribution("uniform", low=0.8, high=1.2),
+                seed=seed,
+                initial_solid_fraction=0.225,
+            )
             cell = generate(pack_templates([tpl]), spec, law, local_damping=0.3)
             try:
                 consolidate(cell, 100.0, compaction_mu=0.1, max_steps=20000)
@@ -250,23 +331,33 @@ def t_settling():
             except RuntimeError:
                 ok.append(False)
         rows.append((cells, cells / 2, f"{sum(ok)} of 6"))
-    return ("Small coarse-grid packings: 10 ellipses (aspect 0.5, node spacing 0.08 d) consolidated to "
-            "p = 100 (unbalanced ratio < 0.02 within 20000 steps), seeds 0-5:\n\n"
-            + table(("grid cells across", "across the minor axis", "settled"), rows))
+    return (
+        "Small coarse-grid packings: 10 ellipses (aspect 0.5, node spacing 0.08 d) consolidated to "
+        "p = 100 (unbalanced ratio < 0.02 within 20000 steps), seeds 0-5:\n\n"
+        + table(("grid cells across", "across the minor axis", "settled"), rows)
+    )
 
 
-TABLES = {"phase": t_phase, "calibration": t_calibration, "dashpot": t_dashpot, "resolution": t_resolution,
-          "torques": t_torques, "settling": t_settling}
+TABLES = {
+    "phase": t_phase,
+    "calibration": t_calibration,
+    "dashpot": t_dashpot,
+    "resolution": t_resolution,
+    "torques": t_torques,
+    "settling": t_settling,
+}
 
 
 def machine() -> str:
     import numba
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical cores "
-            f"(load average {load:.1f} when started: shared), Python {platform.python_version()}, numpy "
-            f"{np.__version__}, numba {numba.__version__}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}; "
-            f"run {time.strftime('%Y-%m-%d')}.")
+    return (
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical cores "
+        f"(load average {load:.1f} when started: shared), Python {platform.python_version()}, numpy "
+        f"{np.__version__}, numba {numba.__version__}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}; "
+        f"run {time.strftime('%Y-%m-%d')}."
+    )
 
 
 def main(argv=None) -> int:

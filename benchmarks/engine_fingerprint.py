@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from rve import shapes  # noqa: E402
-from rve.boundaries import PeriodicCell, Wall  # noqa: E402
+from rve.boundaries import Wall  # noqa: E402
 from rve.cell import CellKnobs  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
 from rve.engine import Simulation, State, disc_bank  # noqa: E402
@@ -59,23 +59,28 @@ def _record(out, tag, cell):
 
 
 def _ls_bank_2d(dtype=np.float64):
-    t1 = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=24, dtype=dtype),
-                                     max_node_spacing_fraction=0.08)
-    sq = np.array([[-.3, -.3], [.3, -.3], [.3, .3], [-.3, .3]])
-    t2 = GrainTemplate.from_levelset(shapes.rounded_polygon(sq, corner_radius=0.08, cells_across=24, dtype=dtype),
-                                     max_node_spacing_fraction=0.08)
+    t1 = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.35, cells_across=24, dtype=dtype), max_node_spacing_fraction=0.08
+    )
+    sq = np.array([[-0.3, -0.3], [0.3, -0.3], [0.3, 0.3], [-0.3, 0.3]])
+    t2 = GrainTemplate.from_levelset(
+        shapes.rounded_polygon(sq, corner_radius=0.08, cells_across=24, dtype=dtype),
+        max_node_spacing_fraction=0.08,
+    )
     return pack_templates([t1, t2])
 
 
 def _ls_bank_3d():
-    t1 = GrainTemplate.from_levelset(shapes.ellipsoid(0.5, 0.4, 0.32, cells_across=14),
-                                     max_node_spacing_fraction=0.15)
+    t1 = GrainTemplate.from_levelset(
+        shapes.ellipsoid(0.5, 0.4, 0.32, cells_across=14), max_node_spacing_fraction=0.15
+    )
     return pack_templates([t1])
 
 
 def _spec(n, seed, fraction):
-    return PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
-                       initial_solid_fraction=fraction)
+    return PackingSpec(
+        n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed, initial_solid_fraction=fraction
+    )
 
 
 def _periodic(bank, dim, law, n, seed, fraction, **kw):
@@ -97,7 +102,7 @@ def _box(bank, dim, law, n, seed, fraction, **kw):
 def _compression(cell, fraction, target):
     """Per-stage strain of three stages that take the solid fraction to ``target``."""
     de = np.zeros(cell.nv)
-    de[:cell.dim] = -(1.0 - (fraction / target) ** (1.0 / cell.dim)) / 3.0
+    de[: cell.dim] = -(1.0 - (fraction / target) ** (1.0 / cell.dim)) / 3.0
     return de
 
 
@@ -140,10 +145,15 @@ def case_incline(out, name, dim, levelset, threshold):
     """A grain on a tilted frictional wall under gravity: wall history, sliding, rolling."""
     theta = np.radians(25)
     if levelset:
-        sq = np.array([[-.2, -.2], [.2, -.2], [.2, .2], [-.2, .2]])
-        bank = pack_templates([GrainTemplate.from_levelset(shapes.rounded_polygon(sq, corner_radius=0.05,
-                                                                                  cells_across=30),
-                                                           max_node_spacing_fraction=0.06)])
+        sq = np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]])
+        bank = pack_templates(
+            [
+                GrainTemplate.from_levelset(
+                    shapes.rounded_polygon(sq, corner_radius=0.05, cells_across=30),
+                    max_node_spacing_fraction=0.06,
+                )
+            ]
+        )
         law = ContactLaw("volumetric", kn=1e8, kt=1e8, mu=0.3, restitution=0.4)
         r0 = 0.25
     else:
@@ -157,8 +167,16 @@ def case_incline(out, name, dim, levelset, threshold):
     orient = [[theta]] if dim == 2 else None
     st = State.create(((r0 - 1e-4) * n)[None, :], law=law, density=1000.0, orient=orient)
     wall = Wall(np.zeros(dim), n, mu=0.3)
-    sim = Simulation(bank, st, law, walls=[wall], gravity=g, dt_safety=0.2, parallel_threshold=threshold,
-                     global_damping=0.1)
+    sim = Simulation(
+        bank,
+        st,
+        law,
+        walls=[wall],
+        gravity=g,
+        dt_safety=0.2,
+        parallel_threshold=threshold,
+        global_damping=0.1,
+    )
     for s in range(3):
         sim.step(700)
         for k, v in sim.state_arrays().items():
@@ -183,12 +201,14 @@ def cases():
         def f(out):
             cell = _periodic(bank, dim, law, n, 3, frac[0], parallel_threshold=threshold, fused=fused, **kw)
             _periodic_stages(out, name, cell, *frac)
+
         return name, f
 
     def run_box(name, bank, dim, law, n, frac, threshold=2000):
         def f(out):
             cell = _box(bank, dim, law, n, 5, frac[0], parallel_threshold=threshold)
             _box_stages(out, name, cell, *frac)
+
         return name, f
 
     ls2, ls2f, ls3 = _ls_bank_2d(), _ls_bank_2d(np.float32), _ls_bank_3d()

@@ -70,19 +70,26 @@ def run(scene: dict, progress: bool = True) -> dict:
     p_conf = scene["materials"]["sand"]["pressure"]
     s1 = F / width
     ratio = (s1 - p_conf) / (s1 + p_conf)
-    return {"result": res, "F": F, "stress_ratio": ratio,
-            "peak_stress_ratio": float(np.max(ratio)),
-            "localization_index": localization_index(strain, comm=solver.comm),
-            "band_angle": abs(band["angle"]), "band_kinematic_angle": abs(band["kinematic_angle"]),
-            "band_elongation": band["elongation"]}
+    return {
+        "result": res,
+        "F": F,
+        "stress_ratio": ratio,
+        "peak_stress_ratio": float(np.max(ratio)),
+        "localization_index": localization_index(strain, comm=solver.comm),
+        "band_angle": abs(band["angle"]),
+        "band_kinematic_angle": abs(band["kinematic_angle"]),
+        "band_elongation": band["elongation"],
+    }
 
 
 def main(argv=None) -> int:
     out = run(setup())
-    print(f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}; localization index "
-          f"{out['localization_index']:.2f}; band at {out['band_angle']:.0f} deg to the horizontal "
-          f"(kinematic {out['band_kinematic_angle']:.0f} deg, elongation {out['band_elongation']:.1f}); fields in {out['result'].output_dir} "
-          "(python tools/plot_band.py DIR draws the band)")
+    print(
+        f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}; localization index "
+        f"{out['localization_index']:.2f}; band at {out['band_angle']:.0f} deg to the horizontal "
+        f"(kinematic {out['band_kinematic_angle']:.0f} deg, elongation {out['band_elongation']:.1f}); fields in {out['result'].output_dir} "
+        "(python tools/plot_band.py DIR draws the band)"
+    )
     return 0
 
 

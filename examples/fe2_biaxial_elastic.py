@@ -28,10 +28,10 @@ from __future__ import annotations
 import os
 
 # --- the physical setup ---------------------------------------------------------------------
-W, H = 0.05, 0.10          # specimen width and height (m)
-E, NU = 50.0e6, 0.3        # Young's modulus (Pa), Poisson ratio
-P_CONF = 100.0e3           # confining pressure (Pa)
-AXIAL_STRAIN = 0.01        # final axial strain (compression)
+W, H = 0.05, 0.10  # specimen width and height (m)
+E, NU = 50.0e6, 0.3  # Young's modulus (Pa), Poisson ratio
+P_CONF = 100.0e3  # confining pressure (Pa)
+AXIAL_STRAIN = 0.01  # final axial strain (compression)
 
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
@@ -41,27 +41,40 @@ def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
     cells = [2, 4] if smoke else [20, 40]
     steps = 3 if smoke else 20
     return {
-        "scene": {"name": "fe2_biaxial_elastic_example",
-                  "description": "plane-strain biaxial compression, smooth platens"},
-        "mesh": {"kind": "rectangle", "min": [0.0, 0.0], "max": [W, H], "cells": cells,
-                 "cell_type": "quadrilateral"},
+        "scene": {
+            "name": "fe2_biaxial_elastic_example",
+            "description": "plane-strain biaxial compression, smooth platens",
+        },
+        "mesh": {
+            "kind": "rectangle",
+            "min": [0.0, 0.0],
+            "max": [W, H],
+            "cells": cells,
+            "cell_type": "quadrilateral",
+        },
         "materials": {"sand": {"model": "linear_elastic", "E": E, "nu": NU}},
         "bcs": [
             # smooth platens: only the normal displacement is prescribed
             {"type": "platen", "side": "bottom", "displacement": 0.0},
             {"type": "platen", "side": "top", "displacement": -AXIAL_STRAIN * H},
             # one pinned node removes the rigid-body translation in x
-            {"type": "displacement", "where": {"type": "ball", "center": [0.0, 0.0],
-                                               "radius": 1e-9},
-             "nodes": True, "value": {"x": 0.0}},
+            {
+                "type": "displacement",
+                "where": {"type": "ball", "center": [0.0, 0.0], "radius": 1e-9},
+                "nodes": True,
+                "value": {"x": 0.0},
+            },
             # the confining pressure, constant over the whole loading
             {"type": "pressure", "side": "left", "value": P_CONF, "schedule": "constant"},
             {"type": "pressure", "side": "right", "value": P_CONF, "schedule": "constant"},
         ],
         "load": {"steps": steps},
         "solver": {"degree": 1, "tangent": "full", "rtol": 1e-10},
-        "output": {"dir": out_dir or "results/fe2_biaxial_elastic_example",
-                   "reactions": ["top", "bottom"], "fields": not smoke},
+        "output": {
+            "dir": out_dir or "results/fe2_biaxial_elastic_example",
+            "reactions": ["top", "bottom"],
+            "fields": not smoke,
+        },
     }
 
 
@@ -74,9 +87,8 @@ def run(scene: dict | None = None, progress: bool = False) -> dict:
     F = res.reaction("top", "y")
     u = res.displacement("top", "y")
     secant = ((F[-1] - F[1]) / W) / ((u[-1] - u[1]) / H)
-    e_plane = E / (1.0 - NU ** 2)
-    return {"result": res, "axial_strain": -u / H, "axial_stress": -F / W,
-            "modulus_ratio": secant / e_plane}
+    e_plane = E / (1.0 - NU**2)
+    return {"result": res, "axial_strain": -u / H, "axial_stress": -F / W, "modulus_ratio": secant / e_plane}
 
 
 if __name__ == "__main__":

@@ -76,14 +76,17 @@ def plot(out: dict, path: str) -> str:
 def main(argv=None, plot_result: bool = True) -> int:
     """Run the demo; ``plot_result=False`` (``femdem demo --no-plot``) skips the stress-ratio plot."""
     scene = setup()
-    scene["output"]["plot"] = plot_result   # reactions.png too
+    scene["output"]["plot"] = plot_result  # reactions.png too
     out = run(scene)
     res = out["result"]
     png = None
     if res.csv_path and plot_result:
         png = plot(out, os.path.join(os.path.dirname(res.csv_path), "stress_ratio.png"))
-    print(f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}" + (f"; plot: {png}" if png else "")
-          + (f"; reactions: {res.csv_path}" if res.csv_path else ""))
+    print(
+        f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}"
+        + (f"; plot: {png}" if png else "")
+        + (f"; reactions: {res.csv_path}" if res.csv_path else "")
+    )
     return 0
 
 

@@ -11,6 +11,8 @@ try:  # the PyPI wheel
 except ImportError:  # conda-forge or a source build
     dolfinx_solver = None
 
+import basix  # noqa: E402
+import basix.ufl  # noqa: E402
 import dolfinx  # noqa: E402
 import dolfinx.fem  # noqa: E402
 import dolfinx.fem.petsc  # noqa: E402
@@ -28,4 +30,4 @@ _major, _minor = (int(p) for p in dolfinx.__version__.split(".")[:2])
 if (_major, _minor) < (0, 10):
     raise ImportError(f"femdem needs DOLFINx >= 0.10, found {dolfinx.__version__}")
 
-__all__ = ["dolfinx", "fem", "mesh", "io", "ufl", "MPI", "PETSc"]
+__all__ = ["basix", "dolfinx", "fem", "mesh", "io", "ufl", "MPI", "PETSc"]

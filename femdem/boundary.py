@@ -47,27 +47,30 @@ def check_bc_sizes(specs, geo: Geometry) -> None:
                         f"bcs[{k}].{key} = {val!r}: {abs(m * val):.3g} at the schedule's largest multiplier is "
                         f"{abs(m * val) / size:.3g} of the specimen's {size:.3g} along {'xyz'[comp]}; allowed: "
                         f"|displacement| < {MAX_BOUNDARY_STRAIN:g} x the specimen size (small strain; check the "
-                        "sign and the units)")
+                        "sign and the units)"
+                    )
         elif s.kind == "affine":
             big = max(abs(x) for row in s.gradient for x in row) * m
             if big >= MAX_BOUNDARY_STRAIN:
-                raise SceneError(f"bcs[{k}].gradient: largest entry {big:.3g} at the schedule's largest multiplier; "
-                                 f"allowed: entries < {MAX_BOUNDARY_STRAIN:g} (small strain)")
+                raise SceneError(
+                    f"bcs[{k}].gradient: largest entry {big:.3g} at the schedule's largest multiplier; "
+                    f"allowed: entries < {MAX_BOUNDARY_STRAIN:g} (small strain)"
+                )
 
 
 @dataclass
 class _Dirichlet:
     spec: BCSpec
     bcs: list
-    constants: list = field(default_factory=list)   # (Constant, value) per component
-    g: object = None                                   # affine: Function to scale
+    constants: list = field(default_factory=list)  # (Constant, value) per component
+    g: object = None  # affine: Function to scale
     g0: np.ndarray | None = None
 
 
 @dataclass
 class _Neumann:
     spec: BCSpec
-    value: object                                      # fem.Constant (vector or scalar)
+    value: object  # fem.Constant (vector or scalar)
     form: object = None
 
 
@@ -89,14 +92,13 @@ class Boundary:
             if s.is_dirichlet and s.nodes:
                 d = _Dirichlet(s, [])
                 for comp, val in s.values:
-                    if s.where.kind == "group":   # the nodes of a physical group's entities
+                    if s.where.kind == "group":  # the nodes of a physical group's entities
                         edim, ents = group_entities(msh, s.where)
                         msh.topology.create_connectivity(edim, msh.topology.dim)
                         dofs = fem.locate_dofs_topological(V.sub(comp), edim, ents)
                     else:
                         Vc, _ = V.sub(comp).collapse()
-                        dofs = fem.locate_dofs_geometrical((V.sub(comp), Vc),
-                                                           lambda x: s.where(x, geo))[0]
+                        dofs = fem.locate_dofs_geometrical((V.sub(comp), Vc), lambda x: s.where(x, geo))[0]
                     self._check_nonempty(dofs, where, "nodes")
                     c = fem.Constant(msh, 0.0)
                     d.bcs.append(fem.dirichletbc(c, dofs, V.sub(comp)))
@@ -119,8 +121,7 @@ class Boundary:
                 g = fem.Function(V)
                 g.interpolate(lambda x: H @ x[:dim] + c0[:, None])
                 dofs = fem.locate_dofs_topological(V, fdim, facets)
-                self.dirichlet.append(_Dirichlet(s, [fem.dirichletbc(g, dofs)], g=g,
-                                                 g0=g.x.array.copy()))
+                self.dirichlet.append(_Dirichlet(s, [fem.dirichletbc(g, dofs)], g=g, g0=g.x.array.copy()))
             else:
                 tags = mesh.meshtags(msh, fdim, np.sort(facets), 1)
                 ds = ufl.Measure("ds", domain=msh, subdomain_data=tags, subdomain_id=1)
@@ -136,8 +137,7 @@ class Boundary:
     def _check_nonempty(self, local, where, what):
         total = self.msh.comm.allreduce(int(len(local)))
         if total == 0:
-            raise SceneError(f"{where} selects no {what}; check the side name / predicate and "
-                             f"mesh.tolerance")
+            raise SceneError(f"{where} selects no {what}; check the side name / predicate and mesh.tolerance")
 
     def set_load(self, lam: float) -> None:
         for d in self.dirichlet:
@@ -183,14 +183,17 @@ class ReactionProbe:
         msh = V.mesh
         self.side = side
         fdim = msh.topology.dim - 1
-        pred = (side_predicate(side) if side in SIDES or side == "boundary"
-                else Predicate("group", {"name": side}))
+        pred = (
+            side_predicate(side)
+            if side in SIDES or side == "boundary"
+            else Predicate("group", {"name": side})
+        )
         facets = locate_boundary_facets(msh, pred, geo)
         dim = msh.geometry.dim
         self.components = COMPONENTS[:dim]
         self.weights = []
         self.counts = []
-        self._functions = []   # keep the Functions alive: their petsc_vec views their memory
+        self._functions = []  # keep the Functions alive: their petsc_vec views their memory
         for c in range(dim):
             dofs = fem.locate_dofs_topological(V.sub(c), fdim, facets)
             w = fem.Function(V)

@@ -108,21 +108,45 @@ def classify(exc: BaseException) -> tuple[int, str, bool]:
         return EXIT_RUN, exc.strerror or str(exc), bool(getattr(exc, "collective", False))
     if is_disk_full(exc):
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
-        return EXIT_RUN, (f"disk full while writing{where}; free space (or choose another output folder) and run "
-                          "again (with --restart to continue from the last checkpoint)"), False
+        return (
+            EXIT_RUN,
+            (
+                f"disk full while writing{where}; free space (or choose another output folder) and run "
+                "again (with --restart to continue from the last checkpoint)"
+            ),
+            False,
+        )
     if isinstance(exc, MemoryError):
-        return EXIT_RUN, ("out of memory; make the scene smaller (fewer cells, points or grains) or run it on a "
-                          "machine with more memory"), False
+        return (
+            EXIT_RUN,
+            (
+                "out of memory; make the scene smaller (fewer cells, points or grains) or run it on a "
+                "machine with more memory"
+            ),
+            False,
+        )
     if isinstance(exc, PermissionError):
-        return EXIT_RUN, (f"permission denied: {exc.filename!r}; choose a folder you may write to "
-                          "(output.dir, or --out for femdem rve)"), False
+        return (
+            EXIT_RUN,
+            (
+                f"permission denied: {exc.filename!r}; choose a folder you may write to "
+                "(output.dir, or --out for femdem rve)"
+            ),
+            False,
+        )
     if isinstance(exc, OSError):
         what = exc.strerror or str(exc)
         return EXIT_RUN, f"{what}: {exc.filename!r}" if exc.filename else what, False
     if name in ("OverlapError", "CellTooSmallError") or isinstance(exc, RuntimeError):
         return EXIT_RUN, f"the run stopped: {exc}", False
-    return EXIT_RUN, (f"internal error ({name}: {exc}); this is a bug in femdem: please report it with the "
-                      "output of the same command run with FEMDEM_TRACEBACK=1"), False
+    return (
+        EXIT_RUN,
+        (
+            f"internal error ({name}: {exc}); this is a bug in femdem: please report it with the "
+            "output of the same command run with FEMDEM_TRACEBACK=1"
+        ),
+        False,
+    )
 
 
 def _report(exc: BaseException, command: str) -> int:
@@ -174,9 +198,11 @@ def _inside(field: str, path: str, scene_file: str | None, allow_outside: bool) 
         homes.append(Path(os.path.abspath(scene_file)).parent.resolve())
     real = Path(os.path.realpath(full))
     if not allow_outside and not any(real == h or h in real.parents for h in homes):
-        raise CommandError(f"{field} = {path!r} is {str(real)!r}, outside the scene's folder and the working "
-                           f"directory; a scene file should not choose where to write elsewhere: pass "
-                           f"--allow-outside to write there (or set another {field})")
+        raise CommandError(
+            f"{field} = {path!r} is {str(real)!r}, outside the scene's folder and the working "
+            f"directory; a scene file should not choose where to write elsewhere: pass "
+            f"--allow-outside to write there (or set another {field})"
+        )
 
 
 def _estimate_and_check(est, args, flag: str) -> None:
@@ -195,17 +221,27 @@ def cmd_rve(args) -> int:
     from rve.scene import load_rve_scene
 
     sc = load_rve_scene(args.scene, preset=args.preset)
-    out, = check_output_dirs([("--out" if args.out else "output.dir", args.out or sc.output.dir)], args.scene,
-                             args.allow_outside)
+    (out,) = check_output_dirs(
+        [("--out" if args.out else "output.dir", args.out or sc.output.dir)], args.scene, args.allow_outside
+    )
     _estimate_and_check(estimate_rve_scene(sc), args, "rve.long_run")
-    res = run_rve_scene(sc, out_dir=out, progress=not args.no_progress, restart=args.restart,
-                        log=print if args.no_progress else None)
+    res = run_rve_scene(
+        sc,
+        out_dir=out,
+        progress=not args.no_progress,
+        restart=args.restart,
+        log=print if args.no_progress else None,
+    )
     c = res.columns
     last = len(c["stage"]) - 1
-    print(f"{res.scene.name}: {res.packing['n']} grains, {len(res.scene.path)} stages, "
-          f"{int(c['increment'][last])} increments in {res.timings.get('total', 0.0):.1f} s")
-    print(f"  final: p = {c['p'][last]:.6g}, q/p = {c['q_over_p'][last]:.4g}, "
-          f"friction angle = {c['friction_angle'][last]:.2f} deg, void ratio = {c['void_ratio'][last]:.4f}")
+    print(
+        f"{res.scene.name}: {res.packing['n']} grains, {len(res.scene.path)} stages, "
+        f"{int(c['increment'][last])} increments in {res.timings.get('total', 0.0):.1f} s"
+    )
+    print(
+        f"  final: p = {c['p'][last]:.6g}, q/p = {c['q_over_p'][last]:.4g}, "
+        f"friction angle = {c['friction_angle'][last]:.2f} deg, void ratio = {c['void_ratio'][last]:.4f}"
+    )
     print(f"  output: {res.out_dir}" + (f" (CSV {os.path.basename(res.csv)})" if res.csv else ""))
     return 0
 
@@ -215,10 +251,12 @@ def cmd_run(args) -> int:
     from femdem.scene import load_scene
 
     sc = load_scene(args.scene, preset=args.preset)  # validation first: pure Python, no DOLFINx needed
-    dirs = [("output.dir", sc.output.dir)] + ([("checkpoint.dir", sc.checkpoint.dir)] if sc.checkpoint.dir else [])
+    dirs = [("output.dir", sc.output.dir)] + (
+        [("checkpoint.dir", sc.checkpoint.dir)] if sc.checkpoint.dir else []
+    )
     if mpi_rank() == 0:
         check_output_dirs(dirs, args.scene, args.allow_outside)
-    else:   # rank 0 makes the folders; every rank refuses alike
+    else:  # rank 0 makes the folders; every rank refuses alike
         for field, path in dirs:
             _inside(field, path, args.scene, args.allow_outside)
     args._uses_dem = any(m.model == "dem" for m in sc.materials.values())
@@ -226,8 +264,10 @@ def cmd_run(args) -> int:
     try:
         from femdem.solver import run_scene
     except ImportError as exc:
-        _err(f"`femdem run` needs the FE² solver and DOLFINx ({exc}); install them with "
-             "`pip install femdem[fem]` (or conda-forge dolfinx >= 0.10)")
+        _err(
+            f"`femdem run` needs the FE² solver and DOLFINx ({exc}); install them with "
+            "`pip install femdem[fem]` (or conda-forge dolfinx >= 0.10)"
+        )
         return EXIT_MISSING
     import logging
 
@@ -235,8 +275,11 @@ def cmd_run(args) -> int:
         logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout, force=True)
     res = run_scene(sc, restart=args.restart, progress=not args.no_progress)
     steps = len(res.history) - 1
-    _say(f"{res.scene}: {steps} load steps" + (f"; CSV {res.csv_path}" if res.csv_path else "")
-         + (f"; fields {res.xdmf_path}" if res.xdmf_path else ""))
+    _say(
+        f"{res.scene}: {steps} load steps"
+        + (f"; CSV {res.csv_path}" if res.csv_path else "")
+        + (f"; fields {res.xdmf_path}" if res.xdmf_path else "")
+    )
     return 0
 
 
@@ -261,13 +304,20 @@ def cmd_demo(args) -> int:
         return int(out) if isinstance(out, int) else 0
     ex = _load_example("rve_biaxial_2d")
     if ex is None:
-        raise CommandError(f"no demo found: neither examples/fe2_demo.py nor examples/rve_biaxial_2d.py under "
-                           f"{REPO}; reinstall femdem from its source tree", EXIT_MISSING)
-    print("femdem demo: examples/fe2_demo.py is not there; running the 2D RVE biaxial example "
-          "(examples/rve_biaxial_2d.py)")
+        raise CommandError(
+            f"no demo found: neither examples/fe2_demo.py nor examples/rve_biaxial_2d.py under "
+            f"{REPO}; reinstall femdem from its source tree",
+            EXIT_MISSING,
+        )
+    print(
+        "femdem demo: examples/fe2_demo.py is not there; running the 2D RVE biaxial example "
+        "(examples/rve_biaxial_2d.py)"
+    )
     out = ex.run(ex.setup(), progress=True)
-    print(f"peak mobilized friction angle: {out['peak_friction_angle']:.2f} deg "
-          f"(results in {out['result'].out_dir})")
+    print(
+        f"peak mobilized friction angle: {out['peak_friction_angle']:.2f} deg "
+        f"(results in {out['result'].out_dir})"
+    )
     if not args.no_plot:
         ex.plot(out, show=True)
     return 0
@@ -315,29 +365,33 @@ def _check_new_file(arg: str, path: str, suffix: str | None = None) -> None:
     from rve.util.files import output_dir_problem
 
     if os.path.isdir(path):
-        raise CommandError(f"{arg} = {path!r} is a folder; allowed: a file name"
-                           + (f" ending in {suffix}" if suffix else ""))
+        raise CommandError(
+            f"{arg} = {path!r} is a folder; allowed: a file name" + (f" ending in {suffix}" if suffix else "")
+        )
     problem = output_dir_problem(os.path.dirname(os.path.abspath(path)))
     if problem:
         raise CommandError(f"{arg} = {path!r}: its folder {problem}")
 
 
 def cmd_clone(args) -> int:
-    from rve import cloning, clonelib
+    from rve import clonelib, cloning
     from rve.util.cost import Estimate, check
 
     _check_new_file("--out", args.out, ".npz")
     parents, kind = _grains("PARENTS", args.parents, args.spacing)
     if len(parents) < 2:
-        raise CommandError(f"PARENTS = {args.parents!r}: {len(parents)} grain(s) found; allowed: at least 2 parents")
+        raise CommandError(
+            f"PARENTS = {args.parents!r}: {len(parents)} grain(s) found; allowed: at least 2 parents"
+        )
     per = max(p.phi.nbytes for p in parents) * 4  # the clone's grid, its template and work arrays
     est = Estimate(bytes=per * args.n, lines=[f"{args.n} clones of about {per / 4e3:.3g} kB grids"])
     _say(f"estimate: {est.summary()}")
     check(est, yes=args.yes, flag="--yes")
     print(f"{len(parents)} parents ({parents[0].dim}D, from {kind}); cloning {args.n} ({args.method}) ...")
     cs = cloning.clone(parents, args.n, method=args.method, seed=args.seed, progress=not args.no_progress)
-    out = clonelib.save_clones(args.out, cs, extra_meta={"parents": os.path.abspath(args.parents),
-                                                         "n_parents": len(parents)})
+    out = clonelib.save_clones(
+        args.out, cs, extra_meta={"parents": os.path.abspath(args.parents), "n_parents": len(parents)}
+    )
     print(f"library: {out} ({len(cs.levelsets)} grains)")
     if hasattr(cloning, "mutation_report"):
         try:
@@ -352,13 +406,17 @@ def cmd_morphology(args) -> int:
     from rve import morphology
 
     if args.smoothing is not None and not (math.isfinite(args.smoothing) and args.smoothing >= 0):
-        raise CommandError(f"--smoothing = {args.smoothing!r}; allowed: a finite value >= 0 (a fraction of each "
-                           "grain's inscribed radius; docs/morphology.md)")
+        raise CommandError(
+            f"--smoothing = {args.smoothing!r}; allowed: a finite value >= 0 (a fraction of each "
+            "grain's inscribed radius; docs/morphology.md)"
+        )
     if args.csv:
         _check_new_file("--csv", args.csv, ".csv")
     grains, kind = _grains("FILE", args.file, args.spacing)
     if not grains:
-        raise CommandError(f"FILE = {args.file!r}: no grain found; allowed: a file with at least one labelled grain")
+        raise CommandError(
+            f"FILE = {args.file!r}: no grain found; allowed: a file with at least one labelled grain"
+        )
     descs = [morphology.describe(g, smoothing=args.smoothing) for g in grains]
     keys = ("equivalent_diameter", "aspect_ratio", "sphericity", "roundness", "regularity", "n_corners")
     rows = [[i] + [float(getattr(d, k)) for k in keys] for i, d in enumerate(descs)]
@@ -421,35 +479,52 @@ def cmd_version(args) -> int:
 
 # ------------------------------------------------------------------------------------------------
 def _scene_flags(p) -> None:
-    p.add_argument("--preset", choices=PRESET_NAMES, default=None,
-                   help="numerical preset (docs/tradeoffs.md) for the knobs the scene leaves unset")
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress bar: a start-up summary and one log line per step instead (batch jobs)")
+    p.add_argument(
+        "--preset",
+        choices=PRESET_NAMES,
+        default=None,
+        help="numerical preset (docs/tradeoffs.md) for the knobs the scene leaves unset",
+    )
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar: a start-up summary and one log line per step instead (batch jobs)",
+    )
     p.add_argument("--yes", action="store_true", help="go ahead with a run estimated to take hours")
-    p.add_argument("--allow-outside", action="store_true",
-                   help="let the scene write outside its own folder and the working directory")
+    p.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="let the scene write outside its own folder and the working directory",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog="femdem", description="Multiscale FEM x LS-DEM for granular media.",
+        prog="femdem",
+        description="Multiscale FEM x LS-DEM for granular media.",
         epilog=f"Every scene key (type, unit, default, allowed values, presets): {SCENES_DOC} "
-               f"({REPO / SCENES_DOC}). Example scenes: scenes/.")
+        f"({REPO / SCENES_DOC}). Example scenes: scenes/.",
+    )
     ap.add_argument("--version", action="version", version=_version_text())
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    p = sub.add_parser("rve", help="run a standalone RVE test scene (TOML)",
-                       epilog=f"Scene keys: {SCENES_DOC}, section 'RVE scenes'.")
+    p = sub.add_parser(
+        "rve",
+        help="run a standalone RVE test scene (TOML)",
+        epilog=f"Scene keys: {SCENES_DOC}, section 'RVE scenes'.",
+    )
     p.add_argument("scene", help=f"RVE scene TOML file (keys: {SCENES_DOC})")
     p.add_argument("--out", default=None, help="output folder (default: the scene's output.dir)")
     p.add_argument("--restart", action="store_true", help="continue from the last stage checkpoint")
     _scene_flags(p)
     p.set_defaults(func=cmd_rve)
 
-    p = sub.add_parser("run", help="run an FE² scene (needs DOLFINx; also under mpiexec)",
-                       epilog=f"Scene keys: {SCENES_DOC}, section 'FE² scenes'; outputs: {SCENES_DOC}, "
-                              "section 'Outputs'.")
+    p = sub.add_parser(
+        "run",
+        help="run an FE² scene (needs DOLFINx; also under mpiexec)",
+        epilog=f"Scene keys: {SCENES_DOC}, section 'FE² scenes'; outputs: {SCENES_DOC}, section 'Outputs'.",
+    )
     p.add_argument("scene", help=f"FE² scene TOML file (keys: {SCENES_DOC})")
     p.add_argument("--restart", action="store_true", help="continue from the latest checkpoint")
     _scene_flags(p)
@@ -475,8 +550,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help=_GRAIN_FILES)
     p.add_argument("--spacing", type=float, default=1.0, help="voxel size (1.0)")
     p.add_argument("--csv", default=None, help="also write the table to this CSV file")
-    p.add_argument("--smoothing", type=float, default=None,
-                   help="corner smoothing, a fraction of each grain's inscribed radius (0.15; docs/morphology.md)")
+    p.add_argument(
+        "--smoothing",
+        type=float,
+        default=None,
+        help="corner smoothing, a fraction of each grain's inscribed radius (0.15; docs/morphology.md)",
+    )
     p.set_defaults(func=cmd_morphology)
 
     p = sub.add_parser("version", help="print the versions")
@@ -495,8 +574,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_SCENE
     if args.command in SERIAL and mpi_size() > 1:
         if mpi_rank() == 0:
-            _err(f"`femdem {args.command}` runs on one process; run it without mpiexec "
-                 "(only `femdem run` is parallel)")
+            _err(
+                f"`femdem {args.command}` runs on one process; run it without mpiexec "
+                "(only `femdem run` is parallel)"
+            )
         return EXIT_SCENE
     try:
         return int(args.func(args) or 0)

@@ -41,7 +41,9 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
     dim = scene.dim
     if n_cells is None and m.kind != "file":
         blocks = math.prod(m.cells)
-        per = _CELLS_PER_BLOCK[m.cell_type] * (2 if m.cell_type == "triangle" and m.diagonal == "crossed" else 1)
+        per = _CELLS_PER_BLOCK[m.cell_type] * (
+            2 if m.cell_type == "triangle" and m.diagonal == "crossed" else 1
+        )
         n_cells = blocks * per
         vertices = math.prod(c + 1 for c in m.cells) + (blocks if m.diagonal == "crossed" else 0)
     else:
@@ -49,14 +51,16 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
     ct = m.cell_type if m.kind != "file" else ("triangle" if dim == 2 else "tetrahedron")
     ppc = _points_per_cell(ct, dim, o.degree, o.quadrature_degree)
     steps = len(scene.load.factors)
-    dofs = dim * vertices * (2 ** dim if o.degree == 2 else 1)
+    dofs = dim * vertices * (2**dim if o.degree == 2 else 1)
     est = Estimate()
     if n_cells is None:
         est.lines.append(f"mesh {m.path} ({dim}D, cells counted once read)")
         return est
     points = n_cells * ppc
-    est.lines.append(f"mesh {n_cells} cells x {ppc} point(s) = {points} material points, about "
-                     f"{int(dofs)} dofs, {steps} load steps")
+    est.lines.append(
+        f"mesh {n_cells} cells x {ppc} point(s) = {points} material points, about "
+        f"{int(dofs)} dofs, {steps} load steps"
+    )
     est.bytes += dofs * FE_BYTES_PER_DOF
     est.seconds += dofs * FE_SECONDS_PER_DOF * steps * UPDATES_PER_STEP
     share = points / max(1, len(scene.regions))
@@ -76,6 +80,8 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
         _, s_pack = rve_cost(dim, n, PACKING_STEPS, ls)
         est.bytes += 2 * share * b  # committed and trial cells
         est.seconds += share * s + packings * s_pack
-        est.lines.append(f"region {r.name}: about {int(share)} RVEs of {n} "
-                         f"{'level-set grains' if ls else ('discs' if dim == 2 else 'spheres')}")
+        est.lines.append(
+            f"region {r.name}: about {int(share)} RVEs of {n} "
+            f"{'level-set grains' if ls else ('discs' if dim == 2 else 'spheres')}"
+        )
     return est

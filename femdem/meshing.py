@@ -17,30 +17,51 @@ DOLFINx partitions the mesh over the communicator; everything downstream works o
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import weakref
+from pathlib import Path
 
 import numpy as np
 
-from ._fenics import MPI, dolfinx, io, mesh, ufl
+from ._fenics import MPI, basix, dolfinx, io, mesh, ufl
 from .groups import describe_groups, physical_groups
 from .predicates import Geometry, Predicate
 from .scene import MeshSpec
 from .validate import SceneError
 
-__all__ = ["build_mesh", "check_mesh", "bounding_geometry", "locate_boundary_facets", "convert_to_xdmf",
-           "read_meshio_arrays", "MeshGroups", "mesh_groups", "group_entities", "cell_mask"]
+__all__ = [
+    "build_mesh",
+    "check_mesh",
+    "bounding_geometry",
+    "locate_boundary_facets",
+    "convert_to_xdmf",
+    "read_meshio_arrays",
+    "MeshGroups",
+    "mesh_groups",
+    "group_entities",
+    "cell_mask",
+]
 
-_CELL_TYPES = {"triangle": mesh.CellType.triangle, "quadrilateral": mesh.CellType.quadrilateral,
-               "tetrahedron": mesh.CellType.tetrahedron, "hexahedron": mesh.CellType.hexahedron}
-_DIAG = {"left": mesh.DiagonalType.left, "right": mesh.DiagonalType.right,
-         "crossed": mesh.DiagonalType.crossed, "left/right": mesh.DiagonalType.left_right,
-         "right/left": mesh.DiagonalType.right_left}
+_CELL_TYPES = {
+    "triangle": mesh.CellType.triangle,
+    "quadrilateral": mesh.CellType.quadrilateral,
+    "tetrahedron": mesh.CellType.tetrahedron,
+    "hexahedron": mesh.CellType.hexahedron,
+}
+_DIAG = {
+    "left": mesh.DiagonalType.left,
+    "right": mesh.DiagonalType.right,
+    "crossed": mesh.DiagonalType.crossed,
+    "left/right": mesh.DiagonalType.left_right,
+    "right/left": mesh.DiagonalType.right_left,
+}
 #: meshio cell block names accepted per dimension (linear cells only) and their DOLFINx type
 _MESHIO_CELLS = {2: ("triangle", "quad"), 3: ("tetra", "hexahedron")}
-_MESHIO_TO_DOLFINX = {"triangle": mesh.CellType.triangle, "quad": mesh.CellType.quadrilateral,
-                      "tetra": mesh.CellType.tetrahedron, "hexahedron": mesh.CellType.hexahedron}
+_MESHIO_TO_DOLFINX = {
+    "triangle": mesh.CellType.triangle,
+    "quad": mesh.CellType.quadrilateral,
+    "tetra": mesh.CellType.tetrahedron,
+    "hexahedron": mesh.CellType.hexahedron,
+}
 
 
 def read_meshio_arrays(path: str, dim: int) -> tuple[np.ndarray, np.ndarray, str]:
@@ -54,8 +75,9 @@ def read_meshio_arrays(path: str, dim: int) -> tuple[np.ndarray, np.ndarray, str
     types = sorted({c.type for c in blocks})
     if len(types) != 1:
         found = sorted({c.type for c in m.cells})
-        raise ValueError(f"expected exactly one {dim}D linear cell type "
-                         f"({' or '.join(_MESHIO_CELLS[dim])}), found {found}")
+        raise ValueError(
+            f"expected exactly one {dim}D linear cell type ({' or '.join(_MESHIO_CELLS[dim])}), found {found}"
+        )
     cells = np.vstack([c.data for c in blocks]).astype(np.int64)
     pts = np.asarray(m.points[:, :dim], dtype=float)
     used = np.unique(cells)
@@ -77,17 +99,21 @@ def _read_meshio(path: str, dim: int, comm):
             with contextlib.redirect_stdout(_stdio.StringIO()), contextlib.redirect_stderr(_stdio.StringIO()):
                 data = read_meshio_arrays(path, dim)
         except (Exception, SystemExit) as e:  # noqa: BLE001 - meshio may sys.exit; reported on every rank below
-            err = f"{type(e).__name__}: {e}" if not isinstance(e, SystemExit) else "not a mesh file meshio knows"
+            err = (
+                f"{type(e).__name__}: {e}"
+                if not isinstance(e, SystemExit)
+                else "not a mesh file meshio knows"
+            )
     err, ncol, ctype = comm.bcast((err, data[1].shape[1], data[2]), root=0)
     if err:
-        raise SceneError(f"mesh.path = {path!r}: could not read it with meshio ({err}); allowed: a mesh file "
-                         f"of {dim}D linear cells (gmsh .msh, .vtu, .xdmf, ...)")
+        raise SceneError(
+            f"mesh.path = {path!r}: could not read it with meshio ({err}); allowed: a mesh file "
+            f"of {dim}D linear cells (gmsh .msh, .vtu, .xdmf, ...)"
+        )
     pts, cells = data[0], data[1]
     if comm.rank != 0:
         pts = np.zeros((0, dim))
         cells = np.zeros((0, ncol), dtype=np.int64)
-    import basix.ufl
-
     cell_name = _MESHIO_TO_DOLFINX[ctype].name
     domain = ufl.Mesh(basix.ufl.element("Lagrange", cell_name, 1, shape=(dim,)))
     return mesh.create_mesh(comm, cells, domain, pts)
@@ -111,7 +137,7 @@ class MeshGroups:
 
 
 #: the groups of each mesh read from a gmsh file (kept beside the DOLFINx mesh, dropped with it)
-_GROUPS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_GROUPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def mesh_groups(msh) -> MeshGroups | None:
@@ -125,12 +151,16 @@ def group_entities(msh, predicate: Predicate) -> tuple[int, np.ndarray]:
     name = predicate.params["name"]
     if groups is None or name not in groups.groups:
         known = describe_groups(groups.groups) if groups is not None else "none (not read from a gmsh file)"
-        raise SceneError(f"where = {{type = 'group', name = {name!r}}}: the mesh has no such physical group; "
-                         f"allowed: one of its groups: {known}")
+        raise SceneError(
+            f"where = {{type = 'group', name = {name!r}}}: the mesh has no such physical group; "
+            f"allowed: one of its groups: {known}"
+        )
     return groups.entities(name)
 
 
-def cell_mask(msh, predicate: Predicate, geo: Geometry, cells: np.ndarray, midpoints: np.ndarray) -> np.ndarray:
+def cell_mask(
+    msh, predicate: Predicate, geo: Geometry, cells: np.ndarray, midpoints: np.ndarray
+) -> np.ndarray:
     """Boolean mask over ``cells`` (local indices, midpoints (n, 3)): the cells a region selects
     (a group: its cells; any other predicate: evaluated at the midpoints)."""
     if predicate.kind == "group":
@@ -147,8 +177,10 @@ def _read_gmsh(path: str, dim: int, comm):
     except ImportError:
         gmsh = None
     if gmsh is None:
-        raise SceneError(f"mesh.path = {path!r}: a gmsh mesh with physical groups needs the `gmsh` Python "
-                         "package (pip install gmsh; make setup installs it)")
+        raise SceneError(
+            f"mesh.path = {path!r}: a gmsh mesh with physical groups needs the `gmsh` Python "
+            "package (pip install gmsh; make setup installs it)"
+        )
     from dolfinx.io import gmsh as dgmsh
 
     err = None
@@ -168,9 +200,11 @@ def _read_gmsh(path: str, dim: int, comm):
     try:
         data = dgmsh.model_to_mesh(gmsh.model, comm, 0, gdim=dim)
     except (RuntimeError, KeyError, AssertionError) as e:
-        raise SceneError(f"mesh.path = {path!r}: DOLFINx could not build a mesh from its physical groups "
-                         f"({str(e).strip()[:160]}); allowed: a .msh whose every {dim}D cell is in exactly one "
-                         f"physical group of dimension {dim}, linear or higher-order Lagrange cells") from None
+        raise SceneError(
+            f"mesh.path = {path!r}: DOLFINx could not build a mesh from its physical groups "
+            f"({str(e).strip()[:160]}); allowed: a .msh whose every {dim}D cell is in exactly one "
+            f"physical group of dimension {dim}, linear or higher-order Lagrange cells"
+        ) from None
     finally:
         if comm.rank == 0 and gmsh.isInitialized():
             gmsh.finalize()
@@ -204,32 +238,43 @@ def build_mesh(spec: MeshSpec, comm=MPI.COMM_WORLD):
     if spec.kind == "rectangle":
         ct = _CELL_TYPES[spec.cell_type]
         kw = {"diagonal": _DIAG[spec.diagonal]} if spec.cell_type == "triangle" else {}
-        return mesh.create_rectangle(comm, [np.array(spec.min), np.array(spec.max)],
-                                     list(spec.cells), cell_type=ct, **kw)
+        return mesh.create_rectangle(
+            comm, [np.array(spec.min), np.array(spec.max)], list(spec.cells), cell_type=ct, **kw
+        )
     if spec.kind == "box":
-        return mesh.create_box(comm, [np.array(spec.min), np.array(spec.max)], list(spec.cells),
-                               cell_type=_CELL_TYPES[spec.cell_type])
+        return mesh.create_box(
+            comm,
+            [np.array(spec.min), np.array(spec.max)],
+            list(spec.cells),
+            cell_type=_CELL_TYPES[spec.cell_type],
+        )
     path = spec.path
     if path.lower().endswith(".xdmf"):
         try:
             with io.XDMFFile(comm, path, "r") as f:
                 msh = f.read_mesh(name=spec.xdmf_mesh_name)
         except RuntimeError as exc:
-            raise SceneError(f"mesh.path = {path!r}: DOLFINx could not read a mesh named "
-                             f"{spec.xdmf_mesh_name!r} from it ({str(exc).strip().splitlines()[-1][:120]}); "
-                             "allowed: an XDMF mesh file written by DOLFINx or meshio (mesh.xdmf_mesh_name "
-                             "names the grid)") from None
+            raise SceneError(
+                f"mesh.path = {path!r}: DOLFINx could not read a mesh named "
+                f"{spec.xdmf_mesh_name!r} from it ({str(exc).strip().splitlines()[-1][:120]}); "
+                "allowed: an XDMF mesh file written by DOLFINx or meshio (mesh.xdmf_mesh_name "
+                "names the grid)"
+            ) from None
     elif path.lower().endswith(".msh") and physical_groups(path):
         msh = _read_gmsh(path, spec.dim, comm)
         if msh.geometry.cmaps[0].degree != 1:
-            raise SceneError(f"mesh.path = {path!r}: cells of geometric degree {msh.geometry.cmaps[0].degree}; "
-                             "allowed: linear cells (gmsh Mesh.ElementOrder = 1)")
+            raise SceneError(
+                f"mesh.path = {path!r}: cells of geometric degree {msh.geometry.cmaps[0].degree}; "
+                "allowed: linear cells (gmsh Mesh.ElementOrder = 1)"
+            )
     else:  # a .msh without named groups and every other meshio format
         msh = _read_meshio(path, spec.dim, comm)
     if msh.geometry.dim != spec.dim or msh.topology.dim != spec.dim:
-        raise SceneError(f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
-                         f"topological dimension {msh.topology.dim}, geometric dimension "
-                         f"{msh.geometry.dim}")
+        raise SceneError(
+            f"mesh.dim = {spec.dim}: the file {spec.path!r} holds a mesh of "
+            f"topological dimension {msh.topology.dim}, geometric dimension "
+            f"{msh.geometry.dim}"
+        )
     check_mesh(msh, f"mesh.path = {spec.path!r}")
     return msh
 
@@ -240,7 +285,9 @@ _CORNER_EDGES = {
     "triangle": [((0, 1), (0, 2))],
     "tetrahedron": [((0, 1), (0, 2), (0, 3))],
     "quadrilateral": [((0, 1), (0, 2)), ((0, 1), (1, 3)), ((2, 3), (0, 2)), ((2, 3), (1, 3))],
-    "hexahedron": [(((c & 6), (c & 6) | 1), ((c & 5), (c & 5) | 2), ((c & 3), (c & 3) | 4)) for c in range(8)],
+    "hexahedron": [
+        (((c & 6), (c & 6) | 1), ((c & 5), (c & 5) | 2), ((c & 3), (c & 3) | 4)) for c in range(8)
+    ],
 }
 _MEASURE = {2: "area", 3: "volume"}
 
@@ -269,9 +316,16 @@ def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: f
         n_owned = msh.topology.index_map(tdim).size_local
         nverts = {"triangle": 3, "tetrahedron": 4, "quadrilateral": 4, "hexahedron": 8}[name]
         P = msh.geometry.x[:, :gdim][msh.geometry.dofmaps[0][:n_owned, :nverts]]  # (cells, corners, gdim)
-        dets = np.stack([np.linalg.det(np.stack([P[:, b] - P[:, a] for a, b in corner], axis=2))
-                         for corner in _CORNER_EDGES[name]], axis=1)  # (cells, corners)
-        diam2 = np.max([np.sum((P[:, a] - P[:, b]) ** 2, axis=1) for a in range(nverts) for b in range(a)], axis=0)
+        dets = np.stack(
+            [
+                np.linalg.det(np.stack([P[:, b] - P[:, a] for a, b in corner], axis=2))
+                for corner in _CORNER_EDGES[name]
+            ],
+            axis=1,
+        )  # (cells, corners)
+        diam2 = np.max(
+            [np.sum((P[:, a] - P[:, b]) ** 2, axis=1) for a in range(nverts) for b in range(a)], axis=0
+        )
         tiny = np.abs(dets) <= rel_tol * diam2[:, None] ** (tdim / 2.0)
         mixed = (np.max(dets, axis=1) > 0) & (np.min(dets, axis=1) < 0)
         orig = np.asarray(msh.topology.original_cell_index[:n_owned], dtype=np.int64)
@@ -280,8 +334,15 @@ def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: f
         for m, kind in kinds:
             if m.any():
                 k = int(np.argmin(np.where(m, orig, np.iinfo(np.int64).max)))
-                cand.append((int(orig[k]), kind, float(np.min(np.abs(dets[k]))), float(np.sqrt(diam2[k])),
-                             P[k].mean(axis=0).tolist()))
+                cand.append(
+                    (
+                        int(orig[k]),
+                        kind,
+                        float(np.min(np.abs(dets[k]))),
+                        float(np.sqrt(diam2[k])),
+                        P[k].mean(axis=0).tolist(),
+                    )
+                )
         if cand:
             bad = min(cand)
     found = [b for b in comm.allgather(bad) if b is not None]
@@ -289,12 +350,16 @@ def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: f
         cell, kind, det, diam, mid = min(found)
         where = f"cell {cell} (0-based, in the order of the input; midpoint {np.round(mid, 6).tolist()})"
         if kind == "zero":
-            raise SceneError(f"{source}: {where} has zero {_MEASURE[tdim]} (|det J| = {det:.3g} at a corner, "
-                             f"diameter {diam:.3g}); allowed: cells with |det J| > {rel_tol:g} x diameter^{tdim} "
-                             "at every corner (remove collapsed cells or duplicate nodes)")
-        raise SceneError(f"{source}: {where} is not convex (det J changes sign between its corners: "
-                         f"a re-entrant or self-intersecting {name}); allowed: convex cells, det J of one "
-                         "sign throughout each cell")
+            raise SceneError(
+                f"{source}: {where} has zero {_MEASURE[tdim]} (|det J| = {det:.3g} at a corner, "
+                f"diameter {diam:.3g}); allowed: cells with |det J| > {rel_tol:g} x diameter^{tdim} "
+                "at every corner (remove collapsed cells or duplicate nodes)"
+            )
+        raise SceneError(
+            f"{source}: {where} is not convex (det J changes sign between its corners: "
+            f"a re-entrant or self-intersecting {name}); allowed: convex cells, det J of one "
+            "sign throughout each cell"
+        )
     # overlapping cells: the total |measure| against the measure the boundary encloses
     x = ufl.SpatialCoordinate(msh)
     n = ufl.FacetNormal(msh)
@@ -304,13 +369,16 @@ def check_mesh(msh, source: str = "mesh", rel_tol: float = 1e-12, overlap_tol: f
     md = {"quadrature_degree": 2}
     fem = dolfinx.fem
     total = comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=msh, metadata=md))), op=MPI.SUM)
-    enclosed = comm.allreduce(fem.assemble_scalar(fem.form((x[0] - x0) * n[0] * ufl.ds(domain=msh, metadata=md))),
-                              op=MPI.SUM)
+    enclosed = comm.allreduce(
+        fem.assemble_scalar(fem.form((x[0] - x0) * n[0] * ufl.ds(domain=msh, metadata=md))), op=MPI.SUM
+    )
     if abs(total - enclosed) > overlap_tol * abs(enclosed):
-        raise SceneError(f"{source}: cells overlap (tangled mesh: the cells' total {_MEASURE[tdim]} {total:.10g} "
-                         f"differs from the {enclosed:.10g} the boundary encloses, relative "
-                         f"{abs(total - enclosed) / abs(enclosed):.3g}); allowed: cells that tile the domain "
-                         f"without overlapping (relative difference <= {overlap_tol:g})")
+        raise SceneError(
+            f"{source}: cells overlap (tangled mesh: the cells' total {_MEASURE[tdim]} {total:.10g} "
+            f"differs from the {enclosed:.10g} the boundary encloses, relative "
+            f"{abs(total - enclosed) / abs(enclosed):.3g}); allowed: cells that tile the domain "
+            f"without overlapping (relative difference <= {overlap_tol:g})"
+        )
 
 
 def bounding_geometry(msh, rel_tol: float) -> Geometry:
@@ -333,7 +401,9 @@ def locate_boundary_facets(msh, predicate: Predicate, geo: Geometry) -> np.ndarr
     if predicate.kind == "group":
         d, ents = group_entities(msh, predicate)
         if d != fdim:
-            raise SceneError(f"where = {{type = 'group', name = {predicate.params['name']!r}}}: a {d}D group; "
-                             f"allowed: a group of {fdim}D facets")
+            raise SceneError(
+                f"where = {{type = 'group', name = {predicate.params['name']!r}}}: a {d}D group; "
+                f"allowed: a group of {fdim}D facets"
+            )
         return ents
     return mesh.locate_entities_boundary(msh, fdim, lambda x: predicate(x, geo)).astype(np.int32)

@@ -42,8 +42,7 @@ from .validate import Table, fail
 __all__ = ["SIDES", "side_axis", "Geometry", "Predicate", "parse_predicate", "side_predicate"]
 
 #: name -> (axis, 0 for the min plane / 1 for the max plane)
-SIDES = {"left": (0, 0), "right": (0, 1), "bottom": (1, 0), "top": (1, 1),
-         "back": (2, 0), "front": (2, 1)}
+SIDES = {"left": (0, 0), "right": (0, 1), "bottom": (1, 0), "top": (1, 1), "back": (2, 0), "front": (2, 1)}
 
 
 def sides_for(dim: int) -> list[str]:
@@ -63,7 +62,7 @@ class Geometry:
     tol: float
 
     @staticmethod
-    def from_bbox(lo, hi, rel_tol: float = 1e-8) -> "Geometry":
+    def from_bbox(lo, hi, rel_tol: float = 1e-8) -> Geometry:
         lo = np.zeros(3) + np.pad(np.asarray(lo, float), (0, 3 - len(lo)))
         hi = np.zeros(3) + np.pad(np.asarray(hi, float), (0, 3 - len(hi)))
         diag = float(np.linalg.norm(hi - lo)) or 1.0
@@ -110,8 +109,10 @@ class Predicate:
             c = _pad3(p["center"])
             return np.linalg.norm(x - c[:, None], axis=0) <= p["radius"] + t
         if self.kind == "group":
-            raise ValueError(f"the group predicate {p['name']!r} selects mesh entities by their tags "
-                             "(femdem.meshing.cell_mask / locate_boundary_facets), not points")
+            raise ValueError(
+                f"the group predicate {p['name']!r} selects mesh entities by their tags "
+                "(femdem.meshing.cell_mask / locate_boundary_facets), not points"
+            )
         raise ValueError(f"unknown predicate kind {self.kind!r}")  # pragma: no cover
 
     def describe(self) -> str:
@@ -129,8 +130,9 @@ def side_predicate(name: str) -> Predicate:
     return Predicate("boundary") if name == "boundary" else Predicate("side", {"name": name})
 
 
-def parse_group(field_name: str, name, dim: int, groups: dict | None, use: str,
-                mesh_path: str | None = None) -> dict:
+def parse_group(
+    field_name: str, name, dim: int, groups: dict | None, use: str, mesh_path: str | None = None
+) -> dict:
     """Check a physical-group name for ``use`` ("cells", "facets" or "nodes"); returns the
     predicate's parameters. ``groups``: :func:`femdem.groups.physical_groups` of the mesh file."""
     from .groups import describe_groups
@@ -139,20 +141,34 @@ def parse_group(field_name: str, name, dim: int, groups: dict | None, use: str,
     fit = sorted(g.name for g in (groups or {}).values() if g.dim in dims)
     where = f"mesh.path = {mesh_path!r}" if mesh_path else "the mesh"
     if not groups:
-        raise fail(field_name, name, f"a physical group of the mesh, but {where} has no named physical groups "
-                   "(a group selection needs mesh.kind = 'file' with a gmsh .msh that names its groups)")
+        raise fail(
+            field_name,
+            name,
+            f"a physical group of the mesh, but {where} has no named physical groups "
+            "(a group selection needs mesh.kind = 'file' with a gmsh .msh that names its groups)",
+        )
     if not isinstance(name, str) or name not in groups or groups[name].dim not in dims:
         what = f"{'/'.join(f'{d}D' for d in dims)} {_USE_WORDS[use]}"
-        got = (f"; {name!r} is a {groups[name].dim}D group" if isinstance(name, str) and name in groups else "")
-        raise fail(field_name, name, f"one of the physical groups of {what} in {where}: "
-                   f"{', '.join(map(repr, fit)) if fit else 'none'}{got} (the file's groups: "
-                   f"{describe_groups(groups)})")
+        got = f"; {name!r} is a {groups[name].dim}D group" if isinstance(name, str) and name in groups else ""
+        raise fail(
+            field_name,
+            name,
+            f"one of the physical groups of {what} in {where}: "
+            f"{', '.join(map(repr, fit)) if fit else 'none'}{got} (the file's groups: "
+            f"{describe_groups(groups)})",
+        )
     g = groups[name]
     return {"name": g.name, "dim": g.dim, "tag": g.tag}
 
 
-def parse_predicate(data, field_name: str, dim: int, groups: dict | None = None, use: str = "cells",
-                    mesh_path: str | None = None) -> Predicate:
+def parse_predicate(
+    data,
+    field_name: str,
+    dim: int,
+    groups: dict | None = None,
+    use: str = "cells",
+    mesh_path: str | None = None,
+) -> Predicate:
     """Validate a ``where = {...}`` table (see module docstring) for a mesh of dimension ``dim``.
 
     ``groups`` (the mesh file's physical groups) and ``use`` ("cells", "facets", "nodes") check a
@@ -197,8 +213,11 @@ def parse_predicate(data, field_name: str, dim: int, groups: dict | None = None,
 def parse_side(field_name: str, value, dim: int, allow_boundary: bool = True) -> str:
     names = sides_for(dim) + (["boundary"] if allow_boundary else [])
     if not isinstance(value, str) or value not in names:
-        raise fail(field_name, value, f"one of {', '.join(map(repr, names))}"
-                   f" (named sides of the {dim}D bounding box)")
+        raise fail(
+            field_name,
+            value,
+            f"one of {', '.join(map(repr, names))} (named sides of the {dim}D bounding box)",
+        )
     return value
 
 

@@ -59,21 +59,30 @@ from typing import Any
 
 from . import materials as _materials
 from .groups import physical_groups
-from .predicates import (SIDES, Predicate, parse_predicate, parse_side, side_axis, side_predicate,
-                         sides_for)
+from .predicates import SIDES, Predicate, parse_predicate, parse_side, side_axis, side_predicate, sides_for
 from .validate import REQUIRED, SceneError, Table, check_matrix, check_vector, fail
 
-__all__ = ["Scene", "MeshSpec", "MaterialSpec", "RegionSpec", "BCSpec", "Schedule", "LoadSpec",
-           "SolverOptions", "OutputSpec", "CheckpointSpec", "load_scene", "SceneError",
-           "COMPONENTS"]
+__all__ = [
+    "Scene",
+    "MeshSpec",
+    "MaterialSpec",
+    "RegionSpec",
+    "BCSpec",
+    "Schedule",
+    "LoadSpec",
+    "SolverOptions",
+    "OutputSpec",
+    "CheckpointSpec",
+    "load_scene",
+    "SceneError",
+    "COMPONENTS",
+]
 
 COMPONENTS = ("x", "y", "z")
-_CELL_ALIASES = {"tri": "triangle", "quad": "quadrilateral", "tet": "tetrahedron",
-                 "hex": "hexahedron"}
+_CELL_ALIASES = {"tri": "triangle", "quad": "quadrilateral", "tet": "tetrahedron", "hex": "hexahedron"}
 _CELLS = {2: ("triangle", "quadrilateral"), 3: ("tetrahedron", "hexahedron")}
 _DIAGONALS = ("left", "right", "crossed", "left/right", "right/left")
-TOP_LEVEL = ("scene", "mesh", "materials", "regions", "bcs", "load", "solver", "output",
-             "checkpoint")
+TOP_LEVEL = ("scene", "mesh", "materials", "regions", "bcs", "load", "solver", "output", "checkpoint")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -143,7 +152,7 @@ class BCSpec:
     side: str | None = None
     where: Predicate | None = None
     nodes: bool = False
-    values: tuple = ()            # ((component, value), ...)
+    values: tuple = ()  # ((component, value), ...)
     gradient: tuple | None = None
     offset: tuple | None = None
     traction: tuple | None = None
@@ -331,7 +340,9 @@ def _mesh(t: Table, base_dir: str) -> MeshSpec:
         try:
             physical_groups(full)
         except (OSError, ValueError) as e:
-            raise fail(t.field("path"), path, f"a gmsh .msh file whose physical groups can be read ({e})") from None
+            raise fail(
+                t.field("path"), path, f"a gmsh .msh file whose physical groups can be read ({e})"
+            ) from None
         t.done()
         return MeshSpec("file", dim, path=full, xdmf_mesh_name=name, tolerance=tol)
     dim = 2 if kind == "rectangle" else 3
@@ -340,8 +351,11 @@ def _mesh(t: Table, base_dir: str) -> MeshSpec:
     if any(b <= a for a, b in zip(lo, hi)):
         raise fail(t.field("max"), hi, f"componentwise > {t.field('min')} = {lo}")
     cells = t.raw("cells")
-    if (not isinstance(cells, list) or len(cells) != dim
-            or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells)):
+    if (
+        not isinstance(cells, list)
+        or len(cells) != dim
+        or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in cells)
+    ):
         raise fail(t.field("cells"), cells, f"a list of {dim} integers >= 1")
     ct = t.string("cell_type", _CELLS[dim][0], choices=_CELLS[dim], aliases=_CELL_ALIASES)
     diag = t.string("diagonal", "right", choices=_DIAGONALS)
@@ -356,8 +370,7 @@ def _schedule(fieldname: str, v: Any) -> Schedule:
         return Schedule(kind="ramp")
     if v == "constant":
         return Schedule(((0.0, 1.0), (1.0, 1.0)), kind="constant")
-    want = ("'ramp', 'constant' or a list of [load_factor, multiplier] pairs with increasing "
-            "load factors")
+    want = "'ramp', 'constant' or a list of [load_factor, multiplier] pairs with increasing load factors"
     if not isinstance(v, list) or len(v) < 1:
         raise fail(fieldname, v, want)
     pts = []
@@ -384,8 +397,11 @@ def _bc(t: Table, dim: int, index: int, groups: dict | None = None, mesh_path: s
     has_side, has_where = t.has("side"), t.has("where")
     default_side = "boundary" if kind == "affine" else None
     if has_side and has_where:
-        raise fail(t.field("where"), t.data["where"], f"either side or where, not both "
-                   f"({t.field('side')} = {t.data['side']!r} is given)")
+        raise fail(
+            t.field("where"),
+            t.data["where"],
+            f"either side or where, not both ({t.field('side')} = {t.data['side']!r} is given)",
+        )
     side = None
     where = None
     if has_where:
@@ -393,11 +409,12 @@ def _bc(t: Table, dim: int, index: int, groups: dict | None = None, mesh_path: s
         use = "nodes" if kind == "displacement" and t.data.get("nodes") is True else "facets"
         where = parse_predicate(t.raw("where"), t.field("where"), dim, groups, use, mesh_path)
     else:
-        side = t.custom("side", default_side if default_side else None,
-                        lambda f, v: parse_side(f, v, dim))
+        side = t.custom("side", default_side if default_side else None, lambda f, v: parse_side(f, v, dim))
         if side is None:
-            raise SceneError(f"{t.field('side')} is missing: {kind} BCs need `side` (one of "
-                             f"{', '.join(map(repr, sides_for(dim)))}) or `where` (a predicate)")
+            raise SceneError(
+                f"{t.field('side')} is missing: {kind} BCs need `side` (one of "
+                f"{', '.join(map(repr, sides_for(dim)))}) or `where` (a predicate)"
+            )
     schedule = t.custom("schedule", Schedule(), _schedule)
     label = side if side is not None else f"bc{index}"
     nodes = False
@@ -410,8 +427,11 @@ def _bc(t: Table, dim: int, index: int, groups: dict | None = None, mesh_path: s
                 values.append((COMPONENTS.index(c), vt.number(c)))
         vt.done()
         if not values:
-            raise fail(t.field("value"), t.data["value"],
-                       f"at least one of the components {', '.join(COMPONENTS[:dim])}")
+            raise fail(
+                t.field("value"),
+                t.data["value"],
+                f"at least one of the components {', '.join(COMPONENTS[:dim])}",
+            )
         nodes = t.boolean("nodes", False)
         if nodes and where is None:
             raise fail(t.field("nodes"), True, "false unless `where` selects the nodes")
@@ -425,13 +445,18 @@ def _bc(t: Table, dim: int, index: int, groups: dict | None = None, mesh_path: s
             if t.has("component"):
                 ax2 = t.custom("component", None, lambda f, v: _component(f, v, dim))
                 if ax2 != axis:
-                    raise fail(t.field("component"), COMPONENTS[ax2],
-                               f"{COMPONENTS[axis]!r} (the normal of side {side!r}) or nothing")
+                    raise fail(
+                        t.field("component"),
+                        COMPONENTS[ax2],
+                        f"{COMPONENTS[axis]!r} (the normal of side {side!r}) or nothing",
+                    )
         else:
             axis = t.custom("component", None, lambda f, v: _component(f, v, dim))
             if axis is None:
-                raise SceneError(f"{t.field('component')} is missing: a platen given by `where` "
-                                 f"needs its normal component ('x', 'y' or 'z')")
+                raise SceneError(
+                    f"{t.field('component')} is missing: a platen given by `where` "
+                    f"needs its normal component ('x', 'y' or 'z')"
+                )
         values.append((axis, disp))
         tang = t.vector("tangential", None, length=dim - 1)
         if tang is not None and not rough:
@@ -441,16 +466,18 @@ def _bc(t: Table, dim: int, index: int, groups: dict | None = None, mesh_path: s
             for c, v in zip(others, tang or [0.0] * (dim - 1)):
                 values.append((c, v))
     elif kind == "affine":
-        gradient = tuple(tuple(r) for r in t.custom(
-            "gradient", REQUIRED, lambda f, v: check_matrix(f, v, dim, dim)))
+        gradient = tuple(
+            tuple(r) for r in t.custom("gradient", REQUIRED, lambda f, v: check_matrix(f, v, dim, dim))
+        )
         offset = tuple(t.vector("offset", [0.0] * dim, length=dim))
     elif kind == "pressure":
         pressure = t.number("value")
     else:
         traction = tuple(t.vector("value", length=dim))
     t.done()
-    return BCSpec(kind, label, side, where, nodes, tuple(values), gradient, offset, traction,
-                  pressure, schedule)
+    return BCSpec(
+        kind, label, side, where, nodes, tuple(values), gradient, offset, traction, pressure, schedule
+    )
 
 
 def _load(t: Table | None) -> LoadSpec:
@@ -466,8 +493,11 @@ def _load(t: Table | None) -> LoadSpec:
         prev = 0.0
         for k, v in enumerate(f):
             if v == prev:
-                raise fail(t.field("factors"), f, f"consecutive distinct values (entry {k} = {v} "
-                           f"repeats the previous load factor {prev})")
+                raise fail(
+                    t.field("factors"),
+                    f,
+                    f"consecutive distinct values (entry {k} = {v} repeats the previous load factor {prev})",
+                )
             prev = v
         t.done()
         return LoadSpec(tuple(f))
@@ -492,8 +522,7 @@ def _solver(t: Table | None) -> SolverOptions:
     maxit = t.integer("max_iterations", 25, minimum=1, maximum=10_000)
     divf = t.number("divergence_factor", 1e6, minimum=1.0, exclusive_min=True)
     glim = t.integer("growth_limit", 3, minimum=1, maximum=10_000)
-    cut = t.number("cut_factor", 0.5, minimum=0.0, maximum=1.0, exclusive_min=True,
-                   exclusive_max=True)
+    cut = t.number("cut_factor", 0.5, minimum=0.0, maximum=1.0, exclusive_min=True, exclusive_max=True)
     grow = t.number("growth_factor", 2.0, minimum=1.0)
     mininc = t.number("min_load_increment", 1e-6, minimum=0.0, exclusive_min=True)
     noise = t.number("noise_rtol", 0.0, minimum=0.0, maximum=1.0, exclusive_max=True)
@@ -507,8 +536,9 @@ def _solver(t: Table | None) -> SolverOptions:
     dr_steps = t.integer("relaxation_steps", 20, minimum=1, maximum=1_000_000)
     dr_damp = t.string("relaxation_damping", "viscous", choices=("viscous", "kinetic", "local"))
     dr_zeta = t.number("relaxation_zeta", 1.0, minimum=0.0, exclusive_min=True, maximum=10.0)
-    dr_alpha = t.number("relaxation_alpha", 0.7, minimum=0.0, maximum=1.0, exclusive_min=True,
-                        exclusive_max=True)
+    dr_alpha = t.number(
+        "relaxation_alpha", 0.7, minimum=0.0, maximum=1.0, exclusive_min=True, exclusive_max=True
+    )
     dr_beta = t.number("relaxation_mass_safety", None, minimum=1.0, exclusive_min=True, maximum=100.0)
     dr_rtol = t.number("relaxation_rtol", 0.05, minimum=0.0, maximum=1.0)
     dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
@@ -522,18 +552,44 @@ def _solver(t: Table | None) -> SolverOptions:
             popt[k.lstrip("-")] = v
         pt.done()
     t.done()
-    return SolverOptions(degree, qd, tangent, atol, rtol, maxit, divf, glim, cut, grow, mininc,
-                         popt, noise, stag, ls, lsmax, trust, method, dr_steps, dr_damp, dr_zeta,
-                         dr_alpha, dr_beta, dr_rtol, dr_extra)
+    return SolverOptions(
+        degree,
+        qd,
+        tangent,
+        atol,
+        rtol,
+        maxit,
+        divf,
+        glim,
+        cut,
+        grow,
+        mininc,
+        popt,
+        noise,
+        stag,
+        ls,
+        lsmax,
+        trust,
+        method,
+        dr_steps,
+        dr_damp,
+        dr_zeta,
+        dr_alpha,
+        dr_beta,
+        dr_rtol,
+        dr_extra,
+    )
 
 
-def _output(t: Table | None, name: str, dim: int, bcs: tuple, groups: dict | None = None,
-            mesh_path: str | None = None) -> OutputSpec:
+def _output(
+    t: Table | None, name: str, dim: int, bcs: tuple, groups: dict | None = None, mesh_path: str | None = None
+) -> OutputSpec:
     t = t if t is not None else Table({}, "output")
     d = t.string("dir", f"results/{name}")
     if not d.strip():
-        raise fail(t.field("dir"), d, "a folder path such as \"results/run1\" (relative to the working "
-                   "directory)")
+        raise fail(
+            t.field("dir"), d, 'a folder path such as "results/run1" (relative to the working directory)'
+        )
     fields_ = t.boolean("fields", True)
     every = t.integer("fields_every", 1, minimum=1)
     dirichlet_sides = []
@@ -549,12 +605,16 @@ def _output(t: Table | None, name: str, dim: int, bcs: tuple, groups: dict | Non
         out = []
         for k, s in enumerate(v):
             if isinstance(s, str) and s in facet_groups:
-                out.append(s)   # a physical group of facets (a footing, a wall)
+                out.append(s)  # a physical group of facets (a footing, a wall)
                 continue
             if facet_groups and s not in sides_for(dim):
-                raise fail(f"{f}[{k}]", s, f"one of {', '.join(map(repr, sides_for(dim)))} (named sides of the "
-                           f"{dim}D bounding box) or of the facet groups {', '.join(map(repr, facet_groups))} "
-                           f"of mesh.path = {mesh_path!r}")
+                raise fail(
+                    f"{f}[{k}]",
+                    s,
+                    f"one of {', '.join(map(repr, sides_for(dim)))} (named sides of the "
+                    f"{dim}D bounding box) or of the facet groups {', '.join(map(repr, facet_groups))} "
+                    f"of mesh.path = {mesh_path!r}",
+                )
             out.append(parse_side(f"{f}[{k}]", s, dim, allow_boundary=False))
         if len(set(out)) != len(out):
             raise fail(f, v, "distinct side names")
@@ -574,21 +634,42 @@ def _output(t: Table | None, name: str, dim: int, bcs: tuple, groups: dict | Non
             raise fail(t.field(key), v, f"one of the CSV columns {', '.join(columns)}")
     if (px is None) != (py is None):
         missing = "plot_y" if py is None else "plot_x"
-        raise SceneError(f"{t.field(missing)} is missing: give both plot_x and plot_y, or neither (the "
-                         "axial strain against the platen force)")
+        raise SceneError(
+            f"{t.field(missing)} is missing: give both plot_x and plot_y, or neither (the "
+            "axial strain against the platen force)"
+        )
     side = None
     if px is None and reactions:
         platens = [b.side for b in bcs if b.kind == "platen" and b.side in reactions and b.values[0][1] != 0]
         side = platens[0] if platens else reactions[0]
         if side in facet_groups:
             # a group (a footing): its displacement and force along the platen's component, as they are
-            comp = next((COMPONENTS[b.values[0][0]] for b in bcs if b.kind == "platen" and b.where is not None
-                         and b.where.kind == "group" and b.where.params["name"] == side), COMPONENTS[dim - 1])
+            comp = next(
+                (
+                    COMPONENTS[b.values[0][0]]
+                    for b in bcs
+                    if b.kind == "platen"
+                    and b.where is not None
+                    and b.where.kind == "group"
+                    and b.where.params["name"] == side
+                ),
+                COMPONENTS[dim - 1],
+            )
             px, py, side = f"u_{side}_{comp}", f"F_{side}_{comp}", None
     log_steps = t.boolean("log_steps", True)
     t.done()
-    return OutputSpec(d, fields_, every, reactions, csv, plot and bool(reactions), px, py,
-                      plot_side=side, log_steps=log_steps)
+    return OutputSpec(
+        d,
+        fields_,
+        every,
+        reactions,
+        csv,
+        plot and bool(reactions),
+        px,
+        py,
+        plot_side=side,
+        log_steps=log_steps,
+    )
 
 
 def _checkpoint(t: Table | None) -> CheckpointSpec:
@@ -604,8 +685,15 @@ def _checkpoint(t: Table | None) -> CheckpointSpec:
 
 
 #: preset knobs (rve.presets) that are parameters of the ``dem`` material-point model
-DEM_PRESET_KNOBS = ("n_grains", "cells_across", "dt_safety", "steps_per_increment", "relax",
-                    "unbalanced_tol", "tangent")
+DEM_PRESET_KNOBS = (
+    "n_grains",
+    "cells_across",
+    "dt_safety",
+    "steps_per_increment",
+    "relax",
+    "unbalanced_tol",
+    "tangent",
+)
 
 
 def expand_presets(data: dict, preset: str | None = None) -> dict:
@@ -658,8 +746,9 @@ def expand_presets(data: dict, preset: str | None = None) -> dict:
     return out
 
 
-def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
-               preset: str | None = None) -> Scene:
+def load_scene(
+    source: str | os.PathLike | dict, base_dir: str | None = None, preset: str | None = None
+) -> Scene:
     """Read and validate a scene from a TOML path or a dict (same structure).
 
     Relative mesh paths are resolved against ``base_dir`` (default: the TOML file's folder, or
@@ -676,8 +765,10 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
         except tomllib.TOMLDecodeError as e:
             raise SceneError(f"scene file {str(p)!r} is not valid TOML: {e}") from None
         except UnicodeDecodeError:
-            raise SceneError(f"scene file {str(p)!r} is not a text file (binary data at some byte); "
-                             "allowed: a TOML text file (see scenes/*.toml)") from None
+            raise SceneError(
+                f"scene file {str(p)!r} is not a text file (binary data at some byte); "
+                "allowed: a TOML text file (see scenes/*.toml)"
+            ) from None
         except OSError as e:
             raise SceneError(f"scene file {str(p)!r} cannot be read ({e.strerror})") from None
         base = base_dir or str(p.resolve().parent)
@@ -731,35 +822,43 @@ def load_scene(source: str | os.PathLike | dict, base_dir: str | None = None,
             if any(r.name == rname for r in regions):
                 raise fail(rt.field("name"), rname, "a region name not used before")
             mat = rt.string("material", choices=tuple(materials))
-            where = parse_predicate(rt.raw("where", {"type": "all"}), rt.field("where"), dim, groups, "cells",
-                                    mesh_spec.path)
+            where = parse_predicate(
+                rt.raw("where", {"type": "all"}), rt.field("where"), dim, groups, "cells", mesh_spec.path
+            )
             rt.done()
             regions.append(RegionSpec(rname, mat, where))
     else:
         if len(materials) != 1:
-            raise SceneError(f"regions is missing: with {len(materials)} materials "
-                             f"({', '.join(materials)}) [[regions]] must say which goes where")
+            raise SceneError(
+                f"regions is missing: with {len(materials)} materials "
+                f"({', '.join(materials)}) [[regions]] must say which goes where"
+            )
         regions.append(RegionSpec("all", next(iter(materials)), Predicate("all")))
 
     bcs = tuple(_bc(bt, dim, k, groups, mesh_spec.path) for k, bt in enumerate(top.list_of_tables("bcs", [])))
     if not any(b.is_dirichlet for b in bcs):
-        raise fail("bcs", [b.kind for b in bcs], "at least one displacement, platen or affine BC"
-                   " (a pure traction problem has rigid-body modes)")
+        raise fail(
+            "bcs",
+            [b.kind for b in bcs],
+            "at least one displacement, platen or affine BC (a pure traction problem has rigid-body modes)",
+        )
     load = _load(top.table("load", None))
     solver = _solver(top.table("solver", None))
     output = _output(top.table("output", None), name, dim, bcs, groups, mesh_spec.path)
     ckpt = _checkpoint(top.table("checkpoint", None))
     top.done()
-    return Scene(name, desc, mesh_spec, materials, tuple(regions), bcs, load, solver, output,
-                 ckpt, base, long_run)
+    return Scene(
+        name, desc, mesh_spec, materials, tuple(regions), bcs, load, solver, output, ckpt, base, long_run
+    )
 
 
 def scene_summary(scene: Scene) -> str:
     """One line per section, for logs."""
     m = scene.mesh
-    mesh = (f"{m.kind} {m.cells} {m.cell_type}" if m.kind != "file" else f"file {m.path}")
-    return (f"scene {scene.name!r}: {scene.dim}D, mesh {mesh}; regions "
-            f"{', '.join(f'{r.name}={r.material}' for r in scene.regions)}; "
-            f"{len(scene.bcs)} BCs; {len(scene.load.factors)} load steps; "
-            f"tangent {scene.solver.tangent}")
-
+    mesh = f"{m.kind} {m.cells} {m.cell_type}" if m.kind != "file" else f"file {m.path}"
+    return (
+        f"scene {scene.name!r}: {scene.dim}D, mesh {mesh}; regions "
+        f"{', '.join(f'{r.name}={r.material}' for r in scene.regions)}; "
+        f"{len(scene.bcs)} BCs; {len(scene.load.factors)} load steps; "
+        f"tangent {scene.solver.tangent}"
+    )

@@ -53,23 +53,48 @@ from .io.collective import on_rank0
 from .io.state import checkpoint_dir, load_run_checkpoint, save_run_checkpoint
 from .scene import Scene, SolverOptions, load_scene, scene_summary
 
-__all__ = ["FE2Solver", "RunResult", "ConvergenceError", "run_scene", "strain_voigt",
-           "default_quadrature_degree", "SolverOptions"]
+__all__ = [
+    "FE2Solver",
+    "RunResult",
+    "ConvergenceError",
+    "run_scene",
+    "strain_voigt",
+    "default_quadrature_degree",
+    "SolverOptions",
+]
 
 log = logging.getLogger("femdem.solver")
 
 # what FE2Solver forwards to its problem (read-only; the names the tests, examples and benchmarks use)
-_PROBLEM_ATTRS = ("msh", "dim", "nv", "nqp", "n_cells", "V", "Qs", "Qt", "u", "u_c", "sig", "C",
-                  "q_blocks", "regions", "cell_centroids", "qp_coords", "qp_weights", "boundary",
-                  "geo", "R", "t_setup")
+_PROBLEM_ATTRS = (
+    "msh",
+    "dim",
+    "nv",
+    "nqp",
+    "n_cells",
+    "V",
+    "Qs",
+    "Qt",
+    "u",
+    "u_c",
+    "sig",
+    "C",
+    "q_blocks",
+    "regions",
+    "cell_centroids",
+    "qp_coords",
+    "qp_weights",
+    "boundary",
+    "geo",
+    "R",
+    "t_setup",
+)
 
 
 class ConvergenceError(RuntimeError):
     """A load step could not be completed even with the smallest allowed increment (every rank)."""
 
     collective = True
-
-
 
 
 @dataclass
@@ -123,18 +148,27 @@ class FE2Solver:
         for p in self.probes:
             for c in p.components:
                 self.columns += [f"u_{p.side}_{c}", f"F_{p.side}_{c}"]
-        self.columns += ["substeps", "iterations", "backtracks", "trust_cuts", "noise_substeps",
-                         "residual_ratio", "t_material", "t_fe", "imbalance"]
+        self.columns += [
+            "substeps",
+            "iterations",
+            "backtracks",
+            "trust_cuts",
+            "noise_substeps",
+            "residual_ratio",
+            "t_material",
+            "t_fe",
+            "imbalance",
+        ]
 
         # -- load-stepping state ------------------------------------------------------------------
-        self.lam = 0.0            # committed load factor
-        self.step = 0             # completed load steps
-        self.sub = None           # current load-increment magnitude (None: the step's nominal)
-        self.backtracks = 0       # line-search halvings so far (this run)
-        self.trust_cuts = 0       # corrections shortened by max_strain_correction (this run)
+        self.lam = 0.0  # committed load factor
+        self.step = 0  # completed load steps
+        self.sub = None  # current load-increment magnitude (None: the step's nominal)
+        self.backtracks = 0  # line-search halvings so far (this run)
+        self.trust_cuts = 0  # corrections shortened by max_strain_correction (this run)
         self.history: list[dict] = []
         self._initialized = False
-        self.relaxation = None    # the dynamic-relaxation driver (solver.method)
+        self.relaxation = None  # the dynamic-relaxation driver (solver.method)
         if self.opts.method == "dynamic_relaxation":
             from .relaxation import DynamicRelaxation
 
@@ -188,24 +222,39 @@ class FE2Solver:
             timers["material"] += time.perf_counter() - tm
             new_sub, give_up = newton.after_attempt(sub, False, o)
             if self.comm.rank == 0:
-                log.info("step %d: increment %.3g -> %.3g failed (%s); cutting to %.3g",
-                         self.step + 1, self.lam, lam_new, att.reason, new_sub)
+                log.info(
+                    "step %d: increment %.3g -> %.3g failed (%s); cutting to %.3g",
+                    self.step + 1,
+                    self.lam,
+                    lam_new,
+                    att.reason,
+                    new_sub,
+                )
             if give_up:
                 ck = self._failure_checkpoint()
-                lines = "\n".join(f"  {a:.6g} -> {b:.6g}: {why}; residuals {_short(rr)}"
-                                  for a, b, why, rr in failures[-3:])
+                lines = "\n".join(
+                    f"  {a:.6g} -> {b:.6g}: {why}; residuals {_short(rr)}" for a, b, why, rr in failures[-3:]
+                )
                 raise ConvergenceError(
                     f"load step {self.step + 1} (load factor {self.lam:.6g} -> {lam_target:.6g}) "
                     f"did not converge: the increment would drop to {new_sub:.3g} < "
                     f"solver.min_load_increment = {o.min_load_increment:g}; committed state (load factor "
                     f"{self.lam:.6g}) saved to {ck}: change the solver knobs (past a peak: solver.method = "
-                    f"\"dynamic_relaxation\") and run again with --restart (restart=True) to continue. "
-                    f"Last attempts:\n{lines}")
+                    f'"dynamic_relaxation") and run again with --restart (restart=True) to continue. '
+                    f"Last attempts:\n{lines}"
+                )
             sub = new_sub
             self.sub = sub
-        return {"substeps": substeps, "iterations": iterations, "residuals": residuals,
-                "cuts": len(failures), "noise_substeps": noisy, "residual_ratio": worst,
-                "backtracks": self.backtracks - back0, "trust_cuts": self.trust_cuts - trust0}
+        return {
+            "substeps": substeps,
+            "iterations": iterations,
+            "residuals": residuals,
+            "cuts": len(failures),
+            "noise_substeps": noisy,
+            "residual_ratio": worst,
+            "backtracks": self.backtracks - back0,
+            "trust_cuts": self.trust_cuts - trust0,
+        }
 
     def _relaxation_step(self, lam_target: float, timers: dict) -> dict:
         """One load step by dynamic relaxation (femdem.relaxation); every macro step commits."""
@@ -222,7 +271,8 @@ class FE2Solver:
             f"(macro step {stats['substeps']}): non-finite stress or tangent from the material model"
             f"{' of region(s) ' + stats['who'] if stats['who'] else ' (on another rank)'}; committed "
             f"state saved to {ck}; use more load steps or a larger solver.relaxation_steps (a smaller "
-            f"increment per macro step) and run again with --restart")
+            f"increment per macro step) and run again with --restart"
+        )
 
     # ---------------------------------------------------------------------------------------
     # measurements and outputs
@@ -237,14 +287,21 @@ class FE2Solver:
         tmat = self.comm.allgather(timers["material"])
         tfe = self.comm.allreduce(timers["fe"], op=MPI.MAX)
         mean = sum(tmat) / len(tmat)
-        row.update({"substeps": stats.get("substeps", 0), "iterations": stats.get("iterations", 0),
-                    "cuts": stats.get("cuts", 0), "residuals": stats.get("residuals", []),
-                    "noise_substeps": stats.get("noise_substeps", 0),
-                    "backtracks": stats.get("backtracks", 0),
-                    "trust_cuts": stats.get("trust_cuts", 0),
-                    "residual_ratio": stats.get("residual_ratio", 0.0),
-                    "t_material": max(tmat), "t_fe": tfe,
-                    "imbalance": (max(tmat) / mean) if mean > 0 else 1.0})
+        row.update(
+            {
+                "substeps": stats.get("substeps", 0),
+                "iterations": stats.get("iterations", 0),
+                "cuts": stats.get("cuts", 0),
+                "residuals": stats.get("residuals", []),
+                "noise_substeps": stats.get("noise_substeps", 0),
+                "backtracks": stats.get("backtracks", 0),
+                "trust_cuts": stats.get("trust_cuts", 0),
+                "residual_ratio": stats.get("residual_ratio", 0.0),
+                "t_material": max(tmat),
+                "t_fe": tfe,
+                "imbalance": (max(tmat) / mean) if mean > 0 else 1.0,
+            }
+        )
         return row
 
     # ---------------------------------------------------------------------------------------
@@ -289,9 +346,10 @@ class FE2Solver:
             self.problem.initial_state()
             self._initialized = True
         else:
-            restarted = self.step > 0   # a solver that loaded a checkpoint itself
+            restarted = self.step > 0  # a solver that loaded a checkpoint itself
         if self.opts.tangent == "initial":
             self.problem.assemble_initial_tangent()
+
         def prepare():
             from .io.fields import remove_temporaries
 
@@ -299,7 +357,7 @@ class FE2Solver:
             remove_temporaries(out.dir)
 
         on_rank0(self.comm, prepare, out.dir, "the output folder")
-        summary = self.summary()   # collective counts
+        summary = self.summary()  # collective counts
         if rank0:
             log.info("%s", summary)
         self.comm.barrier()
@@ -310,7 +368,7 @@ class FE2Solver:
             writer = FieldWriter(out.dir, self.problem.u, keep_until=self.step if restarted else None)
         csv_path = os.path.join(out.dir, "reactions.csv") if out.csv else None
 
-        if not self.history:       # the initial state as step 0
+        if not self.history:  # the initial state as step 0
             self.problem.residual_at(self.lam)
             self.history.append(self._record({}, {"material": 0.0, "fe": 0.0}))
         if writer is not None and not restarted:
@@ -331,8 +389,7 @@ class FE2Solver:
                 row = self._record(stats, timers)
                 row["t_wall"] = self.comm.allreduce(time.perf_counter() - tw, op=MPI.MAX)
                 self.history.append(row)
-                if writer is not None and (self.step % out.fields_every == 0
-                                           or self.step == n_steps):
+                if writer is not None and (self.step % out.fields_every == 0 or self.step == n_steps):
                     self._write_fields(writer)
                 if csv_path:
                     self._write_csv(csv_path)
@@ -340,19 +397,23 @@ class FE2Solver:
                     self.save_checkpoint()
                 if rank0:
                     res = stats.get("residuals") or [[0.0]]
-                    line = (f"step {self.step}/{n_steps} lambda={self.lam:.4g} substeps="
-                            f"{row['substeps']} cuts={row['cuts']} its={row['iterations']} "
-                            f"|R|={res[-1][-1]:.3e} |R|/F_ref={row['residual_ratio']:.2e} "
-                            f"t={row['t_wall']:.3g}s t_material={row['t_material']:.3g}s "
-                            f"t_fe={row['t_fe']:.3g}s imbalance={row['imbalance']:.2f}")
+                    line = (
+                        f"step {self.step}/{n_steps} lambda={self.lam:.4g} substeps="
+                        f"{row['substeps']} cuts={row['cuts']} its={row['iterations']} "
+                        f"|R|={res[-1][-1]:.3e} |R|/F_ref={row['residual_ratio']:.2e} "
+                        f"t={row['t_wall']:.3g}s t_material={row['t_material']:.3g}s "
+                        f"t_fe={row['t_fe']:.3g}s imbalance={row['imbalance']:.2f}"
+                    )
                     if bar is not None:
                         bar.update(1)
-                        bar.set_postfix_str(f"its={row['iterations']} "
-                                            f"mat={row['t_material']:.2g}s "
-                                            f"fe={row['t_fe']:.2g}s imb={row['imbalance']:.2f}")
+                        bar.set_postfix_str(
+                            f"its={row['iterations']} "
+                            f"mat={row['t_material']:.2g}s "
+                            f"fe={row['t_fe']:.2g}s imb={row['imbalance']:.2f}"
+                        )
                         if out.log_steps:
                             bar.write(line)
-                    else:   # no bar (batch job): always one line per step
+                    else:  # no bar (batch job): always one line per step
                         log.info("%s", line)
         finally:
             if bar is not None:
@@ -366,9 +427,16 @@ class FE2Solver:
             plot_path = os.path.join(out.dir, "reactions.png")
             on_rank0(self.comm, lambda: self._plot(plot_path), plot_path, "the reaction plot")
         self.comm.barrier()
-        return RunResult(sc.name, self.history, self.columns, out.dir, csv_path, plot_path,
-                         writer.path if writer is not None else None,
-                         self.checkpoint_dir if sc.checkpoint.every else None)
+        return RunResult(
+            sc.name,
+            self.history,
+            self.columns,
+            out.dir,
+            csv_path,
+            plot_path,
+            writer.path if writer is not None else None,
+            self.checkpoint_dir if sc.checkpoint.every else None,
+        )
 
     def summary(self) -> str:
         """The start-up log line: mesh, material points, RVEs and grains, load steps (collective
@@ -381,8 +449,10 @@ class FE2Solver:
             mat = sc.materials[r.material]
             if mat.model == "dem":
                 p = mat.params
-                parts.append(f"region {r.name}: {n} RVEs of {p['n_grains']} {p['grains']} grains, "
-                             f"{p['steps_per_increment']} DEM steps per increment, tangent {p['tangent']}")
+                parts.append(
+                    f"region {r.name}: {n} RVEs of {p['n_grains']} {p['grains']} grains, "
+                    f"{p['steps_per_increment']} DEM steps per increment, tangent {p['tangent']}"
+                )
             else:
                 parts.append(f"region {r.name}: {n} points, {mat.model}")
         return "; ".join(parts)
@@ -403,10 +473,20 @@ class FE2Solver:
             ax = side_axis(out.plot_side)
             ext = self.geo.hi - self.geo.lo
             others = [ext[k] for k in range(self.dim) if k != ax]
-            conf = [b.pressure for b in sc.bcs if b.kind == "pressure" and b.schedule.kind == "constant"
-                    and b.side is not None and side_axis(b.side) != ax]
-            kw = dict(side=out.plot_side, length=float(ext[ax]), width=float(np.prod(others)),
-                      confining=conf[0] if conf and len(set(conf)) == 1 else None)
+            conf = [
+                b.pressure
+                for b in sc.bcs
+                if b.kind == "pressure"
+                and b.schedule.kind == "constant"
+                and b.side is not None
+                and side_axis(b.side) != ax
+            ]
+            kw = dict(
+                side=out.plot_side,
+                length=float(ext[ax]),
+                width=float(np.prod(others)),
+                confining=conf[0] if conf and len(set(conf)) == 1 else None,
+            )
         plot_reactions(path, self.history, out.plot_x, out.plot_y, sc.name, dim=self.dim, **kw)
 
     def _write_fields(self, writer):
@@ -419,8 +499,13 @@ def _short(res: list) -> str:
     return ", ".join(vals if len(vals) <= 8 else vals[:3] + ["..."] + vals[-4:])
 
 
-def run_scene(scene: str | os.PathLike | dict | Scene, restart: bool = False,
-              progress: bool = True, comm=None, preset: str | None = None) -> RunResult:
+def run_scene(
+    scene: str | os.PathLike | dict | Scene,
+    restart: bool = False,
+    progress: bool = True,
+    comm=None,
+    preset: str | None = None,
+) -> RunResult:
     """Validate ``scene`` (TOML path, dict or :class:`Scene`), solve it, return the history.
 
     Collective over ``comm`` (default ``MPI.COMM_WORLD``), so it runs unchanged under

@@ -21,5 +21,15 @@ from rve.util.validation import (
     show,
 )
 
-__all__ = ["SceneError", "Table", "REQUIRED", "MISSING", "check_vector", "check_matrix", "fail", "missing",
-           "is_number", "show"]
+__all__ = [
+    "SceneError",
+    "Table",
+    "REQUIRED",
+    "MISSING",
+    "check_vector",
+    "check_matrix",
+    "fail",
+    "missing",
+    "is_number",
+    "show",
+]

@@ -25,8 +25,9 @@ def serial_twin(kernel, name: str, **calls):
         if missing:
             raise NameError(f"serial_twin({name!r}): {missing} are not globals of {f.__qualname__}")
         env = {**env, **calls}
-    g = types.FunctionType(f.__code__.replace(co_name=name, co_qualname=name), env, name,
-                           f.__defaults__, f.__closure__)
+    g = types.FunctionType(
+        f.__code__.replace(co_name=name, co_qualname=name), env, name, f.__defaults__, f.__closure__
+    )
     g.__qualname__ = name
     g.__module__ = f.__module__
     g.__doc__ = f.__doc__

@@ -21,9 +21,18 @@ import numpy as np
 
 from .engine import PeriodicCell, Simulation, Wall
 from .engine.servo import Servo
+from .homogenize import (
+    VOIGT,
+    contact_tangent,
+    invariants,
+    n_voigt,
+    strain_to_tensor,
+    stress_asymmetry,
+    tangent_from_sum,
+    tensor_to_strain_voigt,
+    tensor_to_stress_voigt,
+)
 from .util.files import atomic_write
-from .homogenize import (VOIGT, contact_tangent, invariants, n_voigt, strain_to_tensor,
-                         stress_asymmetry, tangent_from_sum, tensor_to_stress_voigt, tensor_to_strain_voigt)
 
 TANGENTS = ("contact", "contact_all", "perturbation")
 
@@ -89,8 +98,9 @@ class CellKnobs:
         if self.max_servo_strain_rate is not None and not self.max_servo_strain_rate > 0:
             raise ValueError(f"max_servo_strain_rate: {self.max_servo_strain_rate}; allowed: > 0 or None")
         if not (0 < self.max_servo_strain < 0.5):
-            raise ValueError(f"max_servo_strain: {self.max_servo_strain}; allowed: 0 < value < 0.5 (strain per servo "
-                             "time)")
+            raise ValueError(
+                f"max_servo_strain: {self.max_servo_strain}; allowed: 0 < value < 0.5 (strain per servo time)"
+            )
         if not self.unbalanced_tol > 0:
             raise ValueError(f"unbalanced_tol: {self.unbalanced_tol}; allowed: > 0")
         if not self.perturbation > 0:
@@ -142,8 +152,10 @@ class Cell:
         if mode == "periodic" and not all(sim.cell.periodic):
             raise ValueError("cell mode 'periodic': the simulation's cell is not periodic on every axis")
         if mode == "box" and len(sim.walls) != 2 * self.dim:
-            raise ValueError(f"cell mode 'box': needs {2 * self.dim} walls (-x, +x, -y, +y(, -z, +z)), "
-                             f"found {len(sim.walls)}")
+            raise ValueError(
+                f"cell mode 'box': needs {2 * self.dim} walls (-x, +x, -y, +y(, -z, +z)), "
+                f"found {len(sim.walls)}"
+            )
         self.strain = np.zeros(self.nv)  # accumulated macroscopic strain (engineering shear)
         self._committed = None
         self._in_trial = False  # a trial() since the last commit() / rollback()
@@ -195,7 +207,10 @@ class Cell:
         for a in range(self.dim):
             length = abs((self.sim.walls[2 * a + 1].point - self.sim.walls[2 * a].point)[a])
             area = V / length
-            push = 0.5 * (-(wf[2 * a] @ self.sim.walls[2 * a].normal) - (wf[2 * a + 1] @ self.sim.walls[2 * a + 1].normal))
+            push = 0.5 * (
+                -(wf[2 * a] @ self.sim.walls[2 * a].normal)
+                - (wf[2 * a + 1] @ self.sim.walls[2 * a + 1].normal)
+            )
             out[a] = -push / area
         return out
 
@@ -244,7 +259,11 @@ class Cell:
         """Largest |servo strain rate| (1/s): ``max_servo_strain_rate``, or ``max_servo_strain``
         per servo time."""
         k = self.knobs
-        return k.max_servo_strain_rate if k.max_servo_strain_rate is not None else k.max_servo_strain / self.servo_time()
+        return (
+            k.max_servo_strain_rate
+            if k.max_servo_strain_rate is not None
+            else k.max_servo_strain / self.servo_time()
+        )
 
     def _target(self, stress_target):
         """(mask, target) of a Voigt stress target with NaN where strain-controlled."""
@@ -253,7 +272,9 @@ class Cell:
             return np.zeros(nv, bool), np.zeros(nv)
         t = np.asarray(stress_target, dtype=np.float64)
         if t.shape != (nv,):
-            raise ValueError(f"stress_target: shape {t.shape}; allowed: ({nv},) with NaN where strain-controlled")
+            raise ValueError(
+                f"stress_target: shape {t.shape}; allowed: ({nv},) with NaN where strain-controlled"
+            )
         mask = np.isfinite(t)
         return mask, np.where(mask, t, 0.0)
 
@@ -284,9 +305,21 @@ class Cell:
         model itself); the steps it leaves to Python are taken by _servo_step."""
         M = np.zeros(self.nv)
         ff = np.zeros(self.nv)
-        sv = Servo(mask, target, ff, M, float(self.knobs.servo_gain), float(tau), float(cap),
-                   np.ascontiguousarray(L0, dtype=np.float64), self.strain, self._modulus_floor(),
-                   np.ascontiguousarray(rate_e, dtype=np.float64), 0, SERVO_MODEL_EVERY)
+        sv = Servo(
+            mask,
+            target,
+            ff,
+            M,
+            float(self.knobs.servo_gain),
+            float(tau),
+            float(cap),
+            np.ascontiguousarray(L0, dtype=np.float64),
+            self.strain,
+            self._modulus_floor(),
+            np.ascontiguousarray(rate_e, dtype=np.float64),
+            0,
+            SERVO_MODEL_EVERY,
+        )
         s = 0
         while s < n:
             self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
@@ -317,7 +350,9 @@ class Cell:
         scale = max(float(np.max(np.abs(target[mask]))), abs(float(np.mean(sig[: self.dim]))), 1e-300)
         return float(np.max(np.abs(sig[mask] - target[mask]))) / scale
 
-    def deform(self, strain_increment=None, stress_target=None, steps=None, tangent=None, spin=None) -> Response:
+    def deform(
+        self, strain_increment=None, stress_target=None, steps=None, tangent=None, spin=None
+    ) -> Response:
         """Apply a strain increment (Voigt) with optional stress-controlled components.
 
         stress_target: None or an array (nv,) with NaN for strain-controlled components and the
@@ -331,7 +366,11 @@ class Cell:
         response at the end.
         """
         dim, nv = self.dim, self.nv
-        de = np.zeros(nv) if strain_increment is None else np.asarray(strain_increment, dtype=np.float64).copy()
+        de = (
+            np.zeros(nv)
+            if strain_increment is None
+            else np.asarray(strain_increment, dtype=np.float64).copy()
+        )
         if de.shape != (nv,):
             raise ValueError(f"strain_increment: shape {de.shape}; allowed: ({nv},) Voigt")
         if not np.all(np.isfinite(de)):
@@ -340,7 +379,9 @@ class Cell:
         de[mask] = 0.0
         W = self._spin_tensor(spin)
         if self.mode == "box" and (np.any(de[dim:] != 0) or np.any(W != 0)):
-            raise ValueError("cell mode 'box': shear strain increments and spin must be 0 (walls are axis-aligned)")
+            raise ValueError(
+                "cell mode 'box': shear strain increments and spin must be 0 (walls are axis-aligned)"
+            )
         n = int(steps) if steps is not None else self._n_steps(de)
         dt = self.sim.dt
         rate_e = de / (n * dt)
@@ -369,8 +410,12 @@ class Cell:
             sim = self.sim
             dmean = 2.0 * float(np.mean(sim.radius))
             rho = float(np.mean(sim.state.density))
-            need = (float(np.max(np.abs(strain_increment))) * dmean * np.sqrt(rho / pressure)
-                    / (max_inertial_number * sim.dt))
+            need = (
+                float(np.max(np.abs(strain_increment)))
+                * dmean
+                * np.sqrt(rho / pressure)
+                / (max_inertial_number * sim.dt)
+            )
             n = max(n, int(np.ceil(need)))
         return n
 
@@ -388,7 +433,9 @@ class Cell:
         if self._in_trial:
             self.rollback()
         self._in_trial = True
-        r = self.deform(strain_increment, steps=self.steps_for(strain_increment, pressure, max_inertial_number))
+        r = self.deform(
+            strain_increment, steps=self.steps_for(strain_increment, pressure, max_inertial_number)
+        )
         if r.tangent is None:  # perturbation tangent from the committed state
             snap = self.snapshot()
             self.restore(self._committed)
@@ -437,11 +484,13 @@ class Cell:
         F = np.eye(self.dim) + self.sim.dt * L  # the cell's deformation over one step
         stretch = float(np.linalg.eigvalsh(0.5 * (F + F.T))[0]) if np.all(np.isfinite(F)) else float("nan")
         if not stretch > 0:  # some direction reversed: det(h) <= 0, or h flipped through 0
-            raise ValueError(f"velocity gradient: one step would turn the periodic cell inside out "
-                             f"(det(I + L dt) = {np.linalg.det(F):.4g}, smallest stretch {stretch:.4g} <= 0, "
-                             f"|L| dt = {np.abs(L).max() * self.sim.dt:.3g}); allowed: a strain per step well "
-                             "below 1 (more steps per strain_increment, or a lower max_servo_strain_rate / "
-                             "max_servo_strain)")
+            raise ValueError(
+                f"velocity gradient: one step would turn the periodic cell inside out "
+                f"(det(I + L dt) = {np.linalg.det(F):.4g}, smallest stretch {stretch:.4g} <= 0, "
+                f"|L| dt = {np.abs(L).max() * self.sim.dt:.3g}); allowed: a strain per step well "
+                "below 1 (more steps per strain_increment, or a lower max_servo_strain_rate / "
+                "max_servo_strain)"
+            )
 
     def unbalanced(self) -> float:
         """The larger of the unbalanced-force and unbalanced-torque ratios: how far from
@@ -481,7 +530,11 @@ class Cell:
         if kind == "contact":
             D = contact_tangent(c.branch, c.normal, c.kn, c.kt, V)
         elif kind == "contact_all":
-            ratio = np.where(c.kn > 0, 1.0, 0.0) * (sim.state.kt[c.i] + sim.state.kt[c.j]) / (sim.state.kn[c.i] + sim.state.kn[c.j])
+            ratio = (
+                np.where(c.kn > 0, 1.0, 0.0)
+                * (sim.state.kt[c.i] + sim.state.kt[c.j])
+                / (sim.state.kn[c.i] + sim.state.kn[c.j])
+            )
             D = contact_tangent(c.branch, c.normal, c.kn, c.kn * ratio, V)
         else:
             D = None  # computed by perturbation_tangent() from the committed state
@@ -493,24 +546,41 @@ class Cell:
         rate = float(np.linalg.norm(sim.cell.L)) if self.mode == "periodic" else 0.0
         dmean = 2.0 * float(np.mean(sim.radius))
         rho = float(np.mean(st.density))
-        inertial = rate * dmean * math.sqrt(rho / inv["p"]) if inv["p"] > 0 else float("inf") if rate > 0 else 0.0
+        inertial = (
+            rate * dmean * math.sqrt(rho / inv["p"]) if inv["p"] > 0 else float("inf") if rate > 0 else 0.0
+        )
         free = np.all(st.dof_free[:, : self.dim], axis=1)
         # coordination: contacts per grain (each contact counted for both grains)
         ncont = c.n
         z = 2.0 * ncont / max(int(free.sum()), 1)
         nodes = c.n_nodes.sum()
         diag = {
-            "p": inv["p"], "q": inv["q"], "friction_angle": inv["friction_angle"],
-            "void_ratio": self.void_ratio(), "coordination": z, "n_contacts": ncont,
+            "p": inv["p"],
+            "q": inv["q"],
+            "friction_angle": inv["friction_angle"],
+            "void_ratio": self.void_ratio(),
+            "coordination": z,
+            "n_contacts": ncont,
             "sliding_fraction": float(c.n_sliding.sum() / nodes) if nodes else 0.0,
         }
-        ind = {"inertial_number": inertial,
-               "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
-               "unbalanced_force": sim.unbalanced_force_ratio(), "unbalanced_torque": sim.unbalanced_torque_ratio(),
-               "kinetic_energy": ke, "elastic_energy": ee}
-        return Response(stress=tensor_to_stress_voigt(sig), stress_tensor=sig, asymmetry=stress_asymmetry(sig),
-                        tangent=D, indicators=ind, diagnostics=diag,
-                        strain=np.zeros(self.nv) if strain is None else strain, steps=steps)
+        ind = {
+            "inertial_number": inertial,
+            "kinetic_to_elastic": ke / ee if ee > 0 else float("inf") if ke > 0 else 0.0,
+            "unbalanced_force": sim.unbalanced_force_ratio(),
+            "unbalanced_torque": sim.unbalanced_torque_ratio(),
+            "kinetic_energy": ke,
+            "elastic_energy": ee,
+        }
+        return Response(
+            stress=tensor_to_stress_voigt(sig),
+            stress_tensor=sig,
+            asymmetry=stress_asymmetry(sig),
+            tangent=D,
+            indicators=ind,
+            diagnostics=diag,
+            strain=np.zeros(self.nv) if strain is None else strain,
+            steps=steps,
+        )
 
     def perturbation_tangent(self, steps=None, return_steps=False):
         """Finite-difference tangent from the current state: one probe per Voigt component
@@ -535,8 +605,11 @@ class Cell:
 
     # ---------------------------------------------------------------- state
     def snapshot(self) -> dict:
-        return {"sim": self.sim.snapshot(), "strain": self.strain.copy(),
-                "walls_target": [(w.target_force, w.gain) for w in self.sim.walls]}
+        return {
+            "sim": self.sim.snapshot(),
+            "strain": self.strain.copy(),
+            "walls_target": [(w.target_force, w.gain) for w in self.sim.walls],
+        }
 
     def restore(self, snap: dict):
         self.sim.restore(snap["sim"])
@@ -544,7 +617,7 @@ class Cell:
         for w, (tf, g) in zip(self.sim.walls, snap["walls_target"]):
             w.target_force, w.gain = tf, g
 
-    def clone(self) -> "Cell":
+    def clone(self) -> Cell:
         """An independent copy sharing the (immutable) template bank."""
         memo = {id(self.sim.bank): self.sim.bank}
         return copy.deepcopy(self, memo)
@@ -579,12 +652,17 @@ class Cell:
         """The cell (simulation + cell knobs + accumulated strain) in one file, atomically."""
         self.sim.save(path)
         # the cell's own data travel in a side-car JSON written atomically after the simulation
-        meta = {"format": "femdem-rve-cell", "version": 1, "mode": self.mode, "strain": self.strain.tolist(),
-                "knobs": asdict(self.knobs)}
+        meta = {
+            "format": "femdem-rve-cell",
+            "version": 1,
+            "mode": self.mode,
+            "strain": self.strain.tolist(),
+            "knobs": asdict(self.knobs),
+        }
         atomic_write(str(path) + ".cell.json", json.dumps(meta), what="a cell file")
 
     @classmethod
-    def load(cls, path) -> "Cell":
+    def load(cls, path) -> Cell:
         with open(str(path) + ".cell.json") as f:
             meta = json.load(f)
         if meta.get("format") != "femdem-rve-cell" or meta.get("version") != 1:

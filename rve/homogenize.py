@@ -53,8 +53,12 @@ def contact_tangent(branch, normal, kn, kt, volume) -> np.ndarray:
     dim = branch.shape[1]
     if branch.shape[0] == 0:
         return np.zeros((n_voigt(dim), n_voigt(dim)))
-    C = stiffness_sum(np.ascontiguousarray(branch, dtype=np.float64), np.ascontiguousarray(normal, dtype=np.float64),
-                      np.ascontiguousarray(kn, dtype=np.float64), np.ascontiguousarray(kt, dtype=np.float64))
+    C = stiffness_sum(
+        np.ascontiguousarray(branch, dtype=np.float64),
+        np.ascontiguousarray(normal, dtype=np.float64),
+        np.ascontiguousarray(kn, dtype=np.float64),
+        np.ascontiguousarray(kt, dtype=np.float64),
+    )
     return tangent_from_sum(C, volume)
 
 

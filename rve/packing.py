@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cell import Cell, CellKnobs, box_walls
+from .cell import Cell, box_walls
 from .engine import ContactLaw, PeriodicCell, Simulation, State
 
 
@@ -45,10 +45,19 @@ class SizeDistribution:
             raise ValueError(f"sizes.mean/std: {self.mean}, {self.std}; allowed: mean > 0, std >= 0")
         if self.kind == "grading":
             s, p = np.asarray(self.sizes, float), np.asarray(self.passing, float)
-            if s.size < 2 or s.shape != p.shape or np.any(np.diff(s) <= 0) or np.any(np.diff(p) < 0) \
-                    or p[0] < 0 or p[-1] != 1 or np.any(s <= 0):
-                raise ValueError("sizes.sizes/passing: need >= 2 ascending sizes > 0 and non-decreasing passing "
-                                 f"fractions ending at 1; got sizes={self.sizes}, passing={self.passing}")
+            if (
+                s.size < 2
+                or s.shape != p.shape
+                or np.any(np.diff(s) <= 0)
+                or np.any(np.diff(p) < 0)
+                or p[0] < 0
+                or p[-1] != 1
+                or np.any(s <= 0)
+            ):
+                raise ValueError(
+                    "sizes.sizes/passing: need >= 2 ascending sizes > 0 and non-decreasing passing "
+                    f"fractions ending at 1; got sizes={self.sizes}, passing={self.passing}"
+                )
 
     def sample(self, rng, n, dim) -> np.ndarray:
         if self.kind == "uniform":
@@ -88,7 +97,9 @@ class PackingSpec:
         if self.n < 1:
             raise ValueError(f"packing.n: {self.n}; allowed: >= 1")
         if not (0 < self.initial_solid_fraction < 0.6):
-            raise ValueError(f"packing.initial_solid_fraction: {self.initial_solid_fraction}; allowed: (0, 0.6)")
+            raise ValueError(
+                f"packing.initial_solid_fraction: {self.initial_solid_fraction}; allowed: (0, 0.6)"
+            )
 
 
 def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="periodic", **sim_kw) -> Cell:
@@ -98,7 +109,9 @@ def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="period
     nt = bank.radius.shape[0]
     frac = np.full(nt, 1.0 / nt) if spec.fractions is None else np.asarray(spec.fractions, float)
     if frac.shape != (nt,) or np.any(frac < 0) or not np.isclose(frac.sum(), 1.0):
-        raise ValueError(f"packing.fractions: {spec.fractions}; allowed: {nt} non-negative numbers summing to 1")
+        raise ValueError(
+            f"packing.fractions: {spec.fractions}; allowed: {nt} non-negative numbers summing to 1"
+        )
     tmpl = rng.choice(nt, size=spec.n, p=frac)
     d = spec.sizes.sample(rng, spec.n, dim)
     deq = equivalent_diameter(bank.volume, dim)
@@ -114,8 +127,10 @@ def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="period
     side = ratios * (vol / np.prod(ratios)) ** (1.0 / dim)
     rad = bank.radius[tmpl] * scale
     if np.any(side <= 2 * rad.max() * 1.05):
-        raise ValueError(f"packing: a cell of side {side.min():.4g} cannot hold a grain of bounding diameter "
-                         f"{2 * rad.max():.4g}; allowed: more grains or a lower initial_solid_fraction")
+        raise ValueError(
+            f"packing: a cell of side {side.min():.4g} cannot hold a grain of bounding diameter "
+            f"{2 * rad.max():.4g}; allowed: more grains or a lower initial_solid_fraction"
+        )
     pos = np.zeros((spec.n, dim))
     periodic = mode == "periodic"
     # cell-list accelerated rejection sampling
@@ -146,25 +161,39 @@ def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="period
                 buckets.setdefault(b, []).append(g)
                 break
         else:
-            raise RuntimeError(f"packing: could not place grain {g} of {spec.n} after 20000 tries; "
-                               "lower initial_solid_fraction")
+            raise RuntimeError(
+                f"packing: could not place grain {g} of {spec.n} after 20000 tries; "
+                "lower initial_solid_fraction"
+            )
     if dim == 2:
         orient = rng.uniform(0, 2 * np.pi, (spec.n, 1)) if spec.random_orientation else np.zeros((spec.n, 1))
     else:
-        orient = rng.normal(size=(spec.n, 4)) if spec.random_orientation else np.tile([1.0, 0, 0, 0], (spec.n, 1))
+        orient = (
+            rng.normal(size=(spec.n, 4)) if spec.random_orientation else np.tile([1.0, 0, 0, 0], (spec.n, 1))
+        )
     st = State.create(pos, template=tmpl, scale=scale, density=density, law=law, orient=orient)
     if periodic:
         sim = Simulation(bank, st, law, cell=PeriodicCell(np.diag(side)), **sim_kw)
         return Cell(sim, mode="periodic")
     walls = box_walls(np.zeros(dim), side)
-    sim = Simulation(bank, st, law, cell=PeriodicCell(np.diag(side * 1.0), periodic=(False,) * dim), walls=walls,
-                     **sim_kw)
+    sim = Simulation(
+        bank, st, law, cell=PeriodicCell(np.diag(side * 1.0), periodic=(False,) * dim), walls=walls, **sim_kw
+    )
     return Cell(sim, mode="box")
 
 
-def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, tol=0.01, max_steps=400000,
-                check_every=200, unbalanced_tol=0.02, progress=None, servo_gain=0.1,
-                stall_checks: int | None = None) -> dict:
+def consolidate(
+    cell: Cell,
+    pressure: float,
+    compaction_mu: float | None = 0.0,
+    tol=0.01,
+    max_steps=400000,
+    check_every=200,
+    unbalanced_tol=0.02,
+    progress=None,
+    servo_gain=0.1,
+    stall_checks: int | None = None,
+) -> dict:
     """Isotropic compression to ``pressure`` (compression positive) under servo control.
 
     Every grain uses ``compaction_mu`` while compressing (None = keep the working friction);
@@ -198,9 +227,12 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
     target[:dim] = -pressure
     if cell.mode == "periodic":
         target[dim:] = 0.0  # shear stresses servo-controlled to zero: an isotropic start
-    if stall_checks is not None and (isinstance(stall_checks, bool) or not isinstance(stall_checks, int)
-                                     or stall_checks < 1):
-        raise ValueError(f"consolidate.stall_checks: {stall_checks!r}; allowed: None (off) or an integer >= 1")
+    if stall_checks is not None and (
+        isinstance(stall_checks, bool) or not isinstance(stall_checks, int) or stall_checks < 1
+    ):
+        raise ValueError(
+            f"consolidate.stall_checks: {stall_checks!r}; allowed: None (off) or an integer >= 1"
+        )
     steps = 0
     phase = 0
     done = False
@@ -248,12 +280,21 @@ def consolidate(cell: Cell, pressure: float, compaction_mu: float | None = 0.0, 
     ind = r.indicators
     if not done:
         unb = max(ind["unbalanced_force"], ind["unbalanced_torque"])
-        raise RuntimeError(f"consolidate: target pressure {pressure} not reached in {max_steps} steps "
-                           f"(p = {r.diagnostics['p']:.4g}, unbalanced = {unb:.3g}); raise max_steps or the "
-                           "servo gain")
-    return {"steps": steps, "p": r.diagnostics["p"], "void_ratio": r.diagnostics["void_ratio"],
-            "stress": r.stress, "coordination": r.diagnostics["coordination"], "stalled": stalled,
-            "unbalanced_force": ind["unbalanced_force"], "unbalanced_torque": ind["unbalanced_torque"]}
+        raise RuntimeError(
+            f"consolidate: target pressure {pressure} not reached in {max_steps} steps "
+            f"(p = {r.diagnostics['p']:.4g}, unbalanced = {unb:.3g}); raise max_steps or the "
+            "servo gain"
+        )
+    return {
+        "steps": steps,
+        "p": r.diagnostics["p"],
+        "void_ratio": r.diagnostics["void_ratio"],
+        "stress": r.stress,
+        "coordination": r.diagnostics["coordination"],
+        "stalled": stalled,
+        "unbalanced_force": ind["unbalanced_force"],
+        "unbalanced_torque": ind["unbalanced_torque"],
+    }
 
 
 def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
@@ -275,8 +316,19 @@ def _servo_walls(cell: Cell, pressure: float, gain_fraction=0.002):
             w.gain = gain_fraction * length / (M * area * tau)
 
 
-def chapter2_recipe(n=1438, mode="box", seed=0, pressure=100.0, mu=0.5, kn=7.5e4, kt=7.5e4, density=1.0,
-                    dense=True, aspect=(1.0, 1.0), **sim_kw):
+def chapter2_recipe(
+    n=1438,
+    mode="box",
+    seed=0,
+    pressure=100.0,
+    mu=0.5,
+    kn=7.5e4,
+    kt=7.5e4,
+    density=1.0,
+    dense=True,
+    aspect=(1.0, 1.0),
+    **sim_kw,
+):
     """The thesis' Chapter 2 sample: polydisperse discs, mean diameter 0.6, +/-66.74 %,
     mu = 0.5, k_n = k_t = 7.5e4, hydrostatic pressure 100 (consistent units).
 

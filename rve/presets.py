@@ -48,6 +48,7 @@ def _int_at_least(lo):
         if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
             return f"an integer >= {lo}"
         return None
+
     return check
 
 
@@ -60,12 +61,14 @@ def _real_in(lo, hi, lo_open=True, hi_open=False):
         if not (ok_lo and ok_hi):
             return f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
         return None
+
     return check
 
 
 def _choice(*allowed):
     def check(v):
         return None if isinstance(v, str) and v in allowed else f"one of {allowed}"
+
     return check
 
 
@@ -127,6 +130,7 @@ PRESETS = {
     },
 }
 
+
 def _preset_notes() -> dict:
     """The measured error and cost of each preset, formatted from the numbers that
     ``benchmarks/bench_tradeoffs.py --write`` stores in rve/preset_notes.json (nothing measured
@@ -145,13 +149,17 @@ def _preset_notes() -> dict:
             out[name] = {"error": f"failed in the benchmark: {r['failed']}", "cost": "-"}
             continue
         out[name] = {
-            "error": (f"peak friction angle {r['phi_peak']:.1f} +- {r['phi_peak_sd']:.1f} deg against the "
-                      f"reference's {ref['phi_peak']:.1f} +- {ref['phi_peak_sd']:.1f} deg over the same "
-                      f"{d['n_seeds']} packings (d peak {r['d_peak']:.1f} deg), residual {r['d_res']:.1f} deg, "
-                      f"q/p curve {r['curve']:.1f} %"),
-            "cost": (f"CPU {r['cpu']:.2f} s loading + {r['setup_cpu']:.2f} s set-up per 6 % biaxial strain "
-                     f"(reference {ref['cpu']:.2f} + {ref['setup_cpu']:.2f} s), {int(r['steps'])} DEM steps, "
-                     f"{r['mem_kb']:.0f} KB per RVE"),
+            "error": (
+                f"peak friction angle {r['phi_peak']:.1f} +- {r['phi_peak_sd']:.1f} deg against the "
+                f"reference's {ref['phi_peak']:.1f} +- {ref['phi_peak_sd']:.1f} deg over the same "
+                f"{d['n_seeds']} packings (d peak {r['d_peak']:.1f} deg), residual {r['d_res']:.1f} deg, "
+                f"q/p curve {r['curve']:.1f} %"
+            ),
+            "cost": (
+                f"CPU {r['cpu']:.2f} s loading + {r['setup_cpu']:.2f} s set-up per 6 % biaxial strain "
+                f"(reference {ref['cpu']:.2f} + {ref['setup_cpu']:.2f} s), {int(r['steps'])} DEM steps, "
+                f"{r['mem_kb']:.0f} KB per RVE"
+            ),
             "measured": f"{d['generated_by']}, {d['date']}",
         }
     return out
@@ -169,8 +177,12 @@ def check_knob(name, value):
     if why is not None:
         raise ValueError(f"preset knob {name!r}: {value!r}; allowed: {why}")
     if name == "dt_safety" and value > SAFE_DT_SAFETY:
-        warnings.warn(f"dt_safety = {value!r} is above {SAFE_DT_SAFETY}, outside the measured safe envelope "
-                      "(docs/tradeoffs.md): the energy can grow without an error", UserWarning, stacklevel=3)
+        warnings.warn(
+            f"dt_safety = {value!r} is above {SAFE_DT_SAFETY}, outside the measured safe envelope "
+            "(docs/tradeoffs.md): the energy can grow without an error",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def apply_preset(name: str, overrides: dict | None = None) -> dict:
@@ -189,6 +201,10 @@ def apply_preset(name: str, overrides: dict | None = None) -> dict:
         check_knob(k, v)
         knobs[k] = v
     if knobs["tangent"] == "perturbation" and knobs["steps_per_increment"] < 50:
-        warnings.warn("tangent = 'perturbation' with fewer than 50 steps per probe: the probes are far from "
-                      "quasi-static (docs/tradeoffs.md, the tangent table)", UserWarning, stacklevel=2)
+        warnings.warn(
+            "tangent = 'perturbation' with fewer than 50 steps per probe: the probes are far from "
+            "quasi-static (docs/tradeoffs.md, the tangent table)",
+            UserWarning,
+            stacklevel=2,
+        )
     return knobs

@@ -6,7 +6,6 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__),
 sys.path.append(os.path.dirname(os.path.abspath(__file__)))
 
 
-
 #: tests/examples files that read more than one example: grouped with the first, whose group the
 #: others join (each example then runs once per suite, on one worker)
 EXAMPLE_GROUPS = {"rve_scene_examples": "rve_biaxial_2d", "rve_triaxial_3d": "rve_biaxial_2d"}

@@ -102,8 +102,9 @@ def tangential(ft_old, n, vt, kt, dt, mu, fn, twist=0.0):
     return ft, False
 
 
-def two_disc_contact(dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj, kti, ktj, mui, muj, zeta,
-                     dt, L, ft_old=None):
+def two_disc_contact(
+    dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj, kti, ktj, mui, muj, zeta, dt, L, ft_old=None
+):
     """One disc/sphere pair (xj already the periodic image; L the velocity gradient of the step
     that led here): dict with the force on j, the torques on i and j (3-vectors), the new shear
     force, the energy, the normal stiffness, sliding."""
@@ -132,12 +133,22 @@ def two_disc_contact(dim, law, xi, xj, vi, vj, wi, wj, ri, rj, mi, mj, kni, knj,
     fnd = max(fn - 2 * zeta * np.sqrt(meff * k) * vn, 0.0)
     F = fnd * n + ft
     energy = disc_energy(law, fn, delta, dim) + ft @ ft / (2 * kta)
-    return {"force": F, "torque_i": -cross(r_i, F), "torque_j": cross(r_j, F), "ft": ft, "energy": energy,
-            "kn": k, "sliding": sliding, "point": p, "normal": n}
+    return {
+        "force": F,
+        "torque_i": -cross(r_i, F),
+        "torque_j": cross(r_j, F),
+        "ft": ft,
+        "energy": energy,
+        "kn": k,
+        "sliding": sliding,
+        "point": p,
+        "normal": n,
+    }
 
 
-def disc_wall_contact(dim, law, x, v, w, r, m, kng, knw, ktg, ktw, mug, muw, point, normal, wall_v, zeta, dt,
-                      ft_old=None):
+def disc_wall_contact(
+    dim, law, x, v, w, r, m, kng, knw, ktg, ktw, mug, muw, point, normal, wall_v, zeta, dt, ft_old=None
+):
     """A disc/sphere on a plane (normal into the grains): the force and torque on the grain."""
     x, v, n = as3(x), as3(v), as3(normal)
     w = spin3(w, dim)
@@ -163,8 +174,12 @@ def disc_wall_contact(dim, law, x, v, w, r, m, kng, knw, ktg, ktw, mug, muw, poi
     ft, sliding = tangential(ft_old, n, vr - vn * n, kta, dt, mu, fn)
     fnd = max(fn - 2 * zeta * np.sqrt(m * k) * vn, 0.0)
     F = fnd * n + ft
-    return {"force": F, "torque": cross(rr, F), "ft": ft, "energy": disc_energy(law, fn, delta, dim) +
-            ft @ ft / (2 * kta)}
+    return {
+        "force": F,
+        "torque": cross(rr, F),
+        "ft": ft,
+        "energy": disc_energy(law, fn, delta, dim) + ft @ ft / (2 * kta),
+    }
 
 
 def _damp(f, v, m, alpha, cglob):
@@ -189,9 +204,13 @@ def _qrot(w, t):
 
 def _qmat(q):
     w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def affine_spin(L):
@@ -322,7 +341,9 @@ def verlet_pairs(pos, radius, h, periodic, skin):
 
     pos, h = np.asarray(pos, float), np.asarray(h, float)
     n, dim = pos.shape
-    shifts = [s for s in itertools.product((-1, 0, 1), repeat=dim) if all(p or c == 0 for p, c in zip(periodic, s))]
+    shifts = [
+        s for s in itertools.product((-1, 0, 1), repeat=dim) if all(p or c == 0 for p, c in zip(periodic, s))
+    ]
     out = set()
     for i in range(n):
         for j in range(i + 1, n):

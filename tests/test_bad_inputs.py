@@ -20,6 +20,7 @@ CASES = tomllib.loads((HERE / "cases.toml").read_text())["case"]
 
 def toml_text(d: dict) -> str:
     """A small TOML writer for scene dicts (tables, arrays of tables, inline values)."""
+
     def value(v):
         if isinstance(v, bool):
             return "true" if v else "false"
@@ -112,7 +113,7 @@ def check_output(case: dict, code: int, err: str, ranks: int = 1) -> None:
     assert "Traceback" not in err, err
     assert code == case["code"], (code, err)
     lines = [ln for ln in err.splitlines() if ln.startswith("femdem: error:")]
-    assert len(lines) == 1, err          # one message (one rank prints)
+    assert len(lines) == 1, err  # one message (one rank prints)
     for want in case["expect"]:
         assert want in err, (want, err)
 
@@ -122,11 +123,11 @@ def test_bad_input(case, tmp_path, monkeypatch, capsys):
     from femdem.cli import main
 
     argv = prepare(case, tmp_path)
-    monkeypatch.chdir(tmp_path)   # output.dir is relative to the working directory
+    monkeypatch.chdir(tmp_path)  # output.dir is relative to the working directory
     code = main(argv)
     check_output(case, code, capsys.readouterr().err)
     if case["name"].startswith(("output_dir", "checkpoint_dir")):
-        assert not (tmp_path / "results").exists()   # refused before any work
+        assert not (tmp_path / "results").exists()  # refused before any work
 
 
 def test_the_corpus_holds_the_issue_cases():

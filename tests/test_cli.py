@@ -37,8 +37,14 @@ def femdem(*args, cwd=ROOT):
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
-    return subprocess.run([sys.executable, "-m", "femdem.cli", *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "femdem.cli", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_rve_on_a_tiny_scene(tmp_path):
@@ -72,8 +78,11 @@ def test_run_validates_the_fe2_scene_first(tmp_path):
     from femdem.cli import main
 
     scene = tmp_path / "bad_fe2.toml"
-    scene.write_text((ROOT / "scenes" / "fe2_biaxial_elastic.toml").read_text()
-                     .replace('kind = "rectangle"', 'kind = "blob"'))
+    scene.write_text(
+        (ROOT / "scenes" / "fe2_biaxial_elastic.toml")
+        .read_text()
+        .replace('kind = "rectangle"', 'kind = "blob"')
+    )
     assert main(["run", str(scene), "--no-progress"]) == 2
 
 
@@ -152,8 +161,12 @@ def test_no_progress_logs_a_summary_and_one_line_per_step(tmp_path):
     assert "scene 'log_me': 2D" in out and "16 cells x 1 Gauss point(s) on 1 rank(s)" in out
     for k in (1, 2, 3):
         line = [ln for ln in out.splitlines() if ln.startswith(f"step {k}/3 ")]
-        assert len(line) == 1 and f"lambda={k / 3:.4g}" in line[0] and "|R|=" in line[0] \
-            and "imbalance=" in line[0], out
+        assert (
+            len(line) == 1
+            and f"lambda={k / 3:.4g}" in line[0]
+            and "|R|=" in line[0]
+            and "imbalance=" in line[0]
+        ), out
     png = tmp_path / "out" / "reactions.png"
     assert png.stat().st_size > 5000 and (png.stat().st_mode & 0o777) == (0o666 & ~_umask())
 
@@ -176,8 +189,14 @@ def test_under_mpi_only_rank_0_logs(tmp_path):
         pytest.skip("no mpiexec")
     (tmp_path / "s.toml").write_text(LOG_SCENE)
     env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
-    r = subprocess.run([str(mpiexec), "-n", "2", sys.executable, "-m", "femdem.cli", "run", "s.toml", "--no-progress"],
-                       cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [str(mpiexec), "-n", "2", sys.executable, "-m", "femdem.cli", "run", "s.toml", "--no-progress"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("step 2/3 ") == 1 and r.stdout.count("estimate:") == 1
     assert "on 2 rank(s)" in r.stdout

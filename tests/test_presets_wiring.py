@@ -28,10 +28,13 @@ def test_fe2_scene_preset_fills_unset_dem_knobs_and_rtol():
 
     d = _fe2_scene()
     d["scene"]["preset"] = "fast"
-    d["materials"]["weak"]["n_grains"] = 20          # set by hand: kept
+    d["materials"]["weak"]["n_grains"] = 20  # set by hand: kept
     sc = load_scene(d)
-    mats = {m.name: m for m in sc.materials.values()} if isinstance(sc.materials, dict) else \
-        {m.name: m for m in sc.materials}
+    mats = (
+        {m.name: m for m in sc.materials.values()}
+        if isinstance(sc.materials, dict)
+        else {m.name: m for m in sc.materials}
+    )
     fast = PRESETS["fast"]
     assert mats["sand"].params["n_grains"] == fast["n_grains"]
     assert mats["sand"].params["steps_per_increment"] == fast["steps_per_increment"]
@@ -78,7 +81,7 @@ def test_rve_scene_preset_fills_cell_engine_and_grain_knobs():
     with open(os.path.join(ROOT, "scenes", "rve_biaxial_2d.toml"), "rb") as f:
         d = tomllib.load(f)
     d.setdefault("cell", {}).pop("steps_per_increment", None)
-    d["cell"]["relax"] = True                            # set by hand: kept
+    d["cell"]["relax"] = True  # set by hand: kept
     d.setdefault("grains", {}).pop("n", None)
     d.setdefault("engine", {}).pop("dt_safety", None)
     d["engine"].pop("dt", None)
@@ -92,8 +95,20 @@ def test_rve_scene_preset_fills_cell_engine_and_grain_knobs():
 
 
 def test_cli_rejects_an_unknown_preset():
-    r = subprocess.run([sys.executable, "-m", "femdem.cli", "run", os.path.join(ROOT, "scenes", "fe2_demo.toml"),
-                        "--preset", "quick"], capture_output=True, text=True, cwd=ROOT)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "femdem.cli",
+            "run",
+            os.path.join(ROOT, "scenes", "fe2_demo.toml"),
+            "--preset",
+            "quick",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert r.returncode == 2 and "--preset" in r.stderr
 
 

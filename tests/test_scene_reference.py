@@ -27,7 +27,9 @@ def test_scene_reference_is_fresh():
 def _keys(d, prefix=""):
     for k, v in d.items():
         key = f"{prefix}.{k}" if prefix else k
-        if isinstance(v, dict) and not re.match(r"^(materials\.[^.]+|.*where|.*value|.*sizes|solver\.petsc)$", key):
+        if isinstance(v, dict) and not re.match(
+            r"^(materials\.[^.]+|.*where|.*value|.*sizes|solver\.petsc)$", key
+        ):
             yield from _keys(v, key)
         elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
             for x in v:

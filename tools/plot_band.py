@@ -26,8 +26,10 @@ def main(argv=None):
     ap.add_argument("--height", type=float, default=0.1, help="specimen height (axial strain)")
     a = ap.parse_args(argv)
     # the newest fields file (a restarted run writes fields_from_stepNNNNN.h5)
-    files = sorted((fn for fn in os.listdir(a.run_dir) if fn.startswith("fields") and fn.endswith(".h5")),
-                   key=lambda fn: os.path.getmtime(os.path.join(a.run_dir, fn)))
+    files = sorted(
+        (fn for fn in os.listdir(a.run_dir) if fn.startswith("fields") and fn.endswith(".h5")),
+        key=lambda fn: os.path.getmtime(os.path.join(a.run_dir, fn)),
+    )
     f = h5py.File(os.path.join(a.run_dir, files[-1]), "r")
     X = f["Mesh/mesh/geometry"][:]
     T = f["Mesh/mesh/topology"][:]
@@ -44,10 +46,14 @@ def main(argv=None):
         ax.set_aspect("equal")
         ax.set_title(f"max shear strain, load factor {float(k.replace('_', '.')):.3f}")
         fig.colorbar(pc, ax=ax, shrink=0.6)
-        print(f"load factor {float(k.replace('_', '.')):.4f}: max shear strain {gam.max():.4g}, "
-              f"median {np.median(gam):.4g}, cells above 3 x median: {int((gam > 3 * np.median(gam)).sum())}")
+        print(
+            f"load factor {float(k.replace('_', '.')):.4f}: max shear strain {gam.max():.4g}, "
+            f"median {np.median(gam):.4g}, cells above 3 x median: {int((gam > 3 * np.median(gam)).sum())}"
+        )
     rows = list(csv.DictReader(open(os.path.join(a.run_dir, "reactions.csv"))))
-    axs[2].plot([-100 * float(r["u_top_y"]) / a.height for r in rows], [-float(r["F_top_y"]) for r in rows], "o-")
+    axs[2].plot(
+        [-100 * float(r["u_top_y"]) / a.height for r in rows], [-float(r["F_top_y"]) for r in rows], "o-"
+    )
     axs[2].set_xlabel("axial strain (%)")
     axs[2].set_ylabel("platen force (N per m)")
     fig.tight_layout()

@@ -27,17 +27,14 @@ import time
 
 import numpy as np
 
-from .._fenics import MPI, PETSc, fem, ufl
 from .. import materials as _materials
+from .._fenics import MPI, PETSc, basix, fem, ufl
 from ..boundary import Boundary, check_bc_sizes
 from ..materials.base import PointContext, Region, check_response
 from ..meshing import bounding_geometry, build_mesh, cell_mask
 from ..scene import Scene, SolverOptions
 from ..validate import SceneError
 from ..voigt import voigt_size
-
-import basix  # noqa: E402  (after _fenics, which prepares the PyPI wheel's libraries)
-import basix.ufl  # noqa: E402
 
 __all__ = ["FE2Problem", "strain_voigt", "default_quadrature_degree"]
 

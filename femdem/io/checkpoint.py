@@ -27,11 +27,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .collective import on_every_rank, on_rank0
 from rve.util.files import atomic_write, remove_quietly
 
-__all__ = ["save_checkpoint", "load_checkpoint", "flatten_state", "unflatten_state",
-           "CheckpointError", "has_checkpoint"]
+from .collective import on_every_rank, on_rank0
+
+__all__ = [
+    "save_checkpoint",
+    "load_checkpoint",
+    "flatten_state",
+    "unflatten_state",
+    "CheckpointError",
+    "has_checkpoint",
+]
 
 SEP = "::"
 _FILE = re.compile(r"^ckpt_(?P<tag>.+)_r(?P<rank>\d{4})of(?P<size>\d{4})\.npz$")
@@ -58,8 +65,7 @@ def flatten_state(d: dict, prefix: str = "") -> dict[str, np.ndarray]:
         else:
             a = np.asarray(v)
             if a.dtype == object:
-                raise CheckpointError(f"state {key!r} is not a numeric/string array "
-                                      f"({type(v).__name__})")
+                raise CheckpointError(f"state {key!r} is not a numeric/string array ({type(v).__name__})")
             out[key] = a
     return out
 
@@ -81,8 +87,9 @@ def _rank_file(folder: Path, tag: str, rank: int, size: int) -> Path:
     return folder / f"ckpt_{tag}_r{rank:04d}of{size:04d}.npz"
 
 
-def save_checkpoint(folder: str | os.PathLike, tag: str, arrays: dict[str, np.ndarray],
-                    meta: dict, comm, keep: int = 2) -> Path:
+def save_checkpoint(
+    folder: str | os.PathLike, tag: str, arrays: dict[str, np.ndarray], meta: dict, comm, keep: int = 2
+) -> Path:
     """Write this rank's file atomically; rank 0 then points ``latest.json`` at ``tag``.
 
     Collective over ``comm``. Older checkpoints beyond the ``keep`` latest are removed. A full
@@ -109,8 +116,12 @@ def save_checkpoint(folder: str | os.PathLike, tag: str, arrays: dict[str, np.nd
             tags = [t for t in old.get("tags", []) if t != tag and isinstance(t, str)]
         tags.append(tag)
         drop, tags = tags[:-keep], tags[-keep:]
-        atomic_write(latest, json.dumps({"tag": tag, "size": size, "tags": tags}), fsync=True,
-                     what="the checkpoint index")
+        atomic_write(
+            latest,
+            json.dumps({"tag": tag, "size": size, "tags": tags}),
+            fsync=True,
+            what="the checkpoint index",
+        )
         for t in drop:
             for r in range(size):
                 remove_quietly(_rank_file(folder, t, r, size))
@@ -121,7 +132,9 @@ def save_checkpoint(folder: str | os.PathLike, tag: str, arrays: dict[str, np.nd
 
 
 def has_checkpoint(folder: str | os.PathLike) -> bool:
-    return (Path(folder) / "latest.json").is_file() or any(_FILE.match(p.name) for p in _listing(Path(folder)))
+    return (Path(folder) / "latest.json").is_file() or any(
+        _FILE.match(p.name) for p in _listing(Path(folder))
+    )
 
 
 def _listing(folder: Path) -> list[Path]:
@@ -148,14 +161,18 @@ def _candidates(folder: Path, size: int) -> tuple[list[str], list[str], int | No
         tags = [t for t in info["tags"] if isinstance(t, str)][::-1]
         return tags, notes, info["size"]
     if (folder / "latest.json").exists():
-        notes.append(f"{str(folder / 'latest.json')!r} is unreadable; looking at the checkpoint files instead")
+        notes.append(
+            f"{str(folder / 'latest.json')!r} is unreadable; looking at the checkpoint files instead"
+        )
     sizes = sorted({int(m["size"]) for m in files})
     if not files:
         return [], notes, None
     wsize = size if size in sizes else sizes[0]
-    tags = sorted({m["tag"] for m in files if int(m["size"]) == wsize},
-                  key=lambda t: (int(re.sub(r"\D.*$", "", t[4:]) or 0) if t.startswith("step") else -1,
-                                 "partial" in t), reverse=True)
+    tags = sorted(
+        {m["tag"] for m in files if int(m["size"]) == wsize},
+        key=lambda t: (int(re.sub(r"\D.*$", "", t[4:]) or 0) if t.startswith("step") else -1, "partial" in t),
+        reverse=True,
+    )
     return tags, notes, wsize
 
 
@@ -175,16 +192,19 @@ def load_checkpoint(folder: str | os.PathLike, comm) -> tuple[dict[str, np.ndarr
     """This rank's arrays and the metadata of the newest checkpoint in ``folder`` that every rank
     can read. ``meta["notes"]`` lists the fallbacks taken (empty when the latest one was used)."""
     folder = Path(folder)
-    found = (_candidates(folder, comm.size) if comm.rank == 0 else None)
+    found = _candidates(folder, comm.size) if comm.rank == 0 else None
     tags, notes, wsize = comm.bcast(found, root=0)
     hint = "; run without --restart to start from the beginning"
     if wsize is None:
-        raise CheckpointError(f"no checkpoint in {str(folder)!r} (latest.json and checkpoint files are "
-                              f"missing){hint}")
+        raise CheckpointError(
+            f"no checkpoint in {str(folder)!r} (latest.json and checkpoint files are missing){hint}"
+        )
     if wsize != comm.size:
-        raise CheckpointError(f"checkpoint {str(folder)!r} was written by {wsize} ranks; "
-                              f"this run has {comm.size} (restart needs the same rank count: "
-                              f"mpiexec -n {wsize}){hint}")
+        raise CheckpointError(
+            f"checkpoint {str(folder)!r} was written by {wsize} ranks; "
+            f"this run has {comm.size} (restart needs the same rank count: "
+            f"mpiexec -n {wsize}){hint}"
+        )
     for k, tag in enumerate(tags):
         got, why = _read_rank_file(_rank_file(folder, tag, comm.rank, comm.size))
         whys = comm.allgather(why)
@@ -193,7 +213,14 @@ def load_checkpoint(folder: str | os.PathLike, comm) -> tuple[dict[str, np.ndarr
             arrays, meta = got
             meta["notes"] = notes
             return arrays, meta
-        nxt = f"falling back to the previous one ({tags[k + 1]})" if k + 1 < len(tags) else "no older one is left"
+        nxt = (
+            f"falling back to the previous one ({tags[k + 1]})"
+            if k + 1 < len(tags)
+            else "no older one is left"
+        )
         notes.append(f"checkpoint {tag!r} in {str(folder)!r} cannot be used ({'; '.join(bad)}); {nxt}")
-    raise CheckpointError("; ".join(notes) + f"; no intact checkpoint in {str(folder)!r}{hint}"
-                          if notes else f"no checkpoint in {str(folder)!r}{hint}")
+    raise CheckpointError(
+        "; ".join(notes) + f"; no intact checkpoint in {str(folder)!r}{hint}"
+        if notes
+        else f"no checkpoint in {str(folder)!r}{hint}"
+    )

@@ -63,8 +63,9 @@ def on_rank0(comm, fn: Callable[[], object], path: str, what: str = "output"):
     return out
 
 
-def on_every_rank(comm, fn: Callable[[], object], path: str, what: str = "output",
-                  cleanup: Callable[[], None] | None = None):
+def on_every_rank(
+    comm, fn: Callable[[], object], path: str, what: str = "output", cleanup: Callable[[], None] | None = None
+):
     """``fn()`` on every rank; if it failed anywhere, ``cleanup()`` runs everywhere and every
     rank raises the first failure."""
     out, problem, own = None, None, None

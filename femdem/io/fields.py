@@ -31,11 +31,12 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from rve.util.files import atomic_write, remove_quietly
+
 from .._fenics import dolfinx, fem, io
 from ..voigt import voigt_to_strain, voigt_to_stress
 from .collective import on_every_rank, on_rank0
 from .fieldindex import FOLDER, INDEX, read_index
-from rve.util.files import atomic_write, remove_quietly
 
 __all__ = ["FieldWriter", "INDEX", "FOLDER", "read_index", "remove_temporaries"]
 
@@ -51,6 +52,7 @@ def remove_temporaries(out_dir: str) -> None:
         for f in names:
             if f.startswith(".") and f.endswith(".tmp"):
                 remove_quietly(os.path.join(folder, f))
+
 
 _SEG = re.compile(r"^s(\d{3,})_")
 
@@ -96,7 +98,7 @@ class FieldWriter:
         self.seg = f"s{seg:03d}"
         self.restart = keep_until is not None
         self.steps = [s for s in old if s.get("step", 0) <= keep_until] if self.restart else []
-        self.committed = self.restart      # a new run commits the index at its first load step
+        self.committed = self.restart  # a new run commits the index at its first load step
         mesh_name = f"{self.seg}_mesh.xdmf"
         self._write_file(mesh_name, lambda f: f.write_mesh(msh))
         self.mesh_xdmf = mesh_name
@@ -132,8 +134,14 @@ class FieldWriter:
         arr[self.t_blocks] = t.reshape(self.n_owned, -1)
         f.x.scatter_forward()
 
-    def write(self, step: int, t: float, stress_cells: np.ndarray, strain_cells: np.ndarray,
-              diagnostics: dict[str, np.ndarray]) -> None:
+    def write(
+        self,
+        step: int,
+        t: float,
+        stress_cells: np.ndarray,
+        strain_cells: np.ndarray,
+        diagnostics: dict[str, np.ndarray],
+    ) -> None:
         """Write step ``step`` (load factor ``t``): ``stress_cells`` / ``strain_cells`` (n_owned_cells,
         nv) Voigt cell averages, ``diagnostics`` name -> (n_owned_cells,), the same names on every
         rank. Collective; returns once the index lists the step (or, for step 0 of a new run,
@@ -167,14 +175,17 @@ class FieldWriter:
     def _commit_index(self) -> None:
         """Rewrite index.json and fields.xdmf (atomically, rank 0), then drop unlisted files."""
         atomic_write(self.path, _index_xml(self.folder, self.steps), what="the fields index")
-        atomic_write(os.path.join(self.folder, "index.json"), json.dumps({"steps": self.steps}, indent=1),
-                     what="the fields index")
+        atomic_write(
+            os.path.join(self.folder, "index.json"),
+            json.dumps({"steps": self.steps}, indent=1),
+            what="the fields index",
+        )
         keep = {s["xdmf"] for s in self.steps} | {s["mesh"] for s in self.steps} | {self.mesh_xdmf}
         keep |= {k[:-5] + ".h5" for k in list(keep)} | {"index.json"}
         for f in os.listdir(self.folder):
             if f not in keep and (_SEG.match(f) or f.startswith(".")):
                 remove_quietly(os.path.join(self.folder, f))
-        legacy = os.path.join(self.out_dir, "fields.h5")   # the single-file output of older versions
+        legacy = os.path.join(self.out_dir, "fields.h5")  # the single-file output of older versions
         remove_quietly(legacy)
 
     def close(self) -> None:
@@ -219,8 +230,9 @@ def _relink(elem: ET.Element) -> ET.Element:
 def _index_xml(folder: str, steps: list[dict]) -> str:
     root = ET.Element("Xdmf", {"Version": "3.0"})
     domain = ET.SubElement(root, "Domain")
-    series = ET.SubElement(domain, "Grid", {"Name": "fields", "GridType": "Collection",
-                                            "CollectionType": "Temporal"})
+    series = ET.SubElement(
+        domain, "Grid", {"Name": "fields", "GridType": "Collection", "CollectionType": "Temporal"}
+    )
     meshes: dict[str, list] = {}
     for s in sorted(steps, key=lambda s: s["step"]):
         if s["mesh"] not in meshes:
@@ -232,4 +244,8 @@ def _index_xml(folder: str, steps: list[dict]) -> str:
         for a in _grid_parts(os.path.join(folder, s["xdmf"]))[1]:
             grid.append(_relink(a))
     ET.indent(root, "  ")
-    return '<?xml version="1.0"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    return (
+        '<?xml version="1.0"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
+        + ET.tostring(root, encoding="unicode")
+        + "\n"
+    )

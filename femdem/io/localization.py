@@ -40,8 +40,9 @@ def _gather(comm, *arrays):
 def _voigt(strain_voigt) -> np.ndarray:
     e = np.asarray(strain_voigt, dtype=float)
     if e.ndim != 2 or e.shape[1] != 3:
-        raise ValueError(f"strain_voigt: shape {e.shape}; allowed: (n_cells, 3) 2D Voigt strains "
-                         "(xx, yy, engineering xy)")
+        raise ValueError(
+            f"strain_voigt: shape {e.shape}; allowed: (n_cells, 3) 2D Voigt strains (xx, yy, engineering xy)"
+        )
     if not np.all(np.isfinite(e)):
         raise ValueError("strain_voigt: contains NaN or inf; allowed: finite strains")
     return e
@@ -79,14 +80,20 @@ def shear_band(centroids, strain_voigt, threshold: float = 3.0, comm=None) -> di
     x = np.asarray(centroids, dtype=float)
     e = _voigt(strain_voigt)
     if x.ndim != 2 or x.shape[0] != e.shape[0] or x.shape[1] < 2:
-        raise ValueError(f"centroids: shape {x.shape}; allowed: (n_cells, 2 or 3), one row per strain row "
-                         f"({e.shape[0]})")
+        raise ValueError(
+            f"centroids: shape {x.shape}; allowed: (n_cells, 2 or 3), one row per strain row ({e.shape[0]})"
+        )
     x, e = _gather(comm, x[:, :2], e)
     gam = shear_strain(e)
     med = float(np.median(gam))
-    out = {"threshold": float(threshold), "angle": math.nan, "kinematic_angle": math.nan,
-           "elongation": math.nan, "n_cells": 0,
-           "localization_index": float(gam.max() / med) if med > 0 else math.inf}
+    out = {
+        "threshold": float(threshold),
+        "angle": math.nan,
+        "kinematic_angle": math.nan,
+        "elongation": math.nan,
+        "n_cells": 0,
+        "localization_index": float(gam.max() / med) if med > 0 else math.inf,
+    }
     if med <= 0:
         return out
     band = gam > threshold * med
@@ -114,8 +121,10 @@ def shear_band(centroids, strain_voigt, threshold: float = 3.0, comm=None) -> di
     elif abs(gxy) > 1e-300:  # eyy = 0: c (exx c + gxy s) = 0, so t = y or tan = -exx / gxy
         roots = [90.0, math.degrees(math.atan(-exx / gxy))]
     if roots:
+
         def gap(a):
             g = abs(_fold(a) - geo)
             return min(g, 180.0 - g)
+
         out["kinematic_angle"] = _fold(min(roots, key=gap))
     return out

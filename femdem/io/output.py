@@ -29,8 +29,12 @@ COLUMN_DOCS = (
     ("step", "", "load step, 0 = the initial state"),
     ("load_factor", "", "lambda, the multiplier of every BC schedule (the XDMF 'time')"),
     ("u_<side>_<c>", "m", "mean displacement of the side's nodes along c"),
-    ("F_<side>_<c>", "N/m (2D), N (3D)", "reaction: the force the supports of the side exert on the body "
-     "along c (tension positive: a top platen pressing down reads F_top_y < 0)"),
+    (
+        "F_<side>_<c>",
+        "N/m (2D), N (3D)",
+        "reaction: the force the supports of the side exert on the body "
+        "along c (tension positive: a top platen pressing down reads F_top_y < 0)",
+    ),
     ("substeps", "", "converged load substeps of the step"),
     ("iterations", "", "Newton iterations of the step (all substeps and cut attempts)"),
     ("backtracks", "", "line-search halvings"),
@@ -52,6 +56,7 @@ def _fmt(v):
 
 def write_csv(path: str, columns: list[str], rows: list[dict]) -> None:
     """Write (atomically) the reaction history; one row per step."""
+
     def write(fh):
         w = csv.writer(fh)
         w.writerow(columns)
@@ -66,15 +71,25 @@ def _axial(rows, side, axis, length):
     from femdem.predicates import SIDES
 
     c = "xyz"[axis]
-    sign = -1.0 if SIDES[side][1] == 1 else 1.0   # a max side compresses moving to -axis
+    sign = -1.0 if SIDES[side][1] == 1 else 1.0  # a max side compresses moving to -axis
     strain = [100.0 * sign * r[f"u_{side}_{c}"] / length for r in rows]
     force = [sign * r[f"F_{side}_{c}"] for r in rows]
     return strain, force
 
 
-def plot_reactions(path: str, rows: list[dict], x: str | None, y: str | None, title: str = "", *,
-                   dim: int = 2, side: str | None = None, length: float | None = None,
-                   width: float | None = None, confining: float | None = None) -> None:
+def plot_reactions(
+    path: str,
+    rows: list[dict],
+    x: str | None,
+    y: str | None,
+    title: str = "",
+    *,
+    dim: int = 2,
+    side: str | None = None,
+    length: float | None = None,
+    width: float | None = None,
+    confining: float | None = None,
+) -> None:
     """``reactions.png``. With ``side`` (a platen side), ``length`` (the specimen's extent along its
     axis) and ``width`` (its cross-section: m in 2D, m^2 in 3D): axial strain (%) against the
     compressive force (kN/m, kN) and, on the right axis, the mean axial stress F / width (kPa), or
@@ -95,10 +110,14 @@ def plot_reactions(path: str, rows: list[dict], x: str | None, y: str | None, ti
         ax.set_xlabel("axial strain (%) (compression +)")
         ax.set_ylabel(f"platen force on {side} (kN{'/m' if dim == 2 else ''}) (compression +)")
         if width:
-            shift = (confining or 0.0) / 1e3   # kPa; kN / m (2D) over m, or kN over m^2 (3D), is kPa
-            sec = ax.secondary_yaxis("right", functions=(lambda f, w=width, s=shift: f / w - s,
-                                                         lambda q, w=width, s=shift: (q + s) * w))
-            sec.set_ylabel("deviator stress q = sigma_a - p_c (kPa)" if confining else "mean axial stress (kPa)")
+            shift = (confining or 0.0) / 1e3  # kPa; kN / m (2D) over m, or kN over m^2 (3D), is kPa
+            sec = ax.secondary_yaxis(
+                "right",
+                functions=(lambda f, w=width, s=shift: f / w - s, lambda q, w=width, s=shift: (q + s) * w),
+            )
+            sec.set_ylabel(
+                "deviator stress q = sigma_a - p_c (kPa)" if confining else "mean axial stress (kPa)"
+            )
             sec.yaxis.set_major_locator(MaxNLocator(6))
             sec.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
     else:

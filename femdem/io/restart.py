@@ -64,8 +64,13 @@ def scene_physics(scene) -> dict:
     if scene.mesh.kind == "file":
         mesh["path"] = f"file content {_file_digest(scene.mesh.path)}"  # a moved file is the same mesh
     mats = {name: {"model": m.model, **_plain(m.params)} for name, m in scene.materials.items()}
-    data = {"mesh": mesh, "materials": mats, "regions": _plain(scene.regions), "bcs": _plain(scene.bcs),
-            "solver": {k: getattr(scene.solver, k) for k in _PHYSICS_SOLVER_KEYS}}
+    data = {
+        "mesh": mesh,
+        "materials": mats,
+        "regions": _plain(scene.regions),
+        "bcs": _plain(scene.bcs),
+        "solver": {k: getattr(scene.solver, k) for k in _PHYSICS_SOLVER_KEYS},
+    }
     return _flatten(data, "", {})
 
 
@@ -84,26 +89,39 @@ def check_restart(meta: dict, scene, step: int, version: str) -> list[str]:
     from .checkpoint import CheckpointError
 
     notes = []
-    hint = ("; a restart may change only [output], [checkpoint], the Newton knobs of [solver] and the load "
-            "steps after the checkpoint: undo the change, or run without --restart to start again")
+    hint = (
+        "; a restart may change only [output], [checkpoint], the Newton knobs of [solver] and the load "
+        "steps after the checkpoint: undo the change, or run without --restart to start again"
+    )
     old = meta.get("physics")
     if old is None:
-        notes.append("the checkpoint was written by an older femdem without a scene record: the scene "
-                     "cannot be compared with it")
+        notes.append(
+            "the checkpoint was written by an older femdem without a scene record: the scene "
+            "cannot be compared with it"
+        )
     else:
         new = json.loads(json.dumps(scene_physics(scene), default=repr))
         if meta.get("physics_hash") != physics_hash(new):
-            changed = [f"{k}: {_show(old.get(k))} -> {_show(new.get(k))}" for k in sorted(set(old) | set(new))
-                       if old.get(k) != new.get(k)]
+            changed = [
+                f"{k}: {_show(old.get(k))} -> {_show(new.get(k))}"
+                for k in sorted(set(old) | set(new))
+                if old.get(k) != new.get(k)
+            ]
             if changed:
                 more = f" (and {len(changed) - 8} more)" if len(changed) > 8 else ""
-                raise CheckpointError("restart: the scene's physics changed since the checkpoint: "
-                                      + "; ".join(changed[:8]) + more + hint)
+                raise CheckpointError(
+                    "restart: the scene's physics changed since the checkpoint: "
+                    + "; ".join(changed[:8])
+                    + more
+                    + hint
+                )
     done = [float(f) for f in meta.get("factors", [])[:step]]
     now = [float(f) for f in scene.load.factors[:step]]
     if done and done != now:
-        raise CheckpointError(f"restart: load.factors up to the checkpoint (step {step}) changed: "
-                              f"{_show(done)} -> {_show(now)}; only the steps after it may change" + hint)
+        raise CheckpointError(
+            f"restart: load.factors up to the checkpoint (step {step}) changed: "
+            f"{_show(done)} -> {_show(now)}; only the steps after it may change" + hint
+        )
     if meta.get("femdem_version") not in (None, version):
         notes.append(f"the checkpoint was written by femdem {meta['femdem_version']}; this is {version}")
     return notes

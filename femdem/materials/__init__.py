@@ -31,9 +31,22 @@ from typing import Any
 from .base import MaterialPointModel, Param, PointContext, Region, check_response, validate_params
 from .linear_elastic import LinearElastic, isotropic_stiffness
 
-__all__ = ["MaterialPointModel", "Param", "PointContext", "Region", "LinearElastic",
-           "isotropic_stiffness", "register", "unregister", "get", "available", "create",
-           "validate", "check_response", "validate_params"]
+__all__ = [
+    "MaterialPointModel",
+    "Param",
+    "PointContext",
+    "Region",
+    "LinearElastic",
+    "isotropic_stiffness",
+    "register",
+    "unregister",
+    "get",
+    "available",
+    "create",
+    "validate",
+    "check_response",
+    "validate_params",
+]
 
 _REGISTRY: dict[str, Any] = {}
 
@@ -60,15 +73,17 @@ def get(name: str) -> Any:
     try:
         entry = _REGISTRY[name]
     except KeyError:
-        raise KeyError(f"material model {name!r} is not registered; available: "
-                       f"{', '.join(available())}") from None
+        raise KeyError(
+            f"material model {name!r} is not registered; available: {', '.join(available())}"
+        ) from None
     if isinstance(entry, str):
         mod, _, attr = entry.partition(":")
         try:
             entry = getattr(importlib.import_module(mod), attr)
         except (ImportError, AttributeError) as e:
-            raise ImportError(f"material model {name!r} is registered as {_REGISTRY[name]!r}, "
-                              f"which cannot be imported: {e}") from e
+            raise ImportError(
+                f"material model {name!r} is registered as {_REGISTRY[name]!r}, which cannot be imported: {e}"
+            ) from e
         _REGISTRY[name] = entry
     return entry
 
@@ -89,8 +104,9 @@ def validate(name: str, params: dict, where: str) -> dict:
     return out
 
 
-def create(name: str, dim: int, n_points: int, params: dict,
-           context: PointContext | None = None) -> MaterialPointModel:
+def create(
+    name: str, dim: int, n_points: int, params: dict, context: PointContext | None = None
+) -> MaterialPointModel:
     """Instantiate model ``name`` for ``n_points`` points (params already validated)."""
     factory = get(name)
     return factory(dim=dim, n_points=n_points, context=context, **params)

@@ -24,15 +24,14 @@ import numpy as np
 
 from ..validate import REQUIRED, SceneError, fail, missing
 
-__all__ = ["MaterialPointModel", "PointContext", "Param", "validate_params", "Region",
-           "check_response"]
+__all__ = ["MaterialPointModel", "PointContext", "Param", "validate_params", "Region", "check_response"]
 
 
 @runtime_checkable
 class MaterialPointModel(Protocol):
     """What the FE² solver needs from a constitutive model at its Gauss points."""
 
-    dim: int       #: 2 (plane strain) or 3
+    dim: int  #: 2 (plane strain) or 3
     n_points: int  #: this rank's owned quadrature points of the region (ghost cells excluded)
 
     def update(self, strain_increment: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +84,7 @@ class PointContext:
     points_per_cell: int = 1
 
     @staticmethod
-    def empty(region: str = "all") -> "PointContext":
+    def empty(region: str = "all") -> PointContext:
         return PointContext(region, np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.int64))
 
 
@@ -126,8 +125,11 @@ def _convert(p: Param, fieldname: str, v: Any) -> Any:
             raise fail(fieldname, v, f"one of {', '.join(map(repr, p.choices))}")
     elif p.kind == "vector":
         if not isinstance(v, (list, tuple, np.ndarray)) or not all(
-                isinstance(x, (int, float, np.floating, np.integer)) and not isinstance(x, bool)
-                and math.isfinite(x) for x in v):
+            isinstance(x, (int, float, np.floating, np.integer))
+            and not isinstance(x, bool)
+            and math.isfinite(x)
+            for x in v
+        ):
             raise fail(fieldname, v, "a list of finite numbers")
         v = [float(x) for x in v]
     elif p.kind == "any":
@@ -141,8 +143,9 @@ def _convert(p: Param, fieldname: str, v: Any) -> Any:
     return v
 
 
-def validate_params(schema: Sequence[Param], params: Mapping[str, Any], where: str,
-                    model: str = "") -> dict[str, Any]:
+def validate_params(
+    schema: Sequence[Param], params: Mapping[str, Any], where: str, model: str = ""
+) -> dict[str, Any]:
     """Check ``params`` against ``schema``; return them with defaults filled in.
 
     Raises :class:`SceneError` naming ``where.<key>`` for a missing, unknown or bad parameter.
@@ -155,14 +158,16 @@ def validate_params(schema: Sequence[Param], params: Mapping[str, Any], where: s
         raise SceneError(
             f"{where}.{unknown[0]}: unknown parameter {unknown[0]!r}"
             f"{' for model ' + repr(model) if model else ''}; allowed: "
-            f"{', '.join(sorted(names)) or '(none)'}")
+            f"{', '.join(sorted(names)) or '(none)'}"
+        )
     out = {}
     for p in schema:
         if p.name in params:
             out[p.name] = _convert(p, f"{where}.{p.name}", params[p.name])
         elif p.default is REQUIRED:
-            raise missing(f"{where}.{p.name}", f"it is required{' for model ' + repr(model) if model else ''} "
-                          f"({p.doc})")
+            raise missing(
+                f"{where}.{p.name}", f"it is required{' for model ' + repr(model) if model else ''} ({p.doc})"
+            )
         else:
             out[p.name] = p.default
     return out
@@ -197,8 +202,9 @@ class Region:
         return int(self.point_blocks.size)
 
 
-def check_response(name: str, stress: Any, tangent: Any, n: int, nv: int
-                   ) -> tuple[np.ndarray, np.ndarray, bool]:
+def check_response(
+    name: str, stress: Any, tangent: Any, n: int, nv: int
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """Validate a model's update output; returns (stress, tangent, all_finite).
 
     Shapes are programming errors (raise); non-finite values are a divergence signal (returned).
@@ -206,10 +212,12 @@ def check_response(name: str, stress: Any, tangent: Any, n: int, nv: int
     stress = np.asarray(stress, dtype=float)
     tangent = np.asarray(tangent, dtype=float)
     if stress.shape != (n, nv):
-        raise ValueError(f"region {name!r}: model.update returned stress of shape {stress.shape},"
-                         f" expected {(n, nv)}")
+        raise ValueError(
+            f"region {name!r}: model.update returned stress of shape {stress.shape}, expected {(n, nv)}"
+        )
     if tangent.shape != (n, nv, nv):
-        raise ValueError(f"region {name!r}: model.update returned tangent of shape "
-                         f"{tangent.shape}, expected {(n, nv, nv)}")
+        raise ValueError(
+            f"region {name!r}: model.update returned tangent of shape {tangent.shape}, expected {(n, nv, nv)}"
+        )
     ok = bool(np.isfinite(stress).all() and np.isfinite(tangent).all())
     return stress, tangent, ok

@@ -41,16 +41,35 @@ class LinearElastic:
     """Isotropic linear-elastic material-point model (the reference model of the FE² solver)."""
 
     PARAMS = (
-        Param("E", "float", check=lambda v: None if 0 < v <= 1e20 else
-              "a Young's modulus > 0 and <= 1e20 (larger ones overflow the linear solver in any unit system)",
-              doc="Young's modulus", unit="Pa"),
+        Param(
+            "E",
+            "float",
+            check=lambda v: (
+                None
+                if 0 < v <= 1e20
+                else "a Young's modulus > 0 and <= 1e20 (larger ones overflow the linear solver in any unit system)"
+            ),
+            doc="Young's modulus",
+            unit="Pa",
+        ),
         Param("nu", "float", check=_check_nu, doc="Poisson ratio"),
-        Param("initial_stress", "vector", default=None,
-              doc="prestress in Voigt order (3 values in 2D plus optional s_zz, 6 in 3D)"),
+        Param(
+            "initial_stress",
+            "vector",
+            default=None,
+            doc="prestress in Voigt order (3 values in 2D plus optional s_zz, 6 in 3D)",
+        ),
     )
 
-    def __init__(self, dim: int, n_points: int, E: float, nu: float,
-                 initial_stress=None, context: PointContext | None = None):
+    def __init__(
+        self,
+        dim: int,
+        n_points: int,
+        E: float,
+        nu: float,
+        initial_stress=None,
+        context: PointContext | None = None,
+    ):
         self.dim = int(dim)
         self.n_points = int(n_points)
         self.nv = voigt_size(self.dim)
@@ -63,21 +82,21 @@ class LinearElastic:
             s0v = np.asarray(initial_stress, dtype=float)
             allowed = (self.nv, self.nv + 1) if self.dim == 2 else (self.nv,)
             if s0v.shape not in [(n,) for n in allowed]:
-                raise ValueError(f"initial_stress = {initial_stress!r}: expected "
-                                 f"{' or '.join(map(str, allowed))} values")
+                raise ValueError(
+                    f"initial_stress = {initial_stress!r}: expected {' or '.join(map(str, allowed))} values"
+                )
             s0 = s0v[: self.nv]
             s0_zz = float(s0v[self.nv]) if s0v.size > self.nv else 0.0
         self.s0 = s0
         self.s0_zz = s0_zz
-        self.strain = np.zeros((self.n_points, self.nv))        # committed total strain
+        self.strain = np.zeros((self.n_points, self.nv))  # committed total strain
         self._trial: np.ndarray | None = None
 
     # -- contract ----------------------------------------------------------------------------
     def update(self, strain_increment):
         de = np.asarray(strain_increment, dtype=float)
         if de.shape != (self.n_points, self.nv):
-            raise ValueError(f"strain_increment has shape {de.shape}, expected "
-                             f"{(self.n_points, self.nv)}")
+            raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
         eps = self.strain + de
         self._trial = eps
         stress = self.s0 + eps @ self.D.T
@@ -111,8 +130,9 @@ class LinearElastic:
             full = [s[:, i] for i in range(6)]
         sxx, syy, szz, syz, sxz, sxy = full
         p = -(sxx + syy + szz) / 3.0
-        q = np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2)
-                    + 3.0 * (syz ** 2 + sxz ** 2 + sxy ** 2))
+        q = np.sqrt(
+            0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * (syz**2 + sxz**2 + sxy**2)
+        )
         out = {"mean_pressure": p, "von_mises": q}
         if self.dim == 2:
             out["stress_zz"] = szz

@@ -27,9 +27,9 @@ reduced by alpha |F| against the velocity) and mass-proportional global damping 
 
 from __future__ import annotations
 
-import numba as nb
 import math
 
+import numba as nb
 import numpy as np
 
 from .._jit import serial_twin
@@ -101,7 +101,7 @@ def expm(A, out):
     while norm > 0.5:
         norm *= 0.5
         s += 1
-    B = A * (0.5 ** s)
+    B = A * (0.5**s)
     term = np.eye(n)
     out[:, :] = term
     for k in range(1, 30):
@@ -145,10 +145,12 @@ def _rotvec_quat(wx, wy, wz, t):
 
 @nb.njit(cache=True, inline="always")
 def _qmul(a0, a1, a2, a3, b0, b1, b2, b3):
-    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+    return (
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+    )
 
 
 @nb.njit(cache=True, inline="always")
@@ -160,9 +162,11 @@ def _omega_world(R, Ib_inv, Lx, Ly, Lz):
     c0 = Ib_inv[0, 0] * b0 + Ib_inv[0, 1] * b1 + Ib_inv[0, 2] * b2
     c1 = Ib_inv[1, 0] * b0 + Ib_inv[1, 1] * b1 + Ib_inv[1, 2] * b2
     c2 = Ib_inv[2, 0] * b0 + Ib_inv[2, 1] * b1 + Ib_inv[2, 2] * b2
-    return (R[0, 0] * c0 + R[0, 1] * c1 + R[0, 2] * c2,
-            R[1, 0] * c0 + R[1, 1] * c1 + R[1, 2] * c2,
-            R[2, 0] * c0 + R[2, 1] * c1 + R[2, 2] * c2)
+    return (
+        R[0, 0] * c0 + R[0, 1] * c1 + R[0, 2] * c2,
+        R[1, 0] * c0 + R[1, 1] * c1 + R[1, 2] * c2,
+        R[2, 0] * c0 + R[2, 1] * c1 + R[2, 2] * c2,
+    )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -238,8 +242,16 @@ def leapfrog_3d(g, cell, kb):
             wy = 0.0
             wz = 0.0
             Ii = inertia_inv[k]
-            iso = (Ii[0, 1] == 0.0 and Ii[0, 2] == 0.0 and Ii[1, 2] == 0.0 and Ii[1, 0] == 0.0
-                   and Ii[2, 0] == 0.0 and Ii[2, 1] == 0.0 and Ii[0, 0] == Ii[1, 1] and Ii[1, 1] == Ii[2, 2])
+            iso = (
+                Ii[0, 1] == 0.0
+                and Ii[0, 2] == 0.0
+                and Ii[1, 2] == 0.0
+                and Ii[1, 0] == 0.0
+                and Ii[2, 0] == 0.0
+                and Ii[2, 1] == 0.0
+                and Ii[0, 0] == Ii[1, 1]
+                and Ii[1, 1] == Ii[2, 2]
+            )
             if iso:  # spherical inertia: omega = L / I whatever the orientation
                 wx = Ii[0, 0] * Lx
                 wy = Ii[0, 0] * Ly
@@ -334,7 +346,9 @@ def _explicit_damped_limit(w, zeta):
     return 2.0 * (np.sqrt(1.0 + zeta * zeta) - zeta) / w
 
 
-def stable_timestep(dt_critical, dim, local_damping=0.0, damping_ratio=0.0, global_damping=0.0, z=None) -> float:
+def stable_timestep(
+    dt_critical, dim, local_damping=0.0, damping_ratio=0.0, global_damping=0.0, z=None
+) -> float:
     """Packing stability limit of the leapfrog, from the single-contact ``dt_critical``
     (:func:`critical_timestep`): ``z`` contacts per grain (default Z_MAX[dim]), both sides free,
     every contact sticking, with the integrator's damping.

@@ -195,7 +195,11 @@ def build_verlet(pos, radius, h, periodic, skin, box_lo=None, box_hi=None):
 
 def pair_keys(pi, pj, ps, n_grains) -> np.ndarray:
     """A unique int64 key per (i, j, S) for matching pairs between Verlet lists."""
-    img = (ps[:, 0].astype(np.int64) + 1) * 9 + (ps[:, 1].astype(np.int64) + 1) * 3 + (ps[:, 2].astype(np.int64) + 1)
+    img = (
+        (ps[:, 0].astype(np.int64) + 1) * 9
+        + (ps[:, 1].astype(np.int64) + 1) * 3
+        + (ps[:, 2].astype(np.int64) + 1)
+    )
     return (pi.astype(np.int64) * n_grains + pj.astype(np.int64)) * 27 + img
 
 

@@ -25,8 +25,16 @@ from .._jit import serial_twin
 from ..levelset import _bank_interp2, _bank_interp3
 from . import laws
 from .laws import KEYBASE
-from .laws.common import (coulomb, damping, dashpot, find_old, node_energy, pair_dashpot, shear_energy,
-                          shear_force)
+from .laws.common import (
+    coulomb,
+    damping,
+    dashpot,
+    find_old,
+    node_energy,
+    pair_dashpot,
+    shear_energy,
+    shear_force,
+)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -154,7 +162,9 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                     ox = old_ft[p, q, 0] if found else 0.0
                     oy = old_ft[p, q, 1] if found else 0.0
                     # shear force on j (opposes relative tangential motion of j), B.13-B.14
-                    ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0)
+                    ftx, fty, ftz = shear_force(
+                        found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0
+                    )
                     fnd = dashpot(fn, damping(zeta, meff, ka), vn)
                     ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                     new_key[p, 0] = 0
@@ -274,8 +284,9 @@ def pairs_2d(g, b, pr, cell, kb, old, new, out, overflow):
                         q, found = find_old(old_key[p], n_old, q, key)
                         ox = old_ft[p, q, 0] if found else 0.0
                         oy = old_ft[p, q, 1] if found else 0.0
-                        ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nwx, nwy, 0.0, vrx, vry, 0.0, vn, kta,
-                                                    dt, 0.0)
+                        ftx, fty, ftz = shear_force(
+                            found, ox, oy, 0.0, nwx, nwy, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0
+                        )
                         ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)  # B.15
                         if nn < cap:
                             new_key[p, nn] = key
@@ -488,12 +499,27 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                     wj0 = omg[j, 0] + spin0
                     wj1 = omg[j, 1] + spin1
                     wj2 = omg[j, 2] + spin2
-                    vrx = ((vel[j, 0] + wj1 * rjz - wj2 * rjy) - (vel[i, 0] + wi1 * riz - wi2 * riy)
-                           + L[0, 0] * bx + L[0, 1] * by + L[0, 2] * bz)
-                    vry = ((vel[j, 1] + wj2 * rjx - wj0 * rjz) - (vel[i, 1] + wi2 * rix - wi0 * riz)
-                           + L[1, 0] * bx + L[1, 1] * by + L[1, 2] * bz)
-                    vrz = ((vel[j, 2] + wj0 * rjy - wj1 * rjx) - (vel[i, 2] + wi0 * riy - wi1 * rix)
-                           + L[2, 0] * bx + L[2, 1] * by + L[2, 2] * bz)
+                    vrx = (
+                        (vel[j, 0] + wj1 * rjz - wj2 * rjy)
+                        - (vel[i, 0] + wi1 * riz - wi2 * riy)
+                        + L[0, 0] * bx
+                        + L[0, 1] * by
+                        + L[0, 2] * bz
+                    )
+                    vry = (
+                        (vel[j, 1] + wj2 * rjx - wj0 * rjz)
+                        - (vel[i, 1] + wi2 * rix - wi0 * riz)
+                        + L[1, 0] * bx
+                        + L[1, 1] * by
+                        + L[1, 2] * bz
+                    )
+                    vrz = (
+                        (vel[j, 2] + wj0 * rjy - wj1 * rjx)
+                        - (vel[i, 2] + wi0 * riy - wi1 * rix)
+                        + L[2, 0] * bx
+                        + L[2, 1] * by
+                        + L[2, 2] * bz
+                    )
                     vn = vrx * nx + vry * ny + vrz * nz
                     q, found = find_old(old_key[p], n_old, q, 0)
                     ox = old_ft[p, q, 0] if found else 0.0
@@ -620,8 +646,9 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         lyy = (Rs[0, 1] * dx + Rs[1, 1] * dy + Rs[2, 1] * dz) / scs
                         lzz = (Rs[0, 2] * dx + Rs[1, 2] * dy + Rs[2, 2] * dz) / scs
                         nchk += 1
-                        phi, gx, gy, gz = _bank_interp3(phi_flat, offs, gnx, gny, gnz, gox, goy, goz, gg,
-                                                        lxx, lyy, lzz)
+                        phi, gx, gy, gz = _bank_interp3(
+                            phi_flat, offs, gnx, gny, gnz, gox, goy, goz, gg, lxx, lyy, lzz
+                        )
                         if phi >= 0.0:
                             continue
                         gn = np.sqrt(gx * gx + gy * gy + gz * gz)
@@ -648,8 +675,9 @@ def pairs_3d(g, b, pr, cell, kb, old, new, out, overflow):
                         oy = old_ft[p, q, 1] if found else 0.0
                         oz = old_ft[p, q, 2] if found else 0.0
                         wn = 0.5 * ((wm0 + ws0) * nwx + (wm1 + ws1) * nwy + (wm2 + ws2) * nwz)
-                        ftx, fty, ftz = shear_force(found, ox, oy, oz, nwx, nwy, nwz, vrx, vry, vrz, vn, kta, dt,
-                                                    wn)
+                        ftx, fty, ftz = shear_force(
+                            found, ox, oy, oz, nwx, nwy, nwz, vrx, vry, vrz, vn, kta, dt, wn
+                        )
                         ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                         if nn < cap:
                             new_key[p, nn] = key

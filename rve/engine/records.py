@@ -29,14 +29,50 @@ from __future__ import annotations
 
 from collections import namedtuple
 
-Bank = namedtuple("Bank", ["is_disc", "disc_radius", "radius", "phi_flat", "phi_offset", "phi_shape",
-                           "phi_origin", "phi_spacing", "node_flat", "node_weight", "node_offset", "node_count"])
+Bank = namedtuple(
+    "Bank",
+    [
+        "is_disc",
+        "disc_radius",
+        "radius",
+        "phi_flat",
+        "phi_offset",
+        "phi_shape",
+        "phi_origin",
+        "phi_spacing",
+        "node_flat",
+        "node_weight",
+        "node_offset",
+        "node_count",
+    ],
+)
 
 #: izz: 2D moment of inertia (n,) (3D: empty); inertia_inv: 3D world-independent body-frame inverse
 #: inertia (n, 3, 3) (2D: empty); rot: rotation matrices (n, dim, dim), also the 3D integrator's
 #: scratch; force, torque: per-grain sums written by the force evaluation
-Grains = namedtuple("Grains", ["pos", "vel", "orient", "omega", "angmom", "rot", "template", "scale", "mass",
-                               "izz", "inertia_inv", "kn", "kt", "mu", "dof_free", "radius", "force", "torque"])
+Grains = namedtuple(
+    "Grains",
+    [
+        "pos",
+        "vel",
+        "orient",
+        "omega",
+        "angmom",
+        "rot",
+        "template",
+        "scale",
+        "mass",
+        "izz",
+        "inertia_inv",
+        "kn",
+        "kt",
+        "mu",
+        "dof_free",
+        "radius",
+        "force",
+        "torque",
+    ],
+)
 
 Pairs = namedtuple("Pairs", ["i", "j", "shift"])
 

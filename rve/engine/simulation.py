@@ -34,7 +34,9 @@ from .state import ContactSet, OverlapError, PeriodicCell, State
 # the per-dimension fields of the Grains record that a dimension does not use
 _EMPTY1 = np.zeros(0)
 _EMPTY3 = np.zeros((0, 3, 3))
-_NO_WALLS = WallSet(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+_NO_WALLS = WallSet(
+    np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0)
+)
 
 
 def compact_history(h: dict) -> dict:
@@ -48,8 +50,12 @@ def compact_history(h: dict) -> dict:
     key = h["key"].reshape(-1, cap)[slot]
     ft = h["ft"].reshape(-1, cap, h["ft"].shape[-1])[slot]
     take = np.arange(cap)[None, :] < cnt[:, None]
-    return {"slot": slot.astype(np.int64), "n": cnt.astype(np.int32), "key": key[take].astype(np.int64),
-            "ft": ft[take].astype(np.float64)}
+    return {
+        "slot": slot.astype(np.int64),
+        "n": cnt.astype(np.int32),
+        "key": key[take].astype(np.int64),
+        "ft": ft[take].astype(np.float64),
+    }
 
 
 def expand_history(c: dict, h: dict):
@@ -100,10 +106,28 @@ class Simulation:
                     files (a loaded simulation has the default).
     """
 
-    def __init__(self, bank, state: State, law: ContactLaw | None = None, cell: PeriodicCell | None = None,
-                 walls=(), dt=None, dt_safety=0.2, local_damping=0.0, global_damping=0.0, gravity=None,
-                 skin=None, max_overlap=0.25, overlap_ref=0.05, rot_iterations=3, pair_capacity=None,
-                 wall_capacity=None, parallel_threshold=2000, fused=True, sphere_orientation=True):
+    def __init__(
+        self,
+        bank,
+        state: State,
+        law: ContactLaw | None = None,
+        cell: PeriodicCell | None = None,
+        walls=(),
+        dt=None,
+        dt_safety=0.2,
+        local_damping=0.0,
+        global_damping=0.0,
+        gravity=None,
+        skin=None,
+        max_overlap=0.25,
+        overlap_ref=0.05,
+        rot_iterations=3,
+        pair_capacity=None,
+        wall_capacity=None,
+        parallel_threshold=2000,
+        fused=True,
+        sphere_orientation=True,
+    ):
         self.bank = bank
         self.state = state
         self._rec = None  # the kernels' records (see _records)
@@ -116,8 +140,10 @@ class Simulation:
             raise ValueError(f"state.template: indices outside [0, {nt}) of the template bank")
         only_discs = bool(np.all(bank.is_disc[np.unique(state.template)])) if state.n else True
         if not TABLE[self.law.law].LEVELSET and not only_discs:
-            raise ValueError(f"contact.law: {self.law.law!r} is defined for discs/spheres only; allowed for "
-                             "level-set grains: 'volumetric' (convergent) or 'node' (thesis per-node)")
+            raise ValueError(
+                f"contact.law: {self.law.law!r} is defined for discs/spheres only; allowed for "
+                "level-set grains: 'volumetric' (convergent) or 'node' (thesis per-node)"
+            )
         self.uses_levelsets = not only_discs
         if not (0 <= local_damping < 1):
             raise ValueError(f"local_damping: {local_damping!r}; allowed: 0 <= alpha < 1")
@@ -130,7 +156,11 @@ class Simulation:
         self.max_overlap = float(max_overlap)
         self.overlap_ref = float(overlap_ref)
         self.rot_iterations = int(rot_iterations)
-        self.gravity = np.zeros(3) if gravity is None else np.concatenate([np.asarray(gravity, float), np.zeros(3 - dim)])
+        self.gravity = (
+            np.zeros(3)
+            if gravity is None
+            else np.concatenate([np.asarray(gravity, float), np.zeros(3 - dim)])
+        )
         if cell is None:
             lo = state.pos.min(axis=0) if state.n else np.zeros(dim)
             hi = state.pos.max(axis=0) if state.n else np.ones(dim)
@@ -161,19 +191,23 @@ class Simulation:
         self.max_dt_safety = max_dt_safety(self.dt_stable, self.dt_critical)
         if dt is None:
             if not (np.isfinite(dt_safety) and 0 < dt_safety <= self.max_dt_safety):
-                raise ValueError(f"dt_safety: {dt_safety!r}; allowed: 0 < value <= {self.max_dt_safety:g}, the "
-                                 f"packing stability limit dt_stable / dt_critical for {dim}D grains with "
-                                 f"local_damping {self.local_damping:g}, restitution {self.law.restitution:g} "
-                                 f"and global_damping {self.global_damping:g} (above it the time integration "
-                                 "can gain energy without any error; docs/tradeoffs.md, 'Safe envelope')")
+                raise ValueError(
+                    f"dt_safety: {dt_safety!r}; allowed: 0 < value <= {self.max_dt_safety:g}, the "
+                    f"packing stability limit dt_stable / dt_critical for {dim}D grains with "
+                    f"local_damping {self.local_damping:g}, restitution {self.law.restitution:g} "
+                    f"and global_damping {self.global_damping:g} (above it the time integration "
+                    "can gain energy without any error; docs/tradeoffs.md, 'Safe envelope')"
+                )
             dt = dt_safety * self.dt_critical
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt: {dt!r}; allowed: a finite value > 0")
         if dt > self.dt_stable * (1 + 1e-12):
-            raise ValueError(f"dt: {dt:.6g} is above the packing stability limit dt_stable = {self.dt_stable:.6g} "
-                             f"({self.dt_stable / self.dt_critical:.3g} x the critical time step "
-                             f"{self.dt_critical:.6g} of a single contact; dt is {dt / self.dt_critical:.3g} x); "
-                             f"allowed: dt <= dt_stable (or dt_safety <= {self.max_dt_safety:g})")
+            raise ValueError(
+                f"dt: {dt:.6g} is above the packing stability limit dt_stable = {self.dt_stable:.6g} "
+                f"({self.dt_stable / self.dt_critical:.3g} x the critical time step "
+                f"{self.dt_critical:.6g} of a single contact; dt is {dt / self.dt_critical:.3g} x); "
+                f"allowed: dt <= dt_stable (or dt_safety <= {self.max_dt_safety:g})"
+            )
         self.dt = float(dt)
         self._rot = np.zeros((state.n, dim, dim))
         # the velocity gradient of the last step taken (the affine relative motion of contacts)
@@ -235,8 +269,13 @@ class Simulation:
         if self.state.n == 0:
             return np.inf
         dtc = self.critical_timestep() if dt_critical is None else dt_critical
-        return stable_timestep(dtc, self.state.dim, local_damping=self.local_damping,
-                               damping_ratio=self.damping_ratio, global_damping=self.global_damping)
+        return stable_timestep(
+            dtc,
+            self.state.dim,
+            local_damping=self.local_damping,
+            damping_ratio=self.damping_ratio,
+            global_damping=self.global_damping,
+        )
 
     @property
     def damping_ratio(self) -> float:
@@ -269,7 +308,11 @@ class Simulation:
             k = np.maximum(st.kn, 4.0 * st.kt) * np.sqrt(0.5 * r * delta)
         else:
             chord = 2.0 * np.sqrt(r * delta) if dim == 2 else np.pi * r * delta
-            meas = b.node_weight_flat.mean() * (st.scale if dim == 2 else st.scale**2) if b.node_weight_flat.size else r
+            meas = (
+                b.node_weight_flat.mean() * (st.scale if dim == 2 else st.scale**2)
+                if b.node_weight_flat.size
+                else r
+            )
             k = kn * 2.0 * np.maximum(1.0, chord / meas)
         # walls may be stiffer than the grains
         for w in self.walls:
@@ -280,15 +323,24 @@ class Simulation:
     def _wall_hist(self, nw):
         n, dim = self.state.n, self.state.dim
         cap = getattr(self, "wall_capacity", 1)
-        return {"n": np.zeros((n, nw), np.int64), "key": np.zeros((n, nw, cap), np.int64),
-                "ft": np.zeros((n, nw, cap, dim))}
+        return {
+            "n": np.zeros((n, nw), np.int64),
+            "key": np.zeros((n, nw, cap), np.int64),
+            "ft": np.zeros((n, nw, cap, dim)),
+        }
 
     def _alloc_wall_out(self, nw):
         self._invalidate_records()
         n, dim = self.state.n, self.state.dim
         rdim = 1 if dim == 2 else 3
-        self._wout = {"f": np.zeros((n, nw, dim)), "t": np.zeros((n, nw, rdim)), "kn": np.zeros((n, nw)),
-                      "nc": np.zeros((n, nw), np.int64), "nsl": np.zeros((n, nw), np.int64), "en": np.zeros((n, nw))}
+        self._wout = {
+            "f": np.zeros((n, nw, dim)),
+            "t": np.zeros((n, nw, rdim)),
+            "kn": np.zeros((n, nw)),
+            "nc": np.zeros((n, nw), np.int64),
+            "nsl": np.zeros((n, nw), np.int64),
+            "en": np.zeros((n, nw)),
+        }
 
     def _alloc_pair_buffers(self, P):
         dim = self.state.dim
@@ -296,12 +348,26 @@ class Simulation:
         cap = self.pair_capacity
 
         def hist():
-            return {"n": np.zeros(P, np.int64), "key": np.zeros((P, cap), np.int64), "ft": np.zeros((P, cap, dim))}
+            return {
+                "n": np.zeros(P, np.int64),
+                "key": np.zeros((P, cap), np.int64),
+                "ft": np.zeros((P, cap, dim)),
+            }
 
-        out = {"f": np.zeros((P, dim)), "ti": np.zeros((P, rdim)), "tj": np.zeros((P, rdim)),
-               "cp": np.zeros((P, dim)), "nrm": np.zeros((P, dim)), "kn": np.zeros(P), "kt": np.zeros(P),
-               "nc": np.zeros(P, np.int64), "nsl": np.zeros(P, np.int64), "en": np.zeros(P), "dmax": np.zeros(P),
-               "nchk": np.zeros(P, np.int64)}
+        out = {
+            "f": np.zeros((P, dim)),
+            "ti": np.zeros((P, rdim)),
+            "tj": np.zeros((P, rdim)),
+            "cp": np.zeros((P, dim)),
+            "nrm": np.zeros((P, dim)),
+            "kn": np.zeros(P),
+            "kt": np.zeros(P),
+            "nc": np.zeros(P, np.int64),
+            "nsl": np.zeros(P, np.int64),
+            "en": np.zeros(P),
+            "dmax": np.zeros(P),
+            "nchk": np.zeros(P, np.int64),
+        }
         return [hist(), hist()], out
 
     def _wrap(self):
@@ -380,18 +446,55 @@ class Simulation:
         st, dim = self.state, self.state.dim
         izz = self.inertia if dim == 2 else _EMPTY1
         inv = self.inertia_inv if dim == 3 else _EMPTY3
-        return Grains(st.pos, st.vel, st.orient, st.omega, st.angmom, self._rot, st.template, st.scale, self.mass,
-                      izz, inv, st.kn, st.kt, st.mu, st.dof_free, self.radius, self.force, self.torque)
+        return Grains(
+            st.pos,
+            st.vel,
+            st.orient,
+            st.omega,
+            st.angmom,
+            self._rot,
+            st.template,
+            st.scale,
+            self.mass,
+            izz,
+            inv,
+            st.kn,
+            st.kt,
+            st.mu,
+            st.dof_free,
+            self.radius,
+            self.force,
+            self.torque,
+        )
 
     def _bank(self) -> Bank:
         b = self.bank
-        return Bank(b.is_disc, b.disc_radius, b.radius, b.phi_flat, b.phi_offset, b.phi_shape, b.phi_origin,
-                    b.phi_spacing, b.node_flat, b.node_weight_flat, b.node_offset, b.node_count)
+        return Bank(
+            b.is_disc,
+            b.disc_radius,
+            b.radius,
+            b.phi_flat,
+            b.phi_offset,
+            b.phi_shape,
+            b.phi_origin,
+            b.phi_spacing,
+            b.node_flat,
+            b.node_weight_flat,
+            b.node_offset,
+            b.node_count,
+        )
 
     def _knobs(self, viscous=True) -> Knobs:
         zeta = self.damping_ratio if viscous else 0.0
-        return Knobs(self.law.code, zeta, self.dt, self.local_damping, self.global_damping, self.gravity,
-                     self.rot_iterations)
+        return Knobs(
+            self.law.code,
+            zeta,
+            self.dt,
+            self.local_damping,
+            self.global_damping,
+            self.gravity,
+            self.rot_iterations,
+        )
 
     def _walls_rec(self) -> WallSet:
         st, dim, nw = self.state, self.state.dim, len(self.walls)
@@ -414,13 +517,31 @@ class Simulation:
         restore or a buffer growth are kept until then (``_invalidate_records``); the histories
         in the order of ``_hist`` / ``_whist`` (``_swap_histories`` reverses both)."""
         if self._rec is None:
-            self._rec = (self._grains(), self._bank(), Pairs(*self._pairs), PairOut(**self._pout),
-                         WallOut(**self._wout), Csr(*self._csr))
+            self._rec = (
+                self._grains(),
+                self._bank(),
+                Pairs(*self._pairs),
+                PairOut(**self._pout),
+                WallOut(**self._wout),
+                Csr(*self._csr),
+            )
             self._hrec = [History(**h) for h in self._hist]
             self._whrec = [History(**h) for h in self._whist]
         g, b, pr, out, wout, csr = self._rec
         cell = CellRec(self.cell.h, self.cell.L, self._L_last, self._F, self._R)
-        return (g, b, pr, cell, self._knobs(viscous), out, self._walls_rec(), wout, csr, self._hrec, self._whrec)
+        return (
+            g,
+            b,
+            pr,
+            cell,
+            self._knobs(viscous),
+            out,
+            self._walls_rec(),
+            wout,
+            csr,
+            self._hrec,
+            self._whrec,
+        )
 
     def _invalidate_records(self):
         self._rec = None
@@ -467,7 +588,8 @@ class Simulation:
                 raise OverlapError(
                     f"overlap {out['dmax'][k]:.4g} between grains {pi[k]} and {pj[k]} is {rel[k]:.3g} of the "
                     f"smaller bounding radius, above max_overlap={self.max_overlap}; allowed: overlaps below "
-                    "that bound (lower the load or the time step, raise the stiffness, or raise max_overlap)")
+                    "that bound (lower the load or the time step, raise the stiffness, or raise max_overlap)"
+                )
 
     def _grow_for(self, status) -> bool:
         """Grow the history buffer an OVERFLOW_* status names; False for any other status."""
@@ -521,8 +643,9 @@ class Simulation:
                 self._rebuild()
             while True:
                 g, b, pr, cell, kb, out, w, wout, csr, (old, new), (wold, wnew) = self._records()
-                status = self._k_step(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr,
-                                      self.max_overlap, moving)
+                status = self._k_step(
+                    g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr, self.max_overlap, moving
+                )
                 if not self._grow_for(status):
                     break
             self._forces_evaluated = True
@@ -546,8 +669,12 @@ class Simulation:
     def _use_lean(self) -> bool:
         """The lean disc/sphere chunks (rve.engine.lean): fused, no walls, no level-set grains,
         and serial kernels (below parallel_threshold, or one numba thread anyway)."""
-        return (self.fused and not self.walls and not self.uses_levelsets
-                and (self.state.n < self.parallel_threshold or nb.get_num_threads() == 1))
+        return (
+            self.fused
+            and not self.walls
+            and not self.uses_levelsets
+            and (self.state.n < self.parallel_threshold or nb.get_num_threads() == 1)
+        )
 
     def _step_lean(self, n: int):
         """n steps in lean chunks: the history _hist[0] updated in place (no swap)."""
@@ -556,8 +683,9 @@ class Simulation:
         while remaining > 0:
             g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
             ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-            done, status = _lean.chunk_lean(remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving,
-                                            self.sphere_orientation)
+            done, status = _lean.chunk_lean(
+                remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving, self.sphere_orientation
+            )
             self.time += done * self.dt
             self.step_count += done
             remaining -= done
@@ -583,8 +711,9 @@ class Simulation:
         self.cell.L = np.array(self.cell.L, dtype=np.float64)
         g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
         ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-        done, status = _servo.chunk_servo(int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo,
-                                          self.sphere_orientation)
+        done, status = _servo.chunk_servo(
+            int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo, self.sphere_orientation
+        )
         for _ in range(done):  # as many additions as ``step`` makes, one per step
             self.time += self.dt
         self.step_count += done
@@ -602,7 +731,9 @@ class Simulation:
             # no _needs_rebuild() here: the chunk checks before every step, its own first included
             g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
             ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-            done, status = _s.chunk(remaining, g, b, pr, cell, kb, A, B, out, w, wA, wB, wout, csr, ref, moving)
+            done, status = _s.chunk(
+                remaining, g, b, pr, cell, kb, A, B, out, w, wA, wB, wout, csr, ref, moving
+            )
             if done % 2 == 1:
                 self._swap_histories()
             self.time += done * self.dt
@@ -666,8 +797,9 @@ class Simulation:
                 Lh = st.angmom + 0.5 * self.dt * self.torque * free[:, 3:6]
                 Iw_inv = np.einsum("nij,njk,nlk->nil", self._rot, self.inertia_inv, self._rot)
                 omg = np.einsum("nij,nj->ni", Iw_inv, Lh)
-                return 0.5 * float(np.sum(self.mass * np.einsum("ij,ij->i", vel, vel))) + \
-                    0.5 * float(np.sum(np.einsum("ij,ij->i", Lh, omg)))
+                return 0.5 * float(np.sum(self.mass * np.einsum("ij,ij->i", vel, vel))) + 0.5 * float(
+                    np.sum(np.einsum("ij,ij->i", Lh, omg))
+                )
         e = 0.5 * float(np.sum(self.mass * np.einsum("ij,ij->i", vel, vel)))
         if st.dim == 2:
             e += 0.5 * float(np.sum(self.inertia * omg[:, 0] ** 2))
@@ -710,9 +842,19 @@ class Simulation:
         dim = self.state.dim
         shift = ps[m, :dim].astype(np.float64) @ self.cell.h.T
         branch = self.state.pos[pj[m]] + shift - self.state.pos[pi[m]]
-        return ContactSet(i=pi[m], j=pj[m], shift=ps[m], branch=branch, force=out["f"][m].copy(),
-                          normal=out["nrm"][m].copy(), point=out["cp"][m].copy(), kn=out["kn"][m].copy(),
-                          kt=out["kt"][m].copy(), n_nodes=out["nc"][m].copy(), n_sliding=out["nsl"][m].copy())
+        return ContactSet(
+            i=pi[m],
+            j=pj[m],
+            shift=ps[m],
+            branch=branch,
+            force=out["f"][m].copy(),
+            normal=out["nrm"][m].copy(),
+            point=out["cp"][m].copy(),
+            kn=out["kn"][m].copy(),
+            kt=out["kt"][m].copy(),
+            n_nodes=out["nc"][m].copy(),
+            n_sliding=out["nsl"][m].copy(),
+        )
 
     def branch_force_sum(self, fresh: bool = True) -> np.ndarray:
         """sum over the pairs in contact of branch (x) force, (dim, dim): the homogenized stress
@@ -720,8 +862,15 @@ class Simulation:
         it every step)."""
         self._ensure_forces(fresh)
         pi, pj, ps = self._pairs
-        return _s.branch_force_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
-                                   self._pout["f"], self._pout["nc"])
+        return _s.branch_force_sum(
+            self.state.pos,
+            pi,
+            pj,
+            ps,
+            np.ascontiguousarray(self.cell.h, dtype=np.float64),
+            self._pout["f"],
+            self._pout["nc"],
+        )
 
     def contact_stiffness_sum(self, fresh: bool = True) -> np.ndarray:
         """sum over the pairs in contact of d_i K_jk d_l (dim^4; rve.homogenize.tangent_from_sum
@@ -730,8 +879,17 @@ class Simulation:
         self._ensure_forces(fresh)
         pi, pj, ps = self._pairs
         o = self._pout
-        return _s.branch_stiffness_sum(self.state.pos, pi, pj, ps, np.ascontiguousarray(self.cell.h, dtype=np.float64),
-                                       o["nrm"], o["kn"], o["kt"], o["nc"])
+        return _s.branch_stiffness_sum(
+            self.state.pos,
+            pi,
+            pj,
+            ps,
+            np.ascontiguousarray(self.cell.h, dtype=np.float64),
+            o["nrm"],
+            o["kn"],
+            o["kt"],
+            o["nc"],
+        )
 
     def node_checks(self) -> int:
         """Level-set evaluations (node-in-grid checks) in the last force evaluation."""
@@ -760,7 +918,9 @@ class Simulation:
         if fm.size == 0:
             return 0.0
         free = np.all(self.state.dof_free[:, : self.state.dim], axis=1)
-        net = np.linalg.norm(self.force[free] + self.mass[free, None] * self.gravity[: self.state.dim], axis=1)
+        net = np.linalg.norm(
+            self.force[free] + self.mass[free, None] * self.gravity[: self.state.dim], axis=1
+        )
         return float(net.mean() / fm.mean()) if free.any() else 0.0
 
     # ------------------------------------------------------------------ snapshots and files
@@ -770,14 +930,23 @@ class Simulation:
         The shear history is the current buffer's contacts only (issue 14, P6): for each pair /
         grain-wall slot with node contacts, their keys and forces (``compact_history``); the
         other buffer of the double buffer is scratch that the next evaluation overwrites."""
-        snap = {"state": self.state.copy(), "time": self.time, "step_count": self.step_count,
-                "h": self.cell.h.copy(), "L": self.cell.L.copy(), "L_last": self._L_last.copy(), "dt": self.dt,
-                "pairs": tuple(a.copy() for a in self._pairs),
-                "hist": compact_history(self._hist[0]),
-                "whist": compact_history(self._whist[0]),
-                "build_pos": self._build_pos.copy(), "build_h": self._build_h.copy(),
-                "walls": [(w.point.copy(), w.velocity.copy(), w.target_force) for w in self.walls],
-                "pair_capacity": self.pair_capacity, "wall_capacity": self.wall_capacity}
+        snap = {
+            "state": self.state.copy(),
+            "time": self.time,
+            "step_count": self.step_count,
+            "h": self.cell.h.copy(),
+            "L": self.cell.L.copy(),
+            "L_last": self._L_last.copy(),
+            "dt": self.dt,
+            "pairs": tuple(a.copy() for a in self._pairs),
+            "hist": compact_history(self._hist[0]),
+            "whist": compact_history(self._whist[0]),
+            "build_pos": self._build_pos.copy(),
+            "build_h": self._build_h.copy(),
+            "walls": [(w.point.copy(), w.velocity.copy(), w.target_force) for w in self.walls],
+            "pair_capacity": self.pair_capacity,
+            "wall_capacity": self.wall_capacity,
+        }
         return snap
 
     def restore(self, snap: dict):
@@ -821,8 +990,10 @@ class Simulation:
         for name in ("hist", "whist"):
             for k, v in snap[name].items():
                 arrays[f"{name}.{k}"] = v
-        arrays["scalars"] = np.array([snap["time"], snap["step_count"], snap["dt"], snap["pair_capacity"],
-                                      snap["wall_capacity"]], dtype=np.float64)
+        arrays["scalars"] = np.array(
+            [snap["time"], snap["step_count"], snap["dt"], snap["pair_capacity"], snap["wall_capacity"]],
+            dtype=np.float64,
+        )
         walls = snap["walls"]
         dim = self.state.dim
         arrays["walls.point"] = np.array([w[0] for w in walls]).reshape(len(walls), dim)
@@ -841,17 +1012,27 @@ class Simulation:
                 return {k: np.array(data[f"{name}.{k}"]) for k in ("slot", "n", "key", "ft")}
             return compact_history({k: np.array(data[f"{name}0.{k}"]) for k in ("n", "key", "ft")})
 
-        snap = {"state": State(**{f.name: np.array(data[f"state.{f.name}"]) for f in fields(State)}),
-                "time": float(sc[0]), "step_count": int(sc[1]), "dt": float(sc[2]),
-                "pair_capacity": int(sc[3]), "wall_capacity": int(sc[4]),
-                "h": np.array(data["h"]), "L": np.array(data["L"]),
-                # files from before issue 12 have no L_last: their force evaluations used L
-                "L_last": np.array(data["L_last"] if "L_last" in data else data["L"]),
-                "pairs": (np.array(data["pairs.pi"]), np.array(data["pairs.pj"]), np.array(data["pairs.ps"])),
-                "hist": hist("hist"), "whist": hist("whist"),
-                "build_pos": np.array(data["build_pos"]), "build_h": np.array(data["build_h"]),
-                "walls": [(np.array(p), np.array(v), None if not np.isfinite(t) else float(t))
-                          for p, v, t in zip(data["walls.point"], data["walls.velocity"], data["walls.target"])]}
+        snap = {
+            "state": State(**{f.name: np.array(data[f"state.{f.name}"]) for f in fields(State)}),
+            "time": float(sc[0]),
+            "step_count": int(sc[1]),
+            "dt": float(sc[2]),
+            "pair_capacity": int(sc[3]),
+            "wall_capacity": int(sc[4]),
+            "h": np.array(data["h"]),
+            "L": np.array(data["L"]),
+            # files from before issue 12 have no L_last: their force evaluations used L
+            "L_last": np.array(data["L_last"] if "L_last" in data else data["L"]),
+            "pairs": (np.array(data["pairs.pi"]), np.array(data["pairs.pj"]), np.array(data["pairs.ps"])),
+            "hist": hist("hist"),
+            "whist": hist("whist"),
+            "build_pos": np.array(data["build_pos"]),
+            "build_h": np.array(data["build_h"]),
+            "walls": [
+                (np.array(p), np.array(v), None if not np.isfinite(t) else float(t))
+                for p, v, t in zip(data["walls.point"], data["walls.velocity"], data["walls.target"])
+            ],
+        }
         self.restore(snap)
 
     def save(self, path):
@@ -859,9 +1040,6 @@ class Simulation:
         files.save(self, path)
 
     @classmethod
-    def load(cls, path) -> "Simulation":
+    def load(cls, path) -> Simulation:
         """A simulation saved by :meth:`save`."""
         return files.load(cls, path)
-
-
-

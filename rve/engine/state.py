@@ -54,8 +54,17 @@ class State:
         return self.pos.shape[1]
 
     @classmethod
-    def create(cls, pos, template=None, scale=None, density=1.0, law: ContactLaw | None = None,
-               orient=None, vel=None, omega=None):
+    def create(
+        cls,
+        pos,
+        template=None,
+        scale=None,
+        density=1.0,
+        law: ContactLaw | None = None,
+        orient=None,
+        vel=None,
+        omega=None,
+    ):
         """A state at rest with every degree of freedom free; arrays copied."""
         pos = np.array(pos, dtype=np.float64)
         if pos.ndim != 2 or pos.shape[1] not in (2, 3):
@@ -93,12 +102,14 @@ class State:
         for name in ("scale", "density", "kn", "kt"):
             v = getattr(st, name)
             if not np.all(np.isfinite(v) & (v > 0)):
-                raise ValueError(f"state.{name}: values {v[~(np.isfinite(v) & (v > 0))][:3]}; allowed: finite > 0")
+                raise ValueError(
+                    f"state.{name}: values {v[~(np.isfinite(v) & (v > 0))][:3]}; allowed: finite > 0"
+                )
         if not np.all(np.isfinite(st.mu) & (st.mu >= 0)):
             raise ValueError("state.mu: negative or non-finite values; allowed: finite >= 0")
         return st
 
-    def copy(self) -> "State":
+    def copy(self) -> State:
         return State(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
 
@@ -126,6 +137,7 @@ class ContactSet:
     @property
     def n(self) -> int:
         return self.i.shape[0]
+
 
 @dataclass
 class PeriodicCell:
@@ -182,9 +194,22 @@ def disc_bank(radii, dim=2) -> TemplateBank:
         vol = 4.0 / 3.0 * np.pi * r**3
         inertia = np.einsum("t,ij->tij", 0.4 * vol * r**2, np.eye(3))
         inv = np.einsum("t,ij->tij", 1.0 / (0.4 * vol * r**2), np.eye(3))
-    return TemplateBank(dim=dim, templates=(), phi_flat=np.zeros(1), phi_offset=np.zeros(nt, np.int64),
-                        phi_shape=np.ones((nt, 3), np.int64) * 2, phi_origin=np.zeros((nt, 3)),
-                        phi_spacing=np.ones(nt), node_flat=np.zeros((1, dim)), node_weight_flat=np.zeros(1),
-                        node_offset=np.zeros(nt, np.int64), node_count=np.zeros(nt, np.int64), radius=r.copy(),
-                        volume=vol, inertia=inertia, inertia_inv=inv, is_disc=np.ones(nt, np.bool_),
-                        disc_radius=r.copy())
+    return TemplateBank(
+        dim=dim,
+        templates=(),
+        phi_flat=np.zeros(1),
+        phi_offset=np.zeros(nt, np.int64),
+        phi_shape=np.ones((nt, 3), np.int64) * 2,
+        phi_origin=np.zeros((nt, 3)),
+        phi_spacing=np.ones(nt),
+        node_flat=np.zeros((1, dim)),
+        node_weight_flat=np.zeros(1),
+        node_offset=np.zeros(nt, np.int64),
+        node_count=np.zeros(nt, np.int64),
+        radius=r.copy(),
+        volume=vol,
+        inertia=inertia,
+        inertia_inv=inv,
+        is_disc=np.ones(nt, np.bool_),
+        disc_radius=r.copy(),
+    )

@@ -18,8 +18,17 @@ import numba as nb
 import numpy as np
 
 from .._jit import serial_twin
-from .integrate import (affine_maps, leapfrog_2d, leapfrog_2d_serial, leapfrog_3d, leapfrog_3d_serial,
-                        rotations_2d, rotations_2d_serial, rotations_3d, rotations_3d_serial)
+from .integrate import (
+    affine_maps,
+    leapfrog_2d,
+    leapfrog_2d_serial,
+    leapfrog_3d,
+    leapfrog_3d_serial,
+    rotations_2d,
+    rotations_2d_serial,
+    rotations_3d,
+    rotations_3d_serial,
+)
 from .pairs import pairs_2d, pairs_2d_serial, pairs_3d, pairs_3d_serial
 from .walls import walls, walls_serial
 
@@ -31,8 +40,13 @@ OVERFLOW_PAIRS = 3
 OVERFLOW_WALLS = 4
 
 # the kernels ``forces`` and ``advance`` call; their threaded variants replace these names
-_rot2, _rot3, _pairs2, _pairs3, _walls = (rotations_2d_serial, rotations_3d_serial, pairs_2d_serial,
-                                          pairs_3d_serial, walls_serial)
+_rot2, _rot3, _pairs2, _pairs3, _walls = (
+    rotations_2d_serial,
+    rotations_3d_serial,
+    pairs_2d_serial,
+    pairs_3d_serial,
+    walls_serial,
+)
 _leap2, _leap3 = leapfrog_2d_serial, leapfrog_3d_serial
 
 
@@ -168,9 +182,13 @@ def chunk(nsteps, g, b, pr, cell, kb, hA, hB, out, w, whA, whB, wout, csr, ref, 
         if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
             return k, STATUS_REBUILD
         if k % 2 == 0:
-            s = step_once(g, b, pr, cell, kb, hA, hB, out, w, whA, whB, wout, csr, ref.max_overlap, moving_cell)
+            s = step_once(
+                g, b, pr, cell, kb, hA, hB, out, w, whA, whB, wout, csr, ref.max_overlap, moving_cell
+            )
         else:
-            s = step_once(g, b, pr, cell, kb, hB, hA, out, w, whB, whA, wout, csr, ref.max_overlap, moving_cell)
+            s = step_once(
+                g, b, pr, cell, kb, hB, hA, out, w, whB, whA, wout, csr, ref.max_overlap, moving_cell
+            )
         if s != STATUS_DONE:
             return k, s
     return nsteps, STATUS_DONE
@@ -275,7 +293,16 @@ def branch_stiffness_sum(pos, pi, pj, ps, h, nrm, kn, kt, nc):
     return C
 
 
-forces_threaded = serial_twin(forces, "forces_threaded", _rot2=rotations_2d, _rot3=rotations_3d, _pairs2=pairs_2d,
-                              _pairs3=pairs_3d, _walls=walls)
+forces_threaded = serial_twin(
+    forces,
+    "forces_threaded",
+    _rot2=rotations_2d,
+    _rot3=rotations_3d,
+    _pairs2=pairs_2d,
+    _pairs3=pairs_3d,
+    _walls=walls,
+)
 advance_threaded = serial_twin(advance, "advance_threaded", _leap2=leapfrog_2d, _leap3=leapfrog_3d)
-step_once_threaded = serial_twin(step_once, "step_once_threaded", forces=forces_threaded, advance=advance_threaded)
+step_once_threaded = serial_twin(
+    step_once, "step_once_threaded", forces=forces_threaded, advance=advance_threaded
+)

@@ -18,8 +18,16 @@ import numpy as np
 
 from .._jit import serial_twin
 from . import laws
-from .laws.common import (coulomb, damping, dashpot, find_old, node_energy, pair_dashpot, shear_energy,
-                          shear_force)
+from .laws.common import (
+    coulomb,
+    damping,
+    dashpot,
+    find_old,
+    node_energy,
+    pair_dashpot,
+    shear_energy,
+    shear_force,
+)
 
 
 @dataclass
@@ -44,12 +52,19 @@ class Wall:
             raise ValueError(f"wall {self.name!r}.normal: {self.normal!r}; allowed: a non-zero vector")
         self.normal = nrm / ln
         if self.point.shape != self.normal.shape:
-            raise ValueError(f"wall {self.name!r}.point: shape {self.point.shape} differs from normal's "
-                             f"{self.normal.shape}")
-        self.velocity = (np.zeros_like(self.point) if self.velocity is None
-                         else np.asarray(self.velocity, dtype=np.float64).copy())
+            raise ValueError(
+                f"wall {self.name!r}.point: shape {self.point.shape} differs from normal's "
+                f"{self.normal.shape}"
+            )
+        self.velocity = (
+            np.zeros_like(self.point)
+            if self.velocity is None
+            else np.asarray(self.velocity, dtype=np.float64).copy()
+        )
         if self.target_force is not None and not self.gain > 0:
-            raise ValueError(f"wall {self.name!r}.gain: {self.gain!r}; allowed: > 0 for a force-controlled wall")
+            raise ValueError(
+                f"wall {self.name!r}.gain: {self.gain!r}; allowed: > 0 for a force-controlled wall"
+            )
         if self.mu < 0:
             raise ValueError(f"wall {self.name!r}.mu: {self.mu!r}; allowed: >= 0")
 
@@ -179,7 +194,9 @@ def walls(g, b, w, kb, old, new, out, overflow):
                 ox = old_ft[gi, k, q, 0] if found else 0.0
                 oy = old_ft[gi, k, q, 1] if found else 0.0
                 oz = old_ft[gi, k, q, 2] if found and dim == 3 else 0.0
-                ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vr[0], vr[1], vr[2], vn, kta, dt, 0.0)
+                ftx, fty, ftz = shear_force(
+                    found, ox, oy, oz, nx, ny, nz, vr[0], vr[1], vr[2], vn, kta, dt, 0.0
+                )
                 ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
                 if disc:
                     fnd = dashpot(fn, damping(zeta, mass[gi], ka), vn)

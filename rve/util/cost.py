@@ -13,8 +13,18 @@ import math
 import os
 from dataclasses import dataclass, field
 
-__all__ = ["GRAIN_STEPS_PER_SECOND", "BYTES_PER_GRAIN", "LONG_RUN_SECONDS", "MEMORY_FRACTION",
-           "Estimate", "memory_bytes", "rve_cost", "human_bytes", "human_seconds", "check"]
+__all__ = [
+    "GRAIN_STEPS_PER_SECOND",
+    "BYTES_PER_GRAIN",
+    "LONG_RUN_SECONDS",
+    "MEMORY_FRACTION",
+    "Estimate",
+    "memory_bytes",
+    "rve_cost",
+    "human_bytes",
+    "human_seconds",
+    "check",
+]
 
 #: particle-steps per second on one core by (dim, level set?) (docs/performance.md, rounded down)
 GRAIN_STEPS_PER_SECOND = {(2, False): 5.0e6, (3, False): 1.0e6, (2, True): 1.0e6, (3, True): 4.0e4}
@@ -41,8 +51,13 @@ class Estimate:
     lines: list = field(default_factory=list)
 
     def summary(self) -> str:
-        return "; ".join(self.lines + [f"estimated memory {human_bytes(self.bytes)}, "
-                                       f"time {human_seconds(self.seconds)} (one core, order of magnitude)"])
+        return "; ".join(
+            self.lines
+            + [
+                f"estimated memory {human_bytes(self.bytes)}, "
+                f"time {human_seconds(self.seconds)} (one core, order of magnitude)"
+            ]
+        )
 
 
 def memory_bytes() -> float:
@@ -63,8 +78,10 @@ def memory_bytes() -> float:
 def rve_cost(dim: int, n_grains: int, steps: float, levelset: bool, template_bytes: float = 0.0) -> tuple:
     """(bytes, seconds) of one RVE of ``n_grains`` stepped ``steps`` times."""
     key = (int(dim), bool(levelset))
-    return (n_grains * BYTES_PER_GRAIN[key] + template_bytes + 1.0e5,
-            n_grains * steps / GRAIN_STEPS_PER_SECOND[key])
+    return (
+        n_grains * BYTES_PER_GRAIN[key] + template_bytes + 1.0e5,
+        n_grains * steps / GRAIN_STEPS_PER_SECOND[key],
+    )
 
 
 def human_bytes(b: float) -> str:
@@ -88,8 +105,12 @@ def check(est: Estimate, *, yes: bool, flag: str, memory: float | None = None) -
     ``yes`` ask for ``--yes`` or the scene flag ``flag``. Raises :class:`CostError`."""
     mem = memory_bytes() if memory is None else memory
     if est.bytes > MEMORY_FRACTION * mem:
-        raise CostError(f"this scene would need about {human_bytes(est.bytes)} of memory; this machine has "
-                        f"{human_bytes(mem)} ({est.summary()}). Make it smaller (fewer cells, points or grains)")
+        raise CostError(
+            f"this scene would need about {human_bytes(est.bytes)} of memory; this machine has "
+            f"{human_bytes(mem)} ({est.summary()}). Make it smaller (fewer cells, points or grains)"
+        )
     if est.seconds > LONG_RUN_SECONDS and not yes:
-        raise CostError(f"this scene would take about {human_seconds(est.seconds)} ({est.summary()}). "
-                        f"To go ahead, run again with --yes or set {flag} = true in the scene")
+        raise CostError(
+            f"this scene would take about {human_seconds(est.seconds)} ({est.summary()}). "
+            f"To go ahead, run again with --yes or set {flag} = true in the scene"
+        )

@@ -18,8 +18,16 @@ import tempfile
 from collections.abc import Callable
 from typing import IO
 
-__all__ = ["DiskFullError", "StagedFile", "atomic_savez", "atomic_write", "file_mode", "is_disk_full", "disk_full_error",
-           "remove_quietly"]
+__all__ = [
+    "DiskFullError",
+    "StagedFile",
+    "atomic_savez",
+    "atomic_write",
+    "file_mode",
+    "is_disk_full",
+    "disk_full_error",
+    "remove_quietly",
+]
 
 _FULL = (errno.ENOSPC, errno.EDQUOT)
 
@@ -44,15 +52,19 @@ def is_disk_full(exc: BaseException) -> bool:
     if isinstance(exc, OSError) and exc.errno in _FULL:
         return True
     text = str(exc)
-    return isinstance(exc, OSError) and ("No space left on device" in text or "errno = 28" in text
-                                         or "Disk quota exceeded" in text)
+    return isinstance(exc, OSError) and (
+        "No space left on device" in text or "errno = 28" in text or "Disk quota exceeded" in text
+    )
 
 
 def disk_full_error(path: str | os.PathLike, what: str = "output") -> DiskFullError:
     folder = os.path.dirname(os.path.abspath(path))
-    return DiskFullError(errno.ENOSPC, f"disk full while writing {what} {str(path)!r}; the partial file was "
-                         f"removed. Free space on the disk of {folder!r} (or choose another output folder) "
-                         "and run again (with --restart to continue from the last checkpoint)")
+    return DiskFullError(
+        errno.ENOSPC,
+        f"disk full while writing {what} {str(path)!r}; the partial file was "
+        f"removed. Free space on the disk of {folder!r} (or choose another output folder) "
+        "and run again (with --restart to continue from the last checkpoint)",
+    )
 
 
 def remove_quietly(path: str | os.PathLike) -> None:
@@ -62,8 +74,15 @@ def remove_quietly(path: str | os.PathLike) -> None:
         pass
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[IO], None] | str | bytes, *, binary: bool | None = None,
-                 fsync: bool = False, what: str = "output", by_name: bool = False) -> str:
+def atomic_write(
+    path: str | os.PathLike,
+    write: Callable[[IO], None] | str | bytes,
+    *,
+    binary: bool | None = None,
+    fsync: bool = False,
+    what: str = "output",
+    by_name: bool = False,
+) -> str:
     """Write ``path`` atomically: ``write(fh)`` (or the given text / bytes; ``by_name``:
     ``write(temporary_path)`` for writers that open the file themselves) into a temporary file
     beside it, flushed (and fsync'ed when ``fsync``), mode :func:`file_mode`, then renamed."""
@@ -98,7 +117,9 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None] | str | by
     return path
 
 
-def atomic_savez(path: str | os.PathLike, arrays: dict, *, compressed: bool = False, what: str = "output") -> str:
+def atomic_savez(
+    path: str | os.PathLike, arrays: dict, *, compressed: bool = False, what: str = "output"
+) -> str:
     """``np.savez`` (``compressed``: ``np.savez_compressed``) of ``arrays`` to ``path``, atomically."""
     import numpy as np
 
@@ -138,7 +159,7 @@ def output_dir_problem(path: str, create: bool = True) -> str | None:
     With ``create`` the folder is made (as the run would) and a probe file is written and removed
     in it, which is the one test that holds for every user and file system."""
     if not isinstance(path, str) or not path.strip():
-        return "an empty folder name; allowed: a folder path such as \"results/run1\""
+        return 'an empty folder name; allowed: a folder path such as "results/run1"'
     full = os.path.abspath(path)
     if os.path.exists(full) and not os.path.isdir(full):
         return "is an existing file, not a folder; allowed: a folder (new or existing)"
@@ -151,8 +172,11 @@ def output_dir_problem(path: str, create: bool = True) -> str | None:
     if not os.path.isdir(probe):
         return f"{probe!r} is a file, so the folder cannot be made there; allowed: a folder path"
     if not create:
-        return None if os.access(probe, os.W_OK | os.X_OK) else \
-            f"cannot be written ({probe!r} is not writable); allowed: a folder you may write to"
+        return (
+            None
+            if os.access(probe, os.W_OK | os.X_OK)
+            else f"cannot be written ({probe!r} is not writable); allowed: a folder you may write to"
+        )
     try:
         os.makedirs(full, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=full, prefix=".femdem-write-probe.")

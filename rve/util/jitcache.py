@@ -14,8 +14,14 @@ def kernels_cached() -> bool:
     """True when compiled ``rve.engine`` kernels are in numba's cache (``NUMBA_CACHE_DIR`` or
     ``rve/__pycache__``): then a run starts without compiling."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    places = [os.path.join(here, "__pycache__", "engine*.nbi"), os.path.join(here, "engine", "__pycache__", "*.nbi")]
+    places = [
+        os.path.join(here, "__pycache__", "engine*.nbi"),
+        os.path.join(here, "engine", "__pycache__", "*.nbi"),
+    ]
     cache = os.environ.get("NUMBA_CACHE_DIR")
     if cache:
-        places += [os.path.join(cache, "rve_*", "**", "engine*.nbi"), os.path.join(cache, "rve_*", "engine", "**", "*.nbi")]
+        places += [
+            os.path.join(cache, "rve_*", "**", "engine*.nbi"),
+            os.path.join(cache, "rve_*", "engine", "**", "*.nbi"),
+        ]
     return any(glob.glob(p, recursive=True) for p in places)

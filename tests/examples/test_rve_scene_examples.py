@@ -28,8 +28,11 @@ def check_against_scatter_and_stresses(name, out, dim):
     phi = []
     for k in np.flatnonzero(rows):
         v = [res[f"s_{c}"][k] for c in names]
-        sig = np.array([[v[0], v[2]], [v[2], v[1]]]) if dim == 2 else np.array(
-            [[v[0], v[5], v[4]], [v[5], v[1], v[3]], [v[4], v[3], v[2]]])
+        sig = (
+            np.array([[v[0], v[2]], [v[2], v[1]]])
+            if dim == 2
+            else np.array([[v[0], v[5], v[4]], [v[5], v[1], v[3]], [v[4], v[3], v[2]]])
+        )
         lam = -np.linalg.eigvalsh(sig)  # compression positive, descending
         phi.append(np.degrees(np.arcsin((lam.max() - lam.min()) / (lam.max() + lam.min()))))
     assert out["peak_friction_angle"] == pytest.approx(max(phi), abs=1e-6)

@@ -32,10 +32,10 @@ class CubicElastic(LinearElastic):
     def update(self, strain_increment):
         eps = self.strain + np.asarray(strain_increment, dtype=float)
         self._trial = eps
-        stress = eps @ self.D.T + self.c * eps ** 3
+        stress = eps @ self.D.T + self.c * eps**3
         tangent = np.broadcast_to(self.D, (self.n_points, self.nv, self.nv)).copy()
         idx = np.arange(self.nv)
-        tangent[:, idx, idx] += 3.0 * self.c * eps ** 2
+        tangent[:, idx, idx] += 3.0 * self.c * eps**2
         return stress, tangent
 
 

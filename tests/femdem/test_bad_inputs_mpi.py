@@ -15,19 +15,32 @@ from test_bad_inputs import CASES, check_output, prepare  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 MPIEXEC = Path(sys.executable).with_name("mpiexec")
-pytestmark = [pytest.mark.serial,
-              pytest.mark.skipif(not MPIEXEC.exists(), reason="no mpiexec next to the Python")]
+pytestmark = [
+    pytest.mark.serial,
+    pytest.mark.skipif(not MPIEXEC.exists(), reason="no mpiexec next to the Python"),
+]
 
 
 def mpirun(args: list[str], cwd: Path, timeout: float = 240) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-               NUMBA_NUM_THREADS="1")
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+        NUMBA_NUM_THREADS="1",
+    )
     env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
-    return subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [str(MPIEXEC), "-n", "2", sys.executable, *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
-@pytest.mark.parametrize("case", [c for c in CASES if c.get("mpi") or c.get("mpi_only")], ids=lambda c: c["name"])
+@pytest.mark.parametrize(
+    "case", [c for c in CASES if c.get("mpi") or c.get("mpi_only")], ids=lambda c: c["name"]
+)
 def test_bad_input_under_mpi(case, tmp_path):
     argv = prepare(case, tmp_path)
     r = mpirun(["-m", "femdem.cli", *argv], tmp_path)

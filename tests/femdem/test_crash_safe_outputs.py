@@ -13,7 +13,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -71,8 +70,9 @@ print(json.dumps([[g["time"], float(np.max(np.abs(g["displacement"][:, 1]))),
 def read_back(out: Path) -> list:
     """(load factor, max |u_y|, max |stress|) of every grid the index lists, read in a process
     without DOLFINx (h5py and the wheel's HDF5 cannot share one)."""
-    r = subprocess.run([sys.executable, "-c", READ, str(out)], capture_output=True, text=True, env=env(),
-                       timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-c", READ, str(out)], capture_output=True, text=True, env=env(), timeout=120
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -91,8 +91,13 @@ def test_fields_read_back_after_sigkill(tmp_path, after):
     out = tmp_path / "out"
     scene = tmp_path / "kill.toml"
     scene.write_text(scene_text(out, steps=400))
-    p = subprocess.Popen([sys.executable, "-m", "femdem.cli", "run", str(scene), "--no-progress"], cwd=tmp_path,
-                         env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "femdem.cli", "run", str(scene), "--no-progress"],
+        cwd=tmp_path,
+        env=env(),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     t0 = time.time()
     while listed(out) < after and p.poll() is None and time.time() - t0 < 180:
         time.sleep(0.002)
@@ -119,13 +124,18 @@ def _run(scene: dict, **kw):
 
 
 def _dict_scene(out: Path, steps=3, fields=True) -> dict:
-    return {"scene": {"name": "disk"},
-            "mesh": {"kind": "rectangle", "min": [0, 0], "max": [0.05, 0.1], "cells": [2, 4]},
-            "materials": {"m": {"model": "linear_elastic", "E": 5e7, "nu": 0.3}},
-            "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
-                    {"type": "platen", "side": "top", "displacement": TOP}],
-            "load": {"steps": steps}, "output": {"dir": str(out), "plot": False, "fields": fields},
-            "checkpoint": {"every": 1}}
+    return {
+        "scene": {"name": "disk"},
+        "mesh": {"kind": "rectangle", "min": [0, 0], "max": [0.05, 0.1], "cells": [2, 4]},
+        "materials": {"m": {"model": "linear_elastic", "E": 5e7, "nu": 0.3}},
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
+            {"type": "platen", "side": "top", "displacement": TOP},
+        ],
+        "load": {"steps": steps},
+        "output": {"dir": str(out), "plot": False, "fields": fields},
+        "checkpoint": {"every": 1},
+    }
 
 
 def test_disk_full_while_writing_fields(tmp_path, monkeypatch):
@@ -139,17 +149,25 @@ def test_disk_full_while_writing_fields(tmp_path, monkeypatch):
 
     def full(self, *a, **k):
         calls["n"] += 1
-        if calls["n"] > 2 * 6:   # steps 0 and 1 are written (6 functions each: u, stress, strain, 3 diagnostics)
+        if (
+            calls["n"] > 2 * 6
+        ):  # steps 0 and 1 are written (6 functions each: u, stress, strain, 3 diagnostics)
             raise OSError(errno.ENOSPC, "No space left on device")
         return real(self, *a, **k)
 
     monkeypatch.setattr(io.XDMFFile, "write_function", full)
-    with pytest.raises(DiskFullError, match=r"disk full while writing the fields .*s001_step0000002\.xdmf.*Free "
-                                            r"space.*--restart"):
+    with pytest.raises(
+        DiskFullError,
+        match=r"disk full while writing the fields .*s001_step0000002\.xdmf.*Free "
+        r"space.*--restart",
+    ):
         _run(_dict_scene(tmp_path))
     files = sorted(os.listdir(tmp_path / "fields"))
     assert not [f for f in files if "step0000002" in f], files
-    assert [s["step"] for s in json.loads((tmp_path / "fields" / "index.json").read_text())["steps"]] == [0, 1]
+    assert [s["step"] for s in json.loads((tmp_path / "fields" / "index.json").read_text())["steps"]] == [
+        0,
+        1,
+    ]
 
 
 @pytest.mark.parametrize("what", ["csv", "checkpoint"])
@@ -175,7 +193,9 @@ def test_disk_full_through_the_cli(tmp_path, monkeypatch, capsys):
     import femdem.io.output as outmod
     from femdem.cli import main
 
-    monkeypatch.setattr(outmod.csv, "writer", lambda *a, **k: (_ for _ in ()).throw(OSError(errno.ENOSPC, "full")))
+    monkeypatch.setattr(
+        outmod.csv, "writer", lambda *a, **k: (_ for _ in ()).throw(OSError(errno.ENOSPC, "full"))
+    )
     scene = tmp_path / "s.toml"
     scene.write_text(scene_text(tmp_path / "out", steps=2))
     monkeypatch.chdir(tmp_path)
@@ -200,7 +220,7 @@ def test_a_new_run_keeps_old_results_until_its_first_step(tmp_path, monkeypatch)
     for p, data in before.items():
         assert (tmp_path / p).read_bytes() == data, p
     monkeypatch.undo()
-    res = _run(_dict_scene(tmp_path, steps=3))   # a successful rerun replaces them
+    res = _run(_dict_scene(tmp_path, steps=3))  # a successful rerun replaces them
     steps = json.loads((tmp_path / "fields" / "index.json").read_text())["steps"]
     assert [s["step"] for s in steps] == [0, 1, 2, 3] and {s["mesh"] for s in steps} == {"s003_mesh.xdmf"}
     assert not [f for f in os.listdir(tmp_path / "fields") if f.startswith(("s001", "s002"))]
@@ -213,6 +233,10 @@ def test_outputs_are_world_readable(tmp_path):
         _run(_dict_scene(tmp_path, steps=1))
     finally:
         os.umask(old)
-    for p in [tmp_path / "reactions.csv", tmp_path / "fields.xdmf", *(tmp_path / "fields").iterdir(),
-              *(tmp_path / "checkpoints").iterdir()]:
+    for p in [
+        tmp_path / "reactions.csv",
+        tmp_path / "fields.xdmf",
+        *(tmp_path / "fields").iterdir(),
+        *(tmp_path / "checkpoints").iterdir(),
+    ]:
         assert (p.stat().st_mode & 0o777) == 0o644, p

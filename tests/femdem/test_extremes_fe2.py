@@ -37,8 +37,12 @@ def grid_mesh(path, xs, ys, cell="triangle", flip=False, move=None):
         cells = np.column_stack([a, b, c, d])
     if flip:
         cells = cells[:, ::-1]
-    meshio.write(str(path), meshio.Mesh(pts, [(cell if cell == "triangle" else "quad", cells)]),
-                 file_format="gmsh22", binary=False)
+    meshio.write(
+        str(path),
+        meshio.Mesh(pts, [(cell if cell == "triangle" else "quad", cells)]),
+        file_format="gmsh22",
+        binary=False,
+    )
     return pts, cells
 
 
@@ -51,10 +55,12 @@ def signed_areas(pts, cells):
 def _zigzag(amp):
     """Interior nodes shifted alternately by +-amp in x and +-0.6 amp in y (grid 0.5 x 1/3):
     convex quads up to amp ~0.15, re-entrant corners at 0.2."""
+
     def move(pts, m):
         k = np.arange(m.sum())
         pts[m, 0] += amp * np.where(k % 2, 1, -1)
         pts[m, 1] += 0.6 * amp * np.where(k % 3, 1, -1)
+
     return move
 
 
@@ -124,14 +130,18 @@ def test_distorted_meshes_pass_the_patch_test(tmp_path, case):
     if case == "flipped":
         grid_mesh(path, XS, YS, flip=True)
     elif case == "squashed":
+
         def squash(pts, m):
             i = np.flatnonzero(m)[0]
             pts[i, 1] += 1.0 / 3.0 - 1e-5  # within 1e-5 of the node above it
+
         pts, cells = grid_mesh(path, XS, YS, move=squash)
         assert aspect_ratio(pts, cells) > 1e4
     elif case == "random":
+
         def shake(pts, m):
             pts[m, :2] += rng.uniform(-0.2, 0.2, (m.sum(), 2)) * [0.25, 1 / 6]
+
         pts, cells = grid_mesh(path, np.linspace(0, 2, 9), np.linspace(0, 1, 7), move=shake)
         assert np.all(signed_areas(pts, cells) > 0)  # distorted, not tangled
     elif case == "quads_distorted":
@@ -161,9 +171,15 @@ def _tangle(pts, m):
     pts[i, :2] += [0.8, 0.5]  # across its neighbours' edges: overlapping cells
 
 
-@pytest.mark.parametrize("move,cell,what", [(_collapse, "triangle", "zero area"), (_tangle, "triangle", "cells overlap"),
-                                             (_zigzag(0.2), "quad", "not convex")],
-                         ids=["zero_area", "tangled", "nonconvex_quads"])
+@pytest.mark.parametrize(
+    "move,cell,what",
+    [
+        (_collapse, "triangle", "zero area"),
+        (_tangle, "triangle", "cells overlap"),
+        (_zigzag(0.2), "quad", "not convex"),
+    ],
+    ids=["zero_area", "tangled", "nonconvex_quads"],
+)
 def test_degenerate_tangled_or_nonconvex_mesh_is_refused(tmp_path, move, cell, what):
     """Without the check (femdem.meshing.check_mesh) a zero-area triangle reached PETSc ("error
     code 76", nothing named the mesh), and a tangled mesh or non-convex quads solved silently
@@ -173,7 +189,9 @@ def test_degenerate_tangled_or_nonconvex_mesh_is_refused(tmp_path, move, cell, w
     pts, cells = grid_mesh(path, XS, YS, cell=cell, move=move)
     if cell == "triangle":
         a = signed_areas(pts, cells)
-        assert np.any(a <= 0) and np.any(a > 0)  # the mesh is bad: collapsed or inverted cells among good ones
+        assert np.any(a <= 0) and np.any(
+            a > 0
+        )  # the mesh is bad: collapsed or inverted cells among good ones
     with pytest.raises(ValueError, match=rf"^mesh\.path = .*bad\.msh.*{what}.*allowed") as err:
         patch_errors({"kind": "file", "path": str(path), "dim": 2}, tmp_path)
     if what != "cells overlap":
@@ -188,12 +206,24 @@ def test_dem_steps_count_the_perturbation_probes(monkeypatch):
     from femdem.materials.base import PointContext
     from rve.engine import Simulation
 
-    params = {"n_grains": 12, "kn": 1e6, "kt": 1e6, "mu": 0.5, "pressure": 1e4, "density": 1000.0,
-              "steps_per_increment": 20}
+    params = {
+        "n_grains": 12,
+        "kn": 1e6,
+        "kt": 1e6,
+        "mu": 0.5,
+        "pressure": 1e4,
+        "density": 1000.0,
+        "steps_per_increment": 20,
+    }
     taken = {}
     for tangent in ("contact", "perturbation"):
-        m = create("dem", 2, 1, validate("dem", {**params, "tangent": tangent}, "materials.sand"),
-                   PointContext.empty())
+        m = create(
+            "dem",
+            2,
+            1,
+            validate("dem", {**params, "tangent": tangent}, "materials.sand"),
+            PointContext.empty(),
+        )
         counted = [0]
         step = Simulation.step
 

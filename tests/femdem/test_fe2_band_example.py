@@ -29,7 +29,7 @@ def test_band_example_smoke(tmp_path):
     res = solver.run(progress=False)
     s, e = platen_series(res.history, scene)
     p = scene["materials"]["sand"]["pressure"]
-    assert abs(s[0] - p) <= 1e-3 * p                       # consolidated isotropically to p
+    assert abs(s[0] - p) <= 1e-3 * p  # consolidated isotropically to p
     assert 0.0 < (s[1] - s[0]) / e[1] <= axial_modulus_bound(solver)
     # the imperfection differs from the specimen only by its friction (mu 0.3 against 0.5), and the
     # packings are consolidated alike: while no contact slides, mu does not enter, every point is

@@ -7,15 +7,29 @@ from femdem.materials import create, validate
 from femdem.materials.base import PointContext
 from femdem.solver import run_scene
 
-DEM = {"n_grains": 24, "kn": 1e6, "kt": 1e6, "mu": 0.5, "pressure": 1e4, "density": 1000.0,
-       "steps_per_increment": 40, "d_min": 0.8, "d_max": 1.2}
+DEM = {
+    "n_grains": 24,
+    "kn": 1e6,
+    "kt": 1e6,
+    "mu": 0.5,
+    "pressure": 1e4,
+    "density": 1000.0,
+    "steps_per_increment": 40,
+    "d_min": 0.8,
+    "d_max": 1.2,
+}
 
 
 def affine_scene(tmp_path, eps_xx=-2e-3, steps=3, cells=(1, 1)):
     return {
         "scene": {"name": "dem_affine"},
-        "mesh": {"kind": "rectangle", "min": [0.0, 0.0], "max": [1.0, 1.0], "cells": list(cells),
-                 "cell_type": "quadrilateral"},
+        "mesh": {
+            "kind": "rectangle",
+            "min": [0.0, 0.0],
+            "max": [1.0, 1.0],
+            "cells": list(cells),
+            "cell_type": "quadrilateral",
+        },
         "materials": {"sand": {"model": "dem", **DEM}},
         "bcs": [{"type": "affine", "gradient": [[eps_xx, 0.0], [0.0, 0.0]]}],
         "load": {"steps": steps, "final": 1.0},
@@ -122,8 +136,16 @@ def test_fe2_with_rves_of_clones(tmp_path):
     cs = cloning.clone(par, 4, method="pca", seed=0)
     lib = clonelib.save_clones(tmp_path / "clones.npz", cs)
     scene = affine_scene(tmp_path, steps=2, cells=(1, 1))
-    scene["materials"]["sand"] = {"model": "dem", **DEM, "grains": "library", "library": str(lib),
-                                  "n_grains": 16, "kn": 1e8, "kt": 1e8, "steps_per_increment": 30}
+    scene["materials"]["sand"] = {
+        "model": "dem",
+        **DEM,
+        "grains": "library",
+        "library": str(lib),
+        "n_grains": 16,
+        "kn": 1e8,
+        "kt": 1e8,
+        "steps_per_increment": 30,
+    }
     res = run_scene(scene, progress=False)
     F = res.reaction("right", "x")
     assert np.all(np.isfinite(F)) and F[-1] < F[0] < 0  # compressed further along x

@@ -37,8 +37,8 @@ def test_scene_file_validates_and_is_cheap():
 
 @pytest.mark.slow
 def test_affine_compression_reactions_equal_the_rve_stress(tmp_path):
-    from femdem.materials.dem import DEMModel
     from femdem.materials import validate
+    from femdem.materials.dem import DEMModel
     from femdem.solver import run_scene
 
     data = smoke(tomllib.loads(SCENE.read_text()))
@@ -47,7 +47,12 @@ def test_affine_compression_reactions_equal_the_rve_stress(tmp_path):
     H = np.diag([0.0, 0.0, -2.0e-4])
     data["bcs"] = [{"type": "affine", "gradient": H.tolist()}]
     data["load"] = {"steps": 1}
-    data["output"] = {"dir": str(tmp_path), "reactions": ["front", "right", "top"], "fields": False, "plot": False}
+    data["output"] = {
+        "dir": str(tmp_path),
+        "reactions": ["front", "right", "top"],
+        "fields": False,
+        "plot": False,
+    }
     res = run_scene(data, progress=False)
 
     # the reference: one RVE of the same packing, the same strain increment (Voigt, engineering shear)
@@ -56,7 +61,7 @@ def test_affine_compression_reactions_equal_the_rve_stress(tmp_path):
     model = DEMModel(dim=3, n_points=1, **params)
     stress, _ = model.update(np.array([[0.0, 0.0, -2.0e-4, 0.0, 0.0, 0.0]]))
     s_xx, s_yy, s_zz = stress[0, :3]
-    assert s_zz < -1.0e4 and s_xx < 0 and s_yy < 0     # compressed beyond the packing pressure axially
+    assert s_zz < -1.0e4 and s_xx < 0 and s_yy < 0  # compressed beyond the packing pressure axially
     areas = {"front": L[0] * L[1], "right": L[1] * L[2], "top": L[0] * L[2]}
     F = {s: res.history[-1][f"F_{s}_{c}"] for s, c in (("front", "z"), ("right", "x"), ("top", "y"))}
     # the supports push on the body: on a max face the reaction is the traction sigma n A

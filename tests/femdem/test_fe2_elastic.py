@@ -12,13 +12,12 @@ def _quarter_annulus_msh(path, a, b, nr, nt):
     r = np.linspace(a, b, nr + 1)
     t = np.linspace(0.0, np.pi / 2, nt + 1)
     R, T = np.meshgrid(r, t, indexing="ij")
-    pts = np.column_stack([(R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(),
-                           np.zeros(R.size)])
+    pts = np.column_stack([(R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), np.zeros(R.size)])
     idx = np.arange(R.size).reshape(nr + 1, nt + 1)
-    quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(),
-                             idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
-    meshio.write(str(path), meshio.Mesh(pts, [("quad", quads)]), file_format="gmsh22",
-                 binary=False)
+    quads = np.column_stack(
+        [idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()]
+    )
+    meshio.write(str(path), meshio.Mesh(pts, [("quad", quads)]), file_format="gmsh22", binary=False)
 
 
 def test_lame_thick_cylinder_gmsh_p2(tmp_path):
@@ -36,8 +35,7 @@ def test_lame_thick_cylinder_gmsh_p2(tmp_path):
         "bcs": [
             {"type": "displacement", "side": "left", "value": {"x": 0.0}},
             {"type": "displacement", "side": "bottom", "value": {"y": 0.0}},
-            {"type": "pressure", "where": {"type": "ball", "center": [0.0, 0.0], "radius": a},
-             "value": p},
+            {"type": "pressure", "where": {"type": "ball", "center": [0.0, 0.0], "radius": a}, "value": p},
         ],
         "load": {"steps": 2},
         "solver": {"degree": 2},
@@ -70,14 +68,21 @@ def test_bar_traction_plane_strain(tmp_path):
         "materials": {"m": {"model": "linear_elastic", "E": E, "nu": nu}},
         "bcs": [
             {"type": "displacement", "side": "left", "value": {"x": 0.0}},
-            {"type": "displacement", "where": {"type": "ball", "center": [0.0, 0.0],
-                                               "radius": 1e-6},
-             "nodes": True, "value": {"y": 0.0}},
+            {
+                "type": "displacement",
+                "where": {"type": "ball", "center": [0.0, 0.0], "radius": 1e-6},
+                "nodes": True,
+                "value": {"y": 0.0},
+            },
             {"type": "traction", "side": "right", "value": [t, 0.0]},
         ],
         "load": {"steps": 3},
-        "output": {"dir": str(tmp_path), "fields": False, "plot": False,
-                   "reactions": ["left", "right", "top"]},
+        "output": {
+            "dir": str(tmp_path),
+            "fields": False,
+            "plot": False,
+            "reactions": ["left", "right", "top"],
+        },
     }
     res = run_scene(sc, progress=False)
     h = res.history[-1]
@@ -87,8 +92,9 @@ def test_bar_traction_plane_strain(tmp_path):
     np.testing.assert_allclose(h["u_top_y"], eyy * 1.0, rtol=1e-10)
     np.testing.assert_allclose(h["F_left_x"], -t * 1.0, rtol=1e-10)
     np.testing.assert_allclose(res.load_factors, [0, 1 / 3, 2 / 3, 1.0])
-    np.testing.assert_allclose(res.displacement("right", "x"), exx * L * res.load_factors,
-                               rtol=1e-10, atol=1e-16)
+    np.testing.assert_allclose(
+        res.displacement("right", "x"), exx * L * res.load_factors, rtol=1e-10, atol=1e-16
+    )
 
 
 def test_layered_regions_band(tmp_path):
@@ -99,20 +105,35 @@ def test_layered_regions_band(tmp_path):
     W, Hh, delta = 1.0, 1.0, 1e-3
     E1, E2, w = 10.0, 1.0, 0.25
     sc = {
-        "mesh": {"kind": "rectangle", "min": [0.0, 0.0], "max": [W, Hh], "cells": [4, 8],
-                 "cell_type": "quad"},
-        "materials": {"stiff": {"model": "linear_elastic", "E": E1, "nu": 0.0},
-                      "soft": {"model": "linear_elastic", "E": E2, "nu": 0.0}},
+        "mesh": {
+            "kind": "rectangle",
+            "min": [0.0, 0.0],
+            "max": [W, Hh],
+            "cells": [4, 8],
+            "cell_type": "quad",
+        },
+        "materials": {
+            "stiff": {"model": "linear_elastic", "E": E1, "nu": 0.0},
+            "soft": {"model": "linear_elastic", "E": E2, "nu": 0.0},
+        },
         "regions": [
-            {"name": "band", "material": "soft",
-             "where": {"type": "band", "point": [0.5, 0.5], "normal": [0.0, 1.0], "width": w}},
+            {
+                "name": "band",
+                "material": "soft",
+                "where": {"type": "band", "point": [0.5, 0.5], "normal": [0.0, 1.0], "width": w},
+            },
             {"name": "matrix", "material": "stiff"},
         ],
-        "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0},
-                {"type": "platen", "side": "top", "displacement": -delta},
-                {"type": "displacement", "where": {"type": "ball", "center": [0.0, 0.0],
-                                                   "radius": 1e-6},
-                 "nodes": True, "value": {"x": 0.0}}],
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0},
+            {"type": "platen", "side": "top", "displacement": -delta},
+            {
+                "type": "displacement",
+                "where": {"type": "ball", "center": [0.0, 0.0], "radius": 1e-6},
+                "nodes": True,
+                "value": {"x": 0.0},
+            },
+        ],
         "load": {"steps": 1},
         "output": {"dir": str(tmp_path), "plot": False},
     }
@@ -132,8 +153,10 @@ def test_linear_material_any_tangent_one_iteration(tangent, tmp_path):
     sc = {
         "mesh": {"kind": "box", "min": [0, 0, 0], "max": [1, 1, 1], "cells": [2, 2, 2]},
         "materials": {"m": {"model": "linear_elastic", "E": 1.0, "nu": 0.2}},
-        "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
-                {"type": "platen", "side": "top", "displacement": -0.01, "rough": True}],
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
+            {"type": "platen", "side": "top", "displacement": -0.01, "rough": True},
+        ],
         "load": {"steps": 2},
         "solver": {"tangent": tangent},
         "output": {"dir": str(tmp_path), "fields": False, "plot": False},
@@ -156,17 +179,25 @@ def test_xdmf_file_mesh_matches_builtin(tmp_path):
     xdmf = convert_to_xdmf(str(msh), 2, out=str(tmp_path / "annulus.xdmf"))
     base = {
         "materials": {"m": {"model": "linear_elastic", "E": 10.0, "nu": 0.2}},
-        "bcs": [{"type": "displacement", "side": "left", "value": {"x": 0.0}},
-                {"type": "displacement", "side": "bottom", "value": {"y": 0.0}},
-                {"type": "pressure", "where": {"type": "ball", "center": [0.0, 0.0],
-                                               "radius": 1.0}, "value": 0.1}],
+        "bcs": [
+            {"type": "displacement", "side": "left", "value": {"x": 0.0}},
+            {"type": "displacement", "side": "bottom", "value": {"y": 0.0}},
+            {
+                "type": "pressure",
+                "where": {"type": "ball", "center": [0.0, 0.0], "radius": 1.0},
+                "value": 0.1,
+            },
+        ],
         "load": {"steps": 1},
-        "output": {"dir": str(tmp_path / "o"), "fields": False, "plot": False,
-                   "reactions": ["bottom", "left"]},
+        "output": {
+            "dir": str(tmp_path / "o"),
+            "fields": False,
+            "plot": False,
+            "reactions": ["bottom", "left"],
+        },
     }
     r1 = run_scene({**base, "mesh": {"kind": "file", "path": xdmf, "dim": 2}}, progress=False)
-    r2 = run_scene({**base, "mesh": {"kind": "file", "path": str(msh), "dim": 2}},
-                   progress=False)
+    r2 = run_scene({**base, "mesh": {"kind": "file", "path": str(msh), "dim": 2}}, progress=False)
     for k in ("F_bottom_y", "F_left_x", "u_bottom_x", "u_left_y"):
         np.testing.assert_allclose(r1.history[-1][k], r2.history[-1][k], rtol=1e-12)
     np.testing.assert_allclose(r1.history[-1]["F_left_x"], -0.1, rtol=1e-10)

@@ -3,10 +3,10 @@
 import json
 import math
 
+import fe2_testmodels  # noqa: F401  (registers the test models)
 import numpy as np
 import pytest
 
-import fe2_testmodels  # noqa: F401  (registers the test models)
 from femdem.solver import ConvergenceError, run_scene
 
 
@@ -14,16 +14,22 @@ def _scene(tmp_path, model, steps=1, tangent="full", **solver):
     params = {"E": 1.0, "nu": 0.3}
     params.update(model[1])
     return {
-        "mesh": {"kind": "rectangle", "min": [0, 0], "max": [1, 1], "cells": [3, 3],
-                 "cell_type": "quadrilateral"},
+        "mesh": {
+            "kind": "rectangle",
+            "min": [0, 0],
+            "max": [1, 1],
+            "cells": [3, 3],
+            "cell_type": "quadrilateral",
+        },
         "materials": {"m": {"model": model[0], **params}},
-        "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0},
-                {"type": "platen", "side": "top", "displacement": -0.08},
-                {"type": "displacement", "side": "left", "value": {"x": 0.0}},
-                {"type": "pressure", "side": "right", "value": 0.01}],
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0},
+            {"type": "platen", "side": "top", "displacement": -0.08},
+            {"type": "displacement", "side": "left", "value": {"x": 0.0}},
+            {"type": "pressure", "side": "right", "value": 0.01},
+        ],
         "load": {"steps": steps},
-        "solver": {"tangent": tangent, "rtol": 1e-13, "atol": 0.0, "max_iterations": 40,
-                   **solver},
+        "solver": {"tangent": tangent, "rtol": 1e-13, "atol": 0.0, "max_iterations": 40, **solver},
         "output": {"dir": str(tmp_path), "fields": False, "plot": False},
     }
 
@@ -61,8 +67,7 @@ def test_initial_and_modified_tangent_linear(tangent, tmp_path):
     assert 1e-3 < min(ratios) and max(ratios) < 0.5, ratios
     assert max(ratios) / min(ratios) < 20, ratios
     # same solution
-    np.testing.assert_allclose(res.history[-1]["F_top_y"], full.history[-1]["F_top_y"],
-                               rtol=1e-10)
+    np.testing.assert_allclose(res.history[-1]["F_top_y"], full.history[-1]["F_top_y"], rtol=1e-10)
 
 
 def test_modified_beats_initial_after_first_step(tmp_path):
@@ -116,14 +121,16 @@ def test_iterative_linear_solver_via_petsc_options(tmp_path):
     lin = ("linear_elastic", {})
     direct = run_scene(_scene(tmp_path, lin), progress=False)
     sc = _scene(tmp_path, lin, rtol=1e-9)
-    sc["solver"]["petsc"] = {"ksp_type": "cg", "pc_type": "jacobi", "ksp_rtol": 1e-14,
-                             "ksp_max_it": 1000}
+    sc["solver"]["petsc"] = {"ksp_type": "cg", "pc_type": "jacobi", "ksp_rtol": 1e-14, "ksp_max_it": 1000}
     cg = run_scene(sc, progress=False)
-    np.testing.assert_allclose(cg.history[-1]["F_top_y"], direct.history[-1]["F_top_y"],
-                               rtol=1e-9)
+    np.testing.assert_allclose(cg.history[-1]["F_top_y"], direct.history[-1]["F_top_y"], rtol=1e-9)
     # a linear solver that cannot converge is a divergence, never a converged step
-    sc["solver"]["petsc"] = {"ksp_type": "cg", "pc_type": "none", "ksp_max_it": 1,
-                             "ksp_error_if_not_converged": False}
+    sc["solver"]["petsc"] = {
+        "ksp_type": "cg",
+        "pc_type": "none",
+        "ksp_max_it": 1,
+        "ksp_error_if_not_converged": False,
+    }
     sc["solver"]["min_load_increment"] = 0.3
     with pytest.raises(ConvergenceError, match="linear solver failed"):
         run_scene(sc, progress=False)

@@ -3,11 +3,11 @@
 import csv
 import json
 
+import fe2_testmodels  # noqa: F401
 import numpy as np
 import pytest
-
-import fe2_testmodels  # noqa: F401
 from fe2_testmodels import Crashing
+
 from femdem.checkpoint import CheckpointError
 from femdem.scene import load_scene
 from femdem.solver import FE2Solver, run_scene
@@ -20,16 +20,24 @@ def _scene(out, model="cubic_test", every=2, extra=None):
     return {
         "scene": {"name": "restart_case"},
         "mesh": {"kind": "rectangle", "min": [0, 0], "max": [1, 2], "cells": [2, 4]},
-        "materials": {"soft": {"model": model, **params},
-                      "stiff": {"model": "linear_elastic", "E": 3.0, "nu": 0.2}},
-        "regions": [{"name": "band", "material": "soft",
-                     "where": {"type": "band", "point": [0.5, 1.0], "normal": [1.0, 1.0],
-                               "width": 0.6}},
-                    {"name": "rest", "material": "stiff", "where": {"type": "all"}}],
-        "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
-                {"type": "platen", "side": "top", "displacement": -0.1, "rough": True},
-                {"type": "pressure", "side": "left", "value": 0.01, "schedule": "constant"},
-                {"type": "pressure", "side": "right", "value": 0.01, "schedule": "constant"}],
+        "materials": {
+            "soft": {"model": model, **params},
+            "stiff": {"model": "linear_elastic", "E": 3.0, "nu": 0.2},
+        },
+        "regions": [
+            {
+                "name": "band",
+                "material": "soft",
+                "where": {"type": "band", "point": [0.5, 1.0], "normal": [1.0, 1.0], "width": 0.6},
+            },
+            {"name": "rest", "material": "stiff", "where": {"type": "all"}},
+        ],
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
+            {"type": "platen", "side": "top", "displacement": -0.1, "rough": True},
+            {"type": "pressure", "side": "left", "value": 0.01, "schedule": "constant"},
+            {"type": "pressure", "side": "right", "value": 0.01, "schedule": "constant"},
+        ],
         "load": {"steps": 5},
         "solver": {"rtol": 1e-11},
         "output": {"dir": str(out), "plot": True},
@@ -46,7 +54,7 @@ def _numbers(history):
 def test_restart_equals_uninterrupted(tmp_path):
     full = run_scene(_scene(tmp_path / "a", model="crashing_test"), progress=False)
     Crashing.commits = 0
-    Crashing.crash_after = 3          # dies while committing step 4 (checkpoint at step 2)
+    Crashing.crash_after = 3  # dies while committing step 4 (checkpoint at step 2)
     try:
         with pytest.raises(RuntimeError, match="simulated crash"):
             run_scene(_scene(tmp_path / "b", model="crashing_test"), progress=False)
@@ -54,8 +62,7 @@ def test_restart_equals_uninterrupted(tmp_path):
         Crashing.crash_after = None
     latest = json.loads((tmp_path / "b" / "checkpoints" / "latest.json").read_text())
     assert latest["tag"] == "step0000002"
-    resumed = run_scene(_scene(tmp_path / "b", model="crashing_test"), restart=True,
-                        progress=False)
+    resumed = run_scene(_scene(tmp_path / "b", model="crashing_test"), restart=True, progress=False)
     assert len(resumed.history) == len(full.history) == 6
     np.testing.assert_array_equal(_numbers(resumed.history), _numbers(full.history))
 
@@ -102,16 +109,16 @@ def test_outputs_written(tmp_path):
     with open(res.csv_path) as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 6
-    assert {"load_factor", "u_top_y", "F_top_y", "F_bottom_y", "t_material", "t_fe",
-            "imbalance"} <= set(rows[0])
+    assert {"load_factor", "u_top_y", "F_top_y", "F_bottom_y", "t_material", "t_fe", "imbalance"} <= set(
+        rows[0]
+    )
     np.testing.assert_allclose([float(r["F_top_y"]) for r in rows], res.reaction("top", "y"))
     assert (tmp_path / "reactions.png").stat().st_size > 1000
     xdmf = (tmp_path / "fields.xdmf").read_text()
     for name in ("displacement", "stress", "strain", "mean_pressure", "von_mises", "stress_zz"):
         assert xdmf.count(f'Name="{name}"') == 6, name
     # equilibrium: top and bottom reactions balance
-    np.testing.assert_allclose(res.reaction("top", "y"), -res.reaction("bottom", "y"),
-                               rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(res.reaction("top", "y"), -res.reaction("bottom", "y"), rtol=1e-8, atol=1e-12)
     # step 0 has the confining pressure (schedule constant) but no platen displacement
     assert res.history[0]["load_factor"] == 0.0 and res.history[0]["u_top_y"] == 0.0
     assert all(h["imbalance"] >= 1.0 for h in res.history[1:])
@@ -121,8 +128,13 @@ def test_cell_averages_of_diagnostics(tmp_path):
     """Homogeneous uniaxial strain: DG0 diagnostics equal the analytic pressure."""
     E, nu, d = 2.0, 0.25, -1e-3
     sc = {
-        "mesh": {"kind": "rectangle", "min": [0, 0], "max": [1, 1], "cells": [2, 2],
-                 "cell_type": "quadrilateral"},
+        "mesh": {
+            "kind": "rectangle",
+            "min": [0, 0],
+            "max": [1, 1],
+            "cells": [2, 2],
+            "cell_type": "quadrilateral",
+        },
         "materials": {"m": {"model": "linear_elastic", "E": E, "nu": nu}},
         "bcs": [{"type": "affine", "gradient": [[0.0, 0.0], [0.0, d]]}],
         "load": {"steps": 1},

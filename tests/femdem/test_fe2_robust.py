@@ -1,26 +1,28 @@
 """Newton safeguards for noisy or badly-tangented material points: noise floor, line search,
 trust region (femdem/solver.py), and the dem model's Broyden tangent and quasi-static step bound."""
 
+import fe2_testmodels  # noqa: F401  (registers the test models)
 import numpy as np
 import pytest
+from test_fe2_newton import _scene
 
-import fe2_testmodels  # noqa: F401  (registers the test models)
 from femdem.scene import load_scene
 from femdem.solver import ConvergenceError, run_scene
-from test_fe2_newton import _scene
 
 
 def test_noisy_model_stalls_without_the_noise_floor(tmp_path):
-    sc = _scene(tmp_path, ("noisy_test", {"eta": 1e-4}), steps=1, rtol=1e-9, max_iterations=12,
-                min_load_increment=0.3)
+    sc = _scene(
+        tmp_path, ("noisy_test", {"eta": 1e-4}), steps=1, rtol=1e-9, max_iterations=12, min_load_increment=0.3
+    )
     with pytest.raises(ConvergenceError):
         run_scene(sc, progress=False)
 
 
 def test_noise_floor_accepts_the_best_iterate_and_says_so(tmp_path):
     eta = 1e-4
-    sc = _scene(tmp_path, ("noisy_test", {"eta": eta}), steps=2, rtol=1e-9, max_iterations=12,
-                noise_rtol=1e-2)
+    sc = _scene(
+        tmp_path, ("noisy_test", {"eta": eta}), steps=2, rtol=1e-9, max_iterations=12, noise_rtol=1e-2
+    )
     res = run_scene(sc, progress=False)
     clean = run_scene(_scene(tmp_path, ("linear_elastic", {}), steps=2), progress=False)
     for h in res.history[1:]:
@@ -31,8 +33,7 @@ def test_noise_floor_accepts_the_best_iterate_and_says_so(tmp_path):
         r = h["residuals"][-1]
         assert r[-1] == pytest.approx(min(r[1:]), rel=1e-12)
     # the answer is the clean one to within the noise
-    np.testing.assert_allclose(res.history[-1]["F_top_y"], clean.history[-1]["F_top_y"],
-                               rtol=20 * eta)
+    np.testing.assert_allclose(res.history[-1]["F_top_y"], clean.history[-1]["F_top_y"], rtol=20 * eta)
 
 
 def test_noise_rtol_below_rtol_is_refused(tmp_path):
@@ -46,21 +47,27 @@ def test_line_search_rescues_a_too_soft_tangent(tmp_path):
     sc = _scene(tmp_path, model, steps=1, rtol=1e-6, max_iterations=60, min_load_increment=0.5)
     with pytest.raises(ConvergenceError):
         run_scene(sc, progress=False)
-    sc = _scene(tmp_path, model, steps=1, rtol=1e-6, max_iterations=60, min_load_increment=0.5,
-                line_search=True, line_search_max=6)
+    sc = _scene(
+        tmp_path,
+        model,
+        steps=1,
+        rtol=1e-6,
+        max_iterations=60,
+        min_load_increment=0.5,
+        line_search=True,
+        line_search_max=6,
+    )
     res = run_scene(sc, progress=False)
     h = res.history[1]
     assert h["backtracks"] > 0 and h["cuts"] == 0
-    exact = run_scene(_scene(tmp_path, ("cubic_test", {"c": 50.0}), steps=1, rtol=1e-10),
-                      progress=False)
+    exact = run_scene(_scene(tmp_path, ("cubic_test", {"c": 50.0}), steps=1, rtol=1e-10), progress=False)
     np.testing.assert_allclose(h["F_top_y"], exact.history[1]["F_top_y"], rtol=1e-4)
 
 
 def test_trust_region_limits_each_correction_and_keeps_the_answer(tmp_path):
     model = ("cubic_test", {"c": -50.0})
     ref = run_scene(_scene(tmp_path, model, steps=1, rtol=1e-10), progress=False)
-    res = run_scene(_scene(tmp_path, model, steps=1, rtol=1e-10, max_strain_correction=1e-4),
-                    progress=False)
+    res = run_scene(_scene(tmp_path, model, steps=1, rtol=1e-10, max_strain_correction=1e-4), progress=False)
     h = res.history[1]
     assert h["trust_cuts"] > 0
     assert h["iterations"] > ref.history[1]["iterations"]
@@ -72,8 +79,7 @@ def _dem(**kw):
     from femdem.materials.dem import DEMModel
 
     p = {q.name: q.default for q in DEMModel.PARAMS}
-    p.update(n_grains=16, d_min=0.8e-3, d_max=1.2e-3, kn=1e6, kt=1e6, pressure=1e4,
-             steps_per_increment=30)
+    p.update(n_grains=16, d_min=0.8e-3, d_max=1.2e-3, kn=1e6, kt=1e6, pressure=1e4, steps_per_increment=30)
     p.update(kw)
     return DEMModel(2, 1, None, **p)
 
@@ -116,7 +122,7 @@ def test_a_large_increment_is_applied_quasi_statically():
 
 def test_an_rve_that_cannot_take_an_iterate_answers_nan_and_recovers():
     m = _dem(steps_per_increment=30, max_inertial_number=0.9)
-    s, t = m.update(np.array([[0.0, -0.6, 0.0]]))        # crushes the 16-grain cell
+    s, t = m.update(np.array([[0.0, -0.6, 0.0]]))  # crushes the 16-grain cell
     assert not np.isfinite(s).all()
     assert m.last_error
     m.rollback()
@@ -127,8 +133,15 @@ def test_an_rve_that_cannot_take_an_iterate_answers_nan_and_recovers():
 def test_trust_region_never_scales_the_dirichlet_lifting(tmp_path):
     """With a committed out-of-balance force (noise floor) the first correction is limited too,
     but the prescribed platen displacement is still met exactly at every step."""
-    sc = _scene(tmp_path, ("noisy_test", {"eta": 1e-3}), steps=3, rtol=1e-9, max_iterations=30,
-                noise_rtol=2e-2, max_strain_correction=1e-3)
+    sc = _scene(
+        tmp_path,
+        ("noisy_test", {"eta": 1e-3}),
+        steps=3,
+        rtol=1e-9,
+        max_iterations=30,
+        noise_rtol=2e-2,
+        max_strain_correction=1e-3,
+    )
     res = run_scene(sc, progress=False)
     assert sum(h["trust_cuts"] for h in res.history[1:]) > 0
     for k, h in enumerate(res.history[1:], start=1):

@@ -15,8 +15,10 @@ BASE = {
     "scene": {"name": "v"},
     "mesh": {"kind": "rectangle", "min": [0, 0], "max": [1, 1], "cells": [2, 2]},
     "materials": {"soil": {"model": "linear_elastic", "E": 1.0, "nu": 0.3}},
-    "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0},
-            {"type": "platen", "side": "top", "displacement": -0.01}],
+    "bcs": [
+        {"type": "platen", "side": "bottom", "displacement": 0.0},
+        {"type": "platen", "side": "top", "displacement": -0.01},
+    ],
     "load": {"steps": 4},
     "solver": {"tangent": "full"},
     "output": {"dir": "out"},
@@ -70,16 +72,32 @@ CASES = [
     ("output.plot_y", "F_left_q", r"output\.plot_y = 'F_left_q'; allowed: one of the CSV"),
     ("checkpoint", {"every": -1}, r"checkpoint\.every = -1; allowed: an integer >= 0"),
     ("extra", {}, r"extra: unknown key 'extra'"),
-    ("bcs", [{"type": "pressure", "side": "left", "value": 1.0}],
-     r"bcs = .*at least one displacement, platen or affine BC"),
-    ("regions", [{"name": "a", "material": "clay"}],
-     r"regions\[0\]\.material = 'clay'; allowed: one of 'soil'"),
-    ("regions", [{"name": "a", "material": "soil", "where": {"type": "band", "point": [0, 0],
-                                                            "normal": [0, 0], "width": 1}}],
-     r"regions\[0\]\.where\.normal = \[0\.0, 0\.0\]; allowed: a non-zero vector"),
-    ("regions", [{"name": "a", "material": "soil", "where": {"type": "ball", "center": [0, 0, 0],
-                                                            "radius": 1}}],
-     r"regions\[0\]\.where\.center = \[0, 0, 0\]; allowed: a list of numbers of length 2"),
+    (
+        "bcs",
+        [{"type": "pressure", "side": "left", "value": 1.0}],
+        r"bcs = .*at least one displacement, platen or affine BC",
+    ),
+    (
+        "regions",
+        [{"name": "a", "material": "clay"}],
+        r"regions\[0\]\.material = 'clay'; allowed: one of 'soil'",
+    ),
+    (
+        "regions",
+        [
+            {
+                "name": "a",
+                "material": "soil",
+                "where": {"type": "band", "point": [0, 0], "normal": [0, 0], "width": 1},
+            }
+        ],
+        r"regions\[0\]\.where\.normal = \[0\.0, 0\.0\]; allowed: a non-zero vector",
+    ),
+    (
+        "regions",
+        [{"name": "a", "material": "soil", "where": {"type": "ball", "center": [0, 0, 0], "radius": 1}}],
+        r"regions\[0\]\.where\.center = \[0, 0, 0\]; allowed: a list of numbers of length 2",
+    ),
 ]
 
 

@@ -6,8 +6,15 @@ import pytest
 from femdem import materials
 from femdem.materials import LinearElastic, PointContext, isotropic_stiffness
 from femdem.validate import SceneError
-from femdem.voigt import (strain_to_voigt, stress_to_voigt, tensor4_to_voigt, voigt_size,
-                          voigt_to_strain, voigt_to_stress, voigt_to_tensor4)
+from femdem.voigt import (
+    strain_to_voigt,
+    stress_to_voigt,
+    tensor4_to_voigt,
+    voigt_size,
+    voigt_to_strain,
+    voigt_to_stress,
+    voigt_to_tensor4,
+)
 
 
 def _sym(rng, n, d):
@@ -24,13 +31,12 @@ def test_voigt_roundtrip_and_work(d):
     np.testing.assert_allclose(voigt_to_strain(ev), eps, atol=1e-15)
     np.testing.assert_allclose(voigt_to_stress(sv), sig, atol=1e-15)
     # sigma : eps == sigma_v . eps_v  (engineering shear)
-    np.testing.assert_allclose(np.einsum("nij,nij->n", sig, eps), np.einsum("ni,ni->n", sv, ev),
-                               rtol=1e-13)
+    np.testing.assert_allclose(np.einsum("nij,nij->n", sig, eps), np.einsum("ni,ni->n", sv, ev), rtol=1e-13)
 
 
 def test_voigt_ordering_documented():
     e = np.zeros((3, 3))
-    e[1, 2] = e[2, 1] = 0.5   # e_yz = 0.5 -> 2 e_yz = 1 at index 3
+    e[1, 2] = e[2, 1] = 0.5  # e_yz = 0.5 -> 2 e_yz = 1 at index 3
     e[0, 1] = e[1, 0] = 0.25  # 2 e_xy = 0.5 at index 5
     np.testing.assert_allclose(strain_to_voigt(e[None])[0], [0, 0, 0, 1.0, 0, 0.5])
     s = np.zeros((2, 2))
@@ -62,7 +68,7 @@ def test_linear_elastic_contract():
     m = LinearElastic(2, 3, E=2.0, nu=0.2, context=PointContext.empty())
     de = np.array([[1e-3, 0, 0], [0, 1e-3, 0], [0, 0, 1e-3]])
     s1, t1 = m.update(de)
-    s2, _ = m.update(2 * de)            # from the committed state, not cumulative
+    s2, _ = m.update(2 * de)  # from the committed state, not cumulative
     np.testing.assert_allclose(s2, 2 * s1)
     m.rollback()
     s3, _ = m.update(de)

@@ -6,10 +6,10 @@ checkpoint."""
 import copy
 import json
 
+import fe2_testmodels  # noqa: F401
 import numpy as np
 import pytest
 
-import fe2_testmodels  # noqa: F401
 from femdem.relaxation import lumped_mass, step_velocity
 from femdem.scene import load_scene
 from femdem.solver import ConvergenceError, FE2Solver, run_scene

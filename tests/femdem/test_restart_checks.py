@@ -18,14 +18,18 @@ pytestmark = pytest.mark.serial
 
 
 def scene(out: Path, steps=4, final=1.0, E=5e7, **output) -> dict:
-    return {"scene": {"name": "restart_checks"},
-            "mesh": {"kind": "rectangle", "min": [0, 0], "max": [0.05, 0.1], "cells": [2, 4]},
-            "materials": {"m": {"model": "linear_elastic", "E": E, "nu": 0.3}},
-            "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
-                    {"type": "platen", "side": "top", "displacement": -1e-3}],
-            "load": {"steps": steps, "final": final},
-            "output": {"dir": str(out), "plot": False, "fields": False, **output},
-            "checkpoint": {"every": 1, "keep": 3}}
+    return {
+        "scene": {"name": "restart_checks"},
+        "mesh": {"kind": "rectangle", "min": [0, 0], "max": [0.05, 0.1], "cells": [2, 4]},
+        "materials": {"m": {"model": "linear_elastic", "E": E, "nu": 0.3}},
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
+            {"type": "platen", "side": "top", "displacement": -1e-3},
+        ],
+        "load": {"steps": steps, "final": final},
+        "output": {"dir": str(out), "plot": False, "fields": False, **output},
+        "checkpoint": {"every": 1, "keep": 3},
+    }
 
 
 def forces(res):
@@ -54,7 +58,7 @@ def test_corrupt_latest_checkpoint_falls_back(tmp_path, full, damage, caplog):
         latest.unlink()
     else:
         (out / "checkpoints" / "latest.json").write_text("{not json")
-        _ck(out, 4).write_bytes(b"")      # and the newest file is broken too
+        _ck(out, 4).write_bytes(b"")  # and the newest file is broken too
     with caplog.at_level(logging.WARNING, logger="femdem.solver"):
         res = run_scene(scene(out), restart=True, progress=False)
     assert "falling back to the previous one (step0000003)" in caplog.text
@@ -101,7 +105,7 @@ def test_more_load_steps_and_new_output_options_are_allowed(tmp_path, full):
     out = tmp_path / "f"
     run_scene(scene(out, steps=2, final=0.5), progress=False)
     more = scene(out, steps=4, final=1.0, fields=True, log_steps=False)
-    more["solver"] = {"rtol": 1e-10, "max_iterations": 30}   # Newton knobs may change too
+    more["solver"] = {"rtol": 1e-10, "max_iterations": 30}  # Newton knobs may change too
     res = run_scene(more, restart=True, progress=False)
     assert len(res.history) == 5
     np.testing.assert_allclose(forces(res), forces(full), rtol=1e-9)

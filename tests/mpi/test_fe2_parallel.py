@@ -35,8 +35,8 @@ class _Cubic(LinearElastic):
         self._trial = eps
         t = np.broadcast_to(self.D, (self.n_points, self.nv, self.nv)).copy()
         i = np.arange(self.nv)
-        t[:, i, i] += 3 * self.c * eps ** 2
-        return eps @ self.D.T + self.c * eps ** 3, t
+        t[:, i, i] += 3 * self.c * eps**2
+        return eps @ self.D.T + self.c * eps**3, t
 
 
 materials.register("cubic_mpi_test", _Cubic, overwrite=True)
@@ -53,30 +53,44 @@ def shared_dir():
 
 def _scene(out, dim=2, fields=False, every=0):
     if dim == 2:
-        mesh = {"kind": "rectangle", "min": [0, 0], "max": [1, 2], "cells": [4, 8],
-                "cell_type": "quadrilateral"}
+        mesh = {
+            "kind": "rectangle",
+            "min": [0, 0],
+            "max": [1, 2],
+            "cells": [4, 8],
+            "cell_type": "quadrilateral",
+        }
         band = {"type": "band", "point": [0.5, 1.0], "normal": [1.0, 1.0], "width": 0.5}
         lateral = ["left", "right"]
     else:
         mesh = {"kind": "box", "min": [0, 0, 0], "max": [1, 2, 1], "cells": [2, 4, 2]}
-        band = {"type": "band", "point": [0.5, 1.0, 0.5], "normal": [1.0, 1.0, 0.0],
-                "width": 0.5}
+        band = {"type": "band", "point": [0.5, 1.0, 0.5], "normal": [1.0, 1.0, 0.0], "width": 0.5}
         lateral = ["left", "right", "back", "front"]
     return {
         "scene": {"name": "mpi_case"},
         "mesh": mesh,
-        "materials": {"weak": {"model": "cubic_mpi_test", "E": 1.0, "nu": 0.3, "c": -30.0},
-                      "strong": {"model": "linear_elastic", "E": 2.0, "nu": 0.25}},
-        "regions": [{"name": "band", "material": "weak", "where": band},
-                    {"name": "rest", "material": "strong"}],
-        "bcs": [{"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
-                {"type": "platen", "side": "top", "displacement": -0.08, "rough": True}]
-        + [{"type": "pressure", "side": s, "value": 0.01, "schedule": "constant"}
-           for s in lateral],
+        "materials": {
+            "weak": {"model": "cubic_mpi_test", "E": 1.0, "nu": 0.3, "c": -30.0},
+            "strong": {"model": "linear_elastic", "E": 2.0, "nu": 0.25},
+        },
+        "regions": [
+            {"name": "band", "material": "weak", "where": band},
+            {"name": "rest", "material": "strong"},
+        ],
+        "bcs": [
+            {"type": "platen", "side": "bottom", "displacement": 0.0, "rough": True},
+            {"type": "platen", "side": "top", "displacement": -0.08, "rough": True},
+        ]
+        + [{"type": "pressure", "side": s, "value": 0.01, "schedule": "constant"} for s in lateral],
         "load": {"steps": 4},
         "solver": {"rtol": 1e-12},
-        "output": {"dir": out, "fields": fields, "csv": fields, "plot": fields,
-                   "reactions": ["top", "bottom"]},
+        "output": {
+            "dir": out,
+            "fields": fields,
+            "csv": fields,
+            "plot": fields,
+            "reactions": ["top", "bottom"],
+        },
         "checkpoint": {"every": every},
     }
 
@@ -89,8 +103,9 @@ def _curve(res):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_reaction_curve_independent_of_rank_count(dim, shared_dir):
     par = run_scene(_scene(os.path.join(shared_dir, "par"), dim), progress=False, comm=COMM)
-    ser = run_scene(_scene(os.path.join(shared_dir, f"ser{COMM.rank}"), dim), progress=False,
-                    comm=MPI.COMM_SELF)
+    ser = run_scene(
+        _scene(os.path.join(shared_dir, f"ser{COMM.rank}"), dim), progress=False, comm=MPI.COMM_SELF
+    )
     a, b = _curve(par), _curve(ser)
     scale = np.abs(b).max()
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale)
@@ -110,8 +125,10 @@ def test_owned_points_partition_the_mesh(shared_dir):
     # global point ids are unique across ranks (rank-count independent seeding)
     s_ids = []
     for r in s.regions:
-        ctx_ids = (np.asarray(s.msh.topology.original_cell_index[: s.n_cells])[r.cells][:, None]
-                   * s.nqp + np.arange(s.nqp)).ravel()
+        ctx_ids = (
+            np.asarray(s.msh.topology.original_cell_index[: s.n_cells])[r.cells][:, None] * s.nqp
+            + np.arange(s.nqp)
+        ).ravel()
         s_ids.append(ctx_ids)
     allids = np.concatenate(COMM.allgather(np.concatenate(s_ids)))
     assert np.unique(allids).size == allids.size == total
@@ -127,7 +144,7 @@ def test_parallel_outputs_and_restart(shared_dir):
     latest = json.loads(open(os.path.join(ck, "latest.json")).read())
     assert latest["size"] == COMM.size and latest["tag"] == "step0000004"
     files = sorted(f for f in os.listdir(ck) if f.endswith(".npz"))
-    assert len(files) == 2 * COMM.size      # keep = 2 checkpoints (steps 2 and 4), one per rank
+    assert len(files) == 2 * COMM.size  # keep = 2 checkpoints (steps 2 and 4), one per rank
     # point latest.json back at the step-2 checkpoint and continue from there: steps 3 and 4
     # are recomputed and must reproduce the uninterrupted run
     COMM.barrier()
@@ -135,8 +152,7 @@ def test_parallel_outputs_and_restart(shared_dir):
         with open(os.path.join(ck, "latest.json"), "w") as f:
             json.dump({"tag": "step0000002", "size": COMM.size, "tags": ["step0000002"]}, f)
     COMM.barrier()
-    again = run_scene(_scene(out, fields=True, every=2), restart=True, progress=False,
-                      comm=COMM)
+    again = run_scene(_scene(out, fields=True, every=2), restart=True, progress=False, comm=COMM)
     assert [h["step"] for h in again.history] == [0, 1, 2, 3, 4]
     np.testing.assert_array_equal(_curve(again), _curve(full))
     # one time series across the restart: steps 0-2 of the first run, 3-4 of the restarted one

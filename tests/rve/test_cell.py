@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rve.boundaries import PeriodicCell
-from rve.cell import Cell, CellKnobs, box_walls
+from rve.cell import Cell, CellKnobs
 from rve.contact import ContactLaw
 from rve.engine import Simulation, State, disc_bank
 from rve.homogenize import contact_stress, invariants
@@ -25,7 +25,9 @@ def hex_cell(nx=6, ny=4, r=0.5, squeeze=1e-4, kn=1e5, kt=5e4, mu=10.0):
     law = ContactLaw("linear", kn=kn, kt=kt, mu=mu)
     st = State.create(pos, law=law)
     sim = Simulation(disc_bank([r]), st, law, cell=PeriodicCell(h), dt_safety=0.1, local_damping=0.5)
-    return Cell(sim, CellKnobs(steps_per_increment=100, relax=True, unbalanced_tol=1e-6, max_relax_steps=2000))
+    return Cell(
+        sim, CellKnobs(steps_per_increment=100, relax=True, unbalanced_tol=1e-6, max_relax_steps=2000)
+    )
 
 
 def test_hexagonal_packing_moduli_and_tangents():
@@ -51,7 +53,9 @@ def lattice_cell(kind, kn, kt, restitution, squeeze=1e-4, r=0.5):
     d = 2 * r * (1 - squeeze)
     if kind == "hex":
         nx, ny = 6, 4
-        pos = np.array([[d * (i + 0.5 * (j % 2)), d * np.sqrt(3) / 2 * j] for j in range(ny) for i in range(nx)])
+        pos = np.array(
+            [[d * (i + 0.5 * (j % 2)), d * np.sqrt(3) / 2 * j] for j in range(ny) for i in range(nx)]
+        )
         h, dim = np.diag([nx * d, ny * d * np.sqrt(3) / 2]), 2
     elif kind == "sc":
         pos, h, dim = np.indices((3, 3, 3)).reshape(3, -1).T * d, np.eye(3) * 3 * d, 3
@@ -113,7 +117,9 @@ def test_lattice_moduli_from_the_response_at_every_loading_rate(kind, restitutio
 @pytest.fixture(scope="module")
 def packed():
     law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4, initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4, initial_solid_fraction=0.5
+    )
     cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
     summary = consolidate(cell, 100.0, compaction_mu=0.1)
     return cell, summary
@@ -211,7 +217,9 @@ def test_hill_mandel_work_equals_energy_change():
     end points alone miss the work by 0.5-13 % over those seeds; the trapezoid of the end points
     is checked on a lattice, where it is exact to the geometric nonlinearity, below.)"""
     law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.0)
-    spec = PackingSpec(n=50, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2, initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=50, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2, initial_solid_fraction=0.5
+    )
     cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
     consolidate(cell, 50.0, compaction_mu=None)
     cell.sim.local_damping = 0.0
@@ -243,7 +251,9 @@ def test_clapeyron_on_a_lattice_end_point_work(kind, size):
 
 def test_box_mode_contact_stress_equals_wall_reactions():
     law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.3, restitution=0.5)
-    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=5, initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=5, initial_solid_fraction=0.5
+    )
     cell = generate(disc_bank([0.5]), spec, law, mode="box", local_damping=0.3)
     consolidate(cell, 100.0, compaction_mu=0.1)
     cell.sim.step(200)
@@ -325,7 +335,7 @@ def test_a_trial_starts_from_the_committed_state(packed):
     cell.commit()
     de = np.array([-2e-4, 0.0, 0.0])
     r1 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)
-    r2 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)   # rolls r1 back first
+    r2 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)  # rolls r1 back first
     assert np.array_equal(r1.stress, r2.stress) and r1.steps == r2.steps
     cell.rollback()
     r3 = cell.deform(de, steps=cell.steps_for(de, 100.0, 1e-3))
@@ -347,7 +357,10 @@ def test_fast_stress_equals_the_contact_list_stress(packed):
         assert c.n > 10 and np.any(c.shift != 0)
         ref = contact_stress(c.branch, c.force, cell.volume())
         assert abs(ref[0, 1]) > 1e-3 * abs(ref[0, 0])  # a shear stress to get right as well
-        for fast in (-cell.sim.branch_force_sum(fresh=False) / cell.volume(), cell.stress_tensor(fresh=False)):
+        for fast in (
+            -cell.sim.branch_force_sum(fresh=False) / cell.volume(),
+            cell.stress_tensor(fresh=False),
+        ):
             assert np.allclose(fast, ref, rtol=1e-13, atol=1e-12 * np.abs(ref).max())
     finally:
         cell.restore(snap)
@@ -358,8 +371,12 @@ def packed_any(request):
     """A consolidated periodic packing (60 discs / spheres, restitution 0.5, p = 100)."""
     dim = request.param
     law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4,
-                       initial_solid_fraction=0.5 if dim == 2 else 0.35)
+    spec = PackingSpec(
+        n=60,
+        sizes=SizeDistribution("uniform", low=0.8, high=1.2),
+        seed=4,
+        initial_solid_fraction=0.5 if dim == 2 else 0.35,
+    )
     cell = generate(disc_bank([0.5], dim), spec, law, local_damping=0.3)
     consolidate(cell, 100.0, compaction_mu=0.1)
     return cell
@@ -394,7 +411,9 @@ def test_a_rigid_rotation_rotates_the_stress_and_every_contact_force(packed_any)
         assert np.abs(turned.stress_tensor - Q @ still.stress_tensor @ Q.T).max() < 1e-4 * p
         rotated = {(i, j): f for i, j, f in zip(f1.i, f1.j, f1.force)}
         assert f0.n > 50 and sorted(rotated) == sorted(zip(f0.i, f0.j))
-        err = [np.linalg.norm(rotated[i, j] - Q @ f) / np.linalg.norm(f) for i, j, f in zip(f0.i, f0.j, f0.force)]
+        err = [
+            np.linalg.norm(rotated[i, j] - Q @ f) / np.linalg.norm(f) for i, j, f in zip(f0.i, f0.j, f0.force)
+        ]
         assert np.median(err) < 5e-3
         with pytest.raises(ValueError, match="spin: shape"):
             cell.deform(spin=[0.1, 0.2] if cell.dim == 2 else 0.1, steps=1)
@@ -429,9 +448,17 @@ def test_simple_shear_scene_spins():
     from rve.runner import run_rve_scene
 
     g = 0.02
-    res = run_rve_scene({"rve": {"dim": 2, "seed": 1}, "grains": {"n": 30}, "cell": {"steps_per_increment": 100},
-                         "path": [{"kind": "simple_shear", "strain": g, "increments": 4}],
-                         "output": {"vtu_every": 0}}, out_dir=None, progress=False)
+    res = run_rve_scene(
+        {
+            "rve": {"dim": 2, "seed": 1},
+            "grains": {"n": 30},
+            "cell": {"steps_per_increment": 100},
+            "path": [{"kind": "simple_shear", "strain": g, "increments": 4}],
+            "output": {"vtu_every": 0},
+        },
+        out_dir=None,
+        progress=False,
+    )
     h = res.cell.sim.cell.h
     assert (h[0, 1] - h[1, 0]) / h[1, 1] == pytest.approx(g, rel=0.05)
 
@@ -443,7 +470,9 @@ def test_relaxation_waits_for_the_moment_balance():
     over the radius) is below unbalanced_tol as well."""
     law = ContactLaw("linear", kn=1e5, kt=1e5, mu=10.0, restitution=0.5)
     st = State.create([[0.5 + 0.999 * k, 1.0] for k in range(4)], law=law)
-    sim = Simulation(disc_bank([0.5]), st, law, cell=PeriodicCell(np.diag([4 * 0.999, 2.0])), local_damping=0.3)
+    sim = Simulation(
+        disc_bank([0.5]), st, law, cell=PeriodicCell(np.diag([4 * 0.999, 2.0])), local_damping=0.3
+    )
     cell = Cell(sim, CellKnobs(unbalanced_tol=1e-3, relax_check_every=10, max_relax_steps=20000))
     st.omega[:] = 2.0
     sim.step(3)  # the shear springs load

@@ -15,7 +15,6 @@ from rve.packing import PackingSpec, SizeDistribution, consolidate, generate
 from rve.presets import apply_preset
 from rve.template import GrainTemplate, pack_templates
 
-
 UNREACHABLE = 1e-14  # an unbalanced-force ratio below the round-off floor of this packing
 
 
@@ -23,21 +22,33 @@ def _chattering_cell():
     """8 level-set ellipses at the fast preset's old knobs (0.08 d nodes, dt 0.25 dt_crit, float32),
     seed 0."""
     k = apply_preset("fast", {"n_grains": 8, "max_node_spacing_fraction": 0.08, "dt_safety": 0.25})
-    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
-                                      max_node_spacing_fraction=k["max_node_spacing_fraction"]).with_dtype(np.float32)
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
+        max_node_spacing_fraction=k["max_node_spacing_fraction"],
+    ).with_dtype(np.float32)
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=8, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.35)
+    spec = PackingSpec(
+        n=8, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.35
+    )
     return generate(pack_templates([tpl]), spec, law, dt_safety=k["dt_safety"], local_damping=0.3)
 
 
 def test_a_ratio_that_stops_improving_raises_without_stall_checks():
     with pytest.raises(RuntimeError, match="not reached in 20000 steps"):
-        consolidate(_chattering_cell(), 100.0, compaction_mu=0.05, max_steps=20000, unbalanced_tol=UNREACHABLE)
+        consolidate(
+            _chattering_cell(), 100.0, compaction_mu=0.05, max_steps=20000, unbalanced_tol=UNREACHABLE
+        )
 
 
 def test_a_ratio_that_stops_improving_ends_as_stalled_with_stall_checks():
-    out = consolidate(_chattering_cell(), 100.0, compaction_mu=0.05, max_steps=40000, stall_checks=20,
-                      unbalanced_tol=UNREACHABLE)
+    out = consolidate(
+        _chattering_cell(),
+        100.0,
+        compaction_mu=0.05,
+        max_steps=40000,
+        stall_checks=20,
+        unbalanced_tol=UNREACHABLE,
+    )
     assert out["stalled"] is True
     assert out["p"] == pytest.approx(100.0, rel=0.05)
     assert UNREACHABLE < out["unbalanced_force"] < 1e-9  # the floor it would not go below
@@ -46,12 +57,20 @@ def test_a_ratio_that_stops_improving_ends_as_stalled_with_stall_checks():
 
 def test_stall_checks_leave_a_settling_packing_alone():
     k = apply_preset("fast", {"n_grains": 16})
-    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
-                                      max_node_spacing_fraction=k["max_node_spacing_fraction"])
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
+        max_node_spacing_fraction=k["max_node_spacing_fraction"],
+    )
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.35)
-    out = consolidate(generate(pack_templates([tpl]), spec, law, dt_safety=k["dt_safety"], local_damping=0.3),
-                      100.0, compaction_mu=0.05, stall_checks=20)
+    spec = PackingSpec(
+        n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.35
+    )
+    out = consolidate(
+        generate(pack_templates([tpl]), spec, law, dt_safety=k["dt_safety"], local_damping=0.3),
+        100.0,
+        compaction_mu=0.05,
+        stall_checks=20,
+    )
     assert out["stalled"] is False and out["unbalanced_force"] < 0.02
 
 

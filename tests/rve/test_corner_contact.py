@@ -37,8 +37,12 @@ def bank():
     cube = _box(SIDE / 2, SIDE / 2, SIDE / 2)
     corner_first = cube @ _diagonal_rotation().T  # a corner at x = sqrt(3) SIDE / 2
     slab = _box(0.25, 0.6, 0.6)  # its face at x = -0.25 from its centre
-    tpl = [GrainTemplate.from_levelset(shapes.rounded_polyhedron(v, corner_radius=0.005, cells_across=48),
-                                       max_node_spacing_fraction=0.02) for v in (corner_first, cube, slab)]
+    tpl = [
+        GrainTemplate.from_levelset(
+            shapes.rounded_polyhedron(v, corner_radius=0.005, cells_across=48), max_node_spacing_fraction=0.02
+        )
+        for v in (corner_first, cube, slab)
+    ]
     return pack_templates(tpl)
 
 

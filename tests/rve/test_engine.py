@@ -132,8 +132,9 @@ def test_torque_free_asymmetric_top_conserves_energy_and_angular_momentum():
     if np.linalg.det(Q) < 0:
         Q[:, 0] *= -1
     Ib = Q @ Ip @ Q.T
-    bank = dataclasses.replace(disc_bank([1.0], dim=3), inertia=Ib[None], inertia_inv=np.linalg.inv(Ib)[None],
-                               volume=np.array([1.0]))
+    bank = dataclasses.replace(
+        disc_bank([1.0], dim=3), inertia=Ib[None], inertia_inv=np.linalg.inv(Ib)[None], volume=np.array([1.0])
+    )
     law = ContactLaw("linear", kn=1.0, kt=1.0, mu=0.0)
     st = State.create(np.zeros((1, 3)), law=law, density=1.0)
     sim = Simulation(bank, st, law, dt=1e-3)

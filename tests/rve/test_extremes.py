@@ -37,8 +37,9 @@ KN = 1.0e5
 def packed_discs(n=16, mu=0.5, kn=KN, kt=None, pressure=P0, seed=1, **sim_kw):
     """A consolidated periodic packing of polydisperse discs (linear law)."""
     law = ContactLaw("linear", kn=kn, kt=kn if kt is None else kt, mu=mu, restitution=0.5)
-    spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
-                       initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed, initial_solid_fraction=0.5
+    )
     sim_kw.setdefault("local_damping", 0.3)
     cell = generate(disc_bank([0.5]), spec, law, **sim_kw)
     summary = consolidate(cell, pressure, compaction_mu=0.1)
@@ -86,16 +87,28 @@ def drive(cell, de, n_steps, check_every=10):
             worst = max(worst, energy(sim) - e0 - w)
     sim.cell.L = np.zeros_like(L)
     st = sim.state
-    finite = bool(np.all(np.isfinite(st.pos)) and np.all(np.isfinite(st.vel)) and np.all(np.isfinite(st.omega))
-                  and np.all(np.isfinite(sig0)))
-    return {"E0": e0, "E": energy(sim), "W": w, "worst": worst / max(abs(w), e0, 1e-300),
-            "stress": sig0, "finite": finite}
+    finite = bool(
+        np.all(np.isfinite(st.pos))
+        and np.all(np.isfinite(st.vel))
+        and np.all(np.isfinite(st.omega))
+        and np.all(np.isfinite(sig0))
+    )
+    return {
+        "E0": e0,
+        "E": energy(sim),
+        "W": w,
+        "worst": worst / max(abs(w), e0, 1e-300),
+        "stress": sig0,
+        "finite": finite,
+    }
 
 
 def assert_physical(out, tol=0.02):
     assert out["finite"], "NaN or inf in the state or the stress"
-    assert out["worst"] <= tol, (f"energy exceeds the work put in by {out['worst']:.3g} of the work "
-                                 f"(E0 {out['E0']:.4g}, E {out['E']:.4g}, W {out['W']:.4g})")
+    assert out["worst"] <= tol, (
+        f"energy exceeds the work put in by {out['worst']:.3g} of the work "
+        f"(E0 {out['E0']:.4g}, E {out['E']:.4g}, W {out['W']:.4g})"
+    )
     assert np.all(np.abs(out["stress"]) < 1e6 * P0)
 
 
@@ -174,13 +187,25 @@ def lattice_growth(base, ratio, mu, damping, restitution, fcc=False, steps=3000)
     law = ContactLaw("linear", kn=KN, kt=KN, mu=mu, restitution=restitution)
     if fcc:
         st = State.create(base["pos"], law=law)
-        sim = Simulation(disc_bank([0.5], dim=3), st, law, cell=PeriodicCell(base["h"]), dt_safety=0.01,
-                         local_damping=damping)
+        sim = Simulation(
+            disc_bank([0.5], dim=3),
+            st,
+            law,
+            cell=PeriodicCell(base["h"]),
+            dt_safety=0.01,
+            local_damping=damping,
+        )
     else:
         st = base.sim.state.copy()
         st.mu[:] = mu
-        sim = Simulation(base.sim.bank, st, law, cell=PeriodicCell(base.sim.cell.h.copy()), dt_safety=0.01,
-                         local_damping=damping)
+        sim = Simulation(
+            base.sim.bank,
+            st,
+            law,
+            cell=PeriodicCell(base.sim.cell.h.copy()),
+            dt_safety=0.01,
+            local_damping=damping,
+        )
     sim.dt = ratio * sim.dt_stable  # past the constructor's check
     rng = np.random.default_rng(0)
     st.vel[:] += 1e-6 * rng.normal(size=st.vel.shape)
@@ -214,8 +239,18 @@ def test_stability_limit_is_the_densest_packing_onset_3d(mu, damping, restitutio
     """The same for 32 spheres in a face-centred cubic lattice (12 contacts each)."""
     a = 1.0 - 1e-3
     basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]]) * np.sqrt(2) * a
-    pos = np.array([np.array([i, j, k]) * np.sqrt(2) * a + b for i in range(2) for j in range(2) for k in range(2)
-                    for b in basis]) + 0.1
+    pos = (
+        np.array(
+            [
+                np.array([i, j, k]) * np.sqrt(2) * a + b
+                for i in range(2)
+                for j in range(2)
+                for k in range(2)
+                for b in basis
+            ]
+        )
+        + 0.1
+    )
     base = {"pos": pos, "h": np.eye(3) * 2 * np.sqrt(2) * a}
     assert lattice_growth(base, 0.98, mu, damping, restitution, fcc=True) < 1.0
     assert lattice_growth(base, above, mu, damping, restitution, fcc=True) > 1e6
@@ -299,8 +334,15 @@ def small_dt_consolidation(shape, dt_safety, servo_gain=0.1, max_steps=None):
         law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
         n, phi0 = 10, 0.35
     else:
-        bank, law, n, phi0 = disc_bank([0.5]), ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5), 16, 0.5
-    spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=phi0)
+        bank, law, n, phi0 = (
+            disc_bank([0.5]),
+            ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5),
+            16,
+            0.5,
+        )
+    spec = PackingSpec(
+        n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=phi0
+    )
     cell = generate(bank, spec, law, dt_safety=dt_safety, local_damping=0.3)
     if max_steps is None:
         max_steps = 20000 if shape == "ellipse" else 60000
@@ -341,18 +383,29 @@ def test_disc_consolidation_at_the_stability_limit():
     """dt at the stability limit while consolidating: reaches the target; dt_critical (which
     used to overshoot to an OverlapError) is refused naming dt_safety."""
     law = ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0, initial_solid_fraction=0.5
+    )
     limit = generate(disc_bank([0.5]), spec, law, local_damping=0.3).sim.max_dt_safety
     assert small_dt_consolidation("disc", limit)["p"] == pytest.approx(P0, rel=0.02)
     with pytest.raises(ValueError, match="dt_safety"):
         small_dt_consolidation("disc", 1.0)
 
 
-@pytest.mark.parametrize("kw,name", [({"dt": float("nan")}, "dt"), ({"dt": -1e-4}, "dt"),
-                                     ({"dt_safety": 0.0}, "dt_safety"), ({"dt_safety": 1.5}, "dt_safety"),
-                                     ({"dt_safety": 0.5}, "dt_safety"), ({"dt_safety": float("nan")}, "dt_safety"),
-                                     ({"max_overlap": 0.0}, "max_overlap"), ({"max_overlap": 2.0}, "max_overlap"),
-                                     ({"local_damping": 1.0}, "local_damping")])
+@pytest.mark.parametrize(
+    "kw,name",
+    [
+        ({"dt": float("nan")}, "dt"),
+        ({"dt": -1e-4}, "dt"),
+        ({"dt_safety": 0.0}, "dt_safety"),
+        ({"dt_safety": 1.5}, "dt_safety"),
+        ({"dt_safety": 0.5}, "dt_safety"),
+        ({"dt_safety": float("nan")}, "dt_safety"),
+        ({"max_overlap": 0.0}, "max_overlap"),
+        ({"max_overlap": 2.0}, "max_overlap"),
+        ({"local_damping": 1.0}, "local_damping"),
+    ],
+)
 def test_bad_engine_knobs_are_refused(discs, kw, name):
     cell, _ = discs
     with pytest.raises(ValueError, match=name):
@@ -405,8 +458,9 @@ def test_zero_confinement_granular_gas_stays_physical(discs):
 
 def loose_discs():
     law = ContactLaw("linear", kn=KN, kt=KN, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=1,
-                       initial_solid_fraction=0.5)
+    spec = PackingSpec(
+        n=16, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=1, initial_solid_fraction=0.5
+    )
     return generate(disc_bank([0.5]), spec, law, local_damping=0.3)
 
 
@@ -466,19 +520,26 @@ def test_strain_increment_that_would_invert_the_cell_is_refused(discs):
 # --------------------------------------------------------------------------------------------
 
 
-def packed_ellipses(aspect, cells_across=None, n=10, node_fraction=0.08, seed=2, pressure=P0, max_steps=20000):
+def packed_ellipses(
+    aspect, cells_across=None, n=10, node_fraction=0.08, seed=2, pressure=P0, max_steps=20000
+):
     """Consolidated level-set ellipses (semi-axes 0.5 d, 0.5 aspect d), volumetric law.
 
     cells_across None: max(24, 8 / aspect), i.e. at least 8 cells across the minor axis (fewer
     make the contact forces of thin grains non-conservative: see test_thin_grains_need_8_cells)."""
     if cells_across is None:
         cells_across = max(24, int(np.ceil(8 / aspect)))
-    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.5 * aspect, cells_across=cells_across),
-                                      max_node_spacing_fraction=node_fraction)
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.5 * aspect, cells_across=cells_across), max_node_spacing_fraction=node_fraction
+    )
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
     # bounding circles must fit at the start: solid fraction ~ aspect x 0.45
-    spec = PackingSpec(n=n, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=seed,
-                       initial_solid_fraction=0.45 * aspect)
+    spec = PackingSpec(
+        n=n,
+        sizes=SizeDistribution("uniform", low=0.8, high=1.2),
+        seed=seed,
+        initial_solid_fraction=0.45 * aspect,
+    )
     cell = generate(pack_templates([tpl]), spec, law, local_damping=0.3)
     summary = consolidate(cell, pressure, compaction_mu=0.1, max_steps=max_steps)
     return cell, summary
@@ -499,8 +560,9 @@ def test_thin_grains_need_8_cells_across_the_minor_axis(cells_across, drift):
     energy drifts by 5-200 % in 5000 steps (70 % for seed 2; consolidation may stall)."""
     tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.1, cells_across=cells_across))
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=10, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2,
-                       initial_solid_fraction=0.09)
+    spec = PackingSpec(
+        n=10, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=2, initial_solid_fraction=0.09
+    )
     cell = generate(pack_templates([tpl]), spec, law, local_damping=0.3)
     try:
         consolidate(cell, P0, compaction_mu=0.1, max_steps=6000)
@@ -536,8 +598,11 @@ def test_elongated_grains_need_a_dilute_start():
 def test_grid_resolution_collision(shape, cells_across):
     """Frictionless elastic off-centre collision of two level-set grains on grids of 4 to 100
     cells across: mass properties close to exact, energy within 5 % throughout, no NaN."""
-    ls = shapes.disc(0.5, cells_across=cells_across) if shape == "disc" else \
-        shapes.ellipse(0.5, 0.25, cells_across=cells_across)
+    ls = (
+        shapes.disc(0.5, cells_across=cells_across)
+        if shape == "disc"
+        else shapes.ellipse(0.5, 0.25, cells_across=cells_across)
+    )
     tpl = GrainTemplate.from_levelset(ls)
     exact = np.pi * 0.25 * (1.0 if shape == "disc" else 0.5)
     assert tpl.volume == pytest.approx(exact, rel=0.03 if cells_across < 8 else 0.005)

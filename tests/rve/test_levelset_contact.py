@@ -4,14 +4,16 @@ import numpy as np
 import pytest
 
 from rve import shapes
+from rve.boundaries import Wall
 from rve.contact import ContactLaw
 from rve.engine import Simulation, State, disc_bank
-from rve.boundaries import Wall
 from rve.template import GrainTemplate, pack_templates
 
 
 def ls_disc_template(r, node_fraction=0.02, cells=60):
-    return GrainTemplate.from_levelset(shapes.disc(r, cells_across=cells), max_node_spacing_fraction=node_fraction)
+    return GrainTemplate.from_levelset(
+        shapes.disc(r, cells_across=cells), max_node_spacing_fraction=node_fraction
+    )
 
 
 def pair_force(bank, dim, sep, law, offset_dir=None):
@@ -62,7 +64,9 @@ def test_contact_force_converges_under_refinement():
     law_n = ContactLaw("node", kn=1e3, kt=1e3)
     vol, node = [], []
     for frac, cells in [(0.08, 30), (0.04, 60), (0.02, 120)]:
-        tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.3, cells_across=cells), max_node_spacing_fraction=frac)
+        tpl = GrainTemplate.from_levelset(
+            shapes.ellipse(0.5, 0.3, cells_across=cells), max_node_spacing_fraction=frac
+        )
         bank = pack_templates([tpl])
         c, _ = pair_force(bank, 2, 0.97, law_v)
         vol.append(np.linalg.norm(c.force[0]))
@@ -79,7 +83,9 @@ def test_contact_force_converges_under_refinement():
 def test_levelset_objectivity_under_rigid_rotation():
     """Rotating a configuration of two ellipses rotates forces and leaves torques unchanged (2D)."""
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5)
-    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.3, cells_across=40), max_node_spacing_fraction=0.05)
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.3, cells_across=40), max_node_spacing_fraction=0.05
+    )
     bank = pack_templates([tpl])
 
     def forces(t):
@@ -105,9 +111,14 @@ def test_block_sliding_on_incline_obeys_coulomb():
     """A rounded square on a wall tilted by theta: sticks for mu > tan(theta), slides with
     a = g (sin - mu cos) otherwise."""
     theta = np.radians(25)
-    tpl = GrainTemplate.from_levelset(shapes.rounded_polygon(np.array([[-.2, -.2], [.2, -.2], [.2, .2], [-.2, .2]]),
-                                                             corner_radius=0.05, cells_across=40),
-                                      max_node_spacing_fraction=0.05)
+    tpl = GrainTemplate.from_levelset(
+        shapes.rounded_polygon(
+            np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]]),
+            corner_radius=0.05,
+            cells_across=40,
+        ),
+        max_node_spacing_fraction=0.05,
+    )
     bank = pack_templates([tpl])
     n = np.array([-np.sin(theta), np.cos(theta)])
     down = -np.array([np.cos(theta), np.sin(theta)])
@@ -129,11 +140,13 @@ def test_block_sliding_on_incline_obeys_coulomb():
 
 def test_levelset_3d_ellipsoid_pair_is_balanced():
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5)
-    tpl = GrainTemplate.from_levelset(shapes.ellipsoid(0.5, 0.35, 0.25, cells_across=24),
-                                      max_node_spacing_fraction=0.1)
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipsoid(0.5, 0.35, 0.25, cells_across=24), max_node_spacing_fraction=0.1
+    )
     bank = pack_templates([tpl])
-    st = State.create([[0.0, 0.0, 0.0], [0.95, 0.05, 0.02]], law=law,
-                      orient=[[1.0, 0.0, 0.0, 0.0], [1.0, 0.05, 0.1, 0.08]])
+    st = State.create(
+        [[0.0, 0.0, 0.0], [0.95, 0.05, 0.02]], law=law, orient=[[1.0, 0.0, 0.0, 0.0], [1.0, 0.05, 0.1, 0.08]]
+    )
     sim = Simulation(bank, st, law, dt=1e-6)
     sim.compute_forces()
     assert sim.contacts().n == 1

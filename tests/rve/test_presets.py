@@ -57,13 +57,25 @@ def test_every_preset_states_its_measured_error_and_cost():
     increments = set()
     for name in NAMES:
         r, note = notes["presets"][name], PRESET_NOTES[name]
-        assert _numbers(note["error"]) == [round(r["phi_peak"], 1), round(r["phi_peak_sd"], 1),
-                                           round(ref["phi_peak"], 1), round(ref["phi_peak_sd"], 1),
-                                           notes["n_seeds"], round(r["d_peak"], 1), round(r["d_res"], 1),
-                                           round(r["curve"], 1)], name
-        assert _numbers(note["cost"]) == [round(r["cpu"], 2), round(r["setup_cpu"], 2), 6,
-                                          round(ref["cpu"], 2), round(ref["setup_cpu"], 2), int(r["steps"]),
-                                          round(r["mem_kb"])], name
+        assert _numbers(note["error"]) == [
+            round(r["phi_peak"], 1),
+            round(r["phi_peak_sd"], 1),
+            round(ref["phi_peak"], 1),
+            round(ref["phi_peak_sd"], 1),
+            notes["n_seeds"],
+            round(r["d_peak"], 1),
+            round(r["d_res"], 1),
+            round(r["curve"], 1),
+        ], name
+        assert _numbers(note["cost"]) == [
+            round(r["cpu"], 2),
+            round(r["setup_cpu"], 2),
+            6,
+            round(ref["cpu"], 2),
+            round(ref["setup_cpu"], 2),
+            int(r["steps"]),
+            round(r["mem_kb"]),
+        ], name
         assert note["measured"] == f"{notes['generated_by']}, {notes['date']}"
         assert notes["generated_by"] == "benchmarks/bench_tradeoffs.py --write"
         assert r["d_peak"] == pytest.approx(abs(r["phi_peak"] - ref["phi_peak"]), abs=1e-12), name
@@ -89,7 +101,9 @@ def test_apply_preset_returns_a_copy_with_overrides():
 
 @pytest.mark.parametrize("name", ["quick", "", None, "Fast"])
 def test_unknown_preset_is_named(name):
-    with pytest.raises(ValueError, match=rf"preset {name!r}: unknown; allowed: \['accurate', 'balanced', 'fast'\]"):
+    with pytest.raises(
+        ValueError, match=rf"preset {name!r}: unknown; allowed: \['accurate', 'balanced', 'fast'\]"
+    ):
         apply_preset(name)
 
 
@@ -98,12 +112,24 @@ def test_unknown_knob_is_named():
         apply_preset("fast", {"n_grain": 10})
 
 
-@pytest.mark.parametrize("knob,value", [("n_grains", 3), ("n_grains", 10.0), ("n_grains", True),
-                                        ("cells_across", 2), ("dt_safety", 0.0), ("dt_safety", 1.5),
-                                        ("dt_safety", float("nan")), ("levelset_dtype", "float16"),
-                                        ("relax", 1), ("tangent", "secant"),
-                                        ("max_node_spacing_fraction", 0.0), ("unbalanced_tol", -0.1),
-                                        ("steps_per_increment", 0)])
+@pytest.mark.parametrize(
+    "knob,value",
+    [
+        ("n_grains", 3),
+        ("n_grains", 10.0),
+        ("n_grains", True),
+        ("cells_across", 2),
+        ("dt_safety", 0.0),
+        ("dt_safety", 1.5),
+        ("dt_safety", float("nan")),
+        ("levelset_dtype", "float16"),
+        ("relax", 1),
+        ("tangent", "secant"),
+        ("max_node_spacing_fraction", 0.0),
+        ("unbalanced_tol", -0.1),
+        ("steps_per_increment", 0),
+    ],
+)
 def test_bad_values_are_refused_naming_the_knob(knob, value):
     with pytest.raises(ValueError, match=rf"preset knob {knob!r}: .*allowed"):
         apply_preset("balanced", {knob: value})
@@ -134,13 +160,19 @@ def test_every_preset_runs_an_rve(name):
     contact gains and loses a surface node every 75 steps, the unbalanced-force ratio cycles
     between 0.03 and 0.2, and consolidation stops with its RuntimeError after max_steps.)"""
     k = apply_preset(name, {"n_grains": 16})
-    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
-                                      max_node_spacing_fraction=k["max_node_spacing_fraction"])
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.35, cells_across=k["cells_across"]),
+        max_node_spacing_fraction=k["max_node_spacing_fraction"],
+    )
     if k["levelset_dtype"] == "float32":
         tpl = tpl.with_dtype(np.float32)
     law = ContactLaw("volumetric", kn=1e6, kt=1e6, mu=0.5, restitution=0.5)
-    spec = PackingSpec(n=k["n_grains"], sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=0,
-                       initial_solid_fraction=0.35)
+    spec = PackingSpec(
+        n=k["n_grains"],
+        sizes=SizeDistribution("uniform", low=0.8, high=1.2),
+        seed=0,
+        initial_solid_fraction=0.35,
+    )
     cell = generate(pack_templates([tpl]), spec, law, dt_safety=k["dt_safety"], local_damping=0.3)
     # the default servo gains at every preset's time step: the gain is per servo time
     # max(dt, 0.2 dt_crit) (Cell.servo_time), so it needs no scaling with dt_safety (scaling it by
@@ -148,8 +180,12 @@ def test_every_preset_runs_an_rve(name):
     assert cell.servo_time() == max(cell.sim.dt, 0.2 * cell.sim.dt_critical)
     summary = consolidate(cell, 100.0, compaction_mu=0.05)
     assert summary["p"] == pytest.approx(100.0, rel=0.02)
-    cell.knobs = CellKnobs(steps_per_increment=k["steps_per_increment"], relax=k["relax"],
-                           unbalanced_tol=k["unbalanced_tol"], tangent=k["tangent"])
+    cell.knobs = CellKnobs(
+        steps_per_increment=k["steps_per_increment"],
+        relax=k["relax"],
+        unbalanced_tol=k["unbalanced_tol"],
+        tangent=k["tangent"],
+    )
     for _ in range(2):
         r = cell.deform(np.array([0.0, -2e-3, 0.0]))
     assert np.all(np.isfinite(r.stress)) and r.stress[1] < 0

@@ -50,8 +50,11 @@ def twist(ftx, fty, ftz, nx, ny, nz, angle):
     """f_t turned by ``angle`` about n (f_t in the plane normal to n): the contact's own spin."""
     c = np.cos(angle)
     s = np.sin(angle)
-    return (c * ftx + s * (ny * ftz - nz * fty), c * fty + s * (nz * ftx - nx * ftz),
-            c * ftz + s * (nx * fty - ny * ftx))
+    return (
+        c * ftx + s * (ny * ftz - nz * fty),
+        c * fty + s * (nz * ftx - nx * ftz),
+        c * ftz + s * (nx * fty - ny * ftx),
+    )
 
 
 @nb.njit(cache=True, inline="always")

@@ -44,7 +44,7 @@ def _restitution_ode(zeta, p):
 
     def rhs(t, y):
         s = max(y[0], 0.0)
-        return [y[1], -s**p - c * s ** (0.5 * (p - 1.0)) * y[1]]
+        return [y[1], -(s**p) - c * s ** (0.5 * (p - 1.0)) * y[1]]
 
     def force(t, y):  # the normal force over s^((p-1)/2): positive until the contact ends
         s = max(y[0], 0.0)

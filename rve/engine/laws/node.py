@@ -15,6 +15,7 @@ CODE = 2
 NAME = "node"
 LEVELSET = True
 
+
 def exponent(dim, levelset):
     """Discs/spheres: the linear spring's 1. Level-set grains: the number of nodes in a contact
     grows as its chord (2D) or area (3D), so F ~ delta^(3/2) or delta^2, as the volumetric law."""

@@ -53,8 +53,13 @@ def lens_volume(r1, r2, d):
         rm = min(r1, r2)
         return 4.0 / 3.0 * np.pi * rm**3
     s = r1 + r2 - d
-    return (np.pi * s * s * (d * d + 2.0 * d * r2 - 3.0 * r2 * r2 + 2.0 * d * r1 + 6.0 * r1 * r2 - 3.0 * r1 * r1)
-            / (12.0 * d))
+    return (
+        np.pi
+        * s
+        * s
+        * (d * d + 2.0 * d * r2 - 3.0 * r2 * r2 + 2.0 * d * r1 + 6.0 * r1 * r2 - 3.0 * r1 * r1)
+        / (12.0 * d)
+    )
 
 
 @nb.njit(cache=True, inline="always")

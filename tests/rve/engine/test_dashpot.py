@@ -111,7 +111,9 @@ def test_levelset_lattice_is_stable_at_the_default_time_step():
     st = State.create(pos + 0.1, law=law)
     rng = np.random.default_rng(0)
     st.vel[:] = rng.normal(scale=0.02, size=st.vel.shape)
-    sim = Simulation(ls_bank(2, 0.01, 160), st, law, cell=PeriodicCell(np.diag([nx * a, ny * a * np.sqrt(3) / 2])))
+    sim = Simulation(
+        ls_bank(2, 0.01, 160), st, law, cell=PeriodicCell(np.diag([nx * a, ny * a * np.sqrt(3) / 2]))
+    )
     assert sim.dt == pytest.approx(0.2 * sim.dt_critical)
     e0 = sim.kinetic_energy()
     worst = 0.0

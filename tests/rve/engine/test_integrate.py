@@ -5,9 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-import naive
 from rve.engine import ContactLaw, PeriodicCell, Simulation, State, disc_bank
 from rve.engine import step as S
+
+import naive
 
 
 def random_grains(rng, dim, n=6):
@@ -24,8 +25,16 @@ def random_grains(rng, dim, n=6):
     st.omega[:] = rng.normal(size=st.omega.shape)
     st.dof_free[:] = rng.uniform(size=st.dof_free.shape) > 0.2
     L = rng.normal(scale=0.5, size=(dim, dim))
-    sim = Simulation(bank, st, law, cell=PeriodicCell(np.eye(dim) * 3 * n, L=L), dt=1e-3, local_damping=0.3,
-                     global_damping=0.7, gravity=rng.normal(size=dim))
+    sim = Simulation(
+        bank,
+        st,
+        law,
+        cell=PeriodicCell(np.eye(dim) * 3 * n, L=L),
+        dt=1e-3,
+        local_damping=0.3,
+        global_damping=0.7,
+        gravity=rng.normal(size=dim),
+    )
     if dim == 3:
         sim.set_angular_velocity(st.omega.copy())
     sim.force[:] = rng.normal(size=sim.force.shape)
@@ -44,16 +53,39 @@ def test_leapfrog_matches_the_naive_step(dim):
     for k in range(st.n):
         args = (sim.force[k], sim.torque[k] if dim == 3 else sim.torque[k, 0], sim.mass[k])
         if dim == 2:
-            x, v, th, w = naive.leapfrog_2d(before["pos"][k], before["vel"][k], before["orient"][k, 0],
-                                            before["omega"][k, 0], *args, sim.inertia[k], st.dof_free[k],
-                                            sim.gravity, sim.cell.L, sim.dt, 0.3, 0.7)
+            x, v, th, w = naive.leapfrog_2d(
+                before["pos"][k],
+                before["vel"][k],
+                before["orient"][k, 0],
+                before["omega"][k, 0],
+                *args,
+                sim.inertia[k],
+                st.dof_free[k],
+                sim.gravity,
+                sim.cell.L,
+                sim.dt,
+                0.3,
+                0.7,
+            )
             assert st.orient[k, 0] == pytest.approx(th, rel=1e-13, abs=1e-15)
             assert st.omega[k, 0] == pytest.approx(w, rel=1e-13, abs=1e-15)
         else:
-            x, v, q, am, w = naive.leapfrog_3d(before["pos"][k], before["vel"][k], before["orient"][k],
-                                               before["angmom"][k], before["omega"][k], *args, sim.inertia_inv[k],
-                                               st.dof_free[k], sim.gravity, sim.cell.L, sim.dt, 0.3, 0.7,
-                                               sim.rot_iterations)
+            x, v, q, am, w = naive.leapfrog_3d(
+                before["pos"][k],
+                before["vel"][k],
+                before["orient"][k],
+                before["angmom"][k],
+                before["omega"][k],
+                *args,
+                sim.inertia_inv[k],
+                st.dof_free[k],
+                sim.gravity,
+                sim.cell.L,
+                sim.dt,
+                0.3,
+                0.7,
+                sim.rot_iterations,
+            )
             assert np.allclose(st.orient[k], q, rtol=0, atol=1e-13)
             assert np.allclose(st.angmom[k], am, rtol=0, atol=1e-15)
             assert np.allclose(st.omega[k], w, rtol=1e-12, atol=1e-14)

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-import naive
 from rve.engine import ContactLaw, PeriodicCell, Simulation, State, disc_bank
+
+import naive
 
 
 def random_pair(rng, dim, law_name, periodic):
@@ -40,9 +41,34 @@ def naive_of(sim, ft_old=None):
     i, j = pi[k], pj[k]
     xj = st.pos[j] + ps[k, :dim] @ sim.cell.h.T
     r = sim.bank.disc_radius[st.template] * st.scale
-    return naive.two_disc_contact(dim, sim.law.code, st.pos[i], xj, st.vel[i], st.vel[j], st.omega[i], st.omega[j],
-                                  r[i], r[j], sim.mass[i], sim.mass[j], st.kn[i], st.kn[j], st.kt[i], st.kt[j],
-                                  st.mu[i], st.mu[j], sim.damping_ratio, sim.dt, sim._L_last, ft_old), k, c
+    return (
+        naive.two_disc_contact(
+            dim,
+            sim.law.code,
+            st.pos[i],
+            xj,
+            st.vel[i],
+            st.vel[j],
+            st.omega[i],
+            st.omega[j],
+            r[i],
+            r[j],
+            sim.mass[i],
+            sim.mass[j],
+            st.kn[i],
+            st.kn[j],
+            st.kt[i],
+            st.kt[j],
+            st.mu[i],
+            st.mu[j],
+            sim.damping_ratio,
+            sim.dt,
+            sim._L_last,
+            ft_old,
+        ),
+        k,
+        c,
+    )
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -58,8 +84,8 @@ def test_pair_kernel_matches_the_naive_contact(dim, law, periodic):
         rdim = 1 if dim == 2 else 3
         scale = np.linalg.norm(ref["force"])
         assert np.allclose(c.force[0], ref["force"][:dim], rtol=0, atol=1e-10 * scale)
-        assert np.allclose(sim._pout["ti"][k], ref["torque_i"][3 - rdim:], rtol=0, atol=1e-10 * scale)
-        assert np.allclose(sim._pout["tj"][k], ref["torque_j"][3 - rdim:], rtol=0, atol=1e-10 * scale)
+        assert np.allclose(sim._pout["ti"][k], ref["torque_i"][3 - rdim :], rtol=0, atol=1e-10 * scale)
+        assert np.allclose(sim._pout["tj"][k], ref["torque_j"][3 - rdim :], rtol=0, atol=1e-10 * scale)
         assert sim._pout["en"][k] == pytest.approx(ref["energy"], rel=1e-10)
         assert c.kn[0] == pytest.approx(ref["kn"], rel=1e-10)
         # one step of prescribed motion: the second evaluation turns the first's shear force

@@ -4,10 +4,11 @@ penetration depth, both ways, halved (tests/naive.py computes it on the exact el
 import numpy as np
 import pytest
 
-import naive
 from rve import shapes
 from rve.engine import ContactLaw, Simulation, State
 from rve.template import GrainTemplate, pack_templates
+
+import naive
 
 KN = 1e6
 
@@ -15,7 +16,9 @@ KN = 1e6
 def levelset_force(frac, cells, xj, ti, tj):
     """Force on j of two level-set ellipses (0.5 x 0.3) at rest, i at the origin."""
     law = ContactLaw("volumetric", kn=KN, kt=KN, mu=0.5)
-    tpl = GrainTemplate.from_levelset(shapes.ellipse(0.5, 0.3, cells_across=cells), max_node_spacing_fraction=frac)
+    tpl = GrainTemplate.from_levelset(
+        shapes.ellipse(0.5, 0.3, cells_across=cells), max_node_spacing_fraction=frac
+    )
     st = State.create([[0.0, 0.0], xj], law=law, orient=[[ti], [tj]])
     st.dof_free[:] = False
     sim = Simulation(pack_templates([tpl]), st, law, dt=1e-9)

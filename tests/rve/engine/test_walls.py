@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-import naive
 from rve.engine import ContactLaw, Simulation, State, Wall, disc_bank
+
+import naive
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -28,15 +29,32 @@ def test_wall_kernel_matches_the_naive_contact(dim, law):
 
         def ref(ft_old=None):
             return naive.disc_wall_contact(
-                dim, cl.code, st.pos[0], st.vel[0], st.omega[0], r, sim.mass[0], st.kn[0], wall.kn, st.kt[0],
-                wall.kt, st.mu[0], wall.mu, wall.point, wall.normal, wall.velocity, sim.damping_ratio, sim.dt,
-                ft_old)
+                dim,
+                cl.code,
+                st.pos[0],
+                st.vel[0],
+                st.omega[0],
+                r,
+                sim.mass[0],
+                st.kn[0],
+                wall.kn,
+                st.kt[0],
+                wall.kt,
+                st.mu[0],
+                wall.mu,
+                wall.point,
+                wall.normal,
+                wall.velocity,
+                sim.damping_ratio,
+                sim.dt,
+                ft_old,
+            )
 
         a = ref()
         scale = np.linalg.norm(a["force"])
         rdim = 1 if dim == 2 else 3
         assert np.allclose(sim._wout["f"][0, 0], a["force"][:dim], rtol=0, atol=1e-10 * scale)
-        assert np.allclose(sim._wout["t"][0, 0], a["torque"][3 - rdim:], rtol=0, atol=1e-10 * scale)
+        assert np.allclose(sim._wout["t"][0, 0], a["torque"][3 - rdim :], rtol=0, atol=1e-10 * scale)
         assert sim._wout["en"][0, 0] == pytest.approx(a["energy"], rel=1e-10)
         ft0 = sim._whist[1]["ft"][0, 0, 0].copy()
         sim.step()  # prescribed motion, the wall moves with its velocity
