@@ -16,7 +16,7 @@ setup:
 demo: setup
 	$(PY) -m femdem.cli demo
 
-test: setup test-serial test-mpi
+test: setup lint test-serial test-mpi
 
 test-serial:
 	$(PY) -m pytest -q -x $(if $(filter 0,$(XDIST)),-p no:xdist,-n $(XDIST) --dist loadgroup) --durations=15 \
@@ -25,19 +25,10 @@ test-serial:
 test-mpi:
 	NUMBA_NUM_THREADS=1 $(MPIEXEC) -n 2 $(PY) -m pytest -q -x -p no:cacheprovider tests/mpi
 
-# the files checked so far (ruff, [tool.ruff] in pyproject.toml); the rest of the tree joins them
-# after the whole-tree `ruff format` of the next sync point
-LINT_PATHS := rve/geometry rve/diagnostics rve/grains rve/loading rve/scene rve/util/validation.py \
-	rve/util/smoke.py rve/levelset.py rve/shapes.py rve/template.py rve/ccb.py rve/morphology.py \
-	rve/parents.py rve/cloning.py rve/clonelib.py rve/runner.py rve/vtk.py \
-	tests/rve/geometry tests/rve/diagnostics tests/rve/grains tests/rve/loading tests/rve/scene tests/examples \
-	examples/ch2_critical_state.py examples/ch2_friction_sweep.py examples/ch2_peak_strength.py \
-	examples/ch3_morphology_study.py examples/clones_vs_parents.py examples/cloning_synthetic.py \
-	examples/image_pipeline.py examples/rve_biaxial_2d.py examples/rve_clones_3d.py examples/rve_triaxial_3d.py
-
+# ruff ([tool.ruff] in pyproject.toml) over the whole tree: formatting, then the lint rules
 lint: setup
-	$(PY) -m ruff check $(LINT_PATHS)
-	$(PY) -m ruff format --check $(LINT_PATHS)
+	$(PY) -m ruff format --check --quiet .
+	$(PY) -m ruff check --quiet .
 
 # mutation score and line coverage of the pure-Python modules (docs/testing.md); needs the
 # `mutation` extra: $(PY) -m pip install -e '.[mutation]'

@@ -80,11 +80,13 @@ def main(argv=None):
         else f"{a.steps} load steps to {e:.3g} % axial strain"
     )
     print(
-        f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {path}); machine: {platform.processor() or platform.machine()}, "
+        f"# adaptive option, FE² demo scene (36 RVEs of 32 discs, {path}); machine: "
+        f"{platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores, numba threads {os.environ.get('NUMBA_NUM_THREADS', 'default')}"
     )
     print(
-        "| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s | force-curve error |"
+        "| adaptive_strain | Newton its | RVE (DEM) updates | tangent-only updates | DEM steps | CPU s "
+        "| force-curve error |"
     )
     print("|---|---|---|---|---|---|---|")
     for r in rows:

@@ -17,11 +17,11 @@ localization, and each setting changes ONE knob of the full-size scene (8 x 16 q
     cost                             CPU s, Newton iterations, RVE updates, DEM steps
 
 Every run uses the Newton noise floor (solver.noise_rtol = 5e-2, rtol 1e-2, 25 iterations per
-attempt) so that settings finish the load path; the imperfection's radius is widened on coarse meshes so that it holds at
-least one cell (max(7 mm, 0.6 x the cell diagonal); the table states it). A run that still stops
-reports the load factor it reached and is compared over what it did; its committed state is in
-OUT/<knob>_<value>/checkpoints (OUT/reference for the reference), from which a run with other
-solver knobs can continue (restart=True).
+attempt) so that settings finish the load path; the imperfection's radius is widened on coarse meshes
+so that it holds at least one cell (max(7 mm, 0.6 x the cell diagonal); the table states it). A
+run that still stops reports the load factor it reached and is compared over what it did; its
+committed state is in OUT/<knob>_<value>/checkpoints (OUT/reference for the reference), from which a
+run with other solver knobs can continue (restart=True).
 
     python benchmarks/bench_band.py --quick    # ~5 min: 4x8 reference, two rows
     python benchmarks/bench_band.py --write    # ~45 min on one core: the table of docs/tradeoffs.md
@@ -154,7 +154,8 @@ def _f(v, nd):
 
 def table(ref_knobs, rows) -> str:
     head = (
-        "| knob | value | RVEs | reached [%] | peak phi [deg] (at eps %) | residual phi [deg] | curve err [%] "
+        "| knob | value | RVEs | reached [%] | peak phi [deg] (at eps %) | residual phi [deg] | curve "
+        "err [%] "
         "| band angle [deg] | elongation | kinematic angle [deg] | band cells | localization index "
         "| imperfection r [mm] | CPU [s] | Newton its | RVE updates | DEM steps |"
     )
@@ -164,8 +165,10 @@ def table(ref_knobs, rows) -> str:
         reached = f"{6.0 * r['lam_end']:.1f}" + (" (stopped)" if r["failed"] else "")
         lines.append(
             f"| {r['knob']} | {v} | {r['rves']} | {reached} | {r['phi_peak']:.1f} ({r['eps_peak']:.1f}) | "
-            f"{r['phi_res']:.1f} | {bt.fmt(r['err'], 1)} | {_f(r['band_angle'], 0)} | {_f(r['elongation'], 2)} | "
-            f"{_f(r['band_kin'], 0)} | {r['band_cells']} of {r['n_cells']} | {r['li']:.1f} | {r['radius_mm']:.1f} | "
+            f"{r['phi_res']:.1f} | {bt.fmt(r['err'], 1)} | {_f(r['band_angle'], 0)} | "
+            f"{_f(r['elongation'], 2)} | "
+            f"{_f(r['band_kin'], 0)} | {r['band_cells']} of {r['n_cells']} | {r['li']:.1f} | "
+            f"{r['radius_mm']:.1f} | "
             f"{r['cpu']:.0f} | {r['its']} | {r['updates']} | {r['steps']} |"
         )
     return "\n".join(lines)
@@ -188,9 +191,11 @@ def main(argv=None) -> int:
         print(f"[{time.time() - t_start:7.1f}s] {msg}", file=sys.stderr, flush=True)
 
     header = (
-        f"Machine: {bt.machine()}. Mode: {'--smoke' if a.smoke else '--quick' if a.quick else 'full'}; run {time.strftime('%Y-%m-%d')}. "
+        f"Machine: {bt.machine()}. Mode: {'--smoke' if a.smoke else '--quick' if a.quick else 'full'}; "
+        f"run {time.strftime('%Y-%m-%d')}. "
         f"Scene scenes/fe2_biaxial_band.toml to 6 % axial strain; reference {ref_knobs}; every run with "
-        f"solver.noise_rtol = {NOISE_RTOL:g} and max_iterations = {MAX_ITERATIONS}; band: cells above {BAND_THRESHOLD:g} x the median shear strain "
+        f"solver.noise_rtol = {NOISE_RTOL:g} and max_iterations = {MAX_ITERATIONS}; band: cells above "
+        f"{BAND_THRESHOLD:g} x the median shear strain "
         "at the last step (femdem.localization.shear_band); angles to the horizontal (the direction of "
         "the confinement)."
     )

@@ -1,11 +1,13 @@
 """Engine throughput: particle-steps per second and level-set node checks per second.
 
 Periodic lattices squeezed so that every grain touches its lattice neighbours (coordination about
-4 in 2D and 6 in 3D, overlaps about 1 %; friction 0.5; linear law for discs/spheres, volumetric law for level-set
-grains), whose grains move with small prescribed random velocities so that the contact network
-stays put while every step does the full work (neighbour list, contacts, history, integration) of 2D discs, 2D level-set grains (ellipses 1 : 0.7, aligned), 3D spheres and 3D level-set grains
-(ellipsoids 1 : 0.8 : 0.7, aligned), at ~500, ~1k and ~10k grains. One core unless --threads is given (NUMBA_NUM_THREADS
-must be set before numba starts, so this script re-executes itself with it set).
+4 in 2D and 6 in 3D, overlaps about 1 %; friction 0.5; linear law for discs/spheres, volumetric law
+for level-set grains), whose grains move with small prescribed random velocities so that the contact
+network stays put while every step does the full work (neighbour list, contacts, history,
+integration) of 2D discs, 2D level-set grains (ellipses 1 : 0.7, aligned), 3D spheres and 3D
+level-set grains (ellipsoids 1 : 0.8 : 0.7, aligned), at ~500, ~1k and ~10k grains. One core unless
+--threads is given (NUMBA_NUM_THREADS must be set before numba starts, so this script re-executes
+itself with it set).
 
     python benchmarks/bench_engine.py            # full table (a few minutes)
     python benchmarks/bench_engine.py --quick    # 500 grains only
@@ -207,12 +209,15 @@ def main():
     if a.control:
         print(
             f"Machine: {_cpu()}, {os.cpu_count()} cores; numba threads: {os.environ['NUMBA_NUM_THREADS']}; "
-            f"python {platform.python_version()}; discs: Chapter 2 packing, periodic biaxial, dt = 0.2 dt_crit, "
-            "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved runs, CPU time "
+            f"python {platform.python_version()}; discs: Chapter 2 packing, periodic biaxial, dt = 0.2 "
+            "dt_crit, "
+            "4000 steps; spheres: bench_peers' drained triaxial, 400 steps; medians of 3 interleaved "
+            "runs, CPU time "
             "(process_time)\n"
         )
         print(
-            "| grains | kind | strain control, us/step | mixed control, us/step | mixed / strain (range) | load |"
+            "| grains | kind | strain control, us/step | mixed control, us/step | mixed / strain "
+            "(range) | load |"
         )
         print("|---:|---|---:|---:|---:|---:|")
         for n, sph, steps in ((64, False, 4000), (400, False, 4000), (10000, True, 400)):

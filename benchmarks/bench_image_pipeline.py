@@ -63,7 +63,8 @@ def main(argv=None):
         px = pixel_errors(res)
         worst.append(px.max(axis=0))
         print(
-            f"seed {seed}: scanned {rows[-1][0]}, recovered {rows[-1][1]}, matched one-to-one {one}; mean |err| "
+            f"seed {seed}: scanned {rows[-1][0]}, recovered {rows[-1][1]}, matched one-to-one {one}; "
+            "mean |err| "
             f"D {rows[-1][3]:.4f} S {rows[-1][4]:.4f} AR {rows[-1][5]:.4f} R {rows[-1][6]:.4f}; "
             f"|mean R error| {rows[-1][7]:.4f}; worst grain in px: D {px[:, 0].max():.2f} "
             f"S {px[:, 1].max():.2f} AR {px[:, 2].max():.2f} R {px[:, 3].max():.2f}; "

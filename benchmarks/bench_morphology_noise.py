@@ -43,6 +43,11 @@ CONDITIONS = {
 }
 
 
+def _polygon_levelset(v, rc):
+    """The rounded polygon of vertices v and corner radius rc as a function of (spacing, angle)."""
+    return lambda g, t: P.convex_levelset(v @ _rot2(t).T, rc, spacing=g)
+
+
 def _rot2(t):
     return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
 
@@ -68,7 +73,7 @@ def shapes_2d():
     ):
         r_cir = float(np.max(np.linalg.norm(v, axis=1))) + rc
         out[name] = (
-            (lambda v, rc: lambda g, t: P.convex_levelset(v @ _rot2(t).T, rc, spacing=g))(v, rc),
+            _polygon_levelset(v, rc),
             1.0 / r_cir,
             rc,
             len(v),

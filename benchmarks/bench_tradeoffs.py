@@ -18,8 +18,8 @@ templates and the packing (tracemalloc, MB). Tangents: contact / contact_all / p
 fewer DEM steps, against the perturbation tangent of the reference (Frobenius error).
 
 FE² part (femdem.solver with the ``dem`` model: scenes/fe2_demo.toml, the biaxial specimen with a weak
-band): macro mesh, load step, Newton tolerance, RVE tangent and RVE relaxation, against the finest run; error =
-max over the reference's load factors of |F_top - F_ref| / (F_ref(end) - F_ref(0)) (the reaction
+band): macro mesh, load step, Newton tolerance, RVE tangent and RVE relaxation, against the finest
+run; error = max over the reference's load factors of |F_top - F_ref| / (F_ref(end) - F_ref(0)) (the reaction
 curve interpolated linearly in the load factor); cost = CPU s, Newton iterations, step cuts, RVE updates,
 DEM steps, the RVE states' memory (Cell.snapshot arrays) and the process's peak RSS so far
 (resource.getrusage; monotone over the whole benchmark, an upper bound).
@@ -449,7 +449,7 @@ def tangent_table(ref_knobs, seed, n_inc, cache, quick):
     names = [k if h is None else f"{k} (probe {h:g}, {st} steps)" for k, h, st in kinds]
     rows = {n: {"err": [], "cpu": []} for n in names}
     done = 0
-    for where, inc in stops.items():
+    for inc in stops.values():
         while done < inc:
             cell.deform(np.array([0.0, -DE, 0.0]), stress_target=target)
             done += 1
@@ -563,7 +563,6 @@ def fe2_sweeps(quick, out_dir, log):
         raise RuntimeError(f"FE² reference failed: {ref['failed']}")
     log(f"FE² reference: cpu {ref['cpu']:.1f}s its {ref['its']}")
     rows = []
-    prefs = {}  # the reference through the transplant of paired runs
     for knob, values in sweeps.items():
         for v in values:
             k = {**ref_knobs, knob: v}
@@ -664,7 +663,8 @@ def rve_tables(ref_knobs, refs, rows, floor, tangents, seeds, n_inc, presets=())
         ]
     )
     head = (
-        "| knob | value | peak phi [deg] | d peak [deg] | d residual [deg] | q/p curve err [%] | d void ratio "
+        "| knob | value | peak phi [deg] | d peak [deg] | d residual [deg] | q/p curve err [%] | d void "
+        "ratio "
         "| CPU load [s] | DEM steps | RVE updates | inertial no. | CPU set-up [s] | RVE mem [KB] | "
         "peak set-up [MB] |"
     )
@@ -708,8 +708,10 @@ def demo_strain() -> float:
 
 def fe2_tables(ref_knobs, ref, rows, quick) -> str:
     lines = [
-        f"Scene scenes/fe2_demo.toml (P1 triangles, top platen {demo_strain():.3g} % axial strain, sides at 10 kPa, weak "
-        f"band){' with 16-grain RVEs' if quick else ''}; reference {ref_knobs}: {ref['rves']} RVEs, top force "
+        f"Scene scenes/fe2_demo.toml (P1 triangles, top platen {demo_strain():.3g} % axial strain, "
+        "sides at 10 kPa, weak "
+        f"band){' with 16-grain RVEs' if quick else ''}; reference {ref_knobs}: {ref['rves']} RVEs, top "
+        "force "
         f"{ref['F'][0]:.0f} -> {ref['F'][-1]:.0f} N/m.",
         "",
         "| knob | value | reaction curve err [%] | CPU [s] | Newton its | cuts | RVE updates | DEM steps | "
@@ -943,9 +945,10 @@ def main(argv=None) -> int:
     import json
 
     os.makedirs(a.out, exist_ok=True)
-    keep = lambda rs: [
-        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rs
-    ]  # noqa: E731
+
+    def keep(rs):
+        return [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rs]
+
     with open(os.path.join(a.out, "results.json"), "w") as f:
         json.dump(
             {

@@ -128,7 +128,7 @@ def _periodic_stages(out, name, cell, fraction, target, servo=True, spin=True):
 
 
 def _box_stages(out, name, cell, fraction, target):
-    dim, nv = cell.dim, cell.nv
+    nv = cell.nv
     de = _compression(cell, fraction, target)
     for s in range(3):
         cell.deform(de, steps=150)

@@ -264,7 +264,8 @@ def report(args, band: dict, el: dict) -> str:
         + ", the kinematic angle "
         + _inside(band["kinematic_angle"], el),
         "",
-        "| axial strain (%) | q (kPa) | void ratio in / out | coordination in / out | sliding fraction in / out "
+        "| axial strain (%) | q (kPa) | void ratio in / out | coordination in / out | sliding fraction "
+        "in / out "
         "| friction angle in / out (deg) |",
         "|---|---|---|---|---|---|",
     ]

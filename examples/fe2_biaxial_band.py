@@ -87,7 +87,8 @@ def main(argv=None) -> int:
     print(
         f"peak (s1-s3)/(s1+s3) = {out['peak_stress_ratio']:.3f}; localization index "
         f"{out['localization_index']:.2f}; band at {out['band_angle']:.0f} deg to the horizontal "
-        f"(kinematic {out['band_kinematic_angle']:.0f} deg, elongation {out['band_elongation']:.1f}); fields in {out['result'].output_dir} "
+        f"(kinematic {out['band_kinematic_angle']:.0f} deg, elongation {out['band_elongation']:.1f}); "
+        f"fields in {out['result'].output_dir} "
         "(python tools/plot_band.py DIR draws the band)"
     )
     return 0

@@ -22,8 +22,8 @@ RVE-response fix of issue 12, whose quasi-static stress holds no dashpot of the 
 increments the stress ratio averages q/p = 0.28, i.e. ~17 degrees; before the fix 27.4 and
 0.32), 29.6 degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; 31.7 before;
 40 discs of a 5:1 grading are far from a representative volume).
-``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
-servo held sigma_xx within 15 % of the confining pressure (measured: 6.6 % at the smoke size,
+``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size,
+and that the servo held sigma_xx within 15 % of the confining pressure (measured: 6.6 % at the smoke size,
 2.8 % at the full size).
 
 Run it:  ``python examples/rve_biaxial_2d.py`` (plots at the end), or ``FEMDEM_SMOKE=1 python

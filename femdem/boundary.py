@@ -44,9 +44,12 @@ def check_bc_sizes(specs, geo: Geometry) -> None:
                 if size > 0 and abs(m * val) >= MAX_BOUNDARY_STRAIN * size:
                     key = "displacement" if s.kind == "platen" and comp == s.values[0][0] else "value"
                     raise SceneError(
-                        f"bcs[{k}].{key} = {val!r}: {abs(m * val):.3g} at the schedule's largest multiplier is "
-                        f"{abs(m * val) / size:.3g} of the specimen's {size:.3g} along {'xyz'[comp]}; allowed: "
-                        f"|displacement| < {MAX_BOUNDARY_STRAIN:g} x the specimen size (small strain; check the "
+                        f"bcs[{k}].{key} = {val!r}: {abs(m * val):.3g} at the schedule's largest "
+                        "multiplier is "
+                        f"{abs(m * val) / size:.3g} of the specimen's {size:.3g} along {'xyz'[comp]}; "
+                        "allowed: "
+                        f"|displacement| < {MAX_BOUNDARY_STRAIN:g} x the specimen size (small strain; "
+                        "check the "
                         "sign and the units)"
                     )
         elif s.kind == "affine":
@@ -98,7 +101,9 @@ class Boundary:
                         dofs = fem.locate_dofs_topological(V.sub(comp), edim, ents)
                     else:
                         Vc, _ = V.sub(comp).collapse()
-                        dofs = fem.locate_dofs_geometrical((V.sub(comp), Vc), lambda x: s.where(x, geo))[0]
+                        dofs = fem.locate_dofs_geometrical((V.sub(comp), Vc), lambda x, s=s: s.where(x, geo))[
+                            0
+                        ]
                     self._check_nonempty(dofs, where, "nodes")
                     c = fem.Constant(msh, 0.0)
                     d.bcs.append(fem.dirichletbc(c, dofs, V.sub(comp)))
@@ -119,7 +124,7 @@ class Boundary:
                 H = np.array(s.gradient)
                 c0 = np.array(s.offset)
                 g = fem.Function(V)
-                g.interpolate(lambda x: H @ x[:dim] + c0[:, None])
+                g.interpolate(lambda x, H=H, c0=c0: H @ x[:dim] + c0[:, None])
                 dofs = fem.locate_dofs_topological(V, fdim, facets)
                 self.dirichlet.append(_Dirichlet(s, [fem.dirichletbc(g, dofs)], g=g, g0=g.x.array.copy()))
             else:

@@ -138,7 +138,7 @@ def generate(bank, spec: PackingSpec, law: ContactLaw, density=1.0, mode="period
     nb = np.maximum(1, (side // cs).astype(int))
     buckets: dict = {}
     for g in range(spec.n):
-        for attempt in range(20000):
+        for _attempt in range(20000):
             if periodic:
                 x = rng.uniform(0, 1, dim) * side
             else:

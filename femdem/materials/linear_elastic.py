@@ -47,7 +47,8 @@ class LinearElastic:
             check=lambda v: (
                 None
                 if 0 < v <= 1e20
-                else "a Young's modulus > 0 and <= 1e20 (larger ones overflow the linear solver in any unit system)"
+                else "a Young's modulus > 0 and <= 1e20 (larger ones overflow the linear solver in any "
+                "unit system)"
             ),
             doc="Young's modulus",
             unit="Pa",

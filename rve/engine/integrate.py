@@ -256,7 +256,7 @@ def leapfrog_3d(g, cell, kb):
                 wx = Ii[0, 0] * Lx
                 wy = Ii[0, 0] * Ly
                 wz = Ii[0, 0] * Lz
-            for it in range(0 if iso else n_iter):
+            for _ in range(0 if iso else n_iter):
                 _quat_to_matrix(h0, h1, h2, h3, R)
                 wx, wy, wz = _omega_world(R, inertia_inv[k], Lx, Ly, Lz)
                 d0, d1, d2, d3 = _rotvec_quat(wx + sx, wy + sy, wz + sz, 0.5 * dt)

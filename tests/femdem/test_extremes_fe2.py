@@ -227,7 +227,7 @@ def test_dem_steps_count_the_perturbation_probes(monkeypatch):
         counted = [0]
         step = Simulation.step
 
-        def counting(self, n=1, _step=step):
+        def counting(self, n=1, _step=step, counted=counted):
             counted[0] += int(n)
             return _step(self, n)
 

@@ -76,7 +76,7 @@ def naive_of(sim, ft_old=None):
 @pytest.mark.parametrize("periodic", [False, True])
 def test_pair_kernel_matches_the_naive_contact(dim, law, periodic):
     rng = np.random.default_rng([dim, len(law), int(periodic)])
-    for trial in range(5):
+    for _trial in range(5):
         sim = random_pair(rng, dim, law, periodic)
         sim.compute_forces()
         ref, k, c = naive_of(sim)

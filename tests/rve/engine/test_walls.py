@@ -12,7 +12,7 @@ import naive
 @pytest.mark.parametrize("law", ["linear", "volumetric", "hertz"])
 def test_wall_kernel_matches_the_naive_contact(dim, law):
     rng = np.random.default_rng(7 * dim + len(law))
-    for trial in range(5):
+    for _trial in range(5):
         r = rng.uniform(0.3, 0.6)
         n = rng.normal(size=dim)
         n /= np.linalg.norm(n)
@@ -27,7 +27,7 @@ def test_wall_kernel_matches_the_naive_contact(dim, law):
         sim = Simulation(disc_bank([r], dim), st, cl, walls=[wall], dt=1e-4)
         sim.compute_forces()
 
-        def ref(ft_old=None):
+        def ref(ft_old=None, cl=cl, st=st, r=r, sim=sim, wall=wall):
             return naive.disc_wall_contact(
                 dim,
                 cl.code,
