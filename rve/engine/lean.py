@@ -397,7 +397,7 @@ def forces_lean(g, pr, cell, kb, rdisc, bound, hist, out, mode):
     return disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell, orientation):
     """Up to nsteps steps of discs/spheres without walls; the history in place. The last step
     writes every per-pair output (what ``contacts(fresh=False)`` reads), the others none.

@@ -35,7 +35,7 @@ def _bin_of(s, nb_axis, periodic):
     return b
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _build_pairs(pos, radius, hinv, h, periodic, nbins, skin, count_only, out_i, out_j, out_s, counts):
     """Two-pass Verlet list build. dim = pos.shape[1] (2 or 3).
 

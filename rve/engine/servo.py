@@ -93,7 +93,7 @@ def servo_model(C, V, floor, mask, rate_e, M, ff):
         ff[idx[ii]] = -x[ii]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation):
     """Up to nsteps servo-controlled lean steps. Returns (steps done, status)."""
     mat = materials(g)

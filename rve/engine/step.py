@@ -82,7 +82,7 @@ def gather(n, csr, out, wout, force, torque):
                 torque[g, a] += wt[g, w, a]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def forces(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr):
     """One force evaluation (records of :mod:`rve.engine.records`): rotation matrices, pair and
     wall forces (reading the old history, writing the new), g.force and g.torque. Returns 0, or
@@ -175,7 +175,7 @@ def step_once(g, b, pr, cell, kb, old, new, out, w, wold, wnew, wout, csr, max_o
     return STATUS_DONE
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def chunk(nsteps, g, b, pr, cell, kb, hA, hB, out, w, whA, whB, wout, csr, ref, moving_cell):
     """Up to nsteps steps (serial kernels). Returns (steps done, status)."""
     for k in range(nsteps):

@@ -9,7 +9,9 @@ the RVE description (``rve`` table or flat keys) in :mod:`.rve_table`.
 ``update(de)`` hands each point's strain since its committed state to its cell
 (:meth:`rve.cell.Cell.trial`: the cell rolls a pending trial back, bounds the rate by the
 inertial number and probes the tangent) and returns the homogenized stress (thesis Eq. 2.1) and
-the selected tangent; ``commit()`` keeps the trials, ``rollback()`` drops them. Every RVE is a
+the selected tangent; ``commit()`` keeps the trials, ``rollback()`` drops them. The DEM runs of
+one update go to :mod:`.batch` (a pool of ``threads`` threads over the points; the same answers
+whatever the count). Every RVE is a
 deterministic function of its packing seed and the strain path, so results do not depend on the
 number of MPI ranks.
 
@@ -30,6 +32,7 @@ from ...voigt import voigt_size
 from ..base import PointContext
 from . import state
 from .adaptive import AdaptivePredictor
+from .batch import TrialBatch
 from .params import PARAMS, check_params
 from .point import PointRecord
 from .rve_table import rve_spec
@@ -79,6 +82,7 @@ class DEMModel:
         self.rve_updates = 0
         self.tangent_updates = 0
         self._commits = 0
+        self.batch = TrialBatch(p["threads"])  # the DEM runs of an update, over p["threads"] threads
         self.predictor = AdaptivePredictor(p["adaptive_strain"], p["adaptive_friction_ratio"])
         self._broyden = p["tangent_update"] == "broyden"
         if self._broyden:
@@ -101,39 +105,42 @@ class DEMModel:
 
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
-        from rve.engine import OverlapError
-        from rve.neighbors import CellTooSmallError
-
         de = np.asarray(strain_increment, dtype=float)
         if de.shape != (self.n_points, self.nv):
             raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
         stress = np.empty((self.n_points, self.nv))
         tangent = np.empty((self.n_points, self.nv, self.nv))
-        max_inertial = self.params["max_inertial_number"]
+        ran = {}  # point -> (strain from its committed state, response)
+        jobs = []  # (point, strain) of the DEM runs
         for k, pt in enumerate(self.points):
             total = pt.pending + de[k]  # the strain the cell has not seen, from its committed state
             pt.predicted = False
             if not np.any(total):
                 pt.drop_trial()
-                r = pt.trial = pt.committed
+                ran[k] = (total, pt.committed)
+                pt.trial = pt.committed
             elif self.predictor.applies(pt, total):
                 # advanced by the committed tangent; the cell sees the strain at its next DEM run
                 pt.predict(total)
                 stress[k], tangent[k] = self.predictor.predict(pt, total)
                 self.tangent_updates += 1
-                continue
             else:
-                try:  # the cell rolls its pending trial back, bounds the rate, probes the tangent
-                    r = pt.run_trial(total, max_inertial)
-                except (OverlapError, CellTooSmallError) as err:
-                    # an iterate too large for the packing: a non-finite answer makes the solver
-                    # cut the step (the cell is restored by rollback)
-                    self.last_error = f"point {k}: {err}"
-                    stress[k] = np.nan
-                    tangent[k] = np.nan
-                    continue
-                self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
-                self.rve_updates += 1
+                jobs.append((k, total))
+        # the DEM runs, over threads (.batch); their outcomes in job order
+        for (k, total), out in zip(
+            jobs, self.batch.run(self.points, jobs, self.params["max_inertial_number"])
+        ):
+            if out.response is None:
+                self.last_error = f"point {k}: {out.error}"
+                stress[k] = np.nan
+                tangent[k] = np.nan
+                continue
+            r = out.response
+            ran[k] = (total, r)
+            self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
+            self.rve_updates += 1
+        for k in sorted(ran):
+            pt, (total, r) = self.points[k], ran[k]
             stress[k] = r.stress
             tangent[k] = r.tangent if r.tangent is not None else pt.committed_tangent()
             if pt.secant is not None:

@@ -167,6 +167,16 @@ PARAMS = (
         "iterates otherwise hit the packing like an impact)",
     ),
     Param(
+        "threads",
+        "int",
+        default=1,
+        check=lambda v: None if v >= 1 else "an integer >= 1",
+        doc="threads over this rank's RVEs: the DEM runs of one update go to a pool of this "
+        "many threads (femdem.materials.dem.batch), whose compiled steps run at once; the "
+        "answers are the serial ones bit for bit whatever the count. With MPI, ranks x "
+        "threads should not exceed the cores",
+    ),
+    Param(
         "tangent_update",
         "str",
         default="none",
