@@ -33,6 +33,7 @@ thread) is measurable under load.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import sys
@@ -272,8 +273,15 @@ def band_scene(cells, steps, final, threads, out_dir):
     sc["mesh"]["cells"] = list(cells)
     sc["load"]["steps"] = int(steps)
     sc["load"]["final"] = float(final)
+    # the imperfection holds at least one cell on a coarse mesh (as benchmarks/bench_band.py)
+    nx, ny = (int(c) for c in cells)
+    diag = math.hypot(
+        (sc["mesh"]["max"][0] - sc["mesh"]["min"][0]) / nx, (sc["mesh"]["max"][1] - sc["mesh"]["min"][1]) / ny
+    )
+    where = sc["regions"][0]["where"]
+    where["radius"] = max(float(where["radius"]), 0.6 * diag)
     sc["checkpoint"]["every"] = 0
-    sc["output"]["fields"] = False
+    sc["output"].update({"fields": False, "plot": False, "csv": False})
     for m in sc["materials"].values():
         m["threads"] = int(threads)
     return sc

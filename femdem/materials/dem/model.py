@@ -15,8 +15,8 @@ whatever the count). Every RVE is a
 deterministic function of its packing seed and the strain path, so results do not depend on the
 number of MPI ranks.
 
-Packings: ``variation = "none"`` consolidates one packing per rank (seed ``seed``) and copies it
-to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
+Packings: ``variation = "none"`` consolidates one packing (seed ``seed``; under MPI on rank 0,
+broadcast to the others) and copies it to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
 ``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
 can also come from a file written by :meth:`rve.cell.Cell.save` (``packing_file``), or from a
 clone library (``grains = "library"``, ``library = path``).
@@ -62,7 +62,12 @@ class DEMModel:
         self.knobs = self.spec.knobs
         t0 = time.perf_counter()
         self.cells: list[Cell] = []
-        if self.n_points:
+        comm = self.context.comm
+        if not p["packing_file"] and p["variation"] == "none" and comm is not None and comm.size > 1:
+            # collective: every rank takes part, also one without points of this region
+            base = self._consolidated_once(p["seed"], comm)
+            self.cells = [base.clone() for _ in range(self.n_points)]
+        elif self.n_points:
             if p["packing_file"]:
                 base = Cell.load(p["packing_file"])
                 base.knobs = self.knobs
@@ -102,6 +107,22 @@ class DEMModel:
         from rve.scene.builder import build_cell
 
         return build_cell(self.spec, seed)[0]
+
+    def _consolidated_once(self, seed: int, comm):
+        """The packing of ``variation = "none"`` under MPI: consolidated on rank 0 and broadcast
+        (pickled), so that the set-up does not grow with the ranks. Every rank consolidating it
+        would get the same bits (the packing is a function of the seed alone), so the results do
+        not change with the rank count. A failure on rank 0 is raised on every rank."""
+        base = err = None
+        if comm.rank == 0:
+            try:
+                base = self._consolidated(seed)
+            except Exception as e:  # raised on every rank below, not only here
+                err = e
+        base, err = comm.bcast((base, err), root=0)
+        if err is not None:
+            raise err
+        return base
 
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
