@@ -16,8 +16,9 @@ deterministic function of its packing seed and the strain path, so results do no
 number of MPI ranks.
 
 Packings: ``variation = "none"`` consolidates one packing (seed ``seed``; under MPI on rank 0,
-broadcast to the others) and copies it to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
-``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
+broadcast to the others) and copies it to every point (cheap; every point starts identical);
+``"seed"`` gives point ``g`` the seed ``seed + global_id(g)`` (independent packings,
+consolidated at start-up: expensive). A packing
 can also come from a file written by :meth:`rve.cell.Cell.save` (``packing_file``), or from a
 clone library (``grains = "library"``, ``library = path``).
 """
