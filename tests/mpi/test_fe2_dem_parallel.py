@@ -78,7 +78,15 @@ def test_the_shared_packing_is_consolidated_once_and_is_the_serial_one(monkeypat
     assert len(calls) == (1 if COMM.rank == 0 else 0) or COMM.size == 1
     ref = _dem_model(1, None, monkeypatch, []).cells[0].state_arrays() if COMM.rank == 0 else None
     ref = COMM.bcast(ref)
+    from numba.core.dispatcher import Dispatcher
+
     for c in m.cells:
+        # the received cell's compiled kernels are this process's own (none rebuilt, so none
+        # compiled again)
+        kernels = [v for v in vars(c.sim).values() if isinstance(v, Dispatcher)]
+        assert kernels
+        for k in kernels:
+            assert getattr(sys.modules[k.py_func.__module__], k.py_func.__name__) is k
         got = c.state_arrays()
         assert got.keys() == ref.keys()
         for k in ref:

@@ -25,6 +25,9 @@ clone library (``grains = "library"``, ``library = path``).
 
 from __future__ import annotations
 
+import importlib
+import io
+import pickle
 import time
 
 import numpy as np
@@ -40,7 +43,35 @@ from .rve_table import rve_spec
 from .secant import BroydenSecant
 from .snapshots import SnapshotWriter
 
-__all__ = ["DEMModel"]
+__all__ = ["DEMModel", "packed"]
+
+
+def _module_attr(module: str, name: str):
+    return getattr(importlib.import_module(module), name)
+
+
+class _Pickler(pickle.Pickler):
+    """Pickles a compiled kernel (a numba dispatcher) that is a module attribute by its name, as
+    pickle does a plain function: numba's own reduction rebuilds a new dispatcher on the receiving
+    side, which compiles every signature again (tens of seconds per rank), where the module's
+    dispatcher loads from the on-disk cache once."""
+
+    def reducer_override(self, obj):
+        from numba.core.dispatcher import Dispatcher
+
+        if isinstance(obj, Dispatcher):
+            f = obj.py_func
+            if getattr(importlib.import_module(f.__module__), f.__name__, None) is obj:
+                return _module_attr, (f.__module__, f.__name__)
+        return NotImplemented
+
+
+def packed(obj) -> bytes:
+    """``obj`` (a cell) as bytes for another process: ``pickle.loads`` gives an exact copy whose
+    compiled kernels are that process's own (see :class:`_Pickler`)."""
+    buf = io.BytesIO()
+    _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buf.getvalue()
 
 
 class DEMModel:
@@ -111,19 +142,19 @@ class DEMModel:
 
     def _consolidated_once(self, seed: int, comm):
         """The packing of ``variation = "none"`` under MPI: consolidated on rank 0 and broadcast
-        (pickled), so that the set-up does not grow with the ranks. Every rank consolidating it
+        (:func:`packed`), so that the set-up does not grow with the ranks. Every rank consolidating it
         would get the same bits (the packing is a function of the seed alone), so the results do
         not change with the rank count. A failure on rank 0 is raised on every rank."""
-        base = err = None
+        data = err = None
         if comm.rank == 0:
             try:
-                base = self._consolidated(seed)
+                data = packed(self._consolidated(seed))
             except Exception as e:  # raised on every rank below, not only here
                 err = e
-        base, err = comm.bcast((base, err), root=0)
+        data, err = comm.bcast((data, err), root=0)
         if err is not None:
             raise err
-        return base
+        return pickle.loads(data)
 
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
