@@ -137,6 +137,84 @@ class KernelClock:
             setattr(m, name, f)
 
 
+class MethodClock:
+    """Thread CPU time inside some methods (totals: a method called inside another is in both)."""
+
+    def __init__(self, methods):
+        self.cpu = {name: 0.0 for name, _, _ in methods}
+        self._saved = []
+        for name, cls, attr in methods:
+            f = getattr(cls, attr)
+            self._saved.append((cls, attr, f))
+            setattr(cls, attr, self._wrap(name, f))
+
+    def _wrap(self, name, f):
+        cpu = self.cpu
+
+        def timed(*a, **k):
+            t = time.thread_time()
+            try:
+                return f(*a, **k)
+            finally:
+                cpu[name] += time.thread_time() - t
+
+        return timed
+
+    def restore(self):
+        for cls, attr, f in self._saved:
+            setattr(cls, attr, f)
+
+
+def breakdown(n_points=16, repeats=3):
+    """Where a trial's CPU goes (relax on, the band scene's RVE): µs per trial."""
+    from rve.cell import Cell
+    from rve.engine import Simulation
+
+    methods = [
+        ("Cell.trial (the whole trial)", Cell, "trial"),
+        ("Cell.rollback (the pending trial's restore)", Cell, "rollback"),
+        ("Cell.steps_for (the inertial-number bound)", Cell, "steps_for"),
+        ("Cell.relax (the relaxation loop, with its steps)", Cell, "relax"),
+        ("Simulation.step (all steps, with the kernels)", Simulation, "step"),
+        ("Simulation.unbalanced_force_ratio", Simulation, "unbalanced_force_ratio"),
+        ("Simulation.unbalanced_torque_ratio", Simulation, "unbalanced_torque_ratio"),
+        ("Cell.response (contacts, stress, tangent, energies, ratios)", Cell, "response"),
+    ]
+    kc = KernelClock()
+    mc = MethodClock(methods)
+    try:
+        m = _model(n_points)
+        de = _increments(n_points)
+        m.update(de)
+        m.rollback()
+        m.update(de)  # a pending trial: the next update rolls it back, as Newton's iterates do
+        for v in mc.cpu:
+            mc.cpu[v] = 0.0
+        kc.cpu = 0.0
+        for _ in range(repeats):
+            m.update(de)
+    finally:
+        kc.restore()
+        mc.restore()
+    n = n_points * repeats
+    rows = [(name, 1e6 * v / n) for name, v in mc.cpu.items()]
+    rows.append(("compiled, GIL-free kernels (inside the above)", 1e6 * kc.cpu / n))
+    return rows
+
+
+def breakdown_table(rows) -> str:
+    out = [
+        "Where a trial's CPU goes (relax on, one thread, an update that first rolls back the "
+        "pending trial as a Newton iterate does; totals per method: a method called inside "
+        "another is counted in both):",
+        "",
+        "| part | CPU µs per trial |",
+        "|---|---:|",
+    ]
+    out += [f"| {name} | {v:.0f} |" for name, v in rows]
+    return "\n".join(out)
+
+
 def handover(n_points=16, repeats=5):
     rows = []
     for relax in (False, True):
@@ -407,7 +485,7 @@ def write_doc(block: str) -> None:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", choices=("handover", "update", "scene"), action="append")
+    ap.add_argument("--only", choices=("handover", "breakdown", "update", "scene"), action="append")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--points", type=int, default=64, help="points of the update measure")
     ap.add_argument("--cells", type=int, nargs=2, default=(4, 8), help="the small band scene's mesh")
@@ -416,13 +494,16 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, nargs="+", default=(1, 2))
     ap.add_argument("--write", action="store_true", help="rewrite the block of docs/performance.md")
     a = ap.parse_args(argv)
-    only = a.only or ["handover", "update", "scene"]
+    only = a.only or ["handover", "breakdown", "update", "scene"]
     parts = [f"`python benchmarks/bench_batch.py {' '.join(argv or sys.argv[1:])}`".replace(" `", "`"), ""]
     parts.append("Machine: " + machine() + ".")
     print(parts[-1], flush=True)
     if "handover" in only:
         n = 16
         parts += ["", handover_table(handover(n, max(a.repeats, 3)), n, max(a.repeats, 3))]
+        print(parts[-1], flush=True)
+    if "breakdown" in only:
+        parts += ["", breakdown_table(breakdown())]
         print(parts[-1], flush=True)
     if "update" in only:
         res, same = update_speedup(a.points, tuple(a.threads), a.repeats)

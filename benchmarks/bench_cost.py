@@ -239,7 +239,8 @@ def tables(mc, runs, md) -> str:
         "",
         "| ranks | Newton its | RVE updates | RVE phase CPU s: model | measured (max over ranks) "
         "| partition imbalance | RVE phase wall s (t_material) | fixed s: model (1-rank F) "
-        "| measured set-up + imports (rank 0) | consolidation s (rank 0 / others) | whole run wall s "
+        "| measured set-up + imports (rank 0) | consolidation s (rank 0 / the others' wait for it) "
+        "| whole run wall s "
         "| allreduce µs | same forces as 1 rank | load before → after |",
         "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
     ]
