@@ -165,3 +165,32 @@ def test_compiled_step_loops_release_the_gil():
 
     for f in (lean.chunk_lean, servo.chunk_servo, step.chunk, step.forces, neighbors._build_pairs):
         assert f.targetoptions.get("nogil") is True, f.__name__
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_packing_failure_answers_nan_at_its_point_only(threads, monkeypatch):
+    """Points 1 and 3 fail (an OverlapError from their trial): they answer NaN, the others the
+    answers of a run without failures, and last_error names the last failure in point order."""
+    from femdem.materials.dem.point import PointRecord
+
+    ref = _model(1)
+    s_ref, t_ref = ref.update(_increments(1e-4))
+    m = _model(threads)
+    failing = {id(m.points[1]): 1, id(m.points[3]): 3}
+    run = PointRecord.run_trial
+
+    def trial(self, de, max_inertial_number):
+        if id(self) in failing:
+            raise OverlapError(f"crushed {failing[id(self)]}")
+        return run(self, de, max_inertial_number)
+
+    monkeypatch.setattr(PointRecord, "run_trial", trial)
+    s, t = m.update(_increments(1e-4))
+    for k in range(N_POINTS):
+        if k in (1, 3):
+            assert np.all(np.isnan(s[k])) and np.all(np.isnan(t[k]))
+        else:
+            np.testing.assert_array_equal(s[k], s_ref[k])
+            np.testing.assert_array_equal(t[k], t_ref[k])
+    assert m.last_error == "point 3: crushed 3"
+    assert m.rve_updates == N_POINTS - 1 - 2  # the zero-strain point and the two failures ran none
