@@ -9,19 +9,25 @@ the RVE description (``rve`` table or flat keys) in :mod:`.rve_table`.
 ``update(de)`` hands each point's strain since its committed state to its cell
 (:meth:`rve.cell.Cell.trial`: the cell rolls a pending trial back, bounds the rate by the
 inertial number and probes the tangent) and returns the homogenized stress (thesis Eq. 2.1) and
-the selected tangent; ``commit()`` keeps the trials, ``rollback()`` drops them. Every RVE is a
+the selected tangent; ``commit()`` keeps the trials, ``rollback()`` drops them. The DEM runs of
+one update go to :mod:`.batch` (a pool of ``threads`` threads over the points; the same answers
+whatever the count). Every RVE is a
 deterministic function of its packing seed and the strain path, so results do not depend on the
 number of MPI ranks.
 
-Packings: ``variation = "none"`` consolidates one packing per rank (seed ``seed``) and copies it
-to every point (cheap; every point starts identical); ``"seed"`` gives point ``g`` the seed
-``seed + global_id(g)`` (independent packings, consolidated at start-up: expensive). A packing
+Packings: ``variation = "none"`` consolidates one packing (seed ``seed``; under MPI on rank 0,
+broadcast to the others) and copies it to every point (cheap; every point starts identical);
+``"seed"`` gives point ``g`` the seed ``seed + global_id(g)`` (independent packings,
+consolidated at start-up: expensive). A packing
 can also come from a file written by :meth:`rve.cell.Cell.save` (``packing_file``), or from a
 clone library (``grains = "library"``, ``library = path``).
 """
 
 from __future__ import annotations
 
+import importlib
+import io
+import pickle
 import time
 
 import numpy as np
@@ -30,13 +36,42 @@ from ...voigt import voigt_size
 from ..base import PointContext
 from . import state
 from .adaptive import AdaptivePredictor
+from .batch import TrialBatch
 from .params import PARAMS, check_params
 from .point import PointRecord
 from .rve_table import rve_spec
 from .secant import BroydenSecant
 from .snapshots import SnapshotWriter
 
-__all__ = ["DEMModel"]
+__all__ = ["DEMModel", "packed"]
+
+
+def _module_attr(module: str, name: str):
+    return getattr(importlib.import_module(module), name)
+
+
+class _Pickler(pickle.Pickler):
+    """Pickles a compiled kernel (a numba dispatcher) that is a module attribute by its name, as
+    pickle does a plain function: numba's own reduction rebuilds a new dispatcher on the receiving
+    side, which compiles every signature again (tens of seconds per rank), where the module's
+    dispatcher loads from the on-disk cache once."""
+
+    def reducer_override(self, obj):
+        from numba.core.dispatcher import Dispatcher
+
+        if isinstance(obj, Dispatcher):
+            f = obj.py_func
+            if getattr(importlib.import_module(f.__module__), f.__name__, None) is obj:
+                return _module_attr, (f.__module__, f.__name__)
+        return NotImplemented
+
+
+def packed(obj) -> bytes:
+    """``obj`` (a cell) as bytes for another process: ``pickle.loads`` gives an exact copy whose
+    compiled kernels are that process's own (see :class:`_Pickler`)."""
+    buf = io.BytesIO()
+    _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buf.getvalue()
 
 
 class DEMModel:
@@ -59,7 +94,12 @@ class DEMModel:
         self.knobs = self.spec.knobs
         t0 = time.perf_counter()
         self.cells: list[Cell] = []
-        if self.n_points:
+        comm = self.context.comm
+        if not p["packing_file"] and p["variation"] == "none" and comm is not None and comm.size > 1:
+            # collective: every rank takes part, also one without points of this region
+            base = self._consolidated_once(p["seed"], comm)
+            self.cells = [base.clone() for _ in range(self.n_points)]
+        elif self.n_points:
             if p["packing_file"]:
                 base = Cell.load(p["packing_file"])
                 base.knobs = self.knobs
@@ -79,6 +119,7 @@ class DEMModel:
         self.rve_updates = 0
         self.tangent_updates = 0
         self._commits = 0
+        self.batch = TrialBatch(p["threads"])  # the DEM runs of an update, over p["threads"] threads
         self.predictor = AdaptivePredictor(p["adaptive_strain"], p["adaptive_friction_ratio"])
         self._broyden = p["tangent_update"] == "broyden"
         if self._broyden:
@@ -99,41 +140,60 @@ class DEMModel:
 
         return build_cell(self.spec, seed)[0]
 
+    def _consolidated_once(self, seed: int, comm):
+        """The packing of ``variation = "none"`` under MPI: consolidated on rank 0 and broadcast
+        (:func:`packed`), so that the set-up does not grow with the ranks. Every rank consolidating it
+        would get the same bits (the packing is a function of the seed alone), so the results do
+        not change with the rank count. A failure on rank 0 is raised on every rank."""
+        data = err = None
+        if comm.rank == 0:
+            try:
+                data = packed(self._consolidated(seed))
+            except Exception as e:  # raised on every rank below, not only here
+                err = e
+        data, err = comm.bcast((data, err), root=0)
+        if err is not None:
+            raise err
+        return pickle.loads(data)
+
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
-        from rve.engine import OverlapError
-        from rve.neighbors import CellTooSmallError
-
         de = np.asarray(strain_increment, dtype=float)
         if de.shape != (self.n_points, self.nv):
             raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
         stress = np.empty((self.n_points, self.nv))
         tangent = np.empty((self.n_points, self.nv, self.nv))
-        max_inertial = self.params["max_inertial_number"]
+        ran = {}  # point -> (strain from its committed state, response)
+        jobs = []  # (point, strain) of the DEM runs
         for k, pt in enumerate(self.points):
             total = pt.pending + de[k]  # the strain the cell has not seen, from its committed state
             pt.predicted = False
             if not np.any(total):
                 pt.drop_trial()
-                r = pt.trial = pt.committed
+                ran[k] = (total, pt.committed)
+                pt.trial = pt.committed
             elif self.predictor.applies(pt, total):
                 # advanced by the committed tangent; the cell sees the strain at its next DEM run
                 pt.predict(total)
                 stress[k], tangent[k] = self.predictor.predict(pt, total)
                 self.tangent_updates += 1
-                continue
             else:
-                try:  # the cell rolls its pending trial back, bounds the rate, probes the tangent
-                    r = pt.run_trial(total, max_inertial)
-                except (OverlapError, CellTooSmallError) as err:
-                    # an iterate too large for the packing: a non-finite answer makes the solver
-                    # cut the step (the cell is restored by rollback)
-                    self.last_error = f"point {k}: {err}"
-                    stress[k] = np.nan
-                    tangent[k] = np.nan
-                    continue
-                self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
-                self.rve_updates += 1
+                jobs.append((k, total))
+        # the DEM runs, over threads (.batch); their outcomes in job order
+        for (k, total), out in zip(
+            jobs, self.batch.run(self.points, jobs, self.params["max_inertial_number"])
+        ):
+            if out.response is None:
+                self.last_error = f"point {k}: {out.error}"
+                stress[k] = np.nan
+                tangent[k] = np.nan
+                continue
+            r = out.response
+            ran[k] = (total, r)
+            self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
+            self.rve_updates += 1
+        for k in sorted(ran):
+            pt, (total, r) = self.points[k], ran[k]
             stress[k] = r.stress
             tangent[k] = r.tangent if r.tangent is not None else pt.committed_tangent()
             if pt.secant is not None:
