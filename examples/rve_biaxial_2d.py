@@ -22,9 +22,11 @@ RVE-response fix of issue 12, whose quasi-static stress holds no dashpot of the 
 increments the stress ratio averages q/p = 0.28, i.e. ~17 degrees; before the fix 27.4 and
 0.32), 29.6 degrees at the smoke size (``FEMDEM_SMOKE=1``: 40 discs, 4 %, seed 0; 31.7 before;
 40 discs of a 5:1 grading are far from a representative volume).
-``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size, and that the
-servo held sigma_xx within 15 % of the confining pressure (measured: 6.6 % at the smoke size,
-2.8 % at the full size).
+``tests/examples/test_rve_scene_examples.py`` bounds phi_peak at the smoke size by the measured seed
+scatter (``python tools/seed_scatter.py``, 8 packing seeds: 32.1 +- 3.3 degrees; the test accepts
+mean +- 3.5 sd) and checks it against Eq. 2.2 recomputed from the written stresses; the servo's
+largest lateral stress error by mean + 3.5 sd of the same seeds (0.071 +- 0.013; 2.8 % at the
+full size).
 
 Run it:  ``python examples/rve_biaxial_2d.py`` (plots at the end), or ``FEMDEM_SMOKE=1 python
 examples/rve_biaxial_2d.py`` for the tiny size, or ``femdem rve scenes/rve_biaxial_2d.toml``.
@@ -37,10 +39,6 @@ import tomllib
 from pathlib import Path
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "rve_biaxial_2d.toml"
-
-
-#: the peak friction angle [deg] at the smoke size lies in this range
-SMOKE_RANGE = (20.0, 40.0)
 
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:

@@ -16,9 +16,11 @@ peak mobilized friction angles (Mohr-Coulomb, sin phi = (s1 - s3) / (s1 + s3)) o
 Measured here (2026-12-20, after the RVE-response fix of issue 12): 28.0 degrees at the full
 size (300 spheres, 10 % axial strain, seed 0, 9 s; 29.6 before the fix), 34.8 degrees at the
 smoke size (``FEMDEM_SMOKE=1``: 40 spheres, 3 %, seed 0; 29.9 before; seeds 0-5 gave 27-38
-degrees then). ``tests/examples/test_rve_scene_examples.py`` asserts 20 < phi_peak < 40 degrees at the smoke size
-and that both lateral stresses stayed within 15 % of the confining pressure (measured: 5.8 % at
-the smoke size, 2.5 % at the full size).
+degrees then). ``tests/examples/test_rve_scene_examples.py`` bounds phi_peak at the smoke size by the
+measured seed scatter (``python tools/seed_scatter.py``, 8 packing seeds: 31.9 +- 4.1 degrees; the
+test accepts mean +- 3.5 sd) and checks it against Eq. 2.2 recomputed from the written stresses;
+the lateral stresses' largest error by mean + 3.5 sd of the same seeds (0.063 +- 0.012; 2.5 % at
+the full size).
 
 Run it:  ``python examples/rve_triaxial_3d.py`` (plots at the end), ``FEMDEM_SMOKE=1 python
 examples/rve_triaxial_3d.py``, or ``femdem rve scenes/rve_triaxial_3d.toml``.
@@ -33,10 +35,6 @@ from pathlib import Path
 import numpy as np
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "rve_triaxial_3d.toml"
-
-
-#: the peak friction angle [deg] at the smoke size lies in this range
-SMOKE_RANGE = (20.0, 40.0)
 
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:

@@ -42,8 +42,12 @@ MODULES = {
     "descriptors": ("rve/grains/descriptors.py", ["tests/rve/grains/test_descriptors_unit.py"]),
     "radii": ("rve/grains/radii.py", ["tests/rve/grains/test_radii_unit.py"]),
     "report": ("rve/grains/report.py", ["tests/rve/grains/test_report_unit.py"]),
-    "femdem-validate": ("femdem/validate.py", ["tests/femdem/test_validate_unit.py"]),
-    "rve-validation": ("rve/util/validation.py", ["tests/rve/test_validation_unit.py"]),
+    # the one scene reader of both packages (issue 15): femdem/validate.py only re-exports it, so its
+    # mutants are scored against the unit tests of both packages' readers
+    "rve-validation": (
+        "rve/util/validation.py",
+        ["tests/rve/test_validation_unit.py", "tests/femdem/test_validate_unit.py"],
+    ),
     "newton": (
         "femdem/newton.py",
         ["tests/femdem/test_newton_decisions.py", "tests/femdem/test_newton_decisions_edges.py"],
