@@ -1,15 +1,16 @@
 """Seed scatter of the RVE examples' smoke numbers: the bounds the tests derive from it.
 
-    python tools/seed_scatter.py [--seeds 0-7] [--examples rve_biaxial_2d,rve_triaxial_3d]
+    python tools/seed_scatter.py [--seeds 0-7] [--examples rve_biaxial_2d,rve_triaxial_3d,rve_clones_3d]
 
-Runs each example at its smoke size (``setup(smoke=True)``) once per packing seed and prints, per
-example, the peak friction angle (``phi_peak`` in rve_clones_3d) and the servo's largest lateral stress error: every seed's value,
-their mean, sample standard deviation (ddof = 1) and the seed count. tests/examples/
-test_rve_scene_examples.py bounds seed 0's peak by mean +- 3.5 sd of this table and its lateral
-error by mean + 3.5 sd (a seed outside that band would be a 1-in-2000 draw of a normal scatter: a
-changed response, not a seed); its SCATTER table holds the numbers this prints, and
-tests/examples/test_rve_clones_3d.py's SCATTER those of rve_clones_3d (whose seed draws the parents,
-the clones and the packing).
+Runs each example at its smoke size (``setup(smoke=True)``) once per seed and prints, per example,
+the peak friction angle (``phi_peak`` in rve_clones_3d) and the servo's largest lateral stress
+error: every seed's value, their mean, sample standard deviation (ddof = 1) and the seed count; a
+seed whose run stops is printed as FAILED and left out of the statistics.
+tests/examples/test_rve_scene_examples.py bounds seed 0's peak by mean +- 3.5 sd of this table and
+its lateral error by mean + 3.5 sd (a seed outside that band would be a 1-in-2000 draw of a normal
+scatter: a changed response, not a seed); its SCATTER table holds the numbers this prints, and
+tests/examples/test_rve_clones_3d.py's SCATTER those of rve_clones_3d (whose seed draws the
+parents, the clones (seed + 1) and the packing). docs/testing.md lists the runs.
 """
 
 from __future__ import annotations
