@@ -159,7 +159,11 @@ def run_mutmut(key, source, tests, survivors=False, keep=None, jobs=1, only=None
         for n in names:
             out = subprocess.run([exe, "show", n], cwd=work, env=env, capture_output=True, text=True).stdout
             diffs[n] = "\n".join(ln for ln in out.splitlines() if ln[:2] in ("- ", "+ "))
-    log(f"{source}: {killed} killed, {survived} survived, {other} other ({time.time() - t0:.0f} s; {work})")
+    log(
+        f"{source}: {killed} killed ({counts.get('timeout', 0)} of them by timeout), {survived} survived "
+        f"({counts.get('no tests', 0)} of them reached by no test), {other} other "
+        f"({time.time() - t0:.0f} s; {work})"
+    )
     if keep is None:
         shutil.rmtree(work, ignore_errors=True)
     return killed, survived, other, diffs or dict.fromkeys(names, "")

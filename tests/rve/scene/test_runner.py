@@ -81,6 +81,12 @@ def test_tiny_scene_runs_end_to_end(tiny_run):
     assert np.all(np.abs(res["s_xx"][sh] / -150e3 - 1) < 0.2)
     assert res["q"][sh].max() > 0.2 * 150e3
     assert np.all(res["void_ratio"] > 0) and np.all(res["coordination"] > 0)
+    # the last row's void ratio and coordination from the final cell by their definitions: discs of
+    # area pi r^2 in a cell of area |det h|, and two grain ends per contact over the 30 grains
+    sim = res.cell.sim
+    solid = float(np.sum(np.pi * sim.radius**2))
+    assert res["void_ratio"][-1] == pytest.approx((abs(np.linalg.det(sim.cell.h)) - solid) / solid, rel=1e-9)
+    assert res["coordination"][-1] == pytest.approx(2 * res["n_contacts"][-1] / 30, rel=1e-12)
     pr = res.stage_rows("probe")
     assert res["e_xy"][pr][-1] - res["e_xy"][sh][-1] == pytest.approx(0.002, rel=1e-9)
     # tracker outputs as columns; a key that repeats a base column is prefixed
