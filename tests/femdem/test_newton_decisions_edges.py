@@ -67,6 +67,16 @@ def test_after_iterate_edges():
     assert newton.after_iterate([100.0, 5.0, 4.9], T, o).action == "noise"
     assert newton.after_iterate([100.0, 5.0, 3.5], T, o).action == "continue"
     assert newton.on_failure([100.0, 5.0, 50.0], T, o, "x").action == "noise"
+    # the stall test's noise bound is inclusive too: best iterate exactly 5 = noise_tol, then a rise
+    d = newton.after_iterate([100.0, 5.0, 6.0], T, o)
+    assert d.action == "noise" and d.reason.startswith("stalled")
+    # divergence after an iterate inside the noise tolerance: accepted at the noise floor (the best
+    # iterate, 4), as every failure is; without that iterate it fails
+    d = newton.after_iterate([100.0, 4.0, 2e8], T, o)
+    assert d.action == "noise" and d.reason.startswith("residual growth")
+    assert newton.after_iterate([100.0, 20.0, 2e8], T, o).action == "fail"
+    # the divergence bound itself is exclusive: |R| = divergence_factor x F_ref exactly continues
+    assert newton.after_iterate([100.0, 20.0, 1e8], T, _opts()).action == "continue"
 
 
 def test_next_load_round_off_and_the_last_substep():
