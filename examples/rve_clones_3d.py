@@ -53,8 +53,12 @@ clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic 
 contact cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a
 shared machine): 32.7 degrees, still rising (main's commit 1d3f2fb reports the same number,
 32.670722510625936, on commit e9a96dd, after issue 12).
-``tests/examples/test_rve_clones_3d.py`` asserts SMOKE_RANGE, a positive mean stress after
-consolidation within 2 % of the target, finite stresses and lateral stresses within 10 %. The kept
+``tests/examples/test_rve_clones_3d.py`` asserts a positive mean stress after consolidation within
+2 % of the target, finite stresses, and phi_peak and the lateral stress error within the measured
+seed scatter of the smoke size (mean +- 3.5 sd, from ``tests/examples/rve_clones_3d_scatter.json``,
+written by ``python tools/seed_scatter.py --examples rve_clones_3d --json ...``; see
+docs/testing.md). At the smoke size the packing fails for some seeds ("could not place grain ...
+lower initial_solid_fraction": seeds 1, 2 and 4 of 0-7), which the scatter file records. The kept
 clones are not the parents' population: the filter removes the most elongated third (see the
 mutation report the example prints).
 
@@ -88,8 +92,6 @@ from rve.grains import (
     synthetic_parents,
 )
 from rve.homogenize import invariants
-
-SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
 
 
 def setup(smoke: bool | None = None, out_dir: str | None = None) -> dict:
