@@ -55,7 +55,7 @@ shared machine): 32.7 degrees, still rising (main's commit 1d3f2fb reports the s
 32.670722510625936, on commit e9a96dd, after issue 12).
 ``tests/examples/test_rve_clones_3d.py`` asserts a positive mean stress after consolidation within
 2 % of the target, finite stresses, and phi_peak and the lateral stress error within the measured
-seed scatter of the smoke size (mean +- 3.5 sd, from ``tests/examples/rve_clones_3d_scatter.json``,
+seed scatter of the smoke size (mean +- 3.5 sd, from ``tests/examples/seed_scatter.json``,
 written by ``python tools/seed_scatter.py --examples rve_clones_3d --json ...``; see
 docs/testing.md). At the smoke size the packing fails for some seeds ("could not place grain ...
 lower initial_solid_fraction": seeds 1, 2 and 4 of 0-7), which the scatter file records. The kept

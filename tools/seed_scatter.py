@@ -1,8 +1,7 @@
 """Seed scatter of the RVE examples' smoke numbers: the bounds the tests derive from it.
 
     python tools/seed_scatter.py [--seeds 0-7] [--examples rve_biaxial_2d,rve_triaxial_3d,rve_clones_3d]
-    python tools/seed_scatter.py --examples rve_clones_3d --seeds 0-15 \
-        --json tests/examples/rve_clones_3d_scatter.json
+    python tools/seed_scatter.py --seeds 0-7 --json tests/examples/seed_scatter.json
     python tools/seed_scatter.py --examples rve_clones_3d --from-log RUN.log --json FILE
 
 Runs each example at its smoke size (``setup(smoke=True)``) once per seed and prints, per example,
@@ -12,12 +11,11 @@ seed whose run stops is printed as FAILED and left out of the statistics. ``--js
 per-seed results into a file (seeds run at different times add up) and prints the statistics of
 all it holds; ``--from-log`` takes them from the lines an earlier run printed instead of running.
 
-tests/examples/test_rve_scene_examples.py bounds seed 0's peak by mean +- 3.5 sd of this table and
-its lateral error by mean + 3.5 sd (a seed outside that band would be a 1-in-2000 draw of a normal
-scatter: a changed response, not a seed); its SCATTER table holds the numbers this prints.
-tests/examples/test_rve_clones_3d.py reads its scatter from ``rve_clones_3d_scatter.json`` (written
-by ``--json``; the seed draws the parents, the clones (seed + 1) and the packing). docs/testing.md
-lists the runs.
+tests/examples/test_rve_scene_examples.py and test_rve_clones_3d.py read tests/examples/
+seed_scatter.json (``example_runs.seed_scatter``) and bound seed 0's peak by mean +- 3.5 sd and its
+lateral error by mean + 3.5 sd (a seed outside that band would be a 1-in-2000 draw of a normal
+scatter: a changed response, not a seed). In rve_clones_3d the seed draws the parents, the clones
+(seed + 1) and the packing. docs/testing.md lists the runs.
 """
 
 from __future__ import annotations

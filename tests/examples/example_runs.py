@@ -35,3 +35,21 @@ def run_example(name: str, out_dir) -> SimpleNamespace:
         kw["out_dir"] = str(out_dir)
     config = mod.setup(**kw)
     return SimpleNamespace(module=mod, config=config, out=mod.run(config))
+
+
+#: per-seed smoke results of the RVE examples (peak friction angle, largest lateral stress error; a
+#: seed whose run stops is recorded as failed), written by ``python tools/seed_scatter.py --json
+#: tests/examples/seed_scatter.json`` (docs/testing.md, "Bounds from a seed scatter")
+SCATTER_FILE = Path(__file__).with_name("seed_scatter.json")
+
+
+def seed_scatter(name: str):
+    """(seeds that ran, (mean, sd) of the peak, (mean, sd) of the lateral error), sd with ddof = 1."""
+    import json
+
+    import numpy as np
+
+    runs = [r for r in json.loads(SCATTER_FILE.read_text())[name].values() if "failed" not in r]
+    peak = np.array([r["peak"] for r in runs])
+    lat = np.array([r["lateral"] for r in runs])
+    return len(runs), (peak.mean(), peak.std(ddof=1)), (lat.mean(), lat.std(ddof=1))

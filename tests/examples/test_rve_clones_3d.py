@@ -4,24 +4,15 @@ Clones -> elongation filter -> clone library (.npz) with coarse surface nodes ->
 -> isotropic consolidation -> short drained triaxial compression.
 """
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-#: per-seed smoke results (phi_peak, largest lateral stress error; seeds whose packing fails are
-#: recorded as failed), written by ``python tools/seed_scatter.py --examples rve_clones_3d --json
-#: tests/examples/rve_clones_3d_scatter.json`` (docs/testing.md, "Bounds from a seed scatter")
-SCATTER = Path(__file__).with_name("rve_clones_3d_scatter.json")
-#: a value outside mean +- K sd is a 1-in-2000 draw of a normal scatter: a changed response
+from example_runs import seed_scatter
+
+#: a value outside mean +- K sd of the measured seed scatter (tests/examples/seed_scatter.json) is a
+#: 1-in-2000 draw of a normal scatter: a changed response, not a seed
 K = 3.5
-
-
-def scatter():
-    runs = [r for r in json.loads(SCATTER.read_text())["rve_clones_3d"].values() if "failed" not in r]
-    peak = np.array([r["peak"] for r in runs])
-    lat = np.array([r["lateral"] for r in runs])
-    return len(runs), (peak.mean(), peak.std(ddof=1)), (lat.mean(), lat.std(ddof=1))
 
 
 def test_library_holds_the_filtered_clones_with_coarse_nodes(example):
@@ -47,8 +38,8 @@ def test_consolidated_then_sheared_with_physical_strength(example):
     assert np.all(sh["p"] > 0)
     assert sh["s_zz"][-1] < sh["s_xx"][-1]  # compression along z is the major stress
     # the peak and the servo's lateral error within the measured seed scatter (not picked)
-    n, (m, sd), (lm, lsd) = scatter()
-    assert n >= 5
+    n, (m, sd), (lm, lsd) = seed_scatter("rve_clones_3d")
+    assert n >= 10
     assert m - K * sd < out["phi_peak"] < m + K * sd, (out["phi_peak"], m, sd)
     assert out["lateral_stress_error"] < lm + K * lsd, (out["lateral_stress_error"], lm, lsd)
 

@@ -5,12 +5,14 @@ import math
 import numpy as np
 import pytest
 
-#: the smoke runs' seed scatter, printed by ``python tools/seed_scatter.py --seeds 0-7`` (2026-12-22,
-#: 8 packing seeds): peak friction angle mean, sample sd [deg]; largest lateral stress error mean, sd
-SCATTER = {
-    "rve_biaxial_2d": {"peak": (32.14, 3.31), "lateral": (0.0709, 0.0126)},
-    "rve_triaxial_3d": {"peak": (31.86, 4.08), "lateral": (0.0629, 0.0116)},
-}
+from example_runs import seed_scatter
+
+#: the smoke runs' seed scatter: tests/examples/seed_scatter.json, written by ``python
+#: tools/seed_scatter.py --seeds 0-7 --examples rve_biaxial_2d,rve_triaxial_3d --json ...``
+#: (2026-12-22, 8 packing seeds; it reproduced the numbers of the first run of the day to the
+#: digits printed: peak 32.14 +- 3.31 / 31.86 +- 4.08 deg, lateral error 0.0709 +- 0.0126 /
+#: 0.0629 +- 0.0116)
+
 #: a seed-0 value outside mean +- K sd is a 1-in-2000 draw of a normal scatter: a changed response
 K = 3.5
 
@@ -36,7 +38,8 @@ def check_against_scatter_and_stresses(name, out, dim):
         lam = -np.linalg.eigvalsh(sig)  # compression positive, descending
         phi.append(np.degrees(np.arcsin((lam.max() - lam.min()) / (lam.max() + lam.min()))))
     assert out["peak_friction_angle"] == pytest.approx(max(phi), abs=1e-6)
-    (m, sd), (lm, lsd) = SCATTER[name]["peak"], SCATTER[name]["lateral"]
+    n, (m, sd), (lm, lsd) = seed_scatter(name)
+    assert n == 8
     assert m - K * sd < out["peak_friction_angle"] < m + K * sd
     assert out["lateral_stress_error"] < lm + K * lsd
 
