@@ -42,6 +42,14 @@ MODULES = {
     "descriptors": ("rve/grains/descriptors.py", ["tests/rve/grains/test_descriptors_unit.py"]),
     "radii": ("rve/grains/radii.py", ["tests/rve/grains/test_radii_unit.py"]),
     "report": ("rve/grains/report.py", ["tests/rve/grains/test_report_unit.py"]),
+    "sampling": (
+        "rve/grains/sampling.py",
+        [
+            "tests/rve/grains/test_sampling.py",
+            "tests/rve/grains/test_cloning_3d_goals.py::"
+            "test_kernel_bootstrap_keeps_means_and_covariance_and_pairs_antithetically",
+        ],
+    ),
     # the one scene reader of both packages (issue 15): femdem/validate.py only re-exports it, so its
     # mutants are scored against the unit tests of both packages' readers
     "rve-validation": (
