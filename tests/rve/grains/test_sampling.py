@@ -29,20 +29,23 @@ def test_balanced_picks_are_shuffled_rounds():
 
 
 def test_histogram_sampling_follows_the_histogram():
-    """Values 0..1 with three times as many in the upper half: two bins of densities 0.5 and 1.5.
-    A draw falls in the upper half with probability 3/4 (binomial standard error sqrt(3/16 / N));
-    every draw lies in the data range; a constant sample gives the constant."""
+    """Values on [2, 3] with three times as many in the upper half (the lower ten at 2.0 and 2.1):
+    two bins of densities 0.5 and 1.5. A draw falls in the upper half with probability 3/4
+    (binomial standard error sqrt(3/16 / N)) and is uniform within its bin (the lower bin's mean is
+    2.25, sd of the mean 0.5 / sqrt(12 n), wherever its values sit); every draw lies in the data
+    range; a constant sample gives the constant, a sample symmetric about 0 does not."""
     from rve.grains.sampling import _sample_histogram
 
-    v = np.concatenate([np.linspace(0.0, 0.49, 10), np.linspace(0.5, 1.0, 30)])
+    v = np.concatenate([[2.0], np.full(9, 2.1), np.linspace(2.5, 3.0, 30)])
     x = _sample_histogram(v, N, np.random.default_rng(3), bins=2)
-    assert x.shape == (N,) and x.min() >= 0.0 and x.max() <= 1.0
-    frac = np.mean(x >= 0.5)
+    assert x.shape == (N,) and x.min() >= 2.0 and x.max() <= 3.0
+    frac = np.mean(x >= 2.5)
     assert abs(frac - 0.75) < 4 * np.sqrt(0.75 * 0.25 / N)
-    # within a bin the draw is uniform: the lower bin's mean is 0.25 (sd of the mean 0.5 / sqrt(12 n))
-    lo = x[x < 0.5]
-    assert abs(lo.mean() - 0.25) < 4 * 0.5 / np.sqrt(12 * len(lo))
+    lo = x[x < 2.5]
+    assert abs(lo.mean() - 2.25) < 4 * 0.5 / np.sqrt(12 * len(lo))
     assert np.array_equal(_sample_histogram(np.full(5, 2.5), 7, np.random.default_rng(0)), np.full(7, 2.5))
+    sym = _sample_histogram(np.linspace(-1.0, 1.0, 21), 200, np.random.default_rng(4))  # default bins
+    assert sym.min() >= -1.0 and sym.max() <= 1.0 and sym.std() > 0.4  # uniform on [-1, 1]: sd 0.577
 
 
 def test_smooth_bootstrap_keeps_mean_and_variance():
@@ -88,6 +91,52 @@ def test_smooth_bootstrap_bandwidth_is_silvermans():
     assert abs(noise.std() / h - 1) < 4 / np.sqrt(2 * N) + 0.002
 
 
+def test_smooth_bootstrap_third_moment_and_small_samples():
+    """The draw's third central moment is the data's over (1 + h^2 / s^2)^(3/2) (the kernel noise
+    is symmetric and independent of the pick), h Silverman's 0.9 min(s, IQR / 1.34) n^(-1/5); a
+    mirrored draw would flip its sign. Standard error of the sample third moment: sqrt(E[d^6] / N).
+    Two values are enough for a spread (only one value gives the mean)."""
+    from rve.grains.sampling import _sample_smooth_bootstrap
+
+    v = np.random.default_rng(5).gamma(3.0, 1.0, 60)
+    m, s = v.mean(), v.std()
+    iqr = np.subtract(*np.percentile(v, [75, 25]))
+    h = 0.9 * min(s, iqr / 1.34) * 60 ** (-0.2)
+    x = _sample_smooth_bootstrap(v, N, np.random.default_rng(13), clip=False)
+    mu3 = np.mean((v - m) ** 3) / (1 + (h / s) ** 2) ** 1.5
+    d = x - m
+    assert abs(np.mean(d**3) - mu3) < 4 * np.sqrt(np.mean(d**6) / N)
+    assert mu3 > 8 * np.sqrt(np.mean(d**6) / N)  # the test tells a mirrored draw
+    two = _sample_smooth_bootstrap(np.array([0.0, 1.0]), 50, np.random.default_rng(0), clip=False)
+    assert two.std() > 0.3  # s = 0.5 kept
+    assert np.array_equal(
+        _sample_smooth_bootstrap(np.array([2.0]), 3, np.random.default_rng(0)), np.full(3, 2.0)
+    )
+
+
+def test_smooth_bootstrap_bandwidth_from_the_iqr():
+    """100 zeros, 200 halves, 100 ones: s = sqrt(0.125) = 0.354; numpy's linear percentiles of the
+    400 sorted values give 0.375 and 0.625 (positions 99.75 and 299.25), IQR = 0.25, and IQR / 1.34
+    = 0.187 < s, so h = 0.9 x 0.187 x 400^(-1/5) = 0.0507. The three shrunk values (spacing 0.5 /
+    sqrt(1 + (h / s)^2)) stand ten h apart, so each draw's noise is its distance to the nearest: its
+    standard deviation is h within 1 / sqrt(2 N) relative. With IQR = 0 (most values equal) the
+    kernel falls back to s and still spreads the draws."""
+    from rve.grains.sampling import _sample_smooth_bootstrap
+
+    v = np.repeat([0.0, 0.5, 1.0], [100, 200, 100])
+    s = np.sqrt(0.125)
+    assert np.percentile(v, [25, 75]).tolist() == [0.375, 0.625]
+    h = 0.9 * (0.25 / 1.34) * 400 ** (-0.2)
+    shrink = 1 / np.sqrt(1 + (h / s) ** 2)
+    x = _sample_smooth_bootstrap(v, N, np.random.default_rng(14), clip=False, balanced=True)
+    centres = 0.5 + np.array([-0.5, 0.0, 0.5]) * shrink
+    near = centres[np.argmin(np.abs(x[:, None] - centres[None, :]), axis=1)]
+    assert abs(((x - near) / shrink).std() / h - 1) < 4 / np.sqrt(2 * N)
+    flat = np.concatenate([np.zeros(90), np.linspace(1.0, 2.0, 10)])  # IQR 0, s > 0
+    y = _sample_smooth_bootstrap(flat, 1000, np.random.default_rng(15), clip=False)
+    assert np.mean(np.isin(y, flat)) == 0.0 and np.std(y[np.abs(y) < 0.5]) > 0.01
+
+
 def test_truncated_normal_moments():
     """|z| <= 1 always, mean 0, and the variance of a unit normal truncated at 1:
     1 - 2 phi(1) / (2 Phi(1) - 1) = 0.29113 (phi(1) = 0.24197, 2 Phi(1) - 1 = 0.68269)."""
@@ -126,6 +175,8 @@ def test_kernel_bootstrap_antithetic_pairs_and_zero_width():
     # h = 0: the noise covariance is C1 / n, so the clones' covariance is C1 in expectation
     big = _kernel_bootstrap(X, 60000, 0.0, np.random.default_rng(12))
     c1 = np.cov(X, rowvar=False, ddof=1)
-    np.testing.assert_allclose(
-        np.cov(big, rowvar=False), c1, atol=4 * np.abs(c1).max() * np.sqrt(2 / 60000) * 2
-    )
+    # balanced picks of 60000 = 10000 x 6 rows carry the rows' population covariance C1 (n - 1) / n
+    # exactly, the antithetic noise adds no cross term and C1 / n with its own sampling error
+    # (C1 / n) sqrt(2 / 60000)
+    tol = 4 * np.abs(c1).max() / 6 * np.sqrt(2 / 60000) * 2
+    np.testing.assert_allclose(np.cov(big, rowvar=False, ddof=0), c1, atol=tol)
