@@ -34,7 +34,9 @@ thesis method is off by +17.7 +- 3.3 % on the diameter mean and +93 +- 16 % on i
 aspect ratio of the PCA clones with respect to the parents. Over 5 seeds at the full size (2D,
 300 parents, 1000 clones): 1.31 +- 0.80 % (signed -1.31; thesis method +0.85 +- 0.86 %). Smoke
 size (``FEMDEM_SMOKE=1``: 40 parents, 40 clones, seed 0): 4.86 %; ``tests/examples/test_cloning_synthetic.py``
-asserts it is below 8 % at the smoke size.
+bounds it by the measured scatter over the parents' seeds at the smoke size (mean +- 3.5 sd of
+seeds 0-7, ``python tools/seed_scatter.py --examples cloning_synthetic --json
+tests/examples/seed_scatter.json``; docs/testing.md).
 
 Run it: ``python examples/cloning_synthetic.py`` (about four minutes on one core; PNGs under
 ``results/cloning_synthetic``), or ``FEMDEM_SMOKE=1 python examples/cloning_synthetic.py``.
@@ -44,9 +46,6 @@ from __future__ import annotations
 
 import os
 import time
-
-#: the documented number (aspect_ratio_mean_error_pca) at the smoke size lies in this range
-SMOKE_RANGE = (0.0, 0.08)
 
 
 def setup(smoke: bool | None = None, dim: int = 2, seed: int = 0, out_dir: str | None = None) -> dict:

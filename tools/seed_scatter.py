@@ -41,6 +41,10 @@ def seeds_of(text: str) -> list[int]:
     return out
 
 
+#: examples whose documented number alone is scattered (no peak, no servo): cloning_synthetic's
+#: aspect_ratio_mean_error_pca over the parents' seed
+NUMBER_ONLY = ("cloning_synthetic",)
+
 LINE = re.compile(r"^(\S+) seed (\d+): (?:peak (\S+) deg, lateral error (\S+)|FAILED (.*?))(?: \(\d+ s\))?$")
 
 
@@ -61,6 +65,12 @@ def statistics(name: str, runs: dict) -> dict:
 
 
 def report(name: str, runs: dict) -> None:
+    if name in NUMBER_ONLY:
+        import numpy as np
+
+        x = np.array([v["number"] for v in runs.values()])
+        print(f"{name}: number {x.mean():.5f} +- {x.std(ddof=1):.5f} over {len(x)} seeds {sorted(runs)}")
+        return
     st = statistics(name, runs)
     (pm, ps), (em, es, emax) = st["peak"], st["lateral"]
     print(
@@ -79,6 +89,11 @@ def run_seeds(name: str, seeds: list[int]) -> dict:
     for s in seeds:
         t0 = time.perf_counter()
         with tempfile.TemporaryDirectory() as d:
+            if name in NUMBER_ONLY:  # its parents are drawn in setup(seed=...): the documented number
+                out = mod.run(mod.setup(smoke=True, seed=s, out_dir=d))
+                runs[s] = {"number": float(out["number"])}
+                print(f"{name} seed {s}: number {runs[s]['number']:.5f} ({time.perf_counter() - t0:.0f} s)")
+                continue
             cfg = mod.setup(smoke=True, out_dir=d)
             if "rve" in cfg:  # the scene examples: the packing seed
                 cfg["rve"]["seed"] = s

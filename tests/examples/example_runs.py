@@ -53,3 +53,13 @@ def seed_scatter(name: str):
     peak = np.array([r["peak"] for r in runs])
     lat = np.array([r["lateral"] for r in runs])
     return len(runs), (peak.mean(), peak.std(ddof=1)), (lat.mean(), lat.std(ddof=1))
+
+
+def number_scatter(name: str):
+    """(seeds, mean, sd with ddof = 1) of the documented number over the seeds of SCATTER_FILE."""
+    import json
+
+    import numpy as np
+
+    x = np.array([r["number"] for r in json.loads(SCATTER_FILE.read_text())[name].values()])
+    return len(x), x.mean(), x.std(ddof=1)
