@@ -15,7 +15,8 @@ tests/examples/test_rve_scene_examples.py and test_rve_clones_3d.py read tests/e
 seed_scatter.json (``example_runs.seed_scatter``) and bound seed 0's peak by mean +- 3.5 sd and its
 lateral error by mean + 3.5 sd (a seed outside that band would be a 1-in-2000 draw of a normal
 scatter: a changed response, not a seed). In rve_clones_3d the seed draws the parents, the clones
-(seed + 1) and the packing. docs/testing.md lists the runs.
+(seed + 1) and the packing. cloning_synthetic (``NUMBER_ONLY``) records its documented number over
+the parents' seed; test_cloning_synthetic.py reads it. docs/testing.md lists the runs.
 """
 
 from __future__ import annotations
