@@ -42,8 +42,20 @@ MODULES = {
     "descriptors": ("rve/grains/descriptors.py", ["tests/rve/grains/test_descriptors_unit.py"]),
     "radii": ("rve/grains/radii.py", ["tests/rve/grains/test_radii_unit.py"]),
     "report": ("rve/grains/report.py", ["tests/rve/grains/test_report_unit.py"]),
-    "femdem-validate": ("femdem/validate.py", ["tests/femdem/test_validate_unit.py"]),
-    "rve-validation": ("rve/util/validation.py", ["tests/rve/test_validation_unit.py"]),
+    "sampling": (
+        "rve/grains/sampling.py",
+        [
+            "tests/rve/grains/test_sampling.py",
+            "tests/rve/grains/test_cloning_3d_goals.py::"
+            "test_kernel_bootstrap_keeps_means_and_covariance_and_pairs_antithetically",
+        ],
+    ),
+    # the one scene reader of both packages (issue 15): femdem/validate.py only re-exports it, so its
+    # mutants are scored against the unit tests of both packages' readers
+    "rve-validation": (
+        "rve/util/validation.py",
+        ["tests/rve/test_validation_unit.py", "tests/femdem/test_validate_unit.py"],
+    ),
     "newton": (
         "femdem/newton.py",
         ["tests/femdem/test_newton_decisions.py", "tests/femdem/test_newton_decisions_edges.py"],
@@ -155,7 +167,11 @@ def run_mutmut(key, source, tests, survivors=False, keep=None, jobs=1, only=None
         for n in names:
             out = subprocess.run([exe, "show", n], cwd=work, env=env, capture_output=True, text=True).stdout
             diffs[n] = "\n".join(ln for ln in out.splitlines() if ln[:2] in ("- ", "+ "))
-    log(f"{source}: {killed} killed, {survived} survived, {other} other ({time.time() - t0:.0f} s; {work})")
+    log(
+        f"{source}: {killed} killed ({counts.get('timeout', 0)} of them by timeout), {survived} survived "
+        f"({counts.get('no tests', 0)} of them reached by no test), {other} other "
+        f"({time.time() - t0:.0f} s; {work})"
+    )
     if keep is None:
         shutil.rmtree(work, ignore_errors=True)
     return killed, survived, other, diffs or dict.fromkeys(names, "")
