@@ -104,7 +104,9 @@ class RunResult:
     ``history``: one dict per load step (step 0 is the initial state) with ``load_factor``,
     ``u_<side>_<c>`` (mean displacement), ``F_<side>_<c>`` (reaction), ``substeps``,
     ``iterations``, ``residuals`` (per substep, the residual norms of every iterate), ``t_material``
-    and ``t_fe`` (rank-max seconds), ``imbalance`` (max/mean of per-rank material time).
+    and ``t_fe`` (rank-max seconds), ``imbalance`` (max/mean of per-rank material time),
+    ``rve_imbalance`` (max/mean of the DEM steps each rank computed in the step) and
+    ``rve_moves`` (RVEs moved between ranks after the step's commits, ``rebalance_threshold``).
     """
 
     scene: str
@@ -158,6 +160,8 @@ class FE2Solver:
             "t_material",
             "t_fe",
             "imbalance",
+            "rve_imbalance",
+            "rve_moves",
         ]
 
         # -- load-stepping state ------------------------------------------------------------------
@@ -285,6 +289,8 @@ class FE2Solver:
                 row[f"u_{p.side}_{c}"] = d
                 row[f"F_{p.side}_{c}"] = f
         tmat = self.comm.allgather(timers["material"])
+        steps = self.comm.allgather(timers.get("dem_steps", 0))  # RVE cost hosted by each rank
+        msteps = sum(steps) / len(steps)
         tfe = self.comm.allreduce(timers["fe"], op=MPI.MAX)
         mean = sum(tmat) / len(tmat)
         row.update(
@@ -300,6 +306,8 @@ class FE2Solver:
                 "t_material": max(tmat),
                 "t_fe": tfe,
                 "imbalance": (max(tmat) / mean) if mean > 0 else 1.0,
+                "rve_imbalance": (max(steps) / msteps) if msteps > 0 else 1.0,
+                "rve_moves": timers.get("moves", 0),
             }
         )
         return row
@@ -384,7 +392,9 @@ class FE2Solver:
                 target = factors[self.step]
                 timers = {"material": 0.0, "fe": 0.0}
                 tw = time.perf_counter()
+                work0 = self._rve_work()
                 stats = self._load_step(target, timers)
+                timers["dem_steps"], timers["moves"] = (b - a for a, b in zip(work0, self._rve_work()))
                 self.step += 1
                 row = self._record(stats, timers)
                 row["t_wall"] = self.comm.allreduce(time.perf_counter() - tw, op=MPI.MAX)
@@ -402,7 +412,8 @@ class FE2Solver:
                         f"{row['substeps']} cuts={row['cuts']} its={row['iterations']} "
                         f"|R|={res[-1][-1]:.3e} |R|/F_ref={row['residual_ratio']:.2e} "
                         f"t={row['t_wall']:.3g}s t_material={row['t_material']:.3g}s "
-                        f"t_fe={row['t_fe']:.3g}s imbalance={row['imbalance']:.2f}"
+                        f"t_fe={row['t_fe']:.3g}s imbalance={row['imbalance']:.2f} "
+                        f"rve_imbalance={row['rve_imbalance']:.2f} rve_moves={row['rve_moves']}"
                     )
                     if bar is not None:
                         bar.update(1)
@@ -436,6 +447,14 @@ class FE2Solver:
             plot_path,
             writer.path if writer is not None else None,
             self.checkpoint_dir if sc.checkpoint.every else None,
+        )
+
+    def _rve_work(self) -> tuple[int, int]:
+        """(DEM steps computed on this rank, RVEs moved between ranks) so far, all regions."""
+        models = [r.model for r in self.regions]
+        return (
+            sum(int(getattr(m, "dem_steps", 0)) for m in models),
+            sum(int(getattr(m, "moves", 0)) for m in models),
         )
 
     def summary(self) -> str:

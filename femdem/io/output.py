@@ -10,7 +10,8 @@ row per load step, step 0 the initial state. Columns, units of the scene (SI: m,
 - ``substeps``, ``iterations``, ``backtracks``, ``trust_cuts``, ``noise_substeps``: counts of the
   step; ``residual_ratio``: the worst accepted |R| / F_ref of its substeps;
 - ``t_material``, ``t_fe`` (s, rank maximum), ``imbalance`` (max / mean material time of the ranks),
-  ``t_wall`` (s).
+  ``rve_imbalance`` (max / mean of the DEM steps each rank computed), ``rve_moves`` (RVEs moved
+  between ranks), ``t_wall`` (s).
 
 ``reactions.png`` plots what a geomechanics user reads: axial strain (%) against the platen force
 (kN/m in 2D, kN in 3D) and the mean axial stress or deviator stress (kPa), compression positive.
@@ -44,6 +45,12 @@ COLUMN_DOCS = (
     ("t_material", "s", "material-point time (rank maximum)"),
     ("t_fe", "s", "assembly and linear-solver time (rank maximum)"),
     ("imbalance", "", "max / mean material time of the ranks (1 = balanced)"),
+    (
+        "rve_imbalance",
+        "",
+        "max / mean of the DEM steps each rank computed in the step (the RVE cost; 1 = balanced)",
+    ),
+    ("rve_moves", "", "RVEs moved between ranks after the step's commits (materials.X.rebalance_threshold)"),
     ("t_wall", "s", "wall time of the step"),
 )
 

@@ -30,6 +30,7 @@ from ...voigt import voigt_size
 from ..base import PointContext
 from . import state
 from .adaptive import AdaptivePredictor
+from .balance import Exchange
 from .params import PARAMS, check_params
 from .point import PointRecord
 from .rve_table import rve_spec
@@ -74,6 +75,9 @@ class DEMModel:
         for c in self.cells:
             c.commit()
         self.points = [PointRecord(c, self.nv) for c in self.cells]
+        gids = np.asarray(self.context.global_ids, dtype=np.int64)
+        for k, pt in enumerate(self.points):
+            pt.label = str(int(gids[k])) if gids.size == self.n_points else str(k)
         self.dem_steps = 0
         self.last_error = ""  # the last RVE failure (an OverlapError answered with NaN)
         self.rve_updates = 0
@@ -93,6 +97,18 @@ class DEMModel:
             self._trackers = [DiagnosticsTracker(list(p["diagnostics"]), self.dim) for _ in self.cells]
         else:
             self._trackers = []
+        # the RVEs with a snapshot or a diagnostics tracker stay at home (they are written there)
+        pinned = [bool(self._trackers)] * self.n_points
+        for k, _ in self._snapshots.owners:
+            pinned[k] = True
+        self.exchange = Exchange(
+            self.points,
+            np.asarray(self.context.global_ids, dtype=np.int64)[: self.n_points],
+            self.context.comm,
+            p["rebalance_threshold"],
+            pinned,
+            self._new_record if self.cells else None,
+        )
 
     def _consolidated(self, seed: int):
         from rve.scene.builder import build_cell
@@ -101,70 +117,111 @@ class DEMModel:
 
     # -------------------------------------------------------------- contract
     def update(self, strain_increment):
-        from rve.engine import OverlapError
-        from rve.neighbors import CellTooSmallError
-
         de = np.asarray(strain_increment, dtype=float)
         if de.shape != (self.n_points, self.nv):
             raise ValueError(f"strain_increment has shape {de.shape}, expected {(self.n_points, self.nv)}")
-        stress = np.empty((self.n_points, self.nv))
-        tangent = np.empty((self.n_points, self.nv, self.nv))
-        max_inertial = self.params["max_inertial_number"]
-        for k, pt in enumerate(self.points):
-            total = pt.pending + de[k]  # the strain the cell has not seen, from its committed state
-            pt.predicted = False
-            if not np.any(total):
-                pt.drop_trial()
-                r = pt.trial = pt.committed
-            elif self.predictor.applies(pt, total):
-                # advanced by the committed tangent; the cell sees the strain at its next DEM run
-                pt.predict(total)
-                stress[k], tangent[k] = self.predictor.predict(pt, total)
-                self.tangent_updates += 1
-                continue
-            else:
-                try:  # the cell rolls its pending trial back, bounds the rate, probes the tangent
-                    r = pt.run_trial(total, max_inertial)
-                except (OverlapError, CellTooSmallError) as err:
-                    # an iterate too large for the packing: a non-finite answer makes the solver
-                    # cut the step (the cell is restored by rollback)
-                    self.last_error = f"point {k}: {err}"
-                    stress[k] = np.nan
-                    tangent[k] = np.nan
-                    continue
-                self.dem_steps += r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
-                self.rve_updates += 1
-            stress[k] = r.stress
-            tangent[k] = r.tangent if r.tangent is not None else pt.committed_tangent()
-            if pt.secant is not None:
-                tangent[k] = pt.secant.update(total, stress[k])
-        return stress, tangent
+        # the points this rank computes (its own at home and the RVEs moved here, .balance)
+        jobs = self.exchange.jobs(de)
+        results = self._compute_jobs([(pt, d) for _, pt, d in jobs])
+        return self.exchange.results(jobs, results, self.n_points, self.nv)
+
+    def _compute_jobs(self, jobs):
+        """[(stress (nv,), tangent (nv, nv))] of the jobs [(point record, strain increment)] this
+        rank computes: the one call a batch runner replaces."""
+        return [self._update_point(pt, d) for pt, d in jobs]
+
+    def _update_point(self, pt, de):
+        from rve.engine import OverlapError
+        from rve.neighbors import CellTooSmallError
+
+        total = pt.pending + de  # the strain the cell has not seen, from its committed state
+        pt.predicted = False
+        if not np.any(total):
+            pt.drop_trial()
+            r = pt.trial = pt.committed
+        elif self.predictor.applies(pt, total):
+            # advanced by the committed tangent; the cell sees the strain at its next DEM run
+            pt.predict(total)
+            self.tangent_updates += 1
+            return self.predictor.predict(pt, total)
+        else:
+            try:  # the cell rolls its pending trial back, bounds the rate, probes the tangent
+                r = pt.run_trial(total, self.params["max_inertial_number"])
+            except (OverlapError, CellTooSmallError) as err:
+                # an iterate too large for the packing: a non-finite answer makes the solver
+                # cut the step (the cell is restored by rollback)
+                self.last_error = f"point {pt.label}: {err}"
+                nan = np.full(self.nv, np.nan)
+                return nan, np.full((self.nv, self.nv), np.nan)
+            steps = r.steps + r.indicators.get("probe_steps", 0)  # probes are DEM work too
+            self.dem_steps += steps
+            pt.cost += steps
+            self.rve_updates += 1
+        stress = np.array(r.stress, dtype=float)
+        tangent = r.tangent if r.tangent is not None else pt.committed_tangent()
+        if pt.secant is not None:
+            tangent = pt.secant.update(total, stress)
+        return stress, np.array(tangent, dtype=float)
 
     def commit(self):
-        for pt in self.points:
+        for _, pt in self.exchange.hosted():
             pt.commit()
         for t, cell in zip(self._trackers, self.cells):
             t.evaluate(cell)
         self._commits += 1
         self._snapshots.write(self.cells, self._commits)
+        self.exchange.rebalance(self._pack, self._unpack)
 
     def rollback(self):
-        for pt in self.points:
+        for _, pt in self.exchange.hosted():
             pt.rollback()
 
+    # ------------------------------------------------------------ moving RVEs (.balance)
+    def _new_record(self):
+        """An empty record to load a foreign RVE into (a copy of one of this rank's cells)."""
+        pt = PointRecord(self.cells[0].clone(), self.nv)
+        if self._broyden:
+            pt.secant = BroydenSecant(np.zeros((self.nv, self.nv)), pt.committed.stress, 1.0)
+            pt.secant.min_strain = self.params["broyden_min_strain"]
+        return pt
+
+    def _pack(self, pt) -> dict:
+        """The committed state of a point, as it moves to another rank."""
+        return {
+            **state.point_state(pt, self._broyden),
+            "committed": pt.committed,
+            "last_cost": pt.last_cost,
+            "label": pt.label,
+        }
+
+    def _unpack(self, pt, d) -> None:
+        """Load a moved point: the cell as a restart loads it, the committed response as sent."""
+        pt.load(d["cell"], d["pending"], d["peak_phi"])
+        pt.committed = pt.trial = d["committed"]
+        pt.last_cost, pt.cost, pt.label = d["last_cost"], 0, d["label"]
+        if self._broyden:
+            pt.secant.load(d["broyden"], pt.committed.stress)
+
+    @property
+    def moves(self) -> int:
+        """RVEs moved between ranks so far (the same count on every rank)."""
+        return self.exchange.moves
+
+    # ------------------------------------------------------------ checkpoints, outputs
     def state_dict(self):
-        return state.state_dict(self.points, self.nv, self._broyden)
+        away = self.exchange.fetch(lambda pt: state.point_state(pt, self._broyden))
+        return state.state_dict(self.points, self.nv, self._broyden, away)
 
     def load_state_dict(self, d):
+        self.exchange.reset()  # every RVE is loaded at its owner
         state.load_state_dict(self.points, self.nv, self._broyden, d)
 
     def diagnostics(self):
         keys = ("void_ratio", "coordination", "friction_angle", "sliding_fraction", "p", "q")
-        out = {
-            ("rve_" + k): np.array([pt.committed.diagnostics[k] for pt in self.points], dtype=float)
-            for k in keys
-        }
-        out["rve_unbalanced"] = np.array([pt.committed.indicators["unbalanced_force"] for pt in self.points])
+        away = self.exchange.fetch(lambda pt: pt.committed)
+        committed = [away.get(k, pt.committed) for k, pt in enumerate(self.points)]
+        out = {("rve_" + k): np.array([r.diagnostics[k] for r in committed], dtype=float) for k in keys}
+        out["rve_unbalanced"] = np.array([r.indicators["unbalanced_force"] for r in committed])
         for t_idx, t in enumerate(self._trackers):
             for name, v in getattr(t, "last", {}).items():
                 out.setdefault("rve_" + name, np.full(self.n_points, np.nan))[t_idx] = v

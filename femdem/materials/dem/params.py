@@ -178,6 +178,14 @@ PARAMS = (
         "peak, where Newton then stalls)",
     ),
     Param(
+        "rebalance_threshold",
+        "float",
+        default=0.2,
+        check=_nonneg,
+        doc="move RVEs between MPI ranks by their cost (DEM steps of the last load step) when the "
+        "largest rank's exceeds (1 + this) x the mean; results do not change (0 = off)",
+    ),
+    Param(
         "broyden_min_strain",
         "float",
         default=1e-7,

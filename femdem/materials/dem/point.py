@@ -18,7 +18,19 @@ __all__ = ["PointRecord"]
 class PointRecord:
     """One Gauss point: its cell and the responses and strains committed and tried on it."""
 
-    __slots__ = ("cell", "committed", "trial", "pending", "trial_pending", "predicted", "peak_phi", "secant")
+    __slots__ = (
+        "cell",
+        "committed",
+        "trial",
+        "pending",
+        "trial_pending",
+        "predicted",
+        "peak_phi",
+        "secant",
+        "label",
+        "cost",
+        "last_cost",
+    )
 
     def __init__(self, cell, nv: int):
         self.cell = cell
@@ -29,6 +41,9 @@ class PointRecord:
         self.predicted = False  # the trial is a tangent prediction (no DEM run)
         self.peak_phi = max(self.committed.diagnostics["friction_angle"], 1e-12)
         self.secant = None
+        self.label = ""  # how messages name the point (its global id)
+        self.cost = 0  # DEM steps since the last commit (trials of every attempt, probes)
+        self.last_cost = 0  # ... of the last committed step (what .balance weighs)
 
     # ---------------------------------------------------------------- trials
     def drop_trial(self) -> None:
@@ -61,6 +76,7 @@ class PointRecord:
 
     # ---------------------------------------------------------------- step end
     def commit(self) -> None:
+        self.last_cost, self.cost = self.cost, 0
         if self.predicted:
             self.pending = self.trial_pending
             self.predicted = False

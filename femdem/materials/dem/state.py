@@ -11,20 +11,31 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["state_dict", "load_state_dict"]
+__all__ = ["point_state", "state_dict", "load_state_dict"]
 
 
-def state_dict(points, nv: int, broyden: bool) -> dict:
-    n = len(points)
-    out = {}
-    for k, pt in enumerate(points):
-        if pt.cell.in_trial:
-            raise RuntimeError("DEMModel.state_dict: a trial is pending; commit or roll back first")
-        out[f"p{k}"] = pt.cell.state_arrays()
-    out["pending"] = np.array([pt.pending for pt in points], dtype=float).reshape(n, nv)
-    out["peak_phi"] = np.array([pt.peak_phi for pt in points], dtype=float).reshape(n)
+def point_state(pt, broyden: bool) -> dict:
+    """The committed state of one point: its cell arrays, pending strain, peak friction angle and
+    (Broyden) committed secant."""
+    if pt.cell.in_trial:
+        raise RuntimeError("DEMModel.state_dict: a trial is pending; commit or roll back first")
+    out = {"cell": pt.cell.state_arrays(), "pending": np.array(pt.pending), "peak_phi": pt.peak_phi}
     if broyden:
-        out["broyden"] = np.array([pt.secant.B_c for pt in points], dtype=float).reshape(n, nv, nv)
+        out["broyden"] = pt.secant.B_c.copy()
+    return out
+
+
+def state_dict(points, nv: int, broyden: bool, away: dict | None = None) -> dict:
+    """The layout above; ``away``: {k: :func:`point_state`} of the points computed on another rank
+    (femdem/materials/dem/balance.py), in place of the local records' stale ones."""
+    n = len(points)
+    away = away or {}
+    states = [away[k] if k in away else point_state(pt, broyden) for k, pt in enumerate(points)]
+    out = {f"p{k}": s["cell"] for k, s in enumerate(states)}
+    out["pending"] = np.array([s["pending"] for s in states], dtype=float).reshape(n, nv)
+    out["peak_phi"] = np.array([s["peak_phi"] for s in states], dtype=float).reshape(n)
+    if broyden:
+        out["broyden"] = np.array([s["broyden"] for s in states], dtype=float).reshape(n, nv, nv)
     return out
 
 
