@@ -69,3 +69,24 @@ def test_footing_smoke_collapses_above_the_lower_bound(tmp_path):
     # every step converged at rtol or was accepted at the documented noise floor
     h = out["result"].history
     assert all(r["residual_ratio"] <= 5e-2 for r in h[1:])
+
+
+@pytest.mark.slow
+def test_footing_smoke_restart_equals_uninterrupted(tmp_path):
+    """The smoke footing (Broyden secant tangents, the noise floor, the displacement-controlled
+    footing) restarted from its step-2 checkpoint gives step 3 bit for bit as the uninterrupted
+    run does (which wrote that checkpoint on its way)."""
+
+    def config():
+        c = fe2_footing.setup(smoke=True, out_dir=str(tmp_path), final=0.75)  # 3 of the 4 steps
+        c["scene"]["checkpoint"]["every"] = 2
+        return c
+
+    full = fe2_footing.run(config(), progress=False)["result"]
+    again = fe2_footing.run(config(), progress=False, restart=True)["result"]  # step 3 only
+    assert [h["step"] for h in again.history] == [0, 1, 2, 3]
+    assert again.history[3]["iterations"] > 0  # step 3 was computed again, not read back
+    for side in ("footing", "bottom"):
+        np.testing.assert_array_equal(again.reaction(side, "y"), full.reaction(side, "y"))
+        np.testing.assert_array_equal(again.displacement(side, "y"), full.displacement(side, "y"))
+    assert again.history[3]["residuals"] == full.history[3]["residuals"]
