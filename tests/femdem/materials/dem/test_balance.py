@@ -70,3 +70,45 @@ def test_deterministic_and_keeps_a_balanced_assignment():
     assert a.tolist() == assign(costs, home, 3, capable=np.array([True, True, False])).tolist()
     assert not np.any(a == 2)
     assert rank_loads(costs, a, 3).max() == 10.0  # {9, 1} | {8, 1, 1}
+
+
+@pytest.mark.parametrize("tangent_update", ["none", "broyden"])
+def test_a_moved_rve_continues_bit_for_bit(tangent_update):
+    """What a move sends (DEMModel._pack) loaded into another rank's empty record (_new_record,
+    _unpack) continues as the RVE that stayed: the same stress and tangent, bit for bit."""
+    from femdem.materials import create, validate
+    from femdem.materials.base import PointContext
+
+    params = {
+        "n_grains": 16,
+        "d_min": 0.8,
+        "d_max": 1.2,
+        "kn": 1e6,
+        "kt": 1e6,
+        "mu": 0.5,
+        "pressure": 1e4,
+        "density": 1000.0,
+        "steps_per_increment": 20,
+        "tangent_update": tangent_update,
+    }
+    m = create("dem", 2, 2, validate("dem", params, "materials.sand"), PointContext.empty())
+    de = np.array([[-2e-4, 1e-4, 5e-5], [1e-4, -3e-4, 0.0]])
+    for _ in range(2):
+        m.update(de)
+        m.commit()
+    moved = m._new_record()
+    m._unpack(moved, m._pack(m.points[0]))
+    stayed = m.points[0]
+    for k in range(2):  # two Newton iterates of the next step, then a rollback and one more
+        d = de[0] * (1.0 + 0.3 * k)
+        sa, ta = m._update_point(stayed, d)
+        sb, tb = m._update_point(moved, d)
+        np.testing.assert_array_equal(sa, sb)
+        np.testing.assert_array_equal(ta, tb)
+    stayed.rollback()
+    moved.rollback()
+    sa, ta = m._update_point(stayed, 0.5 * de[0])
+    sb, tb = m._update_point(moved, 0.5 * de[0])
+    np.testing.assert_array_equal(sa, sb)
+    np.testing.assert_array_equal(ta, tb)
+    assert moved.last_cost == stayed.last_cost > 0
