@@ -101,14 +101,14 @@ def test_a_moved_rve_continues_bit_for_bit(tangent_update):
     stayed = m.points[0]
     for k in range(2):  # two Newton iterates of the next step, then a rollback and one more
         d = de[0] * (1.0 + 0.3 * k)
-        sa, ta = m._update_point(stayed, d)
-        sb, tb = m._update_point(moved, d)
+        sa, ta = m._compute_jobs([(stayed, d)])[0]
+        sb, tb = m._compute_jobs([(moved, d)])[0]
         np.testing.assert_array_equal(sa, sb)
         np.testing.assert_array_equal(ta, tb)
     stayed.rollback()
     moved.rollback()
-    sa, ta = m._update_point(stayed, 0.5 * de[0])
-    sb, tb = m._update_point(moved, 0.5 * de[0])
+    sa, ta = m._compute_jobs([(stayed, 0.5 * de[0])])[0]
+    sb, tb = m._compute_jobs([(moved, 0.5 * de[0])])[0]
     np.testing.assert_array_equal(sa, sb)
     np.testing.assert_array_equal(ta, tb)
     assert moved.last_cost == stayed.last_cost > 0
