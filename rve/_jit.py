@@ -7,7 +7,8 @@ recompile in every process. A twin here is a copy of the Python function under a
 ``serial_twin(kernel, name)`` compiles the copy without ``parallel`` (``prange`` runs as
 ``range``). ``serial_twin(f, name, g=h)`` also replaces the global ``g`` that ``f`` calls by
 ``h``: one step function calls the serial kernels, its threaded variant the parallel ones, from
-one source.
+one source. Under ``NUMBA_DISABLE_JIT=1`` the kernels are plain Python functions and so are
+their twins (coverage.py can then trace the kernels' lines).
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import numba as nb
 
 
 def serial_twin(kernel, name: str, **calls):
-    f = kernel.py_func
+    # NUMBA_DISABLE_JIT=1 (coverage of kernels): njit returns the Python function itself
+    f = getattr(kernel, "py_func", kernel)
     env = f.__globals__
     if calls:
         missing = sorted(set(calls) - set(env))
