@@ -295,7 +295,12 @@ class Cell:
         if compiled:
             self._servo_steps_compiled(n, L0, mask, target, rate_e, tau, cap)
             return
+        # a lean simulation rebuilds its neighbour list before the servo reads the stress, as the
+        # compiled servo does (Simulation.step_servo)
+        lean = self.mode == "periodic" and self.sim._use_lean()
         for s in range(n):
+            if lean:
+                self.sim.prepare_step()
             if s % SERVO_MODEL_EVERY == 0:
                 M, ff = self._servo_model(mask, rate_e)
             self._servo_step(L0, mask, target, M, ff, tau, cap)
@@ -327,6 +332,7 @@ class Cell:
             s += done
             if s == n:
                 break
+            self.sim.prepare_step()
             if s % SERVO_MODEL_EVERY == 0:
                 M[:], ff[:] = self._servo_model(mask, rate_e)
             self._servo_step(L0, mask, target, M, ff, tau, cap)

@@ -136,6 +136,123 @@ def _build_pairs(pos, radius, hinv, h, periodic, nbins, skin, count_only, out_i,
             counts[i] = k
 
 
+@nb.njit(cache=True)
+def _build_once(pos, radius, hinv, h, periodic, nbins, skin, cap):
+    """The Verlet list of :func:`_build_pairs` in one pass (its pairs, in its order: by i, then
+    bin-neighbour order, then j in bin order; the same distance test, operation for operation),
+    into arrays of capacity ``cap`` that double when full. Returns (pi, pj, S) trimmed."""
+    n, dim = pos.shape
+    nbx = nbins[0]
+    nby = nbins[1]
+    nbz = nbins[2] if dim == 3 else 1
+    nbin_total = nbx * nby * nbz
+    gbin = np.empty(n, np.int64)
+    for g in range(n):
+        sx = hinv[0, 0] * pos[g, 0] + hinv[0, 1] * pos[g, 1]
+        sy = hinv[1, 0] * pos[g, 0] + hinv[1, 1] * pos[g, 1]
+        sz = 0.0
+        if dim == 3:
+            sx += hinv[0, 2] * pos[g, 2]
+            sy += hinv[1, 2] * pos[g, 2]
+            sz = hinv[2, 0] * pos[g, 0] + hinv[2, 1] * pos[g, 1] + hinv[2, 2] * pos[g, 2]
+        bx = _bin_of(sx, nbx, periodic[0])
+        by = _bin_of(sy, nby, periodic[1])
+        bz = _bin_of(sz, nbz, periodic[2]) if dim == 3 else 0
+        gbin[g] = (bx * nby + by) * nbz + bz
+    start = np.zeros(nbin_total + 1, np.int64)
+    for g in range(n):
+        start[gbin[g] + 1] += 1
+    for b in range(nbin_total):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for g in range(n):
+        order[fill[gbin[g]]] = g
+        fill[gbin[g]] += 1
+    cap = max(cap, 16)
+    out_i = np.empty(cap, np.int64)
+    out_j = np.empty(cap, np.int64)
+    out_s = np.empty((cap, 3), np.int8)
+    k = 0
+    rz = 1 if dim == 3 else 0
+    for i in range(n):
+        b = gbin[i]
+        bz = b % nbz
+        by = (b // nbz) % nby
+        bx = b // (nbz * nby)
+        x0 = pos[i, 0]
+        x1 = pos[i, 1]
+        x2 = pos[i, 2] if dim == 3 else 0.0
+        ri = radius[i]
+        for ox in range(-1, 2):
+            cx = bx + ox
+            sxi = 0
+            if periodic[0]:
+                sxi = int(np.floor(cx / nbx))
+                cx = cx - sxi * nbx
+            elif cx < 0 or cx >= nbx:
+                continue
+            if nbx == 1 and ox != 0 and not periodic[0]:
+                continue
+            for oy in range(-1, 2):
+                cy = by + oy
+                syi = 0
+                if periodic[1]:
+                    syi = int(np.floor(cy / nby))
+                    cy = cy - syi * nby
+                elif cy < 0 or cy >= nby:
+                    continue
+                for oz in range(-rz, rz + 1):
+                    cz = bz + oz
+                    szi = 0
+                    if dim == 3:
+                        if periodic[2]:
+                            szi = int(np.floor(cz / nbz))
+                            cz = cz - szi * nbz
+                        elif cz < 0 or cz >= nbz:
+                            continue
+                    # the image shift of this neighbour bin (_build_pairs makes it per candidate)
+                    sh0 = h[0, 0] * sxi + h[0, 1] * syi
+                    sh1 = h[1, 0] * sxi + h[1, 1] * syi
+                    sh2 = 0.0
+                    if dim == 3:
+                        sh0 += h[0, 2] * szi
+                        sh1 += h[1, 2] * szi
+                        sh2 = h[2, 0] * sxi + h[2, 1] * syi
+                        sh2 += h[2, 2] * szi
+                    cb = (cx * nby + cy) * nbz + cz
+                    for q in range(start[cb], start[cb + 1]):
+                        j = order[q]
+                        if j <= i:
+                            continue
+                        d0 = pos[j, 0] + sh0 - x0
+                        d1 = pos[j, 1] + sh1 - x1
+                        d2 = d0 * d0 + d1 * d1
+                        if dim == 3:
+                            d3 = pos[j, 2] + sh2 - x2
+                            d2 += d3 * d3
+                        cut = ri + radius[j] + skin
+                        if d2 < cut * cut:
+                            if k == out_i.shape[0]:
+                                m = 2 * k
+                                ni = np.empty(m, np.int64)
+                                nj = np.empty(m, np.int64)
+                                ns = np.empty((m, 3), np.int8)
+                                ni[:k] = out_i
+                                nj[:k] = out_j
+                                ns[:k] = out_s
+                                out_i = ni
+                                out_j = nj
+                                out_s = ns
+                            out_i[k] = i
+                            out_j[k] = j
+                            out_s[k, 0] = sxi
+                            out_s[k, 1] = syi
+                            out_s[k, 2] = szi
+                            k += 1
+    return out_i[:k].copy(), out_j[:k].copy(), out_s[:k].copy()
+
+
 def bins_for_cell(h: np.ndarray, periodic, cutoff: float) -> np.ndarray:
     """Number of bins per axis so that each bin's perpendicular width is >= cutoff.
 
@@ -150,7 +267,11 @@ def bins_for_cell(h: np.ndarray, periodic, cutoff: float) -> np.ndarray:
         if dim == 2:
             face = np.linalg.norm(others[0])
         else:
-            face = np.linalg.norm(np.cross(others[0], others[1]))
+            # np.cross's products and differences, without its per-call array handling
+            u, v = others
+            face = np.linalg.norm(
+                np.array([u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]])
+            )
         width = vol / face
         if periodic[a] and width <= cutoff:
             raise CellTooSmallError(
@@ -164,11 +285,13 @@ def bins_for_cell(h: np.ndarray, periodic, cutoff: float) -> np.ndarray:
     return nbins
 
 
-def build_verlet(pos, radius, h, periodic, skin, box_lo=None, box_hi=None):
+def build_verlet(pos, radius, h, periodic, skin, box_lo=None, box_hi=None, capacity=None):
     """Verlet list (pi, pj, S) with S int8 (P, 3); deterministic order.
 
     ``h``: cell matrix (periodic axes) or the box spanned by the walls (non-periodic axes; then
-    ``pos`` is measured from the box corner by the caller).
+    ``pos`` is measured from the box corner by the caller). ``capacity``: an estimate of the
+    number of pairs (the last list's): the list is then built in one pass (:func:`_build_once`,
+    the same list), else in two (count, then fill).
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     n, dim = pos.shape
@@ -178,6 +301,8 @@ def build_verlet(pos, radius, h, periodic, skin, box_lo=None, box_hi=None):
     cutoff = 2.0 * float(np.max(radius)) + skin if n else skin
     nbins = bins_for_cell(h, periodic3[:dim], cutoff)
     hinv = np.linalg.inv(h)
+    if capacity is not None:
+        return _build_once(pos, radius, hinv, h, periodic3, nbins, skin, int(capacity))
     counts = np.zeros(n, np.int64)
     dummy_i = np.zeros(0, np.int64)
     dummy_s = np.zeros((0, 3), np.int8)

@@ -23,11 +23,12 @@ import numpy as np
 
 from . import files
 from . import lean as _lean
+from . import rebuild as _rb
 from . import servo as _servo
 from . import step as _s
 from .integrate import critical_timestep, max_dt_safety, stable_timestep
 from .laws import TABLE, ContactLaw
-from .neighbors import build_verlet, grain_pair_csr, pair_keys
+from .neighbors import build_verlet, grain_pair_csr
 from .records import Bank, BuildRef, CellRec, Csr, Grains, History, Knobs, PairOut, Pairs, WallOut, WallSet
 from .state import ContactSet, OverlapError, PeriodicCell, State
 
@@ -37,6 +38,8 @@ _EMPTY3 = np.zeros((0, 3, 3))
 _NO_WALLS = WallSet(
     np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0)
 )
+# what the lean kernels get for the grain -> pair incidence they do not read
+_NO_CSR = Csr(np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int8))
 
 
 def compact_history(h: dict) -> dict:
@@ -388,31 +391,40 @@ class Simulation:
     def _rebuild(self, first=False):
         st, cell = self.state, self.cell
         W = self._wrap()
-        pi, pj, ps = build_verlet(st.pos, self.radius, cell.h, cell.periodic, self.skin)
+        P0 = self._pairs[0].shape[0] if self._pairs is not None else 8 * st.n
+        pi, pj, ps = build_verlet(
+            st.pos, self.radius, cell.h, cell.periodic, self.skin, capacity=P0 + P0 // 8 + 16
+        )
         P = pi.shape[0]
         hists, out = self._alloc_pair_buffers(P)
+        kept = False
         if not first and self._pairs is not None and self._pairs[0].shape[0]:
+            # the current history and the last evaluation's outputs follow their pairs (the old
+            # list's shifts seen after this wrap: S' = S + W_j - W_i; rve.engine.rebuild)
             opi, opj, ops = self._pairs
-            cur = self._hist[0]
-            # the old list's shifts seen after this wrap: S' = S + W_j - W_i
-            ops2 = (ops.astype(np.int64) + W[opj] - W[opi]).astype(np.int8)
-            okeys = pair_keys(opi, opj, ops2, st.n)
-            nkeys = pair_keys(pi, pj, ps, st.n)
-            order = np.argsort(okeys, kind="stable")
-            pos_ = np.searchsorted(okeys[order], nkeys)
-            pos_ = np.minimum(pos_, max(len(okeys) - 1, 0))
-            hit = okeys[order][pos_] == nkeys if len(okeys) else np.zeros(P, bool)
-            src = order[pos_[hit]]
-            cap = min(cur["key"].shape[1], self.pair_capacity)
-            hists[0]["n"][hit] = cur["n"][src]
-            hists[0]["key"][hit, :cap] = cur["key"][src, :cap]
-            hists[0]["ft"][hit, :cap] = cur["ft"][src, :cap]
+            lost = _rb.remap(
+                opi,
+                opj,
+                ops,
+                W,
+                pi,
+                pj,
+                ps,
+                History(**self._hist[0]),
+                History(**hists[0]),
+                PairOut(**self._pout),
+                PairOut(**out),
+                np.ascontiguousarray(cell.h, dtype=np.float64),
+                st.n,
+            )
+            kept = lost == 0
         self._pairs = (pi, pj, ps)
         self._hist = hists
         self._pout = out
         self._invalidate_records()
-        self._forces_evaluated = False  # the new buffers hold no evaluation yet
-        self._csr = grain_pair_csr(pi, pj, st.n)
+        # the last evaluation stays readable when every contact of it was carried over
+        self._forces_evaluated = bool(kept and getattr(self, "_forces_evaluated", False))
+        self._csr_cache = None  # the grain -> pair incidence, built when a general kernel needs it
         self._set_build_reference()
         self.n_rebuilds = getattr(self, "n_rebuilds", -1) + 1
 
@@ -422,6 +434,37 @@ class Simulation:
         self._build_hinv = np.linalg.inv(self._build_h)
         self._build_h_static = True
         self._cutoff = 2.0 * float(np.max(self.radius)) + self.skin if self.state.n else self.skin
+
+    @property
+    def _csr(self):
+        """(offsets, pair, side): grain -> pair incidence of the Verlet list (the general kernels'
+        gather), built on first use after a rebuild (the lean path does not read it)."""
+        if self._csr_cache is None:
+            self._csr_cache = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
+        return self._csr_cache
+
+    def _rebuild_due(self) -> bool:
+        """The compiled chunks' rebuild test (rve.engine.step.must_rebuild) on the current state."""
+        st = self.state
+        if st.n == 0:
+            return False
+        return bool(
+            _s.must_rebuild(
+                st.pos,
+                self._build_pos,
+                np.ascontiguousarray(self.cell.h, dtype=np.float64),
+                self._build_hinv,
+                self.skin,
+                self._cutoff,
+            )
+        )
+
+    def prepare_step(self):
+        """Rebuild the neighbour list now if the next lean step would (the lean chunks' test):
+        a servo that reads the stress before the step then reads it on the list the step uses,
+        as the compiled servo does (rve.engine.servo)."""
+        if self._rebuild_due():
+            self._rebuild()
 
     def _needs_rebuild(self) -> bool:
         st = self.state
@@ -511,11 +554,12 @@ class Simulation:
         wmu = np.array([w.mu for w in self.walls])
         return WallSet(wpt, wnrm, wvel, wkn, wkt, wmu)
 
-    def _records(self, viscous=True):
+    def _records(self, viscous=True, csr=True):
         """(grains, bank, pairs, cell, knobs, pair out, walls, wall out, csr, pair histories, wall
         histories) for the kernels. The records of arrays that only change at a rebuild, a
         restore or a buffer growth are kept until then (``_invalidate_records``); the histories
-        in the order of ``_hist`` / ``_whist`` (``_swap_histories`` reverses both)."""
+        in the order of ``_hist`` / ``_whist`` (``_swap_histories`` reverses both). csr=False: an
+        empty grain -> pair incidence (the lean kernels do not read it; not built for them)."""
         if self._rec is None:
             self._rec = (
                 self._grains(),
@@ -523,11 +567,17 @@ class Simulation:
                 Pairs(*self._pairs),
                 PairOut(**self._pout),
                 WallOut(**self._wout),
-                Csr(*self._csr),
             )
+            self._csr_rec = None
             self._hrec = [History(**h) for h in self._hist]
             self._whrec = [History(**h) for h in self._whist]
-        g, b, pr, out, wout, csr = self._rec
+        g, b, pr, out, wout = self._rec
+        if csr:
+            if self._csr_rec is None:
+                self._csr_rec = Csr(*self._csr)
+            csr = self._csr_rec
+        else:
+            csr = _NO_CSR
         cell = CellRec(self.cell.h, self.cell.L, self._L_last, self._F, self._R)
         return (
             g,
@@ -681,7 +731,7 @@ class Simulation:
         moving = self._own_cell_arrays()
         remaining = n
         while remaining > 0:
-            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
+            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records(csr=False)
             ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
             done, status = _lean.chunk_lean(
                 remaining, g, pr, cell, kb, self._rdisc, A, out, ref, moving, self.sphere_orientation
@@ -692,9 +742,13 @@ class Simulation:
             self._forces_valid = False
             self._forces_viscous = True
             if status == _s.STATUS_REBUILD:
+                # the chunk's steps before it wrote no outputs: the carried ones are older
+                self._forces_evaluated = False
                 self._rebuild()
             elif status == _s.STATUS_OVERLAP:
                 self.compute_forces()  # raises OverlapError with the details
+            elif done:
+                self._forces_evaluated = True  # the chunk's last step wrote every output
 
     def can_servo_compiled(self) -> bool:
         """Whether :meth:`step_servo` can run (the lean path: discs/spheres, no walls)."""
@@ -704,19 +758,31 @@ class Simulation:
         """Up to n steps with the cell's stress servo in the compiled loop
         (:mod:`rve.engine.servo`; ``servo`` a :class:`rve.engine.servo.Servo`, its strain updated
         in place). Returns (steps done, status): fewer than n when the next step needs Python
-        (a rebuild, a velocity gradient to check: ``Cell._servo_steps`` takes it). The stress of
-        the first step is the last evaluation's: the caller makes sure there is one
-        (``_ensure_forces(False)``, as ``Cell.stress_tensor(fresh=False)`` does)."""
-        self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
-        self.cell.L = np.array(self.cell.L, dtype=np.float64)
-        g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records()
-        ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-        done, status = _servo.chunk_servo(
-            int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo, self.sphere_orientation
-        )
-        for _ in range(done):  # as many additions as ``step`` makes, one per step
-            self.time += self.dt
-        self.step_count += done
+        (a velocity gradient to check: ``Cell._servo_steps`` takes it). A neighbour-list rebuild
+        is taken here, between two chunks: the last evaluation's outputs follow their pairs
+        (rve.engine.rebuild), so the next step's servo reads them on the new list, as the Python
+        servo does after ``prepare_step``. The stress of the first step is the last evaluation's:
+        the caller makes sure there is one (``_ensure_forces(False)``, as
+        ``Cell.stress_tensor(fresh=False)`` does)."""
+        n = int(n)
+        done = 0
+        while True:
+            self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
+            self.cell.L = np.array(self.cell.L, dtype=np.float64)
+            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records(csr=False)
+            ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+            sv = servo._replace(s0=servo.s0 + done) if done else servo
+            k, status = _servo.chunk_servo(
+                n - done, g, pr, cell, kb, self._rdisc, A, out, ref, sv, self.sphere_orientation
+            )
+            for _ in range(k):  # as many additions as ``step`` makes, one per step
+                self.time += self.dt
+            self.step_count += k
+            done += k
+            if status != _s.STATUS_REBUILD or done == n:
+                break
+            self._rebuild()
+            self._ensure_forces(False)  # a fresh evaluation only if a contact was not carried
         if done:
             self._forces_valid = False
             self._forces_viscous = True
@@ -745,6 +811,8 @@ class Simulation:
                 self._rebuild()
             elif status == _s.STATUS_OVERLAP:
                 self.compute_forces()  # raises OverlapError with the details
+            elif status == _s.STATUS_DONE and done:
+                self._forces_evaluated = True  # every step of a chunk writes every output
             else:
                 self._grow_for(status)
 
@@ -966,7 +1034,7 @@ class Simulation:
         self._whist = [self._wall_hist(len(self.walls)), self._wall_hist(len(self.walls))]
         expand_history(snap["hist"], self._hist[0])
         expand_history(snap["whist"], self._whist[0])
-        self._csr = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
+        self._csr_cache = None
         self._invalidate_records()
         self._update_mass()
         self._set_build_reference()
