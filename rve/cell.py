@@ -307,7 +307,7 @@ class Cell:
 
     def _servo_steps_compiled(self, n, L0, mask, target, rate_e, tau, cap):
         """_servo_steps in compiled chunks (rve.engine.servo.chunk_servo, which refreshes the
-        model itself); the steps it leaves to Python are taken by _servo_step."""
+        model itself; Simulation.step_servo takes the neighbour-list rebuilds between chunks)."""
         M = np.zeros(self.nv)
         ff = np.zeros(self.nv)
         sv = Servo(
@@ -325,18 +325,13 @@ class Cell:
             0,
             SERVO_MODEL_EVERY,
         )
-        s = 0
-        while s < n:
-            self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
-            done, _ = self.sim.step_servo(n - s, sv._replace(s0=s))
-            s += done
-            if s == n:
-                break
-            self.sim.prepare_step()
-            if s % SERVO_MODEL_EVERY == 0:
-                M[:], ff[:] = self._servo_model(mask, rate_e)
-            self._servo_step(L0, mask, target, M, ff, tau, cap)
-            s += 1
+        self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
+        done, _ = self.sim.step_servo(n, sv)
+        if done < n:
+            # the chunk stopped at a velocity gradient that fails the one-step test (it takes
+            # rebuilds itself): the test raises its message
+            self._check_one_step(self.sim.cell.L)
+            raise RuntimeError(f"servo: the compiled chunk stopped after {done} of {n} steps")
 
     def _servo_step(self, L0, mask, target, M, ff, tau, cap):
         """One servo-controlled step in Python (the law of rve.engine.servo.chunk_servo)."""

@@ -39,10 +39,15 @@ OUT_ALL = 2
 
 
 @nb.njit(cache=True)
-def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
+def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     """2D disc pairs (rdisc: disc radius per grain; mat: :func:`materials`); g.force and g.torque
     are overwritten with the sums, hist is updated in place. Returns True when an overlap exceeds
-    bound x the smaller bounding radius (the general path's ``overlap_exceeded``)."""
+    bound x the smaller bounding radius (the general path's ``overlap_exceeded``).
+
+    acc (dim, dim), or (0, 0) for none: set to sum d (x) f over the pairs that ``out`` holds in
+    contact *before* this evaluation, d their branch vectors at the current positions (what
+    :func:`rve.engine.step.branch_force_sum` returns for them, operation for operation: the
+    servo's stress, read in the loop that overwrites those outputs; mode must not be OUT_NONE)."""
     pos = g.pos
     vel = g.vel
     omg = g.omega
@@ -67,6 +72,10 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
     hft = hist.ft
     const, kn_c, kt_c, mu_c = mat
     over = False
+    stress = acc.shape[0] > 0
+    a00 = a01 = a10 = a11 = 0.0
+    out_f = out.f
+    out_nc = out.nc
     for k in range(force.shape[0]):
         force[k, 0] = 0.0
         force[k, 1] = 0.0
@@ -82,6 +91,13 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
         xj1 = pos[j, 1] + shy
         bx = xj0 - xi0
         by = xj1 - xi1
+        if stress and out_nc[p] > 0:
+            f0 = out_f[p, 0]
+            f1 = out_f[p, 1]
+            a00 += bx * f0
+            a01 += bx * f1
+            a10 += by * f0
+            a11 += by * f1
         dist = np.sqrt(bx * bx + by * by)
         ri = rdisc[i]
         rj = rdisc[j]
@@ -171,11 +187,16 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
                 out.en[p] = 0.0
                 out.dmax[p] = 0.0
                 out.nchk[p] = 0
+    if stress:
+        acc[0, 0] = a00
+        acc[0, 1] = a01
+        acc[1, 0] = a10
+        acc[1, 1] = a11
     return over
 
 
 @nb.njit(cache=True)
-def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
+def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     """3D sphere pairs; as :func:`disc_pairs_2d`."""
     pos = g.pos
     vel = g.vel
@@ -203,6 +224,10 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
     hft = hist.ft
     const, kn_c, kt_c, mu_c = mat
     over = False
+    stress = acc.shape[0] > 0
+    a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
+    out_f = out.f
+    out_nc = out.nc
     for k in range(force.shape[0]):
         for a in range(3):
             force[k, a] = 0.0
@@ -225,6 +250,19 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
         bx = xj0 - xi0
         by = xj1 - xi1
         bz = xj2 - xi2
+        if stress and out_nc[p] > 0:
+            f0 = out_f[p, 0]
+            f1 = out_f[p, 1]
+            f2 = out_f[p, 2]
+            a00 += bx * f0
+            a01 += bx * f1
+            a02 += bx * f2
+            a10 += by * f0
+            a11 += by * f1
+            a12 += by * f2
+            a20 += bz * f0
+            a21 += bz * f1
+            a22 += bz * f2
         dist = np.sqrt(bx * bx + by * by + bz * bz)
         ri = rdisc[i]
         rj = rdisc[j]
@@ -364,6 +402,16 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode):
                 out.en[p] = 0.0
                 out.dmax[p] = 0.0
                 out.nchk[p] = 0
+    if stress:
+        acc[0, 0] = a00
+        acc[0, 1] = a01
+        acc[0, 2] = a02
+        acc[1, 0] = a10
+        acc[1, 1] = a11
+        acc[1, 2] = a12
+        acc[2, 0] = a20
+        acc[2, 1] = a21
+        acc[2, 2] = a22
     return over
 
 
@@ -392,9 +440,10 @@ def materials(g):
 def forces_lean(g, pr, cell, kb, rdisc, bound, hist, out, mode):
     """One lean force evaluation; returns the overlap flag."""
     mat = materials(g)
+    acc = np.zeros((0, 0))
     if g.pos.shape[1] == 2:
-        return disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode)
-    return disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode)
+        return disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc)
+    return disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc)
 
 
 @nb.njit(cache=True)
@@ -406,14 +455,15 @@ def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell, orie
     mat = materials(g)
     dim = g.pos.shape[1]
     spheres = plain_spheres(g, kb)
+    acc = np.zeros((0, 0))
     for k in range(nsteps):
         if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
             return k, STATUS_REBUILD
         mode = OUT_ALL if k == nsteps - 1 else OUT_NONE
         if dim == 2:
-            over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
+            over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode, acc)
         else:
-            over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
+            over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode, acc)
         if over:
             return k, STATUS_OVERLAP
         advance_lean(g, cell, kb, moving_cell, spheres, orientation)

@@ -11,9 +11,13 @@ the same order, so that a compiled servo step is the Python one bit for bit:
 
 The servo's model (the modulus estimate M and the feed-forward ff, from the contact tangent of
 the last evaluation: ``Cell._servo_model``) is refreshed in the loop too, every ``every`` steps
-(:func:`servo_model`, the same operations). A chunk stops *before* a step that needs Python:
-a neighbour-list rebuild (STATUS_REBUILD) or a velocity gradient large enough that
-``Cell._apply_rate`` must check it (STATUS_SERVO_CHECK); the caller takes that step itself.
+(:func:`servo_model`, the same operations). The stress sum of step 1 runs inside the pair loop of
+step 3 (:func:`rve.engine.lean.disc_pairs_3d`'s ``acc``): that loop reads the outputs of the last
+evaluation before it overwrites them, and the evaluation takes the last step's velocity gradient
+(``L_last``), not the one the servo sets. A chunk stops *before* a step that needs a neighbour-
+list rebuild (STATUS_REBUILD: ``Simulation.step_servo`` rebuilds and goes on) and at a velocity
+gradient that would turn the cell inside out (``Cell._check_one_step``'s test: STATUS_SERVO_CHECK,
+reported by Python).
 """
 
 from __future__ import annotations
@@ -24,16 +28,10 @@ import numba as nb
 import numpy as np
 
 from .lean import OUT_ALL, OUT_FORCE, advance_lean, disc_pairs_2d, disc_pairs_3d, materials, plain_spheres
-from .step import (
-    STATUS_DONE,
-    STATUS_OVERLAP,
-    STATUS_REBUILD,
-    branch_force_sum,
-    branch_stiffness_sum,
-    must_rebuild,
-)
+from .step import STATUS_DONE, STATUS_OVERLAP, STATUS_REBUILD, branch_stiffness_sum, must_rebuild
 
-#: the chunk stopped before a step whose velocity gradient Cell._apply_rate must check
+#: the chunk stopped at a step whose velocity gradient fails Cell._check_one_step's test (the step's
+#: forces are evaluated, cell.L holds the gradient; Cell reports the error)
 STATUS_SERVO_CHECK = 5
 
 #: mask (nv,) bool: stress-controlled components; target (nv,); ff, M (nv,): the model, refreshed
@@ -94,6 +92,18 @@ def servo_model(C, V, floor, mask, rate_e, M, ff):
 
 
 @nb.njit(cache=True)
+def _keeps_sense(L, dt):
+    """Cell._check_one_step's test: the smallest eigenvalue of the symmetric part of I + L dt > 0."""
+    dim = L.shape[0]
+    F = np.eye(dim) + dt * L
+    for i in range(dim):
+        for j in range(dim):
+            if not np.isfinite(F[i, j]):
+                return False
+    return np.linalg.eigvalsh(0.5 * (F + F.T))[0] > 0
+
+
+@nb.njit(cache=True)
 def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation):
     """Up to nsteps servo-controlled lean steps. Returns (steps done, status)."""
     mat = materials(g)
@@ -105,13 +115,23 @@ def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation)
     dt = kb.dt
     every = sv.every
     spheres = plain_spheres(g, kb)
+    acc = np.zeros((dim, dim))
     for k in range(nsteps):
         if must_rebuild(g.pos, ref.pos, cell.h, ref.hinv, ref.skin, ref.cutoff):
             return k, STATUS_REBUILD
         if (sv.s0 + k) % every == 0:
             C = branch_stiffness_sum(g.pos, pr.i, pr.j, pr.shift, cell.h, out.nrm, out.kn, out.kt, out.nc)
             servo_model(C, np.linalg.det(cell.h), sv.floor, sv.mask, sv.rate_e, sv.M, sv.ff)
-        acc = branch_force_sum(g.pos, pr.i, pr.j, pr.shift, cell.h, out.f, out.nc)
+        # the step's pair forces, and in the same loop the servo's stress sum over the last
+        # evaluation's contacts (branch_force_sum, operation for operation): the evaluation reads
+        # L_last, not the L the servo sets below, so it may come first
+        mode = OUT_ALL if k == nsteps - 1 or (sv.s0 + k + 1) % every == 0 else OUT_FORCE
+        if dim == 2:
+            over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode, acc)
+        else:
+            over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode, acc)
+        if over:
+            return k, STATUS_OVERLAP
         V = np.linalg.det(cell.h)
         Lnew = sv.L0.copy()
         for a in range(nv):
@@ -131,22 +151,15 @@ def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation)
             for j in range(dim):
                 big = max(big, abs(Lnew[i, j]))
         big *= dt
-        if big >= 1.0 / dim or not np.isfinite(big):
-            return k, STATUS_SERVO_CHECK
         moving = False
         for i in range(dim):
             for j in range(dim):
                 L[i, j] = Lnew[i, j]
                 if Lnew[i, j] != 0.0:
                     moving = True
-        # every output where the next step refreshes the model or Python reads them
-        mode = OUT_ALL if k == nsteps - 1 or (sv.s0 + k + 1) % every == 0 else OUT_FORCE
-        if dim == 2:
-            over = disc_pairs_2d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
-        else:
-            over = disc_pairs_3d(g, pr, cell, kb, rdisc, mat, ref.max_overlap, hist, out, mode)
-        if over:
-            return k, STATUS_OVERLAP
+        if (big >= 1.0 / dim or not np.isfinite(big)) and not _keeps_sense(Lnew, dt):
+            # Cell._check_one_step's test fails: cell.L holds the gradient, Python reports it
+            return k, STATUS_SERVO_CHECK
         advance_lean(g, cell, kb, moving, spheres, orientation)
         for a in range(nv):
             i = va[a]
