@@ -17,8 +17,8 @@ axial true strain rate 1/s (compression along z), the lateral stresses held at 1
   dashpot is per unit effective mass: the damping ratio is the reference pair's), ``fix
   nve/sphere``, ``fix deform`` (z, trate -1, remap x) and ``fix press/berendsen`` on x and y
   (Pdamp = 100 dt, modulus 3e6 Pa: tuned so that it holds the lateral stress as femdem's servo does),
-  the same skin (0.1 x the smallest radius) with a check every step. The input is written by
-  this script into the cache folder. Its time is LAMMPS' own "Loop time".
+  the same skin (``--skin`` x the smallest radius, 0.1 as femdem's default) with a check every
+  step. The input is written by this script into the cache folder. Its time is LAMMPS' own "Loop time".
 
 The two peers run interleaved (femdem, LAMMPS, femdem, ...) ``--repeats`` times so that both see
 the same load of the shared machine; the table prints the medians and the ranges of particle-
@@ -26,6 +26,7 @@ steps per second, their ratio, and os.getloadavg() before each run.
 
     python benchmarks/bench_peers.py                 # N = 500, 1000, 10000
     python benchmarks/bench_peers.py --sizes 500 --steps 1000
+    python benchmarks/bench_peers.py --sizes 1000 --skin 0.3   # both peers with a larger skin
 """
 
 from __future__ import annotations
@@ -109,17 +110,25 @@ def packing(n: int, seed: int, cache: str) -> dict:
     return _consolidated(n, seed, cache)
 
 
-def femdem_cell(p: dict) -> Cell:
+def femdem_cell(p: dict, skin: float = 0.1) -> Cell:
+    """The cell of packing p; skin: the Verlet skin as a fraction of the smallest radius."""
     bank = disc_bank([0.5], dim=3)
     st = State.create(p["pos"], scale=2.0 * p["radius"], density=RHO, law=law())
-    sim = Simulation(bank, st, law(), cell=PeriodicCell(np.diag(p["side"])), dt=DT)
+    sim = Simulation(
+        bank,
+        st,
+        law(),
+        cell=PeriodicCell(np.diag(p["side"])),
+        dt=DT,
+        skin=skin * float(p["radius"].min()),
+    )
     return Cell(sim, CellKnobs(), mode="periodic")
 
 
-def femdem_run(p: dict, steps: int):
+def femdem_run(p: dict, steps: int, skin: float = 0.1):
     """(wall and CPU seconds of ``steps`` drained-triaxial steps after a short warm-up run, the
     normal stresses at the end, compression positive)."""
-    cell = femdem_cell(p)
+    cell = femdem_cell(p, skin)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
     de[2] = -RATE * DT * 20
@@ -135,7 +144,7 @@ def _r(v) -> str:
     return repr(float(v))
 
 
-def lammps_input(p: dict, folder: str, steps: int) -> str:
+def lammps_input(p: dict, folder: str, steps: int, skin: float = 0.1) -> str:
     n = p["pos"].shape[0]
     data = os.path.join(folder, "gas.data")
     with open(data, "w") as f:
@@ -148,7 +157,7 @@ def lammps_input(p: dict, folder: str, steps: int) -> str:
             f.write(f"{k + 1} 1 {_r(2 * p['radius'][k])} {_r(RHO)} {_r(x[0])} {_r(x[1])} {_r(x[2])}\n")
     m = RHO * 4.0 / 3.0 * np.pi * R_MEAN**3
     gamma_n = 2.0 * ZETA * np.sqrt(KN / (0.5 * m))
-    skin = 0.1 * float(p["radius"].min())
+    skin = skin * float(p["radius"].min())
     # the lateral servo: Berendsen on x and y with a time constant of 100 steps and a modulus that
     # holds 100 kPa as femdem's servo does (the same volume after 1000 steps within 0.01 %)
     pt, pdamp = _r(PRESSURE), _r(100 * DT)
@@ -198,7 +207,7 @@ def lammps_run(lmp: str, inp: str, folder: str):
     return wall, wall * float(cpu[-1]) / 100.0, np.array([float(v) for v in last[1:4]])
 
 
-def breakdown(p: dict, steps: int = 200) -> dict:
+def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
     """CPU us per step of the parts of a drained-triaxial step (compiled loops of ``steps`` calls on the
     state after a short run): the lean pair kernel, the integration, the rebuild check, the
     servo's stress sum and model; and the whole mixed-control step."""
@@ -208,7 +217,7 @@ def breakdown(p: dict, steps: int = 200) -> dict:
     from rve.engine import step as S
     from rve.engine.records import BuildRef
 
-    cell = femdem_cell(p)
+    cell = femdem_cell(p, skin)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
     de[2] = -RATE * DT * 50
@@ -330,6 +339,12 @@ def main(argv=None):
     ap.add_argument("--cache", default=default_cache())
     ap.add_argument("--no-lammps", action="store_true", help="femdem alone even if lmp is on the PATH")
     ap.add_argument("--breakdown", action="store_true", help="where femdem's time goes, per step, at each N")
+    ap.add_argument(
+        "--skin",
+        type=float,
+        default=0.1,
+        help="Verlet skin of both peers, a fraction of the smallest radius (0.1: femdem's default)",
+    )
     a = ap.parse_args(argv)
     if a.breakdown:
         print(f"Machine: {_cpu()}, {os.cpu_count()} cores; one numba thread; load {os.getloadavg()[0]:.1f}\n")
@@ -339,7 +354,7 @@ def main(argv=None):
         )
         print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for n in [int(s) for s in a.sizes.split(",")]:
-            r = breakdown(packing(n, a.seed, a.cache))
+            r = breakdown(packing(n, a.seed, a.cache), skin=a.skin)
             print(
                 f"| {n} | {r['pairs']} | {r['contacts']} | {r['pair kernel']:.0f} | {r['integration']:.0f} | "
                 f"{r['rebuild check']:.1f} | {r['servo stress']:.0f} | {r['servo model']:.0f} | "
@@ -356,12 +371,12 @@ def main(argv=None):
         steps = a.steps or max(100, int(2e6 // n))
         folder = os.path.join(a.cache, f"lmp_n{n}")
         os.makedirs(folder, exist_ok=True)
-        inp = lammps_input(p, folder, steps) if lmp else None
-        femdem_run(p, min(steps, 200))  # load every compiled kernel the runs take (rebuilds included)
+        inp = lammps_input(p, folder, steps, a.skin) if lmp else None
+        femdem_run(p, min(steps, 200), a.skin)  # load every compiled kernel the runs take (rebuilds included)
         fem, lam, loads, fem_cpu, lam_cpu = [], [], [], [], []
         for r in range(a.repeats):
             loads.append(os.getloadavg()[0])
-            t, c, sf = femdem_run(p, steps)
+            t, c, sf = femdem_run(p, steps, a.skin)
             fem.append(n * steps / t)
             fem_cpu.append(n * steps / c)
             if lmp:
@@ -385,6 +400,7 @@ def main(argv=None):
     print(
         f"Periodic drained triaxial of polydisperse spheres (r = 1 mm +- 30 %, k_n = {KN:g}, k_t = {KT:g}, "
         f"mu = {MU}, zeta = 0.2/pi, dt = {DT:g} s, lateral {PRESSURE:g} Pa, axial rate {RATE:g}/s); "
+        f"Verlet skin {a.skin:g} x the smallest radius (both peers); "
         f"{a.repeats} interleaved repeats, medians (ranges) in M particle-steps/s\n"
     )
     print("\nWall clock (what each peer took; both share the machine's load):\n")
