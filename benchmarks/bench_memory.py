@@ -37,7 +37,9 @@ def nbytes(obj) -> int:
 
 def live_bytes(sim) -> dict:
     hist = nbytes(sim._hist) + nbytes(sim._whist)
-    other = nbytes(sim.state) + nbytes(sim._pairs) + nbytes(sim._pout) + nbytes(sim._wout) + nbytes(sim._csr)
+    # the grain -> pair CSR only where it was built (the general kernels; the lean path does not)
+    csr = getattr(sim, "_csr_cache", None)
+    other = nbytes(sim.state) + nbytes(sim._pairs) + nbytes(sim._pout) + nbytes(sim._wout) + nbytes(csr)
     other += sum(a.nbytes for a in (sim.force, sim.torque, sim._rot, sim._build_pos, sim.mass, sim.radius))
     return {"total": hist + other, "hist": hist}
 

@@ -209,8 +209,10 @@ def lammps_run(lmp: str, inp: str, folder: str):
 
 def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
     """CPU us per step of the parts of a drained-triaxial step (compiled loops of ``steps`` calls on the
-    state after a short run): the lean pair kernel, the integration, the rebuild check, the
-    servo's stress sum and model; and the whole mixed-control step."""
+    state after a short run): the lean pair kernel alone and as the servo's step runs it (forces
+    written, the stress of the last evaluation summed in the same loop), the integration, the
+    rebuild check, the servo's model; one neighbour-list rebuild (Simulation._rebuild, CPU us
+    each); and the whole mixed-control step."""
     import numba as nb
 
     from rve.engine import lean, servo
@@ -246,9 +248,12 @@ def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
         return s
 
     @nb.njit
-    def stress(k, g, pr, c, out):
+    def stress(k, g, pr, c, kb, rd, hist, out):
+        # the servo's step: the pair kernel writing forces and summing the stress in its loop
+        mat = lean.materials(g)
+        acc = np.zeros((3, 3))
         for _ in range(k):
-            S.branch_force_sum(g.pos, pr.i, pr.j, pr.shift, c.h, out.f, out.nc)
+            lean.disc_pairs_3d(g, pr, c, kb, rd, mat, 0.25, hist, out, lean.OUT_FORCE, acc)
 
     @nb.njit
     def model(k, g, pr, c, out, mask, rate_e, M, ff):
@@ -263,7 +268,7 @@ def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
         "pair kernel": (pairs, (g, pr, c, kb, sim._rdisc, A, out)),
         "integration": (integrate, (g, c, kb)),
         "rebuild check": (check, (g, c, ref)),
-        "servo stress": (stress, (g, pr, c, out)),
+        "pair kernel, servo": (stress, (g, pr, c, kb, sim._rdisc, A, out)),
         "servo model": (model, (g, pr, c, out, mask, rate_e, np.zeros(6), np.zeros(6))),
     }
     res = {}
@@ -277,13 +282,20 @@ def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
         for a, b in zip((st.pos, st.vel, st.orient, st.angmom, st.omega, A.n, A.ft, c.h), saved):
             a[...] = b
     sim._invalidate_records()
+    sim._rebuild()
+    t0 = time.process_time()
+    for _ in range(20):
+        sim._rebuild()
+    res["rebuild"] = 1e6 * (time.process_time() - t0) / 20
+    sim._ensure_forces(False)
     de[2] = -RATE * DT * 1000
+    r0 = sim.n_rebuilds
     t0 = time.process_time()
     cell.deform(de, stress_target=target, steps=1000)
     res["whole mixed step"] = 1e6 * (time.process_time() - t0) / 1000
     res["pairs"] = int(pr.i.shape[0])
     res["contacts"] = int((out.nc > 0).sum())
-    res["rebuilds per 1000 steps"] = sim.n_rebuilds
+    res["rebuilds per 1000 steps"] = sim.n_rebuilds - r0
     return res
 
 
@@ -349,16 +361,18 @@ def main(argv=None):
     if a.breakdown:
         print(f"Machine: {_cpu()}, {os.cpu_count()} cores; one numba thread; load {os.getloadavg()[0]:.1f}\n")
         print(
-            "| N | pairs | contacts | pair kernel | integration | rebuild check | servo stress | servo model "
-            "(per refresh, every 20 steps) | whole mixed step | rebuilds / 1000 steps |"
+            "| N | pairs | contacts | pair kernel | pair kernel with the servo's stress sum | integration | "
+            "rebuild check | servo model (per refresh, every 20 steps) | rebuild (each) | whole mixed step | "
+            "rebuilds / 1000 steps |"
         )
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for n in [int(s) for s in a.sizes.split(",")]:
             r = breakdown(packing(n, a.seed, a.cache), skin=a.skin)
             print(
-                f"| {n} | {r['pairs']} | {r['contacts']} | {r['pair kernel']:.0f} | {r['integration']:.0f} | "
-                f"{r['rebuild check']:.1f} | {r['servo stress']:.0f} | {r['servo model']:.0f} | "
-                f"{r['whole mixed step']:.0f} | {r['rebuilds per 1000 steps']} |",
+                f"| {n} | {r['pairs']} | {r['contacts']} | {r['pair kernel']:.0f} | "
+                f"{r['pair kernel, servo']:.0f} | {r['integration']:.0f} | {r['rebuild check']:.1f} | "
+                f"{r['servo model']:.0f} | {r['rebuild']:.0f} | {r['whole mixed step']:.0f} | "
+                f"{r['rebuilds per 1000 steps']} |",
                 flush=True,
             )
         print(f"\n(CPU us per step, process_time; load at the end: {os.getloadavg()[0]:.1f})")
