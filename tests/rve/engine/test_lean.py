@@ -196,7 +196,7 @@ def test_compiled_servo_is_the_python_servo_step_by_step(dim, monkeypatch):
         assert np.array_equal(cell.sim.state.pos, twin.sim.state.pos), s
         assert np.array_equal(a.stress, b.stress), s
         assert np.array_equal(cell.strain, twin.strain), s
-    # long increments: compiled chunks between model refreshes, rebuilds taken in Python
+    # long increments: whole compiled chunks, rebuilds taken between them (Simulation.step_servo)
     for s in range(6):
         a = cell.deform(de, stress_target=target, steps=70)
         b = twin.deform(de, stress_target=target, steps=70)
@@ -210,3 +210,31 @@ def test_compiled_servo_is_the_python_servo_step_by_step(dim, monkeypatch):
     assert cell.sim.n_rebuilds > r0  # ... and rebuilds interrupted some
     # the servo moved the lateral stress toward its target
     assert abs(a.stress[0] - target[0]) < 0.5 * abs(-p - target[0])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_compiled_servo_checks_a_large_gradient_as_python_does(dim, monkeypatch):
+    """A strain per step above 1 / dim: Cell._check_one_step's exact test. One that keeps the
+    cell's sense is stepped (the compiled chunk and the Python servo alike); one that turns
+    it inside out is refused by both with the same message."""
+    cell = _servo_cell(dim, seed=5)
+    nv = cell.nv
+    p = -float(np.mean(cell.response().stress[:dim]))
+    target = np.full(nv, np.nan)
+    target[0] = -p
+    twin = cell.clone()
+    twin.restore(cell.snapshot())
+    monkeypatch.setattr(twin.sim, "can_servo_compiled", lambda: False)
+    de = np.zeros(nv)
+    de[dim - 1] = 0.6  # |L| dt = 0.6 >= 1 / dim; I + L dt stretches that axis by 1.6 > 0
+    h0 = float(cell.sim.cell.h[dim - 1, dim - 1])
+    a = cell.deform(de, stress_target=target, steps=1)
+    b = twin.deform(de, stress_target=target, steps=1)
+    assert np.array_equal(cell.sim.state.pos, twin.sim.state.pos)
+    assert np.array_equal(a.stress, b.stress) and np.array_equal(cell.strain, twin.strain)
+    assert np.array_equal(cell.sim.cell.h, twin.sim.cell.h)
+    assert cell.sim.cell.h[dim - 1, dim - 1] > 1.5 * h0  # the step was taken
+    de[dim - 1] = -1.5  # one step would turn the cell inside out
+    for c in (cell, twin):
+        with pytest.raises(ValueError, match="inside out"):
+            c.deform(de, stress_target=target, steps=1)
