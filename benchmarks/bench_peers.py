@@ -110,8 +110,9 @@ def packing(n: int, seed: int, cache: str) -> dict:
     return _consolidated(n, seed, cache)
 
 
-def femdem_cell(p: dict, skin: float = 0.1) -> Cell:
-    """The cell of packing p; skin: the Verlet skin as a fraction of the smallest radius."""
+def femdem_cell(p: dict, skin: float = 0.1, orientation: bool = True) -> Cell:
+    """The cell of packing p; skin: the Verlet skin as a fraction of the smallest radius;
+    orientation: Simulation's sphere_orientation (LAMMPS' atom_style sphere has none)."""
     bank = disc_bank([0.5], dim=3)
     st = State.create(p["pos"], scale=2.0 * p["radius"], density=RHO, law=law())
     sim = Simulation(
@@ -121,14 +122,15 @@ def femdem_cell(p: dict, skin: float = 0.1) -> Cell:
         cell=PeriodicCell(np.diag(p["side"])),
         dt=DT,
         skin=skin * float(p["radius"].min()),
+        sphere_orientation=orientation,
     )
     return Cell(sim, CellKnobs(), mode="periodic")
 
 
-def femdem_run(p: dict, steps: int, skin: float = 0.1):
+def femdem_run(p: dict, steps: int, skin: float = 0.1, orientation: bool = True):
     """(wall and CPU seconds of ``steps`` drained-triaxial steps after a short warm-up run, the
     normal stresses at the end, compression positive)."""
-    cell = femdem_cell(p, skin)
+    cell = femdem_cell(p, skin, orientation)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
     de[2] = -RATE * DT * 20
@@ -352,6 +354,11 @@ def main(argv=None):
     ap.add_argument("--no-lammps", action="store_true", help="femdem alone even if lmp is on the PATH")
     ap.add_argument("--breakdown", action="store_true", help="where femdem's time goes, per step, at each N")
     ap.add_argument(
+        "--no-orientation",
+        action="store_true",
+        help="femdem with sphere_orientation=False (no quaternion update; LAMMPS' spheres have none)",
+    )
+    ap.add_argument(
         "--skin",
         type=float,
         default=0.1,
@@ -386,11 +393,12 @@ def main(argv=None):
         folder = os.path.join(a.cache, f"lmp_n{n}")
         os.makedirs(folder, exist_ok=True)
         inp = lammps_input(p, folder, steps, a.skin) if lmp else None
-        femdem_run(p, min(steps, 200), a.skin)  # load every compiled kernel the runs take (rebuilds included)
+        orient = not a.no_orientation
+        femdem_run(p, min(steps, 200), a.skin, orient)  # load every compiled kernel the runs take
         fem, lam, loads, fem_cpu, lam_cpu = [], [], [], [], []
         for r in range(a.repeats):
             loads.append(os.getloadavg()[0])
-            t, c, sf = femdem_run(p, steps, a.skin)
+            t, c, sf = femdem_run(p, steps, a.skin, orient)
             fem.append(n * steps / t)
             fem_cpu.append(n * steps / c)
             if lmp:
@@ -414,7 +422,8 @@ def main(argv=None):
     print(
         f"Periodic drained triaxial of polydisperse spheres (r = 1 mm +- 30 %, k_n = {KN:g}, k_t = {KT:g}, "
         f"mu = {MU}, zeta = 0.2/pi, dt = {DT:g} s, lateral {PRESSURE:g} Pa, axial rate {RATE:g}/s); "
-        f"Verlet skin {a.skin:g} x the smallest radius (both peers); "
+        f"Verlet skin {a.skin:g} x the smallest radius (both peers); femdem sphere_orientation="
+        f"{not a.no_orientation}; "
         f"{a.repeats} interleaved repeats, medians (ranges) in M particle-steps/s\n"
     )
     print("\nWall clock (what each peer took; both share the machine's load):\n")

@@ -127,8 +127,10 @@ class BuffersMixin:
         self._hist = hists
         self._pout = out
         self._invalidate_records()
-        # the last evaluation stays readable when every contact of it was carried over
-        self._forces_evaluated = bool(kept and getattr(self, "_forces_evaluated", False))
+        # the last evaluation stays readable when every contact of it was carried over (the lean
+        # path; the general path keeps its old reading: a fresh evaluation after a rebuild, see
+        # Simulation._step_fused)
+        self._forces_evaluated = bool(kept and self._use_lean() and getattr(self, "_forces_evaluated", False))
         self._csr_cache = None  # the grain -> pair incidence, built when a general kernel needs it
         self._set_build_reference()
         self.n_rebuilds = getattr(self, "n_rebuilds", -1) + 1
