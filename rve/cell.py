@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .engine import PeriodicCell, Simulation, Wall
-from .engine.servo import Servo
+from .engine.servo import STATUS_SERVO_CHECK, Servo
 from .homogenize import (
     VOIGT,
     contact_tangent,
@@ -295,19 +295,14 @@ class Cell:
         if compiled:
             self._servo_steps_compiled(n, L0, mask, target, rate_e, tau, cap)
             return
-        # a lean simulation rebuilds its neighbour list before the servo reads the stress, as the
-        # compiled servo does (Simulation.step_servo)
-        lean = self.mode == "periodic" and self.sim._use_lean()
         for s in range(n):
-            if lean:
-                self.sim.prepare_step()
             if s % SERVO_MODEL_EVERY == 0:
                 M, ff = self._servo_model(mask, rate_e)
             self._servo_step(L0, mask, target, M, ff, tau, cap)
 
     def _servo_steps_compiled(self, n, L0, mask, target, rate_e, tau, cap):
         """_servo_steps in compiled chunks (rve.engine.servo.chunk_servo, which refreshes the
-        model itself; Simulation.step_servo takes the neighbour-list rebuilds between chunks)."""
+        model itself); the step after a neighbour-list rebuild is taken by _servo_step."""
         M = np.zeros(self.nv)
         ff = np.zeros(self.nv)
         sv = Servo(
@@ -325,13 +320,21 @@ class Cell:
             0,
             SERVO_MODEL_EVERY,
         )
-        self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
-        done, _ = self.sim.step_servo(n, sv)
-        if done < n:
-            # the chunk stopped at a velocity gradient that fails the one-step test (it takes
-            # rebuilds itself): the test raises its message
-            self._check_one_step(self.sim.cell.L)
-            raise RuntimeError(f"servo: the compiled chunk stopped after {done} of {n} steps")
+        s = 0
+        while s < n:
+            self.sim._ensure_forces(False)  # what stress_tensor(fresh=False) reads
+            done, status = self.sim.step_servo(n - s, sv._replace(s0=s))
+            s += done
+            if s == n:
+                break
+            if status == STATUS_SERVO_CHECK:
+                # a velocity gradient that fails the one-step test: the test raises its message
+                self._check_one_step(self.sim.cell.L)
+                raise RuntimeError(f"servo: the compiled chunk stopped after {s} of {n} steps")
+            if s % SERVO_MODEL_EVERY == 0:
+                M[:], ff[:] = self._servo_model(mask, rate_e)
+            self._servo_step(L0, mask, target, M, ff, tau, cap)
+            s += 1
 
     def _servo_step(self, L0, mask, target, M, ff, tau, cap):
         """One servo-controlled step in Python (the law of rve.engine.servo.chunk_servo)."""

@@ -15,9 +15,9 @@ the last evaluation: ``Cell._servo_model``) is refreshed in the loop too, every 
 step 3 (:func:`rve.engine.lean.disc_pairs_3d`'s ``acc``): that loop reads the outputs of the last
 evaluation before it overwrites them, and the evaluation takes the last step's velocity gradient
 (``L_last``), not the one the servo sets. A chunk stops *before* a step that needs a neighbour-
-list rebuild (STATUS_REBUILD: ``Simulation.step_servo`` rebuilds and goes on) and at a velocity
-gradient that would turn the cell inside out (``Cell._check_one_step``'s test: STATUS_SERVO_CHECK,
-reported by Python).
+list rebuild (STATUS_REBUILD: ``Cell._servo_steps`` takes that step in Python, as before) and at a
+velocity gradient that would turn the cell inside out (``Cell._check_one_step``'s test:
+STATUS_SERVO_CHECK, reported by Python).
 """
 
 from __future__ import annotations

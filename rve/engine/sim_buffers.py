@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from . import rebuild as _rb
-from . import step as _s
 from .neighbors import build_verlet, grain_pair_csr
 from .records import Bank, CellRec, Csr, Grains, History, Knobs, PairOut, Pairs, WallOut, WallSet
 
@@ -102,12 +101,11 @@ class BuffersMixin:
         )
         P = pi.shape[0]
         hists, out = self._alloc_pair_buffers(P)
-        kept = False
         if not first and self._pairs is not None and self._pairs[0].shape[0]:
             # the current history and the last evaluation's outputs follow their pairs (the old
             # list's shifts seen after this wrap: S' = S + W_j - W_i; rve.engine.rebuild)
             opi, opj, ops = self._pairs
-            lost = _rb.remap(
+            _rb.remap(
                 opi,
                 opj,
                 ops,
@@ -122,15 +120,13 @@ class BuffersMixin:
                 np.ascontiguousarray(cell.h, dtype=np.float64),
                 st.n,
             )
-            kept = lost == 0
         self._pairs = (pi, pj, ps)
         self._hist = hists
         self._pout = out
         self._invalidate_records()
-        # the last evaluation stays readable when every contact of it was carried over (the lean
-        # path; the general path keeps its old reading: a fresh evaluation after a rebuild, see
-        # Simulation._step_fused)
-        self._forces_evaluated = bool(kept and self._use_lean() and getattr(self, "_forces_evaluated", False))
+        # the carried outputs are not taken as the last evaluation: a reader after a rebuild gets a
+        # fresh quasi-static evaluation, as before (Simulation._step_fused)
+        self._forces_evaluated = False
         self._csr_cache = None  # the grain -> pair incidence, built when a general kernel needs it
         self._set_build_reference()
         self.n_rebuilds = getattr(self, "n_rebuilds", -1) + 1
@@ -149,29 +145,6 @@ class BuffersMixin:
         if self._csr_cache is None:
             self._csr_cache = grain_pair_csr(self._pairs[0], self._pairs[1], self.state.n)
         return self._csr_cache
-
-    def _rebuild_due(self) -> bool:
-        """The compiled chunks' rebuild test (rve.engine.step.must_rebuild) on the current state."""
-        st = self.state
-        if st.n == 0:
-            return False
-        return bool(
-            _s.must_rebuild(
-                st.pos,
-                self._build_pos,
-                np.ascontiguousarray(self.cell.h, dtype=np.float64),
-                self._build_hinv,
-                self.skin,
-                self._cutoff,
-            )
-        )
-
-    def prepare_step(self):
-        """Rebuild the neighbour list now if the next lean step would (the lean chunks' test):
-        a servo that reads the stress before the step then reads it on the list the step uses,
-        as the compiled servo does (rve.engine.servo)."""
-        if self._rebuild_due():
-            self._rebuild()
 
     def _needs_rebuild(self) -> bool:
         st = self.state

@@ -393,13 +393,9 @@ class Simulation(BuffersMixin, ObservablesMixin, SnapshotsMixin):
             self._forces_valid = False
             self._forces_viscous = True
             if status == _s.STATUS_REBUILD:
-                # the chunk's steps before it wrote no outputs: the carried ones are older
-                self._forces_evaluated = False
                 self._rebuild()
             elif status == _s.STATUS_OVERLAP:
                 self.compute_forces()  # raises OverlapError with the details
-            elif done:
-                self._forces_evaluated = True  # the chunk's last step wrote every output
 
     def can_servo_compiled(self) -> bool:
         """Whether :meth:`step_servo` can run (the lean path: discs/spheres, no walls)."""
@@ -408,32 +404,21 @@ class Simulation(BuffersMixin, ObservablesMixin, SnapshotsMixin):
     def step_servo(self, n: int, servo) -> tuple[int, int]:
         """Up to n steps with the cell's stress servo in the compiled loop
         (:mod:`rve.engine.servo`; ``servo`` a :class:`rve.engine.servo.Servo`, its strain updated
-        in place). Returns (steps done, status): fewer than n when the next step needs Python
-        (a velocity gradient to check: ``Cell._servo_steps`` takes it). A neighbour-list rebuild
-        is taken here, between two chunks: the last evaluation's outputs follow their pairs
-        (rve.engine.rebuild), so the next step's servo reads them on the new list, as the Python
-        servo does after ``prepare_step``. The stress of the first step is the last evaluation's:
-        the caller makes sure there is one (``_ensure_forces(False)``, as
-        ``Cell.stress_tensor(fresh=False)`` does)."""
-        n = int(n)
-        done = 0
-        while True:
-            self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
-            self.cell.L = np.array(self.cell.L, dtype=np.float64)
-            g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records(csr=False)
-            ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
-            sv = servo._replace(s0=servo.s0 + done) if done else servo
-            k, status = _servo.chunk_servo(
-                n - done, g, pr, cell, kb, self._rdisc, A, out, ref, sv, self.sphere_orientation
-            )
-            for _ in range(k):  # as many additions as ``step`` makes, one per step
-                self.time += self.dt
-            self.step_count += k
-            done += k
-            if status != _s.STATUS_REBUILD or done == n:
-                break
-            self._rebuild()
-            self._ensure_forces(False)  # a fresh evaluation only if a contact was not carried
+        in place). Returns (steps done, status): fewer than n when the next step needs a
+        neighbour-list rebuild (``Cell._servo_steps`` takes that step in Python) or when a velocity
+        gradient would turn the cell inside out (STATUS_SERVO_CHECK). The stress of the first step
+        is the last evaluation's: the caller makes sure there is one (``_ensure_forces(False)``,
+        as ``Cell.stress_tensor(fresh=False)`` does)."""
+        self.cell.h = np.ascontiguousarray(self.cell.h, dtype=np.float64).copy()
+        self.cell.L = np.array(self.cell.L, dtype=np.float64)
+        g, b, pr, cell, kb, out, w, wout, csr, (A, B), (wA, wB) = self._records(csr=False)
+        ref = BuildRef(self._build_pos, self._build_hinv, self.skin, self._cutoff, self.max_overlap)
+        done, status = _servo.chunk_servo(
+            int(n), g, pr, cell, kb, self._rdisc, A, out, ref, servo, self.sphere_orientation
+        )
+        for _ in range(done):  # as many additions as ``step`` makes, one per step
+            self.time += self.dt
+        self.step_count += done
         if done:
             self._forces_valid = False
             self._forces_viscous = True
@@ -442,10 +427,12 @@ class Simulation(BuffersMixin, ObservablesMixin, SnapshotsMixin):
         return done, status
 
     def _step_fused(self, n: int):
-        # Left as it was (issue 14): these chunks do not mark their outputs as the last evaluation
-        # (_forces_evaluated), so a reader after a rebuild gets a fresh quasi-static evaluation.
-        # Marking them (as _step_lean does) changes level-set servo trajectories; it moved the
-        # seeded smoke test tests/examples/test_clones_vs_parents.py off its threshold.
+        # Left as it was (issue 14): neither these chunks nor the lean ones mark their outputs as
+        # the last evaluation (_forces_evaluated), so a reader after a rebuild gets a fresh
+        # quasi-static evaluation. Marking them changes servo trajectories (not at round-off:
+        # the servo then reads the last step's forces after a rebuild) and moved seeded tests off
+        # their thresholds (tests/examples/test_clones_vs_parents.py, tests/rve/test_cell.py's
+        # rigid rotation).
         moving = self._own_cell_arrays()
         remaining = n
         while remaining > 0:

@@ -105,24 +105,37 @@ def _sim(dim, seed):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_outputs_after_a_rebuild_are_the_last_evaluation(dim):
-    """contacts(fresh=False) after steps that ended with a rebuild: the last step's contacts
-    (the same pairs, forces, normals), read on the new list; the run itself is unchanged."""
+def test_a_rebuild_carries_history_and_outputs(dim):
+    """Between steps of a sheared periodic cell, a rebuild carries every contact of the last
+    evaluation (same pair of grains: force, normal, history) to the new list; the run's
+    rebuilds happen by themselves too. (A reader after a rebuild still gets a fresh evaluation:
+    Simulation._forces_evaluated is reset.)"""
     sim = _sim(dim, 4)
     sim.step(3)
     r0 = sim.n_rebuilds
     for _ in range(400):
-        before = sim.contacts(fresh=False)
-        sim._rebuild()  # a rebuild between two steps: nothing the last evaluation left is lost
-        after = sim.contacts(fresh=False)
-        key_b = {(int(i), int(j)): f for i, j, f in zip(before.i, before.j, before.force)}
-        key_a = {(int(i), int(j)): f for i, j, f in zip(after.i, after.j, after.force)}
-        assert key_a.keys() == key_b.keys() and len(key_a) > 0
-        for k in key_a:
-            assert np.array_equal(key_a[k], key_b[k])
-        np.testing.assert_allclose(
-            np.sort(np.linalg.norm(after.branch, axis=1)), np.sort(np.linalg.norm(before.branch, axis=1))
-        )
+        pi, pj, _ = sim._pairs
+        o = sim._pout
+        h = sim._hist[0]
+        m = o["nc"] > 0
+        before = {
+            (int(i), int(j)): (f, nr, ft)
+            for i, j, f, nr, ft in zip(pi[m], pj[m], o["f"][m], o["nrm"][m], h["ft"][m])
+        }
+        sim._rebuild()
+        pi, pj, _ = sim._pairs
+        o = sim._pout
+        h = sim._hist[0]
+        m = o["nc"] > 0
+        after = {
+            (int(i), int(j)): (f, nr, ft)
+            for i, j, f, nr, ft in zip(pi[m], pj[m], o["f"][m], o["nrm"][m], h["ft"][m])
+        }
+        assert after.keys() == before.keys() and len(after) > 0
+        for k in after:
+            for a, b in zip(after[k], before[k]):
+                assert np.array_equal(a, b)
+        assert not sim._forces_evaluated
         sim.step(1)
         if sim.n_rebuilds > r0 + 3:
             break
