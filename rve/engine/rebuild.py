@@ -7,9 +7,11 @@ pair (i, j, S') that is the same pair of grains seen after the wrap, S' = S_old 
 old list comes grouped by i (``build_verlet``'s order), so the search is a scan over grain i's
 few old pairs: no keys, no sort, no Python per pair. What it carries is what the numpy key match
 of ``Simulation._rebuild`` carried before (the current history buffer's counts, keys and forces),
-and, new, the per-pair outputs (force, contact flag, normal, stiffnesses, ...): the last
-evaluation stays readable after a rebuild (``contacts(fresh=False)``, the servo's stress), the
-contact points moved with grain i's wrap (cp - h W_i).
+and, new, the per-pair outputs (force, contact flag, normal, stiffnesses, ...), the contact
+points moved with grain i's wrap (cp - h W_i). The Simulation does not read those yet: a reader
+after a rebuild still gets a fresh evaluation (``_forces_evaluated`` is reset), because reading
+the last step's forces there changes servo trajectories (docs/performance.md, "Tried and
+reverted").
 """
 
 from __future__ import annotations

@@ -196,7 +196,7 @@ def test_compiled_servo_is_the_python_servo_step_by_step(dim, monkeypatch):
         assert np.array_equal(cell.sim.state.pos, twin.sim.state.pos), s
         assert np.array_equal(a.stress, b.stress), s
         assert np.array_equal(cell.strain, twin.strain), s
-    # long increments: whole compiled chunks, rebuilds taken between them (Simulation.step_servo)
+    # long increments: compiled chunks between model refreshes, rebuilds taken in Python
     for s in range(6):
         a = cell.deform(de, stress_target=target, steps=70)
         b = twin.deform(de, stress_target=target, steps=70)
