@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def remap(opi, opj, ops, W, pi, pj, ps, old_hist, new_hist, old_out, new_out, h, n_grains):
     """Carry history and outputs from the old list (opi, opj, ops) to the new one (pi, pj, ps);
     returns the number of old pairs in contact (out.nc > 0) that the new list does not hold

@@ -91,7 +91,7 @@ def servo_model(C, V, floor, mask, rate_e, M, ff):
         ff[idx[ii]] = -x[ii]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _keeps_sense(L, dt):
     """Cell._check_one_step's test: the smallest eigenvalue of the symmetric part of I + L dt > 0."""
     dim = L.shape[0]
@@ -103,7 +103,7 @@ def _keeps_sense(L, dt):
     return np.linalg.eigvalsh(0.5 * (F + F.T))[0] > 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation):
     """Up to nsteps servo-controlled lean steps. Returns (steps done, status)."""
     mat = materials(g)
