@@ -17,8 +17,8 @@ axial true strain rate 1/s (compression along z), the lateral stresses held at 1
   dashpot is per unit effective mass: the damping ratio is the reference pair's), ``fix
   nve/sphere``, ``fix deform`` (z, trate -1, remap x) and ``fix press/berendsen`` on x and y
   (Pdamp = 100 dt, modulus 3e6 Pa: tuned so that it holds the lateral stress as femdem's servo does),
-  the same skin (0.1 x the smallest radius) with a check every step. The input is written by
-  this script into the cache folder. Its time is LAMMPS' own "Loop time".
+  the same skin (``--skin`` x the smallest radius, 0.1 as femdem's default) with a check every
+  step. The input is written by this script into the cache folder. Its time is LAMMPS' own "Loop time".
 
 The two peers run interleaved (femdem, LAMMPS, femdem, ...) ``--repeats`` times so that both see
 the same load of the shared machine; the table prints the medians and the ranges of particle-
@@ -26,6 +26,7 @@ steps per second, their ratio, and os.getloadavg() before each run.
 
     python benchmarks/bench_peers.py                 # N = 500, 1000, 10000
     python benchmarks/bench_peers.py --sizes 500 --steps 1000
+    python benchmarks/bench_peers.py --sizes 1000 --skin 0.3   # both peers with a larger skin
 """
 
 from __future__ import annotations
@@ -109,17 +110,27 @@ def packing(n: int, seed: int, cache: str) -> dict:
     return _consolidated(n, seed, cache)
 
 
-def femdem_cell(p: dict) -> Cell:
+def femdem_cell(p: dict, skin: float = 0.1, orientation: bool = True) -> Cell:
+    """The cell of packing p; skin: the Verlet skin as a fraction of the smallest radius;
+    orientation: Simulation's sphere_orientation (LAMMPS' atom_style sphere has none)."""
     bank = disc_bank([0.5], dim=3)
     st = State.create(p["pos"], scale=2.0 * p["radius"], density=RHO, law=law())
-    sim = Simulation(bank, st, law(), cell=PeriodicCell(np.diag(p["side"])), dt=DT)
+    sim = Simulation(
+        bank,
+        st,
+        law(),
+        cell=PeriodicCell(np.diag(p["side"])),
+        dt=DT,
+        skin=skin * float(p["radius"].min()),
+        sphere_orientation=orientation,
+    )
     return Cell(sim, CellKnobs(), mode="periodic")
 
 
-def femdem_run(p: dict, steps: int):
+def femdem_run(p: dict, steps: int, skin: float = 0.1, orientation: bool = True):
     """(wall and CPU seconds of ``steps`` drained-triaxial steps after a short warm-up run, the
     normal stresses at the end, compression positive)."""
-    cell = femdem_cell(p)
+    cell = femdem_cell(p, skin, orientation)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
     de[2] = -RATE * DT * 20
@@ -135,7 +146,7 @@ def _r(v) -> str:
     return repr(float(v))
 
 
-def lammps_input(p: dict, folder: str, steps: int) -> str:
+def lammps_input(p: dict, folder: str, steps: int, skin: float = 0.1) -> str:
     n = p["pos"].shape[0]
     data = os.path.join(folder, "gas.data")
     with open(data, "w") as f:
@@ -148,7 +159,7 @@ def lammps_input(p: dict, folder: str, steps: int) -> str:
             f.write(f"{k + 1} 1 {_r(2 * p['radius'][k])} {_r(RHO)} {_r(x[0])} {_r(x[1])} {_r(x[2])}\n")
     m = RHO * 4.0 / 3.0 * np.pi * R_MEAN**3
     gamma_n = 2.0 * ZETA * np.sqrt(KN / (0.5 * m))
-    skin = 0.1 * float(p["radius"].min())
+    skin = skin * float(p["radius"].min())
     # the lateral servo: Berendsen on x and y with a time constant of 100 steps and a modulus that
     # holds 100 kPa as femdem's servo does (the same volume after 1000 steps within 0.01 %)
     pt, pdamp = _r(PRESSURE), _r(100 * DT)
@@ -198,17 +209,19 @@ def lammps_run(lmp: str, inp: str, folder: str):
     return wall, wall * float(cpu[-1]) / 100.0, np.array([float(v) for v in last[1:4]])
 
 
-def breakdown(p: dict, steps: int = 200) -> dict:
+def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
     """CPU us per step of the parts of a drained-triaxial step (compiled loops of ``steps`` calls on the
-    state after a short run): the lean pair kernel, the integration, the rebuild check, the
-    servo's stress sum and model; and the whole mixed-control step."""
+    state after a short run): the lean pair kernel alone and as the servo's step runs it (forces
+    written, the stress of the last evaluation summed in the same loop), the integration, the
+    rebuild check, the servo's model; one neighbour-list rebuild (Simulation._rebuild, CPU us
+    each); and the whole mixed-control step."""
     import numba as nb
 
     from rve.engine import lean, servo
     from rve.engine import step as S
     from rve.engine.records import BuildRef
 
-    cell = femdem_cell(p)
+    cell = femdem_cell(p, skin)
     target = np.array([-PRESSURE, -PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
     de[2] = -RATE * DT * 50
@@ -237,9 +250,12 @@ def breakdown(p: dict, steps: int = 200) -> dict:
         return s
 
     @nb.njit
-    def stress(k, g, pr, c, out):
+    def stress(k, g, pr, c, kb, rd, hist, out):
+        # the servo's step: the pair kernel writing forces and summing the stress in its loop
+        mat = lean.materials(g)
+        acc = np.zeros((3, 3))
         for _ in range(k):
-            S.branch_force_sum(g.pos, pr.i, pr.j, pr.shift, c.h, out.f, out.nc)
+            lean.disc_pairs_3d(g, pr, c, kb, rd, mat, 0.25, hist, out, lean.OUT_FORCE, acc)
 
     @nb.njit
     def model(k, g, pr, c, out, mask, rate_e, M, ff):
@@ -254,7 +270,7 @@ def breakdown(p: dict, steps: int = 200) -> dict:
         "pair kernel": (pairs, (g, pr, c, kb, sim._rdisc, A, out)),
         "integration": (integrate, (g, c, kb)),
         "rebuild check": (check, (g, c, ref)),
-        "servo stress": (stress, (g, pr, c, out)),
+        "pair kernel, servo": (stress, (g, pr, c, kb, sim._rdisc, A, out)),
         "servo model": (model, (g, pr, c, out, mask, rate_e, np.zeros(6), np.zeros(6))),
     }
     res = {}
@@ -268,13 +284,20 @@ def breakdown(p: dict, steps: int = 200) -> dict:
         for a, b in zip((st.pos, st.vel, st.orient, st.angmom, st.omega, A.n, A.ft, c.h), saved):
             a[...] = b
     sim._invalidate_records()
+    sim._rebuild()
+    t0 = time.process_time()
+    for _ in range(20):
+        sim._rebuild()
+    res["rebuild"] = 1e6 * (time.process_time() - t0) / 20
+    sim._ensure_forces(False)
     de[2] = -RATE * DT * 1000
+    r0 = sim.n_rebuilds
     t0 = time.process_time()
     cell.deform(de, stress_target=target, steps=1000)
     res["whole mixed step"] = 1e6 * (time.process_time() - t0) / 1000
     res["pairs"] = int(pr.i.shape[0])
     res["contacts"] = int((out.nc > 0).sum())
-    res["rebuilds per 1000 steps"] = sim.n_rebuilds
+    res["rebuilds per 1000 steps"] = sim.n_rebuilds - r0
     return res
 
 
@@ -330,20 +353,33 @@ def main(argv=None):
     ap.add_argument("--cache", default=default_cache())
     ap.add_argument("--no-lammps", action="store_true", help="femdem alone even if lmp is on the PATH")
     ap.add_argument("--breakdown", action="store_true", help="where femdem's time goes, per step, at each N")
+    ap.add_argument(
+        "--no-orientation",
+        action="store_true",
+        help="femdem with sphere_orientation=False (no quaternion update; LAMMPS' spheres have none)",
+    )
+    ap.add_argument(
+        "--skin",
+        type=float,
+        default=0.1,
+        help="Verlet skin of both peers, a fraction of the smallest radius (0.1: femdem's default)",
+    )
     a = ap.parse_args(argv)
     if a.breakdown:
         print(f"Machine: {_cpu()}, {os.cpu_count()} cores; one numba thread; load {os.getloadavg()[0]:.1f}\n")
         print(
-            "| N | pairs | contacts | pair kernel | integration | rebuild check | servo stress | servo model "
-            "(per refresh, every 20 steps) | whole mixed step | rebuilds / 1000 steps |"
+            "| N | pairs | contacts | pair kernel | pair kernel with the servo's stress sum | integration | "
+            "rebuild check | servo model (per refresh, every 20 steps) | rebuild (each) | whole mixed step | "
+            "rebuilds / 1000 steps |"
         )
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for n in [int(s) for s in a.sizes.split(",")]:
-            r = breakdown(packing(n, a.seed, a.cache))
+            r = breakdown(packing(n, a.seed, a.cache), skin=a.skin)
             print(
-                f"| {n} | {r['pairs']} | {r['contacts']} | {r['pair kernel']:.0f} | {r['integration']:.0f} | "
-                f"{r['rebuild check']:.1f} | {r['servo stress']:.0f} | {r['servo model']:.0f} | "
-                f"{r['whole mixed step']:.0f} | {r['rebuilds per 1000 steps']} |",
+                f"| {n} | {r['pairs']} | {r['contacts']} | {r['pair kernel']:.0f} | "
+                f"{r['pair kernel, servo']:.0f} | {r['integration']:.0f} | {r['rebuild check']:.1f} | "
+                f"{r['servo model']:.0f} | {r['rebuild']:.0f} | {r['whole mixed step']:.0f} | "
+                f"{r['rebuilds per 1000 steps']} |",
                 flush=True,
             )
         print(f"\n(CPU us per step, process_time; load at the end: {os.getloadavg()[0]:.1f})")
@@ -356,12 +392,13 @@ def main(argv=None):
         steps = a.steps or max(100, int(2e6 // n))
         folder = os.path.join(a.cache, f"lmp_n{n}")
         os.makedirs(folder, exist_ok=True)
-        inp = lammps_input(p, folder, steps) if lmp else None
-        femdem_run(p, min(steps, 200))  # load every compiled kernel the runs take (rebuilds included)
+        inp = lammps_input(p, folder, steps, a.skin) if lmp else None
+        orient = not a.no_orientation
+        femdem_run(p, min(steps, 200), a.skin, orient)  # load every compiled kernel the runs take
         fem, lam, loads, fem_cpu, lam_cpu = [], [], [], [], []
         for r in range(a.repeats):
             loads.append(os.getloadavg()[0])
-            t, c, sf = femdem_run(p, steps)
+            t, c, sf = femdem_run(p, steps, a.skin, orient)
             fem.append(n * steps / t)
             fem_cpu.append(n * steps / c)
             if lmp:
@@ -385,6 +422,8 @@ def main(argv=None):
     print(
         f"Periodic drained triaxial of polydisperse spheres (r = 1 mm +- 30 %, k_n = {KN:g}, k_t = {KT:g}, "
         f"mu = {MU}, zeta = 0.2/pi, dt = {DT:g} s, lateral {PRESSURE:g} Pa, axial rate {RATE:g}/s); "
+        f"Verlet skin {a.skin:g} x the smallest radius (both peers); femdem sphere_orientation="
+        f"{not a.no_orientation}; "
         f"{a.repeats} interleaved repeats, medians (ranges) in M particle-steps/s\n"
     )
     print("\nWall clock (what each peer took; both share the machine's load):\n")
