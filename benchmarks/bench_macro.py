@@ -13,8 +13,8 @@ at a chosen size with each macro driver (``solver.method`` and its knobs) and pr
                 driver's peak (the first driver is the reference)
 
 Every number of a row comes from one run (seed of the scene); ``os.getloadavg()`` is printed with
-the table because the machine is shared. ``--write`` replaces the block between the markers
-``<!-- bench_macro:NAME -->`` ... ``<!-- /bench_macro:NAME -->`` in docs/localization.md.
+the table because the machine is shared. ``--write NAME`` replaces the block between the markers
+``<!-- bench_macro_NAME:begin -->`` ... ``<!-- bench_macro_NAME:end -->`` in docs/localization.md.
 
     python benchmarks/bench_macro.py --cells 2 4 --grains 16 --strain 0.06 --steps 12
     mpiexec -n 2 python benchmarks/bench_macro.py --cells 4 8 --grains 64 --strain 0.1 --steps 40
@@ -28,21 +28,22 @@ import json
 import math
 import os
 import platform
-import re
 import signal
 import sys
 import time
-import tomllib
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.join(HERE, "..")
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, "examples"))
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
 
+import fe2_band_study  # noqa: E402  (examples/: the band scene)
 import numpy as np  # noqa: E402
 
-SCENE = os.path.join(ROOT, "scenes", "fe2_biaxial_band.toml")
+from rve.util.docblock import replace_doc_block  # noqa: E402
+
 DOC = os.path.join(ROOT, "docs", "localization.md")
 
 # driver name -> [solver] knobs on top of the scene's
@@ -56,29 +57,12 @@ DRIVERS = {
 
 
 def band_scene(cells, grains, strain, steps, out_dir, solver_knobs, relaxation_steps=None) -> dict:
-    """The band scene at a size: ``cells`` (nx, ny), ``grains`` per RVE, final axial ``strain``
-    over ``steps`` load steps. The imperfection's radius is widened to hold at least one cell
-    midpoint on coarse meshes (max(7 mm, 0.6 x the cell diagonal))."""
-    with open(SCENE, "rb") as f:
-        sc = tomllib.load(f)
-    sc["mesh"]["cells"] = list(cells)
-    lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
-    ly = sc["mesh"]["max"][1] - sc["mesh"]["min"][1]
-    diag = math.hypot(lx / cells[0], ly / cells[1])
-    sc["regions"][0]["where"]["radius"] = max(0.007, 0.6 * diag)
-    for m in sc["materials"].values():
-        m["n_grains"] = grains
-    for b in sc["bcs"]:
-        if b["type"] == "platen" and b["side"] == "top":
-            b["displacement"] = -strain * ly
-    sc["load"]["steps"] = steps
+    """The band scene at a size (examples/fe2_band_study.py's :func:`band_scene`) with a driver's
+    ``[solver]`` knobs on top of the scene's (``relaxation_steps`` for dynamic relaxation)."""
+    sc = fe2_band_study.band_scene(cells, grains, strain, steps, out_dir)
     sc["solver"].update(solver_knobs)
     if relaxation_steps is not None and solver_knobs.get("method") == "dynamic_relaxation":
         sc["solver"]["relaxation_steps"] = relaxation_steps
-    sc["output"]["dir"] = out_dir
-    sc["output"]["fields"] = False
-    sc["output"]["plot"] = False
-    sc["checkpoint"]["every"] = 0
     return sc
 
 
@@ -173,20 +157,6 @@ def table(rows: dict, args, comm) -> str:
     return "\n".join(lines)
 
 
-def write_block(name: str, text: str, path: str = DOC) -> None:
-    with open(path) as f:
-        doc = f.read()
-    begin, end = f"<!-- bench_macro:{name} -->", f"<!-- /bench_macro:{name} -->"
-    block = f"{begin}\n{text}\n{end}"
-    if begin in doc:
-        doc = re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda m: block, doc, flags=re.S)
-    else:
-        doc = doc.rstrip() + "\n\n" + block + "\n"
-    with open(path + ".tmp", "w") as f:
-        f.write(doc)
-    os.replace(path + ".tmp", path)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cells", type=int, nargs=2, default=[2, 4])
@@ -246,7 +216,7 @@ def main(argv=None) -> int:
         text = table(rows, args, comm)
         print(text)
         if args.write:
-            write_block(args.write, text)
+            replace_doc_block(DOC, f"bench_macro_{args.write}", text)
     return 0
 
 

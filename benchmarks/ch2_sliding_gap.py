@@ -43,6 +43,7 @@ from rve import diagnostics as D
 from rve.diagnostics.measures import SLIDING_EPS as EPS
 from rve.diagnostics.measures import SLIDING_THRESHOLD_KEYS as SLIDING_KEYS
 from rve.packing import chapter2_recipe
+from rve.util.docblock import replace_doc_block
 
 THESIS = {0.1: 22.0, 0.5: 4.0, 0.9: 2.0}
 THESIS_ASPECT = (25.3, 22.15)
@@ -233,7 +234,7 @@ def main(argv=None):
     text = table(rows, cfg)
     print(text)
     if a.write:
-        D.write_doc_block(
+        replace_doc_block(
             os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md"),
             "ch2_sliding_gap",
             text,

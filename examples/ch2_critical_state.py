@@ -54,12 +54,12 @@ try:
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from rve import diagnostics as D
-from rve.packing import chapter2_recipe
+from rve.util.docblock import replace_doc_block
 
 NAMES = D.CHAPTER2_NAMES + D.CHAPTER2_CCB_NAMES
 _BASE: dict = {}
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
-THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
+THESIS_ASPECT = D.THESIS_ASPECT  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
 #: the size of the seed study of docs/diagnostics.md (``--seeds``): what two shared cores finish
 SEEDS_SIZE = {"n": 400, "increments": 50, "field_mu": None}
 
@@ -142,14 +142,7 @@ def _shear(mu: float) -> dict:
 
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
-    cell, consolidation = chapter2_recipe(
-        n=cfg["n"],
-        mode=cfg["mode"],
-        seed=cfg["seed"],
-        pressure=cfg["pressure"],
-        mu=0.5,
-        aspect=cfg.get("aspect", (1.0, 1.0)),
-    )
+    cell, consolidation = D.chapter2_sample(cfg)
     _BASE.update({"cfg": cfg, "cell": cell, "snap": cell.snapshot()})
     t1 = time.perf_counter()
     tests = D.parallel_map(_shear, cfg["mus"], cfg["workers"])
@@ -276,16 +269,16 @@ def seeds_table(res: dict) -> str:
     lines += [
         "",
         f"Sliding at CS, mu = {mus[0]} minus mu = {mus[-1]}: **{D.format_mean_std(num, 1)}** "
-        f"percentage points. Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); "
+        f"percentage points. {D.seeds_note(res['seeds'])}; "
         f"{cfg['n']} discs, {cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in "
-        f"{cfg['increments']} increments at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in "
-        f"all (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). "
-        f"Printed by `python examples/ch2_critical_state.py "
-        f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']}"
-        + (" --smoke" if cfg["n"] == 100 and cfg["increments"] == 25 else "")
-        + (" --mode box" if cfg["mode"] == "box" else "")
-        + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
-        + "`.",
+        f"{cfg['increments']} increments at an axial strain rate of {cfg['strain_rate']}; "
+        f"{D.cost_note(secs)}. "
+        + D.printed_by(
+            "ch2_critical_state.py",
+            res["seeds"],
+            cfg,
+            " --smoke" if cfg["n"] == 100 and cfg["increments"] == 25 else "",
+        ),
     ]
     return "\n".join(lines)
 
@@ -332,7 +325,7 @@ def main(argv=None):
                 + ("_box" if cfg["mode"] == "box" else "")
                 + ("_smoke" if a.smoke else "")
             )
-            D.write_doc_block(
+            replace_doc_block(
                 os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md"),
                 block,
                 text,

@@ -45,7 +45,7 @@ try:
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from rve import diagnostics as D
-from rve.packing import chapter2_recipe
+from rve.util.docblock import replace_doc_block
 
 NAMES = D.CHAPTER2_NAMES + ("dilation_angle",)
 #: --seeds: also the Fig. 2.14 diagnostics and the sliding thresholds (docs/diagnostics.md's
@@ -66,7 +66,7 @@ EXTRA_CS = (
 _SEEDS: dict = {}  # seed -> consolidated sample, for run_seeds' forked workers
 _BASE: dict = {}  # the consolidated sample, shared with forked workers
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
-THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
+THESIS_ASPECT = D.THESIS_ASPECT  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
 #: the size of the seed study of docs/diagnostics.md (``--seeds``): what two shared cores finish
 SEEDS_SIZE = {"n": 400, "increments": 50, "names": SEEDS_NAMES}
 
@@ -145,14 +145,7 @@ def _shear(mu: float) -> dict:
 
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
-    cell, consolidation = chapter2_recipe(
-        n=cfg["n"],
-        mode=cfg["mode"],
-        seed=cfg["seed"],
-        pressure=cfg["pressure"],
-        mu=0.5,
-        aspect=cfg.get("aspect", (1.0, 1.0)),
-    )
+    cell, consolidation = D.chapter2_sample(cfg)
     _BASE.update({"cfg": cfg, "cell": cell, "snap": cell.snapshot()})
     t1 = time.perf_counter()
     tests = D.parallel_map(_shear, cfg["mus"], cfg["workers"])
@@ -215,14 +208,7 @@ def run_seeds(cfg: dict, seeds) -> dict:
     cons = {}
     for sd in seeds:
         c = {**cfg, "seed": int(sd)}
-        cell, cons[int(sd)] = chapter2_recipe(
-            n=c["n"],
-            mode=c["mode"],
-            seed=c["seed"],
-            pressure=c["pressure"],
-            mu=0.5,
-            aspect=c.get("aspect", (1.0, 1.0)),
-        )
+        cell, cons[int(sd)] = D.chapter2_sample(c)
         _SEEDS[int(sd)] = {"cfg": c, "cell": cell, "snap": cell.snapshot()}
         print(f"  seed {sd} consolidated: {cons[int(sd)]}", flush=True)
     t1 = time.perf_counter()
@@ -298,16 +284,11 @@ def seeds_table(res: dict) -> str:
         f"Phi_peak(mu = {mus[-1]}) - Phi_peak(mu = {mus[0]}) = **{D.format_mean_std(num, 1)} deg**; "
         f"max - min of Phi_cv over mu >= 0.4 within a seed: {D.format_mean_std(spread, 2)} deg, against a "
         f"seed-to-seed std of Phi_cv at one mu of {np.nanmean(cv_std):.2f} deg (mean over mu). "
-        f"Mean +/- std over {len(runs)} seeds ({', '.join(map(str, res['seeds']))}); {cfg['n']} discs, "
+        f"{D.seeds_note(res['seeds'])}; {cfg['n']} discs, "
         f"{cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} "
         f"increments "
-        f"at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
-        f"{res.get('loadavg', os.getloadavg())[0]:.1f} on {os.cpu_count()} cores). "
-        f"Printed by `python examples/ch2_friction_sweep.py "
-        f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']} --mus {' '.join(map(str, mus))}"
-        + (" --mode box" if cfg["mode"] == "box" else "")
-        + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
-        + "`.",
+        f"at an axial strain rate of {cfg['strain_rate']}; {D.cost_note(secs, res.get('loadavg'))}. "
+        + D.printed_by("ch2_friction_sweep.py", res["seeds"], cfg, f" --mus {' '.join(map(str, mus))}"),
         "",
         "Beside the thesis' Table 2.1 (its rows attributed as in the text above):",
         "",
@@ -443,9 +424,9 @@ def main(argv=None):
         if a.write:
             suffix = "_box" if cfg["mode"] == "box" else ""
             doc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md")
-            D.write_doc_block(doc, a.block or ("ch2_friction_sweep" + suffix), text)
+            replace_doc_block(doc, a.block or ("ch2_friction_sweep" + suffix), text)
             if any(m in cfg["mus"] for m in (0.1, 0.5, 0.9)):
-                D.write_doc_block(
+                replace_doc_block(
                     doc, (a.block + "_cs") if a.block else ("ch2_critical_state" + suffix), cs_text
                 )
         return

@@ -42,11 +42,11 @@ try:
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from rve import diagnostics as D
-from rve.packing import chapter2_recipe
+from rve.util.docblock import replace_doc_block
 
 NAMES = ("friction_angle", "stress_contacts", "peak_sums", "peak", "sliding", "strain", "void_ratio")
 MODE = os.environ.get("FEMDEM_CH2_MODE", "periodic")  # or "box": the thesis' wall-bounded container
-THESIS_ASPECT = (25.3, 22.15)  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
+THESIS_ASPECT = D.THESIS_ASPECT  # the thesis' Fig. 2.10 core (width x height), for --aspect thesis
 
 
 def setup(smoke: bool | None = None) -> dict:
@@ -78,14 +78,7 @@ def setup(smoke: bool | None = None) -> dict:
 def run(cfg: dict) -> dict:
     t0 = time.perf_counter()
     # the sample: consolidated isotropically (frictionless while compressing: a dense packing)
-    cell, consolidation = chapter2_recipe(
-        n=cfg["n"],
-        mode=cfg["mode"],
-        seed=cfg["seed"],
-        pressure=cfg["pressure"],
-        mu=cfg["mu"],
-        aspect=cfg.get("aspect", (1.0, 1.0)),
-    )
+    cell, consolidation = D.chapter2_sample(cfg, mu=cfg["mu"])
     t1 = time.perf_counter()
     # the drained biaxial test, diagnostics after each increment
     s = D.run_biaxial(
@@ -205,14 +198,13 @@ def seeds_table(res: dict) -> str:
         + f", mu = {cfg['mu']}, {100 * cfg['axial_strain']:.0f} % axial strain in {cfg['increments']} "
         f"increments "
         f"({lg['increment_percent']:.3f} % each; smoothed: centred moving average over {lg['smooth_points']} "
-        f"points) at an axial strain rate of {cfg['strain_rate']}; {secs:.0f} s in all (load average "
-        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). "
-        f"Printed by `python examples/ch2_peak_strength.py "
-        f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']} --increments {cfg['increments']} "
-        f"--axial-strain {cfg['axial_strain']}"
-        + (" --mode box" if cfg["mode"] == "box" else "")
-        + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
-        + "`.",
+        f"points) at an axial strain rate of {cfg['strain_rate']}; {D.cost_note(secs)}. "
+        + D.printed_by(
+            "ch2_peak_strength.py",
+            res["seeds"],
+            cfg,
+            f" --increments {cfg['increments']} --axial-strain {cfg['axial_strain']}",
+        ),
     ]
     return "\n".join(lines)
 
@@ -247,7 +239,7 @@ def main(argv=None):
         print(text)
         if a.write:
             block = "ch2_peak_strength" + ("_box" if cfg["mode"] == "box" else "")
-            D.write_doc_block(
+            replace_doc_block(
                 os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md"),
                 block,
                 text,

@@ -165,17 +165,18 @@ def _templates(levelsets, cfg):
     return [GrainTemplate.from_levelset(ls, name=f"g{i}", **kw) for i, ls in enumerate(levelsets)]
 
 
-def make_cell(templates, cfg: dict, seed: int):
-    """A periodic RVE of the templates, consolidated to the confining pressure (the RVE builder of
-    the scenes, rve.scene.build_cell, with the grains given as templates)."""
-    from rve.scene import build_cell, read_rve_spec
-
-    tables = {
+def rve_tables(cfg: dict, **packing) -> dict:
+    """The RVE tables (those of an RVE scene, rve.scene.read_rve_spec) of the clone studies: ``n_grains``
+    grains of uniform sizes in [d_low, d_high], density 1, the volumetric law, consolidated to
+    ``pressure`` with the configured knobs; ``packing``: more [packing] keys. examples/rve_clones_3d.py
+    takes them from here."""
+    return {
         "grains": {
             "n": cfg["n_grains"],
             "density": 1.0,
             "sizes": {"kind": "uniform", "low": cfg["d_low"], "high": cfg["d_high"]},
         },
+        # volumetric law: kn = stiffness_ratio x pressure / d_mean (2D force / length^2, 3D / length^3)
         "contact": {
             "law": "volumetric",
             "stiffness_ratio": cfg["stiffness_ratio"],
@@ -190,11 +191,18 @@ def make_cell(templates, cfg: dict, seed: int):
             "tol": cfg["consolidation_tol"],
             "unbalanced_tol": cfg["unbalanced_tol"],
             "servo_gain": cfg["consolidation_gain"],
-            "max_steps": 600000,
-            "stall_checks": cfg["stall_checks"],
             "shear_free": False,
+            **packing,
         },
     }
+
+
+def make_cell(templates, cfg: dict, seed: int):
+    """A periodic RVE of the templates, consolidated to the confining pressure (the RVE builder of
+    the scenes, rve.scene.build_cell, with the grains given as templates)."""
+    from rve.scene import build_cell, read_rve_spec
+
+    tables = rve_tables(cfg, max_steps=600000, stall_checks=cfg["stall_checks"])
     spec = read_rve_spec(tables, cfg["dim"], seed=seed, templates=templates)
     cell, summ = build_cell(spec)
     if cfg["dim"] == 3:
@@ -210,7 +218,6 @@ def _rate(cfg):
 def shear(cell, cfg: dict) -> dict:
     """The drained shear test; returns the series summarize_test reads."""
     from rve import diagnostics as D
-    from rve.homogenize import invariants
 
     if cfg["dim"] == 2:
         s = D.run_biaxial(
@@ -222,37 +229,9 @@ def shear(cell, cfg: dict) -> dict:
             names=("friction_angle", "strain", "void_ratio"),
         )
         return {k: v for k, v in s.items() if isinstance(v, np.ndarray)}
-    p, n = cfg["pressure"], cfg["increments"]
-    de_ax = cfg["axial_strain"] / n
-    steps = max(1, int(math.ceil(de_ax / (_rate(cfg) * cell.sim.dt))))
-    de = np.zeros(6)
-    de[2] = -de_ax
-    target = np.full(6, np.nan)
-    target[:2] = -p
-    rows = {
-        "axial_strain": [],
-        "equivalent_strain": [],
-        "volumetric_strain": [],
-        "friction_angle": [],
-        "void_ratio": [],
-        "p": [],
-    }
-
-    def record(r):
-        inv = invariants(r.stress_tensor)
-        e = -np.asarray(cell.strain[:3], float)
-        rows["axial_strain"].append(e[2])
-        # the deviatoric (equivalent) strain of the triaxial path: (2/3)(e_ax - e_lat), compression +
-        rows["equivalent_strain"].append(2.0 / 3.0 * (e[2] - 0.5 * (e[0] + e[1])))
-        rows["volumetric_strain"].append(float(np.sum(e)))
-        rows["friction_angle"].append(inv["friction_angle"])
-        rows["void_ratio"].append(r.diagnostics["void_ratio"])
-        rows["p"].append(inv["p"])
-
-    record(cell.response())
-    for _ in range(n):
-        record(cell.deform(de, stress_target=target, steps=steps))
-    return {k: np.asarray(v, float) for k, v in rows.items()}
+    s = D.run_triaxial(cell, cfg["pressure"], cfg["axial_strain"], cfg["increments"], _rate(cfg))
+    keys = ("axial_strain", "equivalent_strain", "volumetric_strain", "friction_angle", "void_ratio", "p")
+    return {k: s[k] for k in keys}
 
 
 def one_seed(cfg: dict, seed: int) -> dict:

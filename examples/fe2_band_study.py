@@ -27,7 +27,6 @@ import argparse
 import copy
 import math
 import os
-import re
 import signal
 import sys
 import time
@@ -44,6 +43,8 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
 
 import numpy as np  # noqa: E402
 
+from rve.util.docblock import replace_doc_block  # noqa: E402
+
 SCENE = os.path.join(ROOT, "scenes", "fe2_biaxial_band.toml")
 DOC = os.path.join(ROOT, "docs", "localization.md")
 DIAGS = ("rve_void_ratio", "rve_coordination", "rve_sliding_fraction", "rve_friction_angle")
@@ -53,18 +54,12 @@ ELEMENT_REFINE = 4  # load steps of the element test per load step of the band r
 SMOKE = dict(cells=(2, 4), grains=32, strain=0.08, steps=8, relaxation_steps=5, spi=None)
 
 
-def setup(
-    cells,
-    grains,
-    strain,
-    steps,
-    out_dir,
-    method="dynamic_relaxation",
-    relaxation_steps=10,
-    steps_per_increment=None,
-) -> dict:
-    """The band scene at a size (the imperfection widened to hold a cell midpoint on coarse
-    meshes: max(7 mm, 0.6 x the cell diagonal)), to axial ``strain`` over ``steps`` load steps."""
+def band_scene(cells, grains, strain, steps, out_dir, steps_per_increment=None) -> dict:
+    """The band scene (scenes/fe2_biaxial_band.toml) at a size: ``cells`` (nx, ny), ``grains``
+    per RVE, final axial ``strain`` over ``steps`` load steps, outputs in ``out_dir`` (no fields,
+    plots or checkpoints); the scene's solver. The imperfection's radius is widened to hold at
+    least one cell midpoint on coarse meshes (max(7 mm, 0.6 x the cell diagonal)). The band
+    study and benchmarks/bench_macro.py both start from it."""
     with open(SCENE, "rb") as f:
         sc = tomllib.load(f)
     sc["mesh"]["cells"] = list(cells)
@@ -80,12 +75,27 @@ def setup(
         if b["type"] == "platen" and b["side"] == "top":
             b["displacement"] = -strain * ly
     sc["load"]["steps"] = steps
+    sc["output"].update({"dir": out_dir, "fields": False, "plot": False})
+    sc["checkpoint"]["every"] = 0
+    return sc
+
+
+def setup(
+    cells,
+    grains,
+    strain,
+    steps,
+    out_dir,
+    method="dynamic_relaxation",
+    relaxation_steps=10,
+    steps_per_increment=None,
+) -> dict:
+    """The study's band scene: :func:`band_scene` with the driver of ``method`` (dynamic
+    relaxation with ``relaxation_steps``, or the scene's Newton) and the side reactions."""
+    sc = band_scene(cells, grains, strain, steps, out_dir, steps_per_increment)
     if method == "dynamic_relaxation":
         sc["solver"] = {"method": method, "relaxation_steps": relaxation_steps}
-    sc["output"].update(
-        {"dir": out_dir, "fields": False, "plot": False, "reactions": ["top", "left", "right"]}
-    )
-    sc["checkpoint"]["every"] = 0
+    sc["output"]["reactions"] = ["top", "left", "right"]
     return sc
 
 
@@ -276,20 +286,6 @@ def report(args, band: dict, el: dict) -> str:
     return "\n".join(lines)
 
 
-def write_block(name: str, text: str, path: str = DOC) -> None:
-    with open(path) as f:
-        doc = f.read()
-    begin, end = f"<!-- fe2_band_study:{name} -->", f"<!-- /fe2_band_study:{name} -->"
-    block = f"{begin}\n{text}\n{end}"
-    if begin in doc:
-        doc = re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda _: block, doc, flags=re.S)
-    else:
-        doc = doc.rstrip() + "\n\n" + block + "\n"
-    with open(path + ".tmp", "w") as f:
-        f.write(doc)
-    os.replace(path + ".tmp", path)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true")
@@ -335,7 +331,7 @@ def main(argv=None) -> int:
     text = report(args, band, el)
     print(text)
     if args.write:
-        write_block(args.write, text)
+        replace_doc_block(DOC, f"fe2_band_study_{args.write}", text)
     return 0
 
 

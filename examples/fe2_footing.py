@@ -350,11 +350,10 @@ def report(out: dict) -> str:
 
 
 DOC = os.path.join(HERE, "..", "docs", "localization.md")
-BEGIN, END = "<!-- fe2_footing:begin -->", "<!-- fe2_footing:end -->"
 
 
 def _write_doc(config: dict, out: dict, text: str) -> None:
-    """Replace the block between BEGIN and END in docs/localization.md with this run's numbers."""
+    """Replace the block ``fe2_footing`` of docs/localization.md with this run's numbers."""
     import time
 
     sc = config["scene"]
@@ -370,12 +369,9 @@ def _write_doc(config: dict, out: dict, text: str) -> None:
         f"W = {g.width:g} m, D = {g.depth:g} m, h = {g.h_fine:g} to {g.h_coarse:g} m; RVEs of "
         f"{mat['n_grains']} discs, mu = {mat['mu']:g}, q = p = {out['q']:g} Pa; one packing seed):"
     )
-    block = "\n".join([BEGIN, head, "", "```", text, "```", END])
-    with open(DOC) as f:
-        doc = f.read()
-    i, j = doc.index(BEGIN), doc.index(END) + len(END)
-    with open(DOC, "w") as f:
-        f.write(doc[:i] + block + doc[j:])
+    from rve.util.docblock import replace_doc_block
+
+    replace_doc_block(DOC, "fe2_footing", "\n".join([head, "", "```", text, "```"]))
 
 
 def main(argv=None) -> int:

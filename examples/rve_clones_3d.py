@@ -77,6 +77,9 @@ try:
     import rve  # noqa: F401
 except ImportError:  # a checkout without `pip install -e .`
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # examples/: the clone studies' RVE tables
+from clones_vs_parents import rve_tables
+
 from rve.grains import (
     CloningKnobs,
     clone,
@@ -87,7 +90,6 @@ from rve.grains import (
     select_clones,
     synthetic_parents,
 )
-from rve.homogenize import invariants
 
 SMOKE_RANGE = (15.0, 60.0)  # phi_peak [deg] at the smoke size
 
@@ -184,30 +186,7 @@ def make_cell(cfg: dict, lib):
     RVE builder of the scenes, rve.scene.build_cell, with the library's stored templates)."""
     from rve.scene import build_cell, read_rve_spec
 
-    tables = {
-        "grains": {
-            "n": cfg["n_grains"],
-            "density": 1.0,
-            "sizes": {"kind": "uniform", "low": cfg["d_low"], "high": cfg["d_high"]},
-        },
-        # volumetric law, 3D: kn = stiffness_ratio x pressure / d_mean, force / length^3
-        "contact": {
-            "law": "volumetric",
-            "stiffness_ratio": cfg["stiffness_ratio"],
-            "mu": cfg["mu"],
-            "restitution": 0.5,
-        },
-        "engine": {"local_damping": cfg["local_damping"]},
-        "packing": {
-            "pressure": cfg["pressure"],
-            "compaction_mu": cfg["compaction_mu"],
-            "initial_solid_fraction": cfg["initial_solid_fraction"],
-            "tol": cfg["consolidation_tol"],
-            "unbalanced_tol": cfg["unbalanced_tol"],
-            "servo_gain": cfg["consolidation_gain"],
-            "shear_free": False,
-        },
-    }
+    tables = rve_tables(cfg)  # examples/clones_vs_parents.py: the clone studies' RVE tables
     spec = read_rve_spec(tables, 3, seed=cfg["seed"], templates=lib.templates)
     timings = {}
     cell, summ = build_cell(spec, timings=timings)
@@ -217,49 +196,14 @@ def make_cell(cfg: dict, lib):
 
 
 def triaxial(cell, cfg: dict) -> dict:
-    """Drained triaxial compression along z at constant lateral stress (periodic cell)."""
-    p = cfg["pressure"]
-    n = cfg["increments"]
-    de_ax = cfg["axial_strain"] / n
+    """Drained triaxial compression along z at constant lateral stress (periodic cell):
+    rve.diagnostics.run_triaxial at the rate of the configured inertial number."""
+    from rve.diagnostics import run_triaxial
+
     d_mean = 0.5 * (cfg["d_low"] + cfg["d_high"])
-    rate = cfg["inertial_number"] / d_mean * math.sqrt(p / 1.0)  # density 1
-    steps = max(1, int(math.ceil(de_ax / (rate * cell.sim.dt))))
-    de = np.zeros(6)
-    de[2] = -de_ax
-    target = np.full(6, np.nan)
-    target[:2] = -p
-    rows = {
-        "axial_strain": [],
-        "volumetric_strain": [],
-        "s_xx": [],
-        "s_yy": [],
-        "s_zz": [],
-        "p": [],
-        "q": [],
-        "friction_angle": [],
-        "void_ratio": [],
-        "coordination": [],
-    }
-
-    def record(r):
-        s = r.stress_tensor
-        inv = invariants(s)
-        rows["axial_strain"].append(-cell.strain[2])
-        rows["volumetric_strain"].append(-float(np.sum(cell.strain[:3])))
-        for k, ij in (("s_xx", 0), ("s_yy", 1), ("s_zz", 2)):
-            rows[k].append(float(s[ij, ij]))
-        rows["p"].append(inv["p"])
-        rows["q"].append(inv["q"])
-        rows["friction_angle"].append(inv["friction_angle"])
-        rows["void_ratio"].append(r.diagnostics["void_ratio"])
-        rows["coordination"].append(r.diagnostics["coordination"])
-
+    rate = cfg["inertial_number"] / d_mean * math.sqrt(cfg["pressure"] / 1.0)  # density 1
     t = time.perf_counter()
-    record(cell.response())
-    for _ in range(n):
-        record(cell.deform(de, stress_target=target, steps=steps))
-    out = {k: np.asarray(v, float) for k, v in rows.items()}
-    out["steps"] = steps * n
+    out = run_triaxial(cell, cfg["pressure"], cfg["axial_strain"], cfg["increments"], rate)
     out["seconds"] = time.perf_counter() - t
     return out
 

@@ -10,11 +10,13 @@ numbers and series for the docs' tables.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
 from ..homogenize import invariants
 from ..loading import StageSpec, stage_controls, stage_spin
+from ..util.docblock import replace_doc_block
 from .criteria import summarize_test
 from .csl import fit_csl
 from .knobs import DiagnosticKnobs
@@ -25,11 +27,17 @@ __all__ = [
     "CHAPTER2_CCB_NAMES",
     "run_stage",
     "run_biaxial",
+    "chapter2_sample",
+    "run_triaxial",
     "parallel_map",
     "critical_state_line",
     "save_run",
     "seed_stats",
     "format_mean_std",
+    "THESIS_ASPECT",
+    "seeds_note",
+    "cost_note",
+    "printed_by",
     "write_doc_block",
 ]
 
@@ -221,6 +229,68 @@ def save_run(out: dict, directory: str, name: str):
     atomic_savez(os.path.join(directory, name + ".npz"), arrays, compressed=True, what="a study's series")
 
 
+def chapter2_sample(cfg: dict, mu: float = 0.5):
+    """The consolidated Chapter 2 sample of a study's configuration (``n``, ``mode``, ``seed``,
+    ``pressure``, ``aspect``; contact friction ``mu`` during consolidation):
+    :func:`rve.packing.chapter2_recipe`. Returns (cell, consolidation summary)."""
+    from ..packing import chapter2_recipe
+
+    return chapter2_recipe(
+        n=cfg["n"],
+        mode=cfg["mode"],
+        seed=cfg["seed"],
+        pressure=cfg["pressure"],
+        mu=mu,
+        aspect=cfg.get("aspect", (1.0, 1.0)),
+    )
+
+
+def run_triaxial(cell, lateral_stress, axial_strain, increments, strain_rate) -> dict:
+    """Drained triaxial compression of a 3D cell along z at constant lateral stress: ``increments``
+    equal axial strain increments of ``axial_strain`` in all (> 0, compression), each over
+    max(1, ceil(de / (strain_rate dt))) DEM steps, with the lateral normal stresses servoed to
+    -``lateral_stress``. Returns the series after the start and every increment (arrays; strains
+    compression positive): axial_strain, equivalent_strain (2/3 (e_ax - e_lat)),
+    volumetric_strain, s_xx, s_yy, s_zz, p, q, friction_angle, void_ratio, coordination; and
+    steps (the DEM steps taken)."""
+    if cell.dim != 3:
+        raise ValueError("run_triaxial: 3D cells only")
+    if not axial_strain > 0 or increments < 1:
+        raise ValueError(
+            f"run_triaxial: axial_strain {axial_strain!r} > 0 and increments {increments!r} >= 1 needed"
+        )
+    n = int(increments)
+    de_ax = axial_strain / n
+    steps = max(1, int(math.ceil(de_ax / (strain_rate * cell.sim.dt))))
+    de = np.zeros(6)
+    de[2] = -de_ax
+    target = np.full(6, np.nan)
+    target[:2] = -lateral_stress
+    keys = ("axial_strain", "equivalent_strain", "volumetric_strain", "s_xx", "s_yy", "s_zz", "p", "q")
+    rows = {k: [] for k in (*keys, "friction_angle", "void_ratio", "coordination")}
+
+    def record(r):
+        s = r.stress_tensor
+        inv = invariants(s)
+        e = -np.asarray(cell.strain[:3], float)
+        rows["axial_strain"].append(e[2])
+        rows["equivalent_strain"].append(2.0 / 3.0 * (e[2] - 0.5 * (e[0] + e[1])))
+        rows["volumetric_strain"].append(float(np.sum(e)))
+        for k, ij in (("s_xx", 0), ("s_yy", 1), ("s_zz", 2)):
+            rows[k].append(float(s[ij, ij]))
+        for k in ("p", "q", "friction_angle"):
+            rows[k].append(inv[k])
+        for k in ("void_ratio", "coordination"):
+            rows[k].append(r.diagnostics[k])
+
+    record(cell.response())
+    for _ in range(n):
+        record(cell.deform(de, stress_target=target, steps=steps))
+    out = {k: np.asarray(v, float) for k, v in rows.items()}
+    out["steps"] = steps * n
+    return out
+
+
 def parallel_map(fn, items, workers=1) -> list:
     """[fn(x) for x in items], in ``workers`` forked processes when workers > 1 (each runs the
     engine's serial kernels; fn and the items' results must pickle; fn must be importable, e.g.
@@ -312,15 +382,32 @@ def format_mean_std(values, digits=2, unit="") -> str:
     return f"{m:.{digits}f} +/- {s:.{digits}f}{unit}"
 
 
-def write_doc_block(path: str, name: str, text: str):
-    """Replace what lies between ``<!-- name:begin -->`` and ``<!-- name:end -->`` in ``path``
-    by ``text`` (the Chapter 2 examples' ``--write``); a missing marker is one plain error."""
-    from ..util.files import atomic_write
+#: the thesis' Fig. 2.10 core (width x height): the Chapter 2 studies' ``--aspect thesis``
+THESIS_ASPECT = (25.3, 22.15)
 
-    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-    with open(path) as fh:
-        src = fh.read()
-    if begin not in src or end not in src or src.index(end) < src.index(begin):
-        raise ValueError(f"write_doc_block: {path} has no block {begin} ... {end}; add the two markers")
-    a, b = src.index(begin) + len(begin), src.index(end)
-    atomic_write(path, src[:a] + "\n" + text.rstrip("\n") + "\n" + src[b:], what="a doc block")
+
+def seeds_note(seeds) -> str:
+    """``Mean +/- std over N seeds (s1, s2, ...)``: how a seeds table's numbers were taken."""
+    return f"Mean +/- std over {len(seeds)} seeds ({', '.join(map(str, seeds))})"
+
+
+def cost_note(seconds: float, loadavg=None) -> str:
+    """``S s in all (load average L on C cores)``: a run's cost on the shared machine
+    (``loadavg`` as ``os.getloadavg()`` gives it; now when None)."""
+    load = os.getloadavg() if loadavg is None else loadavg
+    return f"{seconds:.0f} s in all (load average {load[0]:.1f} on {os.cpu_count()} cores)"
+
+
+def printed_by(script: str, seeds, cfg: dict, args: str = "") -> str:
+    """The command that prints a Chapter 2 seeds table: ``python examples/SCRIPT --seeds ...
+    --n N`` + ``args`` + ``--mode box`` / ``--aspect thesis`` where ``cfg`` has them."""
+    return (
+        f"Printed by `python examples/{script} --seeds {' '.join(map(str, seeds))} --n {cfg['n']}{args}"
+        + (" --mode box" if cfg["mode"] == "box" else "")
+        + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
+        + "`."
+    )
+
+
+#: the one doc-block writer (:func:`rve.util.docblock.replace_doc_block`), under its old name for one release
+write_doc_block = replace_doc_block

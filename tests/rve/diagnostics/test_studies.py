@@ -35,20 +35,13 @@ def test_critical_state_line_sweep_against_independent_references():
     assert res["Phi_cs"] == pytest.approx(float(np.mean(res["phi_cs_each"])), rel=1e-12)
 
 
-def test_seed_stats_and_the_doc_block(tmp_path):
-    """mean and sample std of the finite values; the block between the markers is replaced and
-    nothing else; a missing marker is one plain error naming the file."""
+def test_seed_stats():
+    """mean and sample std of the finite values (the doc block: tests/rve/util/test_docblock.py)."""
     m, s, n = D.seed_stats([1.0, 2.0, 4.0, float("nan")])
     assert (m, n) == (pytest.approx(7 / 3), 3)
     assert s == pytest.approx(np.sqrt(((1 - 7 / 3) ** 2 + (2 - 7 / 3) ** 2 + (4 - 7 / 3) ** 2) / 2))
     assert D.format_mean_std([1.0, 3.0], 1) == "2.0 +/- 1.4" and D.format_mean_std([2.0]) == "2.00"
     assert D.format_mean_std([]) == "n/a"
-    doc = tmp_path / "d.md"
-    doc.write_text("head\n<!-- t:begin -->\nold\n<!-- t:end -->\ntail\n")
-    D.write_doc_block(str(doc), "t", "new | table")
-    assert doc.read_text() == "head\n<!-- t:begin -->\nnew | table\n<!-- t:end -->\ntail\n"
-    with pytest.raises(ValueError, match="has no block <!-- u:begin -->"):
-        D.write_doc_block(str(doc), "u", "x")
 
 
 def test_save_run_writes_the_numbers_and_every_series(tmp_path):
