@@ -18,6 +18,7 @@ from rve.util.validation import (
     fail,
     is_number,
     missing,
+    read_toml,
     show,
 )
 
@@ -31,5 +32,6 @@ __all__ = [
     "fail",
     "missing",
     "is_number",
+    "read_toml",
     "show",
 ]

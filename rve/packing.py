@@ -271,7 +271,7 @@ def consolidate(
     sim.state.mu[:] = mu_work
     cell.knobs = knobs_work
     if cell.mode == "periodic":
-        sim.cell.L[:] = 0.0
+        sim.step(0, L=np.zeros((sim.state.dim, sim.state.dim)))
     else:
         for w in sim.walls:
             w.velocity[:] = 0.0

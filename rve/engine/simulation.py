@@ -624,12 +624,19 @@ class Simulation:
             h["key"], h["ft"] = key, ft
 
     # ------------------------------------------------------------------ stepping
-    def step(self, n: int = 1):
-        """Advance n time steps.
+    def step(self, n: int = 1, L=None):
+        """Advance n time steps under the velocity gradient ``L`` of the periodic cell.
+
+        L: (dim, dim), the cell's affine motion over these steps; None keeps the one given last
+        (the engine's own state: in snapshots, ``state_arrays`` and files, read back as
+        :attr:`velocity_gradient`). ``step(0, L=...)`` sets it without stepping (what the next
+        force evaluation and a snapshot see).
 
         Small systems without walls (serial kernels) take the fused path: whole chunks of steps
         in one compiled call (no Python per step), leaving it only to rebuild the neighbour list,
         to grow the contact buffers or to report an overlap."""
+        if L is not None:
+            self._set_velocity_gradient(L)
         n = int(n)
         if n > 0 and self._use_lean():
             self._step_lean(n)
@@ -658,6 +665,20 @@ class Simulation:
             self.time += self.dt
             self.step_count += 1
             self._forces_valid = False
+
+    @property
+    def velocity_gradient(self) -> np.ndarray:
+        """The velocity gradient (dim, dim) the steps apply (a copy): the last ``step(L=...)``,
+        or what the compiled servo (:meth:`step_servo`) set last. ``cell.L`` holds it; writing
+        ``cell.L`` directly still works for one release but is superseded by ``step(n, L=...)``."""
+        return np.array(self.cell.L, dtype=np.float64)
+
+    def _set_velocity_gradient(self, L):
+        dim = self.state.dim
+        L = np.array(L, dtype=np.float64)
+        if L.shape != (dim, dim):
+            raise ValueError(f"L: shape {L.shape}; allowed: ({dim}, {dim}), the velocity gradient")
+        self.cell.L = L
 
     def _own_cell_arrays(self) -> bool:
         """Give the cell its own contiguous h (the kernels update it in place; a caller's

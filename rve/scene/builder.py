@@ -117,9 +117,9 @@ def release_shear(cell, pk) -> int:
             np.max(np.abs(r.stress - tgt)) / p < pk["tol"]
             and r.indicators["unbalanced_force"] < pk["unbalanced_tol"]
         ):
-            cell.sim.cell.L[:] = 0.0
+            cell.sim.step(0, L=np.zeros((dim, dim)))
             return steps
-    cell.sim.cell.L[:] = 0.0
+    cell.sim.step(0, L=np.zeros((dim, dim)))
     raise RuntimeError(
         f"packing.shear_free: the shear stresses did not relax to zero in {pk['max_steps']} steps "
         f"(stress {np.round(r.stress, 6).tolist()}); raise packing.max_steps or set shear_free = false"

@@ -13,13 +13,12 @@ section is read by :mod:`rve.scene.grain_specs`, the ``[[path]]`` stages by the 
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..loading import AXES, PATHS, VOIGT_NAMES, PathContext, StageSpec, kinds
 from ..loading.base import read_axis
-from ..util.validation import MISSING, SceneError, TableReader, fail, show
+from ..util.validation import MISSING, SceneError, TableReader, fail, read_toml, show
 from .spec import LAWS, SPEC_SECTIONS, RVESpec, max_dt_safety, spec_fields
 
 __all__ = [
@@ -154,20 +153,7 @@ def _read_source(scene, base_dir):
     source = None
     if isinstance(scene, (str, os.PathLike)):
         p = Path(scene)
-        if not p.is_file():
-            raise SceneError(f"scene = {str(p)!r}; allowed: an existing TOML file")
-        try:
-            with open(p, "rb") as fh:
-                data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise SceneError(f"scene = {str(p)!r}: not valid TOML ({exc}); allowed: a TOML file") from None
-        except UnicodeDecodeError:
-            raise SceneError(
-                f"scene = {str(p)!r}: not a text file (binary data); allowed: a TOML text file "
-                "(see scenes/rve_*.toml)"
-            ) from None
-        except OSError as exc:
-            raise SceneError(f"scene = {str(p)!r} cannot be read ({exc.strerror})") from None
+        data = read_toml(p, "scenes/rve_*.toml")
         if not data:
             raise SceneError(
                 f"scene = {str(p)!r} is empty; allowed: a scene with at least a [grains] table "

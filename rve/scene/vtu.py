@@ -98,7 +98,7 @@ def grain_mesh(
     dim, n = st.dim, st.n
     R = _rotations(st.orient, dim)
     rotvec = _rotation_vectors(st.orient, dim)
-    L = sim.cell.L if any(sim.cell.periodic) else np.zeros((dim, dim))
+    L = sim.velocity_gradient if any(sim.cell.periodic) else np.zeros((dim, dim))
     vel = st.vel + st.pos @ L.T
     omega = np.zeros((n, 3))
     if dim == 2:

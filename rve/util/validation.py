@@ -33,6 +33,7 @@ __all__ = [
     "fail",
     "is_number",
     "missing",
+    "read_toml",
     "show",
 ]
 
@@ -68,6 +69,30 @@ def fail(fld: builtins.str, value: Any, allowed: builtins.str) -> SceneError:
 def missing(fld: builtins.str, allowed: builtins.str = "it is required here") -> SceneError:
     """The error (built, not raised) for a required field that is not given."""
     return SceneError(f"{fld} is missing; allowed: {allowed}")
+
+
+def read_toml(path, examples: builtins.str = "scenes/*.toml") -> dict:
+    """The tables of the scene file ``path`` (TOML); a missing, unreadable, binary or invalid file
+    is one :class:`SceneError` in the validator's style (``scene = 'PATH' ...; allowed: ...``).
+    ``examples``: where the message points for a valid file. The one reader of the FE² and the
+    RVE scene files."""
+    import os
+    import tomllib
+
+    name = repr(str(os.fspath(path)))
+    if not os.path.isfile(path):
+        raise SceneError(f"scene = {name} does not exist; allowed: an existing TOML file")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"scene = {name}: not valid TOML ({exc}); allowed: a TOML file") from None
+    except UnicodeDecodeError:
+        raise SceneError(
+            f"scene = {name}: not a text file (binary data); allowed: a TOML text file (see {examples})"
+        ) from None
+    except OSError as exc:
+        raise SceneError(f"scene = {name} cannot be read ({exc.strerror})") from None
 
 
 def is_number(v: Any) -> builtins.bool:

@@ -1,12 +1,11 @@
 """The full-size band example (examples/fe2_biaxial_band.py) at smoke size."""
 
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_biaxial_band  # noqa: E402
+from example_runs import load_example
+
+fe2_biaxial_band = load_example("fe2_biaxial_band")
 
 
 def test_localization_index_is_one_for_uniform_strain_and_large_for_a_band():

@@ -2,14 +2,13 @@
 of the band scene's own load curve into a softening branch, where Newton with the scene's knobs
 stays inside the first step past the peak (docs/localization.md)."""
 
-import os
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_band_study as study  # noqa: E402
+from example_runs import load_example
+
+study = load_example("fe2_band_study")
 
 
 @pytest.fixture(scope="module")

@@ -1,21 +1,10 @@
 """The literate example runs at smoke size and gives its documented number."""
 
-import importlib.util
-import os
-
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def _load():
-    path = os.path.join(ROOT, "examples", "fe2_biaxial_elastic.py")
-    spec = importlib.util.spec_from_file_location("fe2_biaxial_elastic", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from example_runs import load_example
 
 
 def test_example_biaxial_modulus(tmp_path):
-    ex = _load()
+    ex = load_example("fe2_biaxial_elastic")
     out = ex.run(ex.setup(smoke=True, out_dir=str(tmp_path)))
     assert abs(out["modulus_ratio"] - 1.0) < 1e-9
     res = out["result"]

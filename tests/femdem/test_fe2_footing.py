@@ -10,17 +10,17 @@ critical state, psi = 0); the load-settlement curve must have passed a peak or r
 
 import math
 import os
-import sys
 import tomllib
 
+import gmsh  # noqa: F401  (a dependency: a missing gmsh fails, it is not skipped)
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_footing  # noqa: E402
-import gmsh  # noqa: E402,F401  (a dependency: a missing gmsh fails, it is not skipped)
+from femdem import footing as F
 
-from femdem import footing as F  # noqa: E402
+from example_runs import load_example
+
+fe2_footing = load_example("fe2_footing")
 
 
 def test_curve_summary_finds_peak_and_plateau():

@@ -1,15 +1,15 @@
 """The tiny 3D FE² triaxial example at smoke size: its platen response against bounds derived
 on paper (tests/femdem/fe2_bounds.py)."""
 
-import os
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_triaxial_3d  # noqa: E402
-from fe2_bounds import axial_modulus_bound, platen_series  # noqa: E402
+from fe2_bounds import axial_modulus_bound, platen_series
 
-from femdem.scene import load_scene  # noqa: E402
-from femdem.solver import FE2Solver  # noqa: E402
+from femdem.scene import load_scene
+from femdem.solver import FE2Solver
+
+from example_runs import load_example
+
+fe2_triaxial_3d = load_example("fe2_triaxial_3d")
 
 
 def test_triaxial_3d_smoke(tmp_path):

@@ -5,7 +5,6 @@ Run under ``mpiexec -n 2`` (also passes with 1 rank). The serial reference runs 
 
 import os
 import shutil
-import sys
 import tempfile
 
 import numpy as np
@@ -14,8 +13,9 @@ import pytest
 from femdem._fenics import MPI
 from femdem.solver import run_scene
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_demo  # noqa: E402
+from example_runs import load_example
+
+fe2_demo = load_example("fe2_demo")
 
 COMM = MPI.COMM_WORLD
 

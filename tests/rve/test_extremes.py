@@ -70,22 +70,21 @@ def drive(cell, de, n_steps, check_every=10):
     fraction of max(W, E0)), stress (final Voigt), finite (bool)."""
     sim = cell.sim
     L = strain_to_tensor(np.asarray(de, float), sim.state.dim) / (n_steps * sim.dt)
-    sim.cell.L = np.zeros_like(L)
+    sim.step(0, L=np.zeros_like(L))
     e0 = energy(sim)
     w = 0.0
     worst = -np.inf
     sig0 = cell.stress_tensor()
     v0 = cell.volume()
     for k in range(n_steps):
-        sim.cell.L = L
-        sim.step()
+        sim.step(L=L)
         sim.compute_forces()
         sig1, v1 = cell.stress_tensor(), cell.volume()
         w += 0.5 * (v0 * np.sum(sig0 * L) + v1 * np.sum(sig1 * L)) * sim.dt
         sig0, v0 = sig1, v1
         if (k + 1) % check_every == 0 or k + 1 == n_steps:
             worst = max(worst, energy(sim) - e0 - w)
-    sim.cell.L = np.zeros_like(L)
+    sim.step(0, L=np.zeros_like(L))
     st = sim.state
     finite = bool(
         np.all(np.isfinite(st.pos))
@@ -371,7 +370,7 @@ def test_servo_strain_rate_does_not_depend_on_the_time_step(discs):
         c = rebuild(cell, dt_safety=f)
         c.sim.compute_forces()
         c.deform(None, stress_target=target, steps=1)
-        rates[f] = c.sim.cell.L.copy()
+        rates[f] = c.sim.velocity_gradient
     assert np.abs(rates[0.2]).max() * c.sim.dt < c.knobs.max_servo_strain  # not capped
     tol = 1e-3 * np.abs(rates[0.2]).max()  # the first step's new tangential forces differ by k_t v dt
     for f in (0.01, 0.05):  # per DEM step this was 20 x and 4 x the rate at 0.2

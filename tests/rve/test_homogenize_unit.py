@@ -76,7 +76,7 @@ def test_contact_tangent_of_the_hexagonal_lattice():
 
 
 def test_contact_tangent_simple_cubic_and_definition():
-    """Simple cubic, spacing d: C11 = kn / d, C12 = 0, C44 = kt / (2 d) (tests/rve/test_cell.py's
+    """Simple cubic, spacing d: C11 = kn / d, C12 = 0, C44 = kt / (2 d) (tests/rve/cell/test_cell.py's
     lattice moduli); and for random contacts D e_v = Voigt(sym((1/V) sum d (x) K (e d)))."""
     kn, kt, d = 2.0, 0.5, 1.0
     n = np.eye(3)

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from rve.util.validation import MISSING, SceneError, TableReader, fail, is_number, show
+from rve.util.validation import MISSING, SceneError, TableReader, fail, is_number, read_toml, show
 
 
 def err(call, message):
@@ -161,3 +161,29 @@ def test_two_unknown_keys_and_defaults_in_the_records():
         TableReader.recorder = None
     assert ("s.x", "number", 0.5, "a finite number") in rec
     assert ("s.v", "list of numbers", (1.0, 2.0), "2 finite numbers") in rec
+
+
+def test_read_toml_reads_a_scene_file_and_names_each_kind_of_bad_file(tmp_path):
+    """The one reader of the FE² and the RVE scene files: the tables of a valid file; a missing,
+    invalid or binary file is one message 'scene = <path> ...; allowed: ...'."""
+    good = tmp_path / "good.toml"
+    good.write_text('[mesh]\nkind = "box"\ncells = [1, 2]\n')
+    assert read_toml(good) == {"mesh": {"kind": "box", "cells": [1, 2]}}
+    missing_file = tmp_path / "missing.toml"
+    err(
+        lambda: read_toml(missing_file),
+        f"scene = {str(missing_file)!r} does not exist; allowed: an existing TOML file",
+    )
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[mesh\n")
+    with pytest.raises(
+        SceneError, match=r"^scene = '.*broken\.toml': not valid TOML \(.*\); allowed: a TOML file$"
+    ):
+        read_toml(broken)
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe\x00 not text")
+    err(
+        lambda: read_toml(binary, "scenes/rve_*.toml"),
+        f"scene = {str(binary)!r}: not a text file (binary data); allowed: a TOML text file "
+        "(see scenes/rve_*.toml)",
+    )

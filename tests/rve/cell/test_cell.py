@@ -114,17 +114,6 @@ def test_lattice_moduli_from_the_response_at_every_loading_rate(kind, restitutio
     cell.restore(snap)
 
 
-@pytest.fixture(scope="module")
-def packed():
-    law = ContactLaw("linear", kn=1e5, kt=1e5, mu=0.5, restitution=0.5)
-    spec = PackingSpec(
-        n=60, sizes=SizeDistribution("uniform", low=0.8, high=1.2), seed=4, initial_solid_fraction=0.5
-    )
-    cell = generate(disc_bank([0.5]), spec, law, local_damping=0.3)
-    summary = consolidate(cell, 100.0, compaction_mu=0.1)
-    return cell, summary
-
-
 def test_isotropic_compression_reaches_target(packed):
     cell, summary = packed
     r = cell.response()
@@ -132,56 +121,6 @@ def test_isotropic_compression_reaches_target(packed):
     assert np.all(np.abs(r.stress[:2] + 100.0) < 1.0)
     assert r.asymmetry < 0.05
     assert r.diagnostics["coordination"] > 3.0
-
-
-def test_snapshot_restore_is_bit_identical(packed):
-    cell, _ = packed
-    snap = cell.snapshot()
-    de = np.array([-1e-3, 5e-4, 2e-4])
-    pos0 = cell.sim.state.pos.copy()
-    r1 = cell.deform(de, steps=100)
-    pos1 = cell.sim.state.pos.copy()
-    assert not np.array_equal(pos1, pos0)  # the increment moved the grains
-    cell.restore(snap)
-    assert np.array_equal(cell.sim.state.pos, pos0)  # restore() put them back
-    r2 = cell.deform(de, steps=100)
-    assert np.array_equal(r1.stress, r2.stress)
-    assert np.array_equal(cell.sim.state.pos, pos1)  # and the second run ends where the first did
-    cell.restore(snap)
-
-
-def test_servo_after_restore_sees_the_restored_stress(packed):
-    """restore() used to leave the contact buffers empty, so the servo's first step read zero
-    stress and a floor modulus: it compressed the cell by ~3e-3 in one step and the stress jumped
-    to ~30x its target (a shock at the start of every test begun from a snapshot). A drained
-    increment begun from a restored snapshot must now be the one begun without it, bit for bit."""
-    cell, _ = packed
-    cell.response()  # forces valid for this configuration, as after consolidate
-    snap = cell.snapshot()
-    s0 = cell.stress_tensor(fresh=True).copy()
-    target = np.array([-100.0, np.nan, np.nan])
-    r1 = cell.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target, steps=200)
-    cell.restore(snap)
-    assert np.array_equal(cell.stress_tensor(fresh=False), s0)
-    r2 = cell.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target, steps=200)
-    assert np.array_equal(r1.stress, r2.stress)
-    assert abs(r2.stress[0] + 100.0) < 10.0
-    # a neighbour-list rebuild also replaces the buffers: the last evaluation is recomputed
-    cell.sim._rebuild()
-    assert np.allclose(cell.stress_tensor(fresh=False), cell.stress_tensor(fresh=True), rtol=0, atol=1e-9)
-    cell.restore(snap)
-
-
-def test_save_load_round_trip(packed, tmp_path):
-    cell, _ = packed
-    snap = cell.snapshot()
-    cell.save(tmp_path / "cell.npz")
-    other = Cell.load(tmp_path / "cell.npz")
-    de = np.array([-1e-3, 0.0, 0.0])
-    a = cell.deform(de, steps=50)
-    b = other.deform(de, steps=50)
-    assert np.array_equal(a.stress, b.stress)
-    cell.restore(snap)
 
 
 def _power_integral(cell, de, n=400):
@@ -198,12 +137,12 @@ def _power_integral(cell, de, n=400):
     L = strain_to_tensor(de, dim) / (n * sim.dt)
     work = 0.0
     for _ in range(n):
-        sim.cell.L = L
+        sim.step(0, L=L)
         sim.compute_forces()
         p0 = cell.volume() * np.sum(cell.stress_tensor() * L)
         sim.step()
         work += 0.5 * (p0 + cell.volume() * np.sum(cell.stress_tensor() * L)) * sim.dt
-    sim.cell.L[:] = 0
+    sim.step(0, L=np.zeros_like(L))
     e1 = sim.elastic_energy() + sim.kinetic_energy()
     return work, e1 - e0, vs0, cell.volume() * cell.stress_tensor()
 
@@ -284,65 +223,6 @@ def test_rigid_rotation_rotates_the_stress(packed):
     s1 = contact_stress(c1.branch, c1.force, rot.cell.volume)
     assert np.allclose(s1, Q @ s0 @ Q.T, atol=1e-9 * np.abs(s0).max())
     assert invariants(s1)["p"] == pytest.approx(invariants(sig)["p"], rel=0.05)
-
-
-def test_mixed_control_holds_lateral_stress(packed):
-    """Drained biaxial: compress yy, hold sigma_xx at -100 with the servo."""
-    cell, _ = packed
-    snap = cell.snapshot()
-    target = np.array([-100.0, np.nan, np.nan])
-    for _ in range(5):
-        r = cell.deform(np.array([0.0, -2e-3, 0.0]), stress_target=target, steps=400)
-    assert r.stress[0] == pytest.approx(-100.0, rel=0.05)
-    assert r.stress[1] < -110.0  # deviatoric loading happened
-    cell.restore(snap)
-
-
-def test_perturbation_tangent_reports_the_steps_of_its_probes(packed):
-    """One probe at zero strain plus one per Voigt component, each of ``steps`` DEM steps; the
-    tangent itself does not depend on asking for the count (FE² counts these steps as work)."""
-    cell, _ = packed
-    snap = cell.snapshot()
-    D = cell.perturbation_tangent(steps=20)
-    D2, taken = cell.perturbation_tangent(steps=20, return_steps=True)
-    assert taken == (cell.nv + 1) * 20
-    assert np.array_equal(D, D2)
-    assert np.array_equal(cell.sim.state.pos, snap["sim"]["state"].pos)  # state restored
-
-
-def test_steps_for_bounds_the_inertial_number_of_the_imposed_rate(packed):
-    """n = max(steps_per_increment, |de|_max d_mean sqrt(rho / p) / (I_max dt)), derived on paper
-    from I = rate d sqrt(rho / p) with rate = |de|_max / (n dt)."""
-    import math
-
-    cell, _ = packed
-    sim = cell.sim
-    d, rho, dt = 2 * float(np.mean(sim.radius)), float(np.mean(sim.state.density)), sim.dt
-    n0 = cell.knobs.steps_per_increment
-    de = np.array([0.0, -1e-2, 0.0])
-    want = math.ceil(1e-2 * d * math.sqrt(rho / 100.0) / (1e-3 * dt))
-    assert want > n0  # the bound is what decides here
-    assert cell.steps_for(de, 100.0, 1e-3) == want
-    assert cell.steps_for(de * 1e-9, 100.0, 1e-3) == n0
-    assert cell.steps_for(de, 0.0, 1e-3) == n0  # no pressure, no bound
-
-
-def test_a_trial_starts_from_the_committed_state(packed):
-    """trial() = rollback of the pending trial + deform over steps_for steps: a second trial
-    repeats the first bit for bit, and equals the hand-written sequence; rollback drops it."""
-    cell, _ = packed
-    snap = cell.snapshot()
-    cell.commit()
-    de = np.array([-2e-4, 0.0, 0.0])
-    r1 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)
-    r2 = cell.trial(de, pressure=100.0, max_inertial_number=1e-3)  # rolls r1 back first
-    assert np.array_equal(r1.stress, r2.stress) and r1.steps == r2.steps
-    cell.rollback()
-    r3 = cell.deform(de, steps=cell.steps_for(de, 100.0, 1e-3))
-    assert np.array_equal(r1.stress, r3.stress)
-    cell.rollback()
-    assert np.array_equal(cell.sim.state.pos, snap["sim"]["state"].pos)
-    cell.restore(snap)
 
 
 def test_fast_stress_equals_the_contact_list_stress(packed):

@@ -9,7 +9,7 @@ import pytest
 from femdem.scene import load_scene
 from femdem.validate import SceneError
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 BASE = {
     "scene": {"name": "v"},

@@ -1,4 +1,5 @@
-"""The examples as the tests run them: one loader, the smoke-size setup of each, one run per session.
+"""The examples as the tests run them: one loader (``load_example``, also the FE² tests' under
+tests/femdem and tests/mpi), the smoke-size setup of each, one run per session.
 
 Every ``examples/*.py`` but the FE² ones (``examples/fe2_*``, tested under tests/femdem) follows one
 protocol: ``setup(smoke=True, ...)`` gives its smoke-size configuration, ``run(config)`` returns a
@@ -12,7 +13,7 @@ import inspect
 from pathlib import Path
 from types import SimpleNamespace
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = tuple(sorted(p.stem for p in (ROOT / "examples").glob("*.py") if not p.stem.startswith("fe2_")))
 
 #: setup() keywords besides smoke=True: the size the tests need where it is below the example's own
