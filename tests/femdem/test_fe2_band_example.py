@@ -1,6 +1,5 @@
 """The full-size band example (examples/fe2_biaxial_band.py) at smoke size."""
 
-
 import numpy as np
 
 from example_runs import load_example

@@ -2,7 +2,6 @@
 of the band scene's own load curve into a softening branch, where Newton with the scene's knobs
 stays inside the first step past the peak (docs/localization.md)."""
 
-
 import numpy as np
 import pytest
 

@@ -1,7 +1,6 @@
 """The main job (make demo) at smoke size: its platen response against bounds derived on paper
 (tests/femdem/fe2_bounds.py) and its plot."""
 
-
 from fe2_bounds import axial_modulus_bound, platen_series
 
 from femdem.scene import load_scene

@@ -1,7 +1,6 @@
 """The tiny 3D FE² triaxial example at smoke size: its platen response against bounds derived
 on paper (tests/femdem/fe2_bounds.py)."""
 
-
 from fe2_bounds import axial_modulus_bound, platen_series
 
 from femdem.scene import load_scene

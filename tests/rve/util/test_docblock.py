@@ -50,7 +50,7 @@ def test_every_generated_block_in_the_docs_has_the_one_marker_style():
     for path in glob.glob(os.path.join(ROOT, "docs", "*.md")):
         src = open(path).read()
         assert "<!-- BEGIN " not in src and "<!-- /" not in src, path
-        for name in re.findall(r"<!-- (\S+):begin -->", src):
+        for name in re.findall(r"^<!-- (\S+):begin -->$", src, flags=re.M):  # a marker is a line
             begin, end = doc_block_markers(name)
             assert src.count(begin) == 1 and src.count(end) == 1 and src.index(begin) < src.index(end)
             names.add(name)
