@@ -5,6 +5,7 @@ Run under ``mpiexec -n 2`` (also passes with 1 rank). The serial reference runs 
 
 import os
 import shutil
+import sys
 import tempfile
 
 import numpy as np

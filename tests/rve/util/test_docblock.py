@@ -66,6 +66,8 @@ def test_every_generated_block_in_the_docs_has_the_one_marker_style():
         "engine_accuracy",
         "bench_tradeoffs",
         "bench_band",
+        "bench_batch",
+        "bench_cost",
         "mutation",
     }
     assert written <= names, written - names
