@@ -173,7 +173,7 @@ def test_friction_and_time_step_matrix(discs, mu, dt_safety):
 def hex_lattice():
     """36 equal discs in a hexagonal lattice (6 contacts each, the densest packing), squeezed by
     1e-3 and relaxed with sticking contacts."""
-    from test_cell import hex_cell
+    from cell_samples import hex_cell
 
     c = hex_cell(nx=6, ny=6, squeeze=1e-3, kn=KN, kt=KN, mu=100.0)
     c.relax()
@@ -645,7 +645,7 @@ def test_grid_too_coarse_is_refused(cells_across):
 def test_tiny_strain_increment_is_linear():
     """1e-9 on a relaxed hexagonal lattice: the stress change is C : de within 1 % (no round-off
     floor), and the same as 1e-6 scaled."""
-    from test_cell import hex_cell
+    from cell_samples import hex_cell
 
     cell = hex_cell()
     cell.knobs = CellKnobs(steps_per_increment=100)
