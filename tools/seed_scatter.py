@@ -30,7 +30,7 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "tests", "examples"))
+sys.path.insert(0, os.path.join(ROOT, "tests"))  # tests/example_runs.py
 sys.path.insert(0, ROOT)
 
 

@@ -14,8 +14,9 @@ import pytest
 from femdem._fenics import MPI
 from femdem.solver import run_scene
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_demo  # noqa: E402
+from example_runs import load_example
+
+fe2_demo = load_example("fe2_demo")
 
 COMM = MPI.COMM_WORLD
 

@@ -1,4 +1,5 @@
-"""The examples as the tests run them: one loader, the smoke-size setup of each, one run per session.
+"""The examples as the tests run them: one loader (``load_example``, also the FE² tests' under
+tests/femdem and tests/mpi), the smoke-size setup of each, one run per session.
 
 Every ``examples/*.py`` but the FE² ones (``examples/fe2_*``, tested under tests/femdem) follows one
 protocol: ``setup(smoke=True, ...)`` gives its smoke-size configuration, ``run(config)`` returns a
@@ -12,7 +13,7 @@ import inspect
 from pathlib import Path
 from types import SimpleNamespace
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = tuple(sorted(p.stem for p in (ROOT / "examples").glob("*.py") if not p.stem.startswith("fe2_")))
 
 #: setup() keywords besides smoke=True: the size the tests need where it is below the example's own
@@ -40,7 +41,7 @@ def run_example(name: str, out_dir) -> SimpleNamespace:
 #: per-seed smoke results of the RVE examples (peak friction angle, largest lateral stress error; a
 #: seed whose run stops is recorded as failed), written by ``python tools/seed_scatter.py --json
 #: tests/examples/seed_scatter.json`` (docs/testing.md, "Bounds from a seed scatter")
-SCATTER_FILE = Path(__file__).with_name("seed_scatter.json")
+SCATTER_FILE = Path(__file__).parent / "examples" / "seed_scatter.json"
 
 
 def seed_scatter(name: str):
