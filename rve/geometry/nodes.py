@@ -82,18 +82,12 @@ def _newton_to_surface(ls, pts, iterations=20, tol=1e-12):
 def _nodes_2d(ls, spacing):
     """Nodes at uniform arc length on the single closed zero contour, projected onto phi = 0."""
     g = ls.spacing
-    phi = np.asarray(ls.phi, dtype=np.float64)
-    contours = measure.find_contours(phi, 0.0)
-    closed = []
-    for c in contours:
-        if not np.allclose(c[0], c[-1]):
-            raise ValueError(
-                "levelset: the zero contour reaches the grid border; allowed: a "
-                "grain enclosed by the grid (use a larger margin)"
-            )
-        x, y = c[:, 0], c[:, 1]
-        area = 0.5 * abs(float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1])))
-        closed.append((area, c))
+    closed = _closed_contours_2d(ls)
+    if closed is None:
+        raise ValueError(
+            "levelset: the zero contour reaches the grid border; allowed: a "
+            "grain enclosed by the grid (use a larger margin)"
+        )
     big = [c for a, c in closed if a >= 1.0]
     if len(big) != 1:
         raise ValueError(
@@ -117,19 +111,11 @@ def _nodes_2d(ls, spacing):
     return pts, weights
 
 
-def _nodes_3d(ls, spacing):
-    """Farthest-point subset of the marching-cubes vertices covering the surface within
-    spacing / 2, projected onto phi = 0; weights = mesh area nearest to each node (vertex
-    areas assigned to the nearest node)."""
+def _surface_3d(ls):
+    """Marching-cubes surface of ls's zero set (vertices in space, faces, triangle areas) and the
+    number of its connected pieces of area >= one grid cell squared (the node extraction needs 1)."""
     g = ls.spacing
-    phi = np.asarray(ls.phi, dtype=np.float64)
-    for a in range(3):
-        if np.min(np.moveaxis(phi, a, 0)[[0, -1]]) <= 0.0:
-            raise ValueError(
-                "levelset: the zero surface reaches the grid border; allowed: a "
-                "grain enclosed by the grid (use a larger margin)"
-            )
-    verts, faces, _, _ = measure.marching_cubes(phi, 0.0)
+    verts, faces, _, _ = measure.marching_cubes(np.asarray(ls.phi, dtype=np.float64), 0.0)
     verts = ls.origin + g * verts.astype(np.float64)
     tri = verts[faces]
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -138,13 +124,58 @@ def _nodes_3d(ls, spacing):
     cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
     adj = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(nv, nv))
     n_comp, label = connected_components(adj, directed=False)
+    n_big = 1
     if n_comp > 1:
         comp_area = np.bincount(label[faces[:, 0]], weights=area, minlength=n_comp)
-        if np.sum(comp_area >= g * g) > 1:
+        n_big = int(np.sum(comp_area >= g * g))
+    return verts, faces, area, n_big
+
+
+def _closed_contours_2d(ls):
+    """The closed zero contours of a 2D ls (grid-index coordinates) with their areas in cells,
+    or None where a contour is open (reaches the grid border)."""
+    closed = []
+    for c in measure.find_contours(np.asarray(ls.phi, dtype=np.float64), 0.0):
+        if not np.allclose(c[0], c[-1]):
+            return None
+        x, y = c[:, 0], c[:, 1]
+        closed.append((0.5 * abs(float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]))), c))
+    return closed
+
+
+def separate_zero_surfaces(ls) -> int:
+    """How many separate zero surfaces (3D: connected marching-cubes pieces of area >= g^2) or
+    closed zero contours (2D: of area >= 1 cell) the node extraction of ls would find; it accepts
+    exactly 1. -1 where a 2D contour is open. The grain constructions call it to repair only the
+    level sets that extraction would refuse."""
+    if ls.dim == 3:
+        phi = np.asarray(ls.phi, dtype=np.float64)
+        if phi.min() > 0.0 or phi.max() <= 0.0:
+            return 0
+        return _surface_3d(ls)[3]
+    closed = _closed_contours_2d(ls)
+    return -1 if closed is None else sum(1 for a, _ in closed if a >= 1.0)
+
+
+def _nodes_3d(ls, spacing):
+    """Farthest-point subset of the marching-cubes vertices covering the surface within
+    spacing / 2, projected onto phi = 0; weights = mesh area nearest to each node (vertex
+    areas assigned to the nearest node)."""
+    phi = np.asarray(ls.phi, dtype=np.float64)
+    for a in range(3):
+        if np.min(np.moveaxis(phi, a, 0)[[0, -1]]) <= 0.0:
             raise ValueError(
-                f"levelset: {int(np.sum(comp_area >= g * g))} separate zero surfaces (disjoint "
-                "bodies or cavities); allowed: exactly one grain"
+                "levelset: the zero surface reaches the grid border; allowed: a "
+                "grain enclosed by the grid (use a larger margin)"
             )
+    verts, faces, area, n_big = _surface_3d(ls)
+    tri = verts[faces]
+    nv = len(verts)
+    if n_big > 1:
+        raise ValueError(
+            f"levelset: {n_big} separate zero surfaces (disjoint bodies or cavities); "
+            "allowed: exactly one grain"
+        )
     cent = tri.mean(axis=1)
     cand = np.ascontiguousarray(np.concatenate([verts, cent]))
     # slack for the projection of picks onto phi = 0 (they are MC vertices: already on it)

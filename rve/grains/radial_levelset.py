@@ -14,6 +14,7 @@ from scipy.spatial import cKDTree
 
 from ..geometry.grid import _grid_coords
 from ..geometry.levelset import LevelSet
+from ..geometry.nodes import separate_zero_surfaces
 from .knobs import INTERPOLATIONS
 from .radial_mesh import RadialMesh
 from .surface import surface
@@ -177,7 +178,28 @@ def radial_levelset(
     x = _grid_coords(lo, shape, g)
     sign = np.where(np.linalg.norm(x, axis=1) < surf.at_points(x), -1.0, 1.0)
     phi = _sdf_from_samples(lo, shape, g, fine, coarse, sign)
-    return LevelSet(phi, lo, g)
+    ls = LevelSet(phi, lo, g)
+    if separate_zero_surfaces(ls) <= 1:
+        return ls  # the level set the node extraction accepts, untouched
+    # a spike thinner than the grid fell apart into separate pieces, which the node extraction
+    # (rve.geometry.nodes) would refuse: keep one body and take the distance to what remains
+    one = _one_body(sign.reshape(shape)).ravel()
+    return _reinitialize(LevelSet(_sdf_from_samples(lo, shape, g, fine, coarse, one), lo, g))
+
+
+def _one_body(sign: np.ndarray) -> np.ndarray:
+    """The sign field of one grain: the largest face-connected inside region (sign < 0), with the
+    outside regions that do not reach the grid border (cavities) filled. A star-shaped surface is
+    one body, but its grid samples fall apart where a spike is thinner than a cell. Applied only
+    to a level set with more than one zero surface (``radial_levelset``), so every grain that
+    extracts as one body keeps its level set bit for bit."""
+    inside = sign < 0
+    lab, n = ndimage.label(inside)
+    if n > 1:
+        sizes = np.bincount(lab.ravel())[1:]
+        inside = lab == 1 + int(np.argmax(sizes))
+    inside = ndimage.binary_fill_holes(inside)
+    return np.where(inside, -1.0, 1.0)
 
 
 def _reinitialize(ls: LevelSet) -> LevelSet:
