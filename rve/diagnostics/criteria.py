@@ -62,12 +62,17 @@ def detect_critical_state(eps_s, phi, eps_v, knobs: DiagnosticKnobs | None = Non
     at or after the friction peak when ``after_peak`` and a peak exists) over which both the
     least-squares drift of the friction angle (|dPhi/deps_s| x window) is at most
     ``cs_friction_tol_deg`` and the dilatancy |d eps_v / d eps_s| is at most
-    ``cs_dilatancy_tol``. The onset is the window's start. eps_s must be non-decreasing.
+    ``cs_dilatancy_tol``. The onset is the window's start. eps_s must be non-decreasing. With
+    ``cs_smoothing`` > 1 the peak and the windows are those of the centred moving averages of
+    phi and eps_v over that many samples.
     """
     kn = knobs or DiagnosticKnobs()
     e = np.asarray(eps_s, float)
     p = np.asarray(phi, float)
     v = np.asarray(eps_v, float)
+    if kn.cs_smoothing > 1:
+        p = moving_average(p, kn.cs_smoothing)
+        v = moving_average(v, kn.cs_smoothing)
     after = max(detect_peak(p, kn.peak_drop_deg), 0) if after_peak else 0
     for end in range(e.shape[0]):
         s = _cs_window_ok(e, p, v, end, kn, after)

@@ -23,6 +23,10 @@ class DiagnosticKnobs:
     cs_dilatancy_tol     critical state: |d eps_v / d eps_s| = 2 |sin psi| over the window at most
                          this (0.05).
     cs_min_points        samples a window must hold (4).
+    cs_smoothing         critical state and its peak: centred moving average over this many
+                         samples of Phi and eps_v before the peak and the windows are tested (1:
+                         the raw series). A small sample's friction angle jumps by several
+                         degrees between increments, and a late jump can pass its early peak.
     ccb_window           CCB region: fraction of each cell vector kept (periodic cells; default
                          rve.diagnostics.ccb.DEFAULT_PERIODIC_WINDOW) or of the sample's bounding box (boxes;
                          default None = whole sample).
@@ -39,6 +43,7 @@ class DiagnosticKnobs:
     cs_friction_tol_deg: float = 2.0
     cs_dilatancy_tol: float = 0.05
     cs_min_points: int = 4
+    cs_smoothing: int = 1
     ccb_window: float | None = None
     static_tol: float = 0.05
     rolling_ratio: float = 1.0
@@ -58,7 +63,31 @@ class DiagnosticKnobs:
                 raise ValueError(f"diagnostics.{name}: {v!r}; allowed: a finite value > 0")
         if self.cs_min_points < 2:
             raise ValueError(f"diagnostics.cs_min_points: {self.cs_min_points}; allowed: >= 2")
+        if int(self.cs_smoothing) != self.cs_smoothing or self.cs_smoothing < 1:
+            raise ValueError(f"diagnostics.cs_smoothing: {self.cs_smoothing!r}; allowed: an integer >= 1")
         if self.ccb_window is not None and not (0 < self.ccb_window <= 1):
             raise ValueError(f"diagnostics.ccb_window: {self.ccb_window!r}; allowed: None or 0 < value <= 1")
         if self.rattler_contacts < 0:
             raise ValueError(f"diagnostics.rattler_contacts: {self.rattler_contacts}; allowed: >= 0")
+
+    @classmethod
+    def for_sample(cls, n_grains: int, reference: int = 1438, smoothing: int = 3, **kw) -> DiagnosticKnobs:
+        """Critical-state knobs for a sample of ``n_grains``: the friction and dilatancy
+        tolerances of the defaults (set for the thesis' ``reference`` = 1438-disc core) times
+        sqrt(reference / n_grains), the 1/sqrt(N) scaling of a sample mean's fluctuation (the
+        friction angle's standard deviation over the second half of the Chapter 2 tests was
+        3.97 deg at 100 discs and 2.28 deg at 400, a ratio of 1.74 against sqrt(4) = 2;
+        docs/diagnostics.md), and ``smoothing`` for ``cs_smoothing``; other knobs as given in
+        ``kw``. A sample at least as large as ``reference`` keeps the default tolerances."""
+        if int(n_grains) != n_grains or n_grains < 1:
+            raise ValueError(f"diagnostics.for_sample n_grains: {n_grains!r}; allowed: an integer >= 1")
+        f = max(1.0, float(np.sqrt(reference / n_grains)))
+        base = cls()
+        return cls(
+            **{
+                "cs_friction_tol_deg": base.cs_friction_tol_deg * f,
+                "cs_dilatancy_tol": base.cs_dilatancy_tol * f,
+                "cs_smoothing": smoothing,
+                **kw,
+            }
+        )

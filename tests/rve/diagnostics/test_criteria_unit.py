@@ -176,3 +176,36 @@ def test_summarize_test_by_hand():
     )  # asin(sin 12 - sin 5) = 7.0
     assert np.isnan(s3["e_cs"]) and np.isnan(s3["p_cs"]) and "sliding_cs" not in s3
     assert np.isnan(summarize_test({**bare, "dilation_angle_micro": np.full(N, np.nan)}, knobs())["psi_max"])
+
+
+def test_smoothing_one_is_the_raw_criterion_and_smoothing_sees_through_a_late_jump():
+    """cs_smoothing = 1 is the raw criterion; with 3 the detector runs on the centred 3-point
+    means. A late one-sample jump to 39 (above the peak 35) makes that sample the raw maximum:
+    the raw detector looks for a window after it (sample 16) and finds none. The 3-point means
+    are 31.33 at the peak (32 + 35 + 27) / 3 and 31.0 about the jump (27 + 39 + 27) / 3, so the
+    smoothed peak stays at 7 and the window 10-14 (27 throughout, no dilation from 11 on in the
+    means but the one step 10 -> 11 of DV / 3) is the onset."""
+    assert detect_critical_state(ES, PHI, EV, knobs(cs_smoothing=1)) == detect_critical_state(
+        ES, PHI, EV, knobs()
+    )
+    phi = PHI.copy()
+    phi[16] = 39.0
+    kw = {"cs_friction_tol_deg": 6.0}
+    assert detect_critical_state(ES, phi, EV, knobs(**kw)) == -1
+    assert np.argmax(moving_average(phi, 3)) == 7
+    assert detect_critical_state(ES, phi, EV, knobs(cs_smoothing=3, **kw)) == 10
+
+
+def test_for_sample_scales_the_tolerances_by_the_root_of_the_size_ratio():
+    d = DiagnosticKnobs()
+    k = DiagnosticKnobs.for_sample(100)
+    assert k.cs_friction_tol_deg == pytest.approx(d.cs_friction_tol_deg * np.sqrt(14.38))
+    assert k.cs_dilatancy_tol == pytest.approx(d.cs_dilatancy_tol * np.sqrt(14.38))
+    assert k.cs_smoothing == 3 and k.cs_window == d.cs_window and k.peak_drop_deg == d.peak_drop_deg
+    big = DiagnosticKnobs.for_sample(5000, smoothing=1)
+    assert big.cs_friction_tol_deg == d.cs_friction_tol_deg and big.cs_smoothing == 1
+    assert DiagnosticKnobs.for_sample(400, cs_window=0.1).cs_window == 0.1
+    with pytest.raises(ValueError, match="n_grains"):
+        DiagnosticKnobs.for_sample(0)
+    with pytest.raises(ValueError, match="cs_smoothing"):
+        DiagnosticKnobs(cs_smoothing=0)
