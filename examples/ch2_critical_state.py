@@ -31,14 +31,18 @@ mu = 0.9 (percentage points; the thesis' is ~20). docs/diagnostics.md gives it a
 seeds (``--seeds``; its table there comes from the friction sweep's ``--seeds`` run, the same
 tests with the same diagnostics). The 1438-disc single-seed numbers this text quoted were
 measured before the RVE-response fix of issue 12 and were not rerun. The smoke size
-(``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1, 0.5, 0.9, 25 % axial strain at a rate of 0.05) is
-sheared far into the residual regime: tests/examples/test_ch2_critical_state.py checks on it the
-outcomes this size resolves, within bands from ``--smoke --seeds`` runs (its critical-state onset
-is detected in only about half the tests at this size).
+(``FEMDEM_SMOKE=1``: 100 discs, mu = 0.1, 0.5, 0.9, 40 % axial strain in 40 increments at a rate
+of 0.05) is sheared far into the residual regime and scored with the critical-state knobs of its
+size (``DiagnosticKnobs.for_sample(100)``; the default knobs are set for 1438 discs, and a
+100-disc sample's friction angle fluctuates too much for them): it reaches a detected critical
+state in every test of the band seeds. tests/examples/test_ch2_critical_state.py checks on it the
+Chapter 2 outcomes within bands from ``--smoke --seeds`` runs and the 400-disc runs
+(``--reference``).
 
 Run it: ``python examples/ch2_critical_state.py [out_dir]`` (writes ch2_critical_state.png and
 ch2_fluctuations.png), or ``python examples/ch2_critical_state.py --seeds 0 1 2 [--smoke]`` for a
-seed table.
+seed table; ``--reference SWEEP_JSON`` prints Phi_cs of a saved friction-sweep run scored
+with its size's knobs (the test's full-size band).
 """
 
 from __future__ import annotations
@@ -70,12 +74,12 @@ def setup(smoke: bool | None = None) -> dict:
     if smoke_requested(smoke):
         # the suite's sample, sheared far into the residual regime at each mu
         # (tests/examples/test_ch2_critical_state.py; its bands come from --smoke --seeds runs;
-        # at this size the critical-state onset is detected in only about half the tests)
+        # with its size's knobs the onset is found in every test of the band seeds)
         return {
             "n": 100,
             "mus": (0.1, 0.5, 0.9),
-            "axial_strain": 0.25,
-            "increments": 25,
+            "axial_strain": 0.40,
+            "increments": 40,
             "strain_rate": 0.05,
             "pressure": 100.0,
             "mode": MODE,
@@ -83,6 +87,8 @@ def setup(smoke: bool | None = None) -> dict:
             "hold_steps": 500,
             "workers": 1,
             "field_mu": None,
+            # the critical-state knobs of a 100-disc sample (DiagnosticKnobs.for_sample)
+            "size_knobs": True,
         }
     return {
         "n": 1438,
@@ -107,12 +113,20 @@ def _shear(mu: float) -> dict:
     cell.deform(np.zeros(3), stress_target=np.array([-p, np.nan, np.nan]), steps=cfg["hold_steps"])
     n = cfg["increments"]
     rec = (int(0.85 * n), int(0.95 * n)) if mu == cfg["field_mu"] else ()
+    knobs = D.DiagnosticKnobs.for_sample(cfg["n"]) if cfg.get("size_knobs") else None
     t = time.perf_counter()
     s = D.run_biaxial(
-        cell, p, cfg["axial_strain"], n, strain_rate=cfg["strain_rate"], names=NAMES, record_fields=rec
+        cell,
+        p,
+        cfg["axial_strain"],
+        n,
+        strain_rate=cfg["strain_rate"],
+        names=NAMES,
+        record_fields=rec,
+        knobs=knobs,
     )
     s.pop("tracker")
-    summ = D.summarize_test(s)
+    summ = D.summarize_test(s, knobs)
     es = s["equivalent_strain"]
     cs = summ["strain_at_cs"]
     after = es >= cs if np.isfinite(cs) else es >= es[int(0.75 * es.shape[0])]
@@ -282,10 +296,48 @@ def seeds_table(res: dict) -> str:
         f"all (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores). "
         f"Printed by `python examples/ch2_critical_state.py "
         f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']}"
-        + (" --smoke" if cfg["n"] == 100 and cfg["increments"] == 25 else "")
+        + (" --smoke" if cfg.get("size_knobs") else "")
         + (" --mode box" if cfg["mode"] == "box" else "")
         + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
         + "`.",
+    ]
+    return "\n".join(lines)
+
+
+def reference_table(sweep_json: str) -> str:
+    """Phi_cs of a saved friction-sweep ``--seeds`` run (its .json and the .npz beside it) scored
+    with the size-scaled critical-state knobs of its sample (``DiagnosticKnobs.for_sample``, as
+    the suite's sample is): the full-size reference of tests/examples/test_ch2_critical_state.py."""
+    import json
+
+    with open(sweep_json) as fh:
+        res = json.load(fh)
+    cfg = res["config"]
+    z = np.load(os.path.splitext(sweep_json)[0] + ".npz")
+    knobs = D.DiagnosticKnobs.for_sample(cfg["n"])
+    jobs = [(sd, mu) for sd in res["seeds"] for mu in cfg["mus"]]  # run_seeds' order of the series
+    by_mu: dict = {}
+    for i, (_, mu) in enumerate(jobs):
+        series = {k: z[f"{k}_{i}"] for k in ("equivalent_strain", "volumetric_strain", "friction_angle")}
+        by_mu.setdefault(mu, []).append(D.summarize_test(series, knobs))
+    lines = [
+        "| mu | Phi_cs [deg] | CS onset eps_s | CS found |",
+        "|---|---|---|---|",
+    ]
+    for mu, rr in sorted(by_mu.items()):
+        lines.append(
+            f"| {mu} | {D.format_mean_std([r['phi_cv'] for r in rr], 2)} | "
+            f"{D.format_mean_std([r['strain_at_cs'] for r in rr], 3)} | "
+            f"{sum(bool(r['cs_found']) for r in rr)}/{len(rr)} |"
+        )
+    lines += [
+        "",
+        f"Mean +/- std over {len(res['seeds'])} seeds ({', '.join(map(str, res['seeds']))}) of the "
+        f"friction sweep's tests ({cfg['n']} discs, {cfg['mode']} cell, {100 * cfg['axial_strain']:.0f} % "
+        f"axial strain in {cfg['increments']} increments at a rate of {cfg['strain_rate']}), scored with "
+        f"DiagnosticKnobs.for_sample({cfg['n']}): friction tolerance {knobs.cs_friction_tol_deg:.2f} deg, "
+        f"dilatancy tolerance {knobs.cs_dilatancy_tol:.3f}, smoothing {knobs.cs_smoothing}. Printed by "
+        "`python examples/ch2_critical_state.py --reference OUT/p/ch2_friction_sweep_seeds.json`.",
     ]
     return "\n".join(lines)
 
@@ -306,7 +358,19 @@ def main(argv=None):
     )
     ap.add_argument("--smoke", action="store_true", help="the suite's size (with --seeds: its bands)")
     ap.add_argument("--write", action="store_true", help="rewrite the block in docs/diagnostics.md")
+    ap.add_argument(
+        "--reference",
+        metavar="SWEEP_JSON",
+        help="print Phi_cs of a saved friction-sweep --seeds run scored with its size's knobs",
+    )
     a = ap.parse_args(argv)
+    doc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "diagnostics.md")
+    if a.reference:
+        text = reference_table(a.reference)
+        print(text)
+        if a.write:
+            D.write_doc_block(doc, "ch2_critical_state_reference", text)
+        return
     cfg = setup(smoke=a.smoke or None)
     cfg["mode"] = a.mode
     cfg["aspect"] = THESIS_ASPECT if a.aspect == "thesis" else (1.0, 1.0)
