@@ -254,6 +254,61 @@ def run_seeds(cfg: dict, seeds) -> dict:
     }
 
 
+def merge_runs(paths) -> dict:
+    """The saved ``--seeds`` runs of ``paths`` as one: the same seeds, sample and test settings
+    (checked: the consolidation of each seed must be the same), the rows of every mu by seed,
+    sorted by mu; the per-seed numbers recomputed over the merged rows."""
+    import json
+
+    saved = []
+    for p in paths:
+        with open(p) as fh:
+            saved.append(json.load(fh))
+    first = saved[0]
+    keep = ("n", "axial_strain", "increments", "strain_rate", "pressure", "mode", "hold_steps", "aspect")
+    for other, p in zip(saved[1:], paths[1:]):
+        for k in keep:
+            if other["config"].get(k) != first["config"].get(k):
+                raise ValueError(
+                    f"--from-json {p}: config {k} = {other['config'].get(k)!r}, but "
+                    f"{first['config'].get(k)!r} in {paths[0]}; allowed: runs of the same setting"
+                )
+        if other["seeds"] != first["seeds"]:
+            raise ValueError(f"--from-json {p}: seeds {other['seeds']}; allowed: {first['seeds']}")
+        for ra, rb in zip(first["runs"], other["runs"]):
+            if ra["consolidation"] != rb["consolidation"]:
+                raise ValueError(f"--from-json {p}: seed {rb['seed']} consolidated differently")
+    runs = []
+    for k, sd in enumerate(first["seeds"]):
+        rows = sorted((r for s in saved for r in s["runs"][k]["rows"]), key=lambda r: r["mu"])
+        mus = np.array([r["mu"] for r in rows])
+        if len(set(mus.tolist())) != len(mus):
+            raise ValueError(f"--from-json: mu {mus.tolist()} repeated for seed {sd}; allowed: disjoint mus")
+        cv = np.array([r["phi_cv"] for r in rows])
+        hi = mus >= 0.4 - 1e-9
+        runs.append(
+            {
+                "seed": sd,
+                "number": rows[-1]["phi_peak"] - rows[0]["phi_peak"],
+                "rows": rows,
+                "phi_cv_spread_mu_ge_0.4": float(np.ptp(cv[hi])) if hi.sum() > 1 else float("nan"),
+                "consolidation": first["runs"][k]["consolidation"],
+            }
+        )
+    cfg = {**first["config"], "mus": [r["mu"] for r in runs[0]["rows"]]}
+    return {
+        "seeds": first["seeds"],
+        "runs": runs,
+        "config": cfg,
+        "seconds": {
+            "consolidation": sum(s["seconds"]["consolidation"] for s in saved),
+            "tests": sum(s["seconds"]["tests"] for s in saved),
+        },
+        "loadavg": max((s.get("loadavg", [0.0]) for s in saved), key=lambda la: la[0]),
+        "merged_from": len(saved),
+    }
+
+
 def seeds_table(res: dict) -> str:
     """Fig. 2.11 / Table 2.1 over seeds: mean +/- std by mu, then the thesis' two rows beside ours."""
     cfg, runs = res["config"], res["runs"]
@@ -307,7 +362,14 @@ def seeds_table(res: dict) -> str:
         f"--seeds {' '.join(map(str, res['seeds']))} --n {cfg['n']} --mus {' '.join(map(str, mus))}"
         + (" --mode box" if cfg["mode"] == "box" else "")
         + (" --aspect thesis" if tuple(cfg.get("aspect", (1, 1))) == THESIS_ASPECT else "")
-        + "`.",
+        + "`"
+        + (
+            f" (the tests of {res['merged_from']} such runs over disjoint mus, merged by `--from-json` with "
+            "the seeds' consolidations checked equal; time and load: their sum and highest)"
+            if res.get("merged_from", 1) > 1
+            else ""
+        )
+        + ".",
         "",
         "Beside the thesis' Table 2.1 (its rows attributed as in the text above):",
         "",
@@ -409,7 +471,13 @@ def main(argv=None):
         default="square",
         help="box side ratio: square or the thesis' 25.3 x 22.15",
     )
-    ap.add_argument("--from-json", help="print (and --write) the tables of a saved --seeds run")
+    ap.add_argument(
+        "--from-json",
+        nargs="+",
+        help="print (and --write) the tables of saved --seeds runs; several files (the same seeds and "
+        "sample, other mus) are merged into one table by mu",
+    )
+    ap.add_argument("--workers", type=int, help="forked test processes (default 2)")
     ap.add_argument("--write", action="store_true", help="rewrite the blocks in docs/diagnostics.md")
     ap.add_argument(
         "--block", help="with --write: the friction-sweep block's name (default ch2_friction_sweep[_box])"
@@ -420,15 +488,17 @@ def main(argv=None):
     cfg["aspect"] = THESIS_ASPECT if a.aspect == "thesis" else (1.0, 1.0)
     if a.mus:
         cfg["mus"] = tuple(a.mus)
+    if a.workers:
+        cfg["workers"] = a.workers
     if a.seeds or a.from_json:
         cfg.update(SEEDS_SIZE)
         if a.n:
             cfg["n"] = a.n
         if a.from_json:
-            import json
-
-            with open(a.from_json) as fh:
-                res = json.load(fh)
+            try:
+                res = merge_runs(a.from_json)
+            except (OSError, ValueError, KeyError) as e:
+                sys.exit(f"ch2_friction_sweep: {e}")
             cfg = res["config"]
         else:
             res = run_seeds(cfg, a.seeds)
