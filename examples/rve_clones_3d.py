@@ -45,10 +45,13 @@ one core: 4400 consolidation steps, 48320 shear steps): phi_peak = 41.4 degrees 
 void ratio 0.51 and coordination 7.75 after consolidation, net dilation of 6.8 % at the end, lateral
 stresses within 2.9 % - measured before the corner detection of :mod:`rve.morphology` (now
 rve.grains) was tied to the grain size (2027-01), which changed the roundness the clones are
-polished to, and before the RVE-response fix (issue 12); not re-run since (one seed, seed 0: no
-seed scatter). The full size stops today on two clones with "2 separate zero surfaces" (a clone's
-spike thinner than a grid cell; a one-body fix, 8485ba6, stalled the smoke consolidation and was
-reverted, 8b2cbd1). Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16
+polished to, and before the RVE-response fix (issue 12). The full size then stopped on two
+clones with "2 separate zero surfaces" (a clone's spike thinner than a grid cell);
+``rve.grains.radial_levelset`` now repairs only the level sets that the node extraction would
+refuse, and the full size runs again on the current code (2026-12-22, seed 0, one run: no seed
+scatter): phi_peak = 37.37 degrees, 35.74 at the end, void ratio 0.588 and coordination 7.28
+after consolidation, 1781 s on the loaded machine (docs/morphology.md).
+Smoke size (``FEMDEM_SMOKE=1``: 12 parents, 16
 clones, 6 kept, 24 grains - 16 grains of the current clones shrink the periodic cell below the
 contact cutoff while consolidating -, 0.2 d nodes, 3 % axial strain; 2400 + 9234 steps, 79 s on a
 shared machine): 32.7 degrees, still rising (main's commit 1d3f2fb reports the same number,
