@@ -237,6 +237,10 @@ class SolverOptions:
             relaxation_max_extra of them; the step's residual_ratio column records where it ended.
             0.05.
         relaxation_max_extra: most extra macro steps per load step (0: the ramp only). 20.
+        nonlocal_length: internal length l (m) of the nonlocal average of the strain increment
+            handed to the material points (femdem/fe/nonlocal_average.py; a localization limiter,
+            docs/localization.md): each point gets the volume average of its neighbours' increments
+            weighted by exp(-r^2 / (2 l^2)), normalized. 0 (off: the local increment).
     """
 
     degree: int = 1
@@ -264,6 +268,7 @@ class SolverOptions:
     relaxation_mass_safety: float | None = None
     relaxation_rtol: float = 0.05
     relaxation_max_extra: int = 20
+    nonlocal_length: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -542,6 +547,7 @@ def _solver(t: Table | None) -> SolverOptions:
     dr_beta = t.number("relaxation_mass_safety", None, minimum=1.0, exclusive_min=True, maximum=100.0)
     dr_rtol = t.number("relaxation_rtol", 0.05, minimum=0.0, maximum=1.0)
     dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
+    nl_len = t.number("nonlocal_length", 0.0, minimum=0.0)
     popt = {}
     pt = t.table("petsc", None)
     if pt is not None:
@@ -578,6 +584,7 @@ def _solver(t: Table | None) -> SolverOptions:
         dr_beta,
         dr_rtol,
         dr_extra,
+        nl_len,
     )
 
 

@@ -112,6 +112,15 @@ class FE2Problem:
         self.qp_coords[:, :, :dim] = xq
         self._deps_expr = fem.Expression(strain_voigt(self.du, dim), pts)
         self._eps_expr = fem.Expression(strain_voigt(self.u, dim), pts)
+        self.nonlocal_avg = None  # solver.nonlocal_length > 0: the average of the strain increments
+        if self.opts.nonlocal_length > 0:
+            from .nonlocal_average import NonlocalAverage
+
+            orig = np.asarray(msh.topology.original_cell_index[: self.n_cells], dtype=np.int64)
+            gids = (orig[:, None] * nqp + np.arange(nqp)[None, :]).ravel()
+            self.nonlocal_avg = NonlocalAverage(
+                xq.reshape(-1, dim), self.qp_weights.ravel(), gids, self.opts.nonlocal_length, self.comm
+            )
 
         # -- regions and models ---------------------------------------------------------------
         self.regions = self._build_regions()
@@ -440,9 +449,13 @@ class FE2Problem:
         return self.comm.allreduce(float(np.max(np.abs(a), initial=0.0)), op=MPI.MAX)
 
     def strain_increments(self) -> np.ndarray:
-        """B (u - u_c) at the owned Gauss points, (points, nv)."""
+        """B (u - u_c) at the owned Gauss points, (points, nv); with solver.nonlocal_length > 0
+        its nonlocal average (femdem/fe/nonlocal_average.py; collective)."""
         self.du.x.array[:] = self.u.x.array - self.u_c.x.array
-        return self._deps_expr.eval(self.msh, self.owned_cells).reshape(-1, self.nv)
+        deps = self._deps_expr.eval(self.msh, self.owned_cells).reshape(-1, self.nv)
+        if self.nonlocal_avg is not None:
+            deps = self.nonlocal_avg.apply(deps)
+        return deps
 
     def evaluate(self, timers: dict) -> tuple[bool, str]:
         """Strain increment of the current iterate -> models -> residual (self.R)."""
