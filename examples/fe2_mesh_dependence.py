@@ -1,10 +1,11 @@
 """Mesh dependence of the biaxial shear band, with and without the nonlocal average.
 
-Runs the band scene (scenes/fe2_biaxial_band.toml, dynamic relaxation) at two meshes with the
-same RVEs (``--grains`` discs, the scene's seed) and the same imperfection (a ball of weak grains
-of radius ``--imperfection`` at the left edge, the same at both meshes), once with the local
-strain increment (``solver.nonlocal_length = 0``) and once with its nonlocal average over
-``--length`` (femdem/fe/nonlocal_average.py), and prints per run:
+Runs the band scene (scenes/fe2_biaxial_band.toml, dynamic relaxation) at several meshes
+(``--meshes``, default 2 x 4, 4 x 8 and 6 x 12 quadrilaterals) with the same RVEs (``--grains``
+discs, the scene's seed) and the same imperfection (a ball of weak grains of radius
+``--imperfection`` at the left edge, the same at every mesh), with the local strain increment
+(``solver.nonlocal_length = 0``) and with its nonlocal average over each of ``--lengths``
+(femdem/fe/nonlocal_average.py), and prints per run:
 
     peak q       the largest deviator q = F_top / width - p_c (kPa) and its axial strain (%)
     end q        q at the last step, and the drop from the peak (% of the peak)
@@ -15,18 +16,19 @@ strain increment (``solver.nonlocal_length = 0``) and once with its nonlocal ave
                  area over its length across the specimen
     width_tot    the same from the total strain at the end
 
-and per pair (coarse, fine) at the same ``nonlocal_length``: the ratio of the widths and the
-distance of the post-peak curves, max |q_fine - q_coarse| over the load steps from the coarse
-run's peak on (both runs have the same load steps), in % of the coarse peak. The regularization
-works when, with it, the width ratio is nearer 1 and the curve distance smaller than without.
+and per pair of consecutive meshes (coarse, fine) at the same ``nonlocal_length``: the ratio of
+the widths and two distances of the load curves (both runs have the same load steps): the
+largest |q_fine - q_coarse| over the load steps from the coarse run's peak on, and the RMS of
+q_fine - q_coarse over all load steps after the first, both in % of the coarse peak. The
+regularization works when, with it, the width ratio is nearer 1 and the curve distances are
+smaller than without.
 
-Each run writes its raw results (curve, cell strains of every step) to ``<out>/<name>.npz`` and
-``--table`` rebuilds the report from
-those files (band measures computed there), so the four runs can run as separate processes:
+Each run writes its raw results (curve, cell strains of every step) to ``<out>/<name>.npz``;
+``--table`` computes the band measures from those files, so the runs can be separate processes:
 
     python examples/fe2_mesh_dependence.py --run 4 8 --length 0       # one run -> .npz
     python examples/fe2_mesh_dependence.py --table --write mesh       # table (and doc block)
-    python examples/fe2_mesh_dependence.py                            # all four, then the table
+    python examples/fe2_mesh_dependence.py                            # every run, then the table
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
 import numpy as np  # noqa: E402
 
 DOC = os.path.join(ROOT, "docs", "localization.md")
-DEFAULTS = dict(meshes=((4, 8), (8, 16)), grains=32, strain=0.1, steps=10, relaxation_steps=10)
+DEFAULTS = dict(grains=64, strain=0.1, steps=10, relaxation_steps=10)
 
 
 def run_name(cells, length) -> str:
@@ -82,7 +84,7 @@ def band_width(centroids, volume, eps, lx, threshold) -> dict:
     }
 
 
-def run_one(sc: dict, threshold: float) -> dict:
+def run_one(sc: dict) -> dict:
     from fe2_band_study import _curves
 
     from femdem.scene import load_scene
@@ -162,10 +164,17 @@ def curve_distance(coarse: dict, fine: dict) -> float:
     return float(100 * np.max(np.abs(qf[k:n] - qc[k:n])) / qc[k])
 
 
+def curve_rms(coarse: dict, fine: dict) -> float:
+    """RMS of q_fine - q_coarse over all common load steps after the first, % of the coarse peak."""
+    qc, qf = np.asarray(coarse["q"]), np.asarray(fine["q"])
+    n = min(qc.size, qf.size)
+    return float(100 * np.sqrt(np.mean((qf[1:n] - qc[1:n]) ** 2)) / qc[coarse["peak"]])
+
+
 def table(results: list[dict], args) -> str:
     by = {(tuple(r["cells"]), r["nonlocal_length"]): r for r in results}
     lengths = sorted({r["nonlocal_length"] for r in results})
-    meshes = sorted({tuple(r["cells"]) for r in results})
+    meshes = sorted({tuple(r["cells"]) for r in results}, key=lambda m: m[0] * m[1])
     load = os.getloadavg()
     r0 = results[0]
     lines = [
@@ -195,19 +204,21 @@ def table(results: list[dict], args) -> str:
             )
     lines += [
         "",
-        "| nonlocal_length (mm) | width fine / coarse | width_tot fine / coarse | post-peak curve distance "
-        "(% of coarse peak) |",
-        "|---|---|---|---|",
+        "| meshes | nonlocal_length (mm) | width fine / coarse | width_tot fine / coarse | post-peak curve "
+        "distance (% of coarse peak) | RMS curve distance (% of coarse peak) |",
+        "|---|---|---|---|---|---|",
     ]
-    if len(meshes) >= 2:
-        mc, mf = meshes[0], meshes[-1]
+    for mc, mf in zip(meshes[:-1], meshes[1:]):
         for ln in lengths:
             c, f = by.get((mc, ln)), by.get((mf, ln))
             if c is None or f is None:
                 continue
             wr = f["post"]["width_mm"] / c["post"]["width_mm"]
             wt = f["total"]["width_mm"] / c["total"]["width_mm"]
-            lines.append(f"| {1e3 * ln:g} | {wr:.2f} | {wt:.2f} | {curve_distance(c, f):.1f} |")
+            lines.append(
+                f"| {mc[0]} x {mc[1]} -> {mf[0]} x {mf[1]} | {1e3 * ln:g} | {wr:.2f} | {wt:.2f} | "
+                f"{curve_distance(c, f):.1f} | {curve_rms(c, f):.1f} |"
+            )
     lines += [
         "",
         "| axial strain (%) | "
@@ -251,22 +262,31 @@ def main(argv=None) -> int:
     ap.add_argument("--run", type=int, nargs=2, metavar=("NX", "NY"), help="one run at this mesh")
     ap.add_argument("--length", type=float, default=None, help="nonlocal_length (m) of --run")
     ap.add_argument("--table", action="store_true", help="the report from the runs' JSON files")
-    ap.add_argument("--lengths", type=float, nargs="+", default=[0.0, 0.008])
+    ap.add_argument("--lengths", type=float, nargs="+", default=[0.0, 0.0125])
+    ap.add_argument("--meshes", type=int, nargs=4, default=[2, 4, 4, 8], metavar=("NX1", "NY1", "NX2", "NY2"))
     ap.add_argument("--grains", type=int, default=DEFAULTS["grains"])
     ap.add_argument("--strain", type=float, default=DEFAULTS["strain"])
     ap.add_argument("--steps", type=int, default=DEFAULTS["steps"])
     ap.add_argument("--relaxation-steps", type=int, default=DEFAULTS["relaxation_steps"])
-    ap.add_argument("--imperfection", type=float, default=0.0106, help="radius (m) of the weak zone")
+    ap.add_argument(
+        "--imperfection",
+        type=float,
+        default=0.0212,
+        help="radius (m) of the weak zone (0.0212: it holds a cell midpoint of the 2 x 4 mesh)",
+    )
     ap.add_argument("--threshold", type=float, default=2.0)
     ap.add_argument("--out", default=os.path.join(ROOT, "results", "fe2_mesh_dependence"))
     ap.add_argument("--write", default=None, metavar="NAME", help="write the table into docs/localization.md")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
+    if len(args.meshes) % 2:
+        ap.error(f"--meshes = {args.meshes}; allowed: pairs NX NY")
+    meshes = [tuple(args.meshes[i : i + 2]) for i in range(0, len(args.meshes), 2)]
     todo = []
     if args.run:
         todo = [(tuple(args.run), args.length if args.length is not None else 0.0)]
     elif not args.table:
-        todo = [(m, ln) for ln in args.lengths for m in DEFAULTS["meshes"]]
+        todo = [(m, ln) for ln in args.lengths for m in meshes]
     for cells, ln in todo:
         name = run_name(cells, ln)
         sc = scene(
@@ -279,13 +299,13 @@ def main(argv=None) -> int:
             args.imperfection,
             os.path.join(args.out, name),
         )
-        raw = run_one(sc, args.threshold)
+        raw = run_one(sc)
         np.savez(os.path.join(args.out, name + ".npz"), **raw)
         print(f"{name}: {raw['why']}; {raw['cpu']:.0f} CPU s", flush=True)
     if args.table or not args.run:
         results = []
         for ln in args.lengths:
-            for m in DEFAULTS["meshes"]:
+            for m in meshes:
                 p = os.path.join(args.out, run_name(m, ln) + ".npz")
                 if os.path.exists(p):
                     with np.load(p) as z:
