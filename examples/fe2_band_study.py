@@ -19,6 +19,7 @@ same packing's RVE-alone biaxial test, and inside- against outside-band RVE diag
 
     python examples/fe2_band_study.py --smoke            # seconds-to-a-minute size of the test
     python examples/fe2_band_study.py --cells 4 8 --grains 32 --strain 0.1 --steps 20 --write
+    python examples/fe2_band_study.py --band-smoke --write band_smoke   # the band-angle smoke's size
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ ELEMENT_REFINE = 4  # load steps of the element test per load step of the band r
 # the test's size: 32 RVEs of 32 discs pass their peak and soften by 8 %; the mesh is too coarse
 # for a band (no cell above 2 x the median shear strain: the band angle is checked at 4 x 8)
 SMOKE = dict(cells=(2, 4), grains=32, strain=0.08, steps=8, relaxation_steps=5, spi=None)
+# the band-angle smoke (tests/femdem/test_band_angle_smoke.py): 4 x 8 triangles, one RVE per cell
+BAND_SMOKE = dict(cells=(4, 8), cell_type="triangle", grains=64, strain=0.1, steps=10, relaxation_steps=10)
 
 
 def setup(
@@ -62,12 +65,15 @@ def setup(
     method="dynamic_relaxation",
     relaxation_steps=10,
     steps_per_increment=None,
+    cell_type=None,
 ) -> dict:
     """The band scene at a size (the imperfection widened to hold a cell midpoint on coarse
     meshes: max(7 mm, 0.6 x the cell diagonal)), to axial ``strain`` over ``steps`` load steps."""
     with open(SCENE, "rb") as f:
         sc = tomllib.load(f)
     sc["mesh"]["cells"] = list(cells)
+    if cell_type is not None:
+        sc["mesh"]["cell_type"] = cell_type
     lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
     ly = sc["mesh"]["max"][1] - sc["mesh"]["min"][1]
     diag = math.hypot(lx / cells[0], ly / cells[1])
@@ -238,7 +244,8 @@ def report(args, band: dict, el: dict) -> str:
     load = os.getloadavg()
     m = "dynamic relaxation" if args.method == "dynamic_relaxation" else "Newton (scene knobs)"
     lines = [
-        f"band scene {args.cells[0]} x {args.cells[1]} quadrilaterals, {args.grains}-disc RVEs "
+        f"band scene {args.cells[0]} x {args.cells[1]} {args.cell_type or 'quadrilateral'}s, "
+        f"{args.grains}-disc RVEs "
         f"(seed of the scene), {m}, {args.strain * 100:g} % axial strain over {args.steps} load steps; "
         f"load average {load[0]:.1f}; band run {band['cpu']:.0f} CPU s, {band['updates']} RVE updates "
         f"of all points; stopped by: {band['why']}",
@@ -293,6 +300,10 @@ def write_block(name: str, text: str, path: str = DOC) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--smoke", action="store_true")
+    ap.add_argument(
+        "--band-smoke", action="store_true", help="the size of tests/femdem/test_band_angle_smoke.py"
+    )
+    ap.add_argument("--cell-type", default=None, choices=("quadrilateral", "triangle"))
     ap.add_argument("--cells", type=int, nargs=2, default=[4, 8])
     ap.add_argument("--grains", type=int, default=32)
     ap.add_argument("--strain", type=float, default=0.1)
@@ -320,6 +331,15 @@ def main(argv=None) -> int:
             SMOKE["steps"],
         )
         args.relaxation_steps, spi = SMOKE["relaxation_steps"], SMOKE["spi"]
+    if args.band_smoke:
+        b = BAND_SMOKE
+        args.cells, args.grains, args.strain, args.steps = (
+            list(b["cells"]),
+            b["grains"],
+            b["strain"],
+            b["steps"],
+        )
+        args.relaxation_steps, args.cell_type = b["relaxation_steps"], b["cell_type"]
     sc = setup(
         args.cells,
         args.grains,
@@ -329,6 +349,7 @@ def main(argv=None) -> int:
         args.method,
         args.relaxation_steps,
         spi,
+        args.cell_type,
     )
     el = element_test(element_scene(sc, os.path.join(args.out, "element")))
     band = band_run(sc, args.threshold, max_wall=args.max_wall)
