@@ -263,7 +263,7 @@ def main(argv=None) -> int:
     ap.add_argument("--length", type=float, default=None, help="nonlocal_length (m) of --run")
     ap.add_argument("--table", action="store_true", help="the report from the runs' JSON files")
     ap.add_argument("--lengths", type=float, nargs="+", default=[0.0, 0.0125])
-    ap.add_argument("--meshes", type=int, nargs=4, default=[2, 4, 4, 8], metavar=("NX1", "NY1", "NX2", "NY2"))
+    ap.add_argument("--meshes", type=int, nargs="+", default=[2, 4, 4, 8, 6, 12], help="NX1 NY1 NX2 NY2 ...")
     ap.add_argument("--grains", type=int, default=DEFAULTS["grains"])
     ap.add_argument("--strain", type=float, default=DEFAULTS["strain"])
     ap.add_argument("--steps", type=int, default=DEFAULTS["steps"])
