@@ -180,7 +180,7 @@ def table(results: list[dict], args) -> str:
     lines = [
         f"band scene, {r0['grains']}-disc RVEs (seed of the scene), dynamic relaxation "
         f"({args.relaxation_steps} macro steps per load step), {args.strain * 100:g} % axial strain over "
-        f"{args.steps} load steps, imperfection radius {1e3 * args.imperfection:g} mm at both meshes, band "
+        f"{args.steps} load steps, imperfection radius {1e3 * args.imperfection:g} mm at every mesh, band "
         f"cells above {args.threshold:g} x the median shear strain; serial runs; load average at the "
         f"end of each run in its row, now {load[0]:.1f}",
         "",
