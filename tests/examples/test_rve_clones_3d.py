@@ -8,6 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
+from example_runs import seed_scatter
+
+#: a value outside mean +- K sd of the measured seed scatter (tests/examples/seed_scatter.json) is a
+#: 1-in-2000 draw of a normal scatter: a changed response, not a seed
+K = 3.5
+
 
 def test_library_holds_the_filtered_clones_with_coarse_nodes(example):
     ex = example("rve_clones_3d")
@@ -30,10 +36,12 @@ def test_consolidated_then_sheared_with_physical_strength(example):
     for k in ("s_xx", "s_yy", "s_zz", "p", "q"):
         assert np.all(np.isfinite(sh[k])), k
     assert np.all(sh["p"] > 0)
-    assert out["lateral_stress_error"] < 0.1
     assert sh["s_zz"][-1] < sh["s_xx"][-1]  # compression along z is the major stress
-    lo, hi = ex.module.SMOKE_RANGE
-    assert lo <= out["phi_peak"] <= hi, out["phi_peak"]
+    # the peak and the servo's lateral error within the measured seed scatter (not picked)
+    n, (m, sd), (lm, lsd) = seed_scatter("rve_clones_3d")
+    assert n >= 10
+    assert m - K * sd < out["phi_peak"] < m + K * sd, (out["phi_peak"], m, sd)
+    assert out["lateral_stress_error"] < lm + K * lsd, (out["lateral_stress_error"], lm, lsd)
 
 
 def test_summary_plot(example, tmp_path):

@@ -10,17 +10,17 @@ critical state, psi = 0); the load-settlement curve must have passed a peak or r
 
 import math
 import os
-import sys
 import tomllib
 
+import gmsh  # noqa: F401  (a dependency: a missing gmsh fails, it is not skipped)
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_footing  # noqa: E402
-import gmsh  # noqa: E402,F401  (a dependency: a missing gmsh fails, it is not skipped)
+from femdem import footing as F
 
-from femdem import footing as F  # noqa: E402
+from example_runs import load_example
+
+fe2_footing = load_example("fe2_footing")
 
 
 def test_curve_summary_finds_peak_and_plateau():
@@ -69,3 +69,24 @@ def test_footing_smoke_collapses_above_the_lower_bound(tmp_path):
     # every step converged at rtol or was accepted at the documented noise floor
     h = out["result"].history
     assert all(r["residual_ratio"] <= 5e-2 for r in h[1:])
+
+
+@pytest.mark.slow
+def test_footing_smoke_restart_equals_uninterrupted(tmp_path):
+    """The smoke footing (Broyden secant tangents, the noise floor, the displacement-controlled
+    footing) restarted from its step-2 checkpoint gives step 3 bit for bit as the uninterrupted
+    run does (which wrote that checkpoint on its way)."""
+
+    def config():
+        c = fe2_footing.setup(smoke=True, out_dir=str(tmp_path), final=0.75)  # 3 of the 4 steps
+        c["scene"]["checkpoint"]["every"] = 2
+        return c
+
+    full = fe2_footing.run(config(), progress=False)["result"]
+    again = fe2_footing.run(config(), progress=False, restart=True)["result"]  # step 3 only
+    assert [h["step"] for h in again.history] == [0, 1, 2, 3]
+    assert again.history[3]["iterations"] > 0  # step 3 was computed again, not read back
+    for side in ("footing", "bottom"):
+        np.testing.assert_array_equal(again.reaction(side, "y"), full.reaction(side, "y"))
+        np.testing.assert_array_equal(again.displacement(side, "y"), full.displacement(side, "y"))
+    assert again.history[3]["residuals"] == full.history[3]["residuals"]

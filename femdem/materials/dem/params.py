@@ -167,6 +167,16 @@ PARAMS = (
         "iterates otherwise hit the packing like an impact)",
     ),
     Param(
+        "threads",
+        "int",
+        default=1,
+        check=lambda v: None if v >= 1 else "an integer >= 1",
+        doc="threads over this rank's RVEs: the DEM runs of one update go to a pool of this "
+        "many threads (femdem.materials.dem.batch), whose compiled steps run at once; the "
+        "answers are the serial ones bit for bit whatever the count. With MPI, ranks x "
+        "threads should not exceed the cores",
+    ),
+    Param(
         "tangent_update",
         "str",
         default="none",
@@ -176,6 +186,14 @@ PARAMS = (
         "kept across steps; it makes the tangent agree with the RVE along the strains "
         "Newton explores (the contact tangent is an affine bound and stays stiff at the "
         "peak, where Newton then stalls)",
+    ),
+    Param(
+        "rebalance_threshold",
+        "float",
+        default=0.2,
+        check=_nonneg,
+        doc="move RVEs between MPI ranks by their cost (DEM steps of the last load step) when the "
+        "largest rank's exceeds (1 + this) x the mean; results do not change (0 = off)",
     ),
     Param(
         "broyden_min_strain",
