@@ -128,7 +128,10 @@ class DEMModel:
         self._broyden = p["tangent_update"] == "broyden"
         if self._broyden:
             for pt in self.points:
-                pt.secant = BroydenSecant(pt.committed.tangent, pt.committed.stress, p["broyden_min_strain"])
+                # the secant starts from the committed tangent; the perturbation tangent is probed
+                # only by a trial, so without one the start is the contact tangent of the state
+                start = pt.committed.tangent if pt.committed.tangent is not None else pt.committed_tangent()
+                pt.secant = BroydenSecant(start, pt.committed.stress, p["broyden_min_strain"])
         self._snapshots = SnapshotWriter(
             p["snapshot_points"], p["snapshot_every"], p["snapshot_dir"], self.context, self.n_points
         )

@@ -243,6 +243,16 @@ def check_params(p: dict, where: str, given=()) -> None:
             p["library"],
             "an existing clone-library file (femdem clone writes one) when grains = 'library'",
         )
+    tangent = p["tangent"] if p["rve"] is None else p["rve"].get("cell", {}).get("tangent", "contact")
+    if tangent == "perturbation" and p["adaptive_strain"] > 0:
+        # the predictor advances a point by its committed tangent, which the perturbation tangent
+        # only has after a DEM trial (not at the start, not after a restart)
+        raise fail(
+            f"{where}.adaptive_strain",
+            p["adaptive_strain"],
+            "0 when the RVE tangent is 'perturbation' (the adaptive predictor needs the contact "
+            "tangent: tangent = 'contact' or 'contact_all')",
+        )
     if p["packing_file"] and not os.path.isfile(p["packing_file"]):
         raise fail(
             f"{where}.packing_file", p["packing_file"], "an existing file written by rve.cell.Cell.save"

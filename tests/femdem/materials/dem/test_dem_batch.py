@@ -194,3 +194,17 @@ def test_a_packing_failure_answers_nan_at_its_point_only(threads, monkeypatch):
             np.testing.assert_array_equal(t[k], t_ref[k])
     assert m.last_error == "point 3: crushed 3"
     assert m.rve_updates == N_POINTS - 1 - 2  # the zero-strain point and the two failures ran none
+
+
+def test_broyden_with_the_perturbation_tangent_starts_from_the_contact_tangent():
+    """Before any trial a committed response has no perturbation tangent: the secant starts from
+    the contact tangent of the consolidated state (computed here by the cell itself), and the
+    updates that follow give finite tangents (this combination used to stop with a ValueError)."""
+    m = _model(1, tangent="perturbation", tangent_update="broyden")
+    for pt in m.points:
+        assert pt.committed.tangent is None
+        np.testing.assert_array_equal(pt.secant.B_c, pt.cell.response(tangent="contact").tangent)
+    for scale in (1e-4, 2e-4):
+        _, t = m.update(_increments(scale))
+        m.commit()
+        assert np.all(np.isfinite(t))
