@@ -437,16 +437,9 @@ def machine() -> str:
     import platform
 
     import numba
+    from machine import cpu_name
 
-    cpu = platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    cpu = cpu_name()
     return (
         f"{time.strftime('%Y-%m-%d')}, {cpu}, {os.cpu_count()} logical cores, Python "
         f"{platform.python_version()}, numba {numba.__version__} (threading layer "

@@ -32,7 +32,6 @@ if "NUMBA_NUM_THREADS" not in os.environ:
     os.environ["NUMBA_NUM_THREADS"] = str(a.threads)
     sys.exit(subprocess.call([sys.executable] + sys.argv, env=os.environ))
 
-import numba as nb  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
@@ -41,7 +40,6 @@ from rve import shapes  # noqa: E402
 from rve.boundaries import PeriodicCell  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
 from rve.engine import Simulation, State, disc_bank  # noqa: E402
-from rve.levelset import _bank_interp2, _bank_interp3  # noqa: E402
 from rve.template import GrainTemplate, pack_templates  # noqa: E402
 
 
@@ -110,55 +108,10 @@ def measure(kind, n, min_seconds=2.0):
     }
 
 
-@nb.njit(cache=True)
-def _lookup_loop2(phi_flat, nx, ny, ox, oy, g, pts):
-    acc = 0.0
-    for n in range(pts.shape[0]):
-        v, gx, gy = _bank_interp2(phi_flat, 0, nx, ny, ox, oy, g, pts[n, 0], pts[n, 1])
-        acc += v + gx + gy
-    return acc
-
-
-@nb.njit(cache=True)
-def _lookup_loop3(phi_flat, nx, ny, nz, ox, oy, oz, g, pts):
-    acc = 0.0
-    for n in range(pts.shape[0]):
-        v, gx, gy, gz = _bank_interp3(phi_flat, 0, nx, ny, nz, ox, oy, oz, g, pts[n, 0], pts[n, 1], pts[n, 2])
-        acc += v + gx + gy + gz
-    return acc
-
-
-def bare_lookup_ns(dim, n=2_000_000, repeats=5):
-    """ns per (bi/tri)linear phi + gradient lookup, grid in cache, random points near the surface."""
-    ls = (
-        shapes.ellipse(0.5, 0.35, cells_across=30)
-        if dim == 2
-        else shapes.ellipsoid(0.5, 0.4, 0.35, cells_across=20)
-    )
-    rng = np.random.default_rng(0)
-    d = rng.normal(size=(n, dim))
-    pts = 0.45 * d / np.linalg.norm(d, axis=1)[:, None]
-    flat = np.ascontiguousarray(ls.phi).reshape(-1)
-    o = ls.origin
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        if dim == 2:
-            _lookup_loop2(flat, ls.shape[0], ls.shape[1], o[0], o[1], ls.spacing, pts)
-        else:
-            _lookup_loop3(flat, *ls.shape, o[0], o[1], o[2], ls.spacing, pts)
-        best = min(best, time.perf_counter() - t0)
-    return 1e9 * best / n
-
-
 def _cpu() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return cpu
+    from machine import cpu_name
+
+    return cpu_name()
 
 
 def control_cost(n, steps=4000, spheres=False, repeats=3):
@@ -247,12 +200,7 @@ def main():
             f"| {r['n']} | {r['kind']} | {r['nodes']} | {r['z']:.2f} | {r['pps'] / 1e6:.3f} | "
             f"{r['us_step']:.0f} | {r['checks'] / 1e6:.1f} |"
         )
-    bare_lookup_ns(2, n=1000, repeats=1)  # compile
-    bare_lookup_ns(3, n=1000, repeats=1)
-    print(
-        f"\nBare level-set lookup (phi + gradient, grid in cache, best of 5 x 2e6 points): "
-        f"2D {bare_lookup_ns(2):.1f} ns, 3D {bare_lookup_ns(3):.1f} ns"
-    )
+    print("\nThe bare level-set lookup against plain C: benchmarks/bench_lookup.py")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -125,12 +124,9 @@ def main(argv=None) -> int:
         if getattr(a, name) < (8 if name == "grains" else 1):
             ap.error(f"--{name} = {getattr(a, name)}; allowed: an integer >= {8 if name == 'grains' else 1}")
     r = run(a)
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
+    from machine import cpu_name
+
+    cpu = cpu_name()
     rates = r["rates"]
     print(
         f"Machine: {cpu}, {os.cpu_count()} cores; one numba thread; seed {a.seed}; consolidated to "

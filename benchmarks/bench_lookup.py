@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import ctypes
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -187,12 +186,9 @@ def main(argv=None) -> int:
         ap.error(f"--points = {a.points}, --repeats = {a.repeats}; allowed: points >= 1000, repeats >= 1")
     with tempfile.TemporaryDirectory() as tmp:
         clibs = build_c(Path(tmp))
-        cpu = platform.processor() or platform.machine()
-        try:
-            with open("/proc/cpuinfo") as f:
-                cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-        except (OSError, StopIteration):
-            pass
+        from machine import cpu_name
+
+        cpu = cpu_name()
         print(
             f"Machine: {cpu}, {os.cpu_count()} cores; numba {nb.__version__}; "
             f"C: {shutil.which('cc') or 'none (numba alone)'}; {a.points} points, {a.repeats} interleaved "

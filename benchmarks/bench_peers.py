@@ -306,11 +306,9 @@ def default_cache() -> str:
 
 
 def _cpu() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            return next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
+    from machine import cpu_name
+
+    return cpu_name()
 
 
 def _fmt(v) -> str:
