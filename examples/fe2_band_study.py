@@ -104,6 +104,21 @@ def setup(
     return sc
 
 
+def setup_size(size: dict, out_dir: str) -> dict:
+    """:func:`setup` at one of the named sizes (:data:`SMOKE`, :data:`BAND_SMOKE`): the scene the
+    tests run."""
+    return setup(
+        size["cells"],
+        size["grains"],
+        size["strain"],
+        size["steps"],
+        out_dir,
+        relaxation_steps=size["relaxation_steps"],
+        steps_per_increment=size.get("spi"),
+        cell_type=size.get("cell_type"),
+    )
+
+
 def element_scene(band: dict, out_dir: str) -> dict:
     """The RVE-alone biaxial test of the band scene's packing: one homogeneous 1 x 1 triangle pair,
     ELEMENT_REFINE times as many load steps."""

@@ -5,13 +5,11 @@ range of the same packing's RVE-alone biaxial test (examples/fe2_band_study.py: 
 band_run; docs/localization.md). The localized cells form a zone rather than a line at this size
 (their elongation, printed in docs/localization.md, is below 2): the test does not claim a line."""
 
-import os
-import sys
-
 import pytest
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
-import fe2_band_study as study  # noqa: E402
+from example_runs import load_example
+
+study = load_example("fe2_band_study")
 
 pytestmark = pytest.mark.slow
 
@@ -19,16 +17,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("band_angle")
-    s = study.BAND_SMOKE
-    sc = study.setup(
-        s["cells"],
-        s["grains"],
-        s["strain"],
-        s["steps"],
-        str(out / "band"),
-        relaxation_steps=s["relaxation_steps"],
-        cell_type=s["cell_type"],
-    )
+    sc = study.setup_size(study.BAND_SMOKE, str(out / "band"))
     el = study.element_test(study.element_scene(sc, str(out / "element")))
     return study.band_run(sc, threshold=2.0), el
 

@@ -13,16 +13,7 @@ study = load_example("fe2_band_study")
 @pytest.fixture(scope="module")
 def band(tmp_path_factory):
     out = tmp_path_factory.mktemp("band_study")
-    s = study.SMOKE
-    sc = study.setup(
-        s["cells"],
-        s["grains"],
-        s["strain"],
-        s["steps"],
-        str(out / "band"),
-        relaxation_steps=s["relaxation_steps"],
-        steps_per_increment=s["spi"],
-    )
+    sc = study.setup_size(study.SMOKE, str(out / "band"))
     return study.band_run(sc, threshold=2.0)
 
 
