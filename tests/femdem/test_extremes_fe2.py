@@ -227,9 +227,9 @@ def test_dem_steps_count_the_perturbation_probes(monkeypatch):
         counted = [0]
         step = Simulation.step
 
-        def counting(self, n=1, _step=step, counted=counted):
+        def counting(self, n=1, L=None, _step=step, counted=counted):
             counted[0] += int(n)
-            return _step(self, n)
+            return _step(self, n, L=L)
 
         monkeypatch.setattr(Simulation, "step", counting)
         m.update(np.array([[-1e-4, 0.0, 0.0]]))
