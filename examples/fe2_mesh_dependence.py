@@ -36,7 +36,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import sys
 import time
 
@@ -49,6 +48,8 @@ sys.path.insert(0, HERE)
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
 
 import numpy as np  # noqa: E402
+
+from rve.util.docblock import replace_doc_block  # noqa: E402
 
 DOC = os.path.join(ROOT, "docs", "localization.md")
 DEFAULTS = dict(grains=64, strain=0.1, steps=10, relaxation_steps=10)
@@ -242,21 +243,6 @@ def table(results: list[dict], args) -> str:
     return "\n".join(lines)
 
 
-def write_block(name: str, text: str, path: str = DOC) -> None:
-    """Replace (or append) the block between <!-- fe2_mesh_dependence:NAME --> markers."""
-    with open(path) as f:
-        doc = f.read()
-    begin, end = f"<!-- fe2_mesh_dependence:{name} -->", f"<!-- /fe2_mesh_dependence:{name} -->"
-    block = f"{begin}\n{text}\n{end}"
-    if begin in doc:
-        doc = re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda _: block, doc, flags=re.S)
-    else:
-        doc = doc.rstrip() + "\n\n" + block + "\n"
-    with open(path + ".tmp", "w") as f:
-        f.write(doc)
-    os.replace(path + ".tmp", path)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", type=int, nargs=2, metavar=("NX", "NY"), help="one run at this mesh")
@@ -313,7 +299,7 @@ def main(argv=None) -> int:
         text = table(results, args)
         print(text)
         if args.write:
-            write_block(args.write, text)
+            replace_doc_block(DOC, f"fe2_mesh_dependence_{args.write}", text)
     return 0
 
 
