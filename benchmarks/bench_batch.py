@@ -362,10 +362,10 @@ def band_scene(cells, steps, final, threads, out_dir):
     return sc
 
 
-def scene_run(cells, steps, final, threads):
+def time_updates():
+    """Time ``DEMModel.update`` in process CPU seconds from now on: returns ``(clock, restore)``,
+    ``clock["cpu"]`` the seconds summed over the calls, ``restore()`` the unpatched method back."""
     from femdem.materials.dem import DEMModel
-    from femdem.scene import load_scene
-    from femdem.solver import FE2Solver
 
     clock = {"cpu": 0.0}
     orig = DEMModel.update
@@ -378,6 +378,14 @@ def scene_run(cells, steps, final, threads):
             clock["cpu"] += time.process_time() - c
 
     DEMModel.update = timed
+    return clock, lambda: setattr(DEMModel, "update", orig)
+
+
+def scene_run(cells, steps, final, threads):
+    from femdem.scene import load_scene
+    from femdem.solver import FE2Solver
+
+    clock, restore = time_updates()
     try:
         with tempfile.TemporaryDirectory() as d:
             l0 = load()
@@ -389,7 +397,7 @@ def scene_run(cells, steps, final, threads):
             cpu = time.process_time() - c
             l1 = load()
     finally:
-        DEMModel.update = orig
+        restore()
     rows = [h for h in res.history if "t_material" in h]
     return {
         "threads": threads,

@@ -69,19 +69,10 @@ def worker(out_path, cells):
 
     t_import = time.perf_counter() - T_START
     comm = MPI.COMM_WORLD
+    import bench_batch
     import fe2_demo
 
-    clock = {"cpu": 0.0}
-    orig = DEMModel.update
-
-    def timed(self, de):
-        c = time.process_time()
-        try:
-            return orig(self, de)
-        finally:
-            clock["cpu"] += time.process_time() - c
-
-    DEMModel.update = timed
+    clock, _ = bench_batch.time_updates()  # this process runs one scene: nothing to restore
     d = comm.bcast(tempfile.mkdtemp(prefix="bench_cost_") if comm.rank == 0 else None)
     sc = fe2_demo.setup(smoke=False, out_dir=d)
     if cells:
