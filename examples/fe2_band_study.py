@@ -150,7 +150,7 @@ def element_test(sc: dict, comm=None) -> dict:
     try:
         solver.run(progress=False)
     except ConvergenceError as exc:  # a stop is reported with what was reached
-        print(f"element test stopped: {str(exc).splitlines()[0][:120]}")
+        print(f"element test stopped: {str(exc).splitlines()[0]}")
     ea, el, s1, p_c = _curves(solver.history, sc)
     phi = np.degrees(np.arcsin((s1 - p_c) / (s1 + p_c)))
     k = int(np.argmax(phi))
@@ -207,7 +207,7 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
     try:
         solver.run(progress=False)
     except ConvergenceError as exc:
-        why = str(exc).splitlines()[0][:120]
+        why = str(exc).splitlines()[0]
     except _WallLimit:
         why = f"the wall limit of {max_wall:.0f} s, inside load step {solver.step + 1}"
     finally:
