@@ -57,15 +57,6 @@ def _loop3(phi_flat, nx, ny, nz, ox, oy, oz, g, pts):
     return acc
 
 
-@nb.njit(cache=True, fastmath={"contract"})
-def _loop3_contract(phi_flat, nx, ny, nz, ox, oy, oz, g, pts):
-    acc = 0.0
-    for n in range(pts.shape[0]):
-        v, gx, gy, gz = _bank_interp3(phi_flat, 0, nx, ny, nz, ox, oy, oz, g, pts[n, 0], pts[n, 1], pts[n, 2])
-        acc += v + gx + gy + gz
-    return acc
-
-
 @nb.njit(cache=True)
 def _loop2(phi_flat, nx, ny, ox, oy, g, pts):
     acc = 0.0
@@ -75,13 +66,9 @@ def _loop2(phi_flat, nx, ny, ox, oy, g, pts):
     return acc
 
 
-@nb.njit(cache=True, fastmath={"contract"})
-def _loop2_contract(phi_flat, nx, ny, ox, oy, g, pts):
-    acc = 0.0
-    for n in range(pts.shape[0]):
-        v, gx, gy = _bank_interp2(phi_flat, 0, nx, ny, ox, oy, g, pts[n, 0], pts[n, 1])
-        acc += v + gx + gy
-    return acc
+# the same loops with fused multiply-adds allowed (not cached: one function, two sets of flags)
+_loop3_contract = nb.njit(fastmath={"contract"})(_loop3.py_func)
+_loop2_contract = nb.njit(fastmath={"contract"})(_loop2.py_func)
 
 
 def build_c(workdir: Path) -> dict:

@@ -128,9 +128,7 @@ class DEMModel:
         self._broyden = p["tangent_update"] == "broyden"
         if self._broyden:
             for pt in self.points:
-                # the secant starts from the committed tangent; the perturbation tangent is probed
-                # only by a trial, so without one the start is the contact tangent of the state
-                start = pt.committed.tangent if pt.committed.tangent is not None else pt.committed_tangent()
+                start = pt.tangent_of(pt.committed)  # the contact tangent before any trial
                 pt.secant = BroydenSecant(start, pt.committed.stress, p["broyden_min_strain"])
         self._snapshots = SnapshotWriter(
             p["snapshot_points"], p["snapshot_every"], p["snapshot_dir"], self.context, self.n_points
@@ -224,7 +222,7 @@ class DEMModel:
         for i in sorted(ran):
             pt, (total, r) = records[i], ran[i]
             stress = np.array(r.stress, dtype=float)
-            tangent = r.tangent if r.tangent is not None else pt.committed_tangent()
+            tangent = pt.tangent_of(r)
             if pt.secant is not None:
                 tangent = pt.secant.update(total, stress)
             out[i] = (stress, np.array(tangent, dtype=float))

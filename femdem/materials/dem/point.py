@@ -69,6 +69,11 @@ class PointRecord:
         self.trial_pending = total
         self.predicted = True
 
+    def tangent_of(self, response):
+        """``response``'s tangent, else (a perturbation tangent is probed only by a trial) the
+        contact tangent of the cell's current state."""
+        return response.tangent if response.tangent is not None else self.committed_tangent()
+
     def committed_tangent(self):
         """The contact tangent of the cell's current state (for a committed response without one:
         the perturbation tangent is probed only by a trial)."""
