@@ -243,7 +243,11 @@ def check_params(p: dict, where: str, given=()) -> None:
             p["library"],
             "an existing clone-library file (femdem clone writes one) when grains = 'library'",
         )
-    tangent = p["tangent"] if p["rve"] is None else p["rve"].get("cell", {}).get("tangent", "contact")
+    from rve.cell import CellKnobs
+
+    cell = {} if p["rve"] is None else p["rve"].get("cell", {})
+    cell = cell if isinstance(cell, dict) else {}  # a malformed cell table: the RVE reader says so
+    tangent = p["tangent"] if p["rve"] is None else cell.get("tangent", CellKnobs.tangent)
     if tangent == "perturbation" and p["adaptive_strain"] > 0:
         # the predictor advances a point by its committed tangent, which the perturbation tangent
         # only has after a DEM trial (not at the start, not after a restart)
