@@ -27,7 +27,6 @@ import argparse
 import copy
 import math
 import os
-import signal
 import sys
 import time
 import tomllib
@@ -183,7 +182,7 @@ class _WallLimit(Exception):
 def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> dict:
     from femdem.localization import shear_band
     from femdem.scene import load_scene
-    from femdem.solver import ConvergenceError, FE2Solver
+    from femdem.solver import MPI, ConvergenceError, FE2Solver
 
     solver = FE2Solver(load_scene(sc), comm)
     per_step = []
@@ -196,27 +195,38 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
 
     solver._record = record_with_fields
     why = "end of the load path"
-    t0 = time.process_time()
+    comm = solver.problem.comm
+    t0, w0 = time.process_time(), time.perf_counter()
+    load_step = solver._load_step
 
-    def out_of_time(signum, frame):
-        raise _WallLimit()
+    def load_step_in_time(target, timers):  # the ranks agree on the wall time before each step
+        if max_wall and comm.allreduce(time.perf_counter() - w0, op=MPI.MAX) > max_wall:
+            raise _WallLimit()
+        return load_step(target, timers)
 
-    old = signal.signal(signal.SIGALRM, out_of_time)
-    if max_wall:
-        signal.alarm(int(max_wall))
+    solver._load_step = load_step_in_time
     try:
         solver.run(progress=False)
     except ConvergenceError as exc:
         why = str(exc).splitlines()[0]
     except _WallLimit:
-        why = f"the wall limit of {max_wall:.0f} s, inside load step {solver.step + 1}"
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-    cpu = time.process_time() - t0
+        why = f"the wall limit of {max_wall:.0f} s, after load step {solver.step}"
+    cpu = comm.allreduce(time.process_time() - t0)  # all ranks' CPU
+    wall = time.perf_counter() - w0
     pb = solver.problem
-    _, eps, _ = per_step[-1]
-    band = shear_band(pb.cell_centroids, eps, threshold=threshold, comm=comm)
+    # the owned cells of every rank, in rank order: the band and its diagnostics are global
+    centroids = np.concatenate(comm.allgather(np.asarray(pb.cell_centroids)[:, :2]), axis=0)
+    volume = np.concatenate(comm.allgather(np.asarray(pb.cell_volume)))
+    gathered = []
+    for _, eps_s, d in per_step:
+        gathered.append(
+            (
+                np.concatenate(comm.allgather(np.asarray(eps_s)), axis=0),
+                {k: np.concatenate(comm.allgather(np.asarray(d[k]))) for k in DIAGS if k in d},
+            )
+        )
+    eps = gathered[-1][0]
+    band = shear_band(centroids, eps, threshold=threshold)
     from femdem.localization import shear_strain
 
     gam = shear_strain(eps)
@@ -224,12 +234,10 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
     lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
     theta = abs(band["angle"])
     width = (
-        float(pb.cell_volume[inside].sum()) * math.cos(math.radians(theta)) / lx
-        if band["n_cells"] >= 3
-        else math.nan
+        float(volume[inside].sum()) * math.cos(math.radians(theta)) / lx if band["n_cells"] >= 3 else math.nan
     )
     diag = {k: ([], []) for k in DIAGS}
-    for _, _, d in per_step:
+    for _, d in gathered:
         for k in DIAGS:
             a = np.asarray(d.get(k, np.full(inside.size, np.nan)))
             diag[k][0].append(float(np.nanmean(a[inside])) if inside.any() else math.nan)
@@ -240,6 +248,8 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
     return {
         "why": why,
         "cpu": cpu,
+        "wall": wall,
+        "ranks": comm.size,
         "axial_strain": 100 * ea,
         "q": q,
         "peak_q": float(q[kpk]),
@@ -271,8 +281,8 @@ def report(args, band: dict, el: dict) -> str:
         f"band scene {args.cells[0]} x {args.cells[1]} {args.cell_type or 'quadrilateral'}s, "
         f"{args.grains}-disc RVEs "
         f"(seed of the scene), {m}, {args.strain * 100:g} % axial strain over {args.steps} load steps; "
-        f"load average {load[0]:.1f}; band run {band['cpu']:.0f} CPU s, {band['updates']} RVE updates "
-        f"of all points; stopped by: {band['why']}",
+        f"load average {load[0]:.1f}; band run {band['wall']:.0f} s wall on {band['ranks']} rank(s), "
+        f"{band['cpu']:.0f} CPU s, {band['updates']} RVE updates of all points; stopped by: {band['why']}",
         "",
         f"- load curve: peak q = {band['peak_q']:.2f} kPa at {band['peak_strain']:.2f} % axial strain, "
         f"softening to the end {band['softening']:.1f} % of the peak",
@@ -325,7 +335,8 @@ def main(argv=None) -> int:
         "--max-wall",
         type=float,
         default=0.0,
-        help="seconds for the band run (serial only), then analyse its last committed step",
+        help="wall seconds for the band run, checked before each load step, then analyse its last "
+        "committed step",
     )
     ap.add_argument("--threshold", type=float, default=2.0)
     ap.add_argument("--out", default=os.path.join(ROOT, "results", "fe2_band_study"))
@@ -364,10 +375,13 @@ def main(argv=None) -> int:
     )
     el = element_test(element_scene(sc, os.path.join(args.out, "element")))
     band = band_run(sc, args.threshold, max_wall=args.max_wall)
-    text = report(args, band, el)
-    print(text)
-    if args.write:
-        replace_doc_block(DOC, f"fe2_band_study_{args.write}", text)
+    from femdem.solver import MPI
+
+    if MPI.COMM_WORLD.rank == 0:  # the analysis is global (gathered): one rank reports it
+        text = report(args, band, el)
+        print(text)
+        if args.write:
+            replace_doc_block(DOC, f"fe2_band_study_{args.write}", text)
     return 0
 
 
