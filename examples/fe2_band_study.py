@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import json
 import math
 import os
 import sys
@@ -43,6 +44,7 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
 import numpy as np  # noqa: E402
 
 from rve.util.docblock import replace_doc_block  # noqa: E402
+from rve.util.files import atomic_write  # noqa: E402
 
 SCENE = os.path.join(ROOT, "scenes", "fe2_biaxial_band.toml")
 DOC = os.path.join(ROOT, "docs", "localization.md")
@@ -52,6 +54,7 @@ ELEMENT_REFINE = 4  # load steps of the element test per load step of the band r
 # for a band (no cell above 2 x the median shear strain: the band angle is checked at 4 x 8)
 SMOKE = dict(cells=(2, 4), grains=32, strain=0.08, steps=8, relaxation_steps=5, spi=None)
 # the band-angle smoke (tests/femdem/test_band_angle_smoke.py): 4 x 8 triangles, one RVE per cell
+WINDOW = 1.0  # % of axial strain: the windows in which the report averages the (noisy) load curve
 BAND_SMOKE = dict(cells=(4, 8), cell_type="triangle", grains=64, strain=0.1, steps=10, relaxation_steps=10)
 
 
@@ -263,6 +266,10 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
         "width_mm": 1e3 * width,
         "cell_mm": 1e3 * lx / sc["mesh"]["cells"][0],
         "diag": diag,
+        "centroids": centroids,
+        "gamma": gam,
+        "inside": inside,
+        "load": os.getloadavg()[0],
         "n_points": int(pb.comm.allreduce(sum(r.n_points for r in pb.regions))),
         "updates": sum(int(r.get("iterations", 0)) + int(r.get("backtracks", 0)) for r in solver.history),
     }
@@ -274,8 +281,22 @@ def _inside(angle: float, el: dict) -> str:
     )
 
 
+def windows(strain, q, width: float = WINDOW) -> list[tuple[float, float, float, int]]:
+    """(start %, mean q, sd q, n) over the load steps in each ``width`` % of axial strain, the
+    first window from the first step after the initial state: a noisy curve's level."""
+    strain, q = np.asarray(strain)[1:], np.asarray(q)[1:]
+    out = []
+    lo = 0.0
+    while lo < strain.max() - 1e-9:
+        sel = (strain > lo + 1e-9) & (strain <= lo + width + 1e-9)
+        if sel.sum() >= 2:
+            out.append((lo, float(q[sel].mean()), float(q[sel].std(ddof=1)), int(sel.sum())))
+        lo += width
+    return out
+
+
 def report(args, band: dict, el: dict) -> str:
-    load = os.getloadavg()
+    load = (band["load"],)
     m = "dynamic relaxation" if args.method == "dynamic_relaxation" else "Newton (scene knobs)"
     lines = [
         f"band scene {args.cells[0]} x {args.cells[1]} {args.cell_type or 'quadrilateral'}s, "
@@ -286,6 +307,18 @@ def report(args, band: dict, el: dict) -> str:
         "",
         f"- load curve: peak q = {band['peak_q']:.2f} kPa at {band['peak_strain']:.2f} % axial strain, "
         f"softening to the end {band['softening']:.1f} % of the peak",
+    ]
+    win = windows(band["axial_strain"], band["q"])
+    if len(win) >= 2:
+        top = max(range(len(win)), key=lambda i: win[i][1])
+        lines.append(
+            f"- load curve in {WINDOW:g} % windows of axial strain (mean +- sd of q over the load steps "
+            "in each, kPa): "
+            + ", ".join(f"{lo:g}-{lo + WINDOW:g} %: {mq:.2f} +- {sq:.2f}" for lo, mq, sq, _ in win)
+            + f"; the last window's mean is {100 * (win[top][1] - win[-1][1]) / win[top][1]:.1f} % below "
+            f"the highest ({win[top][0]:g}-{win[top][0] + WINDOW:g} %)"
+        )
+    lines += [
         f"- element (RVE-alone) biaxial test of the same packing: phi_peak = {el['phi_peak']:.1f} deg "
         f"at {el['strain_at_peak']:.2f} %, psi = {el['psi']:.1f} deg; its q falls after the peak by "
         f"{el['fall_after_peak']:.0f} % of the peak and rises after that by {el['rise_after_fall']:.0f} %",
@@ -294,11 +327,16 @@ def report(args, band: dict, el: dict) -> str:
         f"{band['kinematic_angle']:.1f} deg), elongation {band['elongation']:.2f}; width "
         f"{band['width_mm']:.1f} mm = {band['width_mm'] / band['cell_mm']:.2f} cell widths",
         f"- cost: {band['cpu'] / max(band['updates'] * band['n_points'], 1) * 1e3:.0f} ms CPU per RVE "
-        f"update ({band['n_points']} RVEs x {band['updates']} updates); the full size (8 x 16 "
-        f"quadrilaterals: 512 RVEs) with as many macro steps would take about "
-        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 60:.0f} CPU minutes, "
-        f"{band['cpu'] / max(band['n_points'], 1) * 512 / 2 / 60:.0f} min on 2 free cores (an "
-        "estimate, not run; a finer mesh also relaxes more slowly)",
+        f"update ({band['n_points']} RVEs x {band['updates']} updates); "
+        + (
+            f"this is the full size (512 RVEs): {band['wall'] / 60:.1f} min wall on {band['ranks']} "
+            f"rank(s) at load average {band['load']:.1f}"
+            if band["n_points"] == 512
+            else "the full size (8 x 16 quadrilaterals: 512 RVEs) with as many macro steps would take "
+            f"about {band['cpu'] / max(band['n_points'], 1) * 512 / 60:.0f} CPU minutes, "
+            f"{band['cpu'] / max(band['n_points'], 1) * 512 / 2 / 60:.0f} min on 2 free cores (an "
+            "estimate, not run; a finer mesh also relaxes more slowly)"
+        ),
         f"- bounds: Roscoe 45 + psi/2 = {el['roscoe']:.1f}, Arthur 45 + (phi + psi)/4 = "
         f"{el['arthur']:.1f}, Coulomb 45 + phi/2 = {el['coulomb']:.1f} deg; the geometric angle lies "
         + _inside(band["angle"], el)
@@ -341,6 +379,12 @@ def main(argv=None) -> int:
     ap.add_argument("--threshold", type=float, default=2.0)
     ap.add_argument("--out", default=os.path.join(ROOT, "results", "fe2_band_study"))
     ap.add_argument(
+        "--report-only",
+        action="store_true",
+        help="no run: report (and --write, --plot) from the band_study.json the run saved in --out",
+    )
+    ap.add_argument("--plot", default=None, metavar="PNG", help="draw the band figure")
+    ap.add_argument(
         "--write", default=None, metavar="NAME", help="write the report into docs/localization.md"
     )
     args = ap.parse_args(argv)
@@ -373,16 +417,87 @@ def main(argv=None) -> int:
         spi,
         args.cell_type,
     )
-    el = element_test(element_scene(sc, os.path.join(args.out, "element")))
-    band = band_run(sc, args.threshold, max_wall=args.max_wall)
-    from femdem.solver import MPI
+    saved = os.path.join(args.out, "band_study.json")
+    if args.report_only:  # the report of a finished run, from what it saved
+        with open(saved) as f:
+            data = json.load(f)
+        args = argparse.Namespace(**{**vars(args), **data["args"], "report_only": True})
+        band, el = data["band"], data["element"]
+        rank = 0
+    else:
+        el = element_test(element_scene(sc, os.path.join(args.out, "element")))
+        band = band_run(sc, args.threshold, max_wall=args.max_wall)
+        from femdem.solver import MPI
 
-    if MPI.COMM_WORLD.rank == 0:  # the analysis is global (gathered): one rank reports it
+        rank = MPI.COMM_WORLD.rank
+        if rank == 0:  # the analysis is global (gathered): one rank saves and reports it
+            keep = (
+                "cells",
+                "cell_type",
+                "grains",
+                "strain",
+                "steps",
+                "method",
+                "relaxation_steps",
+                "threshold",
+            )
+            data = {"args": {k: getattr(args, k) for k in keep}, "band": band, "element": el}
+            os.makedirs(args.out, exist_ok=True)
+            atomic_write(saved, json.dumps(data, default=_plain))
+    if rank == 0:
         text = report(args, band, el)
         print(text)
         if args.write:
             replace_doc_block(DOC, f"fe2_band_study_{args.write}", text)
+        if args.plot:
+            plot(band, args.plot)
     return 0
+
+
+def _plain(x):
+    """numpy values as JSON."""
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON: {type(x)}")
+
+
+def plot(band: dict, path: str) -> None:
+    """The band figure: the cells' shear strain at the end (band cells outlined), the load curve,
+    and the band's and the rest's void ratio and mobilized friction angle against axial strain."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x, gam = np.asarray(band["centroids"]), 100 * np.asarray(band["gamma"])
+    inside = np.asarray(band["inside"], dtype=bool)
+    ea, d = np.asarray(band["axial_strain"]), band["diag"]
+    fig, axs = plt.subplots(1, 4, figsize=(15, 5), gridspec_kw={"width_ratios": [1, 1.4, 1.4, 1.4]})
+    sc = axs[0].scatter(x[:, 0], x[:, 1], c=gam, s=60, marker="s", cmap="viridis")
+    axs[0].scatter(x[inside, 0], x[inside, 1], s=60, marker="s", facecolors="none", edgecolors="r")
+    axs[0].set_aspect("equal")
+    axs[0].set_title("shear strain (%) at the end;\nred: band cells")
+    fig.colorbar(sc, ax=axs[0], shrink=0.8)
+    axs[1].plot(ea, band["q"], ".-", lw=0.8)
+    w = windows(ea, band["q"])
+    if w:
+        axs[1].step(
+            [lo for lo, *_ in w] + [w[-1][0] + WINDOW], [m for _, m, *_ in w] + [w[-1][1]], where="post"
+        )
+    axs[1].set(xlabel="axial strain (%)", ylabel="q (kPa)", title=f"load curve; {WINDOW:g} % window means")
+    for ax, key, label in (
+        (axs[2], DIAGS[0], "void ratio"),
+        (axs[3], DIAGS[3], "mobilized friction angle (deg)"),
+    ):
+        ax.plot(ea, d[key][0], label="inside the band")
+        ax.plot(ea, d[key][1], label="outside")
+        ax.set(xlabel="axial strain (%)", title=label)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
