@@ -2,7 +2,9 @@
 
 cells x points per cell = material points; a ``dem`` point is one RVE of ``n_grains`` grains,
 stepped ``steps_per_increment`` times per model update, about ``UPDATES_PER_STEP`` updates per
-load step (Newton iterates), plus its consolidation. The FE side costs ``FE_BYTES_PER_DOF`` per
+load step under Newton (its iterates) and ``solver.relaxation_steps`` under dynamic relaxation
+(one update per macro step of the ramp; the extra macro steps after it are not counted), plus
+its consolidation. The FE side costs ``FE_BYTES_PER_DOF`` per
 displacement dof (matrix, direct-solver fill, vectors). Rates and sizes: :mod:`rve.util.cost`.
 """
 
@@ -51,6 +53,7 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
     ct = m.cell_type if m.kind != "file" else ("triangle" if dim == 2 else "tetrahedron")
     ppc = _points_per_cell(ct, dim, o.degree, o.quadrature_degree)
     steps = len(scene.load.factors)
+    updates = o.relaxation_steps if o.method == "dynamic_relaxation" else UPDATES_PER_STEP
     dofs = dim * vertices * (2**dim if o.degree == 2 else 1)
     est = Estimate()
     if n_cells is None:
@@ -62,7 +65,7 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
         f"{int(dofs)} dofs, {steps} load steps"
     )
     est.bytes += dofs * FE_BYTES_PER_DOF
-    est.seconds += dofs * FE_SECONDS_PER_DOF * steps * UPDATES_PER_STEP
+    est.seconds += dofs * FE_SECONDS_PER_DOF * steps * updates
     share = points / max(1, len(scene.regions))
     for r in scene.regions:
         mat = scene.materials[r.material]
@@ -75,7 +78,7 @@ def estimate_scene(scene, n_cells: int | None = None) -> Estimate:
         spec = rve_spec(p, dim)
         ls = not spec.all_analytic
         n = spec.n
-        b, s = rve_cost(dim, n, spec.knobs.steps_per_increment * UPDATES_PER_STEP * steps, ls)
+        b, s = rve_cost(dim, n, spec.knobs.steps_per_increment * updates * steps, ls)
         packings = share if p["variation"] == "seed" else 1
         _, s_pack = rve_cost(dim, n, PACKING_STEPS, ls)
         est.bytes += 2 * share * b  # committed and trial cells
