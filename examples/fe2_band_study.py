@@ -385,6 +385,12 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--plot", default=None, metavar="PNG", help="draw the band figure")
     ap.add_argument(
+        "--compare",
+        default=None,
+        metavar="CSV",
+        help="reactions.csv of a second run of the same scene: its 1 % window means beside this one's",
+    )
+    ap.add_argument(
         "--write", default=None, metavar="NAME", help="write the report into docs/localization.md"
     )
     args = ap.parse_args(argv)
@@ -446,12 +452,36 @@ def main(argv=None) -> int:
             atomic_write(saved, json.dumps(data, default=_plain))
     if rank == 0:
         text = report(args, band, el)
+        if args.compare:
+            text = text.replace("\n\n|", "\n" + compare_line(args.compare, band, sc) + "\n\n|", 1)
         print(text)
         if args.write:
             replace_doc_block(DOC, f"fe2_band_study_{args.write}", text)
         if args.plot:
             plot(band, args.plot)
     return 0
+
+
+def compare_line(csv_path: str, band: dict, sc: dict) -> str:
+    """The load curve of a second run of the same scene (its reactions.csv) in the report's
+    windows, and the largest distance between the two runs' window means."""
+    import csv
+
+    with open(csv_path, newline="") as f:
+        rows = [{k: float(v) for k, v in r.items() if k.startswith(("u_", "F_"))} for r in csv.DictReader(f)]
+    ea, _, s1, p_c = _curves(rows, sc)
+    mine = {lo: m for lo, m, _, _ in windows(band["axial_strain"], band["q"])}
+    other = windows(100 * ea, (s1 - p_c) / 1e3)
+    common = [(lo, mine[lo], m) for lo, m, _, _ in other if lo in mine]
+    gap = max((abs(a - b) for _, a, b in common), default=math.nan)
+    top = max(mine.values(), default=math.nan)
+    return (
+        f"- a second run of the same scene ({csv_path}, {len(rows) - 1} load steps): q in the same "
+        "windows "
+        + ", ".join(f"{lo:g}-{lo + WINDOW:g} %: {m:.2f} +- {sq:.2f}" for lo, m, sq, _ in other)
+        + f"; the largest distance between the two runs' window means is {gap:.2f} kPa "
+        f"({100 * gap / top:.0f} % of this run's highest window)"
+    )
 
 
 def _plain(x):
