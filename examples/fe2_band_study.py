@@ -54,6 +54,7 @@ ELEMENT_REFINE = 4  # load steps of the element test per load step of the band r
 # for a band (no cell above 2 x the median shear strain: the band angle is checked at 4 x 8)
 SMOKE = dict(cells=(2, 4), grains=32, strain=0.08, steps=8, relaxation_steps=5, spi=None)
 # the band-angle smoke (tests/femdem/test_band_angle_smoke.py): 4 x 8 triangles, one RVE per cell
+HEIGHT_BANDS = 4  # the report's shear strain profile from the bottom to the top platen
 WINDOW = 1.0  # % of axial strain: the windows in which the report averages the (noisy) load curve
 BAND_SMOKE = dict(cells=(4, 8), cell_type="triangle", grains=64, strain=0.1, steps=10, relaxation_steps=10)
 
@@ -298,6 +299,12 @@ def windows(strain, q, width: float = WINDOW) -> list[tuple[float, float, float,
 def report(args, band: dict, el: dict) -> str:
     load = (band["load"],)
     m = "dynamic relaxation" if args.method == "dynamic_relaxation" else "Newton (scene knobs)"
+    if args.method == "dynamic_relaxation":
+        m += f" ({args.relaxation_steps} macro steps per load step"
+        for key in ("relaxation_rtol", "relaxation_max_extra"):
+            if getattr(args, key, None) is not None:
+                m += f", {key} {getattr(args, key):g}"
+        m += ")"
     lines = [
         f"band scene {args.cells[0]} x {args.cells[1]} {args.cell_type or 'quadrilateral'}s, "
         f"{args.grains}-disc RVEs "
@@ -317,6 +324,17 @@ def report(args, band: dict, el: dict) -> str:
             + ", ".join(f"{lo:g}-{lo + WINDOW:g} %: {mq:.2f} +- {sq:.2f}" for lo, mq, sq, _ in win)
             + f"; the last window's mean is {100 * (win[top][1] - win[-1][1]) / win[top][1]:.1f} % below "
             f"the highest ({win[top][0]:g}-{win[top][0] + WINDOW:g} %)"
+        )
+    x, gam = np.asarray(band["centroids"]), np.asarray(band["gamma"])
+    if x.size:
+        y = x[:, 1]
+        edges = np.linspace(y.min(), y.max(), HEIGHT_BANDS + 1)
+        rows = [gam[(y >= lo - 1e-12) & (y <= hi + 1e-12)] for lo, hi in zip(edges[:-1], edges[1:])]
+        lines.append(
+            f"- shear strain by height at the end, {HEIGHT_BANDS} slices from the bottom platen to the top "
+            "(mean over the cells whose centroid is in the slice, %): "
+            + " / ".join(f"{100 * r.mean():.2f}" for r in rows if r.size)
+            + " (a homogeneous specimen between smooth platens strains evenly up to its peak)"
         )
     lines += [
         f"- element (RVE-alone) biaxial test of the same packing: phi_peak = {el['phi_peak']:.1f} deg "
@@ -369,6 +387,15 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--method", default="dynamic_relaxation", choices=("dynamic_relaxation", "newton"))
     ap.add_argument("--relaxation-steps", type=int, default=10)
+    ap.add_argument(
+        "--relaxation-rtol", type=float, default=None, help="solver.relaxation_rtol (default: the solver's)"
+    )
+    ap.add_argument(
+        "--relaxation-max-extra",
+        type=int,
+        default=None,
+        help="solver.relaxation_max_extra (default: the solver's)",
+    )
     ap.add_argument(
         "--max-wall",
         type=float,
@@ -423,6 +450,10 @@ def main(argv=None) -> int:
         spi,
         args.cell_type,
     )
+    if args.method == "dynamic_relaxation":  # the relaxation tolerance, where asked (else the default)
+        for key in ("relaxation_rtol", "relaxation_max_extra"):
+            if getattr(args, key) is not None:
+                sc["solver"][key] = getattr(args, key)
     saved = os.path.join(args.out, "band_study.json")
     if args.report_only:  # the report of a finished run, from what it saved
         with open(saved) as f:

@@ -1,13 +1,15 @@
 """Plot the shear-strain field of a 2D quadrilateral FE² run and its platen-force curve.
 
-Reads the XDMF/HDF5 fields (``fields.h5``) and ``reactions.csv`` that ``femdem run`` writes, in a
-process of its own (h5py and DOLFINx's HDF5 must not share a process).
+Reads the field index (``fields/index.json``: one HDF5 file per written step) and
+``reactions.csv`` that ``femdem run`` writes, in a process of its own (h5py and DOLFINx's HDF5
+must not share a process).
 
     python tools/plot_band.py results/fe2_biaxial_band [--out band.png] [--height 0.1]
 """
 
 import argparse
 import csv
+import json
 import os
 
 import h5py
@@ -25,29 +27,42 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     ap.add_argument("--height", type=float, default=0.1, help="specimen height (axial strain)")
     a = ap.parse_args(argv)
-    # the newest fields file (a restarted run writes fields_from_stepNNNNN.h5)
-    files = sorted(
-        (fn for fn in os.listdir(a.run_dir) if fn.startswith("fields") and fn.endswith(".h5")),
-        key=lambda fn: os.path.getmtime(os.path.join(a.run_dir, fn)),
-    )
-    f = h5py.File(os.path.join(a.run_dir, files[-1]), "r")
-    X = f["Mesh/mesh/geometry"][:]
-    T = f["Mesh/mesh/topology"][:]
-    keys = sorted(f["Function/strain"].keys(), key=lambda k: float(k.replace("_", ".")))
-    poly = X[T[:, [0, 1, 2, 3]]][:, :, :2] if T.shape[1] == 4 else X[T][:, :, :2]
+    # the field index femdem writes (femdem/io/fields.py): one HDF5 file per written step and
+    # one mesh file per run segment (a restart starts a segment)
+    folder = os.path.join(a.run_dir, "fields")
+    with open(os.path.join(folder, "index.json")) as fh:
+        steps = json.load(fh)["steps"]
+    if not steps:
+        raise SystemExit(f"{folder}: no field steps written yet")
+
+    def h5(name):
+        return h5py.File(os.path.join(folder, os.path.splitext(name)[0] + ".h5"), "r")
+
+    def strain_of(entry):
+        with h5(entry["xdmf"]) as f:
+            g = f["Function/strain"]
+            return g[sorted(g.keys())[-1]][:]
+
+    def cells_of(entry):  # each step with the mesh of its segment (a restart may reorder cells)
+        with h5(entry["mesh"]) as m:
+            X, T = m["Mesh/mesh/geometry"][:], m["Mesh/mesh/topology"][:]
+        return X[T][:, :, :2]
+
     fig, axs = plt.subplots(1, 3, figsize=(10, 6))
-    mid = keys[len(keys) // 3] if len(keys) > 2 else keys[0]
-    for ax, k in zip(axs, [mid, keys[-1]]):
-        e = f[f"Function/strain/{k}"][:].reshape(-1, 3, 3)
+    mid = steps[len(steps) // 3] if len(steps) > 2 else steps[0]
+    for ax, entry in zip(axs, [mid, steps[-1]]):
+        poly = cells_of(entry)
+        k = str(entry["time"])
+        e = strain_of(entry).reshape(-1, 3, 3)
         gam = np.sqrt(((e[:, 0, 0] - e[:, 1, 1]) / 2) ** 2 + e[:, 0, 1] ** 2)
         pc = PolyCollection(poly, array=gam, cmap="viridis")
         ax.add_collection(pc)
         ax.autoscale()
         ax.set_aspect("equal")
-        ax.set_title(f"max shear strain, load factor {float(k.replace('_', '.')):.3f}")
+        ax.set_title(f"max shear strain, load factor {float(k):.3f}")
         fig.colorbar(pc, ax=ax, shrink=0.6)
         print(
-            f"load factor {float(k.replace('_', '.')):.4f}: max shear strain {gam.max():.4g}, "
+            f"load factor {float(k):.4f}: max shear strain {gam.max():.4g}, "
             f"median {np.median(gam):.4g}, cells above 3 x median: {int((gam > 3 * np.median(gam)).sum())}"
         )
     rows = list(csv.DictReader(open(os.path.join(a.run_dir, "reactions.csv"))))
