@@ -53,7 +53,7 @@ def main(argv=None):
     for ax, entry in zip(axs, [mid, steps[-1]]):
         poly = cells_of(entry)
         k = str(entry["time"])
-        e = strain_of(entry).reshape(-1, 3, 3)
+        e = strain_of(entry).reshape(-1, 3, 3)  # 9 row-major components (femdem/io/fields.py)
         gam = np.sqrt(((e[:, 0, 0] - e[:, 1, 1]) / 2) ** 2 + e[:, 0, 1] ** 2)
         pc = PolyCollection(poly, array=gam, cmap="viridis")
         ax.add_collection(pc)

@@ -80,7 +80,9 @@ class FieldWriter:
         else:
             self.V_out = None
             self.u_out = u
-        self.T = fem.functionspace(msh, ("DG", 0, (dim, dim)))
+        # 3 x 3 in 2D as well: XDMF/ParaView read a tensor as 9 row-major components, and DOLFINx
+        # writes a 2 x 2 one as its 4 values followed by 5 zeros (xz would read as yx)
+        self.T = fem.functionspace(msh, ("DG", 0, (3, 3)))
         self.S = fem.functionspace(msh, ("DG", 0))
         self.stress = fem.Function(self.T, name="stress")
         self.strain = fem.Function(self.T, name="strain")
@@ -130,8 +132,10 @@ class FieldWriter:
 
     def _tensor(self, f: fem.Function, voigt_cells: np.ndarray, strain: bool) -> None:
         t = voigt_to_strain(voigt_cells) if strain else voigt_to_stress(voigt_cells)
-        arr = f.x.array.reshape(-1, self.dim * self.dim)
-        arr[self.t_blocks] = t.reshape(self.n_owned, -1)
+        full = np.zeros((self.n_owned, 3, 3))
+        full[:, : self.dim, : self.dim] = t  # the out-of-plane row and column of 2D: zero
+        arr = f.x.array.reshape(-1, 9)
+        arr[self.t_blocks] = full.reshape(self.n_owned, 9)
         f.x.scatter_forward()
 
     def write(
