@@ -301,9 +301,9 @@ def report(args, band: dict, el: dict) -> str:
     m = "dynamic relaxation" if args.method == "dynamic_relaxation" else "Newton (scene knobs)"
     if args.method == "dynamic_relaxation":
         m += f" ({args.relaxation_steps} macro steps per load step"
-        for key in ("relaxation_rtol", "relaxation_max_extra"):
+        for key in ("relaxation_rtol", "relaxation_max_extra", "relaxation_predictor"):
             if getattr(args, key, None) is not None:
-                m += f", {key} {getattr(args, key):g}"
+                m += f", {key} {getattr(args, key)}"
         m += ")"
     lines = [
         f"band scene {args.cells[0]} x {args.cells[1]} {args.cell_type or 'quadrilateral'}s, "
@@ -397,6 +397,12 @@ def main(argv=None) -> int:
         help="solver.relaxation_max_extra (default: the solver's)",
     )
     ap.add_argument(
+        "--relaxation-predictor",
+        default=None,
+        choices=("none", "tangent", "extrapolate"),
+        help="solver.relaxation_predictor (default: the solver's)",
+    )
+    ap.add_argument(
         "--max-wall",
         type=float,
         default=0.0,
@@ -451,7 +457,7 @@ def main(argv=None) -> int:
         args.cell_type,
     )
     if args.method == "dynamic_relaxation":  # the relaxation tolerance, where asked (else the default)
-        for key in ("relaxation_rtol", "relaxation_max_extra"):
+        for key in ("relaxation_rtol", "relaxation_max_extra", "relaxation_predictor"):
             if getattr(args, key) is not None:
                 sc["solver"][key] = getattr(args, key)
     saved = os.path.join(args.out, "band_study.json")

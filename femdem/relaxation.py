@@ -13,9 +13,15 @@ With pseudo-time step 1 and ``r = f_ext - f_int`` on the free dofs (Underwood 19
     M_ii = (beta / 4) sum_j |K_ij|          (mass scaling: Gershgorin bound, stable for beta > 1)
     v^{n+1/2} = ((2 - c) v^{n-1/2} + 2 M^-1 r^n) / (2 + c),     u^{n+1} = u^n + v^{n+1/2},
 
-Dirichlet dofs set to g(lambda^{n+1}). K is the committed tangent, assembled at the first macro
-step of every load step; the mass never decreases (the elementwise maximum is kept), so a
-stiffening tangent cannot destabilize it. Damping (``relaxation_damping``):
+Dirichlet dofs set to g(lambda^{n+1}). With ``relaxation_predictor = "tangent"`` each of the
+ramp's macro steps also moves the free dofs by du / relaxation_steps, where K du = the load
+step's increment (Dirichlet lifting of g(lambda_1) - g(lambda_0) and f_ext(lambda_1) -
+f_ext(lambda_0); one linear solve per load step): the interior follows the boundary along the
+tangent instead of being pulled after it by the pseudo-dynamics; with ``"extrapolate"`` du is the
+last load step's displacement increment scaled to this one (the tangent answer in the first load
+step): no tangent past the peak, where the committed one is noisy. K is the committed tangent,
+assembled at the first macro step of every load step; the mass never decreases (the elementwise
+maximum is kept), so a stiffening tangent cannot destabilize it. Damping (``relaxation_damping``):
 
 - ``"viscous"``: c = 2 zeta omega_0 with zeta = ``relaxation_zeta`` (1: critical) and omega_0
   the adaptive Rayleigh estimate of the lowest frequency, omega_0^2 = (u^T K^n u) / (u^T M u)
@@ -75,10 +81,13 @@ class DynamicRelaxation:
         self.r_prev = None  # previous out-of-balance force (viscous damping)
         self.ke_prev = 0.0  # previous kinetic energy (kinetic damping)
         self.omega0 = 0.0
+        self.last_increment = None  # the last load step's displacement increment per unit load factor
 
     # state for checkpoints (velocities and mass belong to the committed state)
     def state(self) -> dict[str, np.ndarray]:
         st = {"dr::v": self.v.copy(), "dr::scalars": np.array([self.ke_prev, self.omega0])}
+        if self.last_increment is not None:
+            st["dr::last_increment"] = self.last_increment.copy()
         if self.mass is not None:
             st["dr::mass"] = self.mass.copy()
         if self.r_prev is not None:
@@ -91,6 +100,8 @@ class DynamicRelaxation:
             self.ke_prev, self.omega0 = (float(x) for x in arrays["dr::scalars"])
             self.mass = arrays["dr::mass"].copy() if "dr::mass" in arrays else None
             self.r_prev = arrays["dr::r_prev"].copy() if "dr::r_prev" in arrays else None
+            inc = arrays.get("dr::last_increment")
+            self.last_increment = inc.copy() if inc is not None else None
 
     def _update_mass(self):
         sums = self.pb.tangent_abs_row_sums()
@@ -120,9 +131,12 @@ class DynamicRelaxation:
             self.omega0 = math.sqrt(min(max(w2, 0.0), 4.0))
         return 2.0 * o.relaxation_zeta * self.omega0
 
-    def macro_step(self, lam: float, timers: dict) -> tuple[bool, str, float]:
-        """One pseudo-time step to load factor ``lam``: velocities, displacements, one model update
-        at every point, commit. Returns (finite, who, ||R_free||)."""
+    def macro_step(
+        self, lam: float, timers: dict, shift: np.ndarray | None = None
+    ) -> tuple[bool, str, float]:
+        """One pseudo-time step to load factor ``lam``: velocities, displacements (plus ``shift``,
+        the predictor's share of this step, on the free dofs), one model update at every point,
+        commit. Returns (finite, who, ||R_free||)."""
         pb, o, free = self.pb, self.o, self.free
         tf = time.perf_counter()
         n = pb.n_owned_dofs
@@ -142,7 +156,7 @@ class DynamicRelaxation:
             self.ke_prev = ke
         self.r_prev = r
         self.v = vnew
-        pb.advance(vnew, lam)
+        pb.advance(vnew if shift is None else vnew + shift, lam)
         timers["fe"] += time.perf_counter() - tf
         ok, who = pb.evaluate(timers)
         if not ok:
@@ -161,14 +175,25 @@ class DynamicRelaxation:
         pb.residual_at(lam0)  # the committed state's residual (after a restart too)
         pb.assemble_committed_tangent()
         self._update_mass()
-        timers["fe"] += time.perf_counter() - tf
         n = o.relaxation_steps
+        shift = None
+        n_owned = pb.n_owned_dofs
+        u_start = pb.u.x.array[:n_owned].copy()
+        if o.relaxation_predictor == "extrapolate" and self.last_increment is not None:
+            shift = self.last_increment * (lam1 - lam0) / n  # the last step's pattern, scaled
+        elif o.relaxation_predictor in ("tangent", "extrapolate"):
+            du = pb.boundary_predictor(lam0, lam1)
+            if du is None:
+                log.warning("relaxation_predictor: the linear solve failed; load step %d without it", step)
+            else:
+                shift = du / n
+        timers["fe"] += time.perf_counter() - tf
         k = 0
         res = []
         ratio = 0.0
         while True:
             lam = lam0 + (lam1 - lam0) * min(k + 1, n) / n
-            ok, who, r = self.macro_step(lam, timers)
+            ok, who, r = self.macro_step(lam, timers, shift if k < n else None)
             k += 1
             if not ok:
                 lam_c = lam0 + (lam1 - lam0) * min(k - 1, n) / n
@@ -179,6 +204,10 @@ class DynamicRelaxation:
                 ratio = r / f_ref if f_ref > 0 else 0.0
                 if ratio <= o.relaxation_rtol or k >= n + o.relaxation_max_extra:
                     break
+        if lam1 != lam0:
+            inc = pb.u.x.array[:n_owned] - u_start
+            inc[~self.free] = 0.0  # the Dirichlet dofs follow g(lambda) by themselves
+            self.last_increment = inc / (lam1 - lam0)
         return {
             "ok": True,
             "substeps": k,

@@ -360,6 +360,27 @@ class FE2Problem:
         fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
         self.u.x.scatter_forward()
 
+    def boundary_predictor(self, lam0: float, lam1: float) -> np.ndarray | None:
+        """The committed tangent's displacement answer to the load increment lam0 -> lam1 (its
+        Dirichlet lifting and traction increment; not the committed out-of-balance force), on the
+        owned dofs: K du = f_ext(lam1) - f_ext(lam0) with du = g(lam1) - g(lam0) on the Dirichlet
+        dofs. None when the linear solve fails. Leaves the load at lam0, R and u as they were;
+        K must be the assembled committed tangent."""
+        n = self.n_owned_dofs
+        u0 = self.u.x.array.copy()
+        self.residual_at(lam1)  # R1 = f_int - f_ext(lam1); the BC rows lifted to u - g(lam1)
+        self._rhs(with_lifting=True)
+        self.ksp.solve(self.b, self.dx_vec)
+        ok = self.ksp.getConvergedReason() >= 0
+        d1 = self.dx_vec.array_r[:n].copy()
+        self.residual_at(lam0)  # the same at lam0: the difference is the increment's answer alone
+        self._rhs(with_lifting=True)
+        self.ksp.solve(self.b, self.dx_vec)
+        ok = ok and self.ksp.getConvergedReason() >= 0
+        d0 = self.dx_vec.array_r[:n].copy()
+        self.u.x.array[:] = u0
+        return (d0 - d1) if ok else None  # u <- u - dx: the increment of u is dx(lam0) - dx(lam1)
+
     def reference_force(self) -> float:
         """max(||f_int||, ||f_ext||) of the current state."""
         return max(self.f_int.norm(), self.f_ext.norm() if self.boundary.has_neumann else 0.0)

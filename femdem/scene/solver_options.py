@@ -74,6 +74,17 @@ class SolverOptions:
             relaxation_max_extra of them; the step's residual_ratio column records where it ended.
             0.05.
         relaxation_max_extra: most extra macro steps per load step (0: the ramp only). 20.
+        relaxation_predictor: how the free dofs follow a load step's boundary increment during
+            its ramp. "none": only through the pseudo-dynamics (the boundary moves, the interior
+            is pulled along by the out-of-balance force, so the material next to a moving platen
+            is strained first and, with path-dependent RVEs, stays ahead: docs/localization.md);
+            "tangent": each ramp macro step also moves the free dofs by 1/relaxation_steps of the
+            committed tangent's answer to the step's Dirichlet and traction increment (one linear
+            solve per load step), and the pseudo-dynamics relax what that predictor leaves out of
+            balance; "extrapolate": the same with the last load step's displacement increment,
+            scaled to this one's load increment, as the predictor (the tangent's in the first
+            load step): past a peak the committed tangent is noisy and its answer can overlap
+            the grains of an RVE, the last increment cannot be far off. Default "none".
         nonlocal_length: internal length l (m) of the nonlocal average of the strain increment
             handed to the material points (femdem/fe/nonlocal_average.py; a localization limiter,
             docs/localization.md): each point gets the volume average of its neighbours' increments
@@ -106,6 +117,7 @@ class SolverOptions:
     relaxation_rtol: float = 0.05
     relaxation_max_extra: int = 20
     nonlocal_length: float = 0.0
+    relaxation_predictor: str = "none"
 
 
 def _solver(t: Table | None) -> SolverOptions:
@@ -142,6 +154,7 @@ def _solver(t: Table | None) -> SolverOptions:
     dr_rtol = t.number("relaxation_rtol", 0.05, minimum=0.0, maximum=1.0)
     dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
     nl_len = t.number("nonlocal_length", 0.0, minimum=0.0)
+    dr_pred = t.string("relaxation_predictor", "none", choices=("none", "tangent", "extrapolate"))
     popt = {}
     pt = t.table("petsc", None)
     if pt is not None:
@@ -179,4 +192,5 @@ def _solver(t: Table | None) -> SolverOptions:
         dr_rtol,
         dr_extra,
         nl_len,
+        dr_pred,
     )

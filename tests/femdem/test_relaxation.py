@@ -106,6 +106,30 @@ def test_elastic_relaxation_equals_newton(tmp_path, damping):
     assert np.all(dr.column("substeps")[1:] >= 20)
 
 
+@pytest.mark.parametrize("predictor", ["tangent", "extrapolate"])
+def test_predictor_is_exact_on_a_linear_problem(tmp_path, predictor):
+    """On paper: for a linear elastic specimen the committed tangent is the stiffness, so the
+    tangent predictor of a load step is its exact displacement increment, and in the second of
+    two equal load steps the last increment is that too. The ramp then stays in equilibrium at
+    every macro step (the pseudo-dynamics start from rest and get no out-of-balance force): after
+    the ramp alone (no extra macro steps) the residual is round-off. Without a predictor the
+    ramp pulls the interior after the platen and leaves it far out of balance."""
+    knobs = dict(method="dynamic_relaxation", relaxation_steps=5, relaxation_max_extra=0)
+
+    def scene(out, **solver):  # no side pressure: the unloaded initial state is in equilibrium
+        sc = _elastic(out, **solver)
+        sc["bcs"] = [b for b in sc["bcs"] if b["type"] != "pressure"]
+        return sc
+
+    with_pred = run_scene(scene(tmp_path / "p", relaxation_predictor=predictor, **knobs), progress=False)
+    without = run_scene(scene(tmp_path / "n", **knobs), progress=False)
+    assert np.all(with_pred.column("residual_ratio")[1:] <= 1e-9)
+    assert np.all(without.column("residual_ratio")[1:] >= 1e-3)
+    newton = run_scene(scene(tmp_path / "newton"), progress=False)
+    Fn, Fp = newton.reaction("top", "y"), with_pred.reaction("top", "y")
+    assert np.max(np.abs(Fp - Fn)) <= 1e-8 * np.max(np.abs(Fn))
+
+
 def _cubic(out, every=2):
     return {
         "scene": {"name": "dr_restart"},
@@ -128,8 +152,10 @@ def _numbers(history):
     return np.array([[h[k] for k in keys] for h in history])
 
 
-def test_restart_equals_uninterrupted(tmp_path):
+@pytest.mark.parametrize("predictor", ["none", "extrapolate"])
+def test_restart_equals_uninterrupted(tmp_path, predictor):
     sc = _cubic(tmp_path / "a")
+    sc["solver"]["relaxation_predictor"] = predictor  # "extrapolate": the last increment is state
     a = FE2Solver(load_scene(sc))
     ra = a.run(progress=False)
     b = FE2Solver(load_scene(copy.deepcopy(sc)))
