@@ -235,6 +235,7 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
 
     gam = shear_strain(eps)
     inside = gam > threshold * np.median(gam)
+    profiles = [height_profile(centroids, shear_strain(e)) for e, _ in gathered]
     lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
     theta = abs(band["angle"])
     width = (
@@ -270,6 +271,7 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
         "centroids": centroids,
         "gamma": gam,
         "inside": inside,
+        "profiles": profiles,
         "load": os.getloadavg()[0],
         "n_points": int(pb.comm.allreduce(sum(r.n_points for r in pb.regions))),
         "updates": sum(int(r.get("iterations", 0)) + int(r.get("backtracks", 0)) for r in solver.history),
@@ -280,6 +282,14 @@ def _inside(angle: float, el: dict) -> str:
     return (
         "inside [Roscoe, Coulomb]" if el["roscoe"] <= angle <= el["coulomb"] else "OUTSIDE [Roscoe, Coulomb]"
     )
+
+
+def height_profile(centroids, gamma) -> list[float]:
+    """Mean shear strain (%) of the cells in each of HEIGHT_BANDS slices, bottom to top."""
+    y, gam = np.asarray(centroids)[:, 1], np.asarray(gamma)
+    edges = np.linspace(y.min(), y.max(), HEIGHT_BANDS + 1)
+    rows = [gam[(y >= lo - 1e-12) & (y <= hi + 1e-12)] for lo, hi in zip(edges[:-1], edges[1:])]
+    return [float(100 * r.mean()) for r in rows if r.size]
 
 
 def windows(strain, q, width: float = WINDOW) -> list[tuple[float, float, float, int]]:
@@ -325,16 +335,17 @@ def report(args, band: dict, el: dict) -> str:
             + f"; the last window's mean is {100 * (win[top][1] - win[-1][1]) / win[top][1]:.1f} % below "
             f"the highest ({win[top][0]:g}-{win[top][0] + WINDOW:g} %)"
         )
-    x, gam = np.asarray(band["centroids"]), np.asarray(band["gamma"])
-    if x.size:
-        y = x[:, 1]
-        edges = np.linspace(y.min(), y.max(), HEIGHT_BANDS + 1)
-        rows = [gam[(y >= lo - 1e-12) & (y <= hi + 1e-12)] for lo, hi in zip(edges[:-1], edges[1:])]
+    if band.get("profiles"):
+        ea = np.asarray(band["axial_strain"])
+        picks = [int(np.argmin(np.abs(ea - band["peak_strain"] / 2))), int(np.argmax(band["q"])), len(ea) - 1]
         lines.append(
-            f"- shear strain by height at the end, {HEIGHT_BANDS} slices from the bottom platen to the top "
-            "(mean over the cells whose centroid is in the slice, %): "
-            + " / ".join(f"{100 * r.mean():.2f}" for r in rows if r.size)
-            + " (a homogeneous specimen between smooth platens strains evenly up to its peak)"
+            f"- shear strain by height, {HEIGHT_BANDS} slices from the bottom platen to the top (mean "
+            "over the cells whose centroid is in the slice, %; a homogeneous specimen between smooth "
+            "platens strains evenly up to its peak): "
+            + "; ".join(
+                f"at {ea[i]:.2f} % axial strain " + " / ".join(f"{v:.2f}" for v in band["profiles"][i])
+                for i in picks
+            )
         )
     lines += [
         f"- element (RVE-alone) biaxial test of the same packing: phi_peak = {el['phi_peak']:.1f} deg "
