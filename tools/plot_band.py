@@ -26,6 +26,17 @@ def main(argv=None):
     ap.add_argument("run_dir")
     ap.add_argument("--out", default=None)
     ap.add_argument("--height", type=float, default=0.1, help="specimen height (axial strain)")
+    ap.add_argument(
+        "--slices",
+        type=int,
+        default=4,
+        help="print the mean shear strain of this many horizontal slices, bottom to top",
+    )
+    ap.add_argument(
+        "--legacy-2d-tensors",
+        action="store_true",
+        help="fields written before commit 7964c6c: a 2D tensor stored as its 4 components, then zeros",
+    )
     a = ap.parse_args(argv)
     # the field index femdem writes (femdem/io/fields.py): one HDF5 file per written step and
     # one mesh file per run segment (a restart starts a segment)
@@ -43,6 +54,14 @@ def main(argv=None):
             g = f["Function/strain"]
             return g[sorted(g.keys())[-1]][:]
 
+    def shear_of(entry):  # the largest in-plane shear strain of each cell
+        raw = strain_of(entry)
+        if a.legacy_2d_tensors:
+            xx, xy, yy = raw[:, 0], raw[:, 1], raw[:, 3]
+        else:  # 9 row-major components (femdem/io/fields.py)
+            xx, xy, yy = raw[:, 0], raw[:, 1], raw[:, 4]
+        return np.sqrt(((xx - yy) / 2) ** 2 + xy**2)
+
     def cells_of(entry):  # each step with the mesh of its segment (a restart may reorder cells)
         with h5(entry["mesh"]) as m:
             X, T = m["Mesh/mesh/geometry"][:], m["Mesh/mesh/topology"][:]
@@ -53,8 +72,7 @@ def main(argv=None):
     for ax, entry in zip(axs, [mid, steps[-1]]):
         poly = cells_of(entry)
         k = str(entry["time"])
-        e = strain_of(entry).reshape(-1, 3, 3)  # 9 row-major components (femdem/io/fields.py)
-        gam = np.sqrt(((e[:, 0, 0] - e[:, 1, 1]) / 2) ** 2 + e[:, 0, 1] ** 2)
+        gam = shear_of(entry)
         pc = PolyCollection(poly, array=gam, cmap="viridis")
         ax.add_collection(pc)
         ax.autoscale()
@@ -64,6 +82,15 @@ def main(argv=None):
         print(
             f"load factor {float(k):.4f}: max shear strain {gam.max():.4g}, "
             f"median {np.median(gam):.4g}, cells above 3 x median: {int((gam > 3 * np.median(gam)).sum())}"
+        )
+    for entry in steps[1:]:  # the profile from the bottom platen to the top, every written step
+        y = cells_of(entry).mean(axis=1)[:, 1]
+        gam = shear_of(entry)
+        edges = np.linspace(y.min(), y.max(), a.slices + 1)
+        means = [gam[(y >= lo - 1e-12) & (y <= hi + 1e-12)].mean() for lo, hi in zip(edges[:-1], edges[1:])]
+        print(
+            f"load factor {float(entry['time']):.4f}: mean shear strain by height, bottom to top (%): "
+            + " / ".join(f"{100 * m:.2f}" for m in means)
         )
     rows = list(csv.DictReader(open(os.path.join(a.run_dir, "reactions.csv"))))
     axs[2].plot(
