@@ -57,6 +57,8 @@ def record_run(sc: dict, perturb: float = 0.0, point: int = 0, comm=None, positi
     orig = np.asarray(pb.msh.topology.original_cell_index[: pb.n_cells], dtype=np.int64)
     gids = (orig[:, None] * pb.nqp + np.arange(pb.nqp)[None, :]).ravel()
     if positions:
+        if not pb.comm.allreduce(int(np.count_nonzero(gids == point))):
+            raise SystemExit(f"--point {point}: no Gauss point has this global id")
         for reg in pb.regions:
             rg = (orig[reg.cells][:, None] * pb.nqp + np.arange(pb.nqp)[None, :]).ravel()
             for k in np.flatnonzero(rg == point):
@@ -87,6 +89,7 @@ def record_run(sc: dict, perturb: float = 0.0, point: int = 0, comm=None, positi
     def recorded(lam, timers):  # every dynamic-relaxation macro step
         ok, who, r = macro_step(drv, lam, timers)
         keep(solver.step + 1, r)
+        rec.setdefault("omega0", []).append(drv.omega0)  # the viscous damping's frequency estimate
         return ok, who, r
 
     record = solver._record
@@ -134,7 +137,7 @@ def scene(name: str, out: str, steps: int | None = None, comm=None) -> dict:
 
         from femdem._fenics import MPI
 
-        cfg = ff.setup(smoke=True, out_dir=os.path.join(out, f"footing_{MPI.COMM_WORLD.rank}"))
+        cfg = ff.setup(smoke=True, out_dir=os.path.join(out, "footing"))
         comm = comm or MPI.COMM_WORLD
         if comm.rank == 0:
             os.makedirs(cfg["out_dir"], exist_ok=True)
@@ -228,11 +231,12 @@ def study(name: str, out: str) -> str | None:
             mine[g] = record_run(
                 sc, comm=MPI.COMM_SELF, point=g or 0, positions=STUDY_EPS if g is not None else 0.0
             )
-    runs = {}
-    for d in world.gather(mine):
-        runs.update(d or {})
+    gathered = world.gather(mine)
     if world.rank != 0:
         return None
+    runs = {}
+    for d in gathered:
+        runs.update(d)
     ser = runs[None]
     perts = [runs[g] for g in STUDY_POINTS]
     n = len(ser["q"])
@@ -267,6 +271,19 @@ def study(name: str, out: str) -> str | None:
         f"stopped by: serial {ser['why']}; 2 ranks {two['why']}; "
         + "; ".join(f"perturbed {g} {runs[g]['why']}" for g in STUDY_POINTS),
     ]
+    if name == "band":  # the strain spikes of the macro steps (issue 13: the RVE OverlapError)
+        import fe2_band_study as fbs
+
+        sm = fbs.SMOKE
+        mean = sm["strain"] / sm["steps"] / sm["relaxation_steps"]
+        big = np.abs(ser["deps"]).max(axis=(1, 2))
+        first = np.r_[True, np.diff(ser["step"]) != 0]
+        lines.append(
+            f"largest strain increment of one RVE in one macro step (serial run): {big.max():.1e}, "
+            f"{big.max() / mean:.1f} x the specimen's mean axial increment per ramp macro step ({mean:.0e}); "
+            f"median over the macro steps {np.median(big) / mean:.1f} x, over the first macro steps of "
+            f"the load steps {np.median(big[first]) / mean:.1f} x"
+        )
     return "\n".join(lines)
 
 
