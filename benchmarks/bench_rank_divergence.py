@@ -170,12 +170,14 @@ def compare(a: dict, b: dict, tol: float = 1e-12) -> list[str]:
     n = min(len(a["q"]), len(b["q"]))
     na, nb = len(a["res"]), len(b["res"])
     m = min(na, nb)
-    first = None
+    first = nonzero = None
     for k in range(m):
         if a["step"][k] != b["step"][k]:
             first = first or (k, "macro-step count")
             break
         d = max(_rel(a["deps"][k], b["deps"][k]), _rel(a["sig"][k], b["sig"][k]))
+        if nonzero is None and d > 0:
+            nonzero = (k, d)
         if first is None and d > tol:
             first = (k, f"{d:.1e}")
     for s in range(1, n):
@@ -188,6 +190,12 @@ def compare(a: dict, b: dict, tol: float = 1e-12) -> list[str]:
             f"| {s} | {a['q'][s]:.4f} | {b['q'][s]:.4f} | {abs(a['q'][s] - b['q'][s]) / abs(a['q'][s]):.1e} "
             f"| {dr:.1e} | {de:.1e} | {ds:.1e} "
             f"| {int(np.sum(a['step'] == s))} / {int(np.sum(b['step'] == s))} |"
+        )
+    if nonzero is not None:
+        k, d = nonzero
+        lines.append(
+            f"first macro step that differs at all: #{k + 1} (load step {int(a['step'][k])}), "
+            f"largest relative difference of the strain increments and stresses {d:.1e}"
         )
     if first is None:
         lines.append(f"no macro step differs by more than {tol:g} (relative)")

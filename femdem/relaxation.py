@@ -75,6 +75,8 @@ class DynamicRelaxation:
         self.r_prev = None  # previous out-of-balance force (viscous damping)
         self.ke_prev = 0.0  # previous kinetic energy (kinetic damping)
         self.omega0 = 0.0
+        self.lam_committed = 0.0  # load factor of the last committed macro step (or piece of one)
+        self.splits = 0  # pieces a refusing point cost (relaxation_max_splits), over the run
 
     # state for checkpoints (velocities and mass belong to the committed state)
     def state(self) -> dict[str, np.ndarray]:
@@ -120,9 +122,10 @@ class DynamicRelaxation:
             self.omega0 = math.sqrt(min(max(w2, 0.0), 4.0))
         return 2.0 * o.relaxation_zeta * self.omega0
 
-    def macro_step(self, lam: float, timers: dict) -> tuple[bool, str, float]:
-        """One pseudo-time step to load factor ``lam``: velocities, displacements, one model update
-        at every point, commit. Returns (finite, who, ||R_free||)."""
+    def macro_step(self, lam: float, timers: dict, lam0: float | None = None) -> tuple[bool, str, float]:
+        """One pseudo-time step to load factor ``lam`` from the committed ``lam0`` (None: the last
+        committed): velocities, displacements, one model update at every point (more where a
+        point refused, see ``relaxation_max_splits``), commit. Returns (finite, who, ||R_free||)."""
         pb, o, free = self.pb, self.o, self.free
         tf = time.perf_counter()
         n = pb.n_owned_dofs
@@ -142,14 +145,32 @@ class DynamicRelaxation:
             self.ke_prev = ke
         self.r_prev = r
         self.v = vnew
-        pb.advance(vnew, lam)
         timers["fe"] += time.perf_counter() - tf
-        ok, who = pb.evaluate(timers)
-        if not ok:
-            return False, who, math.inf
-        tm = time.perf_counter()
-        pb.commit()
-        timers["material"] += time.perf_counter() - tm
+        # the step v reaches the points in pieces: all of it at once, and after a point refused
+        # (non-finite answer) the rest from the last committed piece in halves, at most
+        # relaxation_max_splits times; the macro scheme (v, lam) is unchanged
+        lam0 = self.lam_committed if lam0 is None else lam0
+        done, piece, cuts = 0.0, 1.0, 0
+        while done < 1.0:
+            f = min(piece, 1.0 - done)
+            lam_f = lam if done + f >= 1.0 else lam0 + (lam - lam0) * (done + f)
+            tf = time.perf_counter()
+            pb.advance(vnew * f if f < 1.0 else vnew, lam_f)
+            timers["fe"] += time.perf_counter() - tf
+            ok, who = pb.evaluate(timers)
+            if not ok:
+                if cuts >= o.relaxation_max_splits:
+                    return False, who, math.inf
+                pb.rollback()  # back to the last committed piece
+                piece, cuts = f / 2, cuts + 1
+                log.info("macro step to load factor %.6g: a point refused; piece %g of the step", lam, piece)
+                continue
+            tm = time.perf_counter()
+            pb.commit()
+            self.lam_committed = lam_f
+            timers["material"] += time.perf_counter() - tm
+            done += f
+        self.splits += cuts
         return True, who, pb.residual_norm()
 
     def load_step(self, lam0: float, lam1: float, timers: dict, step: int) -> dict:
@@ -157,6 +178,7 @@ class DynamicRelaxation:
         the step's stats (``substeps``: macro steps; ``residual_ratio``: final ||R_free|| / F_ref)
         or raises a ``ValueError`` subclass-free failure through the caller (``ok`` False)."""
         o, pb = self.o, self.pb
+        self.lam_committed = lam0
         tf = time.perf_counter()
         pb.residual_at(lam0)  # the committed state's residual (after a restart too)
         pb.assemble_committed_tangent()
@@ -171,8 +193,7 @@ class DynamicRelaxation:
             ok, who, r = self.macro_step(lam, timers)
             k += 1
             if not ok:
-                lam_c = lam0 + (lam1 - lam0) * min(k - 1, n) / n
-                return {"ok": False, "who": who, "substeps": k, "lam_committed": lam_c}
+                return {"ok": False, "who": who, "substeps": k, "lam_committed": self.lam_committed}
             res.append(r)
             if k >= n:
                 f_ref = pb.reference_force()

@@ -74,6 +74,10 @@ class SolverOptions:
             relaxation_max_extra of them; the step's residual_ratio column records where it ended.
             0.05.
         relaxation_max_extra: most extra macro steps per load step (0: the ramp only). 20.
+        relaxation_max_splits: a macro step whose update a material point refuses (a non-finite
+            answer, e.g. an RVE OverlapError) hands the rest of its displacement step to the points
+            again in halves, from the last committed piece, at most this many times before the run
+            stops (the macro scheme is unchanged; a run no point refuses is unchanged). 0.
         nonlocal_length: internal length l (m) of the nonlocal average of the strain increment
             handed to the material points (femdem/fe/nonlocal_average.py; a localization limiter,
             docs/localization.md): each point gets the volume average of its neighbours' increments
@@ -106,6 +110,7 @@ class SolverOptions:
     relaxation_rtol: float = 0.05
     relaxation_max_extra: int = 20
     nonlocal_length: float = 0.0
+    relaxation_max_splits: int = 0
 
 
 def _solver(t: Table | None) -> SolverOptions:
@@ -142,6 +147,7 @@ def _solver(t: Table | None) -> SolverOptions:
     dr_rtol = t.number("relaxation_rtol", 0.05, minimum=0.0, maximum=1.0)
     dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
     nl_len = t.number("nonlocal_length", 0.0, minimum=0.0)
+    dr_splits = t.integer("relaxation_max_splits", 0, minimum=0, maximum=30)
     popt = {}
     pt = t.table("petsc", None)
     if pt is not None:
@@ -179,4 +185,5 @@ def _solver(t: Table | None) -> SolverOptions:
         dr_rtol,
         dr_extra,
         nl_len,
+        dr_splits,
     )

@@ -152,6 +152,34 @@ def test_failing_point_ends_with_one_message_and_a_checkpoint(tmp_path):
     assert latest["tag"].endswith("_partial")
 
 
+def test_a_refused_macro_step_reaches_the_points_in_pieces(tmp_path):
+    # the brittle model is linear elastic but refuses a strain increment above its threshold: the
+    # run that stops without pieces (test above) runs to its end with relaxation_max_splits, and
+    # as the elastic stress does not depend on the path, it equals the plain elastic run (same
+    # macro scheme, the increments summed in pieces: round-off)
+    def scene(model, out, **solver):
+        sc = _cubic(tmp_path / out, every=0)
+        sc["materials"] = {"soft": {"model": model, "E": 1.0, "nu": 0.3}}
+        sc["solver"].update(relaxation_steps=2, **solver)
+        return sc
+
+    ref = FE2Solver(load_scene(scene("linear_elastic", "ref")))
+    r_ref = ref.run(progress=False)
+    sc = scene("brittle_nan_test", "cut", relaxation_max_splits=6)
+    sc["materials"]["soft"]["threshold"] = 5e-3
+    cut = FE2Solver(load_scene(sc))
+    r_cut = cut.run(progress=False)
+    assert cut.relaxation.splits > 0  # pieces were needed
+    a, b = _numbers(r_cut.history), _numbers(r_ref.history)
+    assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(b))
+    np.testing.assert_array_equal(r_cut.column("substeps"), r_ref.column("substeps"))
+    # too few pieces allowed: the run stops as without them, at the load of its last committed piece
+    sc = scene("brittle_nan_test", "few", relaxation_max_splits=1)
+    sc["materials"]["soft"]["threshold"] = 1e-4
+    with pytest.raises(ConvergenceError, match="dynamic relaxation stopped"):
+        run_scene(sc, progress=False)
+
+
 @pytest.mark.parametrize(
     "key, value, words",
     [
