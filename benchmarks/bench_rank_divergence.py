@@ -307,6 +307,8 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--point", type=int, default=0, help="global id of the perturbed Gauss point")
     ap.add_argument("--compare", nargs=2, default=None, metavar=("A", "B"))
+    ap.add_argument("--out", default=os.path.join(ROOT, "results", "rank_divergence"), help="output folder")
+    ap.add_argument("--max-splits", type=int, default=0, help="solver.relaxation_max_splits of the run")
     ap.add_argument("--scene", default="band", choices=("band", "footing"))
     ap.add_argument("--tol", type=float, default=1e-12)
     ap.add_argument("--steps", type=int, default=None, help="load steps (default: the smoke's)")
@@ -335,13 +337,22 @@ def main(argv=None) -> int:
         print(f"A = {args.compare[0]} ({int(a['ranks'])} rank(s)), B = {args.compare[1]} ({int(b['ranks'])})")
         print("\n".join(compare(a, b, args.tol)))
         return 0
-    out = os.path.join(ROOT, "results", "rank_divergence")
+    out = args.out
     sc = scene(args.scene, out, args.steps)
+    if args.max_splits:
+        sc["solver"]["relaxation_max_splits"] = args.max_splits
     r = record_run(sc, args.perturb, args.point, positions=args.perturb_positions)
     from femdem.solver import MPI
 
     if MPI.COMM_WORLD.rank == 0:
         print(f"{int(r['ranks'])} rank(s), stopped by: {r['why']}")
+        if "omega0" in r:
+            big = np.abs(r["deps"]).max(axis=(1, 2))
+            print(
+                f"macro steps {r['step'].size}, of which with omega0 = 0 (no damping): "
+                f"{int(np.sum(r['omega0'] == 0))}; largest strain increment of one RVE in one macro "
+                f"step {big.max():.2e} (load step {int(r['step'][np.argmax(big)])})"
+            )
         print("q (kPa):", " ".join(f"{x:.4f}" for x in r["q"]))
         if args.save:
             os.makedirs(os.path.dirname(os.path.abspath(args.save)), exist_ok=True)
