@@ -86,8 +86,8 @@ def record_run(sc: dict, perturb: float = 0.0, point: int = 0, comm=None, positi
         rec["deps"].append(_by_gid(pb, pb.last_deps))
         rec["sig"].append(_by_gid(pb, pb.sig.x.array.reshape(-1, pb.nv)[pb.q_blocks.ravel()]))
 
-    def recorded(lam, timers):  # every dynamic-relaxation macro step
-        ok, who, r = macro_step(drv, lam, timers)
+    def recorded(lam, timers, *rest):  # every dynamic-relaxation macro step
+        ok, who, r = macro_step(drv, lam, timers, *rest)
         keep(solver.step + 1, r)
         rec.setdefault("omega0", []).append(drv.omega0)  # the viscous damping's frequency estimate
         return ok, who, r

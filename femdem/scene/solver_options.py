@@ -74,6 +74,17 @@ class SolverOptions:
             relaxation_max_extra of them; the step's residual_ratio column records where it ended.
             0.05.
         relaxation_max_extra: most extra macro steps per load step (0: the ramp only). 20.
+        relaxation_predictor: how the free dofs follow a load step's boundary increment during
+            its ramp. "none": only through the pseudo-dynamics (the boundary moves, the interior
+            is pulled along by the out-of-balance force, so the material next to a moving platen
+            is strained first and, with path-dependent RVEs, stays ahead: docs/localization.md);
+            "tangent": each ramp macro step also moves the free dofs by 1/relaxation_steps of the
+            committed tangent's answer to the step's Dirichlet and traction increment (one linear
+            solve per load step), and the pseudo-dynamics relax what that predictor leaves out of
+            balance; "extrapolate": the same with the last load step's displacement increment,
+            scaled to this one's load increment, as the predictor (the tangent's in the first
+            load step): past a peak the committed tangent is noisy and its answer can overlap
+            the grains of an RVE, the last increment cannot be far off. Default "none".
         relaxation_max_splits: a macro step whose update a material point refuses (a non-finite
             answer, e.g. an RVE OverlapError) hands the rest of its displacement step to the points
             again in halves, from the last committed piece, at most this many times before the run
@@ -110,6 +121,7 @@ class SolverOptions:
     relaxation_rtol: float = 0.05
     relaxation_max_extra: int = 20
     nonlocal_length: float = 0.0
+    relaxation_predictor: str = "none"
     relaxation_max_splits: int = 0
 
 
@@ -147,6 +159,7 @@ def _solver(t: Table | None) -> SolverOptions:
     dr_rtol = t.number("relaxation_rtol", 0.05, minimum=0.0, maximum=1.0)
     dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
     nl_len = t.number("nonlocal_length", 0.0, minimum=0.0)
+    dr_pred = t.string("relaxation_predictor", "none", choices=("none", "tangent", "extrapolate"))
     dr_splits = t.integer("relaxation_max_splits", 0, minimum=0, maximum=30)
     popt = {}
     pt = t.table("petsc", None)
@@ -185,5 +198,6 @@ def _solver(t: Table | None) -> SolverOptions:
         dr_rtol,
         dr_extra,
         nl_len,
+        dr_pred,
         dr_splits,
     )
