@@ -85,6 +85,10 @@ class SolverOptions:
             scaled to this one's load increment, as the predictor (the tangent's in the first
             load step): past a peak the committed tangent is noisy and its answer can overlap
             the grains of an RVE, the last increment cannot be far off. Default "none".
+        relaxation_max_splits: a macro step whose update a material point refuses (a non-finite
+            answer, e.g. an RVE OverlapError) hands the rest of its displacement step to the points
+            again in halves, from the last committed piece, at most this many times before the run
+            stops (the macro scheme is unchanged; a run no point refuses is unchanged). 0.
         nonlocal_length: internal length l (m) of the nonlocal average of the strain increment
             handed to the material points (femdem/fe/nonlocal_average.py; a localization limiter,
             docs/localization.md): each point gets the volume average of its neighbours' increments
@@ -118,6 +122,7 @@ class SolverOptions:
     relaxation_max_extra: int = 20
     nonlocal_length: float = 0.0
     relaxation_predictor: str = "none"
+    relaxation_max_splits: int = 0
 
 
 def _solver(t: Table | None) -> SolverOptions:
@@ -155,6 +160,7 @@ def _solver(t: Table | None) -> SolverOptions:
     dr_extra = t.integer("relaxation_max_extra", 20, minimum=0, maximum=1_000_000)
     nl_len = t.number("nonlocal_length", 0.0, minimum=0.0)
     dr_pred = t.string("relaxation_predictor", "none", choices=("none", "tangent", "extrapolate"))
+    dr_splits = t.integer("relaxation_max_splits", 0, minimum=0, maximum=30)
     popt = {}
     pt = t.table("petsc", None)
     if pt is not None:
@@ -193,4 +199,5 @@ def _solver(t: Table | None) -> SolverOptions:
         dr_extra,
         nl_len,
         dr_pred,
+        dr_splits,
     )
