@@ -24,25 +24,23 @@ of each, and of the paired difference clones - parents with its 95 % confidence 
 statistic (the difference divided by its standard error) and two-sided p-value (paired t test):
 the clones' friction is the parents' within the seed scatter when the interval holds 0.
 
+**Why clones differ (2D).** ``--kinds parents,clones,matched_parents,radial_parents`` adds, at
+the same seeds, two more RVEs built from the parents (see ``DERIVED_KINDS``): the parents with the
+clones' mean radius spectrum (each parent's Fourier mode k of R(theta) on the 64-angle cloning
+mesh scaled by sqrt(P_clones(k) / P_parents(k)), its phases kept), and the control, the parents
+rebuilt from their unscaled radius fields by the same :func:`rve.grains.radial_levelset`. If the
+clones are weaker because they are smoother, the first is as weak as the clones and the control
+as strong as the parents.
+
 **Sizes.** The smoke size (``FEMDEM_SMOKE=1``, or ``setup(smoke=True)``) is a test that the chain
 runs: 2D 60 grains to 12 % axial strain, 3D 32 grains to 3 %; at that size a 2D sample mostly
-passes its peak (7 of 8 RVEs of seeds 0-3) but does not reach a critical state, a 3D one does not
-pass its peak. The default full size (2D 400 grains to 25 % at inertial number 2e-3, 3D 64 grains
-to 20 %) was not run: on the shared machine (load 10-15 on 2 cores) it would have taken hours.
-The runs of docs/morphology.md, the largest that fitted:
-
-    python examples/clones_vs_parents.py --dim 2 --seeds 5 --n-grains 200 --axial-strain 0.2 \
-        --inertial-number 4e-3                       # 2D: 200 grains, 40 parents / 40 clones
-    python examples/clones_vs_parents.py --dim 3 --seeds 3 --n-grains 32 --axial-strain 0.1
-                                                     # 3D: 32 grains, 24 parents, 10 %
-
-2D (5 seeds): Phi_peak parents 36.20 +- 1.06, clones 33.04 +- 2.57 deg, difference -3.16 +- 2.76
-(95 % CI -6.58 to +0.26, p = 0.062); Phi_cs parents 30.99 +- 0.76, clones 27.40 +- 2.38,
-difference -3.59 +- 2.89 (CI -7.18 to -0.00, p = 0.05). Every RVE passed its peak; the
-critical-state window was found in 2 of 5 of each kind. 3D (3 seeds, 32 grains, 10 %): Phi_peak
-parents 43.37 +- 2.23, clones 38.98 +- 1.24, difference -4.38 +- 2.89 (CI -11.56 to +2.79,
-p = 0.12); Phi at the end (last quarter; no critical state, 2 of 3 parent RVEs not past their peak)
-parents 42.36 +- 1.94, clones 36.50 +- 2.03, difference -5.86 +- 3.72 (CI -15.11 to +3.39, p = 0.11).
+passes its peak but does not reach a critical state, a 3D one does not pass its peak. The
+default full size (2D 400 grains to 25 % at inertial number 2e-3, 3D 64 grains to 20 %) was not
+run: on the shared machine it would have taken hours. The runs of docs/morphology.md ("Clones
+against parents, mechanically") and their commands are in its blocks ``clones-vs-parents-2d`` and
+``clones-vs-parents-3d``, which ``--write NAME`` regenerates (``--json FILE`` saves a run,
+``--from-json FILE...`` rewrites the block from saved runs, e.g. seeds run one at a time with
+``--first-seed``).
 
 (``--workers N`` runs the seeds in N processes.)
 """
@@ -137,9 +135,11 @@ def grain_sets(cfg: dict, seed: int) -> dict:
         extract_dna,
         mutation_report,
         principal_dimensions,
+        radial_levelset,
         select_clones,
         synthetic_parents,
     )
+    from rve.grains.dna import _as_descriptors
 
     parents = synthetic_parents(
         cfg["n_parents"], dim=cfg["dim"], seed=seed, cells_across=cfg["cells_across"], **cfg["parents_kw"]
@@ -155,7 +155,57 @@ def grain_sets(cfg: dict, seed: int) -> dict:
     )
     if emax is not None:
         cs = select_clones(cs, max_elongation=emax, count=min(n, int(np.sum(cs.elongation <= emax))))
-    return {"parents": list(parents), "clones": list(cs.levelsets), "report": mutation_report(dna, cs)}
+    out = {"parents": list(parents), "clones": list(cs.levelsets), "report": mutation_report(dna, cs)}
+    extra = [k for k in cfg.get("kinds", KINDS) if k in DERIVED_KINDS]
+    if extra:
+        if cfg["dim"] != 2:
+            raise ValueError(f"kinds: {extra} are 2D only; allowed in 3D: {KINDS}")
+        rp = np.array([d.radius_field for d in dna.descriptors])
+        rc = np.array([d.radius_field for d in cs.descriptors])
+        gain = spectrum_gain(rp, rc)
+        out["spectrum_gain"] = gain
+        for k in extra:
+            g = gain if k == "matched_parents" else np.ones_like(gain)
+            out[k] = [
+                radial_levelset(filtered_radii(r, g), dna.mesh, cells_across=cfg["cells_across"]) for r in rp
+            ]
+        out["spectra"] = {"parents": full_spectrum(rp), "clones": full_spectrum(rc)}
+        for k in extra:
+            out["spectra"][k] = full_spectrum(
+                np.array([d.radius_field for d in _as_descriptors(out[k], dna.mesh, None, k)])
+            )
+    return out
+
+
+KINDS = ("parents", "clones")
+DERIVED_KINDS = ("matched_parents", "radial_parents")
+"""2D only, for the cause of the clones' weakness: ``matched_parents`` are the parents' radius fields
+(on the cloning mesh) with each Fourier mode k >= 1 scaled by :func:`spectrum_gain`, so that their
+mean power per mode is the clones'; ``radial_parents`` the same fields unscaled (gain 1), rebuilt
+the same way (:func:`rve.grains.radial_levelset`): the control for the radial representation."""
+
+
+def full_spectrum(radii: np.ndarray) -> np.ndarray:
+    """Mean power per Fourier mode k = 0..M/2 of the normalised radius fields r = R / mean R - 1
+    (rows of ``radii``), as :func:`rve.grains.radius_spectrum` computes it for k = 1..8."""
+    r = radii / radii.mean(axis=1, keepdims=True) - 1.0
+    c = np.fft.rfft(r, axis=1) / r.shape[1]
+    return np.mean(2.0 * np.abs(c) ** 2, axis=0)
+
+
+def spectrum_gain(parents_radii: np.ndarray, clones_radii: np.ndarray) -> np.ndarray:
+    """Per-mode amplitude gain sqrt(P_clones(k) / P_parents(k)) (k = 0..M/2; 1 at k = 0, the mean):
+    multiplying every parent's mode k by it gives the parents' set the clones' mean spectrum."""
+    pp, pc = full_spectrum(parents_radii), full_spectrum(clones_radii)
+    g = np.sqrt(np.divide(pc, pp, out=np.ones_like(pp), where=pp > 0))
+    g[0] = 1.0
+    return g
+
+
+def filtered_radii(radii: np.ndarray, gain: np.ndarray) -> np.ndarray:
+    """One radius field with its Fourier mode k scaled by gain[k] (its own phases kept)."""
+    c = np.fft.rfft(np.asarray(radii, dtype=np.float64)) * gain
+    return np.fft.irfft(c, n=len(radii))
 
 
 def _templates(levelsets, cfg):
@@ -241,7 +291,10 @@ def one_seed(cfg: dict, seed: int) -> dict:
     t0 = time.perf_counter()
     gs = grain_sets(cfg, seed)
     out = {"seed": seed, "report": gs["report"]}
-    for kind in ("parents", "clones"):
+    if "spectra" in gs:
+        out["spectra"] = gs["spectra"]
+    for kind in cfg.get("kinds", KINDS):
+        t1 = time.perf_counter()
         cell, cons = make_cell(_templates(gs[kind], cfg), cfg, seed)
         s = shear(cell, cfg)
         summ = D.summarize_test(s)
@@ -256,6 +309,7 @@ def one_seed(cfg: dict, seed: int) -> dict:
             "void_ratio_0": float(cons["void_ratio"]),
             "stalled": bool(cons.get("stalled", False)),
             "series": s,
+            "seconds": time.perf_counter() - t1,
         }
     out["seconds"] = time.perf_counter() - t0
     return out
@@ -266,85 +320,278 @@ def _job(args):
     return one_seed(cfg, seed)
 
 
+def paired_stats(a, b) -> dict:
+    """Mean +- sd of a and b over the seeds and of the paired difference b - a, with its 95 %
+    confidence interval, t statistic and two-sided p-value (paired t test)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    d = b - a
+    n = len(d)
+    sd = float(d.std(ddof=1)) if n > 1 else float("nan")
+    spread = (lambda x: float(x.std(ddof=1))) if n > 1 else (lambda x: float("nan"))
+    t = float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0 else float("nan")
+    if n > 1 and sd > 0:
+        from scipy import stats as st
+
+        half = float(st.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+        ci = (float(d.mean()) - half, float(d.mean()) + half)
+        p_value = float(2.0 * st.t.sf(abs(t), n - 1))
+    else:
+        ci, p_value = (float("nan"), float("nan")), float("nan")
+    return {
+        "parents": (float(a.mean()), spread(a)),
+        "other": (float(b.mean()), spread(b)),
+        "difference": (float(d.mean()), sd),
+        "t": t,
+        "ci95": ci,
+        "p_value": p_value,
+        "n": n,
+    }
+
+
+def _stats(cfg, res) -> dict:
+    """stats[kind][q]: each kind but the parents against the parents, q = phi_peak, phi_cs."""
+    kinds = [k for k in cfg.get("kinds", KINDS) if k != "parents"]
+    return {
+        k: {
+            q: paired_stats([r["parents"][q] for r in res], [r[k][q] for r in res])
+            for q in ("phi_peak", "phi_cs")
+        }
+        for k in kinds
+    }
+
+
 def run(cfg: dict | None = None, workers: int = 1) -> dict:
     from rve.diagnostics import parallel_map
 
     cfg = setup() if cfg is None else cfg
     res = parallel_map(_job, [(cfg, s) for s in cfg["seeds"]], workers)
-    stats = {}
-    for q in ("phi_peak", "phi_cs"):
-        a = np.array([r["parents"][q] for r in res])
-        b = np.array([r["clones"][q] for r in res])
-        d = b - a
-        n = len(d)
-        sd = float(d.std(ddof=1)) if n > 1 else float("nan")
-        spread = (lambda x: float(x.std(ddof=1))) if n > 1 else (lambda x: float("nan"))
-        t = float(d.mean() / (sd / math.sqrt(n))) if n > 1 and sd > 0 else float("nan")
-        if n > 1 and sd > 0:  # paired t test: the 95 % interval of the mean difference, its p-value
-            from scipy import stats as st
-
-            half = float(st.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
-            ci = (float(d.mean()) - half, float(d.mean()) + half)
-            p_value = float(2.0 * st.t.sf(abs(t), n - 1))
-        else:
-            ci, p_value = (float("nan"), float("nan")), float("nan")
-        stats[q] = {
-            "parents": (float(a.mean()), spread(a)),
-            "clones": (float(b.mean()), spread(b)),
-            "difference": (float(d.mean()), sd),
-            "t": t,
-            "ci95": ci,
-            "p_value": p_value,
-            "n": n,
-        }
-    return {"config": cfg, "seeds": res, "stats": stats}
+    return {"config": cfg, "seeds": res, "stats": _stats(cfg, res)}
 
 
 def summary(out: dict) -> str:
     cfg = out["config"]
+    kinds = list(cfg.get("kinds", KINDS))
     lines = [
         f"{cfg['dim']}D, {cfg['n_grains']} grains from {cfg['n_parents']} parents / {cfg['n_clones']} "
-        f"PCA clones, {100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}"
+        f"PCA clones, {100 * cfg['axial_strain']:.0f} % axial strain, seeds {list(cfg['seeds'])}, "
+        f"RVEs {kinds}"
     ]
     for r in out["seeds"]:
-        pa, cl = r["parents"], r["clones"]
-        lines.append(
-            f"  seed {r['seed']}: parents Phi_peak {pa['phi_peak']:.2f} Phi_cs {pa['phi_cs']:.2f} "
-            f"(peak passed {pa['peak_reached']}, CS found {pa['cs_found']}) | clones Phi_peak "
-            f"{cl['phi_peak']:.2f} Phi_cs {cl['phi_cs']:.2f} (peak passed {cl['peak_reached']}, CS found "
-            f"{cl['cs_found']}); {r['seconds']:.0f} s"
-        )
-    for q, s in out["stats"].items():
-        (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["clones"], s["difference"]
-        lines.append(
-            f"{q}: parents {pm:.2f} +- {ps:.2f}, clones {cm:.2f} +- {cs:.2f}, "
-            f"clones - parents {dm:+.2f} +- {ds:.2f} deg, 95 % CI [{s['ci95'][0]:+.2f}, {s['ci95'][1]:+.2f}] "
-            f"(t = {s['t']:.2f}, p = {s['p_value']:.2g}, {s['n']} seeds)"
-        )
-    for kind in ("parents", "clones"):
+        parts = [
+            f"{k} Phi_peak {r[k]['phi_peak']:.2f} Phi_cs {r[k]['phi_cs']:.2f} (peak passed "
+            f"{r[k]['peak_reached']}, CS found {r[k]['cs_found']}, {r[k]['seconds']:.0f} s)"
+            for k in kinds
+        ]
+        lines.append(f"  seed {r['seed']}: " + " | ".join(parts) + f"; {r['seconds']:.0f} s")
+    for k, sk in out["stats"].items():
+        for q, s in sk.items():
+            (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["other"], s["difference"]
+            lines.append(
+                f"{q}: parents {pm:.2f} +- {ps:.2f}, {k} {cm:.2f} +- {cs:.2f}, {k} - parents {dm:+.2f} +- "
+                f"{ds:.2f} deg, 95 % CI [{s['ci95'][0]:+.2f}, {s['ci95'][1]:+.2f}] (t = {s['t']:.2f}, "
+                f"p = {s['p_value']:.2g}, {s['n']} seeds)"
+            )
+    for kind in kinds:
         n_pk = sum(r[kind]["peak_reached"] for r in out["seeds"])
         n_cs = sum(r[kind]["cs_found"] for r in out["seeds"])
         lines.append(
             f"{kind}: peak passed in {n_pk} of {len(out['seeds'])} RVEs, critical state found in {n_cs}"
         )
+    if "spectra" in out["seeds"][0]:
+        lines.append("mean radius power per mode relative to the parents' (%, mean +- sd over the seeds):")
+        for k in kinds[1:]:
+            m, e = relative_spectrum(out["seeds"], k, range(1, 9))
+            lines.append(f"  {k}, modes 1-8: " + " / ".join(f"{a:+.0f} +- {b:.0f}" for a, b in zip(m, e)))
     return "\n".join(lines)
 
 
+SPECTRUM_MODES = (2, 3, 4, 6, 8)
+
+
+def relative_spectrum(res, kind, modes):
+    """Mean and sd over the seeds of 100 (P_kind(k) / P_parents(k) - 1) at the modes k."""
+    k = list(modes)
+    rel = np.array([100.0 * (r["spectra"][kind][k] / r["spectra"]["parents"][k] - 1.0) for r in res])
+    sd = rel.std(axis=0, ddof=1) if len(rel) > 1 else np.full(len(k), np.nan)
+    return rel.mean(axis=0), sd
+
+
+def command_of(cfg: dict) -> str:
+    """The command line that runs ``cfg`` (the doc block's)."""
+    seeds = list(cfg["seeds"])
+    first = f" --first-seed {seeds[0]}" if seeds[0] else ""
+    kinds = list(cfg.get("kinds", KINDS))
+    extra = f" --kinds {','.join(kinds)}" if kinds != list(KINDS) else ""
+    return (
+        f"python examples/clones_vs_parents.py --dim {cfg['dim']} --seeds {len(seeds)}{first} "
+        f"--n-grains {cfg['n_grains']} --axial-strain {cfg['axial_strain']:g} "
+        f"--inertial-number {cfg['inertial_number']:g}{extra}"
+    )
+
+
+DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs", "morphology.md")
+LABEL = {
+    "parents": "parents",
+    "clones": "clones",
+    "matched_parents": "parents, clones' spectrum",
+    "radial_parents": "parents, radial",
+}
+
+
+def _fmt(x, flag_cs, flag_peak):
+    note = []
+    if flag_cs:
+        note.append("CS found")
+    if not flag_peak:
+        note.append("not past its peak")
+    return f"{x:.2f}" + (f" ({', '.join(note)})" if note else "")
+
+
+def doc_block(out: dict, command: str) -> str:
+    """The doc block of docs/morphology.md for one run: the per-seed table, the paired
+    differences, the peak / critical-state counts, the spectra, the machine's load and times."""
+    cfg, res = out["config"], out["seeds"]
+    kinds = list(cfg.get("kinds", KINDS))
+    cs_name = "Φ_cs" if cfg["dim"] == 2 else "Φ_end"
+    head = " | ".join(f"{LABEL[k]} Φ_peak | {LABEL[k]} {cs_name}" for k in kinds)
+    lines = [
+        f"{cfg['dim']}D, {len(res)} seeds, {cfg['n_grains']} grains from {cfg['n_parents']} parents / "
+        f"{cfg['n_clones']} clones, {100 * cfg['axial_strain']:.0f} % axial strain, inertial number "
+        f"{cfg['inertial_number']:g}; `{command}`; {min(r['seconds'] for r in res):.0f}-"
+        f"{max(r['seconds'] for r in res):.0f} s per seed at load {out.get('load', float('nan')):.1f} "
+        f"(1-min average at the start, {os.cpu_count()} cores). Generated by the script's `--write`.",
+        "",
+        f"| seed | {head} |",
+        "|---" * (1 + 2 * len(kinds)) + "|",
+    ]
+    for r in res:
+        cells = []
+        for k in kinds:
+            x = r[k]
+            cells.append(_fmt(x["phi_peak"], False, x["peak_reached"]))
+            cells.append(_fmt(x["phi_cs"], x["cs_found"], True))
+        lines.append(f"| {r['seed']} | " + " | ".join(cells) + " |")
+    means = []
+    for k in kinds:
+        for q in ("phi_peak", "phi_cs"):
+            v = np.array([r[k][q] for r in res])
+            means.append(f"{v.mean():.2f} ± {v.std(ddof=1) if len(v) > 1 else float('nan'):.2f}")
+    lines.append("| mean ± sd | " + " | ".join(means) + " |")
+    lines.append("")
+    for k, sk in out["stats"].items():
+        for q, s in sk.items():
+            (dm, ds), (lo, hi) = s["difference"], s["ci95"]
+            qn = "Φ_peak" if q == "phi_peak" else cs_name
+            lines.append(
+                f"- {qn}: {LABEL[k]} − parents = {dm:+.2f} ± {ds:.2f} deg, 95 % CI {lo:+.2f} to {hi:+.2f}, "
+                f"p = {s['p_value']:.2g} ({s['n']} seeds, paired t test)."
+            )
+    counts = []
+    for k in kinds:
+        n_pk = sum(r[k]["peak_reached"] for r in res)
+        n_cs = sum(r[k]["cs_found"] for r in res)
+        counts.append(f"{LABEL[k]} {n_pk} / {n_cs}")
+    lines.append(
+        f"- Past the peak / critical-state window found, of {len(res)} RVEs: " + "; ".join(counts) + "."
+    )
+    if "spectra" in res[0]:
+        parts = []
+        for k in kinds[1:]:
+            m, e = relative_spectrum(res, k, SPECTRUM_MODES)
+            parts.append(f"{LABEL[k]} " + " / ".join(f"{a:+.0f} ± {b:.0f}" for a, b in zip(m, e)))
+        lines.append(
+            "- Mean radius power relative to the parents' (radius fields on the 64-angle cloning mesh), "
+            f"modes {' / '.join(map(str, SPECTRUM_MODES))}, % (mean ± sd over the seeds): "
+            + "; ".join(parts)
+            + "."
+        )
+    return "\n".join(lines)
+
+
+def _jsonable(out: dict) -> dict:
+    """The run without its series and reports (what the doc block needs), for --json / --from-json."""
+    res = []
+    for r in out["seeds"]:
+        q = {"seed": r["seed"], "seconds": r["seconds"]}
+        if "spectra" in r:
+            q["spectra"] = {k: [float(x) for x in v] for k, v in r["spectra"].items()}
+        for k in out["config"].get("kinds", KINDS):
+            q[k] = {a: b for a, b in r[k].items() if a != "series"}
+        res.append(q)
+    cfg = {k: (list(v) if isinstance(v, tuple) else v) for k, v in out["config"].items()}
+    return {"config": cfg, "seeds": res, "load": out.get("load")}
+
+
+def _from_json(path: str) -> dict:
+    import json
+
+    with open(path) as fh:
+        d = json.load(fh)
+    for r in d["seeds"]:
+        if "spectra" in r:
+            r["spectra"] = {k: np.asarray(v) for k, v in r["spectra"].items()}
+    d["stats"] = _stats(d["config"], d["seeds"])
+    return d
+
+
 if __name__ == "__main__":
+    import json
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dim", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first-seed .. first-seed + seeds - 1")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--n-grains", type=int, default=None, help="grains per RVE (full default: 2D 400, 3D 64)")
     ap.add_argument("--axial-strain", type=float, default=None, help="full default 0.25 (2D), 0.20 (3D)")
     ap.add_argument("--inertial-number", type=float, default=None, help="full default 2e-3 (2D), 1e-3 (3D)")
+    ap.add_argument(
+        "--kinds",
+        default=",".join(KINDS),
+        help=f"RVEs per seed, comma-separated, 'parents' first, of {KINDS + DERIVED_KINDS} (last two: 2D)",
+    )
+    ap.add_argument("--json", default=None, help="also save the results (no series) to this JSON file")
+    ap.add_argument("--from-json", nargs="+", default=None, help="no run: read the results of --json file(s)")
+    ap.add_argument("--write", default=None, help="rewrite this doc block of docs/morphology.md")
     a = ap.parse_args()
-    cfg = setup(dim=a.dim, seeds=range(a.seeds))
-    if a.inertial_number is not None:
-        cfg["inertial_number"] = a.inertial_number
-    if a.n_grains is not None:
-        cfg["n_grains"] = a.n_grains
-    if a.axial_strain is not None:  # the same strain per increment as the full size
-        cfg["increments"] = max(1, round(cfg["increments"] * a.axial_strain / cfg["axial_strain"]))
-        cfg["axial_strain"] = a.axial_strain
-    print(summary(run(cfg, workers=a.workers)))
+    kinds = tuple(k.strip() for k in a.kinds.split(",") if k.strip())
+    allowed = KINDS + DERIVED_KINDS
+    if (
+        not kinds
+        or kinds[0] != "parents"
+        or any(k not in allowed for k in kinds)
+        or len(set(kinds)) != len(kinds)
+    ):
+        sys.exit(f"--kinds: {a.kinds!r}; allowed: 'parents' first, then distinct names of {allowed}")
+    if a.from_json:  # several files of the same configuration (e.g. seeds run apart): one run
+        parts = [_from_json(p) for p in a.from_json]
+        out = parts[0]
+        for q in parts[1:]:
+            out["seeds"] += q["seeds"]
+        out["seeds"].sort(key=lambda r: r["seed"])
+        out["config"]["seeds"] = [r["seed"] for r in out["seeds"]]
+        out["stats"] = _stats(out["config"], out["seeds"])
+        out["load"] = max(q.get("load") or float("nan") for q in parts)
+    else:
+        cfg = setup(dim=a.dim, seeds=range(a.first_seed, a.first_seed + a.seeds))
+        cfg["kinds"] = kinds
+        if a.inertial_number is not None:
+            cfg["inertial_number"] = a.inertial_number
+        if a.n_grains is not None:
+            cfg["n_grains"] = a.n_grains
+        if a.axial_strain is not None:  # the same strain per increment as the full size
+            cfg["increments"] = max(1, round(cfg["increments"] * a.axial_strain / cfg["axial_strain"]))
+            cfg["axial_strain"] = a.axial_strain
+        load = os.getloadavg()[0]
+        out = run(cfg, workers=a.workers)
+        out["load"] = load
+        if a.json:
+            with open(a.json, "w") as fh:
+                json.dump(_jsonable(out), fh, indent=1)
+    print(summary(out))
+    if a.write:
+        cmd = command_of(out["config"])
+        from rve.util.docblock import replace_doc_block
+
+        replace_doc_block(DOC, a.write, doc_block(out, cmd))
+        print(f"wrote block {a.write} of {DOC}")
