@@ -157,9 +157,9 @@ def grain_sets(cfg: dict, seed: int) -> dict:
         cs = select_clones(cs, max_elongation=emax, count=min(n, int(np.sum(cs.elongation <= emax))))
     out = {"parents": list(parents), "clones": list(cs.levelsets), "report": mutation_report(dna, cs)}
     extra = [k for k in cfg.get("kinds", KINDS) if k in DERIVED_KINDS]
-    if extra:
-        if cfg["dim"] != 2:
-            raise ValueError(f"kinds: {extra} are 2D only; allowed in 3D: {KINDS}")
+    if extra and cfg["dim"] != 2:
+        raise ValueError(f"kinds: {extra} are 2D only; allowed in 3D: {KINDS}")
+    if cfg["dim"] == 2:
         rp = np.array([d.radius_field for d in dna.descriptors])
         rc = np.array([d.radius_field for d in cs.descriptors])
         gain = spectrum_gain(rp, rc)
@@ -321,7 +321,8 @@ def _job(args):
 
 
 def paired_stats(a, b) -> dict:
-    """Mean +- sd of a and b over the seeds and of the paired difference b - a, with its 95 %
+    """Mean +- sd of a ("parents": the base) and b ("other") over the seeds and of the paired
+    difference b - a, with its 95 %
     confidence interval, t statistic and two-sided p-value (paired t test)."""
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     d = b - a
@@ -348,15 +349,23 @@ def paired_stats(a, b) -> dict:
     }
 
 
+def pairs_of(kinds) -> list[tuple[str, str]]:
+    """The compared pairs (base, kind): every kind against the parents; with the radial control,
+    also the clones and the spectrum-matched parents against it (the representation alike, so
+    what remains is the shape, and the spectrum alone)."""
+    out = [("parents", k) for k in kinds if k != "parents"]
+    if "radial_parents" in kinds:
+        out += [("radial_parents", k) for k in ("clones", "matched_parents") if k in kinds]
+    return out
+
+
 def _stats(cfg, res) -> dict:
-    """stats[kind][q]: each kind but the parents against the parents, q = phi_peak, phi_cs."""
-    kinds = [k for k in cfg.get("kinds", KINDS) if k != "parents"]
+    """stats[(base, kind)][q]: the pairs of :func:`pairs_of`, kind - base, q = phi_peak, phi_cs."""
     return {
-        k: {
-            q: paired_stats([r["parents"][q] for r in res], [r[k][q] for r in res])
-            for q in ("phi_peak", "phi_cs")
+        (a, b): {
+            q: paired_stats([r[a][q] for r in res], [r[b][q] for r in res]) for q in ("phi_peak", "phi_cs")
         }
-        for k in kinds
+        for a, b in pairs_of(list(cfg.get("kinds", KINDS)))
     }
 
 
@@ -383,11 +392,11 @@ def summary(out: dict) -> str:
             for k in kinds
         ]
         lines.append(f"  seed {r['seed']}: " + " | ".join(parts) + f"; {r['seconds']:.0f} s")
-    for k, sk in out["stats"].items():
+    for (base, k), sk in out["stats"].items():
         for q, s in sk.items():
             (pm, ps), (cm, cs), (dm, ds) = s["parents"], s["other"], s["difference"]
             lines.append(
-                f"{q}: parents {pm:.2f} +- {ps:.2f}, {k} {cm:.2f} +- {cs:.2f}, {k} - parents {dm:+.2f} +- "
+                f"{q}: {base} {pm:.2f} +- {ps:.2f}, {k} {cm:.2f} +- {cs:.2f}, {k} - {base} {dm:+.2f} +- "
                 f"{ds:.2f} deg, 95 % CI [{s['ci95'][0]:+.2f}, {s['ci95'][1]:+.2f}] (t = {s['t']:.2f}, "
                 f"p = {s['p_value']:.2g}, {s['n']} seeds)"
             )
@@ -478,13 +487,13 @@ def doc_block(out: dict, command: str) -> str:
             means.append(f"{v.mean():.2f} ± {v.std(ddof=1) if len(v) > 1 else float('nan'):.2f}")
     lines.append("| mean ± sd | " + " | ".join(means) + " |")
     lines.append("")
-    for k, sk in out["stats"].items():
+    for (base, k), sk in out["stats"].items():
         for q, s in sk.items():
             (dm, ds), (lo, hi) = s["difference"], s["ci95"]
             qn = "Φ_peak" if q == "phi_peak" else cs_name
             lines.append(
-                f"- {qn}: {LABEL[k]} − parents = {dm:+.2f} ± {ds:.2f} deg, 95 % CI {lo:+.2f} to {hi:+.2f}, "
-                f"p = {s['p_value']:.2g} ({s['n']} seeds, paired t test)."
+                f"- {qn}: {LABEL[k]} − {LABEL[base]} = {dm:+.2f} ± {ds:.2f} deg, 95 % CI {lo:+.2f} to "
+                f"{hi:+.2f}, p = {s['p_value']:.2g} ({s['n']} seeds, paired t test)."
             )
     counts = []
     for k in kinds:
@@ -505,6 +514,59 @@ def doc_block(out: dict, command: str) -> str:
             + "; ".join(parts)
             + "."
         )
+    return "\n".join(lines)
+
+
+SHAPE_QUANTITIES = ("equivalent_diameter", "aspect_ratio", "roundness", "sphericity", "volume_surface_ratio")
+SHAPE_MODES = (2, 3, 4, 6, 8, 12, 16, 24, 32)
+
+
+def shapes(cfg: dict) -> dict:
+    """No RVE: per seed, each kind's signed error of the mean of SHAPE_QUANTITIES against the
+    parents (100 (kind mean / parents' mean - 1), from :func:`rve.grains.mutation_report`) and its
+    radius spectrum (:func:`full_spectrum`), for the kinds of ``cfg``."""
+    from rve.grains import mutation_report
+
+    res = []
+    for seed in cfg["seeds"]:
+        gs = grain_sets(cfg, seed)
+        r = {"seed": seed, "spectra": gs["spectra"], "errors": {}}
+        for k in cfg.get("kinds", KINDS)[1:]:
+            rows = mutation_report(gs["parents"], gs[k], quantities=SHAPE_QUANTITIES).rows
+            r["errors"][k] = {q: 100.0 * (rows[q]["clone_mean"] / rows[q]["parent_mean"] - 1.0) for q in rows}
+        res.append(r)
+    return {"config": cfg, "seeds": res}
+
+
+def shapes_block(out: dict, command: str) -> str:
+    """The doc block of :func:`shapes`: mean +- sd over the seeds of each kind's errors and spectrum."""
+    cfg, res = out["config"], out["seeds"]
+    kinds = list(cfg.get("kinds", KINDS))[1:]
+    lines = [
+        f"{cfg['dim']}D, {len(res)} seeds, {cfg['n_parents']} parents per seed; `{command}`. Signed error "
+        "of the set's mean against the parents', %, mean ± sd over the seeds. Generated by the script's "
+        "`--write`.",
+        "",
+        "| quantity | " + " | ".join(LABEL[k] for k in kinds) + " |",
+        "|---" * (1 + len(kinds)) + "|",
+    ]
+
+    def ms(v):
+        v = np.asarray(v)
+        return f"{v.mean():+.1f} ± {v.std(ddof=1) if len(v) > 1 else float('nan'):.1f}"
+
+    for q in SHAPE_QUANTITIES:
+        lines.append(
+            f"| {q.replace('_', ' ')} | "
+            + " | ".join(ms([r["errors"][k][q] for r in res]) for k in kinds)
+            + " |"
+        )
+    for m in SHAPE_MODES:
+        row = []
+        for k in kinds:
+            a, e = relative_spectrum(res, k, (m,))
+            row.append(f"{a[0]:+.0f} ± {e[0]:.0f}")
+        lines.append(f"| radius power, mode {m} | " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 
@@ -552,6 +614,9 @@ if __name__ == "__main__":
     )
     ap.add_argument("--json", default=None, help="also save the results (no series) to this JSON file")
     ap.add_argument("--from-json", nargs="+", default=None, help="no run: read the results of --json file(s)")
+    ap.add_argument(
+        "--shapes-only", action="store_true", help="no RVE: the kinds' shape errors and spectra (2D block)"
+    )
     ap.add_argument("--write", default=None, help="rewrite this doc block of docs/morphology.md")
     a = ap.parse_args()
     kinds = tuple(k.strip() for k in a.kinds.split(",") if k.strip())
@@ -563,6 +628,21 @@ if __name__ == "__main__":
         or len(set(kinds)) != len(kinds)
     ):
         sys.exit(f"--kinds: {a.kinds!r}; allowed: 'parents' first, then distinct names of {allowed}")
+    if a.shapes_only:
+        cfg = setup(dim=a.dim, seeds=range(a.first_seed, a.first_seed + a.seeds))
+        cfg["kinds"] = kinds
+        text = shapes_block(
+            shapes(cfg),
+            f"python examples/clones_vs_parents.py --dim {a.dim} --seeds {a.seeds} "
+            f"--kinds {','.join(kinds)} --shapes-only",
+        )
+        print(text)
+        if a.write:
+            from rve.util.docblock import replace_doc_block
+
+            replace_doc_block(DOC, a.write, text)
+            print(f"wrote block {a.write} of {DOC}")
+        sys.exit(0)
     if a.from_json:  # several files of the same configuration (e.g. seeds run apart): one run
         parts = [_from_json(p) for p in a.from_json]
         out = parts[0]
