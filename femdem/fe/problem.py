@@ -14,10 +14,18 @@ whose points are exactly the integration points of ``dx`` (degree ``quadrature_d
 strain increment at the points is evaluated with ``fem.Expression(B (u - u_c), points)`` on the
 rank's owned cells only.
 
-:class:`FE2Problem` owns these objects and the committed state (u_c, sigma_c, D_c, D_0); it
-offers the operations a Newton increment (:mod:`femdem.newton`) needs: begin an increment at a
-load factor, solve a correction, set an iterate, evaluate the models at it, the residual norm,
-commit and roll back. The load stepping is :mod:`femdem.solver`.
+:class:`FE2Problem` owns these objects and the committed state (u_c, sigma_c, D_c, D_0): the
+residual, the strain increments at the points, the models' evaluation at an iterate, commit and
+roll back. Around it, each in its own module:
+
+- :mod:`femdem.fe.regions`: the cells of each region and their material-point models;
+- :mod:`femdem.fe.linear_solver`: the PETSc KSP and its ``solver.petsc`` options;
+- :mod:`femdem.fe.operations`: what the macro drivers ask of the problem, as mixins: the steps of
+  a Newton increment (:mod:`femdem.newton`: begin an increment at a load factor, solve a
+  correction, set an iterate) and of a dynamic-relaxation macro step (:mod:`femdem.relaxation`);
+- :mod:`femdem.io.cell_fields`: the cell averages the outputs write.
+
+The load stepping is :mod:`femdem.solver`.
 """
 
 from __future__ import annotations
@@ -27,14 +35,16 @@ import time
 
 import numpy as np
 
-from .. import materials as _materials
 from .._fenics import MPI, PETSc, basix, fem, ufl
 from ..boundary import Boundary, check_bc_sizes
-from ..materials.base import PointContext, Region, check_response
-from ..meshing import bounding_geometry, build_mesh, cell_mask
+from ..io.cell_fields import cell_fields
+from ..materials.base import check_response
+from ..meshing import bounding_geometry, build_mesh
 from ..scene import Scene, SolverOptions
-from ..validate import SceneError
 from ..voigt import voigt_size
+from .linear_solver import make_ksp
+from .operations import NewtonOperations, RelaxationOperations
+from .regions import build_regions
 
 __all__ = ["FE2Problem", "strain_voigt", "default_quadrature_degree"]
 
@@ -52,7 +62,7 @@ def default_quadrature_degree(degree: int, simplex: bool) -> int:
     return 2 * (degree - 1) if simplex else 2 * degree
 
 
-class FE2Problem:
+class FE2Problem(NewtonOperations, RelaxationOperations):
     """Mesh, spaces, regions (their models created through the registry), BCs, forms and the
     linear solver of one scene on one communicator, with the committed state."""
 
@@ -123,7 +133,7 @@ class FE2Problem:
             )
 
         # -- regions and models ---------------------------------------------------------------
-        self.regions = self._build_regions()
+        self.regions = build_regions(self)
 
         # -- boundary conditions, forms, linear algebra ---------------------------------------
         self.boundary = Boundary(self.V, scene.bcs, self.geo)
@@ -144,7 +154,7 @@ class FE2Problem:
         self.lift = fem.petsc.create_vector(self.V)
         self.dx_vec = fem.petsc.create_vector(self.V)
         self.free = self.boundary.free_mask()
-        self.ksp = self._make_ksp()
+        self.ksp = make_ksp(self.A, self.comm, self.opts.petsc_options, f"femdem_fe2_{id(self)}_")
         self.n_owned_dofs = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
 
         # -- committed state ------------------------------------------------------------------
@@ -154,98 +164,6 @@ class FE2Problem:
         self.C_c = self.C.x.array.copy()
         self.C_0 = self.C.x.array.copy()
         self.t_setup = time.perf_counter() - t0
-
-    # ---------------------------------------------------------------------------------------
-    # setup helpers
-    # ---------------------------------------------------------------------------------------
-    def _build_regions(self) -> list[Region]:
-        msh, nqp = self.msh, self.nqp
-        tdim = msh.topology.dim
-        from .._fenics import mesh as _mesh
-
-        mids = _mesh.compute_midpoints(msh, tdim, self.owned_cells)  # (cells, 3)
-        self.cell_centroids = mids[:, : msh.geometry.dim].copy()  # owned cells' midpoints (post-processing)
-        owner = -np.ones(self.n_cells, dtype=np.int64)
-        regions: list[Region] = []
-        for k, rs in enumerate(self.scene.regions):
-            mask = cell_mask(msh, rs.where, self.geo, self.owned_cells, mids) & (owner < 0)
-            owner[mask] = k
-        missing = int(np.count_nonzero(owner < 0))
-        missing_total = self.comm.allreduce(missing)
-        if missing_total:
-            ex = mids[owner < 0][0].tolist() if missing else None
-            exs = [e for e in self.comm.allgather(ex) if e is not None]
-            raise SceneError(
-                f"regions: {missing_total} cells belong to no region (e.g. the cell "
-                f'at {exs[0]}); add a last region with where = {{type = "all"}}'
-            )
-        orig = np.asarray(msh.topology.original_cell_index[: self.n_cells], dtype=np.int64)
-        for k, rs in enumerate(self.scene.regions):
-            cells = np.flatnonzero(owner == k).astype(np.int32)
-            mat = self.scene.materials[rs.material]
-            reg = Region(rs.name, rs.where, rs.material, dict(mat.params), mat.model)
-            reg.cells = cells
-            reg.point_blocks = self.q_blocks[cells].ravel()
-            reg.local_points = (cells[:, None].astype(np.int64) * nqp + np.arange(nqp)[None, :]).ravel()
-            gids = (orig[cells][:, None] * nqp + np.arange(nqp)[None, :]).ravel()
-            ctx = PointContext(
-                rs.name,
-                self.qp_coords[cells].reshape(-1, 3),
-                self.qp_weights[cells].ravel(),
-                gids,
-                self.comm,
-                nqp,
-            )
-            reg.model = _materials.create(mat.model, self.dim, reg.n_points, mat.params, ctx)
-            if int(getattr(reg.model, "n_points", reg.n_points)) != reg.n_points:
-                raise ValueError(
-                    f"region {rs.name!r}: model {mat.model!r} reports n_points = "
-                    f"{reg.model.n_points}, expected {reg.n_points}"
-                )
-            regions.append(reg)
-        counts = self.comm.allreduce(np.array([r.n_points for r in regions], dtype=np.int64))
-        for r, n in zip(regions, counts):
-            if n == 0:
-                raise SceneError(
-                    f"regions: region {r.name!r} contains no cell midpoint; check "
-                    f"its `where` predicate ({r.predicate.describe()})"
-                )
-        return regions
-
-    def _make_ksp(self):
-        ksp = PETSc.KSP().create(self.comm)
-        ksp.setOperators(self.A)
-        prefix = f"femdem_fe2_{id(self)}_"
-        ksp.setOptionsPrefix(prefix)
-        opts = PETSc.Options()
-        defaults = {"ksp_type": "preonly", "pc_type": "lu"}
-        if PETSc.Sys.hasExternalPackage("mumps"):
-            defaults["pc_factor_mat_solver_type"] = "mumps"
-        elif self.comm.size > 1 and PETSc.Sys.hasExternalPackage("superlu_dist"):
-            defaults["pc_factor_mat_solver_type"] = "superlu_dist"
-        user = dict(self.opts.petsc_options)
-        for k, val in {**defaults, **user}.items():
-            opts[prefix + k] = val if not isinstance(val, bool) else ("true" if val else "false")
-        try:
-            ksp.setFromOptions()
-            unused = [k for k in user if not k.startswith("mat_") and not opts.used(prefix + k)]
-        except PETSc.Error as exc:
-            unused, error = None, exc
-        for k in {**defaults, **user}:
-            del opts[prefix + k]
-        if unused is None:
-            raise SceneError(
-                f"solver.petsc = {user!r}: PETSc refused these options (error {error.ierr}: "
-                f"{str(error).strip().splitlines()[-1][:120]}); allowed: valid KSP / PC options "
-                f'and values, e.g. ksp_type = "preonly", pc_type = "lu"'
-            )
-        if unused:
-            raise SceneError(
-                f"solver.petsc.{unused[0]} = {user[unused[0]]!r}: PETSc did not use this option "
-                "(misspelt, or not an option of the chosen solver); allowed: KSP / PC options such "
-                "as ksp_type, pc_type, pc_factor_mat_solver_type, ksp_rtol"
-            )
-        return ksp
 
     # ---------------------------------------------------------------------------------------
     # linear algebra pieces
@@ -330,120 +248,14 @@ class FE2Problem:
             self.boundary.assemble_external(self.f_ext)
         self._assemble_residual()
 
-    # ---------------------------------------------------------------------------------------
-    # the operations of a dynamic-relaxation macro step (femdem.relaxation)
-    # ---------------------------------------------------------------------------------------
-    def assemble_committed_tangent(self):
-        """K <- the committed tangent."""
-        self.C_mat.x.array[:] = self.C_c
-        self._assemble_matrix()
-
-    def tangent_abs_row_sums(self) -> np.ndarray:
-        """sum_j |K_ij| of the owned rows of the assembled K (Dirichlet rows and columns are
-        zeroed in K, so a free row sums over the free-free block)."""
-        indptr, _, data = self.A.getValuesCSR()
-        c = np.concatenate([[0.0], np.cumsum(np.abs(data))])
-        sums = c[indptr[1:]] - c[indptr[:-1]]
-        n = self.n_owned_dofs
-        if sums.size != n:
-            raise RuntimeError(f"tangent matrix has {sums.size} owned rows, expected {n}")
-        return sums
-
-    def advance(self, v: np.ndarray, lam: float):
-        """u <- u + v on the free owned dofs and u <- g(lam) on the Dirichlet dofs; f_ext(lam)."""
-        self.boundary.set_load(lam)
-        if self.boundary.has_neumann:
-            self.boundary.assemble_external(self.f_ext)
-        n = self.n_owned_dofs
-        owned = self.u.x.array[:n]
-        owned[self.free] += v[self.free]
-        fem.petsc.set_bc(self.u.x.petsc_vec, self.bcs)
-        self.u.x.scatter_forward()
-
-    def reference_force(self) -> float:
-        """max(||f_int||, ||f_ext||) of the current state."""
-        return max(self.f_int.norm(), self.f_ext.norm() if self.boundary.has_neumann else 0.0)
-
     def _restore_committed(self):
         self.u.x.array[:] = self.u_c.x.array
         self.sig.x.array[:] = self.sig_c
         self.C.x.array[:] = self.C_c
 
     # ---------------------------------------------------------------------------------------
-    # the operations of a Newton increment (femdem.newton.solve_increment)
+    # strain increments, model evaluation, commit / rollback
     # ---------------------------------------------------------------------------------------
-    def begin_increment(self, lam_new: float, assemble: bool) -> tuple[float, float, float]:
-        """Set the load to ``lam_new`` from the committed state, assemble the committed tangent
-        (``assemble``), the residual and the lifted right-hand side. Returns (||b_free||,
-        ||f_int||, ||f_ext|| or 0) for F_ref."""
-        self.boundary.set_load(lam_new)
-        if self.boundary.has_neumann:
-            self.boundary.assemble_external(self.f_ext)
-        self._restore_committed()
-        self.last_deps = np.zeros((self.n_cells * self.nqp, self.nv))
-        if assemble:
-            self.C_mat.x.array[:] = self.C_c
-            self._assemble_matrix()
-        self._assemble_residual()
-        self._rhs(with_lifting=True)
-        r0 = self._norm_free(self.b)
-        return r0, self.f_int.norm(), self.f_ext.norm() if self.boundary.has_neumann else 0.0
-
-    def solve_correction(self) -> int:
-        """dx <- K^-1 b; returns the KSP converged reason (< 0: failed)."""
-        self.ksp.solve(self.b, self.dx_vec)
-        return self.ksp.getConvergedReason()
-
-    def assemble_tangent(self):
-        """K <- the tangent of the current iterate."""
-        self.C_mat.x.array[:] = self.C.x.array
-        self._assemble_matrix()
-
-    def rhs(self, with_lifting: bool):
-        self._rhs(with_lifting)
-
-    def residual_norm(self) -> float:
-        """||R|| over the free dofs (all ranks)."""
-        return self._norm_free(self.R)
-
-    def u_copy(self) -> np.ndarray:
-        return self.u.x.array.copy()
-
-    def set_u(self, u: np.ndarray):
-        self.u.x.array[:] = u
-
-    def limit_first_correction(self, max_strain_correction: float) -> int:
-        """Trust region for the first iterate, whose correction dx = dx_L + dx_R carries the
-        Dirichlet lifting dx_L (applied whole: the BCs must hold) and the correction dx_R of the
-        committed state's out-of-balance force (scaled so that no point's strain changes by more
-        than max_strain_correction). Rewrites self.dx_vec; u is the committed u on entry.
-        Returns 1 when it shortened the correction, else 0."""
-        if self._bR is None:
-            self._bR = self.b.duplicate()
-            self._dxR = self.dx_vec.duplicate()
-        self.R.copy(self._bR)
-        fem.petsc.set_bc(self._bR, self.bcs, x0=self.u.x.petsc_vec, alpha=0.0)
-        self.ksp.solve(self._bR, self._dxR)
-        if self.ksp.getConvergedReason() < 0:
-            return 0
-        u0 = self.u.x.array.copy()
-        self.u.x.petsc_vec.axpy(-1.0, self._dxR)
-        self.u.x.scatter_forward()
-        big = self.max_abs(self.strain_increments())
-        self.u.x.array[:] = u0
-        if big > max_strain_correction:
-            # dx <- dx - (1 - alpha) dx_R
-            self.dx_vec.axpy(-(1.0 - max_strain_correction / big), self._dxR)
-            return 1
-        return 0
-
-    def set_iterate(self, u_prev, alpha: float):
-        """u <- u_prev - alpha dx (u_prev None: the current u)."""
-        if u_prev is not None:
-            self.u.x.array[:] = u_prev
-        self.u.x.petsc_vec.axpy(-alpha, self.dx_vec)
-        self.u.x.scatter_forward()
-
     def max_abs(self, a: np.ndarray) -> float:
         """Largest |entry| of per-rank arrays, over all ranks."""
         return self.comm.allreduce(float(np.max(np.abs(a), initial=0.0)), op=MPI.MAX)
@@ -486,29 +298,6 @@ class FE2Problem:
         self._restore_committed()
 
     def cell_fields(self):
-        """Voigt cell averages of stress and strain and the diagnostics, owned cells."""
-        nv, nc, nqp = self.nv, self.n_cells, self.nqp
-        w = self.qp_weights
-        vol = np.where(self.cell_volume > 0, self.cell_volume, 1.0)
-        sq = self.sig.x.array.reshape(-1, nv)[self.q_blocks]  # (cells, nqp, nv)
-        stress = np.einsum("cq,cqv->cv", w, sq) / vol[:, None]
-        eq = self._eps_expr.eval(self.msh, self.owned_cells).reshape(nc, nqp, nv)
-        strain = np.einsum("cq,cqv->cv", w, eq) / vol[:, None]
-        local: dict[str, np.ndarray] = {}
-        for r in self.regions:
-            d = r.model.diagnostics() or {}
-            for key, val in d.items():
-                val = np.asarray(val, dtype=float).reshape(-1)
-                if val.size != r.n_points:
-                    raise ValueError(
-                        f"region {r.name!r}: diagnostics()[{key!r}] has {val.size}"
-                        f" values, expected {r.n_points}"
-                    )
-                arr = local.setdefault(key, np.full(nc * nqp, np.nan))
-                arr[r.local_points] = val
-        names = sorted(set().union(*self.comm.allgather(sorted(local))))
-        diags = {}
-        for key in names:
-            arr = local.get(key, np.full(nc * nqp, np.nan)).reshape(nc, nqp)
-            diags[key] = np.einsum("cq,cq->c", w, arr) / vol
-        return stress, strain, diags
+        """Voigt cell averages of stress and strain and the diagnostics, owned cells
+        (:func:`femdem.io.cell_fields.cell_fields`; collective)."""
+        return cell_fields(self)
