@@ -15,6 +15,36 @@ the solver knobs), so they are tested without DOLFINx (tests/femdem/test_newton_
   control of a load step (grow after a converged substep, cut after a failed one, give up below
   min_load_increment).
 
+Newton-Raphson per load (sub)step lambda_n -> lambda_{n+1} (u_c, models: last committed state):
+
+    u^0 = u_c;  solve  K du = R(u^k)  with du = u^k - g(lambda_{n+1}) on Gamma_D  (lifting);
+    u^{k+1} = u^k - du;  d_eps = B (u^{k+1} - u_c) -> model.update(d_eps) -> sigma_q, D_q.
+
+K is the tangent ``full`` (D_q of the iterate), ``modified`` (committed D_q, once per substep) or
+``initial`` (D_q of the initial state, factorized once). Converged when ||R_free|| <= max(atol,
+rtol F_ref); F_ref = max(||predictor residual||, ||f_int(u_c)||, ||f_ext||). Diverged on a
+non-finite stress/tangent/residual, ||R|| > divergence_factor F_ref, or max_iterations: every model
+``rollback()``s, the load increment is multiplied by ``cut_factor`` and retried; below
+``min_load_increment`` a checkpoint is written and :class:`femdem.solver.ConvergenceError` raised. After a
+converged substep every model ``commit()``s and the increment grows by ``growth_factor``.
+
+Noise floor (``noise_rtol`` > 0). A DEM RVE's stress is a deterministic but non-smooth function of
+its strain increment (a small packing rearranges chaotically), so past the peak Newton stalls at
+a residual floor of order (stress noise / stress) F_ref instead of converging. When an attempt
+stalls (an iterate above ``stagnation_ratio`` x its predecessor) or fails by growth or the
+iteration limit, but its best iterate had ||R|| <= noise_rtol F_ref, the models are re-evaluated
+at that iterate (same input, same output) and the substep is accepted. It is counted in the
+``noise_substeps`` column, and ``residual_ratio`` records the worst accepted ||R|| / F_ref of
+the step: a step accepted at the noise floor is never reported as converged at ``rtol``.
+
+Line search (``line_search = true``): from the second iterate on, a correction that does not lower
+||R|| is halved up to ``line_search_max`` times (each halving costs one model update). It guards
+against tangents that are too soft in some direction (sliding contacts dropped at the peak).
+Trust region (``max_strain_correction`` > 0): a correction that would change some point's strain
+by more than that is scaled down to it (``trust_cuts`` column), so one bad tangent cannot throw
+an RVE far from its committed state. On the first iterate only the part that corrects the
+committed out-of-balance force is scaled; the Dirichlet lifting is applied whole.
+
 :func:`solve_increment` is the Newton loop itself (line search, trust region, noise floor). It
 talks to DOLFINx only through the problem object it is given (:class:`femdem.fe.problem.FE2Problem`),
 so this module imports no DOLFINx.

@@ -1,38 +1,21 @@
-"""Macroscale FE² load stepping: the load steps of a scene, each in Newton substeps.
+"""Macroscale FE² load stepping: the load steps of a scene, each in substeps.
 
-The problem (spaces, forms, residual, strain increments at the Gauss points, commit/rollback) is
-:class:`femdem.fe.problem.FE2Problem`; one Newton increment and its decisions are
-:mod:`femdem.newton`; outputs and checkpoints are :mod:`femdem.io`. This module steps the load.
+This module steps the load; the pieces it drives live in their own modules:
 
-Newton-Raphson per load (sub)step lambda_n -> lambda_{n+1} (u_c, models: last committed state):
+- the problem (spaces, forms, residual, strain increments at the Gauss points, commit/rollback):
+  :class:`femdem.fe.problem.FE2Problem`;
+- one Newton increment and its decisions: :mod:`femdem.newton` (with ``solver.method =
+  "dynamic_relaxation"``, a load step of :mod:`femdem.relaxation` instead);
+- the history rows :mod:`femdem.io.history`, the files of a run (fields, ``reactions.csv``,
+  ``reactions.png``) :mod:`femdem.io.run_files`, the start-up summary and the step lines
+  :mod:`femdem.io.progress`, checkpoints :mod:`femdem.io.state`.
 
-    u^0 = u_c;  solve  K du = R(u^k)  with du = u^k - g(lambda_{n+1}) on Gamma_D  (lifting);
-    u^{k+1} = u^k - du;  d_eps = B (u^{k+1} - u_c) -> model.update(d_eps) -> sigma_q, D_q.
-
-K is the tangent ``full`` (D_q of the iterate), ``modified`` (committed D_q, once per substep) or
-``initial`` (D_q of the initial state, factorized once). Converged when ||R_free|| <= max(atol,
-rtol F_ref); F_ref = max(||predictor residual||, ||f_int(u_c)||, ||f_ext||). Diverged on a
-non-finite stress/tangent/residual, ||R|| > divergence_factor F_ref, or max_iterations: every model
-``rollback()``s, the load increment is multiplied by ``cut_factor`` and retried; below
-``min_load_increment`` a checkpoint is written and :class:`ConvergenceError` raised. After a
-converged substep every model ``commit()``s and the increment grows by ``growth_factor``.
-
-Noise floor (``noise_rtol`` > 0). A DEM RVE's stress is a deterministic but non-smooth function of
-its strain increment (a small packing rearranges chaotically), so past the peak Newton stalls at
-a residual floor of order (stress noise / stress) F_ref instead of converging. When an attempt
-stalls (an iterate above ``stagnation_ratio`` x its predecessor) or fails by growth or the
-iteration limit, but its best iterate had ||R|| <= noise_rtol F_ref, the models are re-evaluated
-at that iterate (same input, same output) and the substep is accepted. It is counted in the
-``noise_substeps`` column, and ``residual_ratio`` records the worst accepted ||R|| / F_ref of
-the step: a step accepted at the noise floor is never reported as converged at ``rtol``.
-
-Line search (``line_search = true``): from the second iterate on, a correction that does not lower
-||R|| is halved up to ``line_search_max`` times (each halving costs one model update). It guards
-against tangents that are too soft in some direction (sliding contacts dropped at the peak).
-Trust region (``max_strain_correction`` > 0): a correction that would change some point's strain
-by more than that is scaled down to it (``trust_cuts`` column), so one bad tangent cannot throw
-an RVE far from its committed state. On the first iterate only the part that corrects the
-committed out-of-balance force is scaled; the Dirichlet lifting is applied whole.
+A load step lambda_n -> lambda_target is taken in substeps, each one Newton increment from the
+committed state (:func:`femdem.newton.solve_increment`). After a converged substep (or one
+accepted at the noise floor) every model ``commit()``s and the increment grows by
+``growth_factor``; after a failed one every model ``rollback()``s and the increment is multiplied
+by ``cut_factor`` and retried; below ``min_load_increment`` a checkpoint is written and
+:class:`ConvergenceError` raised (:func:`femdem.newton.after_attempt` decides).
 """
 
 from __future__ import annotations
@@ -41,7 +24,6 @@ import logging
 import os
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -49,9 +31,11 @@ from . import newton
 from ._fenics import MPI
 from .boundary import ReactionProbe
 from .fe.problem import FE2Problem, default_quadrature_degree, strain_voigt
-from .io.collective import on_rank0
+from .io.history import history_columns, history_row, rve_work
+from .io.progress import StepProgress, run_summary
+from .io.run_files import RunFiles
 from .io.state import checkpoint_dir, load_run_checkpoint, save_run_checkpoint
-from .scene import Scene, SolverOptions, load_scene, scene_summary
+from .scene import Scene, SolverOptions, load_scene
 
 __all__ = [
     "FE2Solver",
@@ -146,23 +130,7 @@ class FE2Solver:
         self.comm = pb.comm
         self.opts: SolverOptions = scene.solver
         self.probes = [ReactionProbe(pb.V, s, pb.geo) for s in scene.output.reactions]
-        self.columns = ["step", "load_factor"]
-        for p in self.probes:
-            for c in p.components:
-                self.columns += [f"u_{p.side}_{c}", f"F_{p.side}_{c}"]
-        self.columns += [
-            "substeps",
-            "iterations",
-            "backtracks",
-            "trust_cuts",
-            "noise_substeps",
-            "residual_ratio",
-            "t_material",
-            "t_fe",
-            "imbalance",
-            "rve_imbalance",
-            "rve_moves",
-        ]
+        self.columns = history_columns(self.probes)
 
         # -- load-stepping state ------------------------------------------------------------------
         self.lam = 0.0  # committed load factor
@@ -282,35 +250,9 @@ class FE2Solver:
     # measurements and outputs
     # ---------------------------------------------------------------------------------------
     def _record(self, stats: dict, timers: dict) -> dict:
-        row: dict[str, Any] = {"step": self.step, "load_factor": self.lam}
-        for p in self.probes:
-            forces, disps = p.measure(self.problem.R, self.problem.u)
-            for c, f, d in zip(p.components, forces, disps):
-                row[f"u_{p.side}_{c}"] = d
-                row[f"F_{p.side}_{c}"] = f
-        tmat = self.comm.allgather(timers["material"])
-        steps = self.comm.allgather(timers.get("dem_steps", 0))  # RVE cost hosted by each rank
-        msteps = sum(steps) / len(steps)
-        tfe = self.comm.allreduce(timers["fe"], op=MPI.MAX)
-        mean = sum(tmat) / len(tmat)
-        row.update(
-            {
-                "substeps": stats.get("substeps", 0),
-                "iterations": stats.get("iterations", 0),
-                "cuts": stats.get("cuts", 0),
-                "residuals": stats.get("residuals", []),
-                "noise_substeps": stats.get("noise_substeps", 0),
-                "backtracks": stats.get("backtracks", 0),
-                "trust_cuts": stats.get("trust_cuts", 0),
-                "residual_ratio": stats.get("residual_ratio", 0.0),
-                "t_material": max(tmat),
-                "t_fe": tfe,
-                "imbalance": (max(tmat) / mean) if mean > 0 else 1.0,
-                "rve_imbalance": (max(steps) / msteps) if msteps > 0 else 1.0,
-                "rve_moves": timers.get("moves", 0),
-            }
-        )
-        return row
+        """The history row of the committed state (femdem.io.history; collective). A hook:
+        examples wrap it to keep per-step fields."""
+        return history_row(self.step, self.lam, self.probes, self.problem, stats, timers)
 
     # ---------------------------------------------------------------------------------------
     # checkpoints (femdem.io.state)
@@ -342,8 +284,6 @@ class FE2Solver:
     # ---------------------------------------------------------------------------------------
     def run(self, restart: bool = False, progress: bool = True) -> RunResult:
         sc = self.scene
-        out = sc.output
-        rank0 = self.comm.rank == 0
         factors = list(sc.load.factors)
         n_steps = len(factors)
         restarted = False
@@ -358,35 +298,21 @@ class FE2Solver:
         if self.opts.tangent == "initial":
             self.problem.assemble_initial_tangent()
 
-        def prepare():
-            from .io.fields import remove_temporaries
-
-            os.makedirs(out.dir, exist_ok=True)
-            remove_temporaries(out.dir)
-
-        on_rank0(self.comm, prepare, out.dir, "the output folder")
+        files = RunFiles(sc, self.problem, self.columns)
+        files.prepare()
         summary = self.summary()  # collective counts
-        if rank0:
+        if self.comm.rank == 0:
             log.info("%s", summary)
         self.comm.barrier()
-        writer = None
-        if out.fields:
-            from .io.fields import FieldWriter
-
-            writer = FieldWriter(out.dir, self.problem.u, keep_until=self.step if restarted else None)
-        csv_path = os.path.join(out.dir, "reactions.csv") if out.csv else None
+        files.open_fields(keep_until=self.step if restarted else None)
 
         if not self.history:  # the initial state as step 0
             self.problem.residual_at(self.lam)
             self.history.append(self._record({}, {"material": 0.0, "fe": 0.0}))
-        if writer is not None and not restarted:
-            self._write_fields(writer)
+        if not restarted:
+            files.write_fields(self.step, self.lam)
 
-        bar = None
-        if progress and rank0:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n_steps, initial=self.step, desc=f"fe2 {sc.name}", unit="step")
+        bar = StepProgress(self.comm, n_steps, self.step, f"fe2 {sc.name}", progress, sc.output.log_steps)
         try:
             while self.step < n_steps:
                 target = factors[self.step]
@@ -399,118 +325,33 @@ class FE2Solver:
                 row = self._record(stats, timers)
                 row["t_wall"] = self.comm.allreduce(time.perf_counter() - tw, op=MPI.MAX)
                 self.history.append(row)
-                if writer is not None and (self.step % out.fields_every == 0 or self.step == n_steps):
-                    self._write_fields(writer)
-                if csv_path:
-                    self._write_csv(csv_path)
+                files.after_step(self.step, self.lam, n_steps, self.history)
                 if sc.checkpoint.every and self.step % sc.checkpoint.every == 0:
                     self.save_checkpoint()
-                if rank0:
-                    res = stats.get("residuals") or [[0.0]]
-                    line = (
-                        f"step {self.step}/{n_steps} lambda={self.lam:.4g} substeps="
-                        f"{row['substeps']} cuts={row['cuts']} its={row['iterations']} "
-                        f"|R|={res[-1][-1]:.3e} |R|/F_ref={row['residual_ratio']:.2e} "
-                        f"t={row['t_wall']:.3g}s t_material={row['t_material']:.3g}s "
-                        f"t_fe={row['t_fe']:.3g}s imbalance={row['imbalance']:.2f} "
-                        f"rve_imbalance={row['rve_imbalance']:.2f} rve_moves={row['rve_moves']}"
-                    )
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix_str(
-                            f"its={row['iterations']} "
-                            f"mat={row['t_material']:.2g}s "
-                            f"fe={row['t_fe']:.2g}s imb={row['imbalance']:.2f}"
-                        )
-                        if out.log_steps:
-                            bar.write(line)
-                    else:  # no bar (batch job): always one line per step
-                        log.info("%s", line)
+                bar.step(self.step, self.lam, row, stats)
         finally:
-            if bar is not None:
-                bar.close()
-            if writer is not None:
-                writer.close()
-        plot_path = None
-        if csv_path:
-            self._write_csv(csv_path)
-        if out.plot:
-            plot_path = os.path.join(out.dir, "reactions.png")
-            on_rank0(self.comm, lambda: self._plot(plot_path), plot_path, "the reaction plot")
-        self.comm.barrier()
+            bar.close()
+            files.close()
+        files.finish(self.history)
         return RunResult(
             sc.name,
             self.history,
             self.columns,
-            out.dir,
-            csv_path,
-            plot_path,
-            writer.path if writer is not None else None,
+            files.dir,
+            files.csv_path,
+            files.plot_path,
+            files.xdmf_path,
             self.checkpoint_dir if sc.checkpoint.every else None,
         )
 
     def _rve_work(self) -> tuple[int, int]:
         """(DEM steps computed on this rank, RVEs moved between ranks) so far, all regions."""
-        models = [r.model for r in self.regions]
-        return (
-            sum(int(getattr(m, "dem_steps", 0)) for m in models),
-            sum(int(getattr(m, "moves", 0)) for m in models),
-        )
+        return rve_work(self.regions)
 
     def summary(self) -> str:
         """The start-up log line: mesh, material points, RVEs and grains, load steps (collective
         counts; call on every rank)."""
-        sc = self.scene
-        cells = self.comm.allreduce(self.n_cells)
-        parts = [scene_summary(sc), f"{cells} cells x {self.nqp} Gauss point(s) on {self.comm.size} rank(s)"]
-        for r in self.regions:
-            n = self.comm.allreduce(r.n_points)
-            mat = sc.materials[r.material]
-            if mat.model == "dem":
-                p = mat.params
-                parts.append(
-                    f"region {r.name}: {n} RVEs of {p['n_grains']} {p['grains']} grains, "
-                    f"{p['steps_per_increment']} DEM steps per increment, tangent {p['tangent']}"
-                )
-            else:
-                parts.append(f"region {r.name}: {n} points, {mat.model}")
-        return "; ".join(parts)
-
-    def _write_csv(self, path: str) -> None:
-        from .io.output import write_csv
-
-        on_rank0(self.comm, lambda: write_csv(path, self.columns, self.history), path, "the reaction CSV")
-
-    def _plot(self, path: str) -> None:
-        from .io.output import plot_reactions
-
-        sc, out = self.scene, self.scene.output
-        kw = {}
-        if out.plot_side is not None:
-            from .predicates import side_axis
-
-            ax = side_axis(out.plot_side)
-            ext = self.geo.hi - self.geo.lo
-            others = [ext[k] for k in range(self.dim) if k != ax]
-            conf = [
-                b.pressure
-                for b in sc.bcs
-                if b.kind == "pressure"
-                and b.schedule.kind == "constant"
-                and b.side is not None
-                and side_axis(b.side) != ax
-            ]
-            kw = dict(
-                side=out.plot_side,
-                length=float(ext[ax]),
-                width=float(np.prod(others)),
-                confining=conf[0] if conf and len(set(conf)) == 1 else None,
-            )
-        plot_reactions(path, self.history, out.plot_x, out.plot_y, sc.name, dim=self.dim, **kw)
-
-    def _write_fields(self, writer):
-        stress, strain, diags = self.problem.cell_fields()
-        writer.write(self.step, self.lam, stress, strain, diags)
+        return run_summary(self.scene, self.problem)
 
 
 def _short(res: list) -> str:
