@@ -14,6 +14,11 @@ the solver knobs), so they are tested without DOLFINx (tests/femdem/test_newton_
 - :func:`first_increment`, :func:`next_load`, :func:`after_attempt`: the load-increment
   control of a load step (grow after a converged substep, cut after a failed one, give up below
   min_load_increment).
+- :func:`keeps_previous`, :func:`trust_scale`, :func:`backtrack`: the safeguards of one
+  iterate (keep the iterate before the correction, shorten it to the trust region, halve it
+  again in the line search);
+- :func:`is_new_best`, :func:`accepts_best`: the noise floor's best iterate and its acceptance
+  after re-evaluation.
 
 Newton-Raphson per load (sub)step lambda_n -> lambda_{n+1} (u_c, models: last committed state):
 
@@ -45,9 +50,11 @@ by more than that is scaled down to it (``trust_cuts`` column), so one bad tange
 an RVE far from its committed state. On the first iterate only the part that corrects the
 committed out-of-balance force is scaled; the Dirichlet lifting is applied whole.
 
-:func:`solve_increment` is the Newton loop itself (line search, trust region, noise floor). It
-talks to DOLFINx only through the problem object it is given (:class:`femdem.fe.problem.FE2Problem`),
-so this module imports no DOLFINx.
+:func:`solve_increment` is the Newton loop itself (line search, trust region, noise floor): apart
+from which safeguards are switched on and whether the linear solve failed, its branches are these
+decisions. It talks to DOLFINx only through
+the problem object it is given (:class:`femdem.fe.problem.FE2Problem`), so this module imports no
+DOLFINx.
 """
 
 from __future__ import annotations
@@ -63,15 +70,20 @@ __all__ = [
     "Attempt",
     "Decision",
     "Tolerances",
+    "accepts_best",
     "after_attempt",
     "after_iterate",
+    "backtrack",
     "best_residual",
     "first_increment",
+    "is_new_best",
+    "keeps_previous",
     "next_load",
     "on_failure",
     "solve_increment",
     "tolerances",
     "trailing_growth",
+    "trust_scale",
 ]
 
 log = logging.getLogger("femdem.solver")
@@ -200,6 +212,36 @@ def after_attempt(sub: float, ok: bool, opts) -> tuple[float, bool]:
     return new_sub, new_sub < opts.min_load_increment
 
 
+def keeps_previous(k: int, opts) -> bool:
+    """Whether iterate k's correction starts from a copy of the iterate before it: from the second
+    iterate on, when a line search or the trust region may shorten the correction."""
+    return k > 1 and (opts.line_search or opts.max_strain_correction > 0)
+
+
+def trust_scale(big: float, limit: float) -> float | None:
+    """The trust region (``max_strain_correction`` = ``limit``): a correction that changes some
+    point's strain by ``big`` is scaled by limit / big when big > limit; None: it is inside."""
+    return limit / big if big > limit else None
+
+
+def backtrack(r: float, r_prev: float, halvings: int, opts) -> bool:
+    """Line search: halve the correction again when its residual ``r`` (non-finite included) did
+    not fall below the previous iterate's ``r_prev`` and fewer than line_search_max halvings
+    were made."""
+    return not (r < r_prev) and halvings < opts.line_search_max
+
+
+def is_new_best(r: float, r_best: float, opts) -> bool:
+    """Noise floor (noise_rtol > 0): whether iterate residual ``r`` is the attempt's best so far."""
+    return opts.noise_rtol > 0 and r < r_best
+
+
+def accepts_best(r: float, tols: Tolerances) -> bool:
+    """Noise floor: the best iterate, re-evaluated to residual ``r``, is accepted when r <=
+    noise_tol (a non-finite r is not)."""
+    return r <= tols.noise_tol
+
+
 def solve_increment(problem, lam_new: float, opts, timers: dict, step: int) -> Attempt:
     """Newton from the committed state to load factor ``lam_new`` (the models end at the last
     iterate evaluated; the caller commits or rolls back). ``step``: the 1-based load step, for
@@ -225,8 +267,7 @@ def solve_increment(problem, lam_new: float, opts, timers: dict, step: int) -> A
         if reason < 0:
             timers["fe"] += time.perf_counter() - tf
             return finish(on_failure(res, tols, opts, f"linear solver failed (KSP reason {reason})"), k)
-        guarded = k > 1 and (opts.line_search or opts.max_strain_correction > 0)
-        u_prev = problem.u_copy() if guarded else None
+        u_prev = problem.u_copy() if keeps_previous(k, opts) else None
         if k == 1 and opts.max_strain_correction > 0:
             counts["trust_cuts"] += problem.limit_first_correction(opts.max_strain_correction)
         problem.set_iterate(None, 1.0)
@@ -235,8 +276,9 @@ def solve_increment(problem, lam_new: float, opts, timers: dict, step: int) -> A
             # trust region: no point's strain may change by more than max_strain_correction
             # in one correction (the first iterate: limit_first_correction)
             big = problem.max_abs(problem.strain_increments() - problem.last_deps)
-            if big > opts.max_strain_correction:
-                alpha = opts.max_strain_correction / big
+            scale = trust_scale(big, opts.max_strain_correction)
+            if scale is not None:
+                alpha = scale
                 problem.set_iterate(u_prev, alpha)
                 counts["trust_cuts"] += 1
         timers["fe"] += time.perf_counter() - tf
@@ -246,7 +288,7 @@ def solve_increment(problem, lam_new: float, opts, timers: dict, step: int) -> A
         back = 0
         if not opts.line_search:
             u_prev = None
-        while u_prev is not None and not (r < res[-1]) and back < opts.line_search_max:
+        while u_prev is not None and backtrack(r, res[-1], back, opts):
             alpha *= 0.5
             back += 1
             problem.set_iterate(u_prev, alpha)
@@ -266,7 +308,7 @@ def solve_increment(problem, lam_new: float, opts, timers: dict, step: int) -> A
             )
         tf = time.perf_counter()
         res.append(r)
-        if opts.noise_rtol > 0 and r < best_r:
+        if is_new_best(r, best_r, opts):
             best_r, best_u = r, problem.u_copy()
         dec = after_iterate(res, tols, opts)
         if dec.action == "converged":
@@ -289,7 +331,7 @@ def _accept_best(problem, r_best, u_best, tols: Tolerances, res, k, why, timers,
         ok, _ = problem.evaluate(timers)
         r = problem.residual_norm() if ok else math.inf
         k += 1
-        if not (r <= tols.noise_tol):
+        if not accepts_best(r, tols):
             return Attempt(
                 False,
                 f"{why}; the best iterate (|R| = {r_best:.3e}) re-evaluated "

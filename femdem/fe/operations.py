@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._fenics import fem
+from ..newton import trust_scale
 
 __all__ = ["NewtonOperations", "RelaxationOperations"]
 
@@ -83,9 +84,10 @@ class NewtonOperations:
         self.u.x.scatter_forward()
         big = self.max_abs(self.strain_increments())
         self.u.x.array[:] = u0
-        if big > max_strain_correction:
+        alpha = trust_scale(big, max_strain_correction)
+        if alpha is not None:
             # dx <- dx - (1 - alpha) dx_R
-            self.dx_vec.axpy(-(1.0 - max_strain_correction / big), self._dxR)
+            self.dx_vec.axpy(-(1.0 - alpha), self._dxR)
             return 1
         return 0
 

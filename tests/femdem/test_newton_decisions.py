@@ -107,3 +107,29 @@ def test_load_increment_control():
     assert newton.next_load(0.5, 0.5, 0.1) is None
     # unloading: the sign of the remaining load
     assert newton.next_load(0.5, 0.0, 0.1) == pytest.approx(0.4)
+
+
+def test_safeguards_of_one_iterate():
+    # the previous iterate is kept from the second iterate on, when a safeguard may shorten it
+    on = _opts(line_search=False, max_strain_correction=1e-3)
+    assert not newton.keeps_previous(1, on) and newton.keeps_previous(2, on)
+    assert newton.keeps_previous(2, _opts(line_search=True, max_strain_correction=0.0))
+    assert not newton.keeps_previous(5, _opts(line_search=False, max_strain_correction=0.0))
+    # trust region 1e-3: a change of 4e-3 is scaled by 1/4; 1e-3 itself is inside
+    assert newton.trust_scale(4e-3, 1e-3) == 0.25
+    assert newton.trust_scale(1e-3, 1e-3) is None and newton.trust_scale(0.0, 1e-3) is None
+    # line search with 2 halvings at most: halve while r >= r_prev (a NaN or inf included)
+    ls = _opts(line_search_max=2)
+    assert newton.backtrack(5.0, 4.0, 0, ls) and newton.backtrack(4.0, 4.0, 1, ls)
+    assert newton.backtrack(math.nan, 4.0, 0, ls) and newton.backtrack(math.inf, 4.0, 1, ls)
+    assert not newton.backtrack(3.9, 4.0, 0, ls)  # lower: accepted
+    assert not newton.backtrack(5.0, 4.0, 2, ls)  # no halving left
+
+
+def test_noise_floor_best_iterate():
+    assert newton.is_new_best(2.0, 3.0, _opts(noise_rtol=0.05))
+    assert not newton.is_new_best(3.0, 3.0, _opts(noise_rtol=0.05))  # equal: the first one stays
+    assert not newton.is_new_best(2.0, 3.0, _opts())  # noise floor off: nothing is kept
+    # T.noise_tol = 5: the re-evaluated best iterate is accepted at 5 and below, not above, not NaN
+    assert newton.accepts_best(5.0, T) and newton.accepts_best(0.1, T)
+    assert not newton.accepts_best(5.0001, T) and not newton.accepts_best(math.nan, T)
