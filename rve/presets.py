@@ -25,8 +25,11 @@ Knobs (names follow the ``dem`` material-point model's parameters where it has t
 
 These are the RVE's knobs; the FE² solver's own (``newton_rtol``) is added by
 :mod:`femdem.presets` (``rve`` never imports ``femdem``). This module only computes
-dictionaries; scenes and the CLI map them onto their fields (one expander,
-:func:`rve.scene.schema.expand_rve_preset`, fills an RVE's tables).
+dictionaries. :func:`expand_rve_table` is the one preset expander: it maps the knobs onto the
+tables of an RVE (:data:`TABLE_KEYS`), for an RVE scene (:func:`rve.scene.expand_rve_preset`,
+which reads the preset's name from ``rve.preset`` or ``--preset``) and for an FE² ``dem``
+material (``femdem.scene.expand_presets``: its ``rve`` table, or its flat keys through the same
+tables, ``femdem.materials.dem.rve_table.flat_preset_keys``).
 """
 
 from __future__ import annotations
@@ -35,7 +38,16 @@ import copy
 import numbers
 import warnings
 
-__all__ = ["PRESETS", "PRESET_NOTES", "KNOBS", "SAFE_DT_SAFETY", "apply_preset", "check_knob"]
+__all__ = [
+    "PRESETS",
+    "PRESET_NOTES",
+    "KNOBS",
+    "SAFE_DT_SAFETY",
+    "TABLE_KEYS",
+    "apply_preset",
+    "check_knob",
+    "expand_rve_table",
+]
 
 #: largest dt_safety accepted in 2D and 3D at the default damping (local 0.3, restitution 0.5):
 #: rve.engine.integrate.stable_timestep gives 0.310 (2D) and 0.259 (3D) of the single-contact step for the
@@ -208,3 +220,51 @@ def apply_preset(name: str, overrides: dict | None = None) -> dict:
             stacklevel=2,
         )
     return knobs
+
+
+#: the key of an RVE's tables (an RVE scene's, or a ``dem`` material's ``rve`` table) each preset knob
+#: fills; ``grains.templates[*]``: every level-set template (shape other than disc, sphere, image and
+#: library, or ``levelset = true``). ``levelset_dtype`` has none: float32 grids are an option of the
+#: library and the benchmarks (``rve.scene.builder.build_bank(levelset_dtype=...)``), not a scene key
+TABLE_KEYS = {
+    "n_grains": "grains.n",
+    "cells_across": "grains.templates[*].cells_across",
+    "max_node_spacing_fraction": "grains.templates[*].node_spacing_fraction",
+    "dt_safety": "engine.dt_safety",
+    "steps_per_increment": "cell.steps_per_increment",
+    "relax": "cell.relax",
+    "unbalanced_tol": "cell.unbalanced_tol",
+    "tangent": "cell.tangent",
+}
+
+
+def _levelset_template(tpl) -> bool:
+    return isinstance(tpl, dict) and (
+        tpl.get("shape") not in ("disc", "sphere", "library", "image", None) or bool(tpl.get("levelset"))
+    )
+
+
+def expand_rve_table(tables: dict, name: str) -> dict:
+    """The one preset expander: ``tables`` (a dict with an RVE's tables grains, engine, cell, ...;
+    other keys are left alone) with every key of :data:`TABLE_KEYS` that it leaves unset filled
+    from preset ``name``; a new dict. ``engine.dt_safety`` is not filled when ``engine.dt`` is
+    given. A table that is not a dict is left as it is (the RVE reader reports it). Unknown
+    preset: ValueError naming it."""
+    k = apply_preset(name)
+    out = copy.deepcopy(tables)
+    grains = out.setdefault("grains", {})
+    if isinstance(grains, dict):
+        grains.setdefault("n", k["n_grains"])
+        templates = grains.get("templates", [])
+        for tpl in templates if isinstance(templates, list) else ():
+            if _levelset_template(tpl):
+                tpl.setdefault("cells_across", k["cells_across"])
+                tpl.setdefault("node_spacing_fraction", k["max_node_spacing_fraction"])
+    eng = out.setdefault("engine", {})
+    if isinstance(eng, dict) and "dt" not in eng:
+        eng.setdefault("dt_safety", k["dt_safety"])
+    cell = out.setdefault("cell", {})
+    if isinstance(cell, dict):
+        for key in ("steps_per_increment", "relax", "unbalanced_tol", "tangent"):
+            cell.setdefault(key, k[key])
+    return out

@@ -7,7 +7,10 @@ from ..validate import fail
 __all__ = ["DEM_PRESET_KNOBS", "expand_presets"]
 
 
-#: preset knobs (rve.presets) that are parameters of the ``dem`` material-point model
+#: the flat keys of the ``dem`` material a preset fills (those of level-set grains; discs and
+#: library grains have no cells_across to fill): the keys of
+#: ``femdem.materials.dem.rve_table.flat_preset_keys`` (a test holds them equal; spelled out so
+#: that reading a scene's presets needs no numpy)
 DEM_PRESET_KNOBS = (
     "n_grains",
     "cells_across",
@@ -24,14 +27,16 @@ def expand_presets(data: dict, preset: str | None = None) -> dict:
 
     The preset comes from ``preset`` (the CLI's ``--preset``, which wins), else from
     ``scene.preset``; a ``dem`` material may name its own with ``preset = "..."``. A preset only
-    fills what the scene leaves unset: every knob can still be set by hand. It sets the ``dem``
-    knobs of DEM_PRESET_KNOBS (a material with an ``rve`` table: that table, by the RVE scenes'
-    expander ``rve.scene.schema.expand_rve_preset``) and ``solver.rtol`` (the preset's
-    newton_rtol, :mod:`femdem.presets`).
+    fills what the scene leaves unset: every knob can still be set by hand. The RVE knobs are
+    filled by the one preset expander, :func:`rve.presets.expand_rve_table`: a material's ``rve``
+    table directly, its flat keys through the table of the flat vocabulary
+    (:func:`femdem.materials.dem.rve_table.flat_preset_keys`: DEM_PRESET_KNOBS; the level-set
+    node spacing, which has no flat key, stays at its flat value). ``solver.rtol`` gets the
+    preset's newton_rtol (:mod:`femdem.presets`).
     """
     import copy
 
-    from rve.scene.schema import expand_rve_preset
+    from rve.presets import expand_rve_table
 
     from ..presets import PRESETS, apply_preset
 
@@ -56,12 +61,13 @@ def expand_presets(data: dict, preset: str | None = None) -> dict:
                 if own is not None and m.get("model") != "dem":
                     raise fail(f"materials.{mname}.preset", own, "a preset on a 'dem' material only")
                 continue
-            if isinstance(m.get("rve"), dict):  # an RVE table: the RVE scenes' expander
-                m["rve"] = expand_rve_preset(m["rve"], name)
+            if isinstance(m.get("rve"), dict):  # an RVE table: the RVE scenes' keys
+                m["rve"] = expand_rve_table(m["rve"], name)
                 continue
-            knobs = apply_preset(name)
-            for k in DEM_PRESET_KNOBS:
-                m.setdefault(k, knobs[k])
+            from ..materials.dem.rve_table import flat_preset_keys
+
+            for k, v in flat_preset_keys(name, m.get("grains", "disc")).items():
+                m.setdefault(k, v)
     if scene_preset is not None:
         solver = out.setdefault("solver", {})
         if isinstance(solver, dict):

@@ -70,17 +70,18 @@ class RVEScene(RVESpec):
 
 
 def expand_rve_preset(data: dict, preset: str | None = None) -> dict:
-    """Fill the knobs a scene leaves unset from a named preset (:mod:`rve.presets`); a new dict.
+    """Fill the knobs a scene leaves unset from a named preset; a new dict.
 
-    ``preset`` (the CLI's ``--preset``) wins over ``rve.preset``. Mapping: n_grains ->
+    ``preset`` (the CLI's ``--preset``) wins over ``rve.preset``. The knobs are filled by the one
+    preset expander, :func:`rve.presets.expand_rve_table` (its ``TABLE_KEYS``: n_grains ->
     grains.n; cells_across and max_node_spacing_fraction -> every level-set template's
-    cells_across and node_spacing_fraction; dt_safety -> engine.dt_safety (unless engine.dt is
-    given); steps_per_increment, relax, unbalanced_tol, tangent -> [cell]. The FE² knob
+    cells_across and node_spacing_fraction; dt_safety -> engine.dt_safety unless engine.dt is
+    given; steps_per_increment, relax, unbalanced_tol, tangent -> [cell]). The FE² knob
     newton_rtol and levelset_dtype (float32 grids are a library option) do not apply here.
     """
     import copy
 
-    from ..presets import PRESETS, apply_preset
+    from ..presets import PRESETS, expand_rve_table
 
     out = copy.deepcopy(data)
     rv = out.get("rve") if isinstance(out.get("rve"), dict) else None
@@ -92,24 +93,7 @@ def expand_rve_preset(data: dict, preset: str | None = None) -> dict:
         return out
     if name not in PRESETS:
         raise fail(where, name, f"one of {sorted(PRESETS)}")
-    k = apply_preset(name)
-    grains = out.setdefault("grains", {})
-    if isinstance(grains, dict):
-        grains.setdefault("n", k["n_grains"])
-        for tpl in grains.get("templates", []) or []:
-            if isinstance(tpl, dict) and (
-                tpl.get("shape") not in ("disc", "sphere", "library", "image", None) or tpl.get("levelset")
-            ):
-                tpl.setdefault("cells_across", k["cells_across"])
-                tpl.setdefault("node_spacing_fraction", k["max_node_spacing_fraction"])
-    eng = out.setdefault("engine", {})
-    if isinstance(eng, dict) and "dt" not in eng:
-        eng.setdefault("dt_safety", k["dt_safety"])
-    cell = out.setdefault("cell", {})
-    if isinstance(cell, dict):
-        for key in ("steps_per_increment", "relax", "unbalanced_tol", "tangent"):
-            cell.setdefault(key, k[key])
-    return out
+    return expand_rve_table(out, name)
 
 
 def load_rve_scene(scene, base_dir=None, preset: str | None = None) -> RVEScene:

@@ -4,11 +4,19 @@ A ``rve`` table (``[materials.X.rve]``) has the keys of an RVE scene: its ``grai
 ``engine``, ``packing`` and ``cell`` tables (:mod:`rve.scene.spec`, docs/scenes.md). The older
 flat keys (``n_grains``, ``d_min``, ``kn``, ``grains = "polygon"``, ...: :data:`ALIASES`) still
 work: :func:`legacy_rve_table` translates them into such a table (they may not be mixed with one).
+
+Presets reach both through the one expander, :func:`rve.presets.expand_rve_table`: an ``rve``
+table directly, the flat keys through the table of the flat vocabulary (:func:`flat_preset_keys`).
+One knob differs, on purpose and by a named value: the flat vocabulary has no node-spacing key,
+its level-set grains (ellipse, polygon) keep :data:`FLAT_NODE_SPACING_FRACTION` (0.08, the
+template default) whatever the preset, where an ``rve`` table without ``node_spacing_fraction``
+gets the preset's ``max_node_spacing_fraction`` (0.04 in every preset). Giving the flat keys the
+preset's value would change the RVEs (and every number) of flat-key scenes run with a preset.
 """
 
 from __future__ import annotations
 
-__all__ = ["ALIASES", "legacy_rve_table", "rve_spec"]
+__all__ = ["ALIASES", "FLAT_NODE_SPACING_FRACTION", "flat_preset_keys", "legacy_rve_table", "rve_spec"]
 
 #: the flat keys of the older vocabulary -> the key of the ``rve`` table they stand for
 ALIASES = {
@@ -34,6 +42,15 @@ ALIASES = {
     "tangent": "cell.tangent",
 }
 
+#: surface-node spacing / equivalent diameter of the flat vocabulary's level-set grains (ellipse,
+#: polygon): the template default (``rve.scene.grain_specs.TemplateSpec``), which no preset changes
+#: (the flat keys have no node-spacing key; a preset's max_node_spacing_fraction fills ``rve``
+#: tables only: see the module docstring)
+FLAT_NODE_SPACING_FRACTION = 0.08
+
+#: the RVE-table keys a preset fills that have no flat key (what flat_preset_keys leaves out)
+_NOT_FLAT = ("grains.templates[0].node_spacing_fraction",)
+
 #: the older vocabulary's grain shapes: a unit-diameter template per dimension
 _LEGACY_HEXAGON = {"shape": "polygon", "sides": 6, "circumradius": 0.4, "corner_radius": 0.1}
 _LEGACY_TETRAHEDRON = {
@@ -51,21 +68,9 @@ def legacy_rve_table(p: dict, dim: int) -> dict:
     fraction of 0.45 (2D) / 0.3 (3D) for discs and 0.55 times that for the bounding circles of
     other grains, no shear release."""
     g = p["grains"]
-    ca = p["cells_across"]
-    if g == "disc":
-        tpl = {"shape": "disc" if dim == 2 else "sphere"}
-    elif g == "ellipse":
-        b = 0.5 * p["aspect_ratio"]
-        tpl = (
-            {"shape": "ellipse", "a": 0.5, "b": b}
-            if dim == 2
-            else {"shape": "ellipsoid", "a": 0.5, "b": b, "c": b}
-        )
-        tpl["cells_across"] = ca
-    elif g == "polygon":
-        tpl = dict(_LEGACY_HEXAGON if dim == 2 else _LEGACY_TETRAHEDRON, cells_across=ca)
-    else:
-        tpl = {"shape": "library", "file": p["library"], "stored": True}
+    tpl = _flat_template(g, dim, p["aspect_ratio"], p["library"])
+    if g in ("ellipse", "polygon"):
+        tpl["cells_across"] = p["cells_across"]
     return {
         "grains": {
             "n": p["n_grains"],
@@ -94,6 +99,57 @@ def legacy_rve_table(p: dict, dim: int) -> dict:
             "tangent": p["tangent"],
         },
     }
+
+
+def _flat_template(g, dim, aspect_ratio=0.7, library=""):
+    """The template of the flat key ``grains = g`` (no cells_across: the caller sets it)."""
+    if g == "disc":
+        return {"shape": "disc" if dim == 2 else "sphere"}
+    if g == "ellipse":
+        b = 0.5 * aspect_ratio
+        tpl = (
+            {"shape": "ellipse", "a": 0.5, "b": b}
+            if dim == 2
+            else {"shape": "ellipsoid", "a": 0.5, "b": b, "c": b}
+        )
+    elif g == "polygon":
+        tpl = dict(_LEGACY_HEXAGON if dim == 2 else _LEGACY_TETRAHEDRON)
+    else:
+        return {"shape": "library", "file": library, "stored": True}
+    tpl["node_spacing_fraction"] = FLAT_NODE_SPACING_FRACTION
+    return tpl
+
+
+def _leaves(d, prefix=""):
+    """{dotted key (lists as [i]): value} of the scalars of a nested dict."""
+    out = {}
+    items = d.items() if isinstance(d, dict) else enumerate(d)
+    for k, v in items:
+        key = f"{prefix}[{k}]" if isinstance(d, list) else (f"{prefix}.{k}" if prefix else k)
+        if isinstance(v, (dict, list)):
+            out.update(_leaves(v, key))
+        else:
+            out[key] = v
+    return out
+
+
+def flat_preset_keys(name: str, grains="disc") -> dict:
+    """The flat keys preset ``name`` gives a ``dem`` material whose flat key ``grains`` is
+    ``grains``: the one expander (:func:`rve.presets.expand_rve_table`) fills the table of the
+    flat vocabulary, and each key it filled goes back to its flat key (:data:`ALIASES`). The only
+    filled key without a flat key is the level-set node spacing (:data:`FLAT_NODE_SPACING_FRACTION`
+    is set in that table, so the expander leaves it). Unknown preset: ValueError."""
+    from rve.presets import expand_rve_table
+
+    shape = grains if grains in ("disc", "ellipse", "polygon", "library") else "disc"
+    probe = {"grains": {"templates": [_flat_template(shape, 2)]}}
+    given = _leaves(probe)
+    filled = {k: v for k, v in _leaves(expand_rve_table(probe, name)).items() if k not in given}
+    flat = {v: k for k, v in ALIASES.items()}
+    lost = sorted(k for k in filled if k not in flat and k not in _NOT_FLAT)
+    if lost:  # a new preset knob must get a flat key in ALIASES or be named in _NOT_FLAT
+        raise RuntimeError(f"preset keys without a flat key (ALIASES) nor a place in _NOT_FLAT: {lost}")
+    return {flat[k]: v for k, v in filled.items() if k in flat}
 
 
 def rve_spec(p: dict, dim: int):
