@@ -16,6 +16,22 @@ from types import SimpleNamespace
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = tuple(sorted(p.stem for p in (ROOT / "examples").glob("*.py") if not p.stem.startswith("fe2_")))
 
+#: the FE² examples, left out of EXAMPLES (tests/examples/test_smoke_numbers.py), and the test file
+#: that runs each at its smoke size against its own reference (docs/testing.md, "Examples"): they
+#: need DOLFINx and an FE² solve, and a second run in the parametrized smoke test would only repeat
+#: the same run; fe2_band_study and fe2_mesh_dependence have no setup(smoke)/run protocol (a study
+#: of several runs). fe2_mesh_dependence's runs are not run by the suite: its test checks the band
+#: measures on fields made by hand (its numbers in docs/localization.md come from the example).
+FE2_EXAMPLES = {
+    "fe2_band_study": "tests/femdem/test_fe2_band_study.py",
+    "fe2_biaxial_band": "tests/femdem/test_fe2_band_example.py",
+    "fe2_biaxial_elastic": "tests/femdem/test_fe2_example.py",
+    "fe2_demo": "tests/femdem/test_fe2_demo.py",
+    "fe2_footing": "tests/femdem/test_fe2_footing.py",
+    "fe2_mesh_dependence": "tests/examples/test_fe2_mesh_dependence.py",
+    "fe2_triaxial_3d": "tests/femdem/test_fe2_triaxial_3d.py",
+}
+
 #: setup() keywords besides smoke=True: the size the tests need where it is below the example's own
 SETUP = {"clones_vs_parents": {"dim": 2, "seeds": (0,)}}
 
