@@ -55,14 +55,13 @@ os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(ROOT, ".numba_cache"))
 
 import numpy as np  # noqa: E402
 
-from rve import shapes  # noqa: E402
 from rve.cell import CellKnobs  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
 from rve.engine import OverlapError  # noqa: E402
 from rve.integrate import stable_timestep  # noqa: E402
-from rve.packing import PackingSpec, SizeDistribution, consolidate, generate  # noqa: E402
 from rve.presets import PRESETS  # noqa: E402
-from rve.template import GrainTemplate, pack_templates  # noqa: E402
+from rve.scene.builder import build_bank, consolidate_cell, generate_cell  # noqa: E402
+from rve.scene.spec import read_rve_spec  # noqa: E402
 from rve.util.docblock import replace_doc_block  # noqa: E402
 
 P = 100.0
@@ -141,12 +140,37 @@ PACKING_KNOBS = ("n_grains", "max_node_spacing_fraction", "cells_across", "level
 # ------------------------------------------------------------------------------------------------
 
 
-def _bank(knobs):
-    ls = shapes.ellipse(0.5, 0.35, cells_across=int(knobs["cells_across"]))
-    tpl = GrainTemplate.from_levelset(ls, max_node_spacing_fraction=float(knobs["max_node_spacing_fraction"]))
-    if knobs["levelset_dtype"] == "float32":
-        tpl = tpl.with_dtype(np.float32)
-    return pack_templates([tpl]), tpl
+def rve_spec(knobs, seed):
+    """The benchmark's RVE with ``knobs`` as an RVE spec (the tables of an RVE scene, read by
+    rve.scene.spec.read_rve_spec): level-set ellipses of aspect 0.7 and diameters 0.8-1.2, the
+    volumetric law LAW, density 1, initial solid fraction 0.35, consolidation at P with friction
+    0.05 and servo gain CONSOLIDATION_GAIN, no shear release. ``levelset_dtype`` is no scene key:
+    :func:`packing` gives it to build_bank."""
+    template = {
+        "shape": "ellipse",
+        "a": 0.5,
+        "b": 0.35,
+        "cells_across": int(knobs["cells_across"]),
+        "node_spacing_fraction": float(knobs["max_node_spacing_fraction"]),
+    }
+    tables = {
+        "grains": {
+            "n": int(knobs["n_grains"]),
+            "density": 1.0,
+            "templates": [template],
+            "sizes": {"kind": "uniform", "low": 0.8, "high": 1.2},
+        },
+        "contact": {"law": "volumetric", **LAW},
+        "engine": {"dt_safety": float(knobs["dt_safety"]), "local_damping": LOCAL_DAMPING},
+        "packing": {
+            "pressure": P,
+            "compaction_mu": 0.05,
+            "initial_solid_fraction": 0.35,
+            "shear_free": False,
+            "servo_gain": CONSOLIDATION_GAIN,
+        },
+    }
+    return read_rve_spec(tables, 2, seed=seed)
 
 
 def _nbytes(obj) -> int:
@@ -174,21 +198,16 @@ def packing(knobs, seed, cache, paired=False):
     come from the from-scratch packing."""
     key = (tuple(knobs[k] for k in PACKING_KNOBS), seed)
     if key not in cache:
+        spec = rve_spec(knobs, seed)
         t0 = time.process_time()
         tracemalloc.start()
-        bank, tpl = _bank(knobs)
-        law = ContactLaw("volumetric", **LAW)
-        spec = PackingSpec(
-            n=int(knobs["n_grains"]),
-            sizes=SizeDistribution("uniform", low=0.8, high=1.2),
-            seed=seed,
-            initial_solid_fraction=0.35,
-        )
-        cell = generate(bank, spec, law, dt_safety=float(knobs["dt_safety"]), local_damping=LOCAL_DAMPING)
+        # the one RVE builder (rve.scene.builder.build_cell) in its two halves, so that the peak of
+        # Python allocations is that of the templates and the packing, not of the consolidation
+        bank = build_bank(spec, levelset_dtype=np.float32 if knobs["levelset_dtype"] == "float32" else None)
+        cell = generate_cell(spec, seed, bank)
         peak_mb = tracemalloc.get_traced_memory()[1] / 1e6
         tracemalloc.stop()
-        summary = consolidate(cell, P, compaction_mu=0.05, servo_gain=CONSOLIDATION_GAIN)
-        cell.strain[:] = 0.0
+        summary = consolidate_cell(cell, spec)
         mem_kb = (_nbytes(cell.snapshot()) + _nbytes(bank)) / 1e3
         cache[key] = {
             "cell": cell,
@@ -198,7 +217,7 @@ def packing(knobs, seed, cache, paired=False):
             "e0": summary["void_ratio"],
             "peak_mb": peak_mb,
             "mem_kb": mem_kb,
-            "nodes": tpl.n_nodes,
+            "nodes": bank.templates[0].n_nodes,
             "phi_kb": bank.phi_flat.nbytes / 1e3,
             "bank": bank,
         }

@@ -4,9 +4,12 @@
 template per grain of the library); :func:`build_cell` generates the packing
 (:func:`rve.packing.generate`), consolidates it isotropically to ``packing.pressure``
 (:func:`rve.packing.consolidate`), releases its shear stresses (``packing.shear_free``) and
-returns the cell with the spec's cell knobs and zero strain. The RVE scenes
-(:mod:`rve.scene.runner`) and the FE² ``dem`` material (:mod:`femdem.materials.dem`) build their
-cells with it. :func:`estimate_rve_scene` bounds the memory and time of a run before any work.
+returns the cell with the spec's cell knobs and zero strain; its two halves, :func:`generate_cell`
+(bank and random packing) and :func:`consolidate_cell` (the rest), are public for callers that
+measure them apart (``benchmarks/bench_tradeoffs.py``). The RVE scenes
+(:mod:`rve.scene.runner`), the FE² ``dem`` material (:mod:`femdem.materials.dem`) and the
+trade-off benchmark build their cells with it. :func:`estimate_rve_scene` bounds the memory and
+time of a run before any work.
 """
 
 from __future__ import annotations
@@ -20,7 +23,14 @@ from ..util.validation import SceneError
 from .grain_specs import read_library, read_mask
 from .spec import RVESpec
 
-__all__ = ["build_bank", "build_cell", "release_shear", "estimate_rve_scene"]
+__all__ = [
+    "build_bank",
+    "build_cell",
+    "generate_cell",
+    "consolidate_cell",
+    "release_shear",
+    "estimate_rve_scene",
+]
 
 
 def _template_levelset(spec, dim, cache):
@@ -58,10 +68,12 @@ def _template_levelset(spec, dim, cache):
     raise ValueError(f"shape {s!r}")
 
 
-def build_bank(scene: RVESpec):
+def build_bank(scene: RVESpec, levelset_dtype=None):
     """The template bank of a scene: :func:`rve.engine.disc_bank` when every grain is an analytic
     disc / sphere, else a :class:`rve.geometry.TemplateBank` of level-set templates (analytic
-    ones as exact disc / sphere templates)."""
+    ones as exact disc / sphere templates). ``levelset_dtype`` (None: as built, float64; or
+    numpy.float32, half the grid memory): the storage of the level sets built here from a shape
+    (``GrainTemplate.with_dtype``; the preset knob levelset_dtype, which is no scene key)."""
     from ..engine import disc_bank
 
     dim = scene.dim
@@ -89,6 +101,8 @@ def build_bank(scene: RVESpec):
                 t = GrainTemplate.from_levelset(
                     ls, max_node_spacing_fraction=spec.node_spacing_fraction, name=spec.name
                 )
+                if levelset_dtype is not None:
+                    t = t.with_dtype(levelset_dtype)
         except ValueError as exc:
             raise SceneError(f"{spec.where} (shape {spec.shape!r}): {exc}") from None
         temps.append(t)
@@ -133,14 +147,35 @@ def build_cell(spec: RVESpec, seed: int | None = None, *, bank=None, progress=No
     when ``packing.shear_free``; the cell has the spec's knobs and zero strain. ``progress(steps,
     response)`` is called while consolidating; ``timings`` (a dict) receives the seconds of the
     templates and of the packing."""
-    from ..packing import consolidate, generate
-
     t0 = time.perf_counter()
     if bank is None:
         bank = build_bank(spec)
     t1 = time.perf_counter()
+    cell = generate_cell(spec, seed, bank)
+    summary = consolidate_cell(cell, spec, progress=progress)
+    if timings is not None:
+        timings["templates"] = t1 - t0
+        timings["packing"] = time.perf_counter() - t1
+    return cell, summary
+
+
+def generate_cell(spec: RVESpec, seed: int | None = None, bank=None):
+    """The first half of :func:`build_cell`: the random packing of ``spec`` (seed ``seed``,
+    default ``spec.seed``) in the bank ``bank`` (default :func:`build_bank`), not consolidated."""
+    from ..packing import generate
+
+    if bank is None:
+        bank = build_bank(spec)
     sim_kw = {k: v for k, v in spec.engine.items() if v is not None}
-    cell = generate(bank, spec.packing_spec(seed), spec.law, density=spec.density, mode=spec.mode, **sim_kw)
+    return generate(bank, spec.packing_spec(seed), spec.law, density=spec.density, mode=spec.mode, **sim_kw)
+
+
+def consolidate_cell(cell, spec: RVESpec, progress=None) -> dict:
+    """The second half of :func:`build_cell`: isotropic consolidation of ``cell`` (from
+    :func:`generate_cell`) to ``packing.pressure``, shear release when ``packing.shear_free``,
+    the spec's cell knobs and zero strain; returns the consolidation summary."""
+    from ..packing import consolidate
+
     pk = spec.packing
     cell.knobs = dataclasses.replace(cell.knobs, servo_gain=pk["servo_gain"])
     summary = consolidate(
@@ -159,10 +194,7 @@ def build_cell(spec: RVESpec, seed: int | None = None, *, bank=None, progress=No
         summary["steps"] += release_shear(cell, pk)
     cell.knobs = spec.knobs
     cell.strain[:] = 0.0
-    if timings is not None:
-        timings["templates"] = t1 - t0
-        timings["packing"] = time.perf_counter() - t1
-    return cell, summary
+    return summary
 
 
 def estimate_rve_scene(sc):
