@@ -68,3 +68,16 @@ def test_three_d_polyhedron_template():
     assert bank.volume[0] == pytest.approx(
         8 + 6 * 4 * 0.2 + 3 * np.pi * 0.2**2 * 2 + 4 / 3 * np.pi * 0.2**3, rel=0.03
     )
+
+
+def test_levelset_dtype_float32_stores_the_float64_grids_rounded():
+    """build_bank(levelset_dtype=float32) (the benchmarks' float32 grids): the same template
+    with its level set rounded to float32 (GrainTemplate.with_dtype); nodes and mass unchanged."""
+    from rve.scene.builder import build_bank
+
+    sc = load_rve_scene({"grains": {"templates": [_ellipse(cells_across=12)]}})
+    b64, b32 = build_bank(sc), build_bank(sc, levelset_dtype=np.float32)
+    assert b64.phi_flat.dtype == np.float64 and b32.phi_flat.dtype == np.float32
+    assert np.array_equal(b32.phi_flat, b64.phi_flat.astype(np.float32))
+    for k in ("node_flat", "node_weight_flat", "volume", "inertia", "radius"):
+        assert np.array_equal(getattr(b32, k), getattr(b64, k)), k
