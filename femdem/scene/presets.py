@@ -9,8 +9,8 @@ __all__ = ["DEM_PRESET_KNOBS", "expand_presets"]
 
 #: the flat keys of the ``dem`` material a preset fills (those of level-set grains; discs and
 #: library grains have no cells_across to fill): the keys of
-#: ``femdem.materials.dem.rve_table.flat_preset_keys`` (a test holds them equal; spelled out so
-#: that reading a scene's presets needs no numpy)
+#: ``femdem.materials.dem.rve_table.flat_preset_keys`` for level-set grains (a test holds them
+#: equal; tools/scene_reference.py marks these keys' rows of docs/scenes.md with the preset values)
 DEM_PRESET_KNOBS = (
     "n_grains",
     "cells_across",
