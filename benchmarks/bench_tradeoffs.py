@@ -59,7 +59,7 @@ from rve.cell import CellKnobs  # noqa: E402
 from rve.contact import ContactLaw  # noqa: E402
 from rve.engine import OverlapError  # noqa: E402
 from rve.integrate import stable_timestep  # noqa: E402
-from rve.presets import PRESETS  # noqa: E402
+from rve.presets import PRESETS, expand_rve_table  # noqa: E402
 from rve.scene.builder import build_bank, consolidate_cell, generate_cell  # noqa: E402
 from rve.scene.spec import read_rve_spec  # noqa: E402
 from rve.util.docblock import replace_doc_block  # noqa: E402
@@ -144,24 +144,18 @@ def rve_spec(knobs, seed):
     """The benchmark's RVE with ``knobs`` as an RVE spec (the tables of an RVE scene, read by
     rve.scene.spec.read_rve_spec): level-set ellipses of aspect 0.7 and diameters 0.8-1.2, the
     volumetric law LAW, density 1, initial solid fraction 0.35, consolidation at P with friction
-    0.05 and servo gain CONSOLIDATION_GAIN, no shear release. ``levelset_dtype`` is no scene key:
-    :func:`packing` gives it to build_bank."""
-    template = {
-        "shape": "ellipse",
-        "a": 0.5,
-        "b": 0.35,
-        "cells_across": int(knobs["cells_across"]),
-        "node_spacing_fraction": float(knobs["max_node_spacing_fraction"]),
-    }
+    0.05 and servo gain CONSOLIDATION_GAIN, no shear release. The knobs of the grains and the time
+    step reach the tables through the one preset expander (rve.presets.expand_rve_table, its
+    TABLE_KEYS), as a preset's do in a scene; ``levelset_dtype`` is no scene key (:func:`packing`
+    gives it to build_bank) and the loading knobs are the biaxial test's (:func:`biaxial`)."""
     tables = {
         "grains": {
-            "n": int(knobs["n_grains"]),
             "density": 1.0,
-            "templates": [template],
+            "templates": [{"shape": "ellipse", "a": 0.5, "b": 0.35}],
             "sizes": {"kind": "uniform", "low": 0.8, "high": 1.2},
         },
         "contact": {"law": "volumetric", **LAW},
-        "engine": {"dt_safety": float(knobs["dt_safety"]), "local_damping": LOCAL_DAMPING},
+        "engine": {"local_damping": LOCAL_DAMPING},
         "packing": {
             "pressure": P,
             "compaction_mu": 0.05,
@@ -170,7 +164,13 @@ def rve_spec(knobs, seed):
             "servo_gain": CONSOLIDATION_GAIN,
         },
     }
-    return read_rve_spec(tables, 2, seed=seed)
+    grain_knobs = {
+        "n_grains": int(knobs["n_grains"]),
+        "cells_across": int(knobs["cells_across"]),
+        "max_node_spacing_fraction": float(knobs["max_node_spacing_fraction"]),
+        "dt_safety": float(knobs["dt_safety"]),
+    }
+    return read_rve_spec(expand_rve_table(tables, grain_knobs), 2, seed=seed)
 
 
 def _nbytes(obj) -> int:

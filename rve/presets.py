@@ -244,27 +244,34 @@ def _levelset_template(tpl) -> bool:
     )
 
 
-def expand_rve_table(tables: dict, name: str) -> dict:
+def expand_rve_table(tables: dict, preset) -> dict:
     """The one preset expander: ``tables`` (a dict with an RVE's tables grains, engine, cell, ...;
     other keys are left alone) with every key of :data:`TABLE_KEYS` that it leaves unset filled
-    from preset ``name``; a new dict. ``engine.dt_safety`` is not filled when ``engine.dt`` is
-    given. A table that is not a dict is left as it is (the RVE reader reports it). Unknown
-    preset: ValueError naming it."""
-    k = apply_preset(name)
+    from ``preset``: a preset's name, or a dict of knobs (as :func:`apply_preset` returns; a knob
+    it lacks is not filled, keys that are no knob of TABLE_KEYS are ignored). ``engine.dt_safety``
+    is not filled when ``engine.dt`` is given. A table that is not a dict is left as it is (the
+    RVE reader reports it). Unknown preset: ValueError naming it; a dict's values are used as given
+    (the caller checks them, or the RVE reader does)."""
+    k = apply_preset(preset) if isinstance(preset, str) or not isinstance(preset, dict) else preset
     out = copy.deepcopy(tables)
+
+    def fill(table, key, knob):
+        if knob in k:
+            table.setdefault(key, k[knob])
+
     grains = out.setdefault("grains", {})
     if isinstance(grains, dict):
-        grains.setdefault("n", k["n_grains"])
+        fill(grains, "n", "n_grains")
         templates = grains.get("templates", [])
         for tpl in templates if isinstance(templates, list) else ():
             if _levelset_template(tpl):
-                tpl.setdefault("cells_across", k["cells_across"])
-                tpl.setdefault("node_spacing_fraction", k["max_node_spacing_fraction"])
+                fill(tpl, "cells_across", "cells_across")
+                fill(tpl, "node_spacing_fraction", "max_node_spacing_fraction")
     eng = out.setdefault("engine", {})
     if isinstance(eng, dict) and "dt" not in eng:
-        eng.setdefault("dt_safety", k["dt_safety"])
+        fill(eng, "dt_safety", "dt_safety")
     cell = out.setdefault("cell", {})
     if isinstance(cell, dict):
         for key in ("steps_per_increment", "relax", "unbalanced_tol", "tangent"):
-            cell.setdefault(key, k[key])
+            fill(cell, key, key)
     return out

@@ -191,3 +191,38 @@ def test_every_preset_runs_an_rve(name):
     assert np.all(np.isfinite(r.stress)) and r.stress[1] < 0
     if k["tangent"] != "perturbation":
         assert np.all(np.isfinite(r.tangent))
+
+
+def test_expand_rve_table_fills_each_knob_at_its_table_key_and_never_a_key_set_by_hand():
+    from rve.presets import TABLE_KEYS, expand_rve_table
+
+    tables = {
+        "grains": {
+            "templates": [{"shape": "ellipse", "a": 0.5, "b": 0.3, "cells_across": 16}, {"shape": "disc"}]
+        },
+        "engine": {"local_damping": 0.2},
+        "cell": {"relax": True},
+        "path": [{"kind": "biaxial"}],  # not an RVE table: left alone
+    }
+    out = expand_rve_table(tables, "accurate")
+    a = PRESETS["accurate"]
+    ell, disc = out["grains"]["templates"]
+    assert out["grains"]["n"] == a["n_grains"]
+    assert ell == {"shape": "ellipse", "a": 0.5, "b": 0.3, "cells_across": 16, "node_spacing_fraction": 0.04}
+    assert disc == {"shape": "disc"}  # an analytic disc has no grid to fill
+    assert out["engine"] == {"local_damping": 0.2, "dt_safety": a["dt_safety"]}
+    assert out["cell"] == {
+        "relax": True,
+        "steps_per_increment": a["steps_per_increment"],
+        "unbalanced_tol": a["unbalanced_tol"],
+        "tangent": a["tangent"],
+    }
+    assert out["path"] == tables["path"] and tables["cell"] == {"relax": True}  # a new dict
+    assert expand_rve_table({"engine": {"dt": 1e-6}}, "fast")["engine"] == {"dt": 1e-6}
+    # a dict of knobs fills the knobs it has, a preset's name all of TABLE_KEYS
+    assert expand_rve_table(tables, apply_preset("accurate")) == out
+    part = expand_rve_table({}, {"n_grains": 9, "levelset_dtype": "float32"})
+    assert part == {"grains": {"n": 9}, "engine": {}, "cell": {}}
+    assert set(TABLE_KEYS) == set(KNOBS) - {"levelset_dtype"}
+    with pytest.raises(ValueError, match="preset 'quick': unknown"):
+        expand_rve_table({}, "quick")
