@@ -22,7 +22,7 @@ from rve.scene.spec import RVESpec
 
 #: flat keys that no preset fills (a preset fills the rest)
 FLAT = {"kn": 1e6, "kt": 1e6, "mu": 0.4, "pressure": 1e4, "density": 1000.0, "d_min": 0.8, "d_max": 1.2}
-#: the RVE-table keys (ALIASES' values) that a preset fills, per flat key
+#: the RVE-table keys (ALIASES' values) that a preset fills ("cell": the whole table)
 PRESET_TABLE_KEYS = ("grains.n", "grains.templates[0].cells_across", "engine.dt_safety", "cell")
 
 
@@ -60,7 +60,6 @@ def test_a_preset_gives_the_same_rve_spec_through_the_rve_scene_and_the_dem_mate
     for key in PRESET_TABLE_KEYS:
         if key != "grains.templates[0].cells_across" or grains != "disc":
             _drop(tables, key)
-    tables["engine"].pop("dt_safety", None)
     scene = load_rve_scene({**copy.deepcopy(tables), "rve": {"preset": name}})  # the RVE scene path
     flat = rve_spec(_flat_material(grains, name), 2)  # the dem material's flat keys
     mat = expand_presets({"scene": {"preset": name}, "materials": {"sand": {"model": "dem", "rve": tables}}})
