@@ -408,6 +408,12 @@ def main(argv=None) -> int:
         help="solver.relaxation_max_extra (default: the solver's)",
     )
     ap.add_argument(
+        "--imperfection-radius",
+        type=float,
+        default=None,
+        help="radius (m) of the ball of weak grains at the left edge (default: max(7 mm, 0.6 x the cell diagonal))",
+    )
+    ap.add_argument(
         "--relaxation-predictor",
         default=None,
         choices=("none", "tangent", "extrapolate"),
@@ -467,6 +473,8 @@ def main(argv=None) -> int:
         spi,
         args.cell_type,
     )
+    if args.imperfection_radius is not None:
+        sc["regions"][0]["where"]["radius"] = args.imperfection_radius
     if args.method == "dynamic_relaxation":  # the relaxation tolerance, where asked (else the default)
         for key in ("relaxation_rtol", "relaxation_max_extra", "relaxation_predictor"):
             if getattr(args, key) is not None:
