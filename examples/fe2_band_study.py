@@ -411,7 +411,7 @@ def main(argv=None) -> int:
         "--imperfection-radius",
         type=float,
         default=None,
-        help="radius (m) of the ball of weak grains at the left edge (default: max(7 mm, 0.6 x the cell diagonal))",
+        help="radius (m) of the ball of weak grains at the left edge (default: max(7 mm, 0.6 x diagonal))",
     )
     ap.add_argument(
         "--relaxation-predictor",
