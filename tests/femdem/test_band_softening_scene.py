@@ -1,7 +1,8 @@
 """scenes/fe2_band_softening.toml is the full-size scene of docs/localization.md's band past the
 peak: the band scene as examples/fe2_band_study.py builds it with ``--cells 8 16 --grains 64
---strain 0.1 --steps 50 --relaxation-steps 10``. The file is what a user runs with ``femdem run``;
-the study is what printed the documented numbers. This test keeps the two from drifting apart."""
+--strain 0.1 --steps 50 --relaxation-steps 10 --relaxation-predictor extrapolate``. The file is
+what a user runs with ``femdem run``; the study is what printed the documented numbers. This test
+keeps the two from drifting apart."""
 
 import os
 import tomllib
@@ -21,6 +22,7 @@ def _scene():
 def test_the_scene_is_the_studys_full_size(tmp_path):
     sc = _scene()
     ref = study.setup([8, 16], 64, 0.1, 50, str(tmp_path), "dynamic_relaxation", 10)
+    ref["solver"]["relaxation_predictor"] = "extrapolate"  # the study's --relaxation-predictor
     for key in ("mesh", "materials", "regions", "bcs", "load", "solver"):
         assert sc[key] == ref[key], key  # exactly: a last-bit change moves the curve (docs)
     assert sc["output"]["reactions"] == ref["output"]["reactions"]
