@@ -233,8 +233,11 @@ def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
 
     @nb.njit
     def pairs(k, g, pr, c, kb, rd, hist, out):
+        # as chunk_lean runs it: the materials (and the linear law's dashpot per pair) once per list
+        mat = lean.materials(g, pr, kb)
+        acc = np.zeros((0, 0))
         for _ in range(k):
-            lean.forces_lean(g, pr, c, kb, rd, 0.25, hist, out, lean.OUT_NONE)
+            lean.disc_pairs_3d(g, pr, c, kb, rd, mat, 0.25, hist, out, lean.OUT_NONE, acc)
 
     @nb.njit
     def integrate(k, g, c, kb):
@@ -252,7 +255,7 @@ def breakdown(p: dict, steps: int = 200, skin: float = 0.1) -> dict:
     @nb.njit
     def stress(k, g, pr, c, kb, rd, hist, out):
         # the servo's step: the pair kernel writing forces and summing the stress in its loop
-        mat = lean.materials(g)
+        mat = lean.materials(g, pr, kb)
         acc = np.zeros((3, 3))
         for _ in range(k):
             lean.disc_pairs_3d(g, pr, c, kb, rd, mat, 0.25, hist, out, lean.OUT_FORCE, acc)

@@ -70,7 +70,8 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     hn = hist.n
     hkey = hist.key
     hft = hist.ft
-    const, kn_c, kt_c, mu_c = mat
+    const, kn_c, kt_c, mu_c, cdamp = mat
+    cached = cdamp.shape[0] > 0
     over = False
     stress = acc.shape[0] > 0
     a00 = a01 = a10 = a11 = 0.0
@@ -110,7 +111,6 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
                 kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
                 mu = min(mu_g[i], mu_g[j])
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
             nx = bx / dist
             ny = by / dist
             delta = ri + rj - dist
@@ -134,7 +134,11 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
             ox = hft[p, 0, 0] if found else 0.0
             oy = hft[p, 0, 1] if found else 0.0
             ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0)
-            fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+            if cached:
+                cn = cdamp[p]
+            else:
+                cn = damping(zeta, mass[i] * mass[j] / (mass[i] + mass[j]), ka)
+            fnd = dashpot(fn, cn, vn)
             ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
             hn[p] = 1
             hkey[p, 0] = 0
@@ -222,7 +226,8 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     hn = hist.n
     hkey = hist.key
     hft = hist.ft
-    const, kn_c, kt_c, mu_c = mat
+    const, kn_c, kt_c, mu_c, cdamp = mat
+    cached = cdamp.shape[0] > 0
     over = False
     stress = acc.shape[0] > 0
     a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
@@ -275,7 +280,6 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
                 kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
                 mu = min(mu_g[i], mu_g[j])
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
             nx = bx / dist
             ny = by / dist
             nz = bz / dist
@@ -329,7 +333,11 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
             wn = 0.5 * ((wi0 + wj0) * nx + (wi1 + wj1) * ny + (wi2 + wj2) * nz)
             ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt, wn)
             ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
-            fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+            if cached:
+                cn = cdamp[p]
+            else:
+                cn = damping(zeta, mass[i] * mass[j] / (mass[i] + mass[j]), ka)
+            fnd = dashpot(fn, cn, vn)
             hn[p] = 1
             hkey[p, 0] = 0
             hft[p, 0, 0] = ftx
@@ -416,30 +424,48 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
 
 
 @nb.njit(cache=True)
-def materials(g):
-    """(const, kn, kt, mu): const when every grain has the same k_n, k_t and mu; then the pair
-    values, combined as the general kernel combines them per pair (harmonic means, minimum)."""
+def materials(g, pr, kb):
+    """(const, kn, kt, mu, cdamp): const when every grain has the same k_n, k_t and mu; then the
+    pair values, combined as the general kernel combines them per pair (harmonic means, minimum).
+    cdamp: for the linear law, whose normal stiffness is the pair's k_n at every overlap, the
+    normal dashpot coefficient of every pair of ``pr`` (``damping(zeta, m_eff, k_n)``, the same
+    operations as the kernel's, so its bits), computed once per list instead of once per pair
+    and step; empty for the other laws (the kernel computes it from the contact's stiffness)."""
     kn = g.kn
     kt = g.kt
     mu = g.mu
     n = kn.shape[0]
-    if n == 0:
-        return False, 0.0, 0.0, 0.0
+    const = n > 0
     for k in range(1, n):
         if kn[k] != kn[0] or kt[k] != kt[0] or mu[k] != mu[0]:
-            return False, 0.0, 0.0, 0.0
-    return (
-        True,
-        2.0 * kn[0] * kn[0] / (kn[0] + kn[0]),
-        2.0 * kt[0] * kt[0] / (kt[0] + kt[0]),
-        min(mu[0], mu[0]),
-    )
+            const = False
+            break
+    kn_c = kt_c = mu_c = 0.0
+    if const:
+        kn_c = 2.0 * kn[0] * kn[0] / (kn[0] + kn[0])
+        kt_c = 2.0 * kt[0] * kt[0] / (kt[0] + kt[0])
+        mu_c = min(mu[0], mu[0])
+    if kb.law != laws.LAW_LINEAR:
+        return const, kn_c, kt_c, mu_c, np.empty(0)
+    pi = pr.i
+    pj = pr.j
+    mass = g.mass
+    cdamp = np.empty(pi.shape[0])
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        if const:
+            kp = kn_c
+        else:
+            kp = 2.0 * kn[i] * kn[j] / (kn[i] + kn[j])
+        cdamp[p] = damping(kb.zeta, mass[i] * mass[j] / (mass[i] + mass[j]), kp)
+    return const, kn_c, kt_c, mu_c, cdamp
 
 
 @nb.njit(cache=True)
 def forces_lean(g, pr, cell, kb, rdisc, bound, hist, out, mode):
     """One lean force evaluation; returns the overlap flag."""
-    mat = materials(g)
+    mat = materials(g, pr, kb)
     acc = np.zeros((0, 0))
     if g.pos.shape[1] == 2:
         return disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc)
@@ -452,7 +478,7 @@ def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell, orie
     writes every per-pair output (what ``contacts(fresh=False)`` reads), the others none.
     Returns (steps done, status) as :func:`rve.engine.step.chunk`; on STATUS_OVERLAP the forces
     and the history of the step not taken have been evaluated."""
-    mat = materials(g)
+    mat = materials(g, pr, kb)
     dim = g.pos.shape[1]
     spheres = plain_spheres(g, kb)
     acc = np.zeros((0, 0))

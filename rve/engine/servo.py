@@ -106,7 +106,7 @@ def _keeps_sense(L, dt):
 @nb.njit(cache=True, nogil=True)
 def chunk_servo(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, sv, orientation):
     """Up to nsteps servo-controlled lean steps. Returns (steps done, status)."""
-    mat = materials(g)
+    mat = materials(g, pr, kb)
     dim = g.pos.shape[1]
     nv = 3 if dim == 2 else 6
     va = _VA[dim - 2]
