@@ -84,12 +84,17 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     for p in range(pi.shape[0]):
         i = pi[p]
         j = pj[p]
-        shx = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1]
-        shy = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1]
+        s0 = ps[p, 0]
+        s1 = ps[p, 1]
         xi0 = pos[i, 0]
         xi1 = pos[i, 1]
-        xj0 = pos[j, 0] + shx
-        xj1 = pos[j, 1] + shy
+        if s0 != 0 or s1 != 0:
+            xj0 = pos[j, 0] + (h[0, 0] * s0 + h[0, 1] * s1)
+            xj1 = pos[j, 1] + (h[1, 0] * s0 + h[1, 1] * s1)
+        else:
+            # h S of S = 0 is +0.0 (a cell's diagonal is positive): the same sums
+            xj0 = pos[j, 0] + 0.0
+            xj1 = pos[j, 1] + 0.0
         bx = xj0 - xi0
         by = xj1 - xi1
         if stress and out_nc[p] > 0:
@@ -140,8 +145,9 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 cn = damping(zeta, mass[i] * mass[j] / (mass[i] + mass[j]), ka)
             fnd = dashpot(fn, cn, vn)
             ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
-            hn[p] = 1
-            hkey[p, 0] = 0
+            if hn[p] != 1 or hkey[p, 0] != 0:  # written only when it changes
+                hn[p] = 1
+                hkey[p, 0] = 0
             hft[p, 0, 0] = ftx
             hft[p, 0, 1] = fty
             fjx = fnd * nx + ftx
@@ -173,7 +179,8 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 out.dmax[p] = delta
                 out.nchk[p] = 0
         else:
-            hn[p] = 0
+            if hn[p] != 0:
+                hn[p] = 0
             if mode != OUT_NONE:
                 out.f[p, 0] = 0.0
                 out.f[p, 1] = 0.0
@@ -243,15 +250,18 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
         s0 = ps[p, 0]
         s1 = ps[p, 1]
         s2 = ps[p, 2]
-        shx = h[0, 0] * s0 + h[0, 1] * s1 + h[0, 2] * s2
-        shy = h[1, 0] * s0 + h[1, 1] * s1 + h[1, 2] * s2
-        shz = h[2, 0] * s0 + h[2, 1] * s1 + h[2, 2] * s2
         xi0 = pos[i, 0]
         xi1 = pos[i, 1]
         xi2 = pos[i, 2]
-        xj0 = pos[j, 0] + shx
-        xj1 = pos[j, 1] + shy
-        xj2 = pos[j, 2] + shz
+        if s0 != 0 or s1 != 0 or s2 != 0:
+            xj0 = pos[j, 0] + (h[0, 0] * s0 + h[0, 1] * s1 + h[0, 2] * s2)
+            xj1 = pos[j, 1] + (h[1, 0] * s0 + h[1, 1] * s1 + h[1, 2] * s2)
+            xj2 = pos[j, 2] + (h[2, 0] * s0 + h[2, 1] * s1 + h[2, 2] * s2)
+        else:
+            # h S of S = 0 is +0.0 (a cell's diagonal is positive): the same sums
+            xj0 = pos[j, 0] + 0.0
+            xj1 = pos[j, 1] + 0.0
+            xj2 = pos[j, 2] + 0.0
         bx = xj0 - xi0
         by = xj1 - xi1
         bz = xj2 - xi2
@@ -338,8 +348,9 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
             else:
                 cn = damping(zeta, mass[i] * mass[j] / (mass[i] + mass[j]), ka)
             fnd = dashpot(fn, cn, vn)
-            hn[p] = 1
-            hkey[p, 0] = 0
+            if hn[p] != 1 or hkey[p, 0] != 0:  # written only when it changes
+                hn[p] = 1
+                hkey[p, 0] = 0
             hft[p, 0, 0] = ftx
             hft[p, 0, 1] = fty
             hft[p, 0, 2] = ftz
@@ -390,7 +401,8 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 out.dmax[p] = delta
                 out.nchk[p] = 0
         else:
-            hn[p] = 0
+            if hn[p] != 0:
+                hn[p] = 0
             if mode != OUT_NONE:
                 out.f[p, 0] = 0.0
                 out.f[p, 1] = 0.0
