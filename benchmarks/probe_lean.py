@@ -1,8 +1,8 @@
 """What the lean sphere kernel pays per pair beyond the physics (issue 14, P1): variants in isolation.
 
 On the state of ``bench_peers``' drained triaxial after 50 steps, CPU ns per Verlet pair of one
-force evaluation (the best of 3 compiled loops of ~2e6 pair evaluations, the state restored
-between them) of:
+force evaluation (medians of ``--rounds`` interleaved rounds of compiled loops of ~2e6 pair
+evaluations each, the state restored between them) of:
 
 * ``lean``: :func:`rve.engine.lean.disc_pairs_3d` as ``chunk_lean`` runs it (no per-pair output);
 * ``probe``: a copy of it written here with switches, all off: it must cost what ``lean`` costs;
@@ -13,6 +13,7 @@ between them) of:
   when they change);
 * ``no twist``: the shear force not turned about the normal (no sin/cos; not the physics: it
   measures what the twist costs);
+* ``all three old``: the three together (the kernel before this round);
 * ``minimal``: the normal spring alone (distance, normal, k_n delta, the force sums): the floor
   of loads and stores a pair costs;
 * the same on the grains renumbered along a Morton curve of the cell (``--morton``: what a
@@ -215,6 +216,7 @@ VARIANTS = {
     "old stores": dict(old_stores=True),
     "no twist": dict(no_twist=True),
     "minimal": dict(minimal=True),
+    "all three old": dict(old_damp=True, old_shift=True, old_stores=True),
 }
 
 
@@ -231,7 +233,7 @@ def morton(p: dict) -> dict:
     return {"side": side, "pos": p["pos"][o], "radius": p["radius"][o]}
 
 
-def measure(p: dict, fns: dict) -> dict:
+def measure(p: dict, fns: dict, rounds: int) -> dict:
     cell = B.femdem_cell(p)
     target = np.array([-B.PRESSURE, -B.PRESSURE, np.nan, np.nan, np.nan, np.nan])
     de = np.zeros(6)
@@ -250,16 +252,18 @@ def measure(p: dict, fns: dict) -> dict:
     res["|i-j| < 64"] = float(np.mean(ij < 64))
     runs = {"lean": (lean_loop, (g, pr, c, kb, sim._rdisc, A, out))}
     runs.update({k: (f, (g, pr, c, kb, sim._rdisc, A)) for k, f in fns.items()})
-    for name, (f, args) in runs.items():
+    for f, args in runs.values():
         f(1, *args)
-        ts = []
-        for _ in range(3):
+    ts = {name: [] for name in runs}
+    for _ in range(rounds):  # the variants interleaved, so that all see the same load
+        for name, (f, args) in runs.items():
             t0 = time.process_time()
             f(K, *args)
-            ts.append(time.process_time() - t0)
+            ts[name].append(time.process_time() - t0)
             for a, b in zip(arrays, saved):
                 a[...] = b
-        res[name] = 1e9 * min(ts) / K / P
+    for name, v in ts.items():
+        res[name] = 1e9 * np.median(v) / K / P
     return res
 
 
@@ -269,6 +273,7 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cache", default=B.default_cache())
     ap.add_argument("--morton", action="store_true", help="also on the grains in Morton order")
+    ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds; medians")
     a = ap.parse_args(argv)
     fns = {k: make(**v) for k, v in VARIANTS.items()}
     names = ["lean", *VARIANTS]
@@ -279,14 +284,17 @@ def main(argv=None):
         p = B.packing(n, a.seed, a.cache)
         orders = [("as packed", p)] + ([("Morton", morton(p))] if a.morton else [])
         for label, q in orders:
-            r = measure(q, fns)
+            r = measure(q, fns, a.rounds)
             print(
                 f"| {n} | {label} | {r['pairs']} | {r['contacts']} | {r['|i-j| < 64']:.2f} | "
                 + " | ".join(f"{r[k]:.1f}" for k in names)
                 + " |",
                 flush=True,
             )
-    print(f"\n(CPU ns per Verlet pair, best of 3; load at the end: {os.getloadavg()[0]:.1f})")
+    print(
+        f"\n(CPU ns per Verlet pair, medians of {a.rounds} interleaved rounds; "
+        f"load at the end: {os.getloadavg()[0]:.1f})"
+    )
     return 0
 
 

@@ -80,6 +80,28 @@ def test_lean_kernel_matches_the_general_kernel(dim, law, const):
     assert over == bool(np.any(sim._pout["dmax"] > 0.25 * rmin))
 
 
+@pytest.mark.parametrize("law", ["linear", "hertz"])
+@pytest.mark.parametrize("const", [False, True])
+def test_materials_dashpot_per_pair(law, const):
+    """lean.materials' per-pair dashpot of the linear law is 2 zeta sqrt(m_eff k_n) of the pair
+    (k_n the harmonic mean of the grains'), computed here in numpy from the grains; the other
+    laws' stiffness changes with the overlap: no cache."""
+    rng = np.random.default_rng([7, len(law), int(const)])
+    sim = random_packing(rng, 3, law, const=const)
+    g, b, pr, cell, kb, out, w, wout, csr, hists, _ = sim._records()
+    is_const, kn_c, kt_c, mu_c, cdamp = lean.materials(g, pr, kb)
+    assert is_const == const
+    if law != "linear":
+        assert cdamp.shape == (0,)
+        return
+    i, j = pr.i, pr.j
+    m = sim.mass
+    kn = 2.0 * g.kn[i] * g.kn[j] / (g.kn[i] + g.kn[j])
+    ref = 2.0 * kb.zeta * np.sqrt(m[i] * m[j] / (m[i] + m[j]) * kn)
+    assert cdamp.shape == (i.shape[0],)
+    assert np.allclose(cdamp, ref, rtol=1e-14, atol=0)
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_lean_outputs_only_when_asked(dim):
     rng = np.random.default_rng(dim)
