@@ -70,7 +70,8 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     hn = hist.n
     hkey = hist.key
     hft = hist.ft
-    const, kn_c, kt_c, mu_c = mat
+    const, kn_c, kt_c, mu_c, cdamp = mat
+    cached = cdamp.shape[0] > 0
     over = False
     stress = acc.shape[0] > 0
     a00 = a01 = a10 = a11 = 0.0
@@ -83,12 +84,17 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     for p in range(pi.shape[0]):
         i = pi[p]
         j = pj[p]
-        shx = h[0, 0] * ps[p, 0] + h[0, 1] * ps[p, 1]
-        shy = h[1, 0] * ps[p, 0] + h[1, 1] * ps[p, 1]
+        s0 = ps[p, 0]
+        s1 = ps[p, 1]
         xi0 = pos[i, 0]
         xi1 = pos[i, 1]
-        xj0 = pos[j, 0] + shx
-        xj1 = pos[j, 1] + shy
+        if s0 != 0 or s1 != 0:
+            xj0 = pos[j, 0] + (h[0, 0] * s0 + h[0, 1] * s1)
+            xj1 = pos[j, 1] + (h[1, 0] * s0 + h[1, 1] * s1)
+        else:
+            # h S of S = 0 is +0.0 (a cell's diagonal is positive): the same sums
+            xj0 = pos[j, 0] + 0.0
+            xj1 = pos[j, 1] + 0.0
         bx = xj0 - xi0
         by = xj1 - xi1
         if stress and out_nc[p] > 0:
@@ -110,7 +116,6 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
                 kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
                 mu = min(mu_g[i], mu_g[j])
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
             nx = bx / dist
             ny = by / dist
             delta = ri + rj - dist
@@ -134,10 +139,15 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
             ox = hft[p, 0, 0] if found else 0.0
             oy = hft[p, 0, 1] if found else 0.0
             ftx, fty, ftz = shear_force(found, ox, oy, 0.0, nx, ny, 0.0, vrx, vry, 0.0, vn, kta, dt, 0.0)
-            fnd = dashpot(fn, damping(zeta, meff, ka), vn)
+            if cached:
+                cn = cdamp[p]
+            else:
+                cn = damping(zeta, mass[i] * mass[j] / (mass[i] + mass[j]), ka)
+            fnd = dashpot(fn, cn, vn)
             ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
-            hn[p] = 1
-            hkey[p, 0] = 0
+            if hn[p] != 1 or hkey[p, 0] != 0:  # written only when it changes
+                hn[p] = 1
+                hkey[p, 0] = 0
             hft[p, 0, 0] = ftx
             hft[p, 0, 1] = fty
             fjx = fnd * nx + ftx
@@ -169,7 +179,8 @@ def disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 out.dmax[p] = delta
                 out.nchk[p] = 0
         else:
-            hn[p] = 0
+            if hn[p] != 0:
+                hn[p] = 0
             if mode != OUT_NONE:
                 out.f[p, 0] = 0.0
                 out.f[p, 1] = 0.0
@@ -222,7 +233,8 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
     hn = hist.n
     hkey = hist.key
     hft = hist.ft
-    const, kn_c, kt_c, mu_c = mat
+    const, kn_c, kt_c, mu_c, cdamp = mat
+    cached = cdamp.shape[0] > 0
     over = False
     stress = acc.shape[0] > 0
     a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
@@ -238,15 +250,18 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
         s0 = ps[p, 0]
         s1 = ps[p, 1]
         s2 = ps[p, 2]
-        shx = h[0, 0] * s0 + h[0, 1] * s1 + h[0, 2] * s2
-        shy = h[1, 0] * s0 + h[1, 1] * s1 + h[1, 2] * s2
-        shz = h[2, 0] * s0 + h[2, 1] * s1 + h[2, 2] * s2
         xi0 = pos[i, 0]
         xi1 = pos[i, 1]
         xi2 = pos[i, 2]
-        xj0 = pos[j, 0] + shx
-        xj1 = pos[j, 1] + shy
-        xj2 = pos[j, 2] + shz
+        if s0 != 0 or s1 != 0 or s2 != 0:
+            xj0 = pos[j, 0] + (h[0, 0] * s0 + h[0, 1] * s1 + h[0, 2] * s2)
+            xj1 = pos[j, 1] + (h[1, 0] * s0 + h[1, 1] * s1 + h[1, 2] * s2)
+            xj2 = pos[j, 2] + (h[2, 0] * s0 + h[2, 1] * s1 + h[2, 2] * s2)
+        else:
+            # h S of S = 0 is +0.0 (a cell's diagonal is positive): the same sums
+            xj0 = pos[j, 0] + 0.0
+            xj1 = pos[j, 1] + 0.0
+            xj2 = pos[j, 2] + 0.0
         bx = xj0 - xi0
         by = xj1 - xi1
         bz = xj2 - xi2
@@ -275,7 +290,6 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 kn = 2.0 * kn_g[i] * kn_g[j] / (kn_g[i] + kn_g[j])
                 kt = 2.0 * kt_g[i] * kt_g[j] / (kt_g[i] + kt_g[j])
                 mu = min(mu_g[i], mu_g[j])
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
             nx = bx / dist
             ny = by / dist
             nz = bz / dist
@@ -329,9 +343,14 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
             wn = 0.5 * ((wi0 + wj0) * nx + (wi1 + wj1) * ny + (wi2 + wj2) * nz)
             ftx, fty, ftz = shear_force(found, ox, oy, oz, nx, ny, nz, vrx, vry, vrz, vn, kta, dt, wn)
             ftx, fty, ftz, sl = coulomb(ftx, fty, ftz, mu * fn)
-            fnd = dashpot(fn, damping(zeta, meff, ka), vn)
-            hn[p] = 1
-            hkey[p, 0] = 0
+            if cached:
+                cn = cdamp[p]
+            else:
+                cn = damping(zeta, mass[i] * mass[j] / (mass[i] + mass[j]), ka)
+            fnd = dashpot(fn, cn, vn)
+            if hn[p] != 1 or hkey[p, 0] != 0:  # written only when it changes
+                hn[p] = 1
+                hkey[p, 0] = 0
             hft[p, 0, 0] = ftx
             hft[p, 0, 1] = fty
             hft[p, 0, 2] = ftz
@@ -382,7 +401,8 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
                 out.dmax[p] = delta
                 out.nchk[p] = 0
         else:
-            hn[p] = 0
+            if hn[p] != 0:
+                hn[p] = 0
             if mode != OUT_NONE:
                 out.f[p, 0] = 0.0
                 out.f[p, 1] = 0.0
@@ -416,30 +436,48 @@ def disc_pairs_3d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc):
 
 
 @nb.njit(cache=True)
-def materials(g):
-    """(const, kn, kt, mu): const when every grain has the same k_n, k_t and mu; then the pair
-    values, combined as the general kernel combines them per pair (harmonic means, minimum)."""
+def materials(g, pr, kb):
+    """(const, kn, kt, mu, cdamp): const when every grain has the same k_n, k_t and mu; then the
+    pair values, combined as the general kernel combines them per pair (harmonic means, minimum).
+    cdamp: for the linear law, whose normal stiffness is the pair's k_n at every overlap, the
+    normal dashpot coefficient of every pair of ``pr`` (``damping(zeta, m_eff, k_n)``, the same
+    operations as the kernel's, so its bits), computed once per list instead of once per pair
+    and step; empty for the other laws (the kernel computes it from the contact's stiffness)."""
     kn = g.kn
     kt = g.kt
     mu = g.mu
     n = kn.shape[0]
-    if n == 0:
-        return False, 0.0, 0.0, 0.0
+    const = n > 0
     for k in range(1, n):
         if kn[k] != kn[0] or kt[k] != kt[0] or mu[k] != mu[0]:
-            return False, 0.0, 0.0, 0.0
-    return (
-        True,
-        2.0 * kn[0] * kn[0] / (kn[0] + kn[0]),
-        2.0 * kt[0] * kt[0] / (kt[0] + kt[0]),
-        min(mu[0], mu[0]),
-    )
+            const = False
+            break
+    kn_c = kt_c = mu_c = 0.0
+    if const:
+        kn_c = 2.0 * kn[0] * kn[0] / (kn[0] + kn[0])
+        kt_c = 2.0 * kt[0] * kt[0] / (kt[0] + kt[0])
+        mu_c = min(mu[0], mu[0])
+    if kb.law != laws.LAW_LINEAR:
+        return const, kn_c, kt_c, mu_c, np.empty(0)
+    pi = pr.i
+    pj = pr.j
+    mass = g.mass
+    cdamp = np.empty(pi.shape[0])
+    for p in range(pi.shape[0]):
+        i = pi[p]
+        j = pj[p]
+        if const:
+            kp = kn_c
+        else:
+            kp = 2.0 * kn[i] * kn[j] / (kn[i] + kn[j])
+        cdamp[p] = damping(kb.zeta, mass[i] * mass[j] / (mass[i] + mass[j]), kp)
+    return const, kn_c, kt_c, mu_c, cdamp
 
 
 @nb.njit(cache=True)
 def forces_lean(g, pr, cell, kb, rdisc, bound, hist, out, mode):
     """One lean force evaluation; returns the overlap flag."""
-    mat = materials(g)
+    mat = materials(g, pr, kb)
     acc = np.zeros((0, 0))
     if g.pos.shape[1] == 2:
         return disc_pairs_2d(g, pr, cell, kb, rdisc, mat, bound, hist, out, mode, acc)
@@ -452,7 +490,7 @@ def chunk_lean(nsteps, g, pr, cell, kb, rdisc, hist, out, ref, moving_cell, orie
     writes every per-pair output (what ``contacts(fresh=False)`` reads), the others none.
     Returns (steps done, status) as :func:`rve.engine.step.chunk`; on STATUS_OVERLAP the forces
     and the history of the step not taken have been evaluated."""
-    mat = materials(g)
+    mat = materials(g, pr, kb)
     dim = g.pos.shape[1]
     spheres = plain_spheres(g, kb)
     acc = np.zeros((0, 0))
