@@ -231,11 +231,13 @@ def band_run(sc: dict, threshold: float, comm=None, max_wall: float = 0.0) -> di
         )
     eps = gathered[-1][0]
     band = shear_band(centroids, eps, threshold=threshold)
-    from femdem.localization import shear_strain
+    from femdem.localization import height_profile, shear_strain
 
     gam = shear_strain(eps)
     inside = gam > threshold * np.median(gam)
-    profiles = [height_profile(centroids, shear_strain(e)) for e, _ in gathered]
+    profiles = [
+        [100 * m for m in height_profile(centroids, shear_strain(e), HEIGHT_BANDS)] for e, _ in gathered
+    ]
     lx = sc["mesh"]["max"][0] - sc["mesh"]["min"][0]
     theta = abs(band["angle"])
     width = (
@@ -282,14 +284,6 @@ def _inside(angle: float, el: dict) -> str:
     return (
         "inside [Roscoe, Coulomb]" if el["roscoe"] <= angle <= el["coulomb"] else "OUTSIDE [Roscoe, Coulomb]"
     )
-
-
-def height_profile(centroids, gamma) -> list[float]:
-    """Mean shear strain (%) of the cells in each of HEIGHT_BANDS slices, bottom to top."""
-    y, gam = np.asarray(centroids)[:, 1], np.asarray(gamma)
-    edges = np.linspace(y.min(), y.max(), HEIGHT_BANDS + 1)
-    rows = [gam[(y >= lo - 1e-12) & (y <= hi + 1e-12)] for lo, hi in zip(edges[:-1], edges[1:])]
-    return [float(100 * r.mean()) for r in rows if r.size]
 
 
 def windows(strain, q, width: float = WINDOW) -> list[tuple[float, float, float, int]]:

@@ -201,7 +201,7 @@ class DynamicRelaxation:
         n = o.relaxation_steps
         shift = None
         n_owned = pb.n_owned_dofs
-        u_start = pb.u.x.array[:n_owned].copy()
+        u_start = pb.u.x.array[:n_owned].copy() if o.relaxation_predictor == "extrapolate" else None
         if o.relaxation_predictor == "extrapolate" and self.last_increment is not None:
             shift = self.last_increment * (lam1 - lam0) / n  # the last step's pattern, scaled
         elif o.relaxation_predictor in ("tangent", "extrapolate"):
@@ -226,7 +226,7 @@ class DynamicRelaxation:
                 ratio = r / f_ref if f_ref > 0 else 0.0
                 if ratio <= o.relaxation_rtol or k >= n + o.relaxation_max_extra:
                     break
-        if lam1 != lam0:
+        if o.relaxation_predictor == "extrapolate" and lam1 != lam0:
             inc = pb.u.x.array[:n_owned] - u_start
             inc[~self.free] = 0.0  # the Dirichlet dofs follow g(lambda) by themselves
             self.last_increment = inc / (lam1 - lam0)

@@ -11,6 +11,7 @@ import argparse
 import csv
 import json
 import os
+import sys
 
 import h5py
 import matplotlib
@@ -19,6 +20,9 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from femdem.io.localization import height_profile  # noqa: E402  (numpy only: no DOLFINx here)
 
 
 def main(argv=None):
@@ -62,10 +66,14 @@ def main(argv=None):
             xx, xy, yy = raw[:, 0], raw[:, 1], raw[:, 4]
         return np.sqrt(((xx - yy) / 2) ** 2 + xy**2)
 
+    meshes = {}
+
     def cells_of(entry):  # each step with the mesh of its segment (a restart may reorder cells)
-        with h5(entry["mesh"]) as m:
-            X, T = m["Mesh/mesh/geometry"][:], m["Mesh/mesh/topology"][:]
-        return X[T][:, :, :2]
+        if entry["mesh"] not in meshes:  # one read per segment, not per step
+            with h5(entry["mesh"]) as m:
+                X, T = m["Mesh/mesh/geometry"][:], m["Mesh/mesh/topology"][:]
+            meshes[entry["mesh"]] = X[T][:, :, :2]
+        return meshes[entry["mesh"]]
 
     fig, axs = plt.subplots(1, 3, figsize=(10, 6))
     mid = steps[len(steps) // 3] if len(steps) > 2 else steps[0]
@@ -84,10 +92,7 @@ def main(argv=None):
             f"median {np.median(gam):.4g}, cells above 3 x median: {int((gam > 3 * np.median(gam)).sum())}"
         )
     for entry in steps[1:]:  # the profile from the bottom platen to the top, every written step
-        y = cells_of(entry).mean(axis=1)[:, 1]
-        gam = shear_of(entry)
-        edges = np.linspace(y.min(), y.max(), a.slices + 1)
-        means = [gam[(y >= lo - 1e-12) & (y <= hi + 1e-12)].mean() for lo, hi in zip(edges[:-1], edges[1:])]
+        means = height_profile(cells_of(entry).mean(axis=1), shear_of(entry), a.slices)
         print(
             f"load factor {float(entry['time']):.4f}: mean shear strain by height, bottom to top (%): "
             + " / ".join(f"{100 * m:.2f}" for m in means)

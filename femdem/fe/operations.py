@@ -135,8 +135,9 @@ class RelaxationOperations:
         owned dofs: K du = f_ext(lam1) - f_ext(lam0) with du = g(lam1) - g(lam0) on the Dirichlet
         dofs. None when the linear solve fails. Leaves the load at lam0, R and u as they were;
         K must be the assembled committed tangent."""
+        # two solves, not one of the difference: the documented runs were made so (one solve
+        # changes the predictor at round-off, which the DEM amplifies past the peak)
         n = self.n_owned_dofs
-        u0 = self.u.x.array.copy()
         self.residual_at(lam1)  # R1 = f_int - f_ext(lam1); the BC rows lifted to u - g(lam1)
         self._rhs(with_lifting=True)
         self.ksp.solve(self.b, self.dx_vec)
@@ -146,8 +147,7 @@ class RelaxationOperations:
         self._rhs(with_lifting=True)
         self.ksp.solve(self.b, self.dx_vec)
         ok = ok and self.ksp.getConvergedReason() >= 0
-        d0 = self.dx_vec.array_r[:n].copy()
-        self.u.x.array[:] = u0
+        d0 = self.dx_vec.array_r[:n]
         return (d0 - d1) if ok else None  # u <- u - dx: the increment of u is dx(lam0) - dx(lam1)
 
     def reference_force(self) -> float:

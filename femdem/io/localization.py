@@ -8,6 +8,9 @@ first, so the answer does not depend on the number of ranks.
 ``shear_strain``        gamma = sqrt(((e_xx - e_yy) / 2)^2 + (g_xy / 2)^2), the largest in-plane
                         shear strain (radius of Mohr's circle);
 ``localization_index``  max(gamma) / median(gamma): 1 for a uniform field;
+``height_profile``      the mean shear strain of horizontal slices from the bottom to the top: even
+                        for a homogeneous specimen between smooth platens, graded where a driver
+                        loads one end first;
 ``shear_band``          the band's cells (gamma above ``threshold`` x median) and two angles of
                         the band to the x axis (for a vertical compression: to the direction of the
                         minor principal stress, the angle that Mohr-Coulomb puts at 45 + phi/2
@@ -28,7 +31,7 @@ import math
 
 import numpy as np
 
-__all__ = ["shear_strain", "localization_index", "shear_band"]
+__all__ = ["shear_strain", "localization_index", "height_profile", "shear_band"]
 
 
 def _gather(comm, *arrays):
@@ -60,6 +63,19 @@ def localization_index(strain_voigt, comm=None) -> float:
     gam = shear_strain(e)
     med = float(np.median(gam))
     return float(gam.max() / med) if med > 0 else float("inf")
+
+
+def height_profile(centroids, gamma, slices: int = 4, comm=None) -> list[float]:
+    """Mean of ``gamma`` over the cells whose centroid lies in each of ``slices`` equal horizontal
+    slices between the lowest and the highest centroid, bottom to top (a centroid on a slice
+    boundary counts in both; empty slices are left out)."""
+    if not (isinstance(slices, int) and slices >= 1):
+        raise ValueError(f"slices: {slices!r}; allowed: an integer >= 1")
+    x, g = _gather(comm, np.asarray(centroids, dtype=float), np.asarray(gamma, dtype=float))
+    y = x[:, 1]
+    edges = np.linspace(y.min(), y.max(), slices + 1)
+    rows = [g[(y >= lo - 1e-12) & (y <= hi + 1e-12)] for lo, hi in zip(edges[:-1], edges[1:])]
+    return [float(r.mean()) for r in rows if r.size]
 
 
 def _fold(deg: float) -> float:

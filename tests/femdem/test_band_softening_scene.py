@@ -28,7 +28,7 @@ def test_the_scene_is_the_studys_full_size(tmp_path):
     assert sc["output"]["reactions"] == ref["output"]["reactions"]
 
 
-def test_the_scene_loads_and_drives_past_the_peak_with_dynamic_relaxation():
+def test_the_scene_validates_with_dynamic_relaxation_and_checkpoints():
     from femdem.scene import load_scene
 
     spec = load_scene(_scene())

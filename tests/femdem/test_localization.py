@@ -85,3 +85,16 @@ def test_bad_input_is_named():
     bad[0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         localization_index(bad)
+
+
+def test_height_profile_of_a_field_linear_in_height():
+    """gamma = y on a 2 x 8 grid of centroids y = 0.5 .. 7.5: four slices of height 7 / 4 hold
+    y in [0.5, 2.25], [2.25, 4.0], [4.0, 5.75], [5.75, 7.5], so (by hand) the means of y over
+    {0.5, 1.5}, {2.5, 3.5}, {4.5, 5.5}, {6.5, 7.5}: 1, 3, 5, 7."""
+    from femdem.io.localization import height_profile
+
+    ys = np.arange(8) + 0.5
+    x = np.array([[cx, y] for y in ys for cx in (0.25, 0.75)])
+    assert height_profile(x, x[:, 1], slices=4) == pytest.approx([1.0, 3.0, 5.0, 7.0])
+    with pytest.raises(ValueError, match="slices"):
+        height_profile(x, x[:, 1], slices=0)
